@@ -1,0 +1,4 @@
+//! The onboard estimators of sec. IV.
+
+pub mod payload;
+pub mod uav_force;

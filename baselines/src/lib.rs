@@ -1,0 +1,12 @@
+//! The paper's method (Wu, Yang, Cheng: "Cooperative Transportation of UAVs Without Inter-UAV
+//! Communication") as TandemLift's baseline policy. See `docs/ARCHITECTURE.md`.
+
+pub mod attitude;
+pub mod curvature;
+pub mod estimators;
+pub mod follower_control;
+pub mod geometric;
+pub mod leader_control;
+pub mod minsnap;
+pub mod reference;
+pub mod ukf;

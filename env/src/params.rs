@@ -1,0 +1,268 @@
+//! Physical parameters of the plant: the multirotors, the bar payload and its cables, the world.
+//!
+//! Units are SI throughout. Frames: world z up, gravity along -z; UAV body frame x forward, y left,
+//! z along the thrust; payload body frame x^B along the bar from c2 (follower end) to c1 (leader
+//! end), so that r_{c2/p} = [-L/2, 0, 0] as in the paper (sec. III-B).
+
+use crate::error::{self, EnvError, Result};
+use serde::{Deserialize, Serialize};
+
+/// An X-configured quadrotor (rotor model f = k w^2, eq 57 of the paper).
+///
+/// Default: the RotorS `hummingbird` model (rotors_description/urdf/hummingbird.xacro and
+/// rotors_gazebo/resource/hummingbird.yaml): mass 0.68 kg, inertia diag(0.007, 0.007, 0.012) kg m^2,
+/// arm 0.17 m, motor constant 8.54858e-6 N s^2, moment constant 0.016 m, motor time constants
+/// 0.0125 s up and 0.025 s down, maximum rotor speed 838 rad/s. RotorS mounts the hummingbird's
+/// rotors in a "+"; TandemLift mounts the same rotors on the same arms in an "X" (arms at 45 deg).
+/// Chosen over RotorS's iris, whose published inertia breaks the triangle inequality.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct QuadParams {
+    /// Total mass [kg].
+    pub mass: f64,
+    /// Principal moments of inertia about body x, y, z [kg m^2].
+    pub inertia: [f64; 3],
+    /// Distance from the centre of mass to each rotor [m].
+    pub arm_length: f64,
+    /// Thrust constant k in f = k w^2 [N s^2 / rad^2].
+    pub motor_constant: f64,
+    /// Drag-torque to thrust ratio c in tau = c f [m].
+    pub moment_constant: f64,
+    /// Motor time constant when speeding up [s].
+    pub time_constant_up: f64,
+    /// Motor time constant when slowing down [s].
+    pub time_constant_down: f64,
+    /// Maximum rotor speed [rad/s]; commands and states saturate there.
+    pub max_rotor_speed: f64,
+    /// Linear body drag coefficient [N s/m]: F = -c (v - v_wind). Zero disables drag.
+    pub linear_drag: f64,
+    /// Cable attachment point in the UAV body frame [m].
+    pub attach_offset: [f64; 3],
+}
+
+impl Default for QuadParams {
+    fn default() -> Self {
+        Self::rotors_hummingbird()
+    }
+}
+
+impl QuadParams {
+    /// The RotorS hummingbird (see the type's documentation).
+    pub fn rotors_hummingbird() -> Self {
+        Self {
+            mass: 0.68,
+            inertia: [0.007, 0.007, 0.012],
+            arm_length: 0.17,
+            motor_constant: 8.54858e-6,
+            moment_constant: 0.016,
+            time_constant_up: 0.0125,
+            time_constant_down: 0.025,
+            max_rotor_speed: 838.0,
+            linear_drag: 0.0,
+            attach_offset: [0.0, 0.0, 0.0],
+        }
+    }
+
+    /// Maximum thrust of one rotor [N].
+    pub fn max_rotor_thrust(&self) -> f64 {
+        self.motor_constant * self.max_rotor_speed * self.max_rotor_speed
+    }
+
+    /// Checks every field; `name` prefixes the field names in errors (e.g. "leader").
+    pub fn validate(&self, name: &str) -> Result<()> {
+        error::positive(&format!("{name}.mass"), self.mass)?;
+        error::inertia(
+            &format!("{name}.inertia"),
+            self.inertia[0],
+            self.inertia[1],
+            self.inertia[2],
+        )?;
+        error::positive(&format!("{name}.arm_length"), self.arm_length)?;
+        error::positive(&format!("{name}.motor_constant"), self.motor_constant)?;
+        error::positive(&format!("{name}.moment_constant"), self.moment_constant)?;
+        error::positive(&format!("{name}.time_constant_up"), self.time_constant_up)?;
+        error::positive(
+            &format!("{name}.time_constant_down"),
+            self.time_constant_down,
+        )?;
+        error::positive(&format!("{name}.max_rotor_speed"), self.max_rotor_speed)?;
+        error::non_negative(&format!("{name}.linear_drag"), self.linear_drag)?;
+        for (i, v) in self.attach_offset.iter().enumerate() {
+            error::finite(&format!("{name}.attach_offset[{i}]"), *v)?;
+        }
+        Ok(())
+    }
+}
+
+/// The bar payload and its two cables (paper, tables of simulation and experiment parameters).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PayloadParams {
+    /// Payload mass m_p [kg].
+    pub mass: f64,
+    /// Yaw inertia I_zz about the centre of mass [kg m^2] (used as given, see NOTES.md).
+    pub izz: f64,
+    /// Roll inertia about the bar's own axis [kg m^2]; the paper is silent, a thin bar has little.
+    pub ixx: f64,
+    /// Bar length L between c1 and c2 [m].
+    pub length: f64,
+    /// Leader cable length l1 [m].
+    pub cable_leader: f64,
+    /// Follower cable length l2 [m].
+    pub cable_follower: f64,
+}
+
+impl Default for PayloadParams {
+    fn default() -> Self {
+        Self::simulation()
+    }
+}
+
+impl PayloadParams {
+    /// The paper's simulation parameters: m_p 0.5 kg, I_zz 0.083 kg m^2, L 1 m, l1 = l2 = 0.18 m.
+    pub fn simulation() -> Self {
+        Self {
+            mass: 0.5,
+            izz: 0.083,
+            ixx: 1e-3,
+            length: 1.0,
+            cable_leader: 0.18,
+            cable_follower: 0.18,
+        }
+    }
+
+    /// The paper's experiment parameters: m_p 0.5 kg, I_zz 0.1053 kg m^2, L 1.59 m, l1 = l2 = 0.2 m.
+    pub fn experiment() -> Self {
+        Self {
+            mass: 0.5,
+            izz: 0.1053,
+            ixx: 1e-3,
+            length: 1.59,
+            cable_leader: 0.2,
+            cable_follower: 0.2,
+        }
+    }
+
+    /// A preset by name: `simulation` or `experiment`.
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "simulation" => Ok(Self::simulation()),
+            "experiment" => Ok(Self::experiment()),
+            other => Err(EnvError::Scenario(format!(
+                "unknown payload preset `{other}` (expected `simulation` or `experiment`)"
+            ))),
+        }
+    }
+
+    /// Principal inertia of the bar [I_xx, I_yy, I_zz]: a bar has I_yy = I_zz.
+    pub fn principal_inertia(&self) -> [f64; 3] {
+        [self.ixx, self.izz, self.izz]
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        error::positive("payload.mass", self.mass)?;
+        error::positive("payload.izz", self.izz)?;
+        error::positive("payload.ixx", self.ixx)?;
+        let [a, b, c] = self.principal_inertia();
+        error::inertia("payload.inertia", a, b, c)?;
+        error::positive("payload.length", self.length)?;
+        error::positive("payload.cable_leader", self.cable_leader)?;
+        error::positive("payload.cable_follower", self.cable_follower)?;
+        Ok(())
+    }
+}
+
+/// Everything needed to build the plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantConfig {
+    /// Physics step [s].
+    pub dt: f64,
+    /// Rapier solver iterations per step.
+    pub solver_iterations: usize,
+    /// Gravitational acceleration magnitude [m/s^2], acting along -z.
+    pub gravity: f64,
+    /// Detect crashes against a ground plane at z = 0.
+    pub ground: bool,
+    pub leader: QuadParams,
+    pub follower: QuadParams,
+    pub payload: PayloadParams,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        Self {
+            dt: 1e-3,
+            solver_iterations: 4,
+            gravity: 9.81,
+            ground: true,
+            leader: QuadParams::default(),
+            follower: QuadParams::default(),
+            payload: PayloadParams::default(),
+        }
+    }
+}
+
+impl PlantConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        error::positive("plant.dt", self.dt)?;
+        if self.dt > 0.01 {
+            return Err(EnvError::OutOfRange {
+                field: "plant.dt".into(),
+                value: self.dt,
+                reason: "must be at most 0.01 s for the motor and cable dynamics".into(),
+            });
+        }
+        if self.solver_iterations == 0 {
+            return Err(EnvError::OutOfRange {
+                field: "plant.solver_iterations".into(),
+                value: 0.0,
+                reason: "must be at least 1".into(),
+            });
+        }
+        error::positive("plant.gravity", self.gravity)?;
+        self.leader.validate("leader")?;
+        self.follower.validate("follower")?;
+        self.payload.validate()?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        PlantConfig::default().validate().unwrap();
+        let mut c = PlantConfig::default();
+        c.payload = PayloadParams::experiment();
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn impossible_parameters_name_the_field() {
+        let mut c = PlantConfig::default();
+        c.payload.mass = -1.0;
+        assert!(c.validate().unwrap_err().to_string().contains("payload.mass"));
+        let mut c = PlantConfig::default();
+        c.payload.cable_follower = 0.0;
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("payload.cable_follower"));
+        let mut c = PlantConfig::default();
+        c.leader.inertia = [0.0347, 0.0458, 0.0977];
+        assert!(c.validate().unwrap_err().to_string().contains("leader.inertia"));
+        let mut c = PlantConfig::default();
+        c.follower.motor_constant = f64::NAN;
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("follower.motor_constant"));
+    }
+}
