@@ -2,11 +2,19 @@
 //! Communication") as TandemLift's baseline policy. See `docs/ARCHITECTURE.md`.
 
 pub mod attitude;
+pub mod closed_loop;
 pub mod curvature;
+pub mod error;
 pub mod estimators;
 pub mod follower_control;
 pub mod geometric;
 pub mod leader_control;
+pub mod metrics;
 pub mod minsnap;
 pub mod reference;
+pub mod scenarios;
+pub mod stack;
+pub mod trace;
 pub mod ukf;
+
+pub use error::BaselineError;

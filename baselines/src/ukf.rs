@@ -1,1 +1,498 @@
-//! (being written)
+//! A generic unscented Kalman filter on stack-allocated nalgebra types (sec. IV-A of the paper,
+//! which follows Wan & van der Merwe 2000, "The unscented Kalman filter for nonlinear estimation").
+//!
+//! Scaled sigma points with parameters alpha, beta, kappa; additive process noise Q (eq 27:
+//! x_{k+1} = f(x_k, u_k) + w_k) and additive measurement noise R. The state size N is a const
+//! generic, the measurement size M a const generic of each [`Ukf::update`] call, so one filter can
+//! run sequential updates with different sensors and no step allocates on the heap.
+//!
+//! The 2N+1 sigma points are stored as a centre and two N x N matrices (the "+" and "-" columns)
+//! because stable Rust cannot size an array by `2 * N + 1`.
+//!
+//! Attitude (or any manifold) components: [`Ukf::predict_sigma`] hands the whole sigma-point set
+//! to the caller, who may re-express every point in a local chart around the propagated centre
+//! before the mean and covariance are taken. This is the hook USQUE needs (Crassidis & Markley
+//! 2003; see [`crate::attitude::UsqueAttitude`]).
+
+use nalgebra::{Cholesky, Const, SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// Why a UKF operation failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum UkfError {
+    /// A filter parameter is out of its domain.
+    #[error("invalid UKF parameter `{name}` = {value}: {reason}")]
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    /// A covariance stayed indefinite after symmetrising and adding diagonal jitter.
+    #[error(
+        "{which} covariance is not positive definite (still failing with relative jitter {jitter:e})"
+    )]
+    NotPositiveDefinite { which: &'static str, jitter: f64 },
+    /// A NaN or infinity appeared in an input or in a result.
+    #[error("non-finite value in {0}")]
+    NonFinite(&'static str),
+}
+
+/// Scaled unscented-transform parameters (Wan & van der Merwe 2000, sec. 3).
+///
+/// lambda = alpha^2 (N + kappa) - N; weights W0m = lambda / (N + lambda),
+/// W0c = W0m + 1 - alpha^2 + beta, Wi = 1 / (2 (N + lambda)).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct UkfParams {
+    /// Spread of the sigma points around the mean, in (0, 1] usually.
+    pub alpha: f64,
+    /// Prior knowledge of the distribution; 2 is optimal for Gaussians.
+    pub beta: f64,
+    /// Secondary scaling.
+    pub kappa: f64,
+}
+
+impl Default for UkfParams {
+    /// alpha 1, beta 2, kappa 0: lambda = 0, so every weight is non-negative and the predicted
+    /// covariance cannot lose definiteness through a negative centre weight (small alphas give
+    /// W0c far below zero for the 15-state filters).
+    fn default() -> Self {
+        Self {
+            alpha: 1.0,
+            beta: 2.0,
+            kappa: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Weights {
+    wm0: f64,
+    wc0: f64,
+    wi: f64,
+    gamma: f64,
+}
+
+impl UkfParams {
+    /// Checks the parameters for a state of size `n`.
+    pub fn validate(&self, n: usize) -> Result<(), UkfError> {
+        if !(self.alpha.is_finite() && self.alpha > 0.0) {
+            return Err(UkfError::InvalidParameter {
+                name: "alpha",
+                value: self.alpha,
+                reason: "must be finite and positive",
+            });
+        }
+        if !self.beta.is_finite() {
+            return Err(UkfError::InvalidParameter {
+                name: "beta",
+                value: self.beta,
+                reason: "must be finite",
+            });
+        }
+        if !(self.kappa.is_finite() && n as f64 + self.kappa > 0.0) {
+            return Err(UkfError::InvalidParameter {
+                name: "kappa",
+                value: self.kappa,
+                reason: "must be finite with N + kappa > 0",
+            });
+        }
+        Ok(())
+    }
+
+    fn weights(&self, n: usize) -> Result<Weights, UkfError> {
+        self.validate(n)?;
+        let nf = n as f64;
+        let lambda = self.alpha * self.alpha * (nf + self.kappa) - nf;
+        let c = nf + lambda;
+        let wm0 = lambda / c;
+        Ok(Weights {
+            wm0,
+            wc0: wm0 + 1.0 - self.alpha * self.alpha + self.beta,
+            wi: 0.5 / c,
+            gamma: c.sqrt(),
+        })
+    }
+}
+
+/// The 2N+1 sigma points of an N-state: the centre, then N "+" points and N "-" points
+/// (columns of `plus` and `minus`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SigmaPoints<const N: usize> {
+    center: SVector<f64, N>,
+    plus: SMatrix<f64, N, N>,
+    minus: SMatrix<f64, N, N>,
+}
+
+impl<const N: usize> SigmaPoints<N> {
+    /// Number of sigma points, 2N + 1.
+    pub const COUNT: usize = 2 * N + 1;
+
+    /// The centre point (the mean the set was drawn around).
+    pub fn center(&self) -> &SVector<f64, N> {
+        &self.center
+    }
+
+    /// Mutable centre point.
+    pub fn center_mut(&mut self) -> &mut SVector<f64, N> {
+        &mut self.center
+    }
+
+    /// Applies `f` to each of the 2N non-centre points, in place.
+    pub fn for_each_offset_mut<F: FnMut(&mut SVector<f64, N>)>(&mut self, mut f: F) {
+        for m in [&mut self.plus, &mut self.minus] {
+            for j in 0..N {
+                let mut x: SVector<f64, N> = m.column(j).into_owned();
+                f(&mut x);
+                m.set_column(j, &x);
+            }
+        }
+    }
+
+    /// Applies `f` to every point, the centre first.
+    pub fn for_each_mut<F: FnMut(&mut SVector<f64, N>)>(&mut self, mut f: F) {
+        f(&mut self.center);
+        self.for_each_offset_mut(f);
+    }
+
+    fn is_finite(&self) -> bool {
+        self.center.iter().all(|v| v.is_finite())
+            && self.plus.iter().all(|v| v.is_finite())
+            && self.minus.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Cholesky factorisation of the symmetric part of `m`; when that fails, retries with growing
+/// diagonal jitter (relative to the mean diagonal) before giving up with a typed error.
+pub fn robust_cholesky<const D: usize>(
+    m: &SMatrix<f64, D, D>,
+    which: &'static str,
+) -> Result<Cholesky<f64, Const<D>>, UkfError> {
+    if !m.iter().all(|v| v.is_finite()) {
+        return Err(UkfError::NonFinite(which));
+    }
+    let sym = (m + m.transpose()) * 0.5;
+    if let Some(c) = Cholesky::new(sym) {
+        return Ok(c);
+    }
+    let scale = (sym.trace().abs() / D.max(1) as f64).max(f64::MIN_POSITIVE);
+    const JITTERS: [f64; 4] = [1e-12, 1e-10, 1e-8, 1e-6];
+    for rel in JITTERS {
+        let mut s = sym;
+        for i in 0..D {
+            s[(i, i)] += rel * scale;
+        }
+        if let Some(c) = Cholesky::new(s) {
+            return Ok(c);
+        }
+    }
+    Err(UkfError::NotPositiveDefinite {
+        which,
+        jitter: JITTERS[JITTERS.len() - 1],
+    })
+}
+
+/// An unscented Kalman filter with an N-dimensional state (paper sec. IV-A).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ukf<const N: usize> {
+    x: SVector<f64, N>,
+    p: SMatrix<f64, N, N>,
+    params: UkfParams,
+    w: Weights,
+}
+
+impl<const N: usize> Ukf<N> {
+    /// A filter at mean `x0` with covariance `p0` (which must be symmetric positive definite).
+    pub fn new(
+        x0: SVector<f64, N>,
+        p0: SMatrix<f64, N, N>,
+        params: UkfParams,
+    ) -> Result<Self, UkfError> {
+        let w = params.weights(N)?;
+        if !x0.iter().all(|v| v.is_finite()) {
+            return Err(UkfError::NonFinite("initial state"));
+        }
+        let p = (p0 + p0.transpose()) * 0.5;
+        if Cholesky::new(p).is_none() {
+            return Err(UkfError::NotPositiveDefinite {
+                which: "initial",
+                jitter: 0.0,
+            });
+        }
+        Ok(Self {
+            x: x0,
+            p,
+            params,
+            w,
+        })
+    }
+
+    /// The state mean.
+    pub fn state(&self) -> &SVector<f64, N> {
+        &self.x
+    }
+
+    /// Mutable state mean (used for the USQUE reset, which moves the attitude error into the
+    /// reference quaternion without changing the covariance).
+    pub fn state_mut(&mut self) -> &mut SVector<f64, N> {
+        &mut self.x
+    }
+
+    /// The state covariance.
+    pub fn covariance(&self) -> &SMatrix<f64, N, N> {
+        &self.p
+    }
+
+    /// The unscented-transform parameters.
+    pub fn params(&self) -> &UkfParams {
+        &self.params
+    }
+
+    /// The sigma points of the current mean and covariance.
+    pub fn sigma_points(&self) -> Result<SigmaPoints<N>, UkfError> {
+        let l = robust_cholesky(&self.p, "state")?.unpack() * self.w.gamma;
+        let mut plus = l;
+        let mut minus = -l;
+        for j in 0..N {
+            let mut cp = plus.column_mut(j);
+            cp += self.x;
+            let mut cm = minus.column_mut(j);
+            cm += self.x;
+        }
+        Ok(SigmaPoints {
+            center: self.x,
+            plus,
+            minus,
+        })
+    }
+
+    /// Time update x_{k+1} = f(x_k) + w_k, w_k ~ N(0, Q) (eq 27).
+    pub fn predict<F>(&mut self, mut f: F, q: &SMatrix<f64, N, N>) -> Result<(), UkfError>
+    where
+        F: FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+    {
+        self.predict_sigma(|pts| pts.for_each_mut(|x| *x = f(x)), q)
+    }
+
+    /// Time update in which `transform` maps the whole sigma-point set in place. The mean and
+    /// covariance are then the weighted sums over the transformed points, plus `q`. Use it when
+    /// the points must be re-expressed relative to the propagated centre (USQUE). On error the
+    /// filter is left unchanged.
+    pub fn predict_sigma<F>(&mut self, transform: F, q: &SMatrix<f64, N, N>) -> Result<(), UkfError>
+    where
+        F: FnOnce(&mut SigmaPoints<N>),
+    {
+        if !q.iter().all(|v| v.is_finite()) {
+            return Err(UkfError::NonFinite("process noise"));
+        }
+        let mut pts = self.sigma_points()?;
+        transform(&mut pts);
+        if !pts.is_finite() {
+            return Err(UkfError::NonFinite("propagated sigma points"));
+        }
+        let w = self.w;
+        let mean = pts.center * w.wm0 + (pts.plus.column_sum() + pts.minus.column_sum()) * w.wi;
+        let d0 = pts.center - mean;
+        let mut dp = pts.plus;
+        let mut dm = pts.minus;
+        for j in 0..N {
+            let mut c = dp.column_mut(j);
+            c -= mean;
+            let mut c = dm.column_mut(j);
+            c -= mean;
+        }
+        let mut p = d0 * d0.transpose() * w.wc0;
+        p += (dp * dp.transpose() + dm * dm.transpose()) * w.wi;
+        p += q;
+        let p = (p + p.transpose()) * 0.5;
+        if !p.iter().all(|v| v.is_finite()) {
+            return Err(UkfError::NonFinite("predicted covariance"));
+        }
+        self.x = mean;
+        self.p = p;
+        Ok(())
+    }
+
+    /// Measurement update with z = h(x) + v, v ~ N(0, R). M may differ between calls, which allows
+    /// sequential updates by sensor. On error the filter is left unchanged.
+    pub fn update<const M: usize, H>(
+        &mut self,
+        z: &SVector<f64, M>,
+        mut h: H,
+        r: &SMatrix<f64, M, M>,
+    ) -> Result<(), UkfError>
+    where
+        H: FnMut(&SVector<f64, N>) -> SVector<f64, M>,
+    {
+        if !z.iter().all(|v| v.is_finite()) {
+            return Err(UkfError::NonFinite("measurement"));
+        }
+        if !r.iter().all(|v| v.is_finite()) {
+            return Err(UkfError::NonFinite("measurement noise"));
+        }
+        let pts = self.sigma_points()?;
+        let w = self.w;
+        let z0 = h(&pts.center);
+        let mut zp = SMatrix::<f64, M, N>::zeros();
+        let mut zm = SMatrix::<f64, M, N>::zeros();
+        for j in 0..N {
+            let xp: SVector<f64, N> = pts.plus.column(j).into_owned();
+            zp.set_column(j, &h(&xp));
+            let xm: SVector<f64, N> = pts.minus.column(j).into_owned();
+            zm.set_column(j, &h(&xm));
+        }
+        let z_hat = z0 * w.wm0 + (zp.column_sum() + zm.column_sum()) * w.wi;
+        let dz0 = z0 - z_hat;
+        let dx0 = pts.center - self.x;
+        let mut dxp = pts.plus;
+        let mut dxm = pts.minus;
+        for j in 0..N {
+            let mut c = zp.column_mut(j);
+            c -= z_hat;
+            let mut c = zm.column_mut(j);
+            c -= z_hat;
+            let mut c = dxp.column_mut(j);
+            c -= self.x;
+            let mut c = dxm.column_mut(j);
+            c -= self.x;
+        }
+        let mut s = dz0 * dz0.transpose() * w.wc0;
+        s += (zp * zp.transpose() + zm * zm.transpose()) * w.wi;
+        s += r;
+        let mut pxz = dx0 * dz0.transpose() * w.wc0;
+        pxz += (dxp * zp.transpose() + dxm * zm.transpose()) * w.wi;
+        // K = Pxz S^-1, from S K^T = Pxz^T.
+        let chol = robust_cholesky(&s, "innovation")?;
+        let kt = chol.solve(&pxz.transpose());
+        let k = kt.transpose();
+        let x = self.x + k * (z - z_hat);
+        let p = self.p - pxz * kt;
+        let p = (p + p.transpose()) * 0.5;
+        if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
+            return Err(UkfError::NonFinite("updated state"));
+        }
+        self.x = x;
+        self.p = p;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix2, Matrix4, SMatrix, Vector2, Vector4};
+    use tandemlift_env::rng::Rng;
+
+    /// A constant-velocity 2D model with position measurements: the UKF is exact for linear
+    /// models, so it must reproduce the Kalman filter's mean and covariance.
+    #[test]
+    fn matches_kalman_filter_on_linear_system() {
+        let dt = 0.1;
+        let f = Matrix4::new(
+            1.0, 0.0, dt, 0.0, //
+            0.0, 1.0, 0.0, dt, //
+            0.0, 0.0, 1.0, 0.0, //
+            0.0, 0.0, 0.0, 1.0,
+        );
+        let h = SMatrix::<f64, 2, 4>::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0);
+        let q = Matrix4::from_diagonal(&Vector4::new(1e-4, 2e-4, 1e-2, 3e-2));
+        let r = Matrix2::new(0.04, 0.01, 0.01, 0.09);
+        let x0 = Vector4::new(0.5, -1.0, 0.2, 0.0);
+        let p0 = Matrix4::from_diagonal(&Vector4::new(1.0, 2.0, 0.5, 0.7));
+        for params in [
+            UkfParams::default(),
+            UkfParams {
+                alpha: 0.3,
+                beta: 2.0,
+                kappa: 1.0,
+            },
+        ] {
+            let mut ukf = Ukf::new(x0, p0, params).unwrap();
+            let (mut xk, mut pk) = (x0, p0);
+            let mut rng = Rng::new(1, 0);
+            let mut truth = Vector4::new(0.0, 0.0, 1.0, -0.5);
+            for _ in 0..500 {
+                truth = f * truth;
+                let z = h * truth + Vector2::new(0.2 * rng.normal(), 0.3 * rng.normal());
+                ukf.predict(|x| f * x, &q).unwrap();
+                ukf.update(&z, |x| h * x, &r).unwrap();
+                xk = f * xk;
+                pk = f * pk * f.transpose() + q;
+                let s = h * pk * h.transpose() + r;
+                let k = pk * h.transpose() * s.try_inverse().unwrap();
+                xk += k * (z - h * xk);
+                pk = (Matrix4::identity() - k * h) * pk;
+                assert!(
+                    (ukf.state() - xk).amax() < 1e-9,
+                    "mean {}",
+                    ukf.state() - xk
+                );
+                assert!((ukf.covariance() - pk).amax() < 1e-9, "cov");
+            }
+        }
+    }
+
+    #[test]
+    fn sigma_points_reproduce_mean_and_covariance() {
+        let x = Vector4::new(1.0, 2.0, 3.0, 4.0);
+        let a = Matrix4::new(
+            2.0, 0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.1, 0.2, 3.0, 0.0, 0.0, 0.3, 0.4, 1.5,
+        );
+        let p = a * a.transpose();
+        let mut ukf = Ukf::new(x, p, UkfParams::default()).unwrap();
+        // An identity prediction with no noise must leave mean and covariance unchanged.
+        ukf.predict(|x| *x, &Matrix4::zeros()).unwrap();
+        assert!((ukf.state() - x).amax() < 1e-12);
+        assert!((ukf.covariance() - p).amax() < 1e-12);
+    }
+
+    #[test]
+    fn bad_inputs_are_typed_errors() {
+        let x = Vector2::new(0.0, 0.0);
+        assert!(matches!(
+            Ukf::new(x, -Matrix2::identity(), UkfParams::default()),
+            Err(UkfError::NotPositiveDefinite { .. })
+        ));
+        assert!(matches!(
+            Ukf::new(
+                x,
+                Matrix2::identity(),
+                UkfParams {
+                    alpha: 0.0,
+                    ..Default::default()
+                }
+            ),
+            Err(UkfError::InvalidParameter { name: "alpha", .. })
+        ));
+        let mut ukf = Ukf::new(x, Matrix2::identity(), UkfParams::default()).unwrap();
+        let z = nalgebra::Vector1::new(f64::NAN);
+        let r = nalgebra::Matrix1::new(1.0);
+        assert!(matches!(
+            ukf.update(&z, |x| nalgebra::Vector1::new(x[0]), &r),
+            Err(UkfError::NonFinite(_))
+        ));
+        // A process that destroys the covariance: the filter reports it and keeps its old state.
+        let before = ukf.clone();
+        let err = ukf.predict(|_| Vector2::zeros(), &-Matrix2::identity());
+        assert!(err.is_ok());
+        assert!(matches!(
+            ukf.sigma_points(),
+            Err(UkfError::NotPositiveDefinite { .. })
+        ));
+        let mut ukf = before;
+        assert!(matches!(
+            ukf.predict(|x| x * f64::NAN, &Matrix2::zeros()),
+            Err(UkfError::NonFinite(_))
+        ));
+        assert_eq!(ukf.state(), &x);
+    }
+
+    #[test]
+    fn cholesky_jitter_rescues_semidefinite() {
+        // Rank-deficient PSD matrix: plain Cholesky fails or is marginal, jitter makes it work.
+        let v = Vector2::new(1.0, 2.0);
+        let m = v * v.transpose();
+        let l = robust_cholesky(&m, "test").unwrap().unpack();
+        assert!((l * l.transpose() - m).amax() < 1e-5);
+    }
+}

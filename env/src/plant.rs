@@ -1,1 +1,601 @@
-//! (being written)
+//! The Rapier plant: leader and follower quadrotors and the bar payload as dynamic rigid bodies
+//! without colliders, joined by two rope joints (the cables), stepped at `PlantConfig::dt`.
+//!
+//! Each step: the motors advance exactly over dt (`crate::rotor::Motors`), their step-averaged
+//! thrust and moment (eqs 56-57) are applied as a body-frame wrench rotated to the world, plus
+//! linear drag against the wind and the held disturbance forces; Rapier then integrates gravity,
+//! the wrenches and the rope constraints; finally the ground truth is refreshed.
+//!
+//! Rapier's glam types stay inside this file; the public API speaks nalgebra.
+
+use crate::error::{self, EnvError, Result};
+use crate::params::{PlantConfig, QuadParams};
+use crate::rotor::Motors;
+use crate::truth::{BodyId, BodyState, CableState, GroundTruth, UavId};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use rapier3d_f64::prelude::{
+    CCDSolver, ColliderSet, DefaultBroadPhase, ImpulseJointHandle, ImpulseJointSet,
+    IntegrationParameters, IslandManager, JointAxis, MassProperties, MultibodyJointSet,
+    NarrowPhase, PhysicsPipeline, Pose, RigidBody, RigidBodyBuilder, RigidBodyHandle, RigidBodySet,
+    RigidBodyType, RigidBodyVelocity, RopeJointBuilder, Rotation, SoftBodySet, Vector,
+};
+
+/// A body whose centre of mass comes closer than this to the ground plane z = 0 has crashed [m].
+/// Bodies have no colliders; a small margin stands in for their size (rotor disc, bar radius).
+pub const CRASH_HEIGHT: f64 = 0.02;
+
+/// A cable whose tension is at most this is reported slack [N]. Rapier's rope limit impulse is
+/// exactly zero when the constraint is inactive; the threshold only absorbs solver round-off.
+pub const SLACK_TENSION: f64 = 1e-9;
+
+/// Initial configuration of the plant: the bar level at the height of c2 with heading `yaw`
+/// (x^B = (cos yaw, sin yaw, 0), c1 = c2 + L x^B), each UAV straight above its cable end at cable
+/// length with the same yaw, everything at rest, rotors at [`Plant::hover_rotor_speed`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InitialPose {
+    /// World position of the follower end c2 of the bar [m].
+    pub c2: Vector3<f64>,
+    /// Heading theta of the bar's x^B axis [rad] (eq 3).
+    pub yaw: f64,
+}
+
+impl Default for InitialPose {
+    fn default() -> Self {
+        Self {
+            c2: Vector3::new(0.0, 0.0, 1.0),
+            yaw: 0.0,
+        }
+    }
+}
+
+impl InitialPose {
+    /// Checks every component is finite.
+    pub fn validate(&self) -> Result<()> {
+        for (i, v) in self.c2.iter().enumerate() {
+            error::finite(&format!("init.c2[{i}]"), *v)?;
+        }
+        error::finite("init.yaw", self.yaw)?;
+        Ok(())
+    }
+}
+
+fn to_na(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+fn to_glam(v: &Vector3<f64>) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+fn quat_to_na(q: &Rotation) -> UnitQuaternion<f64> {
+    // Rapier keeps its rotations normalised; `new_unchecked` avoids renormalising every step.
+    UnitQuaternion::new_unchecked(Quaternion::new(q.w, q.x, q.y, q.z))
+}
+
+fn quat_to_glam(q: &UnitQuaternion<f64>) -> Rotation {
+    Rotation::from_xyzw(q.i, q.j, q.k, q.w)
+}
+
+fn has_non_finite(v: &Vector3<f64>) -> bool {
+    !v.iter().all(|c| c.is_finite())
+}
+
+/// The physical system (see the module documentation).
+pub struct Plant {
+    config: PlantConfig,
+    gravity: Vector,
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: DefaultBroadPhase,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd_solver: CCDSolver,
+    /// Rigid bodies, indexed leader, follower, payload.
+    handles: [RigidBodyHandle; 3],
+    /// Cables, indexed by `UavId::index()`.
+    cables: [ImpulseJointHandle; 2],
+    motors: [Motors; 2],
+    commands: [[f64; 4]; 2],
+    hover_speed: [f64; 2],
+    /// Held disturbance forces, indexed leader, follower, payload [N].
+    disturbance: [Vector3<f64>; 3],
+    /// The user force currently stored in Rapier's payload body [N, world].
+    payload_force_applied: Vector3<f64>,
+    wind: Vector3<f64>,
+    held: bool,
+    time: f64,
+    truth: GroundTruth,
+}
+
+impl std::fmt::Debug for Plant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Plant")
+            .field("time", &self.time)
+            .field("held", &self.held)
+            .field("truth", &self.truth)
+            .finish_non_exhaustive()
+    }
+}
+
+fn body_index(body: BodyId) -> usize {
+    match body {
+        BodyId::Leader => 0,
+        BodyId::Follower => 1,
+        BodyId::Payload => 2,
+    }
+}
+
+impl Plant {
+    /// Builds the Rapier world in the configuration `init`, after validating `config` and `init`.
+    pub fn new(config: PlantConfig, init: InitialPose) -> Result<Plant> {
+        config.validate()?;
+        init.validate()?;
+        let pay = &config.payload;
+        let len = pay.length;
+        let (s, c) = init.yaw.sin_cos();
+        let x_b = Vector3::new(c, s, 0.0);
+        let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), init.yaw);
+        let c2 = init.c2;
+        let c1 = c2 + len * x_b;
+        let payload_pos = c2 + 0.5 * len * x_b;
+        let uav_pos = |end: Vector3<f64>, cable: f64, q: &QuadParams| {
+            end + Vector3::new(0.0, 0.0, cable) - rot * Vector3::from(q.attach_offset)
+        };
+        let leader_pos = uav_pos(c1, pay.cable_leader, &config.leader);
+        let follower_pos = uav_pos(c2, pay.cable_follower, &config.follower);
+
+        let mut bodies = RigidBodySet::new();
+        let q_glam = quat_to_glam(&rot);
+        let mut make = |pos: Vector3<f64>, mass: f64, inertia: [f64; 3]| {
+            let props = MassProperties::new(
+                Vector::ZERO,
+                mass,
+                Vector::new(inertia[0], inertia[1], inertia[2]),
+            );
+            bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(Pose::from_parts(to_glam(&pos), q_glam))
+                    .additional_mass_properties(props)
+                    .can_sleep(false),
+            )
+        };
+        let leader = make(leader_pos, config.leader.mass, config.leader.inertia);
+        let follower = make(follower_pos, config.follower.mass, config.follower.inertia);
+        let payload = make(payload_pos, pay.mass, pay.principal_inertia());
+
+        let mut impulse_joints = ImpulseJointSet::new();
+        let mut rope = |uav: RigidBodyHandle, q: &QuadParams, end_x: f64, cable: f64| {
+            let joint = RopeJointBuilder::new(cable)
+                .local_anchor1(Vector::from_array(q.attach_offset))
+                .local_anchor2(Vector::new(end_x, 0.0, 0.0))
+                .contacts_enabled(false);
+            impulse_joints.insert(uav, payload, joint, true)
+        };
+        let leader_cable = rope(leader, &config.leader, 0.5 * len, pay.cable_leader);
+        let follower_cable = rope(follower, &config.follower, -0.5 * len, pay.cable_follower);
+
+        let params = IntegrationParameters {
+            dt: config.dt,
+            num_solver_iterations: config.solver_iterations,
+            ..IntegrationParameters::default()
+        };
+        let hover_speed = [
+            hover_speed(&config, &config.leader),
+            hover_speed(&config, &config.follower),
+        ];
+        let motors = [
+            Motors::new(&config.leader, hover_speed[0]),
+            Motors::new(&config.follower, hover_speed[1]),
+        ];
+        let commands = [motors[0].speeds(), motors[1].speeds()];
+        let gravity = Vector::new(0.0, 0.0, -config.gravity);
+        let placeholder = BodyState {
+            position: Vector3::zeros(),
+            orientation: UnitQuaternion::identity(),
+            velocity: Vector3::zeros(),
+            angular_velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+        };
+        let slack = CableState {
+            force_on_payload: Vector3::zeros(),
+            tension: 0.0,
+            slack: true,
+            span: 0.0,
+        };
+        let mut plant = Plant {
+            config,
+            gravity,
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: DefaultBroadPhase::default(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders: ColliderSet::new(),
+            impulse_joints,
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd_solver: CCDSolver::new(),
+            handles: [leader, follower, payload],
+            cables: [leader_cable, follower_cable],
+            motors,
+            commands,
+            hover_speed,
+            disturbance: [Vector3::zeros(); 3],
+            payload_force_applied: Vector3::zeros(),
+            wind: Vector3::zeros(),
+            held: false,
+            time: 0.0,
+            truth: GroundTruth {
+                time: 0.0,
+                leader: placeholder,
+                follower: placeholder,
+                payload: placeholder,
+                c1_position: c1,
+                c1_velocity: Vector3::zeros(),
+                c2_position: c2,
+                c2_velocity: Vector3::zeros(),
+                leader_cable: slack,
+                follower_cable: slack,
+                rotor_speeds: [[0.0; 4]; 2],
+                crashed: false,
+            },
+        };
+        // A zero-length step only registers the bodies and joints (mass properties, world centres
+        // of mass), so impulses applied before the first step see the right masses.
+        plant.rapier_step(0.0);
+        plant.refresh_truth(None);
+        Ok(plant)
+    }
+
+    /// The configuration the plant was built with.
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+
+    /// Simulated time since construction [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Physics step [s].
+    pub fn dt(&self) -> f64 {
+        self.config.dt
+    }
+
+    /// Rotor speed commands [rad/s] of one UAV, held until changed; saturated to
+    /// [0, max_rotor_speed]. A NaN or infinite entry is rejected with `EnvError::Command` and
+    /// leaves the previous command in place.
+    pub fn set_rotor_commands(&mut self, uav: UavId, omega_cmd: [f64; 4]) -> Result<()> {
+        if let Some(i) = omega_cmd.iter().position(|w| !w.is_finite()) {
+            return Err(EnvError::Command {
+                field: format!("{}.omega_cmd[{i}]", uav.name()),
+                reason: format!("rotor speed command {} is not finite", omega_cmd[i]),
+            });
+        }
+        let max = self.quad(uav).max_rotor_speed;
+        self.commands[uav.index()] = omega_cmd.map(|w| w.clamp(0.0, max));
+        Ok(())
+    }
+
+    /// The rotor speed commands in force [rad/s].
+    pub fn rotor_commands(&self, uav: UavId) -> [f64; 4] {
+        self.commands[uav.index()]
+    }
+
+    /// Sets the external disturbance force on a body's centre of mass [N, world], held until changed.
+    /// A non-finite force is ignored (see [`Plant::try_set_disturbance_force`] to get an error).
+    pub fn set_disturbance_force(&mut self, body: BodyId, force_world: Vector3<f64>) {
+        let _ = self.try_set_disturbance_force(body, force_world);
+    }
+
+    /// [`Plant::set_disturbance_force`] that rejects a non-finite force with `EnvError::Command`.
+    pub fn try_set_disturbance_force(
+        &mut self,
+        body: BodyId,
+        force_world: Vector3<f64>,
+    ) -> Result<()> {
+        if has_non_finite(&force_world) {
+            return Err(EnvError::Command {
+                field: format!("disturbance_force[{body:?}]"),
+                reason: format!("force {force_world:?} is not finite"),
+            });
+        }
+        self.disturbance[body_index(body)] = force_world;
+        Ok(())
+    }
+
+    /// The disturbance force in force on a body [N, world].
+    pub fn disturbance_force(&self, body: BodyId) -> Vector3<f64> {
+        self.disturbance[body_index(body)]
+    }
+
+    /// Air velocity [m/s, world] seen by the UAVs' linear drag F = -c (v - v_wind).
+    /// A non-finite velocity is ignored (see [`Plant::try_set_wind`]).
+    pub fn set_wind(&mut self, air_velocity_world: Vector3<f64>) {
+        let _ = self.try_set_wind(air_velocity_world);
+    }
+
+    /// [`Plant::set_wind`] that rejects a non-finite velocity with `EnvError::Command`.
+    pub fn try_set_wind(&mut self, air_velocity_world: Vector3<f64>) -> Result<()> {
+        if has_non_finite(&air_velocity_world) {
+            return Err(EnvError::Command {
+                field: "wind".into(),
+                reason: format!("air velocity {air_velocity_world:?} is not finite"),
+            });
+        }
+        self.wind = air_velocity_world;
+        Ok(())
+    }
+
+    /// Applies an instantaneous impulse at a body's centre of mass [N s, world]. It changes the
+    /// velocity at once; the next step's finite-difference acceleration includes it. No effect on
+    /// a held UAV. A non-finite impulse is ignored (see [`Plant::try_apply_impulse`]).
+    pub fn apply_impulse(&mut self, body: BodyId, impulse_world: Vector3<f64>) {
+        let _ = self.try_apply_impulse(body, impulse_world);
+    }
+
+    /// [`Plant::apply_impulse`] that rejects a non-finite impulse with `EnvError::Command`.
+    pub fn try_apply_impulse(&mut self, body: BodyId, impulse_world: Vector3<f64>) -> Result<()> {
+        if has_non_finite(&impulse_world) {
+            return Err(EnvError::Command {
+                field: format!("impulse[{body:?}]"),
+                reason: format!("impulse {impulse_world:?} is not finite"),
+            });
+        }
+        let rb = &mut self.bodies[self.handles[body_index(body)]];
+        if rb.is_dynamic() {
+            rb.apply_impulse(to_glam(&impulse_world), true);
+        }
+        Ok(())
+    }
+
+    /// Holds both UAVs fixed in place (kinematic, zero velocity) or releases them (dynamic, at
+    /// rest). Rotor states keep integrating their commands either way.
+    pub fn hold_uavs(&mut self, held: bool) {
+        self.held = held;
+        let kind = if held {
+            RigidBodyType::KinematicVelocityBased
+        } else {
+            RigidBodyType::Dynamic
+        };
+        for &h in &self.handles[..2] {
+            let rb = &mut self.bodies[h];
+            rb.set_body_type(kind, true);
+            rb.set_vels(RigidBodyVelocity::zero(), true);
+        }
+    }
+
+    /// Whether the UAVs are held (see [`Plant::hold_uavs`]).
+    pub fn uavs_held(&self) -> bool {
+        self.held
+    }
+
+    /// The rotor speed [rad/s] at which the four rotors of `uav` lift its own weight plus half the
+    /// payload's, (m + m_p / 2) g = 4 k w^2 (eq 57). Not clamped: above `max_rotor_speed` the UAV
+    /// cannot hover.
+    pub fn hover_rotor_speed(&self, uav: UavId) -> f64 {
+        self.hover_speed[uav.index()]
+    }
+
+    /// Ground truth at the end of the last step (at construction: the initial state).
+    pub fn truth(&self) -> &GroundTruth {
+        &self.truth
+    }
+
+    /// Advances the plant by one physics step of dt.
+    pub fn step(&mut self) {
+        let dt = self.config.dt;
+        for uav in UavId::BOTH {
+            let i = uav.index();
+            let rotor_thrusts = self.motors[i].step(dt, self.commands[i]);
+            let (thrust, moment) = self.motors[i].wrench(rotor_thrusts);
+            let drag = self.quad(uav).linear_drag;
+            let disturbance = self.disturbance[i];
+            let wind = to_glam(&self.wind);
+            let rb = &mut self.bodies[self.handles[i]];
+            let r = *rb.rotation();
+            let mut force = r * Vector::new(0.0, 0.0, thrust) + to_glam(&disturbance);
+            if drag > 0.0 {
+                force -= drag * (rb.linvel() - wind);
+            }
+            let torque = r * to_glam(&moment);
+            // Rapier keeps user forces between steps: replace, never accumulate.
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+            rb.add_force(force, false);
+            rb.add_torque(torque, false);
+        }
+        // Any mutable access makes Rapier rebuild its joint assembly for the step, so the payload
+        // is only touched when its (persistent) disturbance force changes.
+        if self.disturbance[2] != self.payload_force_applied {
+            let pay = &mut self.bodies[self.handles[2]];
+            pay.reset_forces(false);
+            pay.add_force(to_glam(&self.disturbance[2]), false);
+            self.payload_force_applied = self.disturbance[2];
+        }
+
+        let before = [
+            self.truth.leader.velocity,
+            self.truth.follower.velocity,
+            self.truth.payload.velocity,
+        ];
+        self.rapier_step(dt);
+        self.time += dt;
+        self.refresh_truth(Some(before));
+    }
+
+    fn quad(&self, uav: UavId) -> &QuadParams {
+        match uav {
+            UavId::Leader => &self.config.leader,
+            UavId::Follower => &self.config.follower,
+        }
+    }
+
+    fn rapier_step(&mut self, dt: f64) {
+        self.params.dt = dt;
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd_solver,
+            &(),
+            &(),
+        );
+    }
+
+    fn body_state(rb: &RigidBody, before: Option<Vector3<f64>>, dt: f64) -> BodyState {
+        let velocity = to_na(rb.linvel());
+        BodyState {
+            position: to_na(rb.translation()),
+            orientation: quat_to_na(rb.rotation()),
+            velocity,
+            angular_velocity: to_na(rb.angvel()),
+            acceleration: before.map_or(Vector3::zeros(), |v0| (velocity - v0) / dt),
+        }
+    }
+
+    /// Tension of one cable [N] straight from Rapier's rope-limit impulse, before the sign check
+    /// of [`GroundTruth`]'s `tension`: the impulse is the last substep's, so
+    /// tension = impulse * substeps / dt (TOOLCHAIN.md; checked against m_p g / 2 by the hover
+    /// test). Zero when the joint or its limit is missing, which a plant built by `new` never has.
+    pub fn raw_cable_tension(&self, uav: UavId) -> f64 {
+        if self.params.dt <= 0.0 {
+            return 0.0;
+        }
+        self.impulse_joints
+            .get(self.cables[uav.index()])
+            .and_then(|j| j.data.limits(JointAxis::LinX))
+            .map_or(0.0, |l| {
+                l.impulse * self.params.num_solver_iterations as f64 / self.params.dt
+            })
+    }
+
+    fn refresh_truth(&mut self, before: Option<[Vector3<f64>; 3]>) {
+        let dt = self.config.dt;
+        let [hl, hf, hp] = self.handles;
+        let leader = Self::body_state(&self.bodies[hl], before.map(|b| b[0]), dt);
+        let follower = Self::body_state(&self.bodies[hf], before.map(|b| b[1]), dt);
+        let payload = Self::body_state(&self.bodies[hp], before.map(|b| b[2]), dt);
+        let half = 0.5 * self.config.payload.length;
+        let end = |x: f64| {
+            let r = payload.orientation * Vector3::new(x, 0.0, 0.0);
+            (
+                payload.position + r,
+                payload.velocity + payload.angular_velocity.cross(&r),
+            )
+        };
+        let (c1_position, c1_velocity) = end(half);
+        let (c2_position, c2_velocity) = end(-half);
+        let cable = |uav: &BodyState, q: &QuadParams, c: Vector3<f64>, tension: f64| {
+            let attach = uav.position + uav.orientation * Vector3::from(q.attach_offset);
+            let d = attach - c;
+            let span = d.norm();
+            let slack = tension <= SLACK_TENSION;
+            let force_on_payload = if slack || span <= 0.0 {
+                Vector3::zeros()
+            } else {
+                d * (tension / span)
+            };
+            CableState {
+                force_on_payload,
+                tension: if slack { 0.0 } else { tension },
+                slack,
+                span,
+            }
+        };
+        let leader_cable = cable(
+            &leader,
+            &self.config.leader,
+            c1_position,
+            self.raw_cable_tension(UavId::Leader),
+        );
+        let follower_cable = cable(
+            &follower,
+            &self.config.follower,
+            c2_position,
+            self.raw_cable_tension(UavId::Follower),
+        );
+        let crashed = self.truth.crashed
+            || (self.config.ground
+                && [&leader, &follower, &payload]
+                    .iter()
+                    .any(|b| b.position.z < CRASH_HEIGHT));
+        self.truth = GroundTruth {
+            time: self.time,
+            leader,
+            follower,
+            payload,
+            c1_position,
+            c1_velocity,
+            c2_position,
+            c2_velocity,
+            leader_cable,
+            follower_cable,
+            rotor_speeds: [self.motors[0].speeds(), self.motors[1].speeds()],
+            crashed,
+        };
+    }
+}
+
+/// (m + m_p / 2) g = 4 k w^2 solved for w.
+fn hover_speed(config: &PlantConfig, q: &QuadParams) -> f64 {
+    let weight = (q.mass + 0.5 * config.payload.mass) * config.gravity;
+    (weight / (4.0 * q.motor_constant)).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn initial_pose_geometry() {
+        let mut cfg = PlantConfig::default();
+        cfg.leader.attach_offset = [0.02, 0.01, -0.05];
+        let (len, l1, l2) = (
+            cfg.payload.length,
+            cfg.payload.cable_leader,
+            cfg.payload.cable_follower,
+        );
+        let yaw = 2.0;
+        let c2 = Vector3::new(1.0, 2.0, 3.0);
+        let p = Plant::new(cfg, InitialPose { c2, yaw }).unwrap();
+        let t = p.truth();
+        let x_b = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+        assert!((t.c2_position - c2).norm() < 1e-12);
+        assert!((t.c1_position - (c2 + len * x_b)).norm() < 1e-12);
+        assert!((t.payload_yaw() - yaw).abs() < 1e-12);
+        // Attachment points straight above the ends at cable length, cables exactly taut.
+        let attach = t.leader.position + t.leader.orientation * Vector3::new(0.02, 0.01, -0.05);
+        assert!((attach - t.c1_position - Vector3::new(0.0, 0.0, l1)).norm() < 1e-12);
+        assert!((t.follower.position - t.c2_position - Vector3::new(0.0, 0.0, l2)).norm() < 1e-12);
+        assert!((t.leader_cable.span - l1).abs() < 1e-12);
+        assert_eq!(t.time, 0.0);
+        assert_eq!(t.payload.acceleration, Vector3::zeros());
+    }
+
+    #[test]
+    fn glam_nalgebra_round_trip() {
+        let q = UnitQuaternion::from_euler_angles(0.1, -0.4, 2.5);
+        let back = quat_to_na(&quat_to_glam(&q));
+        assert!(q.angle_to(&back) < 1e-15);
+        let v = Vector3::new(1.0, -2.0, 3.5);
+        assert_eq!(to_na(to_glam(&v)), v);
+        // Rotating with either library gives the same vector.
+        let a = q * v;
+        let b = to_na(quat_to_glam(&q) * to_glam(&v));
+        assert!((a - b).norm() < 1e-14);
+    }
+}

@@ -1,1 +1,150 @@
-//! (being written)
+//! `Sim`: the plant with its disturbances and sensors, the one object a closed loop steps.
+//!
+//! One step: the disturbances of this step are set on the plant (random forces on the UAVs,
+//! wind, an impulse on the payload when one is due), the plant advances by dt, and every sensor
+//! whose period has elapsed samples the new ground truth. Every random stream derives from the
+//! single `seed` (see `crate::rng`): the same seed and scenario give bit-identical truth and
+//! measurements. The onboard stacks read only [`Sim::leader_inputs`] / [`Sim::follower_inputs`];
+//! the payload IMU is wired to the leader only (paper, sec. II: no inter-UAV communication).
+
+use crate::disturbance::{DisturbanceStep, Disturbances};
+use crate::error::Result;
+use crate::measurements::{FollowerInputs, LeaderInputs};
+use crate::plant::{InitialPose, Plant};
+use crate::scenario::Scenario;
+use crate::sensors::{Dropouts, PayloadImu, SensorId, UavSensorKind, UavSensors};
+use crate::truth::{BodyId, GroundTruth, UavId};
+use nalgebra::Vector3;
+
+/// Plant, disturbance generators and sensor models of one run.
+#[derive(Debug)]
+pub struct Sim {
+    plant: Plant,
+    disturbances: Disturbances,
+    /// Indexed by `UavId::index()`.
+    uav_sensors: [UavSensors; 2],
+    payload_imu: PayloadImu,
+    /// Physics steps taken.
+    steps: u64,
+    last_disturbance: Option<DisturbanceStep>,
+}
+
+impl Sim {
+    /// Validates `scenario`, builds the plant in `init` and takes every sensor's first sample
+    /// (time 0), so the inputs are populated before the first step.
+    pub fn new(scenario: &Scenario, init: InitialPose, seed: u64) -> Result<Sim> {
+        scenario.validate()?;
+        let plant = Plant::new(scenario.plant.clone(), init)?;
+        let dt = plant.dt();
+        let dist = &scenario.disturbance;
+        let uav = |id: UavId| {
+            let dropouts: [Dropouts; 5] =
+                UavSensorKind::ALL.map(|k| dist.dropouts_of(SensorId::of_uav(id, k)));
+            UavSensors::new(id, scenario.sensors.uav(id), dt, seed, dropouts)
+        };
+        let mut sim = Sim {
+            disturbances: Disturbances::new(dist, dt, seed)?,
+            uav_sensors: [uav(UavId::Leader), uav(UavId::Follower)],
+            payload_imu: PayloadImu::new(
+                &scenario.sensors.payload_imu,
+                dt,
+                seed,
+                dist.dropouts_of(SensorId::PayloadImu),
+            ),
+            plant,
+            steps: 0,
+            last_disturbance: None,
+        };
+        sim.sample_sensors();
+        Ok(sim)
+    }
+
+    fn sample_sensors(&mut self) {
+        let truth = self.plant.truth();
+        let g = self.plant.config().gravity;
+        let dt = self.plant.dt();
+        self.payload_imu.observe(truth, dt);
+        self.payload_imu.sample(self.steps, truth, g);
+        for s in &mut self.uav_sensors {
+            s.sample(self.steps, truth, g);
+        }
+    }
+
+    /// Disturbances for this step, one plant step, then the sensors that are due.
+    pub fn step(&mut self) {
+        let d = self.disturbances.update(self.steps);
+        self.plant
+            .set_disturbance_force(BodyId::Leader, d.uav_forces[UavId::Leader.index()]);
+        self.plant
+            .set_disturbance_force(BodyId::Follower, d.uav_forces[UavId::Follower.index()]);
+        self.plant.set_wind(d.wind);
+        if let Some(j) = d.payload_impulse {
+            self.plant.apply_impulse(BodyId::Payload, j);
+        }
+        self.last_disturbance = Some(d);
+        self.plant.step();
+        self.steps += 1;
+        self.sample_sensors();
+    }
+
+    /// Rotor speed commands of one UAV [rad/s]; NaN or infinity is an error.
+    pub fn set_rotor_commands(&mut self, uav: UavId, omega_cmd: [f64; 4]) -> Result<()> {
+        self.plant.set_rotor_commands(uav, omega_cmd)
+    }
+
+    /// The leader's onboard inputs: its own sensors and the payload IMU.
+    pub fn leader_inputs(&self) -> LeaderInputs {
+        LeaderInputs {
+            own: self.uav_sensors[UavId::Leader.index()].measurements(),
+            payload_imu: self.payload_imu.measurements(),
+        }
+    }
+
+    /// The follower's onboard inputs: its own sensors only.
+    pub fn follower_inputs(&self) -> FollowerInputs {
+        FollowerInputs {
+            own: self.uav_sensors[UavId::Follower.index()].measurements(),
+        }
+    }
+
+    /// Ground truth at the end of the last step; for tests, rewards and metrics only.
+    pub fn truth(&self) -> &GroundTruth {
+        self.plant.truth()
+    }
+
+    /// Simulation time [s]: `steps * dt`, the clock of the sensor stamps (exact, where a summed
+    /// clock drifts by rounding).
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.plant.dt()
+    }
+
+    /// Physics step [s].
+    pub fn dt(&self) -> f64 {
+        self.plant.dt()
+    }
+
+    /// Physics steps taken since construction.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// Holds the UAVs fixed in place or releases them (see `Plant::hold_uavs`).
+    pub fn hold_uavs(&mut self, held: bool) {
+        self.plant.hold_uavs(held);
+    }
+
+    /// The disturbances applied during the last step (`None` before the first step).
+    pub fn last_disturbance(&self) -> Option<&DisturbanceStep> {
+        self.last_disturbance.as_ref()
+    }
+
+    /// The true acceleration of c1 over the last step, world frame [m/s^2], as the payload IMU
+    /// sees it before noise.
+    pub fn c1_acceleration(&self) -> Vector3<f64> {
+        self.payload_imu.c1_acceleration()
+    }
+}

@@ -1,0 +1,131 @@
+//! Run metrics: the RMSEs the paper reports, computed from a trace. Every figure TandemLift quotes
+//! for the baseline comes from here.
+
+use crate::trace::{Trace, TraceRow};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Root mean square of a sequence.
+pub fn rmse(values: impl IntoIterator<Item = f64>) -> f64 {
+    let (sum, n) = values
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    if n == 0 {
+        0.0
+    } else {
+        (sum / n as f64).sqrt()
+    }
+}
+
+/// Population standard deviation of a sequence.
+pub fn std_dev(values: &[f64]) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+/// The signals whose RMSE a run reports, with how to read each from a trace row.
+pub const RMSE_SIGNALS: &[(&str, fn(&TraceRow) -> f64)] = &[
+    ("x_e", |r| r.x_e),
+    ("y_e", |r| r.y_e),
+    ("theta_e", |r| r.theta_e),
+    ("eta1", |r| r.eta1),
+    ("eta2", |r| r.eta2),
+    ("F_Fx_hat", |r| r.FF_x_hat - r.FF_x),
+    ("F_Fy_hat", |r| r.FF_y_hat - r.FF_y),
+    ("leader_F_Fx_hat", |r| r.leader_FF_x_hat - r.FF_x),
+    ("leader_F_Fy_hat", |r| r.leader_FF_y_hat - r.FF_y),
+];
+
+/// What `metrics.json` holds.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Metrics {
+    pub scenario: String,
+    pub seed: u64,
+    /// Simulated time actually flown [s].
+    pub duration: f64,
+    /// RMSE over the whole run of each signal of [`RMSE_SIGNALS`], SI units.
+    pub rmse: BTreeMap<String, f64>,
+    /// Standard deviation of x_e and y_e (the paper reports both).
+    pub std: BTreeMap<String, f64>,
+    /// Largest absolute value of x_e, y_e, theta_e.
+    pub max_abs: BTreeMap<String, f64>,
+    /// Why the run ended before the scenario's end, if it did.
+    pub failure: Option<String>,
+    /// Number of trigger switches of the follower (eqs 45-48).
+    pub trigger_switches: usize,
+}
+
+impl Metrics {
+    /// Metrics of a trace.
+    pub fn from_trace(scenario: &str, seed: u64, trace: &Trace, failure: Option<String>) -> Self {
+        let rows = &trace.rows;
+        let rmse_map = RMSE_SIGNALS
+            .iter()
+            .map(|(name, f)| (name.to_string(), rmse(rows.iter().map(f))))
+            .collect();
+        let col = |f: fn(&TraceRow) -> f64| rows.iter().map(f).collect::<Vec<_>>();
+        let mut std = BTreeMap::new();
+        std.insert("x_e".to_string(), std_dev(&col(|r| r.x_e)));
+        std.insert("y_e".to_string(), std_dev(&col(|r| r.y_e)));
+        let mut max_abs = BTreeMap::new();
+        for (name, f) in [
+            ("x_e", (|r: &TraceRow| r.x_e) as fn(&TraceRow) -> f64),
+            ("y_e", |r| r.y_e),
+            ("theta_e", |r| r.theta_e),
+        ] {
+            let m = rows.iter().map(|r| f(r).abs()).fold(0.0, f64::max);
+            max_abs.insert(name.to_string(), m);
+        }
+        let trigger_switches = rows
+            .windows(2)
+            .filter(|w| w[0].trigger != w[1].trigger)
+            .count();
+        Self {
+            scenario: scenario.to_string(),
+            seed,
+            duration: rows.last().map_or(0.0, |r| r.t),
+            rmse: rmse_map,
+            std,
+            max_abs,
+            failure,
+            trigger_switches,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rmse_of_known_sequences() {
+        assert_eq!(rmse([3.0, 4.0].iter().copied()), (12.5f64).sqrt());
+        assert_eq!(rmse(std::iter::empty()), 0.0);
+        assert!((std_dev(&[1.0, 3.0]) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn metrics_read_the_trace() {
+        let mut trace = Trace::default();
+        for i in 0..4 {
+            trace.rows.push(TraceRow {
+                t: i as f64,
+                x_e: if i % 2 == 0 { 1.0 } else { -1.0 },
+                FF_x: 1.0,
+                FF_x_hat: 3.0,
+                trigger: (i / 2) as f64,
+                ..Default::default()
+            });
+        }
+        let m = Metrics::from_trace("t", 1, &trace, None);
+        assert_eq!(m.rmse["x_e"], 1.0);
+        assert_eq!(m.rmse["F_Fx_hat"], 2.0);
+        assert_eq!(m.std["x_e"], 1.0);
+        assert_eq!(m.trigger_switches, 1);
+        assert_eq!(m.duration, 3.0);
+    }
+}

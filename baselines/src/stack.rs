@@ -1,0 +1,392 @@
+//! The two onboard computers. Each owns one UAV's estimators and controllers and is fed only that
+//! UAV's sensors: the leader's `LeaderInputs` (own sensors plus the payload IMU) and the
+//! reference; the follower's `FollowerInputs` (own sensors only). Nothing passes between the two
+//! stacks except through the physics: the follower stack's methods cannot be handed the reference,
+//! the payload IMU or anything of the leader's, because their signatures do not take them.
+//!
+//! Each stack has two rates: `outer` (estimators and the payload-level controller, sec. IV-V) and
+//! `inner` (the geometric attitude controller, eqs 53-57, on the flight controller's attitude and
+//! gyro samples).
+
+use crate::error::BaselineError;
+use crate::estimators::payload::{PayloadEstimate, PayloadUkf, PayloadUkfConfig};
+use crate::estimators::uav_force::{UavCommand, UavForceConfig, UavForceEstimate, UavForceUkf};
+use crate::follower_control::{
+    FollowerControlConfig, FollowerControlInput, FollowerControlOutput, FollowerController,
+};
+use crate::geometric::{GeometricController, GeometricGains};
+use crate::leader_control::{LeaderControlConfig, LeaderControlInput, LeaderControlOutput, LeaderController};
+use crate::reference::{RefSample, Reference};
+use nalgebra::{Vector2, Vector3};
+use tandemlift_env::measurements::{FollowerInputs, LeaderInputs, UavMeasurements};
+use tandemlift_env::{PayloadParams, QuadParams};
+
+/// How an external command (a learned policy's action) enters a stack's payload-level force.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ForceOverride {
+    /// Use the stack's own controller.
+    None,
+    /// Replace the controller's horizontal force (payload frame of the stack's own estimate) [N].
+    Replace(Vector2<f64>),
+    /// Add to the controller's horizontal force [N].
+    Residual(Vector2<f64>),
+}
+
+impl ForceOverride {
+    fn apply(self, own: Vector2<f64>) -> Vector2<f64> {
+        match self {
+            ForceOverride::None => own,
+            ForceOverride::Replace(f) => f,
+            ForceOverride::Residual(df) => own + df,
+        }
+    }
+}
+
+/// Gains of the loop that turns a desired cable force into the UAV's thrust-vector command.
+///
+/// The paper's eq 53 commands T = (F + m g e3 + m v'_d) . R e3 and leaves v'_d open. With the
+/// cable taut, the UAV swings about its cable's payload end as a pendulum of length l that eq 53
+/// does not damp (the force feed-forward alone sets no restoring velocity term). We therefore
+/// build v'_d from (i) the acceleration of the payload end where the stack knows it, (ii) a PD
+/// term that moves the UAV to where the cable points along the desired force, (iii) an altitude
+/// PD that holds the UAV at z_r + l. In steady state (ii) vanishes, so the force the cable
+/// transmits is the desired one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CableLoopGains {
+    /// Stiffness of the cable-alignment term [1/s^2].
+    pub align_kp: f64,
+    /// Damping of the UAV's velocity relative to its cable end [1/s].
+    pub align_kd: f64,
+    /// Altitude PD [1/s^2], [1/s].
+    pub altitude_kp: f64,
+    pub altitude_kd: f64,
+    /// Time constant of the follower's low-passed own velocity, its stand-in for the velocity of
+    /// c2 that it cannot sense [s].
+    pub follower_velocity_tau: f64,
+    /// Weight of the leader's feed-forward of its cable end's acceleration a_c1 (0 disables).
+    pub accel_ff_weight: f64,
+}
+
+impl Default for CableLoopGains {
+    fn default() -> Self {
+        Self {
+            align_kp: 6.0,
+            align_kd: 4.0,
+            altitude_kp: 6.0,
+            altitude_kd: 4.0,
+            follower_velocity_tau: 0.5,
+            accel_ff_weight: 0.0,
+        }
+    }
+}
+
+/// The flight controller of one UAV: the geometric controller on the latest attitude and gyro
+/// samples, tracking the thrust-vector command set by the outer loop.
+#[derive(Debug, Clone)]
+struct FlightController {
+    geo: GeometricController,
+    hover_speed: f64,
+    force_cmd: Vector3<f64>,
+    accel_ff: Vector3<f64>,
+    yaw_d: f64,
+    thrust_sum: f64,
+    thrust_count: usize,
+    last_thrust: f64,
+}
+
+impl FlightController {
+    fn new(quad: &QuadParams, hover_thrust: f64, force0: Vector3<f64>) -> Result<Self, BaselineError> {
+        Ok(Self {
+            geo: GeometricController::new(quad, GeometricGains::default())?,
+            hover_speed: (hover_thrust / 4.0 / quad.motor_constant).sqrt(),
+            force_cmd: force0,
+            accel_ff: Vector3::zeros(),
+            yaw_d: 0.0,
+            thrust_sum: 0.0,
+            thrust_count: 0,
+            last_thrust: hover_thrust,
+        })
+    }
+
+    /// Rotor speed commands; before the first attitude sample, hover speed on every rotor.
+    fn step(&mut self, dt: f64, meas: &UavMeasurements) -> Result<[f64; 4], BaselineError> {
+        let (Some(att), Some(gyro)) = (meas.attitude, meas.gyro) else {
+            return Ok([self.hover_speed; 4]);
+        };
+        let out = self.geo.update(
+            dt,
+            &att.value,
+            &gyro.value,
+            &self.force_cmd,
+            &self.accel_ff,
+            self.yaw_d,
+        )?;
+        self.thrust_sum += out.thrust;
+        self.thrust_count += 1;
+        self.last_thrust = out.thrust;
+        Ok(out.rotor_speeds)
+    }
+
+    /// Mean commanded thrust since the last call (the estimators' process input).
+    fn take_mean_thrust(&mut self) -> f64 {
+        let t = if self.thrust_count > 0 {
+            self.thrust_sum / self.thrust_count as f64
+        } else {
+            self.last_thrust
+        };
+        self.thrust_sum = 0.0;
+        self.thrust_count = 0;
+        t
+    }
+}
+
+fn unit_or(v: &Vector3<f64>, fallback: Vector3<f64>) -> Vector3<f64> {
+    let n = v.norm();
+    if n > 1e-9 {
+        v / n
+    } else {
+        fallback
+    }
+}
+
+fn horizontal(v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, 0.0)
+}
+
+/// What the leader stack computed at its last outer step (for traces and observations).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LeaderTelemetry {
+    pub reference: RefSample,
+    pub control: Option<LeaderControlOutput>,
+    pub own: Option<UavForceEstimate>,
+    pub payload: Option<PayloadEstimate>,
+    /// The horizontal force the leader commanded, payload frame of its estimate [N].
+    pub force_cmd: Vector2<f64>,
+}
+
+/// The leader's onboard computer: leader UKF 1 and 2, backstepping, flight controller.
+pub struct LeaderStack {
+    ukf1: UavForceUkf,
+    ukf2: PayloadUkf,
+    control: LeaderController,
+    fc: FlightController,
+    gains: CableLoopGains,
+    /// References with the time each takes effect, in order; the leader may change its
+    /// reference in flight (Simulation 2).
+    references: Vec<(f64, Box<dyn Reference>)>,
+    payload: PayloadParams,
+    gravity: f64,
+    z_uav: f64,
+    telemetry: LeaderTelemetry,
+}
+
+impl LeaderStack {
+    pub fn new(
+        quad: &QuadParams,
+        payload: &PayloadParams,
+        gravity: f64,
+        control: LeaderControlConfig,
+        reference: Box<dyn Reference>,
+        altitude: f64,
+        gains: CableLoopGains,
+    ) -> Result<Self, BaselineError> {
+        let half_weight = Vector3::new(0.0, 0.0, 0.5 * payload.mass * gravity);
+        Ok(Self {
+            ukf1: UavForceUkf::new(UavForceConfig::for_quad(quad, gravity))?,
+            ukf2: PayloadUkf::new(PayloadUkfConfig::for_payload(payload, gravity))?,
+            control: LeaderController::new(control)?,
+            fc: FlightController::new(quad, quad.mass * gravity + half_weight.z, half_weight)?,
+            gains,
+            references: vec![(0.0, reference)],
+            payload: payload.clone(),
+            gravity,
+            z_uav: altitude + payload.cable_leader,
+            telemetry: LeaderTelemetry::default(),
+        })
+    }
+
+    /// From time `t` on, follow `reference` (its own time starts at 0 at `t`).
+    pub fn schedule_reference(&mut self, t: f64, reference: Box<dyn Reference>) {
+        self.references.push((t, reference));
+    }
+
+    /// The active reference's sample at time `t`.
+    pub fn reference_at(&self, t: f64) -> RefSample {
+        let (t0, r) = self
+            .references
+            .iter()
+            .rev()
+            .find(|(t0, _)| *t0 <= t)
+            .unwrap_or(&self.references[0]);
+        let mut s = r.sample(t - t0);
+        s.t = t;
+        s
+    }
+
+    /// End time of the last scheduled reference [s].
+    pub fn reference_end(&self) -> f64 {
+        self.references
+            .iter()
+            .map(|(t0, r)| t0 + r.duration())
+            .fold(0.0, f64::max)
+    }
+
+    pub fn telemetry(&self) -> &LeaderTelemetry {
+        &self.telemetry
+    }
+
+    /// Outer step at time `t`: estimators, backstepping, and the thrust-vector command.
+    pub fn outer(
+        &mut self,
+        t: f64,
+        dt: f64,
+        inputs: &LeaderInputs,
+        action: ForceOverride,
+    ) -> Result<&LeaderTelemetry, BaselineError> {
+        let thrust = self.fc.take_mean_thrust();
+        let reference = self.reference_at(t);
+        self.telemetry.reference = reference;
+        let own = self.ukf1.step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
+        self.telemetry.own = own;
+        let Some(own) = own else {
+            return Ok(&self.telemetry);
+        };
+        let payload = self.ukf2.step(dt, &own, &inputs.payload_imu)?;
+        self.telemetry.payload = payload;
+        let Some(pe) = payload else {
+            return Ok(&self.telemetry);
+        };
+        let (c, s) = (pe.theta.cos(), pe.theta.sin());
+        let x_b = Vector3::new(c, s, 0.0);
+        let y_b = Vector3::new(-s, c, 0.0);
+        let ctrl = self.control.update(&LeaderControlInput {
+            reference,
+            p_c2: pe.p_c2.xy(),
+            theta: pe.theta,
+            omega: pe.omega,
+            v: pe.v,
+            f_follower_y: pe.follower_force.dot(&y_b),
+        })?;
+        let f_xy = action.apply(ctrl.force);
+        self.telemetry.control = Some(ctrl);
+        self.telemetry.force_cmd = f_xy;
+
+        let force = x_b * f_xy.x + y_b * f_xy.y + Vector3::new(0.0, 0.0, 0.5 * self.payload.mass * self.gravity);
+        let g = &self.gains;
+        let target = pe.p_c1 + self.payload.cable_leader * unit_or(&force, Vector3::z());
+        let mut accel = horizontal(&(g.accel_ff_weight * pe.a_c1))
+            + horizontal(&(g.align_kp * (target - own.position) + g.align_kd * (pe.v_c1 - own.velocity)));
+        accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
+        self.fc.force_cmd = force;
+        self.fc.accel_ff = accel;
+        Ok(&self.telemetry)
+    }
+
+    /// Inner step: rotor speed commands from the flight controller.
+    pub fn inner(&mut self, dt: f64, inputs: &LeaderInputs) -> Result<[f64; 4], BaselineError> {
+        self.fc.step(dt, &inputs.own)
+    }
+}
+
+/// What the follower stack computed at its last outer step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FollowerTelemetry {
+    pub own: Option<UavForceEstimate>,
+    pub control: Option<FollowerControlOutput>,
+    /// The horizontal force it commanded, in its own estimate of the payload frame [N].
+    pub force_cmd: Vector2<f64>,
+}
+
+/// The follower's onboard computer: its UKF, the triggered switching and impedance laws, its
+/// flight controller. It never sees the reference, the payload IMU or anything of the leader's.
+pub struct FollowerStack {
+    ukf: UavForceUkf,
+    control: FollowerController,
+    fc: FlightController,
+    gains: CableLoopGains,
+    payload_mass: f64,
+    cable: f64,
+    gravity: f64,
+    z_uav: f64,
+    slow_velocity: Option<Vector3<f64>>,
+    telemetry: FollowerTelemetry,
+}
+
+impl FollowerStack {
+    pub fn new(
+        quad: &QuadParams,
+        payload: &PayloadParams,
+        gravity: f64,
+        control: FollowerControlConfig,
+        altitude: f64,
+        gains: CableLoopGains,
+    ) -> Result<Self, BaselineError> {
+        let half_weight = Vector3::new(0.0, 0.0, 0.5 * payload.mass * gravity);
+        Ok(Self {
+            ukf: UavForceUkf::new(UavForceConfig::for_quad(quad, gravity))?,
+            control: FollowerController::new(control)?,
+            fc: FlightController::new(quad, quad.mass * gravity + half_weight.z, half_weight)?,
+            gains,
+            payload_mass: payload.mass,
+            cable: payload.cable_follower,
+            gravity,
+            z_uav: altitude + payload.cable_follower,
+            slow_velocity: None,
+            telemetry: FollowerTelemetry::default(),
+        })
+    }
+
+    pub fn telemetry(&self) -> &FollowerTelemetry {
+        &self.telemetry
+    }
+
+    /// Outer step at time `t`: its UKF, the follower laws, and the thrust-vector command.
+    pub fn outer(
+        &mut self,
+        t: f64,
+        dt: f64,
+        inputs: &FollowerInputs,
+        action: ForceOverride,
+    ) -> Result<&FollowerTelemetry, BaselineError> {
+        let thrust = self.fc.take_mean_thrust();
+        let own = self.ukf.step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
+        self.telemetry.own = own;
+        let Some(own) = own else {
+            return Ok(&self.telemetry);
+        };
+        let ctrl = self.control.update(&FollowerControlInput {
+            t,
+            dt,
+            position: own.position,
+            velocity: own.velocity,
+            force: own.force,
+        })?;
+        let f_xy = action.apply(ctrl.force);
+        self.telemetry.control = Some(ctrl);
+        self.telemetry.force_cmd = f_xy;
+        let x_b = Vector3::new(ctrl.axis.x, ctrl.axis.y, 0.0);
+        let y_b = Vector3::new(-ctrl.axis.y, ctrl.axis.x, 0.0);
+        let force = x_b * f_xy.x + y_b * f_xy.y + Vector3::new(0.0, 0.0, 0.5 * self.payload_mass * self.gravity);
+
+        // The follower cannot sense c2; its cable points along its own force estimate, so the
+        // alignment term compares directions, and its low-passed velocity stands in for c2's.
+        let g = &self.gains;
+        let alpha = (dt / g.follower_velocity_tau).min(1.0);
+        let slow = match self.slow_velocity {
+            Some(s) => s + alpha * (own.velocity - s),
+            None => own.velocity,
+        };
+        self.slow_velocity = Some(slow);
+        let dir_error = unit_or(&force, Vector3::z()) - unit_or(&own.force, Vector3::z());
+        let mut accel = horizontal(&(g.align_kp * self.cable * dir_error + g.align_kd * (slow - own.velocity)));
+        accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
+        self.fc.force_cmd = force;
+        self.fc.accel_ff = accel;
+        Ok(&self.telemetry)
+    }
+
+    /// Inner step: rotor speed commands from the flight controller.
+    pub fn inner(&mut self, dt: f64, inputs: &FollowerInputs) -> Result<[f64; 4], BaselineError> {
+        self.fc.step(dt, &inputs.own)
+    }
+}

@@ -1,0 +1,28 @@
+"""TandemLift: communication-free cooperative aerial transport.
+
+The physics (Rapier), the sensors, the disturbances and the paper's baseline run in Rust
+(``tandemlift._core``); this package adds the command line, plots and Gymnasium environments.
+"""
+
+from __future__ import annotations
+
+from tandemlift import _core
+from tandemlift._core import TandemLiftError, scenario_names
+
+__all__ = ["TandemLiftError", "scenario_names", "run_baseline", "_core"]
+__version__ = _core.__version__
+
+
+def run_baseline(scenario: str, seed: int = 0, scenario_file: str | None = None, progress=None):
+    """Run the paper's baseline on a named scenario; returns ``(trace, metrics)``.
+
+    ``trace`` maps signal names to numpy arrays (one row per recorded instant), ``metrics`` is
+    the dictionary written to ``metrics.json``. ``progress``, if given, is called with the
+    simulated time after every simulated second.
+    """
+    run = _core.BaselineRun(scenario, seed=seed, scenario_file=scenario_file)
+    while not run.done:
+        run.advance(1.0)
+        if progress is not None:
+            progress(run.time, run.duration)
+    return run.trace(), run.metrics()

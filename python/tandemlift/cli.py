@@ -1,0 +1,126 @@
+"""The ``tandemlift`` command line.
+
+``tandemlift run SCENARIO --out DIR [--seed N] [--scenario-file F]`` runs the paper's baseline on a
+named scenario, writes ``DIR/trace.csv``, ``DIR/metrics.json`` and PNG plots, and prints our RMSEs
+beside the paper's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tandemlift import _core
+from tandemlift.paper import PAPER_RMSE, UNITS
+
+
+class _Progress:
+    """A one-line progress bar on stderr (no extra dependency)."""
+
+    def __init__(self, label: str, stream=sys.stderr):
+        self.label = label
+        self.stream = stream
+        self.start = time.perf_counter()
+        self.interactive = stream.isatty()
+        self.last_pct = -10
+
+    def __call__(self, t: float, duration: float) -> None:
+        pct = int(100 * min(t / duration, 1.0)) if duration > 0 else 100
+        wall = time.perf_counter() - self.start
+        rtf = t / wall if wall > 0 else float("inf")
+        bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
+        msg = f"{self.label} [{bar}] {pct:3d}%  t={t:6.1f}/{duration:.1f} s  {rtf:5.0f}x real time"
+        if self.interactive:
+            self.stream.write("\r" + msg)
+            if pct >= 100:
+                self.stream.write("\n")
+        elif pct >= self.last_pct + 10 or pct >= 100 and self.last_pct < 100:
+            self.stream.write(msg + "\n")
+            self.last_pct = pct
+        self.stream.flush()
+
+
+def write_trace_csv(trace: dict[str, np.ndarray], path: Path) -> None:
+    names = list(trace.keys())
+    data = np.column_stack([np.asarray(trace[n], dtype=float) for n in names])
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
+
+
+def format_table(scenario: str, metrics: dict) -> str:
+    """Markdown table of our RMSEs beside the paper's for this scenario."""
+    ours = metrics["rmse"]
+    paper = PAPER_RMSE.get(scenario, {})
+    rows = ["| metric | ours | paper | unit |", "|---|---|---|---|"]
+    for key, value in ours.items():
+        ref = paper.get(key)
+        ref_s = f"{ref:.3f}" if ref is not None else "-"
+        rows.append(f"| {key} | {value:.3f} | {ref_s} | {UNITS.get(key, '')} |")
+    return "\n".join(rows)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    run = _core.BaselineRun(args.scenario, seed=args.seed, scenario_file=args.scenario_file)
+    progress = _Progress(f"{args.scenario} seed {args.seed}")
+    while not run.done:
+        run.advance(1.0)
+        progress(run.time, run.duration)
+    trace = run.trace()
+    metrics = run.metrics()
+    write_trace_csv(trace, out / "trace.csv")
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
+    if not args.no_plots:
+        from tandemlift.plots import plot_run
+
+        for p in plot_run(trace, out, title=f"{args.scenario} (seed {args.seed})"):
+            print(f"wrote {p}")
+    print(f"wrote {out / 'trace.csv'} and {out / 'metrics.json'}")
+    print()
+    print(format_table(args.scenario, metrics))
+    if metrics.get("failure"):
+        print(f"\nrun ended early: {metrics['failure']}")
+    return 0
+
+
+def cmd_list(_args: argparse.Namespace) -> int:
+    for name in _core.scenario_names():
+        print(name)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tandemlift", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run the paper's baseline on a scenario")
+    run.add_argument("scenario", help="scenario name (see `tandemlift list`)")
+    run.add_argument("--out", required=True, help="output folder")
+    run.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    run.add_argument(
+        "--scenario-file",
+        default=None,
+        help="TOML file overriding the scenario's plant, sensors and disturbances",
+    )
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.set_defaults(func=cmd_run)
+    lst = sub.add_parser("list", help="list the named scenarios")
+    lst.set_defaults(func=cmd_list)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except _core.TandemLiftError as exc:
+        print(f"tandemlift: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

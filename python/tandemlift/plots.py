@@ -1,0 +1,110 @@
+"""PNG plots of a baseline run, one per figure of the paper's Simulation 1."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def _series(ax, t, trace, names_labels, ylabel):
+    for name, label in names_labels:
+        if name in trace:
+            ax.plot(t, trace[name], label=label, lw=1.0)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+
+
+def plot_run(trace: dict[str, np.ndarray], out: Path, title: str = "") -> list[Path]:
+    """Draw the paper's figures from ``trace``; returns the written files."""
+    out = Path(out)
+    t = np.asarray(trace["t"])
+    written = []
+
+    def save(fig, name):
+        fig.suptitle(f"{title}: {name.replace('_', ' ')}" if title else name)
+        fig.tight_layout()
+        path = out / f"{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    ax.plot(trace["ref_x"], trace["ref_y"], "k--", lw=1.0, label="reference of c2")
+    ax.plot(trace["c2_x"], trace["c2_y"], "C0", lw=1.2, label="c2")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save(fig, "trajectory")
+
+    fig, axs = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    _series(axs[0], t, trace, [("x_e", "x_e")], "x_e [m]")
+    _series(axs[1], t, trace, [("y_e", "y_e")], "y_e [m]")
+    _series(axs[2], t, trace, [("theta_e", "theta_e")], "theta_e [rad]")
+    axs[-1].set_xlabel("t [s]")
+    save(fig, "tracking_errors")
+
+    fig, axs = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    _series(axs[0], t, trace, [("eta1", "eta1 = v_d - v")], "eta1 [m/s]")
+    _series(axs[1], t, trace, [("eta2", "eta2 = w_d - w")], "eta2 [rad/s]")
+    axs[-1].set_xlabel("t [s]")
+    save(fig, "eta")
+
+    fig, axs = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    _series(axs[0], t, trace, [("v", "v (truth)"), ("v_hat", "v hat (leader UKF 2)")], "v [m/s]")
+    _series(axs[1], t, trace, [("v_c2y", "v_c2,y (truth)")], "v_c2,y [m/s]")
+    axs[-1].set_xlabel("t [s]")
+    save(fig, "velocity")
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    _series(ax, t, trace, [("w", "w (truth)"), ("w_d", "w_d")], "w [rad/s]")
+    ax.set_xlabel("t [s]")
+    save(fig, "yaw_rate")
+
+    fig, axs = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    _series(axs[0], t, trace, [("FL_x_des", "F_Lx desired"), ("FL_x", "F_Lx actual")], "F_Lx [N]")
+    _series(axs[1], t, trace, [("FL_y_des", "F_Ly desired"), ("FL_y", "F_Ly actual")], "F_Ly [N]")
+    axs[-1].set_xlabel("t [s]")
+    save(fig, "leader_force")
+
+    fig, axs = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    _series(
+        axs[0],
+        t,
+        trace,
+        [
+            ("FF_x", "F_Fx (truth)"),
+            ("FF_x_hat", "F_Fx hat (follower UKF)"),
+            ("leader_FF_x_hat", "F_Fx hat (leader UKF 2)"),
+        ],
+        "F_Fx [N]",
+    )
+    _series(
+        axs[1],
+        t,
+        trace,
+        [
+            ("FF_y", "F_Fy (truth)"),
+            ("FF_y_hat", "F_Fy hat (follower UKF)"),
+            ("leader_FF_y_hat", "F_Fy hat (leader UKF 2)"),
+        ],
+        "F_Fy [N]",
+    )
+    axs[-1].set_xlabel("t [s]")
+    save(fig, "follower_force")
+
+    fig, ax = plt.subplots(figsize=(8, 2.5))
+    ax.step(t, trace["trigger"], where="post", lw=1.0)
+    ax.set_ylabel("trigger")
+    ax.set_xlabel("t [s]")
+    ax.set_ylim(-0.1, 1.1)
+    ax.grid(True, alpha=0.3)
+    save(fig, "trigger")
+    return written

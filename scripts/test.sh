@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Sets everything up on a fresh machine and runs every check and test: formatting, lints, the Rust
+# tests (release: the closed-loop regression tests simulate minutes of flight), the Python tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/bootstrap.sh
+# shellcheck disable=SC1091
+source .venv/bin/activate
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== cargo clippy -D warnings"
+cargo clippy --workspace --all-targets --release -- -D warnings
+echo "== ruff"
+ruff check python tests train
+ruff format --check python tests train
+echo "== cargo test (release)"
+cargo test --workspace --release
+echo "== pytest"
+python -m pytest -q tests
