@@ -12,17 +12,56 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let name = args.get(1).map(String::as_str).unwrap_or("figure8");
     let seed: u64 = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(0);
     let mut spec = scenarios::by_name(name)?;
-    // Tuning knobs: TL_GAINS="align_kp,align_kd,altitude_kp,altitude_kd,follower_velocity_tau,accel_ff_weight"
+    // Tuning knob: TL_GAINS="name=value,..." over the cable-loop gains.
     if let Ok(g) = std::env::var("TL_GAINS") {
-        let v: Vec<f64> = g.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?;
         let c = &mut spec.cable_loop;
-        [c.align_kp, c.align_kd, c.altitude_kp, c.altitude_kd, c.follower_velocity_tau, c.accel_ff_weight] =
-            [v[0], v[1], v[2], v[3], v[4], v[5]];
+        for kv in g.split(',') {
+            let (k, v) = kv.split_once('=').ok_or("TL_GAINS wants name=value")?;
+            let v: f64 = v.parse()?;
+            match k {
+                "align_kp" => c.align_kp = v,
+                "align_kd" => c.align_kd = v,
+                "follower_align_kp" => c.follower_align_kp = v,
+                "follower_align_kd" => c.follower_align_kd = v,
+                "altitude_kp" => c.altitude_kp = v,
+                "altitude_kd" => c.altitude_kd = v,
+                "follower_velocity_tau" => c.follower_velocity_tau = v,
+                "accel_ff_weight" => c.accel_ff_weight = v,
+                "offset_source" => c.offset_source = v,
+                "attitude_wn" => c.attitude_wn = v,
+                "attitude_zeta" => c.attitude_zeta = v,
+                other => return Err(format!("unknown gain {other}").into()),
+            }
+        }
+    }
+    if let Ok(g) = std::env::var("TL_LEADER") {
+        let v: Vec<f64> = g.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?;
+        let k = &mut spec.leader.gains;
+        [k.k1, k.k2, k.k3, k.k_v, k.k_w] = [v[0], v[1], v[2], v[3], v[4]];
+    }
+    if let Ok(p) = std::env::var("TL_SENSORS") {
+        spec.env.sensors = tandemlift_env::sensors::SensorConfig::preset(&p)?;
     }
     let mut run = ClosedLoop::new(&spec, seed)?;
     let hold = std::env::var("TL_HOLD").is_ok();
     let start = std::time::Instant::now();
-    if hold {
+    let mut diag_rows = String::new();
+    let square = std::env::var("TL_SQUARE").ok().map(|g| {
+        let v: Vec<f64> = g.split(',').map(|x| x.parse().unwrap()).collect();
+        v
+    });
+    if let Some(v) = square {
+        // TL_SQUARE="who(0 leader,1 follower),amp_x,amp_y,period": square-wave force on one stack,
+        // zero horizontal force on the other.
+        let zero = ForceOverride::Replace(nalgebra::Vector2::zeros());
+        while !run.done() && run.time() < 6.0 {
+            let t = run.time();
+            let sgn = if t < 1.0 { 0.0 } else if ((t - 1.0) / (0.5 * v[3])) as i64 % 2 == 0 { 1.0 } else { -1.0 };
+            let f = ForceOverride::Replace(nalgebra::Vector2::new(v[1] * sgn, v[2] * sgn));
+            if v[0] == 0.0 { run.step_period(f, zero)?; } else { run.step_period(zero, f)?; }
+            diag(&run, &mut diag_rows);
+        }
+    } else if hold {
         let zero = ForceOverride::Replace(nalgebra::Vector2::zeros());
         while !run.done() && run.time() < 20.0 {
             run.step_period(zero, zero)?;
@@ -38,6 +77,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         wall,
         run.time() / wall
     );
+    if let Ok(path) = std::env::var("TL_DIAG") {
+        std::fs::write(path, diag_rows)?;
+    }
     if let Some(path) = args.get(3) {
         let mut out = COLUMNS.join(",") + "\n";
         for row in &run.trace().rows {
@@ -47,4 +89,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         std::fs::write(path, out)?;
     }
     Ok(())
+}
+
+/// One diagnostic row: true and estimated leader cable force, c1 position/velocity errors.
+fn diag(run: &ClosedLoop, out: &mut String) {
+    let tr = run.truth();
+    let lt = run.leader_telemetry();
+    let (Some(own), Some(pe)) = (lt.own, lt.payload) else { return };
+    let f = tr.leader_cable.force_on_payload;
+    let ep = pe.p_c1 - tr.c1_position;
+    let ev = pe.v_c1 - tr.c1_velocity;
+    let ea = pe.a_c1 - tr.payload.acceleration;
+    out.push_str(&format!(
+        "{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}\n",
+        tr.time, f.x, f.y, own.force.x, own.force.y, ep.x, ep.y, ev.x, ev.y, ea.x, ea.y
+    ));
 }

@@ -93,21 +93,16 @@ pub fn yaw_of_x_axis(q: &UnitQuaternion<f64>) -> f64 {
 /// The USQUE bookkeeping of one attitude inside a UKF state: the reference quaternion kept outside
 /// the state, and where in the state its 3-parameter error sits.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct UsqueAttitude {
+pub struct UsqueAttitude<const N: usize> {
     reference: UnitQuaternion<f64>,
     offset: usize,
     grp: Grp,
 }
 
-impl UsqueAttitude {
-    /// The error occupies state rows `offset..offset + 3` of an `n`-state.
-    pub fn new(
-        reference: UnitQuaternion<f64>,
-        offset: usize,
-        n: usize,
-        grp: Grp,
-    ) -> Result<Self, UkfError> {
-        if offset + 3 > n {
+impl<const N: usize> UsqueAttitude<N> {
+    /// The error occupies state rows `offset..offset + 3` of the N-state.
+    pub fn new(reference: UnitQuaternion<f64>, offset: usize, grp: Grp) -> Result<Self, UkfError> {
+        if offset + 3 > N {
             return Err(UkfError::InvalidParameter {
                 name: "usque.offset",
                 value: offset as f64,
@@ -134,19 +129,19 @@ impl UsqueAttitude {
         self.offset
     }
 
-    fn error_of<const N: usize>(&self, x: &SVector<f64, N>) -> Vector3<f64> {
-        // Rows are in range: checked against N in `new`, and N is the state size used here.
+    fn error_of(&self, x: &SVector<f64, N>) -> Vector3<f64> {
+        // In range: `new` checked offset + 3 <= N.
         Vector3::new(x[self.offset], x[self.offset + 1], x[self.offset + 2])
     }
 
-    fn set_error<const N: usize>(&self, x: &mut SVector<f64, N>, e: &Vector3<f64>) {
+    fn set_error(&self, x: &mut SVector<f64, N>, e: &Vector3<f64>) {
         x[self.offset] = e.x;
         x[self.offset + 1] = e.y;
         x[self.offset + 2] = e.z;
     }
 
     /// The attitude a state stands for: q_ref * dq(eps).
-    pub fn attitude_of<const N: usize>(&self, x: &SVector<f64, N>) -> UnitQuaternion<f64> {
+    pub fn attitude_of(&self, x: &SVector<f64, N>) -> UnitQuaternion<f64> {
         self.reference * self.grp.to_quaternion(&self.error_of(x))
     }
 
@@ -160,7 +155,7 @@ impl UsqueAttitude {
     /// `f(x, q) -> (x', q')` propagates it (the attitude rows of `x'` are ignored), the propagated
     /// centre's quaternion becomes the new reference, and every point's attitude rows are set to
     /// its error relative to that reference. Call inside [`crate::ukf::Ukf::predict_sigma`].
-    pub fn propagate<const N: usize, F>(&mut self, pts: &mut SigmaPoints<N>, mut f: F)
+    pub fn propagate<F>(&mut self, pts: &mut SigmaPoints<N>, mut f: F)
     where
         F: FnMut(&SVector<f64, N>, &UnitQuaternion<f64>) -> (SVector<f64, N>, UnitQuaternion<f64>),
     {
@@ -182,7 +177,7 @@ impl UsqueAttitude {
 
     /// USQUE reset: folds the state's attitude error into the reference and zeroes it. The
     /// covariance is left as is (it is unchanged to first order).
-    pub fn fold<const N: usize>(&mut self, x: &mut SVector<f64, N>) {
+    pub fn fold(&mut self, x: &mut SVector<f64, N>) {
         let q = self.attitude_of(x);
         self.reference = q;
         self.set_error(x, &Vector3::zeros());
@@ -229,8 +224,8 @@ mod tests {
 
     #[test]
     fn usque_offset_must_fit() {
-        assert!(UsqueAttitude::new(UnitQuaternion::identity(), 4, 6, Grp::default()).is_err());
-        assert!(UsqueAttitude::new(UnitQuaternion::identity(), 3, 6, Grp::default()).is_ok());
+        assert!(UsqueAttitude::<6>::new(UnitQuaternion::identity(), 4, Grp::default()).is_err());
+        assert!(UsqueAttitude::<6>::new(UnitQuaternion::identity(), 3, Grp::default()).is_ok());
     }
 
     /// State [eps, w] (6), body rate constant, measurement: noisy attitude quaternions. The filter
@@ -244,7 +239,7 @@ mod tests {
         let mut rng = Rng::new(5, 1);
         // Start 0.3 rad off and with zero rate.
         let q0 = q_true * UnitQuaternion::from_scaled_axis(Vector3::new(0.2, -0.2, 0.1));
-        let mut att = UsqueAttitude::new(q0, 0, 6, Grp::default()).unwrap();
+        let mut att = UsqueAttitude::<6>::new(q0, 0, Grp::default()).unwrap();
         let p0 = SMatrix::<f64, 6, 6>::from_diagonal(&Vector6::new(0.1, 0.1, 0.1, 1.0, 1.0, 1.0));
         let mut ukf = Ukf::new(SVector::<f64, 6>::zeros(), p0, UkfParams::default()).unwrap();
         let q =

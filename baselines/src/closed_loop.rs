@@ -77,11 +77,11 @@ impl ClosedLoop {
         let gains = spec.cable_loop;
         // The stacks' models carry the scenario's nominal parameters. The follower's initial
         // estimate of the payload axis is the heading it was set down with before take-off.
-        let mut leader_cfg = spec.leader.clone();
+        let mut leader_cfg = spec.leader;
         leader_cfg.payload.mass = plant.payload.mass;
         leader_cfg.payload.i_zz = plant.payload.izz;
         leader_cfg.payload.length = plant.payload.length;
-        let mut follower_cfg = spec.follower.clone();
+        let mut follower_cfg = spec.follower;
         follower_cfg.physical.m_f = plant.follower.mass;
         follower_cfg.physical.m_p = plant.payload.mass;
         follower_cfg.physical.l2 = plant.payload.cable_follower;

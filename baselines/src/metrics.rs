@@ -27,8 +27,11 @@ pub fn std_dev(values: &[f64]) -> f64 {
     (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt()
 }
 
+/// Reads one signal from a trace row.
+pub type Signal = fn(&TraceRow) -> f64;
+
 /// The signals whose RMSE a run reports, with how to read each from a trace row.
-pub const RMSE_SIGNALS: &[(&str, fn(&TraceRow) -> f64)] = &[
+pub const RMSE_SIGNALS: &[(&str, Signal)] = &[
     ("x_e", |r| r.x_e),
     ("y_e", |r| r.y_e),
     ("theta_e", |r| r.theta_e),
@@ -67,13 +70,13 @@ impl Metrics {
             .iter()
             .map(|(name, f)| (name.to_string(), rmse(rows.iter().map(f))))
             .collect();
-        let col = |f: fn(&TraceRow) -> f64| rows.iter().map(f).collect::<Vec<_>>();
+        let col = |f: Signal| rows.iter().map(f).collect::<Vec<_>>();
         let mut std = BTreeMap::new();
         std.insert("x_e".to_string(), std_dev(&col(|r| r.x_e)));
         std.insert("y_e".to_string(), std_dev(&col(|r| r.y_e)));
         let mut max_abs = BTreeMap::new();
         for (name, f) in [
-            ("x_e", (|r: &TraceRow| r.x_e) as fn(&TraceRow) -> f64),
+            ("x_e", (|r: &TraceRow| r.x_e) as Signal),
             ("y_e", |r| r.y_e),
             ("theta_e", |r| r.theta_e),
         ] {

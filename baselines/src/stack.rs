@@ -43,28 +43,27 @@ impl ForceOverride {
 }
 
 /// Gains of the loop that turns a desired cable force into the UAV's thrust-vector command.
-///
-/// The paper's eq 53 commands T = (F + m g e3 + m v'_d) . R e3 and leaves v'_d open. With the
-/// cable taut, the UAV swings about its cable's payload end as a pendulum of length l that eq 53
-/// does not damp (the force feed-forward alone sets no restoring velocity term). We therefore
-/// build v'_d from (i) the acceleration of the payload end where the stack knows it, (ii) a PD
-/// term that moves the UAV to where the cable points along the desired force, (iii) an altitude
-/// PD that holds the UAV at z_r + l. In steady state (ii) vanishes, so the force the cable
-/// transmits is the desired one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableLoopGains {
-    /// Stiffness of the cable-alignment term [1/s^2].
+    /// Leader: stiffness of the cable-alignment term [1/s^2].
     pub align_kp: f64,
-    /// Damping of the UAV's velocity relative to its cable end [1/s].
+    /// Leader: damping of the UAV's velocity relative to its cable end [1/s].
     pub align_kd: f64,
+    /// Follower: the same two gains, on its own force-direction and velocity estimates.
+    pub follower_align_kp: f64,
+    pub follower_align_kd: f64,
     /// Altitude PD [1/s^2], [1/s].
     pub altitude_kp: f64,
     pub altitude_kd: f64,
-    /// Time constant of the follower's low-passed own velocity, its stand-in for the velocity of
-    /// c2 that it cannot sense [s].
+    /// Time constant of the follower's low-passed own velocity [s].
     pub follower_velocity_tau: f64,
-    /// Weight of the leader's feed-forward of its cable end's acceleration a_c1 (0 disables).
+    /// Weight of the leader's model feed-forward of a_c1.
     pub accel_ff_weight: f64,
+    /// Leader: 0 = offset from UKF 2's p_c1, 1 = from UKF 1's force direction.
+    pub offset_source: f64,
+    /// Attitude loop natural frequency [rad/s] and damping of roll/pitch.
+    pub attitude_wn: f64,
+    pub attitude_zeta: f64,
 }
 
 impl Default for CableLoopGains {
@@ -72,10 +71,15 @@ impl Default for CableLoopGains {
         Self {
             align_kp: 6.0,
             align_kd: 4.0,
+            follower_align_kp: 3.0,
+            follower_align_kd: 3.0,
             altitude_kp: 6.0,
             altitude_kd: 4.0,
             follower_velocity_tau: 0.5,
             accel_ff_weight: 0.0,
+            offset_source: 0.0,
+            attitude_wn: 10.0,
+            attitude_zeta: 0.71,
         }
     }
 }
@@ -95,9 +99,14 @@ struct FlightController {
 }
 
 impl FlightController {
-    fn new(quad: &QuadParams, hover_thrust: f64, force0: Vector3<f64>) -> Result<Self, BaselineError> {
+    fn new(quad: &QuadParams, hover_thrust: f64, force0: Vector3<f64>, gains: &CableLoopGains) -> Result<Self, BaselineError> {
+        let mut geo = GeometricGains::default();
+        for i in 0..2 {
+            geo.k_r[i] = quad.inertia[i] * gains.attitude_wn.powi(2);
+            geo.k_omega[i] = 2.0 * gains.attitude_zeta * gains.attitude_wn * quad.inertia[i];
+        }
         Ok(Self {
-            geo: GeometricController::new(quad, GeometricGains::default())?,
+            geo: GeometricController::new(quad, geo)?,
             hover_speed: (hover_thrust / 4.0 / quad.motor_constant).sqrt(),
             force_cmd: force0,
             accel_ff: Vector3::zeros(),
@@ -195,7 +204,7 @@ impl LeaderStack {
             ukf1: UavForceUkf::new(UavForceConfig::for_quad(quad, gravity))?,
             ukf2: PayloadUkf::new(PayloadUkfConfig::for_payload(payload, gravity))?,
             control: LeaderController::new(control)?,
-            fc: FlightController::new(quad, quad.mass * gravity + half_weight.z, half_weight)?,
+            fc: FlightController::new(quad, quad.mass * gravity + half_weight.z, half_weight, &gains)?,
             gains,
             references: vec![(0.0, reference)],
             payload: payload.clone(),
@@ -265,7 +274,7 @@ impl LeaderStack {
             theta: pe.theta,
             omega: pe.omega,
             v: pe.v,
-            f_follower_y: pe.follower_force.dot(&y_b),
+            f_follower_y: if std::env::var("TL_NOFFY").is_ok() { 0.0 } else { pe.follower_force.dot(&y_b) },
         })?;
         let f_xy = action.apply(ctrl.force);
         self.telemetry.control = Some(ctrl);
@@ -273,9 +282,19 @@ impl LeaderStack {
 
         let force = x_b * f_xy.x + y_b * f_xy.y + Vector3::new(0.0, 0.0, 0.5 * self.payload.mass * self.gravity);
         let g = &self.gains;
-        let target = pe.p_c1 + self.payload.cable_leader * unit_or(&force, Vector3::z());
-        let mut accel = horizontal(&(g.accel_ff_weight * pe.a_c1))
-            + horizontal(&(g.align_kp * (target - own.position) + g.align_kd * (pe.v_c1 - own.velocity)));
+        let pp = &self.payload;
+        let ff_hat = pe.follower_force;
+        let (ffx, ffy) = (ff_hat.dot(&x_b), ff_hat.dot(&y_b));
+        let half = 0.5 * pp.length;
+        let w_dot = half / pp.izz * (f_xy.y - ffy);
+        let a_c1_model = x_b * ((f_xy.x + ffx) / pp.mass - half * pe.omega * pe.omega)
+            + y_b * ((f_xy.y + ffy) / pp.mass + half * w_dot);
+        let e_d = horizontal(&(self.payload.cable_leader * unit_or(&force, Vector3::z())));
+        let e_f = horizontal(&(self.payload.cable_leader * unit_or(&own.force, Vector3::z())));
+        let e_p = horizontal(&(own.position - pe.p_c1));
+        let e = e_p + (e_f - e_p) * g.offset_source;
+        let e_dot = horizontal(&(own.velocity - pe.v_c1));
+        let mut accel = g.accel_ff_weight * a_c1_model + g.align_kp * (e_d - e) - g.align_kd * e_dot;
         accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
         self.fc.force_cmd = force;
         self.fc.accel_ff = accel;
@@ -325,7 +344,7 @@ impl FollowerStack {
         Ok(Self {
             ukf: UavForceUkf::new(UavForceConfig::for_quad(quad, gravity))?,
             control: FollowerController::new(control)?,
-            fc: FlightController::new(quad, quad.mass * gravity + half_weight.z, half_weight)?,
+            fc: FlightController::new(quad, quad.mass * gravity + half_weight.z, half_weight, &gains)?,
             gains,
             payload_mass: payload.mass,
             cable: payload.cable_follower,
@@ -378,7 +397,7 @@ impl FollowerStack {
         };
         self.slow_velocity = Some(slow);
         let dir_error = unit_or(&force, Vector3::z()) - unit_or(&own.force, Vector3::z());
-        let mut accel = horizontal(&(g.align_kp * self.cable * dir_error + g.align_kd * (slow - own.velocity)));
+        let mut accel = horizontal(&(g.follower_align_kp * self.cable * dir_error + g.follower_align_kd * (slow - own.velocity)));
         accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
         self.fc.force_cmd = force;
         self.fc.accel_ff = accel;

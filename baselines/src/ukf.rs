@@ -375,6 +375,50 @@ impl<const N: usize> Ukf<N> {
         self.p = p;
         Ok(())
     }
+
+    /// Measurement update for a linear model z = H x + v. The unscented transform is exact for
+    /// linear maps (z_hat = H x, S = H P H^T + R, Pxz = P H^T for any sigma-point set with the
+    /// right first two moments; the centre deviation is zero, so beta drops out), so this is
+    /// [`Ukf::update`] with `h = |x| H x`, without evaluating 2N+1 points. The estimators'
+    /// measurements are all selections of state rows and use it to stay within their time budget.
+    pub fn update_linear<const M: usize>(
+        &mut self,
+        z: &SVector<f64, M>,
+        h: &SMatrix<f64, M, N>,
+        r: &SMatrix<f64, M, M>,
+    ) -> Result<(), UkfError> {
+        if !z.iter().all(|v| v.is_finite()) {
+            return Err(UkfError::NonFinite("measurement"));
+        }
+        if !(r.iter().all(|v| v.is_finite()) && h.iter().all(|v| v.is_finite())) {
+            return Err(UkfError::NonFinite("measurement model"));
+        }
+        let pxz = self.p * h.transpose();
+        let s = h * pxz + r;
+        let chol = robust_cholesky(&s, "innovation")?;
+        let kt = chol.solve(&pxz.transpose());
+        let x = self.x + kt.transpose() * (z - h * self.x);
+        let p = self.p - pxz * kt;
+        let p = (p + p.transpose()) * 0.5;
+        if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
+            return Err(UkfError::NonFinite("updated state"));
+        }
+        self.x = x;
+        self.p = p;
+        Ok(())
+    }
+}
+
+/// The M x N matrix selecting state rows `offset..offset + M`, for [`Ukf::update_linear`].
+/// Rows past the end of the state are left zero.
+pub fn selection<const M: usize, const N: usize>(offset: usize) -> SMatrix<f64, M, N> {
+    let mut h = SMatrix::<f64, M, N>::zeros();
+    for i in 0..M {
+        if offset + i < N {
+            h[(i, offset + i)] = 1.0;
+        }
+    }
+    h
 }
 
 #[cfg(test)]
@@ -429,6 +473,33 @@ mod tests {
                 );
                 assert!((ukf.covariance() - pk).amax() < 1e-9, "cov");
             }
+        }
+    }
+
+    #[test]
+    fn linear_update_equals_unscented_update() {
+        let a = Matrix4::new(
+            2.0, 0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.1, 0.2, 3.0, 0.0, 0.0, 0.3, 0.4, 1.5,
+        );
+        let x = Vector4::new(0.3, -0.2, 1.0, 2.0);
+        let h = selection::<2, 4>(1);
+        assert_eq!(h * x, Vector2::new(-0.2, 1.0));
+        let r = Matrix2::new(0.5, 0.1, 0.1, 0.3);
+        let z = Vector2::new(0.1, 1.4);
+        for params in [
+            UkfParams::default(),
+            UkfParams {
+                alpha: 0.1,
+                beta: 2.0,
+                kappa: 0.0,
+            },
+        ] {
+            let mut u1 = Ukf::new(x, a * a.transpose(), params).unwrap();
+            let mut u2 = u1.clone();
+            u1.update(&z, |x| h * x, &r).unwrap();
+            u2.update_linear(&z, &h, &r).unwrap();
+            assert!((u1.state() - u2.state()).amax() < 1e-9);
+            assert!((u1.covariance() - u2.covariance()).amax() < 1e-9);
         }
     }
 

@@ -237,8 +237,10 @@ mod tests {
     #[test]
     fn defaults_are_valid() {
         PlantConfig::default().validate().unwrap();
-        let mut c = PlantConfig::default();
-        c.payload = PayloadParams::experiment();
+        let c = PlantConfig {
+            payload: PayloadParams::experiment(),
+            ..Default::default()
+        };
         c.validate().unwrap();
     }
 
