@@ -12,7 +12,10 @@ use criterion::Criterion;
 use rapier3d_f64::prelude::*;
 use std::hint::black_box;
 use std::time::Instant;
+use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::plant::{InitialPose, Plant};
+use tandemlift_env::scenario::Scenario;
+use tandemlift_env::sim::Sim;
 use tandemlift_env::PlantConfig;
 
 /// The bare world: the same bodies, masses, ropes and integration parameters as the plant.
@@ -173,6 +176,42 @@ fn main() {
         b.iter(|| {
             plant.step();
             black_box(plant.truth());
+        })
+    });
+    // One 10 ms control period of the whole plant: 10 physics steps with the paper's sensor
+    // noise and disturbances (noise row 3), every sensor sampling at its rate.
+    let disturbance = match DisturbanceConfig::paper_run(3) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("paper disturbance rejected: {e}");
+            std::process::exit(1);
+        }
+    };
+    let scenario = Scenario {
+        disturbance,
+        ..Default::default()
+    };
+    let mut sim = match Sim::new(
+        &scenario,
+        InitialPose {
+            c2: nalgebra::Vector3::new(-0.5, 0.0, 2.0),
+            yaw: 0.0,
+        },
+        7,
+    ) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("scenario rejected: {e}");
+            std::process::exit(1);
+        }
+    };
+    c.bench_function("sim_control_period_10ms", |b| {
+        b.iter(|| {
+            for _ in 0..10 {
+                sim.step();
+            }
+            black_box(sim.leader_inputs());
+            black_box(sim.follower_inputs());
         })
     });
     c.final_summary();
