@@ -1,6 +1,14 @@
 //! Runs a named scenario with the baseline and prints its metrics as JSON, with the wall time.
 //! `cargo run --release -p tandemlift-baselines --example run_scenario -- figure8 [seed] [trace.csv]`
 //! With `TL_HOLD=1` both stacks command zero horizontal force (a hover check of the low level).
+//! Diagnostics: `TL_GAINS="name=value,..."` sets [`CableLoopGains`] fields by name,
+//! `TL_LEADER="k1,k2,k3,k_v,k_w"`, `TL_SENSORS=none|paper`, `TL_ZERO=leader|follower` (that stack
+//! commands zero horizontal force while the other flies), `TL_SQUARE="who,fx,fy,period"` (a square
+//! wave of force on stack `who`, 0 leader / 1 follower, from t = 1 s to 6 s: the force loop in
+//! isolation) and `TL_DIAG=file.csv` (t, true F_L xy, UKF 1's F_L xy, UKF 2's p_c1, v_c1, a_c1
+//! errors xy per outer step).
+//!
+//! [`CableLoopGains`]: tandemlift_baselines::stack::CableLoopGains
 
 use tandemlift_baselines::closed_loop::ClosedLoop;
 use tandemlift_baselines::scenarios;
@@ -30,6 +38,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "offset_source" => c.offset_source = v,
                 "attitude_wn" => c.attitude_wn = v,
                 "attitude_zeta" => c.attitude_zeta = v,
+                "force_process" => c.force_process = v,
+                "ff_follower" => c.ff_follower = v,
+                "uav_velocity_process" => c.uav_velocity_process = v,
+                "p1_position_process" => c.p1_position_process = v,
+                "p1_velocity_process" => c.p1_velocity_process = v,
+                "p1_accel_process" => c.p1_accel_process = v,
+                "p1_rate_tau" => c.p1_rate_tau = v,
+                "p1_rate_dot_tau" => c.p1_rate_dot_tau = v,
                 other => return Err(format!("unknown gain {other}").into()),
             }
         }
@@ -46,19 +62,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let hold = std::env::var("TL_HOLD").is_ok();
     let start = std::time::Instant::now();
     let mut diag_rows = String::new();
-    let square = std::env::var("TL_SQUARE").ok().map(|g| {
-        let v: Vec<f64> = g.split(',').map(|x| x.parse().unwrap()).collect();
-        v
-    });
-    if let Some(v) = square {
+    let square: Option<Vec<f64>> = match std::env::var("TL_SQUARE") {
+        Ok(g) => Some(g.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?),
+        Err(_) => None,
+    };
+    if let Some(v) = square.filter(|v| v.len() == 4) {
         // TL_SQUARE="who(0 leader,1 follower),amp_x,amp_y,period": square-wave force on one stack,
         // zero horizontal force on the other.
         let zero = ForceOverride::Replace(nalgebra::Vector2::zeros());
         while !run.done() && run.time() < 6.0 {
             let t = run.time();
-            let sgn = if t < 1.0 { 0.0 } else if ((t - 1.0) / (0.5 * v[3])) as i64 % 2 == 0 { 1.0 } else { -1.0 };
+            let sgn = if t < 1.0 {
+                0.0
+            } else if ((t - 1.0) / (0.5 * v[3])) as i64 % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            };
             let f = ForceOverride::Replace(nalgebra::Vector2::new(v[1] * sgn, v[2] * sgn));
-            if v[0] == 0.0 { run.step_period(f, zero)?; } else { run.step_period(zero, f)?; }
+            if v[0] == 0.0 {
+                run.step_period(f, zero)?;
+            } else {
+                run.step_period(zero, f)?;
+            }
             diag(&run, &mut diag_rows);
         }
     } else if hold {
@@ -67,7 +93,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             run.step_period(zero, zero)?;
         }
     } else {
-        run.advance(f64::INFINITY)?;
+        // TL_ZERO=leader|follower: that stack commands zero horizontal force, the other flies.
+        let zero = ForceOverride::Replace(nalgebra::Vector2::zeros());
+        let which = std::env::var("TL_ZERO").unwrap_or_default();
+        let (la, fa) = match which.as_str() {
+            "leader" => (zero, ForceOverride::None),
+            "follower" => (ForceOverride::None, zero),
+            _ => (ForceOverride::None, ForceOverride::None),
+        };
+        while !run.done() {
+            run.step_period(la, fa)?;
+            diag(&run, &mut diag_rows);
+        }
     }
     let wall = start.elapsed().as_secs_f64();
     println!("{}", serde_json::to_string_pretty(&run.metrics())?);
@@ -95,7 +132,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 fn diag(run: &ClosedLoop, out: &mut String) {
     let tr = run.truth();
     let lt = run.leader_telemetry();
-    let (Some(own), Some(pe)) = (lt.own, lt.payload) else { return };
+    let (Some(own), Some(pe)) = (lt.own, lt.payload) else {
+        return;
+    };
     let f = tr.leader_cable.force_on_payload;
     let ep = pe.p_c1 - tr.c1_position;
     let ev = pe.v_c1 - tr.c1_velocity;

@@ -15,7 +15,9 @@ use crate::follower_control::{
     FollowerControlConfig, FollowerControlInput, FollowerControlOutput, FollowerController,
 };
 use crate::geometric::{GeometricController, GeometricGains};
-use crate::leader_control::{LeaderControlConfig, LeaderControlInput, LeaderControlOutput, LeaderController};
+use crate::leader_control::{
+    LeaderControlConfig, LeaderControlInput, LeaderControlOutput, LeaderController,
+};
 use crate::reference::{RefSample, Reference};
 use nalgebra::{Vector2, Vector3};
 use tandemlift_env::measurements::{FollowerInputs, LeaderInputs, UavMeasurements};
@@ -42,28 +44,73 @@ impl ForceOverride {
     }
 }
 
-/// Gains of the loop that turns a desired cable force into the UAV's thrust-vector command.
+/// Gains of the loop that turns a desired cable force into the UAV's thrust-vector command, plus
+/// the flight-controller and estimator tuning the paper leaves open.
+///
+/// The paper's eq 53 commands T = (F + m g e3 + m v'_d) . R e3 and leaves v'_d open. With the
+/// cable taut the horizontal cable force is F_h = (tension / l) e, e the UAV's horizontal offset
+/// from its cable end: the UAV is a pendulum about that end (sqrt(m_p g / (2 l m)) = 4.5 rad/s for
+/// the simulation payload) that eq 53 alone does not damp. The leader therefore builds v'_d as
+/// `accel_ff_weight * a_c1_model + align_kp (e_d - e) - align_kd e'`, with e_d = l F_d / |F_d|
+/// the offset at which the cable points along the desired force, e the measured offset, e' the
+/// UAV's velocity relative to c1 and a_c1_model the acceleration of c1 that the desired force
+/// (and, weighted by `ff_follower`, UKF 2's F_F) would give the rigid bar (eqs 28-29). In the
+/// UAV's offset coordinate this gives m e'' = (k_c + m align_kp)(e_d - e) - m align_kd e', so
+/// the force settles at F_d. The follower, which cannot sense c2, compares force directions and
+/// damps against its low-passed own velocity.
+///
+/// Defaults reproduce the first hand-tuned loop. Measured (noise-free square-wave tests of the
+/// leader's F_Ly, see the report of this change): the realised force lags the command by about
+/// 0.15 s, mostly because leader UKF 1's force estimate lags the true force by 0.18 s with
+/// `force_process` 0.3 / `uav_velocity_process` 0.1 (3 steps at 3 / 0.1, 8 steps at 0.3 / 0.01).
+/// That force loop is slower than the paper's k_w = 11 rad/s yaw-rate loop, which then
+/// oscillates at about 10 rad/s; no setting found so far closes `figure8`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableLoopGains {
     /// Leader: stiffness of the cable-alignment term [1/s^2].
     pub align_kp: f64,
     /// Leader: damping of the UAV's velocity relative to its cable end [1/s].
     pub align_kd: f64,
-    /// Follower: the same two gains, on its own force-direction and velocity estimates.
+    /// Follower: stiffness of its force-direction alignment term [1/s^2].
     pub follower_align_kp: f64,
+    /// Follower: damping against its low-passed own velocity [1/s].
     pub follower_align_kd: f64,
-    /// Altitude PD [1/s^2], [1/s].
+    /// Altitude PD holding each UAV at z_r + l [1/s^2].
     pub altitude_kp: f64,
+    /// Altitude damping [1/s].
     pub altitude_kd: f64,
-    /// Time constant of the follower's low-passed own velocity [s].
+    /// Time constant of the follower's low-passed own velocity, its stand-in for the velocity of
+    /// c2 that it cannot sense [s].
     pub follower_velocity_tau: f64,
-    /// Weight of the leader's model feed-forward of a_c1.
+    /// Weight of the leader's model feed-forward a_c1_model (0 disables). UKF 2's own a_c1 is
+    /// not used: its 3 rad/s bandwidth makes it a lagging positive feedback (the hover check
+    /// spun up with it).
     pub accel_ff_weight: f64,
-    /// Leader: 0 = offset from UKF 2's p_c1, 1 = from UKF 1's force direction.
+    /// Weight of UKF 2's F_F estimate inside a_c1_model (0: the leader's own force only). F_F is
+    /// computed as m_p a_p - F_L (eq 34), so it echoes UKF 1's lagging F_L.
+    pub ff_follower: f64,
+    /// Leader's measured offset e: blend in [0, 1] between UKF 2's p_L - p_c1 (0) and
+    /// l F^_L / |F^_L| from UKF 1 (1), the same quantity before UKF 2's smoothing.
     pub offset_source: f64,
-    /// Attitude loop natural frequency [rad/s] and damping of roll/pitch.
+    /// Roll/pitch natural frequency of the geometric attitude loop [rad/s]: k_R = J w_n^2,
+    /// k_W = 2 zeta w_n J (yaw keeps [`GeometricGains::default`]).
     pub attitude_wn: f64,
+    /// Roll/pitch damping ratio of the attitude loop.
     pub attitude_zeta: f64,
+    /// Force random walk of leader UKF 1 and the follower UKF [N/sqrt(s)].
+    pub force_process: f64,
+    /// Velocity process noise of leader UKF 1 and the follower UKF [m/s/sqrt(s)].
+    pub uav_velocity_process: f64,
+    /// UKF 2 position process noise [m/sqrt(s)].
+    pub p1_position_process: f64,
+    /// UKF 2 velocity process noise [m/s/sqrt(s)].
+    pub p1_velocity_process: f64,
+    /// UKF 2 acceleration random walk [m/s^2/sqrt(s)].
+    pub p1_accel_process: f64,
+    /// UKF 2 low-pass time constant of the payload rate w [s].
+    pub p1_rate_tau: f64,
+    /// UKF 2 low-pass time constant of w' [s].
+    pub p1_rate_dot_tau: f64,
 }
 
 impl Default for CableLoopGains {
@@ -80,6 +127,14 @@ impl Default for CableLoopGains {
             offset_source: 0.0,
             attitude_wn: 10.0,
             attitude_zeta: 0.71,
+            force_process: 0.3,
+            ff_follower: 1.0,
+            uav_velocity_process: 0.1,
+            p1_position_process: 0.01,
+            p1_velocity_process: 0.05,
+            p1_accel_process: 0.3,
+            p1_rate_tau: 0.03,
+            p1_rate_dot_tau: 0.1,
         }
     }
 }
@@ -99,7 +154,12 @@ struct FlightController {
 }
 
 impl FlightController {
-    fn new(quad: &QuadParams, hover_thrust: f64, force0: Vector3<f64>, gains: &CableLoopGains) -> Result<Self, BaselineError> {
+    fn new(
+        quad: &QuadParams,
+        hover_thrust: f64,
+        force0: Vector3<f64>,
+        gains: &CableLoopGains,
+    ) -> Result<Self, BaselineError> {
         let mut geo = GeometricGains::default();
         for i in 0..2 {
             geo.k_r[i] = quad.inertia[i] * gains.attitude_wn.powi(2);
@@ -147,6 +207,13 @@ impl FlightController {
         self.thrust_count = 0;
         t
     }
+}
+
+fn uav_ukf_config(quad: &QuadParams, gravity: f64, gains: &CableLoopGains) -> UavForceConfig {
+    let mut c = UavForceConfig::for_quad(quad, gravity);
+    c.force_process = gains.force_process;
+    c.velocity_process = gains.uav_velocity_process;
+    c
 }
 
 fn unit_or(v: &Vector3<f64>, fallback: Vector3<f64>) -> Vector3<f64> {
@@ -201,10 +268,23 @@ impl LeaderStack {
     ) -> Result<Self, BaselineError> {
         let half_weight = Vector3::new(0.0, 0.0, 0.5 * payload.mass * gravity);
         Ok(Self {
-            ukf1: UavForceUkf::new(UavForceConfig::for_quad(quad, gravity))?,
-            ukf2: PayloadUkf::new(PayloadUkfConfig::for_payload(payload, gravity))?,
+            ukf1: UavForceUkf::new(uav_ukf_config(quad, gravity, &gains))?,
+            ukf2: PayloadUkf::new({
+                let mut c = PayloadUkfConfig::for_payload(payload, gravity);
+                c.position_process = gains.p1_position_process;
+                c.velocity_process = gains.p1_velocity_process;
+                c.accel_process = gains.p1_accel_process;
+                c.rate_filter_tau = gains.p1_rate_tau;
+                c.rate_derivative_tau = gains.p1_rate_dot_tau;
+                c
+            })?,
             control: LeaderController::new(control)?,
-            fc: FlightController::new(quad, quad.mass * gravity + half_weight.z, half_weight, &gains)?,
+            fc: FlightController::new(
+                quad,
+                quad.mass * gravity + half_weight.z,
+                half_weight,
+                &gains,
+            )?,
             gains,
             references: vec![(0.0, reference)],
             payload: payload.clone(),
@@ -255,7 +335,9 @@ impl LeaderStack {
         let thrust = self.fc.take_mean_thrust();
         let reference = self.reference_at(t);
         self.telemetry.reference = reference;
-        let own = self.ukf1.step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
+        let own = self
+            .ukf1
+            .step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
         self.telemetry.own = own;
         let Some(own) = own else {
             return Ok(&self.telemetry);
@@ -274,17 +356,22 @@ impl LeaderStack {
             theta: pe.theta,
             omega: pe.omega,
             v: pe.v,
-            f_follower_y: if std::env::var("TL_NOFFY").is_ok() { 0.0 } else { pe.follower_force.dot(&y_b) },
+            f_follower_y: pe.follower_force.dot(&y_b),
         })?;
         let f_xy = action.apply(ctrl.force);
         self.telemetry.control = Some(ctrl);
         self.telemetry.force_cmd = f_xy;
 
-        let force = x_b * f_xy.x + y_b * f_xy.y + Vector3::new(0.0, 0.0, 0.5 * self.payload.mass * self.gravity);
+        let force = x_b * f_xy.x
+            + y_b * f_xy.y
+            + Vector3::new(0.0, 0.0, 0.5 * self.payload.mass * self.gravity);
         let g = &self.gains;
         let pp = &self.payload;
         let ff_hat = pe.follower_force;
-        let (ffx, ffy) = (ff_hat.dot(&x_b), ff_hat.dot(&y_b));
+        let (ffx, ffy) = (
+            ff_hat.dot(&x_b) * g.ff_follower,
+            ff_hat.dot(&y_b) * g.ff_follower,
+        );
         let half = 0.5 * pp.length;
         let w_dot = half / pp.izz * (f_xy.y - ffy);
         let a_c1_model = x_b * ((f_xy.x + ffx) / pp.mass - half * pe.omega * pe.omega)
@@ -294,7 +381,8 @@ impl LeaderStack {
         let e_p = horizontal(&(own.position - pe.p_c1));
         let e = e_p + (e_f - e_p) * g.offset_source;
         let e_dot = horizontal(&(own.velocity - pe.v_c1));
-        let mut accel = g.accel_ff_weight * a_c1_model + g.align_kp * (e_d - e) - g.align_kd * e_dot;
+        let mut accel =
+            g.accel_ff_weight * a_c1_model + g.align_kp * (e_d - e) - g.align_kd * e_dot;
         accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
         self.fc.force_cmd = force;
         self.fc.accel_ff = accel;
@@ -342,9 +430,14 @@ impl FollowerStack {
     ) -> Result<Self, BaselineError> {
         let half_weight = Vector3::new(0.0, 0.0, 0.5 * payload.mass * gravity);
         Ok(Self {
-            ukf: UavForceUkf::new(UavForceConfig::for_quad(quad, gravity))?,
+            ukf: UavForceUkf::new(uav_ukf_config(quad, gravity, &gains))?,
             control: FollowerController::new(control)?,
-            fc: FlightController::new(quad, quad.mass * gravity + half_weight.z, half_weight, &gains)?,
+            fc: FlightController::new(
+                quad,
+                quad.mass * gravity + half_weight.z,
+                half_weight,
+                &gains,
+            )?,
             gains,
             payload_mass: payload.mass,
             cable: payload.cable_follower,
@@ -368,7 +461,9 @@ impl FollowerStack {
         action: ForceOverride,
     ) -> Result<&FollowerTelemetry, BaselineError> {
         let thrust = self.fc.take_mean_thrust();
-        let own = self.ukf.step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
+        let own = self
+            .ukf
+            .step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
         self.telemetry.own = own;
         let Some(own) = own else {
             return Ok(&self.telemetry);
@@ -385,7 +480,9 @@ impl FollowerStack {
         self.telemetry.force_cmd = f_xy;
         let x_b = Vector3::new(ctrl.axis.x, ctrl.axis.y, 0.0);
         let y_b = Vector3::new(-ctrl.axis.y, ctrl.axis.x, 0.0);
-        let force = x_b * f_xy.x + y_b * f_xy.y + Vector3::new(0.0, 0.0, 0.5 * self.payload_mass * self.gravity);
+        let force = x_b * f_xy.x
+            + y_b * f_xy.y
+            + Vector3::new(0.0, 0.0, 0.5 * self.payload_mass * self.gravity);
 
         // The follower cannot sense c2; its cable points along its own force estimate, so the
         // alignment term compares directions, and its low-passed velocity stands in for c2's.
@@ -397,7 +494,10 @@ impl FollowerStack {
         };
         self.slow_velocity = Some(slow);
         let dir_error = unit_or(&force, Vector3::z()) - unit_or(&own.force, Vector3::z());
-        let mut accel = horizontal(&(g.follower_align_kp * self.cable * dir_error + g.follower_align_kd * (slow - own.velocity)));
+        let mut accel = horizontal(
+            &(g.follower_align_kp * self.cable * dir_error
+                + g.follower_align_kd * (slow - own.velocity)),
+        );
         accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
         self.fc.force_cmd = force;
         self.fc.accel_ff = accel;
