@@ -37,6 +37,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "accel_ff_weight" => c.accel_ff_weight = v,
                 "offset_source" => c.offset_source = v,
                 "attitude_wn" => c.attitude_wn = v,
+                "track_ff" => c.track_ff = v,
+                "track_kv" => c.track_kv = v,
+                "ff_follower_tau" => c.ff_follower_tau = v,
+                "attitude_rate_ff" => c.attitude_rate_ff = v != 0.0,
                 "attitude_zeta" => c.attitude_zeta = v,
                 "force_process" => c.force_process = v,
                 "ff_follower" => c.ff_follower = v,
@@ -54,6 +58,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let v: Vec<f64> = g.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?;
         let k = &mut spec.leader.gains;
         [k.k1, k.k2, k.k3, k.k_v, k.k_w] = [v[0], v[1], v[2], v[3], v[4]];
+    }
+    if let Ok(o) = std::env::var("TL_OUTER") {
+        spec.timing.outer_steps = o.parse()?;
     }
     if let Ok(p) = std::env::var("TL_SENSORS") {
         spec.env.sensors = tandemlift_env::sensors::SensorConfig::preset(&p)?;

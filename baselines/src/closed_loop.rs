@@ -206,6 +206,10 @@ impl ClosedLoop {
         }
         let t = self.sim.time();
         let period = self.period();
+        if std::env::var("TL_TRUTH").is_ok() {
+            let t = *self.sim.truth();
+            crate::stack::DIAG_TRUTH.with(|d| *d.borrow_mut() = Some(t));
+        }
         let leader_inputs = self.sim.leader_inputs();
         self.leader.outer(t, period, &leader_inputs, leader_action)?;
         let follower_inputs = self.sim.follower_inputs();
@@ -334,5 +338,14 @@ impl ClosedLoop {
             z_F: truth.follower.position.z,
             z_c2: truth.c2_position.z,
         }
+    }
+}
+
+/// Read-only views the Gymnasium environments (`crate::rl`) need.
+impl ClosedLoop {
+    /// The leader's active reference at time `t` (eqs 4-5): what the tracking errors of eqs 6-7
+    /// are taken against.
+    pub fn reference_at(&self, t: f64) -> crate::reference::RefSample {
+        self.leader.reference_at(t)
     }
 }

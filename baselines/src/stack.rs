@@ -23,6 +23,11 @@ use nalgebra::{Vector2, Vector3};
 use tandemlift_env::measurements::{FollowerInputs, LeaderInputs, UavMeasurements};
 use tandemlift_env::{PayloadParams, QuadParams};
 
+thread_local! {
+    /// DIAGNOSTIC ONLY (to be removed): ground truth handed to the stacks.
+    pub static DIAG_TRUTH: std::cell::RefCell<Option<tandemlift_env::GroundTruth>> = const { std::cell::RefCell::new(None) };
+}
+
 /// How an external command (a learned policy's action) enters a stack's payload-level force.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ForceOverride {
@@ -111,13 +116,23 @@ pub struct CableLoopGains {
     pub p1_rate_tau: f64,
     /// UKF 2 low-pass time constant of w' [s].
     pub p1_rate_dot_tau: f64,
+    /// Leader: weight of the desired acceleration of c1 (from v_d, w_d and their derivatives).
+    pub track_ff: f64,
+    /// Leader: gain on the error between the velocity c1 should have and the UAV's own [1/s].
+    pub track_kv: f64,
+    /// Leader: low-pass time constant of UKF 2's F_Fy before the feed-forward of eq 43 [s].
+    pub ff_follower_tau: f64,
+    /// Feed-forward of the desired body rate from R_d's finite difference in the geometric
+    /// controller. The outer loop changes the thrust-vector command in 10 ms steps, so the
+    /// finite difference turns each step into a rate spike.
+    pub attitude_rate_ff: bool,
 }
 
 impl Default for CableLoopGains {
     fn default() -> Self {
         Self {
             align_kp: 6.0,
-            align_kd: 4.0,
+            align_kd: 14.0,
             follower_align_kp: 3.0,
             follower_align_kd: 3.0,
             altitude_kp: 6.0,
@@ -125,7 +140,7 @@ impl Default for CableLoopGains {
             follower_velocity_tau: 0.5,
             accel_ff_weight: 0.0,
             offset_source: 0.0,
-            attitude_wn: 10.0,
+            attitude_wn: 20.0,
             attitude_zeta: 0.71,
             force_process: 0.3,
             ff_follower: 1.0,
@@ -135,6 +150,10 @@ impl Default for CableLoopGains {
             p1_accel_process: 0.3,
             p1_rate_tau: 0.03,
             p1_rate_dot_tau: 0.1,
+            track_ff: 0.0,
+            track_kv: 0.0,
+            ff_follower_tau: 3.0,
+            attitude_rate_ff: false,
         }
     }
 }
@@ -165,6 +184,7 @@ impl FlightController {
             geo.k_r[i] = quad.inertia[i] * gains.attitude_wn.powi(2);
             geo.k_omega[i] = 2.0 * gains.attitude_zeta * gains.attitude_wn * quad.inertia[i];
         }
+        geo.rate_feedforward = gains.attitude_rate_ff;
         Ok(Self {
             geo: GeometricController::new(quad, geo)?,
             hover_speed: (hover_thrust / 4.0 / quad.motor_constant).sqrt(),
@@ -253,6 +273,7 @@ pub struct LeaderStack {
     payload: PayloadParams,
     gravity: f64,
     z_uav: f64,
+    ff_y_filtered: Option<f64>,
     telemetry: LeaderTelemetry,
 }
 
@@ -290,6 +311,7 @@ impl LeaderStack {
             payload: payload.clone(),
             gravity,
             z_uav: altitude + payload.cable_leader,
+            ff_y_filtered: None,
             telemetry: LeaderTelemetry::default(),
         })
     }
@@ -344,9 +366,33 @@ impl LeaderStack {
         };
         let payload = self.ukf2.step(dt, &own, &inputs.payload_imu)?;
         self.telemetry.payload = payload;
-        let Some(pe) = payload else {
+        let Some(mut pe) = payload else {
             return Ok(&self.telemetry);
         };
+        let mut own = own;
+        if let Some(t) = DIAG_TRUTH.with(|d| *d.borrow()) {
+            let mask: u32 = std::env::var("TL_TRUTH").ok().and_then(|m| m.parse().ok()).unwrap_or(31);
+            if mask & 1 != 0 {
+                own.position = t.leader.position;
+                own.velocity = t.leader.velocity;
+            }
+            if mask & 2 != 0 {
+                own.force = t.leader_cable.force_on_payload;
+            }
+            if mask & 4 != 0 {
+                pe.p_c1 = t.c1_position;
+                pe.v_c1 = t.c1_velocity;
+            }
+            if mask & 8 != 0 {
+                pe.p_c2 = t.c2_position;
+                pe.theta = t.payload_yaw();
+                pe.omega = t.payload_yaw_rate();
+                pe.v = t.payload.velocity.dot(&Vector3::new(pe.theta.cos(), pe.theta.sin(), 0.0));
+            }
+            if mask & 16 != 0 {
+                pe.follower_force = t.follower_cable.force_on_payload;
+            }
+        }
         let (c, s) = (pe.theta.cos(), pe.theta.sin());
         let x_b = Vector3::new(c, s, 0.0);
         let y_b = Vector3::new(-s, c, 0.0);
@@ -356,7 +402,13 @@ impl LeaderStack {
             theta: pe.theta,
             omega: pe.omega,
             v: pe.v,
-            f_follower_y: pe.follower_force.dot(&y_b),
+            f_follower_y: {
+                let raw = pe.follower_force.dot(&y_b);
+                let a = (dt / self.gains.ff_follower_tau.max(dt)).min(1.0);
+                let f = self.ff_y_filtered.map_or(raw, |f| f + a * (raw - f));
+                self.ff_y_filtered = Some(f);
+                f
+            },
         })?;
         let f_xy = action.apply(ctrl.force);
         self.telemetry.control = Some(ctrl);
@@ -381,8 +433,16 @@ impl LeaderStack {
         let e_p = horizontal(&(own.position - pe.p_c1));
         let e = e_p + (e_f - e_p) * g.offset_source;
         let e_dot = horizontal(&(own.velocity - pe.v_c1));
-        let mut accel =
-            g.accel_ff_weight * a_c1_model + g.align_kp * (e_d - e) - g.align_kd * e_dot;
+        // The velocity and acceleration c1 should have if the bar moved as the kinematic
+        // controller asks (speed v_d along x^B, yaw rate w_d): v_c1 = v_d x^B + w_d L y^B.
+        let len = pp.length;
+        let v_c1_des = x_b * ctrl.v_d + y_b * (ctrl.w_d * len);
+        let a_c1_des = x_b * (ctrl.v_d_dot - len * ctrl.w_d * pe.omega)
+            + y_b * (ctrl.v_d * pe.omega + len * ctrl.w_d_dot);
+        let mut accel = g.accel_ff_weight * a_c1_model + g.align_kp * (e_d - e)
+            - g.align_kd * e_dot
+            + g.track_ff * a_c1_des
+            + g.track_kv * horizontal(&(v_c1_des - own.velocity));
         accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
         self.fc.force_cmd = force;
         self.fc.accel_ff = accel;
@@ -465,9 +525,16 @@ impl FollowerStack {
             .ukf
             .step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
         self.telemetry.own = own;
-        let Some(own) = own else {
+        let Some(mut own) = own else {
             return Ok(&self.telemetry);
         };
+        if let Some(t) = DIAG_TRUTH.with(|d| *d.borrow()) {
+            if std::env::var("TL_TRUTH_F").is_ok() {
+                own.position = t.follower.position;
+                own.velocity = t.follower.velocity;
+                own.force = t.follower_cable.force_on_payload;
+            }
+        }
         let ctrl = self.control.update(&FollowerControlInput {
             t,
             dt,
