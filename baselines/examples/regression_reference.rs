@@ -1,0 +1,25 @@
+//! Regenerates `baselines/reference/baseline_metrics.json`, the reference of the baseline RMSE
+//! regression test (see `tandemlift_baselines::regression` for seeds and tolerance), and prints
+//! each scenario's mean and spread.
+//! `cargo run --release -p tandemlift-baselines --example regression_reference`
+
+use std::collections::BTreeMap;
+use tandemlift_baselines::regression::{self, CHECKED};
+use tandemlift_baselines::scenarios::NAMES;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/reference/baseline_metrics.json");
+    let mut all = BTreeMap::new();
+    for name in NAMES {
+        let r = regression::reference_of(name)?;
+        let row: Vec<String> = CHECKED
+            .iter()
+            .map(|m| format!("{m} {:.3}±{:.3}", r.mean[*m], r.spread[*m]))
+            .collect();
+        println!("{name:8} {}  failed seeds {:?}", row.join("  "), r.failed_seeds);
+        all.insert(name.to_string(), r);
+    }
+    std::fs::write(path, serde_json::to_string_pretty(&all)? + "\n")?;
+    println!("wrote {path}");
+    Ok(())
+}
