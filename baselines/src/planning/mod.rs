@@ -1,0 +1,92 @@
+//! Motion planning for the leader-follower system (paper sec. VII): hybrid A* over an occupancy
+//! bitmap (sec. VII-A, after Petereit et al. 2012 / Dolgov et al. 2010) gives a path of c2; its
+//! thinned waypoints feed the minimum-snap generator of sec. VII-B ([`crate::minsnap::MinSnap`]).
+//!
+//! - [`map`]: occupancy maps (PGM, text grids), obstacles added at run time, the exact Euclidean
+//!   distance transform;
+//! - [`footprint`]: the bar and both UAVs around a pose of c2, checked against the distance field;
+//! - [`hybrid_astar`]: the planner, Dubins curves, the turning-radius limit, the reference.
+
+pub mod footprint;
+pub mod hybrid_astar;
+pub mod map;
+
+pub use footprint::Footprint;
+pub use hybrid_astar::{
+    dubins_shortest, min_turning_radius, HybridAStar, Path, PlannedReference, PlannerConfig,
+};
+pub use map::{DistanceField, MapError, OccupancyMap};
+
+use serde::Serialize;
+use thiserror::Error;
+
+/// Gravity [m/s^2] (ARCHITECTURE.md conventions).
+pub(crate) const GRAVITY: f64 = 9.81;
+
+/// A planar pose of c2: position [m] and bar heading theta [rad] (yaw of x^B, c2 -> c1).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Pose {
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+}
+
+impl Pose {
+    pub fn new(x: f64, y: f64, theta: f64) -> Self {
+        Self { x, y, theta }
+    }
+}
+
+/// Why planning failed.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum PlanError {
+    #[error("map: {0}")]
+    Map(#[from] MapError),
+    #[error("planner parameter `{name}` = {value}: {reason}")]
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    #[error("force bounds: {0}")]
+    InvalidBounds(String),
+    #[error("start pose ({x}, {y}, {theta}) is in collision (or off the map)")]
+    StartInCollision { x: f64, y: f64, theta: f64 },
+    #[error("goal pose ({x}, {y}, {theta}) is in collision (or off the map)")]
+    GoalInCollision { x: f64, y: f64, theta: f64 },
+    #[error("the goal is unreachable: {reason}")]
+    Unreachable { reason: &'static str, expanded: usize },
+    #[error("node budget exhausted after {expanded} expansions without reaching the goal")]
+    NodeBudgetExhausted { expanded: usize },
+    #[error("minimum-snap reference: {0}")]
+    MinSnap(#[from] crate::minsnap::MinSnapError),
+    #[error(
+        "the smoothed reference still collides at t = {t:.3} s, ({x:.3}, {y:.3}) after {attempts} \
+         refinements"
+    )]
+    ReferenceCollides {
+        t: f64,
+        x: f64,
+        y: f64,
+        attempts: usize,
+    },
+}
+
+/// Everything a Python plot of a planning result needs, as plain data (serde-serialisable).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanPlotData {
+    pub map: map::MapPlotData,
+    /// Dense path of c2: [x, y, theta] per sample.
+    pub path: Vec<[f64; 3]>,
+    /// c1 along the dense path (where the leader's cable ends).
+    pub path_c1: Vec<[f64; 2]>,
+    /// Waypoints handed to the minimum-snap generator.
+    pub waypoints: Vec<[f64; 2]>,
+    /// The smoothed reference of c2 sampled in time: [t, x, y].
+    pub reference: Vec<[f64; 3]>,
+    /// Footprint radii for drawing discs: UAV disc, bar half-width, margin [m].
+    pub uav_radius: f64,
+    pub bar_radius: f64,
+    pub margin: f64,
+    pub min_turning_radius: f64,
+}
