@@ -13,6 +13,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use tandemlift_baselines::closed_loop::ClosedLoop;
 use tandemlift_baselines::scenarios;
 
+mod vec_env;
+
 create_exception!(
     _core,
     TandemLiftError,
@@ -121,6 +123,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("TandemLiftError", m.py().get_type::<TandemLiftError>())?;
     m.add_class::<BaselineRun>()?;
+    m.add_class::<vec_env::NativeVecEnv>()?;
     m.add_function(wrap_pyfunction!(scenario_names, m)?)?;
     Ok(())
 }

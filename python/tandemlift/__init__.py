@@ -9,8 +9,13 @@ from __future__ import annotations
 from tandemlift import _core
 from tandemlift._core import TandemLiftError, scenario_names
 
-__all__ = ["TandemLiftError", "scenario_names", "run_baseline", "_core"]
+__all__ = ["TandemLiftError", "scenario_names", "run_baseline", "_core", "envs"]
 __version__ = _core.__version__
+
+# Registers TandemLift/Leader-v0 and TandemLift/Follower-v0 with Gymnasium (see tandemlift.envs).
+from tandemlift import envs  # noqa: E402
+
+envs.register_envs()
 
 
 def run_baseline(scenario: str, seed: int = 0, scenario_file: str | None = None, progress=None):

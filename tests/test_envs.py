@@ -1,0 +1,359 @@
+"""The Gymnasium / SB3 environments on the native batch (tandemlift.envs)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import tandemlift
+from tandemlift import TandemLiftError, _core, envs
+
+IDS = ["TandemLift/Leader-v0", "TandemLift/Follower-v0"]
+SHORT = dict(scenario="S", max_episode_seconds=1.0)
+
+
+def rollout(env, seed, steps, actions):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for k in range(steps):
+        obs, *_ = env.step(actions[k])
+        out.append(obs)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(env_id, **SHORT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sb3_check_env(env_id):
+    from stable_baselines3.common.env_checker import check_env
+
+    check_env(gym.make(env_id, **SHORT).unwrapped, warn=True)
+
+
+def test_registered_ids_and_spaces():
+    for env_id in IDS:
+        assert env_id in gym.registry
+    lead = gym.make(IDS[0])
+    fol = gym.make(IDS[1])
+    assert lead.observation_space.shape == (24,)
+    assert fol.observation_space.shape == (15,)
+    for e in (lead, fol):
+        assert e.action_space == gym.spaces.Box(-1, 1, (2,), np.float32)
+        assert e.metadata["render_fps"] == 20
+
+
+def test_same_seed_same_observations():
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (12, 2)).astype(np.float32)
+    a = rollout(gym.make(IDS[1], **SHORT), 4, 12, acts)
+    b = rollout(gym.make(IDS[1], **SHORT), 4, 12, acts)
+    c = rollout(gym.make(IDS[1], **SHORT), 5, 12, acts)
+    assert a.tobytes() == b.tobytes()
+    assert a.tobytes() != c.tobytes()
+
+
+def test_vector_env_equals_single_envs_bitwise():
+    n, steps = 3, 12
+    rng = np.random.default_rng(1)
+    acts = rng.uniform(-1, 1, (steps, n, 2)).astype(np.float32)
+    vec = gym.make_vec(IDS[0], num_envs=n, vectorization_mode="vector_entry_point", **SHORT)
+    assert isinstance(vec.unwrapped, envs.TandemLiftVectorEnv)
+    v = rollout(vec, 10, steps, acts)
+    for i in range(n):
+        s = rollout(gym.make(IDS[0], **SHORT), 10 + i, steps, acts[:, i])
+        assert v[:, i].tobytes() == s.tobytes(), i
+
+
+DETERMINISM_SCRIPT = textwrap.dedent(
+    """
+    import numpy as np, gymnasium as gym, tandemlift, sys
+    v = gym.make_vec("TandemLift/Leader-v0", num_envs=6, vectorization_mode="vector_entry_point",
+                     scenario="random", max_episode_seconds=0.6)
+    obs, _ = v.reset(seed=7)
+    rng = np.random.default_rng(3)
+    out = [obs]
+    for _ in range(20):  # crosses autoresets
+        obs, r, t, tr, _ = v.step(rng.uniform(-1, 1, (6, 2)).astype(np.float32))
+        out += [obs, r[:, None].astype(np.float32)]
+    sys.stdout.write(np.concatenate(out, axis=1).tobytes().hex())
+    """
+)
+
+
+def test_vector_env_is_independent_of_thread_count():
+    outputs = []
+    for threads in ("1", "2"):
+        env = {**os.environ, "RAYON_NUM_THREADS": threads}
+        r = subprocess.run(
+            [sys.executable, "-c", DETERMINISM_SCRIPT],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        outputs.append(r.stdout)
+    assert len(outputs[0]) > 1000
+    assert outputs[0] == outputs[1]
+
+
+def test_follower_observation_ignores_a_new_leader_reference():
+    # Two identical episodes; in one the leader switches reference at the last outer update of
+    # the next step. That step's follower observation is computed from the follower's own sensors
+    # before any physics has felt the switch, so it must not change, while the ground-truth
+    # tracking errors (against the leader's reference) do at once.
+    kw = dict(scenario="figure8", max_episode_seconds=20.0)
+    a, b = gym.make(IDS[1], **kw), gym.make(IDS[1], **kw)
+    oa, _ = a.reset(seed=2)
+    ob, _ = b.reset(seed=2)
+    zero = np.zeros(2, np.float32)
+    for _ in range(10):
+        oa, *_ = a.step(zero)
+        ob, *_ = b.step(zero)
+    assert oa.tobytes() == ob.tobytes()
+    t_last = b.unwrapped.core.render_state(0)["time"] + 0.04  # 5th period of the next step
+    b.unwrapped.schedule_leader_reference([(-6.0, 8.0)], [6.0], at=t_last)
+    oa, _, _, _, ia = a.step(zero)
+    ob, _, _, _, ib = b.step(zero)
+    assert oa.tobytes() == ob.tobytes()
+    assert (ia["x_e"], ia["y_e"]) != (ib["x_e"], ib["y_e"])
+    # The switch does reach the follower, through the bar, later.
+    for _ in range(30):
+        oa, *_ = a.step(zero)
+        ob, *_ = b.step(zero)
+    assert oa.tobytes() != ob.tobytes()
+
+
+def test_baseline_policy_reproduces_the_baseline_run_exactly():
+    seconds, seed = 2.0, 3
+    env = gym.make(IDS[0], scenario="figure8", max_episode_seconds=seconds, record_trace=True)
+    policy = envs.baseline_policy(env)
+    obs, _ = env.reset(seed=seed)
+    done = False
+    while not done:
+        action = policy(obs)
+        assert action.shape == (2,) and action.dtype == np.float32
+        assert env.action_space.contains(np.asarray(action))
+        obs, _, term, trunc, info = env.step(action)
+        done = term or trunc
+    run = _core.BaselineRun("figure8", seed=seed)
+    run.advance(seconds)
+    assert env.unwrapped.metrics()["rmse"] == run.metrics()["rmse"]
+    ta, tb = env.unwrapped.trace(), run.trace()
+    for key in tb:
+        assert ta[key].tobytes() == tb[key].tobytes(), key
+
+
+def test_residual_zero_equals_baseline():
+    kw = dict(scenario="figure8", max_episode_seconds=1.0, action_mode="residual")
+    a, b = gym.make(IDS[1], **kw), gym.make(IDS[1], **kw)
+    pa, pb = rollout(a, 1, 15, np.zeros((15, 2), np.float32)), None
+    b.reset(seed=1)
+    policy = envs.baseline_policy(b)
+    out = [b.reset(seed=1)[0]]
+    for _ in range(15):
+        out.append(b.step(policy(out[-1]))[0])
+    pb = np.array(out)
+    assert np.array_equal(pa, pb)
+
+
+def test_next_step_autoreset():
+    n = 2
+    vec = envs.TandemLiftVectorEnv(num_envs=n, role="leader", **SHORT)
+    assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    obs, _ = vec.reset(seed=0)
+    zeros = np.zeros((n, 2), np.float32)
+    ended_at = None
+    for k in range(40):
+        obs, rew, term, trunc, info = vec.step(zeros)
+        if term.any() or trunc.any():
+            ended_at = k
+            assert "reason" in info and info["_reason"][term | trunc].all()
+            break
+    assert ended_at is not None
+    done = term | trunc
+    obs2, rew2, term2, trunc2, info2 = vec.step(zeros)
+    # The reset step: reward 0, both flags false, clock back at 0 for the ended sub-envs.
+    assert np.all(rew2[done] == 0.0)
+    assert not term2[done].any() and not trunc2[done].any()
+    assert np.all(info2["t"][done] == 0.0)
+    # Its first observation is that of a fresh unseeded reset of the same stream.
+    single = gym.make(IDS[0], **SHORT)
+    single.reset(seed=0)
+    for _ in range(ended_at + 1):
+        single.step(zeros[0])
+    first, _ = single.reset()
+    assert first.tobytes() == obs2[0].tobytes()
+    vec.close()
+    assert vec.closed
+    with pytest.raises(RuntimeError):
+        vec.step(zeros)
+
+
+def test_reset_after_reset_and_stepping_an_ended_episode():
+    env = gym.make(IDS[0], **SHORT)
+    o1, _ = env.reset(seed=9)
+    env.step(np.zeros(2, np.float32))
+    o2, info = env.reset(seed=9)
+    assert o1.tobytes() == o2.tobytes() and info["t"] == 0.0
+    done = False
+    while not done:
+        _, _, term, trunc, info = env.step(np.zeros(2, np.float32))
+        done = term or trunc
+    assert isinstance(info["reason"], str)
+    with pytest.raises(TandemLiftError, match="reset"):
+        env.step(np.zeros(2, np.float32))
+    env.reset()
+    env.step(np.zeros(2, np.float32))
+    env.close()
+
+
+@pytest.mark.parametrize(
+    "action, exc, fragment",
+    [
+        (np.zeros(3, np.float32), ValueError, "shape"),
+        (np.zeros((1, 3), np.float32), ValueError, "shape"),
+        (np.array([1, 0]), TypeError, "dtype"),
+        (np.array(["a", "b"]), TypeError, "dtype"),
+        (np.array([np.nan, 0.0], np.float32), ValueError, "finite"),
+        (np.array([0.0, np.inf]), ValueError, "finite"),
+    ],
+)
+def test_bad_actions_raise(action, exc, fragment):
+    env = gym.make(IDS[0], **SHORT)
+    env.reset(seed=0)
+    with pytest.raises(exc, match=fragment):
+        env.step(action)
+    # The env is still usable.
+    env.step(np.zeros(2, np.float32))
+
+
+def test_bad_vector_actions_raise():
+    vec = envs.TandemLiftVectorEnv(num_envs=3, role="follower", **SHORT)
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match=r"\(3, 2\)"):
+        vec.step(np.zeros((2, 2), np.float32))
+    bad = np.zeros((3, 2), np.float32)
+    bad[2, 1] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        vec.step(bad)
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc, fragment",
+    [
+        ({"scenario": "figure9"}, ValueError, "figure9"),
+        ({"disturbance": "noise7"}, ValueError, "noise7"),
+        ({"action_mode": "add"}, ValueError, "action_mode"),
+        ({"action_repeat": 0}, ValueError, "action_repeat"),
+        ({"max_episode_seconds": -1.0}, ValueError, "max_episode_seconds"),
+        ({"render_mode": "ansi"}, ValueError, "render_mode"),
+        ({"wind_speed": 3}, TypeError, "wind_speed"),
+        ({"disturbance": "/nonexistent.toml"}, TandemLiftError, "nonexistent"),
+    ],
+)
+def test_bad_keywords_raise(kwargs, exc, fragment):
+    with pytest.raises(exc, match=fragment):
+        gym.make(IDS[0], **kwargs)
+
+
+def test_random_scenario_draws_from_the_seed():
+    env = gym.make(IDS[0], scenario="random", max_episode_seconds=0.5)
+    env.reset(seed=1)
+    a = env.unwrapped.episode_info()
+    env.reset(seed=1)
+    assert env.unwrapped.episode_info() == a
+    masses = set()
+    for s in range(6):
+        env.reset(seed=s)
+        info = env.unwrapped.episode_info()
+        assert 0.4 <= info["payload_mass"] <= 0.6
+        assert 0.15 <= info["cable_leader"] <= 0.22
+        masses.add(info["payload_mass"])
+    assert len(masses) == 6
+
+
+def test_privileged_observation_is_ground_truth():
+    env = gym.make(IDS[0], scenario="figure8", privileged=True, max_episode_seconds=1.0)
+    env.reset(seed=0)
+    for _ in range(4):
+        obs, _, _, _, info = env.step(np.zeros(2, np.float32))
+    # Components 0-1 are the true tracking errors in the true payload frame, as info reports.
+    assert obs[0] == pytest.approx(info["x_e"], abs=1e-6)
+    assert obs[1] == pytest.approx(info["y_e"], abs=1e-6)
+    assert obs[23] == 1.0
+
+
+def test_render_returns_an_rgb_frame_and_record_video_works(tmp_path):
+    env = gym.make(IDS[0], render_mode="rgb_array", **SHORT)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
+    for _ in range(3):
+        env.step(np.zeros(2, np.float32))
+    frame2 = env.render()
+    assert not np.array_equal(frame, frame2) or frame2.std() > 0
+    # Drawn things: the orange leader and the black bar appear.
+    assert ((frame2 == (245, 140, 20)).all(axis=-1)).any()
+    assert ((frame2 == (20, 20, 20)).all(axis=-1)).any()
+    vec = envs.TandemLiftVectorEnv(num_envs=2, role="leader", render_mode="rgb_array", **SHORT)
+    vec.reset(seed=0)
+    frames = vec.render()
+    assert len(frames) == 2 and frames[0].shape == (400, 400, 3)
+    try:
+        import moviepy  # noqa: F401
+    except ImportError:
+        return
+    from gymnasium.wrappers import RecordVideo
+
+    rec = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True)
+    rec.reset(seed=0)
+    for _ in range(3):
+        rec.step(np.zeros(2, np.float32))
+    rec.close()
+
+
+def test_sb3_vec_env_same_step_reset_and_ppo_smoke():
+    from stable_baselines3 import PPO
+
+    venv = envs.make_sb3_vec_env(IDS[1], n_envs=4, seed=0, scenario="S", max_episode_seconds=0.5)
+    obs = venv.reset()
+    assert obs.shape == (4, 15)
+    zeros = np.zeros((4, 2), np.float32)
+    for _ in range(12):
+        obs, rew, dones, infos = venv.step(zeros)
+        if dones.any():
+            break
+    assert dones.any()
+    for i in np.flatnonzero(dones):
+        assert infos[i]["terminal_observation"].shape == (15,)
+        assert "TimeLimit.truncated" in infos[i]
+        # Same-step reset: the returned observation starts a new episode (all zero at t = 0).
+        assert not obs[i].any()
+    model = PPO("MlpPolicy", venv, n_steps=250, batch_size=250, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=2000)
+    assert model.num_timesteps >= 2000
+    venv.close()
+
+
+def test_import_does_not_pull_in_torch():
+    code = "import sys, tandemlift; print('torch' in sys.modules)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "False"
+    assert tandemlift.envs is envs
