@@ -100,7 +100,9 @@ impl Footprint {
         check("payload.cable_follower", payload.cable_follower, false)?;
         check("quad.arm_length", quad.arm_length, false)?;
         check("propeller_radius", propeller_radius, true)?;
-        bounds.validate().map_err(|e| PlanError::InvalidBounds(e.to_string()))?;
+        bounds
+            .validate()
+            .map_err(|e| PlanError::InvalidBounds(e.to_string()))?;
         let fx = bounds.x_min.abs().max(bounds.x_max.abs());
         let fy = bounds.y_min.abs().max(bounds.y_max.abs());
         let vertical = payload.mass * super::GRAVITY / 2.0;
@@ -136,8 +138,8 @@ impl Footprint {
         let (c1x, c1y) = self.c1(pose);
         let r_uav = self.uav_radius + self.margin;
         let r_bar = self.bar_radius + self.margin;
-        let mut slack = (field.clearance(pose.x, pose.y) - r_uav)
-            .min(field.clearance(c1x, c1y) - r_uav);
+        let mut slack =
+            (field.clearance(pose.x, pose.y) - r_uav).min(field.clearance(c1x, c1y) - r_uav);
         let n = (self.bar_length / field.resolution()).ceil().max(1.0) as usize;
         for k in 1..n {
             let s = k as f64 / n as f64;
@@ -201,7 +203,8 @@ mod tests {
     fn footprint_sees_obstacles_at_ends_and_along_the_bar() {
         // 10 m x 10 m free map with one small block at (5, 5).
         let mut m = OccupancyMap::free(200, 200, 0.05, Vector2::zeros()).unwrap();
-        m.add_box(Vector2::new(4.95, 4.95), Vector2::new(5.05, 5.05)).unwrap();
+        m.add_box(Vector2::new(4.95, 4.95), Vector2::new(5.05, 5.05))
+            .unwrap();
         let df = m.distance_field();
         let f = Footprint::new(2.0, 0.4, 0.05, 0.1).unwrap();
         // Bar passing right over the block: collides.

@@ -72,8 +72,8 @@ pub fn min_turning_radius(
     }
     let fy = bounds.y_min.abs().min(bounds.y_max);
     let r_lateral = payload.mass * v_max * v_max / (2.0 * TURN_FORCE_BUDGET * fy);
-    let r_longitudinal =
-        v_max * (payload.mass * payload.length / (2.0 * TURN_FORCE_BUDGET * bounds.x_min.abs())).sqrt();
+    let r_longitudinal = v_max
+        * (payload.mass * payload.length / (2.0 * TURN_FORCE_BUDGET * bounds.x_min.abs())).sqrt();
     let r_kinematic = payload.length / MAX_LEADER_STEER.tan();
     Ok(r_lateral.max(r_longitudinal).max(r_kinematic))
 }
@@ -724,7 +724,12 @@ impl HybridAStar {
     }
 
     /// [`HybridAStar::plan`] with a precomputed heuristic grid for the same goal.
-    pub fn plan_with(&self, start: Pose, goal: Pose, h2d: &HeuristicGrid) -> Result<Path, PlanError> {
+    pub fn plan_with(
+        &self,
+        start: Pose,
+        goal: Pose,
+        h2d: &HeuristicGrid,
+    ) -> Result<Path, PlanError> {
         self.check_ends(&start, &goal)?;
         let c = &self.config;
         if !h2d.at(start.x, start.y).is_finite() {
@@ -793,7 +798,7 @@ impl HybridAStar {
                 return Err(PlanError::NodeBudgetExhausted { expanded });
             }
             expanded += 1;
-            if dpos <= c.analytic_range || expanded % c.analytic_every == 0 {
+            if dpos <= c.analytic_range || expanded.is_multiple_of(c.analytic_every) {
                 if let Some(d) = dubins_shortest(&cur.pose, &goal, r) {
                     if self.dubins_clear(&d, ds, extra) {
                         return Ok(self.reconstruct(&nodes, node, Some(d), ds, expanded));
@@ -899,7 +904,8 @@ impl HybridAStar {
     /// Poses of a reference at times close enough that no footprint point moves more than half a
     /// map cell between samples (c1 moves at most v (1 + L kappa_max)), with the times.
     fn reference_poses(&self, ms: &MinSnap) -> Vec<(f64, Pose)> {
-        let sweep = ms.peak_speed().max(1e-9) * (1.0 + self.footprint.bar_length / self.config.r_min);
+        let sweep =
+            ms.peak_speed().max(1e-9) * (1.0 + self.footprint.bar_length / self.config.r_min);
         let dt = 0.5 * self.map.resolution() / sweep;
         let n = (ms.duration() / dt).ceil() as usize;
         (0..=n)
@@ -1030,8 +1036,12 @@ mod tests {
     }
 
     fn planner(map: OccupancyMap, v_max: f64) -> HybridAStar {
-        let r = min_turning_radius(&PayloadParams::simulation(), &ForceBounds::experiment(), v_max)
-            .unwrap();
+        let r = min_turning_radius(
+            &PayloadParams::simulation(),
+            &ForceBounds::experiment(),
+            v_max,
+        )
+        .unwrap();
         HybridAStar::new(map, sim_footprint(), PlannerConfig::for_radius(r)).unwrap()
     }
 
@@ -1044,7 +1054,11 @@ mod tests {
     fn check_path(pl: &HybridAStar, path: &Path, start: &Pose, goal: &Pose) {
         let r = pl.config().r_min;
         let kmax = path.max_curvature();
-        assert!(kmax <= 1.0 / r * 1.02 + 1e-9, "curvature {kmax} > 1/R_min = {}", 1.0 / r);
+        assert!(
+            kmax <= 1.0 / r * 1.02 + 1e-9,
+            "curvature {kmax} > 1/R_min = {}",
+            1.0 / r
+        );
         for w in path.poses.windows(2) {
             let (dx, dy) = (w[1].x - w[0].x, w[1].y - w[0].y);
             // c2 moves along its heading (no transverse velocity, forward only).
@@ -1115,7 +1129,11 @@ mod tests {
         assert!((quarter.length() - PI * r / 2.0).abs() < 1e-9);
         // Straight then a left U-turn: D + pi R.
         let su = dubins_shortest(&o, &Pose::new(4.0, 2.0 * r, PI), r).unwrap();
-        assert!((su.length() - (4.0 + PI * r)).abs() < 1e-9, "{}", su.length());
+        assert!(
+            (su.length() - (4.0 + PI * r)).abs() < 1e-9,
+            "{}",
+            su.length()
+        );
         // A sideways shift by 2R needs at least two quarter circles' worth of turning.
         let side = dubins_shortest(&o, &Pose::new(0.0, 4.0 * r, 0.0), r).unwrap();
         assert!(side.length() >= 4.0 * r);
@@ -1126,7 +1144,9 @@ mod tests {
     fn every_dubins_word_ends_at_the_goal() {
         let mut s = 7u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         let mut words = [0usize; 6];
@@ -1139,7 +1159,8 @@ mod tests {
             for p in &all {
                 let e = p.sample(p.length());
                 assert!(
-                    (e.x - b.x).hypot(e.y - b.y) < 1e-7 && angle_diff(e.theta, b.theta).abs() < 1e-7,
+                    (e.x - b.x).hypot(e.y - b.y) < 1e-7
+                        && angle_diff(e.theta, b.theta).abs() < 1e-7,
                     "{:?} misses the goal: {e:?} vs {b:?}",
                     p.word
                 );
@@ -1148,7 +1169,10 @@ mod tests {
             let best = dubins_shortest(&a, &b, r).unwrap();
             assert!(best.length() >= (a.x - b.x).hypot(a.y - b.y) - 1e-9);
         }
-        assert!(words.iter().all(|&n| n > 0), "some word never occurred: {words:?}");
+        assert!(
+            words.iter().all(|&n| n > 0),
+            "some word never occurred: {words:?}"
+        );
     }
 
     #[test]
@@ -1180,7 +1204,10 @@ mod tests {
         let e = pl
             .plan(Pose::new(1.5, 2.0, 0.0), Pose::new(17.0, 12.0, PI / 2.0))
             .unwrap_err();
-        assert!(matches!(e, PlanError::Unreachable { expanded: 0, .. }), "{e}");
+        assert!(
+            matches!(e, PlanError::Unreachable { expanded: 0, .. }),
+            "{e}"
+        );
         assert!(t0.elapsed().as_secs_f64() < 1.0);
     }
 
@@ -1189,10 +1216,16 @@ mod tests {
         // A 2.5 m wide dead-end corridor: the footprint (about 1.1 m across) cannot make a U-turn
         // of radius 0.58 m in it, yet the holonomic heuristic sees the goal behind the start.
         let mut m = OccupancyMap::free(48, 14, 0.25, Vector2::zeros()).unwrap();
-        m.add_box(Vector2::new(0.0, 0.0), Vector2::new(12.0, 0.2)).unwrap();
-        m.add_box(Vector2::new(0.0, 3.3), Vector2::new(12.0, 3.5)).unwrap();
-        let r = min_turning_radius(&PayloadParams::simulation(), &ForceBounds::experiment(), 1.0)
+        m.add_box(Vector2::new(0.0, 0.0), Vector2::new(12.0, 0.2))
             .unwrap();
+        m.add_box(Vector2::new(0.0, 3.3), Vector2::new(12.0, 3.5))
+            .unwrap();
+        let r = min_turning_radius(
+            &PayloadParams::simulation(),
+            &ForceBounds::experiment(),
+            1.0,
+        )
+        .unwrap();
         let mut cfg = PlannerConfig::for_radius(r);
         cfg.max_expansions = 3000;
         let pl = HybridAStar::new(m, sim_footprint(), cfg).unwrap();
@@ -1278,7 +1311,9 @@ mod tests {
         assert!(pl.first_collision(&path).is_none());
         let mid = path.poses[path.poses.len() / 2];
         pl.add_disc(Vector2::new(mid.x, mid.y), 0.4).unwrap();
-        let hit = pl.first_collision(&path).expect("the new obstacle sits on the path");
+        let hit = pl
+            .first_collision(&path)
+            .expect("the new obstacle sits on the path");
         // Replan from a pose well before the obstacle.
         let from = path.poses[hit.saturating_sub(120)];
         let again = pl.plan(from, goal).unwrap();

@@ -156,7 +156,9 @@ impl OccupancyMap {
         if width == 0 || height == 0 {
             return Err(MapError::EmptyMap { width, height });
         }
-        let expected = width.checked_mul(height).ok_or(MapError::EmptyMap { width, height })?;
+        let expected = width
+            .checked_mul(height)
+            .ok_or(MapError::EmptyMap { width, height })?;
         if occupied.len() != expected {
             return Err(MapError::SizeMismatch {
                 width,
@@ -336,7 +338,11 @@ impl OccupancyMap {
         let mut s = String::with_capacity((self.width + 1) * self.height);
         for j in (0..self.height).rev() {
             for i in 0..self.width {
-                s.push(if self.occupied[j * self.width + i] { '#' } else { '.' });
+                s.push(if self.occupied[j * self.width + i] {
+                    '#'
+                } else {
+                    '.'
+                });
             }
             s.push('\n');
         }
@@ -349,7 +355,11 @@ impl OccupancyMap {
         let mut out = format!("P5\n{} {}\n255\n", self.width, self.height).into_bytes();
         for j in (0..self.height).rev() {
             for i in 0..self.width {
-                out.push(if self.occupied[j * self.width + i] { 0 } else { 255 });
+                out.push(if self.occupied[j * self.width + i] {
+                    0
+                } else {
+                    255
+                });
             }
         }
         out
@@ -407,7 +417,12 @@ impl OccupancyMap {
     /// Marks every cell that overlaps the axis-aligned box [x0, x1] x [y0, y1] as occupied (an
     /// obstacle appearing mid-flight; rebuild the planner's distance field afterwards).
     pub fn add_box(&mut self, min: Vector2<f64>, max: Vector2<f64>) -> Result<(), MapError> {
-        for (name, v) in [("min.x", min.x), ("min.y", min.y), ("max.x", max.x), ("max.y", max.y)] {
+        for (name, v) in [
+            ("min.x", min.x),
+            ("min.y", min.y),
+            ("max.x", max.x),
+            ("max.y", max.y),
+        ] {
             if !v.is_finite() {
                 return Err(MapError::InvalidShape {
                     name,
@@ -442,7 +457,11 @@ impl OccupancyMap {
         if !(center.x.is_finite() && center.y.is_finite()) {
             return Err(MapError::InvalidShape {
                 name: "center",
-                value: if center.x.is_finite() { center.y } else { center.x },
+                value: if center.x.is_finite() {
+                    center.y
+                } else {
+                    center.x
+                },
                 reason: "must be finite",
             });
         }
@@ -454,8 +473,18 @@ impl OccupancyMap {
             });
         }
         let (Some((i0, i1)), Some((j0, j1))) = (
-            self.cell_range(center.x - radius, center.x + radius, self.origin.x, self.width),
-            self.cell_range(center.y - radius, center.y + radius, self.origin.y, self.height),
+            self.cell_range(
+                center.x - radius,
+                center.x + radius,
+                self.origin.x,
+                self.width,
+            ),
+            self.cell_range(
+                center.y - radius,
+                center.y + radius,
+                self.origin.y,
+                self.height,
+            ),
         ) else {
             return Ok(());
         };
@@ -586,12 +615,12 @@ impl DistanceField {
         let mut z = vec![0.0; n_max + 1];
         let mut sq = vec![0.0; w * h];
         for i in 0..w {
-            for j in 0..h {
-                f[j] = if map.occupied[j * w + i] { 0.0 } else { FAR };
+            for (j, fj) in f[..h].iter_mut().enumerate() {
+                *fj = if map.occupied[j * w + i] { 0.0 } else { FAR };
             }
             edt_1d(&f[..h], &mut out[..h], &mut v, &mut z);
-            for j in 0..h {
-                sq[j * w + i] = out[j];
+            for (j, &o) in out[..h].iter().enumerate() {
+                sq[j * w + i] = o;
             }
         }
         for j in 0..h {
@@ -721,25 +750,45 @@ mod tests {
             MapError::BadMagic(_)
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P5\n3 2\n255\n\0\0\0", 1.0, o(), 0.5)),
+            e(OccupancyMap::from_pgm_bytes(
+                b"P5\n3 2\n255\n\0\0\0",
+                1.0,
+                o(),
+                0.5
+            )),
             MapError::Truncated {
                 expected: 6,
                 got: 3
             }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P2\n2 2\n255\n0 0 0", 1.0, o(), 0.5)),
+            e(OccupancyMap::from_pgm_bytes(
+                b"P2\n2 2\n255\n0 0 0",
+                1.0,
+                o(),
+                0.5
+            )),
             MapError::Truncated {
                 expected: 4,
                 got: 3
             }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P2\n0 2\n255\n", 1.0, o(), 0.5)),
+            e(OccupancyMap::from_pgm_bytes(
+                b"P2\n0 2\n255\n",
+                1.0,
+                o(),
+                0.5
+            )),
             MapError::BadHeader { field: "width", .. }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P2\n2 x\n255\n", 1.0, o(), 0.5)),
+            e(OccupancyMap::from_pgm_bytes(
+                b"P2\n2 x\n255\n",
+                1.0,
+                o(),
+                0.5
+            )),
             MapError::BadHeader {
                 field: "height",
                 ..
@@ -753,19 +802,39 @@ mod tests {
             }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P2\n2 1\n255\n0 256", 1.0, o(), 0.5)),
+            e(OccupancyMap::from_pgm_bytes(
+                b"P2\n2 1\n255\n0 256",
+                1.0,
+                o(),
+                0.5
+            )),
             MapError::PixelOutOfRange { index: 1, .. }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P2\n2 1\n255\n0 -3", 1.0, o(), 0.5)),
+            e(OccupancyMap::from_pgm_bytes(
+                b"P2\n2 1\n255\n0 -3",
+                1.0,
+                o(),
+                0.5
+            )),
             MapError::BadPixel { index: 1, .. }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P2\n1 1\n255\n0", 0.0, o(), 0.5)),
+            e(OccupancyMap::from_pgm_bytes(
+                b"P2\n1 1\n255\n0",
+                0.0,
+                o(),
+                0.5
+            )),
             MapError::InvalidResolution(_)
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P2\n1 1\n255\n0", 1.0, o(), 1.0)),
+            e(OccupancyMap::from_pgm_bytes(
+                b"P2\n1 1\n255\n0",
+                1.0,
+                o(),
+                1.0
+            )),
             MapError::InvalidThreshold(_)
         ));
         assert!(matches!(
@@ -793,7 +862,11 @@ mod tests {
             MapError::InvalidResolution(_)
         ));
         assert!(matches!(
-            e(OccupancyMap::from_text_grid("#.", 1.0, Vector2::new(f64::NAN, 0.0))),
+            e(OccupancyMap::from_text_grid(
+                "#.",
+                1.0,
+                Vector2::new(f64::NAN, 0.0)
+            )),
             MapError::InvalidOrigin(..)
         ));
         assert!(matches!(
@@ -818,7 +891,9 @@ mod tests {
         let mut occ = vec![false; w * h];
         let mut s = 12345u64;
         for c in occ.iter_mut() {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             *c = (s >> 60) == 0;
         }
         let m = OccupancyMap::new(w, h, 0.1, o(), occ.clone()).unwrap();
@@ -836,7 +911,11 @@ mod tests {
                     }
                 }
                 let got = df.cell_distance(i as usize, j as usize);
-                assert!((got - best * 0.1).abs() < 1e-9, "({i},{j}) {got} vs {}", best * 0.1);
+                assert!(
+                    (got - best * 0.1).abs() < 1e-9,
+                    "({i},{j}) {got} vs {}",
+                    best * 0.1
+                );
             }
         }
     }
@@ -845,20 +924,27 @@ mod tests {
     fn clearance_is_a_lower_bound_on_true_distance() {
         // One obstacle cell in a big free map: the true distance to the square is known.
         let mut m = OccupancyMap::free(41, 41, 0.1, o()).unwrap();
-        m.add_box(Vector2::new(2.02, 2.02), Vector2::new(2.08, 2.08)).unwrap();
+        m.add_box(Vector2::new(2.02, 2.02), Vector2::new(2.08, 2.08))
+            .unwrap();
         assert!(m.is_occupied_cell(20, 20));
         assert_eq!(m.occupancy().iter().filter(|&&x| x).count(), 1);
         let df = m.distance_field();
         for k in 0..200 {
             let a = k as f64 * 0.1;
-            let p = Vector2::new(2.05 + 0.9 * a.cos() * (k % 7) as f64 / 6.0, 2.05 + 0.9 * a.sin());
+            let p = Vector2::new(
+                2.05 + 0.9 * a.cos() * (k % 7) as f64 / 6.0,
+                2.05 + 0.9 * a.sin(),
+            );
             let dx = ((p.x - 2.05).abs() - 0.05).max(0.0);
             let dy = ((p.y - 2.05).abs() - 0.05).max(0.0);
             let truth = (dx * dx + dy * dy).sqrt();
             let c = df.clearance(p.x, p.y);
             assert!(c <= truth + 1e-12, "clearance {c} > true {truth} at {p:?}");
             // Triangle inequality twice plus the half-diagonal: at most 3 half-diagonals loose.
-            assert!(c >= truth - 1.5 * 0.1 * 2f64.sqrt() - 1e-9, "bound too loose at {p:?}");
+            assert!(
+                c >= truth - 1.5 * 0.1 * 2f64.sqrt() - 1e-9,
+                "bound too loose at {p:?}"
+            );
         }
         assert!(df.clearance(-0.01, 1.0) < 0.0);
     }
@@ -870,13 +956,17 @@ mod tests {
         // The disc centred on a corner touches exactly the four cells around it.
         let occ: Vec<_> = (0..100).filter(|&k| m.occupancy()[k]).collect();
         assert_eq!(occ, vec![44, 45, 54, 55]);
-        m.add_box(Vector2::new(-3.0, 8.5), Vector2::new(1.2, 20.0)).unwrap();
+        m.add_box(Vector2::new(-3.0, 8.5), Vector2::new(1.2, 20.0))
+            .unwrap();
         assert!(m.is_occupied_cell(0, 9) && m.is_occupied_cell(1, 8) && !m.is_occupied_cell(2, 8));
         assert!(m.add_disc(Vector2::new(0.0, 0.0), -1.0).is_err());
-        assert!(m.add_box(Vector2::new(1.0, 1.0), Vector2::new(0.0, 2.0)).is_err());
+        assert!(m
+            .add_box(Vector2::new(1.0, 1.0), Vector2::new(0.0, 2.0))
+            .is_err());
         // Entirely outside: a no-op.
         let before = m.clone();
-        m.add_box(Vector2::new(20.0, 20.0), Vector2::new(30.0, 30.0)).unwrap();
+        m.add_box(Vector2::new(20.0, 20.0), Vector2::new(30.0, 30.0))
+            .unwrap();
         assert_eq!(m, before);
     }
 }

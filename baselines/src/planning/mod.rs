@@ -55,7 +55,10 @@ pub enum PlanError {
     #[error("goal pose ({x}, {y}, {theta}) is in collision (or off the map)")]
     GoalInCollision { x: f64, y: f64, theta: f64 },
     #[error("the goal is unreachable: {reason}")]
-    Unreachable { reason: &'static str, expanded: usize },
+    Unreachable {
+        reason: &'static str,
+        expanded: usize,
+    },
     #[error("node budget exhausted after {expanded} expansions without reaching the goal")]
     NodeBudgetExhausted { expanded: usize },
     #[error("minimum-snap reference: {0}")]
