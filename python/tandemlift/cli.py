@@ -88,6 +88,64 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_seeds(text: str) -> list[int]:
+    """``20`` (seeds 0..19), ``5-9`` or ``1,4,7``."""
+    text = text.strip()
+    try:
+        if "," in text:
+            seeds = [int(x) for x in text.split(",")]
+        elif "-" in text:
+            lo, hi = (int(x) for x in text.split("-", 1))
+            seeds = list(range(lo, hi + 1))
+        else:
+            seeds = list(range(int(text)))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"bad seed list {text!r}: {exc}") from exc
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"bad seed list {text!r}: need non-negative seeds")
+    return seeds
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from tandemlift import evaluate as ev
+
+    policies = []
+    for spec in args.policy:
+        if spec == "baseline":
+            policies.append(ev.baseline(args.role))
+        else:
+            try:
+                policies.append(ev.load_trained(Path(spec), args.role))
+            except (FileNotFoundError, ValueError, KeyError) as exc:
+                print(f"tandemlift: error: policy {spec}: {exc}", file=sys.stderr)
+                return 2
+    names = [p.name for p in policies]
+    if len(set(names)) != len(names):
+        print(f"tandemlift: error: policy names repeat: {names}", file=sys.stderr)
+        return 2
+    scenarios = [s for s in args.scenarios.split(",") if s]
+    known = set(_core.scenario_names())
+    bad = [s for s in scenarios if s not in known]
+    if bad:
+        print(
+            f"tandemlift: error: unknown scenario(s) {bad} (known: {sorted(known)})",
+            file=sys.stderr,
+        )
+        return 2
+    out = Path(args.out)
+    _, rows = ev.evaluate(
+        args.role,
+        policies,
+        scenarios,
+        args.seeds,
+        out,
+        progress=None if args.quiet else (lambda msg: print(msg, file=sys.stderr)),
+    )
+    print((out / "summary.md").read_text())
+    print(f"wrote {out}/episodes.csv, summary.csv, summary.md and plots")
+    return 0
+
+
 def cmd_list(_args: argparse.Namespace) -> int:
     for name in _core.scenario_names():
         print(name)
@@ -108,6 +166,35 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.set_defaults(func=cmd_run)
+    ev = sub.add_parser(
+        "evaluate", help="compare policies with the baseline under identical disturbances"
+    )
+    ev.add_argument(
+        "--role",
+        choices=["leader", "follower"],
+        required=True,
+        help="which UAV the policies fly (the other keeps the baseline)",
+    )
+    ev.add_argument(
+        "--policy",
+        action="append",
+        required=True,
+        help="`baseline` or a folder written by train/train_ppo.py; repeatable",
+    )
+    ev.add_argument(
+        "--scenarios",
+        default="noise1,noise2,noise3",
+        help="comma-separated scenario names (default: the paper's noise rows)",
+    )
+    ev.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        default=parse_seeds("20"),
+        help="`20` (seeds 0-19, default), `5-9` or `1,4,7`",
+    )
+    ev.add_argument("--out", required=True, help="output folder")
+    ev.add_argument("--quiet", action="store_true", help="no per-episode lines")
+    ev.set_defaults(func=cmd_evaluate)
     lst = sub.add_parser("list", help="list the named scenarios")
     lst.set_defaults(func=cmd_list)
     return parser

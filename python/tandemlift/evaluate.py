@@ -1,0 +1,314 @@
+"""``tandemlift evaluate``: learned policies against the paper's baseline, under identical
+disturbances.
+
+Every policy runs over the same list of (scenario, seed); the seed fixes the sensor noise and the
+disturbance streams of the plant (they do not depend on the actions), so every policy meets the
+very same disturbance sequence. A policy is ``baseline`` (the paper's controller for the role's
+UAV, through the same environment code path: :func:`tandemlift.envs.baseline_policy`) or a folder
+written by ``train/train_ppo.py`` (``model.zip``, ``vecnormalize.pkl``, ``training.json``, whose
+environment settings it is evaluated with).
+
+Outputs in ``--out``: ``episodes.csv`` (one row per policy, scenario and seed), ``summary.csv``
+and ``summary.md`` (mean, standard deviation, 95 % confidence interval of the mean and worst case
+over seeds of the RMSE of x_e, y_e, theta_e, eta1, eta2, and the failure rate), and plots:
+``trajectories_<scenario>.png`` (c2 paths of every policy on the first seed),
+``errors_<scenario>.png`` (x_e, y_e against time on the first seed), ``spread.png`` (every
+seed's RMSE per policy and scenario).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import pickle
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from tandemlift.envs import ROLES, baseline_policy
+
+METRICS = ["x_e", "y_e", "theta_e", "eta1", "eta2"]
+ENV_IDS = {role: env_id for env_id, role in ROLES.items()}
+# Environment settings a trained policy carries over from its training config; the scenario,
+# episode length and batch size are the evaluation's own.
+_CARRIED = ("action_mode", "action_repeat", "privileged")
+
+
+# Student's t 0.975 quantiles for 1..30 degrees of freedom (standard tables).
+_T975 = [
+    12.706,
+    4.303,
+    3.182,
+    2.776,
+    2.571,
+    2.447,
+    2.365,
+    2.306,
+    2.262,
+    2.228,
+    2.201,
+    2.179,
+    2.160,
+    2.145,
+    2.131,
+    2.120,
+    2.110,
+    2.101,
+    2.093,
+    2.086,
+    2.080,
+    2.074,
+    2.069,
+    2.064,
+    2.060,
+    2.056,
+    2.052,
+    2.048,
+    2.045,
+    2.042,
+]
+
+
+def t_quantile_975(dof: int) -> float:
+    """0.975 quantile of Student's t: the table up to 30 degrees of freedom, beyond it the
+    Cornish-Fisher expansion (under 1e-4 off there)."""
+    if dof <= 0:
+        return float("nan")
+    if dof <= len(_T975):
+        return _T975[dof - 1]
+    z = 1.959964
+    g1 = (z**3 + z) / 4
+    g2 = (5 * z**5 + 16 * z**3 + 3 * z) / 96
+    g3 = (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384
+    return z + g1 / dof + g2 / dof**2 + g3 / dof**3
+
+
+@dataclass
+class Policy:
+    """A named policy: how to build its env and how to act."""
+
+    name: str
+    env_kwargs: dict[str, Any]
+    make_act: Callable[[gym.Env], Callable[[np.ndarray], np.ndarray]]
+
+
+def baseline(role: str) -> Policy:
+    return Policy("baseline", {"action_mode": "replace"}, baseline_policy)
+
+
+def load_trained(path: Path, role: str) -> Policy:
+    """A PPO policy saved by ``train/train_ppo.py``."""
+    from stable_baselines3 import PPO
+
+    path = Path(path)
+    model_file = path / "model.zip" if path.is_dir() else path
+    folder = model_file.parent
+    if not model_file.exists():
+        raise FileNotFoundError(f"no PPO model at {model_file}")
+    training = json.loads((folder / "training.json").read_text())
+    env_cfg = training["config"]["env"]
+    if ROLES.get(env_cfg["id"]) != role:
+        raise ValueError(f"{folder} was trained for {env_cfg['id']}, not the {role}")
+    kwargs = {k: env_cfg[k] for k in _CARRIED if k in env_cfg}
+    model = PPO.load(model_file, device="cpu")
+    norm = None
+    norm_file = folder / "vecnormalize.pkl"
+    if norm_file.exists():
+        with open(norm_file, "rb") as f:
+            norm = pickle.load(f)
+
+    def make_act(_env: gym.Env):
+        def act(obs: np.ndarray) -> np.ndarray:
+            x = np.asarray(obs, np.float32)
+            if norm is not None and norm.norm_obs:
+                x = np.clip(
+                    (x - norm.obs_rms.mean) / np.sqrt(norm.obs_rms.var + norm.epsilon),
+                    -norm.clip_obs,
+                    norm.clip_obs,
+                ).astype(np.float32)
+            action, _ = model.predict(x, deterministic=True)
+            return np.asarray(action, np.float32)
+
+        return act
+
+    return Policy(folder.name, kwargs, make_act)
+
+
+@dataclass
+class Episode:
+    policy: str
+    scenario: str
+    seed: int
+    rmse: dict[str, float]
+    failure: str | None
+    duration: float
+    trace: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+
+def run_episode(policy: Policy, role: str, scenario: str, seed: int, keep_trace: bool) -> Episode:
+    env = gym.make(ENV_IDS[role], scenario=scenario, record_trace=True, **policy.env_kwargs)
+    try:
+        act = policy.make_act(env)
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            obs, _, terminated, truncated, _ = env.step(act(obs))
+            done = terminated or truncated
+        core = env.unwrapped
+        m = core.metrics()
+        trace = core.trace() if keep_trace else {}
+    finally:
+        env.close()
+    return Episode(
+        policy.name,
+        scenario,
+        seed,
+        {k: float(m["rmse"][k]) for k in METRICS},
+        m.get("failure"),
+        float(m["duration"]),
+        trace,
+    )
+
+
+def summarise(episodes: list[Episode]) -> list[dict[str, Any]]:
+    """One row per (policy, scenario): mean, std, CI95 half-width, worst case, failure rate."""
+    rows = []
+    keys = sorted({(e.policy, e.scenario) for e in episodes}, key=lambda k: (k[1], k[0]))
+    order = {p: i for i, p in enumerate(dict.fromkeys(e.policy for e in episodes))}
+    keys.sort(key=lambda k: (k[1], order[k[0]]))
+    for policy, scenario in keys:
+        eps = [e for e in episodes if e.policy == policy and e.scenario == scenario]
+        n = len(eps)
+        row: dict[str, Any] = {"policy": policy, "scenario": scenario, "n": n}
+        for m in METRICS:
+            v = np.array([e.rmse[m] for e in eps])
+            std = float(v.std(ddof=1)) if n > 1 else 0.0
+            row[f"{m}_mean"] = float(v.mean())
+            row[f"{m}_std"] = std
+            row[f"{m}_ci95"] = t_quantile_975(n - 1) * std / math.sqrt(n) if n > 1 else 0.0
+            row[f"{m}_worst"] = float(v.max())
+        row["failure_rate"] = sum(e.failure is not None for e in eps) / n
+        rows.append(row)
+    return rows
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    head = "| scenario | policy | n | " + " | ".join(f"{m} RMSE" for m in METRICS)
+    head += " | failures | worst x_e | worst y_e |"
+    lines = [head, "|" + "---|" * (len(METRICS) + 6)]
+    for r in rows:
+        cells = [
+            f"{r[f'{m}_mean']:.3f} ± {r[f'{m}_ci95']:.3f} (sd {r[f'{m}_std']:.3f})" for m in METRICS
+        ]
+        lines.append(
+            f"| {r['scenario']} | {r['policy']} | {r['n']} | "
+            + " | ".join(cells)
+            + f" | {100 * r['failure_rate']:.0f} % | {r['x_e_worst']:.3f} | {r['y_e_worst']:.3f} |"
+        )
+    return "\n".join(lines) + "\n\nRMSE in m, rad, m/s, rad/s: mean ± 95 % CI half-width (sd).\n"
+
+
+def write_outputs(episodes: list[Episode], out: Path) -> list[dict[str, Any]]:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "episodes.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["policy", "scenario", "seed", *METRICS, "failure", "duration"])
+        for e in episodes:
+            w.writerow(
+                [
+                    e.policy,
+                    e.scenario,
+                    e.seed,
+                    *(f"{e.rmse[m]:.6f}" for m in METRICS),
+                    e.failure or "",
+                    f"{e.duration:.2f}",
+                ]
+            )
+    rows = summarise(episodes)
+    with open(out / "summary.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+    (out / "summary.md").write_text(markdown(rows))
+    plot(episodes, out)
+    return rows
+
+
+def plot(episodes: list[Episode], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = list(dict.fromkeys(e.scenario for e in episodes))
+    policies = list(dict.fromkeys(e.policy for e in episodes))
+    for sc in scenarios:
+        firsts = [e for e in episodes if e.scenario == sc and e.trace]
+        if not firsts:
+            continue
+        fig, ax = plt.subplots(figsize=(7, 5))
+        ax.plot(firsts[0].trace["ref_x"], firsts[0].trace["ref_y"], "k--", lw=1, label="reference")
+        for e in firsts:
+            ax.plot(e.trace["c2_x"], e.trace["c2_y"], lw=1, label=f"{e.policy} (seed {e.seed})")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.legend(fontsize=8)
+        ax.set_title(f"{sc}: c2 trajectories")
+        fig.tight_layout()
+        fig.savefig(out / f"trajectories_{sc}.png", dpi=110)
+        plt.close(fig)
+        fig, axs = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+        for e in firsts:
+            axs[0].plot(e.trace["t"], e.trace["x_e"], lw=0.8, label=e.policy)
+            axs[1].plot(e.trace["t"], e.trace["y_e"], lw=0.8, label=e.policy)
+        axs[0].set_ylabel("x_e [m]")
+        axs[1].set_ylabel("y_e [m]")
+        axs[1].set_xlabel("t [s]")
+        axs[0].legend(fontsize=8)
+        fig.suptitle(f"{sc}: tracking errors (seed {firsts[0].seed})")
+        fig.tight_layout()
+        fig.savefig(out / f"errors_{sc}.png", dpi=110)
+        plt.close(fig)
+    fig, axs = plt.subplots(1, len(METRICS), figsize=(3 * len(METRICS), 3.5))
+    for ax, m in zip(axs, METRICS, strict=True):
+        labels, data = [], []
+        for sc in scenarios:
+            for p in policies:
+                labels.append(f"{sc}\n{p}")
+                data.append([e.rmse[m] for e in episodes if e.scenario == sc and e.policy == p])
+        ax.boxplot(data)
+        ax.set_xticks(range(1, len(labels) + 1), labels, rotation=90, fontsize=6)
+        ax.set_title(f"RMSE {m}")
+    fig.tight_layout()
+    fig.savefig(out / "spread.png", dpi=110)
+    plt.close(fig)
+
+
+def evaluate(
+    role: str,
+    policies: list[Policy],
+    scenarios: list[str],
+    seeds: list[int],
+    out: Path | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[list[Episode], list[dict[str, Any]]]:
+    """Runs every policy on every (scenario, seed); writes the outputs when ``out`` is given."""
+    episodes = []
+    for sc in scenarios:
+        for i, seed in enumerate(seeds):
+            for p in policies:
+                e = run_episode(p, role, sc, seed, keep_trace=(i == 0 and out is not None))
+                episodes.append(e)
+                if progress:
+                    progress(
+                        f"{sc} seed {seed} {p.name}: x_e {e.rmse['x_e']:.3f} "
+                        f"y_e {e.rmse['y_e']:.3f}" + (f" FAILED ({e.failure})" if e.failure else "")
+                    )
+    rows = write_outputs(episodes, out) if out is not None else summarise(episodes)
+    return episodes, rows
