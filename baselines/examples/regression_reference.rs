@@ -8,7 +8,10 @@ use tandemlift_baselines::regression::{self, CHECKED};
 use tandemlift_baselines::scenarios::NAMES;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/reference/baseline_metrics.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/reference/baseline_metrics.json"
+    );
     let mut all = BTreeMap::new();
     for name in NAMES {
         let r = regression::reference_of(name)?;
@@ -16,7 +19,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .map(|m| format!("{m} {:.3}±{:.3}", r.mean[*m], r.spread[*m]))
             .collect();
-        println!("{name:8} {}  failed seeds {:?}", row.join("  "), r.failed_seeds);
+        println!(
+            "{name:8} {}  failed seeds {:?}",
+            row.join("  "),
+            r.failed_seeds
+        );
         all.insert(name.to_string(), r);
     }
     std::fs::write(path, serde_json::to_string_pretty(&all)? + "\n")?;

@@ -41,6 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "track_kv" => c.track_kv = v,
                 "ff_follower_tau" => c.ff_follower_tau = v,
                 "attitude_rate_ff" => c.attitude_rate_ff = v != 0.0,
+                "motor_model" => c.motor_model = v != 0.0,
                 "attitude_zeta" => c.attitude_zeta = v,
                 "force_process" => c.force_process = v,
                 "ff_follower" => c.ff_follower = v,

@@ -9,9 +9,7 @@ use crate::metrics::Metrics;
 use crate::minsnap::MinSnap;
 use crate::reference::Reference;
 use crate::scenarios::{ScenarioSpec, Timing};
-use crate::stack::{
-    FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack, LeaderTelemetry,
-};
+use crate::stack::{FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack, LeaderTelemetry};
 use crate::trace::{Trace, TraceRow};
 use nalgebra::{Vector2, Vector3};
 use tandemlift_env::plant::InitialPose;
@@ -206,12 +204,9 @@ impl ClosedLoop {
         }
         let t = self.sim.time();
         let period = self.period();
-        if std::env::var("TL_TRUTH").is_ok() {
-            let t = *self.sim.truth();
-            crate::stack::DIAG_TRUTH.with(|d| *d.borrow_mut() = Some(t));
-        }
         let leader_inputs = self.sim.leader_inputs();
-        self.leader.outer(t, period, &leader_inputs, leader_action)?;
+        self.leader
+            .outer(t, period, &leader_inputs, leader_action)?;
         let follower_inputs = self.sim.follower_inputs();
         self.follower
             .outer(t, period, &follower_inputs, follower_action)?;
@@ -242,7 +237,12 @@ impl ClosedLoop {
         }
         let finite = [truth.leader, truth.follower, truth.payload]
             .iter()
-            .all(|b| b.position.iter().chain(b.velocity.iter()).all(|x| x.is_finite()));
+            .all(|b| {
+                b.position
+                    .iter()
+                    .chain(b.velocity.iter())
+                    .all(|x| x.is_finite())
+            });
         if !finite {
             return Some(format!("diverged: non-finite state at t = {t:.2} s"));
         }
@@ -254,7 +254,10 @@ impl ClosedLoop {
             ));
         }
         for (i, id) in UavId::BOTH.iter().enumerate() {
-            let tilt = (truth.uav(*id).orientation * Vector3::z()).z.clamp(-1.0, 1.0).acos();
+            let tilt = (truth.uav(*id).orientation * Vector3::z())
+                .z
+                .clamp(-1.0, 1.0)
+                .acos();
             if tilt > self.limits.max_tilt {
                 return Some(format!(
                     "excessive tilt: {} at {:.0} deg at t = {t:.2} s",
@@ -330,7 +333,9 @@ impl ClosedLoop {
             leader_FF_y_hat: leader_ff_hat.y,
             FF_x_cmd: ft.force_cmd.x,
             FF_y_cmd: ft.force_cmd.y,
-            trigger: ft.control.map_or(0.0, |c| if c.triggered { 1.0 } else { 0.0 }),
+            trigger: ft
+                .control
+                .map_or(0.0, |c| if c.triggered { 1.0 } else { 0.0 }),
             v_c2y: truth.c2_velocity.dot(&y_b),
             tension_L: truth.leader_cable.tension,
             tension_F: truth.follower_cable.tension,

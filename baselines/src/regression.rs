@@ -27,7 +27,9 @@ pub const TEST_SEEDS: [u64; 3] = [0, 1, 2];
 /// Seeds whose spread sets the tolerance (a superset of the test seeds).
 pub const SPREAD_SEEDS: [u64; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
 /// Metrics the check covers (the paper's figures, plus theta_e).
-pub const CHECKED: [&str; 7] = ["x_e", "y_e", "theta_e", "eta1", "eta2", "F_Fx_hat", "F_Fy_hat"];
+pub const CHECKED: [&str; 7] = [
+    "x_e", "y_e", "theta_e", "eta1", "eta2", "F_Fx_hat", "F_Fy_hat",
+];
 /// Relative floor of the tolerance.
 pub const RELATIVE_FLOOR: f64 = 0.02;
 /// Standard errors of the seed mean allowed above the reference.

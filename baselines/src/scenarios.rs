@@ -108,7 +108,11 @@ fn figure8_reference() -> RefSpec {
     RefSpec::from_pairs(&FIGURE8_WAYPOINTS, vec![16.0; 7])
 }
 
-fn simulation_spec(name: &str, sensors: SensorConfig, disturbance: DisturbanceConfig) -> ScenarioSpec {
+fn simulation_spec(
+    name: &str,
+    sensors: SensorConfig,
+    disturbance: DisturbanceConfig,
+) -> ScenarioSpec {
     let mut env = Scenario::default();
     env.plant.payload = PayloadParams::simulation();
     env.sensors = sensors;
@@ -153,14 +157,22 @@ pub fn by_name(name: &str) -> Result<ScenarioSpec, BaselineError> {
             // away to a second route the follower never learns of.
             s.switch = Some(SwitchSpec {
                 time: 40.0,
-                waypoints: vec![Vector2::new(4.0, -10.0), Vector2::new(-4.0, -6.0), Vector2::new(-2.0, 2.0)],
+                waypoints: vec![
+                    Vector2::new(4.0, -10.0),
+                    Vector2::new(-4.0, -6.0),
+                    Vector2::new(-2.0, 2.0),
+                ],
                 segment_times: vec![16.0, 16.0, 16.0],
             });
             s
         }
         "noise1" | "noise2" | "noise3" => {
             let run = name[5..].parse::<u32>().unwrap_or(1);
-            simulation_spec(name, SensorConfig::paper(), DisturbanceConfig::paper_run(run)?)
+            simulation_spec(
+                name,
+                SensorConfig::paper(),
+                DisturbanceConfig::paper_run(run)?,
+            )
         }
         "S" => experiment_spec(
             name,
@@ -197,7 +209,10 @@ mod tests {
             s.env.validate().unwrap();
             s.reference.build().unwrap();
         }
-        assert!(by_name("figure9").unwrap_err().to_string().contains("figure9"));
+        assert!(by_name("figure9")
+            .unwrap_err()
+            .to_string()
+            .contains("figure9"));
     }
 
     #[test]

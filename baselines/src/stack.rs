@@ -21,12 +21,8 @@ use crate::leader_control::{
 use crate::reference::{RefSample, Reference};
 use nalgebra::{Vector2, Vector3};
 use tandemlift_env::measurements::{FollowerInputs, LeaderInputs, UavMeasurements};
+use tandemlift_env::rotor::Motors;
 use tandemlift_env::{PayloadParams, QuadParams};
-
-thread_local! {
-    /// DIAGNOSTIC ONLY (to be removed): ground truth handed to the stacks.
-    pub static DIAG_TRUTH: std::cell::RefCell<Option<tandemlift_env::GroundTruth>> = const { std::cell::RefCell::new(None) };
-}
 
 /// How an external command (a learned policy's action) enters a stack's payload-level force.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,12 +60,24 @@ impl ForceOverride {
 /// the force settles at F_d. The follower, which cannot sense c2, compares force directions and
 /// damps against its low-passed own velocity.
 ///
-/// Defaults reproduce the first hand-tuned loop. Measured (noise-free square-wave tests of the
-/// leader's F_Ly, see the report of this change): the realised force lags the command by about
-/// 0.15 s, mostly because leader UKF 1's force estimate lags the true force by 0.18 s with
-/// `force_process` 0.3 / `uav_velocity_process` 0.1 (3 steps at 3 / 0.1, 8 steps at 0.3 / 0.01).
-/// That force loop is slower than the paper's k_w = 11 rad/s yaw-rate loop, which then
-/// oscillates at about 10 rad/s; no setting found so far closes `figure8`.
+/// Why the defaults (still the first hand-tuned loop, which the checked-in regression reference
+/// records). Leader UKF 1's force estimate lags the true force by about 0.18 s with
+/// `force_process` 0.3 / `uav_velocity_process` 0.1, and the UAV-to-cable-end relative mode is
+/// ~9.7 rad/s (sqrt(k_c (1/m_U + 1/m_eff)), k_c = tension / l = 13.6 N/m, m_eff ~0.2 kg for the
+/// bar end), so no realisable force loop is much faster than the paper's k_w = 11 rad/s yaw-rate
+/// loop, which therefore limit-cycles at ~10 rad/s. Measured alternatives (paper sensors):
+/// - `align_kd` 20, `align_kp` 10, `motor_model` on: on `figure8` seeds 0-1 eta2 ~1.5 -> ~1.1
+///   rad/s and the follower UKF's force error ~1.4 -> ~0.8 N, `S`/`U` errors roughly halved, but
+///   y_e 0.62 -> 1.0-1.2 m and new failures (noise1 seed 1, U seed 2, switch seed 3); with
+///   `align_kp` 8 switch seeds 0-1 fail instead. Not adopted: the regression gate forbids new
+///   failures.
+/// - more damping (`align_kd` 25-40) kills the limit cycle (force errors 0.2 N) but the leader
+///   then trails c1 instead of leading it, no longer realises its commanded force, and the bar
+///   drifts into a steady sideslip (y_e 1.2-1.6 m). Ground truth fed to both stacks shows the
+///   same sideslip (y_e 1.5 m): the follower law cannot hold v_c2,y = 0 because its only axis
+///   estimate is its own velocity direction, which sideslips with it.
+/// - `accel_ff_weight` > 0 stiffens the relative mode but asks for end accelerations of
+///   F / m_eff (35 m/s^2 at 7 N) and tips the leader over within a second.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableLoopGains {
     /// Leader: stiffness of the cable-alignment term [1/s^2].
@@ -126,6 +134,15 @@ pub struct CableLoopGains {
     /// controller. The outer loop changes the thrust-vector command in 10 ms steps, so the
     /// finite difference turns each step into a rate spike.
     pub attitude_rate_ff: bool,
+    /// Feed the UKFs (the process input T of eq 30) the thrust of the UAV's own model of its
+    /// motors (`tandemlift_env::rotor::Motors`: first-order speed lag, f = k w^2 of eq 57, driven
+    /// by the rotor commands the stack itself sends) instead of the commanded thrust. The
+    /// commanded thrust leads the real one by the 12.5 ms motor lag and ignores saturation; that
+    /// model error lands in the force estimate, which absorbs whatever v' the thrust does not
+    /// explain. Measured on `figure8` seeds 0-1: eta2 1.59 -> 1.36 rad/s, follower F_Fx error
+    /// 1.41 -> 1.01 N at the default alignment gains, but switch seeds 0-1, noise3 seed 1 and U
+    /// seed 1 then fail, so it is off by default.
+    pub motor_model: bool,
 }
 
 impl Default for CableLoopGains {
@@ -154,6 +171,7 @@ impl Default for CableLoopGains {
             track_kv: 0.0,
             ff_follower_tau: 3.0,
             attitude_rate_ff: false,
+            motor_model: false,
         }
     }
 }
@@ -170,6 +188,10 @@ struct FlightController {
     thrust_sum: f64,
     thrust_count: usize,
     last_thrust: f64,
+    /// The UAV's own model of its motors, driven by the speed commands it sends (see
+    /// [`CableLoopGains::motor_model`]).
+    motors: Motors,
+    motor_model: bool,
 }
 
 impl FlightController {
@@ -194,6 +216,8 @@ impl FlightController {
             thrust_sum: 0.0,
             thrust_count: 0,
             last_thrust: hover_thrust,
+            motors: Motors::new(quad, (hover_thrust / 4.0 / quad.motor_constant).sqrt()),
+            motor_model: gains.motor_model,
         })
     }
 
@@ -210,13 +234,20 @@ impl FlightController {
             &self.accel_ff,
             self.yaw_d,
         )?;
-        self.thrust_sum += out.thrust;
+        let realised = if self.motor_model {
+            let f = self.motors.step(dt, out.rotor_speeds);
+            self.motors.wrench(f).0
+        } else {
+            out.thrust
+        };
+        self.thrust_sum += realised;
         self.thrust_count += 1;
-        self.last_thrust = out.thrust;
+        self.last_thrust = realised;
         Ok(out.rotor_speeds)
     }
 
-    /// Mean commanded thrust since the last call (the estimators' process input).
+    /// Mean thrust since the last call (the estimators' process input): the motor model's
+    /// realised thrust, or the commanded one when `motor_model` is off.
     fn take_mean_thrust(&mut self) -> f64 {
         let t = if self.thrust_count > 0 {
             self.thrust_sum / self.thrust_count as f64
@@ -366,33 +397,9 @@ impl LeaderStack {
         };
         let payload = self.ukf2.step(dt, &own, &inputs.payload_imu)?;
         self.telemetry.payload = payload;
-        let Some(mut pe) = payload else {
+        let Some(pe) = payload else {
             return Ok(&self.telemetry);
         };
-        let mut own = own;
-        if let Some(t) = DIAG_TRUTH.with(|d| *d.borrow()) {
-            let mask: u32 = std::env::var("TL_TRUTH").ok().and_then(|m| m.parse().ok()).unwrap_or(31);
-            if mask & 1 != 0 {
-                own.position = t.leader.position;
-                own.velocity = t.leader.velocity;
-            }
-            if mask & 2 != 0 {
-                own.force = t.leader_cable.force_on_payload;
-            }
-            if mask & 4 != 0 {
-                pe.p_c1 = t.c1_position;
-                pe.v_c1 = t.c1_velocity;
-            }
-            if mask & 8 != 0 {
-                pe.p_c2 = t.c2_position;
-                pe.theta = t.payload_yaw();
-                pe.omega = t.payload_yaw_rate();
-                pe.v = t.payload.velocity.dot(&Vector3::new(pe.theta.cos(), pe.theta.sin(), 0.0));
-            }
-            if mask & 16 != 0 {
-                pe.follower_force = t.follower_cable.force_on_payload;
-            }
-        }
         let (c, s) = (pe.theta.cos(), pe.theta.sin());
         let x_b = Vector3::new(c, s, 0.0);
         let y_b = Vector3::new(-s, c, 0.0);
@@ -525,16 +532,9 @@ impl FollowerStack {
             .ukf
             .step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
         self.telemetry.own = own;
-        let Some(mut own) = own else {
+        let Some(own) = own else {
             return Ok(&self.telemetry);
         };
-        if let Some(t) = DIAG_TRUTH.with(|d| *d.borrow()) {
-            if std::env::var("TL_TRUTH_F").is_ok() {
-                own.position = t.follower.position;
-                own.velocity = t.follower.velocity;
-                own.force = t.follower_cable.force_on_payload;
-            }
-        }
         let ctrl = self.control.update(&FollowerControlInput {
             t,
             dt,

@@ -24,6 +24,8 @@ pub mod truth;
 pub mod wind;
 
 pub use error::{EnvError, Result};
-pub use measurements::{FollowerInputs, LeaderInputs, PayloadImuMeasurements, Sample, UavMeasurements};
+pub use measurements::{
+    FollowerInputs, LeaderInputs, PayloadImuMeasurements, Sample, UavMeasurements,
+};
 pub use params::{PayloadParams, PlantConfig, QuadParams};
 pub use truth::{BodyId, BodyState, CableState, GroundTruth, UavId};

@@ -248,7 +248,11 @@ mod tests {
     fn impossible_parameters_name_the_field() {
         let mut c = PlantConfig::default();
         c.payload.mass = -1.0;
-        assert!(c.validate().unwrap_err().to_string().contains("payload.mass"));
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("payload.mass"));
         let mut c = PlantConfig::default();
         c.payload.cable_follower = 0.0;
         assert!(c
@@ -258,7 +262,11 @@ mod tests {
             .contains("payload.cable_follower"));
         let mut c = PlantConfig::default();
         c.leader.inertia = [0.0347, 0.0458, 0.0977];
-        assert!(c.validate().unwrap_err().to_string().contains("leader.inertia"));
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("leader.inertia"));
         let mut c = PlantConfig::default();
         c.follower.motor_constant = f64::NAN;
         assert!(c

@@ -57,7 +57,8 @@ pub struct BodyState {
 impl BodyState {
     /// Angular velocity in the body frame [rad/s].
     pub fn body_rates(&self) -> Vector3<f64> {
-        self.orientation.inverse_transform_vector(&self.angular_velocity)
+        self.orientation
+            .inverse_transform_vector(&self.angular_velocity)
     }
 
     /// Specific force in the body frame, R^T (a - g), as an ideal accelerometer reports it.
