@@ -156,9 +156,9 @@ impl<const N: usize> SigmaPoints<N> {
     }
 
     fn is_finite(&self) -> bool {
-        self.center.iter().all(|v| v.is_finite())
-            && self.plus.iter().all(|v| v.is_finite())
-            && self.minus.iter().all(|v| v.is_finite())
+        all_finite(self.center.as_slice())
+            && all_finite(self.plus.as_slice())
+            && all_finite(self.minus.as_slice())
     }
 }
 
@@ -168,7 +168,7 @@ pub fn robust_cholesky<const D: usize>(
     m: &SMatrix<f64, D, D>,
     which: &'static str,
 ) -> Result<Cholesky<f64, Const<D>>, UkfError> {
-    if !m.iter().all(|v| v.is_finite()) {
+    if !all_finite(m.as_slice()) {
         return Err(UkfError::NonFinite(which));
     }
     let sym = (m + m.transpose()) * 0.5;
@@ -209,7 +209,7 @@ impl<const N: usize> Ukf<N> {
         params: UkfParams,
     ) -> Result<Self, UkfError> {
         let w = params.weights(N)?;
-        if !x0.iter().all(|v| v.is_finite()) {
+        if !all_finite(x0.as_slice()) {
             return Err(UkfError::NonFinite("initial state"));
         }
         let p = (p0 + p0.transpose()) * 0.5;
@@ -282,7 +282,7 @@ impl<const N: usize> Ukf<N> {
     where
         F: FnOnce(&mut SigmaPoints<N>),
     {
-        if !q.iter().all(|v| v.is_finite()) {
+        if !all_finite(q.as_slice()) {
             return Err(UkfError::NonFinite("process noise"));
         }
         let mut pts = self.sigma_points()?;
@@ -305,7 +305,7 @@ impl<const N: usize> Ukf<N> {
         p += (dp * dp.transpose() + dm * dm.transpose()) * w.wi;
         p += q;
         let p = (p + p.transpose()) * 0.5;
-        if !p.iter().all(|v| v.is_finite()) {
+        if !all_finite(p.as_slice()) {
             return Err(UkfError::NonFinite("predicted covariance"));
         }
         self.x = mean;
@@ -324,10 +324,10 @@ impl<const N: usize> Ukf<N> {
     where
         H: FnMut(&SVector<f64, N>) -> SVector<f64, M>,
     {
-        if !z.iter().all(|v| v.is_finite()) {
+        if !all_finite(z.as_slice()) {
             return Err(UkfError::NonFinite("measurement"));
         }
-        if !r.iter().all(|v| v.is_finite()) {
+        if !all_finite(r.as_slice()) {
             return Err(UkfError::NonFinite("measurement noise"));
         }
         let pts = self.sigma_points()?;
@@ -368,7 +368,7 @@ impl<const N: usize> Ukf<N> {
         let x = self.x + k * (z - z_hat);
         let p = self.p - pxz * kt;
         let p = (p + p.transpose()) * 0.5;
-        if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
+        if !(all_finite(x.as_slice()) && all_finite(p.as_slice())) {
             return Err(UkfError::NonFinite("updated state"));
         }
         self.x = x;
@@ -387,10 +387,10 @@ impl<const N: usize> Ukf<N> {
         h: &SMatrix<f64, M, N>,
         r: &SMatrix<f64, M, M>,
     ) -> Result<(), UkfError> {
-        if !z.iter().all(|v| v.is_finite()) {
+        if !all_finite(z.as_slice()) {
             return Err(UkfError::NonFinite("measurement"));
         }
-        if !(r.iter().all(|v| v.is_finite()) && h.iter().all(|v| v.is_finite())) {
+        if !(all_finite(r.as_slice()) && all_finite(h.as_slice())) {
             return Err(UkfError::NonFinite("measurement model"));
         }
         let pxz = self.p * h.transpose();
@@ -400,12 +400,93 @@ impl<const N: usize> Ukf<N> {
         let x = self.x + kt.transpose() * (z - h * self.x);
         let p = self.p - pxz * kt;
         let p = (p + p.transpose()) * 0.5;
-        if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
+        if !(all_finite(x.as_slice()) && all_finite(p.as_slice())) {
             return Err(UkfError::NonFinite("updated state"));
         }
         self.x = x;
         self.p = p;
         Ok(())
+    }
+
+    /// [`Ukf::update_linear`] with `h = selection(offset)` (z measures state rows
+    /// `offset..offset + M` directly), with bit-identical results: the products with the 0/1
+    /// matrix are replaced by the entries they select (see [`selected_sum`]), which saves the
+    /// N x N x M product P H^T. The rows must lie inside the state.
+    pub fn update_rows<const M: usize>(
+        &mut self,
+        z: &SVector<f64, M>,
+        offset: usize,
+        r: &SMatrix<f64, M, M>,
+    ) -> Result<(), UkfError> {
+        if offset + M > N {
+            return Err(UkfError::InvalidParameter {
+                name: "update_rows.offset",
+                value: offset as f64,
+                reason: "measured rows must lie inside the state",
+            });
+        }
+        if !all_finite(z.as_slice()) {
+            return Err(UkfError::NonFinite("measurement"));
+        }
+        if !all_finite(r.as_slice()) {
+            return Err(UkfError::NonFinite("measurement model"));
+        }
+        // The zero-product shortcut needs a finite P (0 * inf is NaN); every constructor and
+        // update keeps it finite, this only guards the invariant.
+        if !all_finite(self.p.as_slice()) {
+            return self.update_linear(z, &selection(offset), r);
+        }
+        // pxz = P H^T: column j is column offset + j of P.
+        let mut pxz = SMatrix::<f64, N, M>::zeros();
+        for j in 0..M {
+            let col = self.p.column(offset + j);
+            for i in 0..N {
+                pxz[(i, j)] = selected_sum(col[i], self.p.row(i).iter().copied());
+            }
+        }
+        // s = H pxz + r: row a of H pxz is row offset + a of pxz.
+        let mut s = SMatrix::<f64, M, M>::zeros();
+        for b in 0..M {
+            for a in 0..M {
+                let hp = selected_sum(pxz[(offset + a, b)], pxz.column(b).iter().copied());
+                s[(a, b)] = hp + r[(a, b)];
+            }
+        }
+        let chol = robust_cholesky(&s, "innovation")?;
+        let kt = chol.solve(&pxz.transpose());
+        let mut hx = SVector::<f64, M>::zeros();
+        for a in 0..M {
+            hx[a] = selected_sum(self.x[offset + a], self.x.iter().copied());
+        }
+        let x = self.x + kt.transpose() * (z - hx);
+        let p = self.p - pxz * kt;
+        let p = (p + p.transpose()) * 0.5;
+        if !(all_finite(x.as_slice()) && all_finite(p.as_slice())) {
+            return Err(UkfError::NonFinite("updated state"));
+        }
+        self.x = x;
+        self.p = p;
+        Ok(())
+    }
+}
+
+/// Whether every entry is finite. Folds without early exit over the contiguous storage, which
+/// compiles to a few vector compares; nalgebra's strided element iterator costs several times as
+/// many instructions, and these checks run on every matrix of every filter step.
+fn all_finite(values: &[f64]) -> bool {
+    values.iter().fold(true, |ok, v| ok & v.is_finite())
+}
+
+/// `sum_k h[a, k] v[k]` for the selection row h[a] = e_{sel}^T, as nalgebra's gemm rounds it:
+/// every other term is a signed zero, so the sum is `v[sel]`, except that an exact zero comes out
+/// as -0 only when every term is -0 (each `v[k]` has its sign bit set).
+fn selected_sum<I: Iterator<Item = f64>>(sel: f64, mut column: I) -> f64 {
+    if sel != 0.0 {
+        sel
+    } else if column.all(|v| v.is_sign_negative()) {
+        -0.0
+    } else {
+        0.0
     }
 }
 
@@ -565,5 +646,70 @@ mod tests {
         let m = v * v.transpose();
         let l = robust_cholesky(&m, "test").unwrap().unpack();
         assert!((l * l.transpose() - m).amax() < 1e-5);
+    }
+
+    /// `update_rows` must reproduce `update_linear` with the selection matrix bit for bit,
+    /// including the sign of exact zeros (covariances with decoupled, exactly-zero blocks and
+    /// negative entries), for every offset.
+    #[test]
+    fn update_rows_is_bit_identical_to_update_linear() {
+        let mut rng = Rng::new(7, 0);
+        for trial in 0..40 {
+            let a = SMatrix::<f64, 6, 6>::from_fn(|_, _| rng.normal());
+            let mut p0 = a * a.transpose() + SMatrix::<f64, 6, 6>::identity();
+            if trial % 2 == 0 {
+                // Decouple rows 0..3 from 3..6: exact zeros, some of them negative zeros.
+                for i in 0..3 {
+                    for j in 3..6 {
+                        let z = if (i + j) % 2 == 0 { -0.0 } else { 0.0 };
+                        p0[(i, j)] = z;
+                        p0[(j, i)] = z;
+                    }
+                }
+            }
+            let mut x0 = SVector::<f64, 6>::from_fn(|_, _| rng.normal());
+            if trial % 4 == 0 {
+                x0[1] = -0.0;
+                x0[4] = 0.0;
+            }
+            let z = Vector2::new(rng.normal(), rng.normal());
+            let r = Matrix2::new(0.3, 0.05, 0.05, 0.2);
+            for offset in 0..=4 {
+                let mut u1 = Ukf::new(x0, p0, UkfParams::default()).unwrap();
+                let mut u2 = u1.clone();
+                u1.update_linear(&z, &selection::<2, 6>(offset), &r)
+                    .unwrap();
+                u2.update_rows(&z, offset, &r).unwrap();
+                let bits = |m: &[f64]| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(u1.state().as_slice()), bits(u2.state().as_slice()));
+                assert_eq!(
+                    bits(u1.covariance().as_slice()),
+                    bits(u2.covariance().as_slice())
+                );
+            }
+        }
+        let mut u = Ukf::new(
+            SVector::<f64, 3>::zeros(),
+            SMatrix::identity(),
+            UkfParams::default(),
+        )
+        .unwrap();
+        let z = Vector2::new(1.0, 2.0);
+        assert!(matches!(
+            u.update_rows(&z, 2, &Matrix2::identity()),
+            Err(UkfError::InvalidParameter { .. })
+        ));
+        assert!(matches!(
+            u.update_rows(&Vector2::new(f64::NAN, 0.0), 0, &Matrix2::identity()),
+            Err(UkfError::NonFinite("measurement"))
+        ));
+    }
+
+    #[test]
+    fn all_finite_flags_nan_and_infinity() {
+        assert!(all_finite(&[0.0, -1.0, 1e308]));
+        assert!(!all_finite(&[0.0, f64::NAN, 1.0]));
+        assert!(!all_finite(&[f64::NEG_INFINITY]));
+        assert!(all_finite(&[]));
     }
 }

@@ -23,7 +23,7 @@
 
 use super::uav_force::{check_positive, finite3, EstimatorError, UavForceEstimate};
 use crate::attitude::yaw_of_x_axis;
-use crate::ukf::{selection, Ukf, UkfParams};
+use crate::ukf::{Ukf, UkfParams};
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use tandemlift_env::measurements::PayloadImuMeasurements;
@@ -390,11 +390,11 @@ impl PayloadUkf {
         )?;
         if let Some(z) = p_meas {
             let rm = Matrix3::identity() * c.p_c1_std.powi(2);
-            ukf.update_linear(&z, &selection(P), &rm)?;
+            ukf.update_rows(&z, P, &rm)?;
         }
         if let Some(z) = a_meas {
             let rm = Matrix3::identity() * c.accel_std.powi(2);
-            ukf.update_linear(&z, &selection(A), &rm)?;
+            ukf.update_rows(&z, A, &rm)?;
         }
         self.ukf = Some(ukf);
         Ok(self.estimate())

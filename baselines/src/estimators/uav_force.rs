@@ -12,14 +12,14 @@
 //! sequential UKF update per fresh sensor. The measurement model is a selection of state rows and
 //! the sensors' noises are independent, so sequential updates give the same posterior as one
 //! joint update over the fresh subset, and stale sensors are simply skipped. Being linear, each
-//! update uses [`Ukf::update_linear`], which equals the unscented update exactly. The accelerometer is
-//! not used: the paper's measurement vector (eq 32) has none.
+//! update uses [`Ukf::update_rows`] (the linear update, which equals the unscented update
+//! exactly). The accelerometer is not used: the paper's measurement vector (eq 32) has none.
 //!
 //! Sample stamps are not used for timing: a sample is taken as valid at the time of the call that
 //! first sees it, which is off by at most one sensor period.
 
 use crate::attitude::{integrate_body_rate, Grp, UsqueAttitude};
-use crate::ukf::{selection, Ukf, UkfError, UkfParams};
+use crate::ukf::{Ukf, UkfError, UkfParams};
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use tandemlift_env::measurements::{Sample, UavMeasurements};
@@ -400,23 +400,19 @@ impl UavForceUkf {
         };
         let r_of = |std: f64| Matrix3::identity() * (std * std);
         if let Some(p) = fresh(&meas.position, &mut self.last.position) {
-            run.ukf
-                .update_linear(&p, &selection(P), &r_of(c.position_std))?;
+            run.ukf.update_rows(&p, P, &r_of(c.position_std))?;
         }
         if let Some(v) = fresh(&meas.velocity, &mut self.last.velocity) {
-            run.ukf
-                .update_linear(&v, &selection(V), &r_of(c.velocity_std))?;
+            run.ukf.update_rows(&v, V, &r_of(c.velocity_std))?;
         }
         if let Some(qm) = fresh(&meas.attitude, &mut self.last.attitude) {
             // eps^m relative to the current reference; the state's eps is zero after each fold
             // and only moves through the earlier updates of this cycle.
             let z = run.att.measured_error(&qm);
-            run.ukf
-                .update_linear(&z, &selection(EPS), &r_of(c.attitude_std))?;
+            run.ukf.update_rows(&z, EPS, &r_of(c.attitude_std))?;
         }
         if let Some(w) = fresh(&meas.gyro, &mut self.last.gyro) {
-            run.ukf
-                .update_linear(&w, &selection(W), &r_of(c.gyro_std))?;
+            run.ukf.update_rows(&w, W, &r_of(c.gyro_std))?;
         }
         run.att.fold(run.ukf.state_mut());
         Ok(())
