@@ -1,0 +1,55 @@
+"""The shipped policies (train/policies/) reproduce their evaluation tables (and the README's).
+
+Each shipped policy carries ``evaluation/episodes.csv``, written by the command in the README:
+``tandemlift evaluate --role R --policy baseline --policy train/policies/R --scenarios
+noise1,noise2,noise3 --seeds 20 --out ...``. Re-running every episode would take minutes, so this
+test re-runs the first seeds of each noise row and requires each episode's RMSE to match the
+table within 1 % (relative). Runs are deterministic on one machine (bitwise, in our checks);
+the tolerance leaves room for PyTorch's CPU kernels differing in the last bits on another
+processor, which the closed loop can amplify over a 112 s flight.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from tandemlift import evaluate as ev
+
+ROOT = Path(__file__).resolve().parents[1]
+SEEDS = [0, 1]
+REL_TOL = 0.01
+
+
+def shipped(role: str) -> dict[tuple[str, str, int], dict[str, str]]:
+    path = ROOT / "train/policies" / role / "evaluation/episodes.csv"
+    with open(path) as f:
+        return {(r["policy"], r["scenario"], int(r["seed"])): r for r in csv.DictReader(f)}
+
+
+@pytest.mark.parametrize("role", ["leader", "follower"])
+def test_shipped_policy_files_exist(role):
+    folder = ROOT / "train/policies" / role
+    for f in [
+        "model.zip",
+        "vecnormalize.pkl",
+        "training.json",
+        "curve.png",
+        "evaluation/episodes.csv",
+        "evaluation/summary.md",
+    ]:
+        assert (folder / f).stat().st_size > 0, f
+
+
+@pytest.mark.parametrize("role", ["leader", "follower"])
+def test_shipped_policy_reproduces_its_table(role):
+    table = shipped(role)
+    policies = [ev.baseline(role), ev.load_trained(ROOT / "train/policies" / role, role)]
+    episodes, _ = ev.evaluate(role, policies, ["noise1"], SEEDS)
+    for e in episodes:
+        row = table[(e.policy, e.scenario, e.seed)]
+        assert (e.failure or "") == row["failure"], (e.policy, e.seed)
+        for m in ev.METRICS:
+            assert e.rmse[m] == pytest.approx(float(row[m]), rel=REL_TOL), (e.policy, e.seed, m)
