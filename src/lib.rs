@@ -4,11 +4,11 @@
 //! into Rust that could panic runs under `catch_unwind`, so a panic surfaces as a Python
 //! exception instead of crossing the FFI boundary.
 
-use numpy::IntoPyArray;
+use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use tandemlift_baselines::closed_loop::ClosedLoop;
 use tandemlift_baselines::scenarios;
@@ -103,6 +103,77 @@ impl BaselineRun {
             d.set_item(name, col.into_pyarray(py))?;
         }
         Ok(d)
+    }
+
+    /// The obstacle world of a planning scenario (`obstacles`, `popup`), None for the others: a
+    /// dict with `occupancy` (2-D uint8 array, rows from the lowest y, 1 = occupied; the true
+    /// world, popped-up obstacles that have appeared included: draw with `origin='lower'`),
+    /// `resolution` [m/cell], `origin` (x, y) of the lower-left corner, `extent`
+    /// (x0, x1, y0, y1), `start` / `goal` (x, y, theta of c2), `goal_tolerance`, `popups` (list of
+    /// dicts `time`, `min`, `max`, `detected`), `plans` (list of dicts: `t` when it took effect,
+    /// `start`, `path` (N, 3) x y theta of the hybrid A* path, `waypoints` (M, 2), `reference`
+    /// (K, 3) t x y of the minimum-snap reference in run time, `expanded`, `planning_ms`), and
+    /// `uav_radius` / `bar_radius` of the collision check.
+    fn world<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(view) = self.inner.world_view() else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        let m = &view.map;
+        let grid = PyArray1::from_vec(py, m.occupied.clone()).reshape([m.height, m.width])?;
+        d.set_item("occupancy", grid)?;
+        d.set_item("resolution", m.resolution)?;
+        d.set_item("origin", (m.origin[0], m.origin[1]))?;
+        d.set_item(
+            "extent",
+            (
+                m.origin[0],
+                m.origin[0] + m.width as f64 * m.resolution,
+                m.origin[1],
+                m.origin[1] + m.height as f64 * m.resolution,
+            ),
+        )?;
+        let pose = |p: &tandemlift_baselines::planning::Pose| (p.x, p.y, p.theta);
+        d.set_item("start", pose(&view.start))?;
+        d.set_item("goal", pose(&view.goal))?;
+        d.set_item("goal_tolerance", view.goal_tolerance)?;
+        d.set_item("uav_radius", view.uav_radius)?;
+        d.set_item("bar_radius", view.bar_radius)?;
+        let popups = PyList::empty(py);
+        for o in &view.popups {
+            let e = PyDict::new(py);
+            e.set_item("time", o.time)?;
+            e.set_item("min", (o.min[0], o.min[1]))?;
+            e.set_item("max", (o.max[0], o.max[1]))?;
+            e.set_item("detected", o.detected)?;
+            popups.append(e)?;
+        }
+        d.set_item("popups", popups)?;
+        let rows = |v: &[[f64; 3]]| v.iter().flatten().copied().collect::<Vec<f64>>();
+        let plans = PyList::empty(py);
+        for p in &view.plans {
+            let e = PyDict::new(py);
+            e.set_item("t", p.t)?;
+            e.set_item("start", pose(&p.start))?;
+            e.set_item(
+                "path",
+                PyArray1::from_vec(py, rows(&p.path)).reshape([p.path.len(), 3])?,
+            )?;
+            let wps: Vec<f64> = p.waypoints.iter().flatten().copied().collect();
+            e.set_item(
+                "waypoints",
+                PyArray1::from_vec(py, wps).reshape([p.waypoints.len(), 2])?,
+            )?;
+            e.set_item(
+                "reference",
+                PyArray1::from_vec(py, rows(&p.reference)).reshape([p.reference.len(), 3])?,
+            )?;
+            e.set_item("expanded", p.expanded)?;
+            e.set_item("planning_ms", p.planning_ms)?;
+            plans.append(e)?;
+        }
+        d.set_item("plans", plans)?;
+        Ok(Some(d))
     }
 
     /// The run's metrics (the content of `metrics.json`).

@@ -2,16 +2,26 @@
 //! fed only its own UAV's sensors. One outer period (estimators and payload-level control) is the
 //! unit of progress; inside it the physics runs at its own step and the flight controllers at
 //! theirs.
+//!
+//! Planning scenarios (a [`ScenarioSpec::world`], paper sec. VII): the leader plans its first
+//! reference with hybrid A* and minimum snap on its map; obstacles that pop up appear in the true
+//! world at their time and in the leader's map once it detects them; when one blocks the rest of
+//! its reference the leader replans from its own estimate of c2 and switches reference (the
+//! follower is not told). The true footprint is checked against the true world every outer
+//! period; touching an obstacle ends the run with `collision: ...`.
 
 use crate::error::BaselineError;
 use crate::leader_control::tracking_errors;
 use crate::metrics::Metrics;
 use crate::minsnap::MinSnap;
+use crate::planning::map::MapPlotData;
+use crate::planning::{DistanceField, HybridAStar, OccupancyMap, Pose};
 use crate::reference::Reference;
-use crate::scenarios::{ScenarioSpec, Timing};
+use crate::scenarios::{plan_error, ObstacleWorld, Plan, ScenarioSpec, Timing};
 use crate::stack::{FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack, LeaderTelemetry};
 use crate::trace::{Trace, TraceRow};
 use nalgebra::{Vector2, Vector3};
+use serde::Serialize;
 use tandemlift_env::plant::InitialPose;
 use tandemlift_env::sim::Sim;
 use tandemlift_env::{GroundTruth, UavId};
@@ -51,6 +61,201 @@ pub struct ClosedLoop {
     trace: Trace,
     record: bool,
     failure: Option<String>,
+    world: Option<WorldState>,
+}
+
+/// One plan of the leader, for plots and reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanRecord {
+    /// When the plan took effect [s].
+    pub t: f64,
+    /// The pose of c2 it started from (the leader's estimate, or its reference).
+    pub start: Pose,
+    /// Dense hybrid A* path of c2: [x, y, theta].
+    pub path: Vec<[f64; 3]>,
+    /// Waypoints handed to minimum snap.
+    pub waypoints: Vec<[f64; 2]>,
+    /// The smoothed reference of c2 in run time: [t, x, y].
+    pub reference: Vec<[f64; 3]>,
+    /// Nodes hybrid A* expanded.
+    pub expanded: usize,
+    /// Wall-clock planning time (search and smoothing) [ms].
+    pub planning_ms: f64,
+}
+
+/// A popped-up obstacle and when the leader detected it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PopupRecord {
+    pub time: f64,
+    pub min: [f64; 2],
+    pub max: [f64; 2],
+    /// When the leader detected it [s] (None: not yet, or it has not appeared).
+    pub detected: Option<f64>,
+}
+
+/// The obstacle world of a run as plain data: the true occupancy (static map plus the popped-up
+/// obstacles that have appeared), the leader's plans, the popups.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorldView {
+    pub map: MapPlotData,
+    pub start: Pose,
+    pub goal: Pose,
+    pub goal_tolerance: f64,
+    pub popups: Vec<PopupRecord>,
+    pub plans: Vec<PlanRecord>,
+    /// Radius of the true rotor discs and half-width of the bar the collision check uses [m].
+    pub uav_radius: f64,
+    pub bar_radius: f64,
+}
+
+/// Planning state of a run with an obstacle world.
+struct WorldState {
+    spec: ObstacleWorld,
+    /// The leader's planner; its map is the static map plus the obstacles it has detected.
+    planner: HybridAStar,
+    /// Ground truth: the static map plus every popup that has appeared.
+    truth_map: OccupancyMap,
+    truth_field: DistanceField,
+    appeared: Vec<bool>,
+    detected: Vec<Option<f64>>,
+    plans: Vec<PlanRecord>,
+    /// Rotor disc radius of the true UAVs (arm + propeller, no margin) [m].
+    uav_radius: f64,
+    bar_radius: f64,
+    /// Smallest true clearance seen between the system and an obstacle [m].
+    min_clearance: f64,
+    /// Closest c2 came to the goal once the leader's reference had arrived there [m].
+    closest_after_arrival: f64,
+}
+
+/// Spacing of the samples of a reference checked against a newly detected obstacle [s].
+const BLOCK_CHECK_DT: f64 = 0.1;
+
+fn plan_record(t: f64, start: Pose, plan: &Plan, planning_ms: f64) -> PlanRecord {
+    let ms = &plan.reference.minsnap;
+    let n = (ms.duration() / 0.05).ceil() as usize;
+    let reference = (0..=n)
+        .map(|k| {
+            let tau = (k as f64 * 0.05).min(ms.duration());
+            let s = ms.sample(tau);
+            [t + tau, s.p.x, s.p.y]
+        })
+        .collect();
+    PlanRecord {
+        t,
+        start,
+        path: plan
+            .path
+            .poses
+            .iter()
+            .map(|p| [p.x, p.y, p.theta])
+            .collect(),
+        waypoints: plan
+            .reference
+            .waypoints
+            .iter()
+            .map(|w| [w.x, w.y])
+            .collect(),
+        reference,
+        expanded: plan.path.expanded,
+        planning_ms,
+    }
+}
+
+/// Exact test of a disc against the occupied cells (as squares) of `map`; outside the map counts
+/// as occupied. Returns whether they overlap.
+fn disc_hits(map: &OccupancyMap, field: &DistanceField, c: Vector2<f64>, r: f64) -> bool {
+    // Fast path: the distance field's lower bound proves most discs clear with one look-up.
+    if field.clearance(c.x, c.y) > r {
+        return false;
+    }
+    let res = map.resolution();
+    let o = map.origin();
+    let lo = ((c - Vector2::new(r, r) - o) / res).map(|v| v.floor());
+    let hi = ((c + Vector2::new(r, r) - o) / res).map(|v| v.floor());
+    if lo.x < 0.0 || lo.y < 0.0 || hi.x >= map.width() as f64 || hi.y >= map.height() as f64 {
+        return true;
+    }
+    let h = 0.5 * res;
+    for j in lo.y as usize..=hi.y as usize {
+        for i in lo.x as usize..=hi.x as usize {
+            if map.is_occupied_cell(i, j) {
+                let cc = map.cell_center(i, j);
+                let dx = ((c.x - cc.x).abs() - h).max(0.0);
+                let dy = ((c.y - cc.y).abs() - h).max(0.0);
+                if dx * dx + dy * dy <= r * r {
+                    return true;
+                }
+            }
+        }
+    }
+    false
+}
+
+impl WorldState {
+    fn new(
+        spec: &ObstacleWorld,
+        planner: HybridAStar,
+        first: &Plan,
+        planning_ms: f64,
+        quad_arm: f64,
+    ) -> Self {
+        let truth_map = (*spec.map).clone();
+        let truth_field = truth_map.distance_field();
+        Self {
+            planner,
+            truth_field,
+            truth_map,
+            appeared: vec![false; spec.popups.len()],
+            detected: vec![None; spec.popups.len()],
+            plans: vec![plan_record(0.0, spec.start, first, planning_ms)],
+            uav_radius: quad_arm + spec.planning.propeller_radius,
+            bar_radius: spec.planning.bar_radius,
+            min_clearance: f64::INFINITY,
+            closest_after_arrival: f64::INFINITY,
+            spec: spec.clone(),
+        }
+    }
+
+    /// The true system against the true world: the bar c2 -> c1 as a capsule and a rotor disc
+    /// around each UAV's horizontal position. Some(description) on contact. The bar is sampled
+    /// every quarter cell with discs widened by a quarter cell, which covers the capsule.
+    fn collision(&mut self, truth: &GroundTruth) -> Option<String> {
+        let map = &self.truth_map;
+        let field = &self.truth_field;
+        let res = map.resolution();
+        let leader = truth.leader.position.xy();
+        let follower = truth.follower.position.xy();
+        let (c1, c2) = (truth.c1_position.xy(), truth.c2_position.xy());
+        let clearance = [
+            field.clearance(leader.x, leader.y) - self.uav_radius,
+            field.clearance(follower.x, follower.y) - self.uav_radius,
+            field.clearance(c1.x, c1.y) - self.bar_radius,
+            field.clearance(c2.x, c2.y) - self.bar_radius,
+        ]
+        .into_iter()
+        .fold(f64::INFINITY, f64::min);
+        self.min_clearance = self.min_clearance.min(clearance.max(0.0));
+        for (what, p) in [("leader", leader), ("follower", follower)] {
+            if disc_hits(map, field, p, self.uav_radius) {
+                return Some(format!(
+                    "the {what} UAV hit an obstacle (or left the map) at ({:.2}, {:.2})",
+                    p.x, p.y
+                ));
+            }
+        }
+        let n = ((c1 - c2).norm() / (0.25 * res)).ceil().max(1.0) as usize;
+        for k in 0..=n {
+            let p = c2 + (c1 - c2) * (k as f64 / n as f64);
+            if disc_hits(map, field, p, self.bar_radius + 0.25 * res) {
+                return Some(format!(
+                    "the payload hit an obstacle (or left the map) at ({:.2}, {:.2})",
+                    p.x, p.y
+                ));
+            }
+        }
+        None
+    }
 }
 
 impl ClosedLoop {
@@ -64,14 +269,26 @@ impl ClosedLoop {
                 reason: "outer_steps and inner_steps must be at least 1".into(),
             });
         }
-        let first = spec.reference.build()?;
+        let plant = &spec.env.plant;
+        let (first, world) = match &spec.world {
+            Some(w) => {
+                w.validate()?;
+                let planner = w.planner(&plant.payload, &plant.leader, spec.leader.bounds)?;
+                let t0 = std::time::Instant::now();
+                let plan = w.plan(&planner, w.start).map_err(plan_error)?;
+                let ms = t0.elapsed().as_secs_f64() * 1e3;
+                let first = plan.reference.minsnap.clone();
+                let state = WorldState::new(w, planner, &plan, ms, plant.leader.arm_length);
+                (first, Some(state))
+            }
+            None => (spec.reference.build()?, None),
+        };
         let start = first.sample(0.0);
         let init = InitialPose {
             c2: Vector3::new(start.p.x, start.p.y, spec.altitude),
             yaw: start.theta,
         };
         let sim = Sim::new(&spec.env, init, seed)?;
-        let plant = &spec.env.plant;
         let gains = spec.cable_loop;
         // The stacks' models carry the scenario's nominal parameters. The follower's initial
         // estimate of the payload axis is the heading it was set down with before take-off.
@@ -94,7 +311,7 @@ impl ClosedLoop {
             spec.altitude,
             gains,
         )?;
-        if let Some(sw) = &spec.switch {
+        if let (Some(sw), None) = (&spec.switch, &world) {
             let mut waypoints = vec![first.sample(sw.time).p];
             waypoints.extend(sw.waypoints.iter().copied());
             let second = MinSnap::new(&waypoints, &sw.segment_times)?;
@@ -108,7 +325,7 @@ impl ClosedLoop {
             spec.altitude,
             gains,
         )?;
-        let end_time = leader.reference_end();
+        let end_time = leader.reference_end() + world.as_ref().map_or(0.0, |w| w.spec.settle_time);
         Ok(Self {
             scenario: spec.name.clone(),
             seed,
@@ -122,6 +339,7 @@ impl ClosedLoop {
             trace: Trace::default(),
             record: true,
             failure: None,
+            world,
         })
     }
 
@@ -172,7 +390,11 @@ impl ClosedLoop {
     /// Schedules a new leader reference from time `t` on (the follower is not told).
     pub fn schedule_leader_reference(&mut self, t: f64, reference: Box<dyn Reference>) {
         self.leader.schedule_reference(t, reference);
-        self.end_time = self.leader.reference_end();
+        self.end_time = self.leader.reference_end() + self.settle_time();
+    }
+
+    fn settle_time(&self) -> f64 {
+        self.world.as_ref().map_or(0.0, |w| w.spec.settle_time)
     }
 
     pub fn trace(&self) -> &Trace {
@@ -180,13 +402,144 @@ impl ClosedLoop {
     }
 
     pub fn metrics(&self) -> Metrics {
-        Metrics::from_trace(&self.scenario, self.seed, &self.trace, self.failure.clone())
+        let mut m =
+            Metrics::from_trace(&self.scenario, self.seed, &self.trace, self.failure.clone());
+        if let Some(w) = &self.world {
+            let c2 = self.sim.truth().c2_position.xy();
+            let d = (c2 - Vector2::new(w.spec.goal.x, w.spec.goal.y)).norm();
+            m.goal_distance = Some(d);
+            m.goal_reached = Some(
+                self.failure.is_none()
+                    && self.done()
+                    && w.closest_after_arrival <= w.spec.goal_tolerance,
+            );
+            m.replans = Some(w.plans.len() - 1);
+            m.min_clearance = w.min_clearance.is_finite().then_some(w.min_clearance);
+        }
+        m
+    }
+
+    /// The obstacle world of a planning scenario as plain data (None for the others).
+    pub fn world_view(&self) -> Option<WorldView> {
+        let w = self.world.as_ref()?;
+        Some(WorldView {
+            map: w.truth_map.plot_data(),
+            start: w.spec.start,
+            goal: w.spec.goal,
+            goal_tolerance: w.spec.goal_tolerance,
+            popups: w
+                .spec
+                .popups
+                .iter()
+                .zip(&w.detected)
+                .map(|(o, d)| PopupRecord {
+                    time: o.time,
+                    min: [o.min.x, o.min.y],
+                    max: [o.max.x, o.max.y],
+                    detected: *d,
+                })
+                .collect(),
+            plans: w.plans.clone(),
+            uav_radius: w.uav_radius,
+            bar_radius: w.bar_radius,
+        })
+    }
+
+    /// Popups that appear by `t` join the true world; those within the leader's sensing range join
+    /// its map; if a newly detected one blocks the rest of the leader's reference, the leader
+    /// replans from its estimate of c2 (heading included) to the goal and follows the new
+    /// reference from now on. Ok(Some(reason)) when replanning failed: the run ends there.
+    fn update_world(&mut self, t: f64) -> Result<Option<String>, BaselineError> {
+        let Some(w) = self.world.as_mut() else {
+            return Ok(None);
+        };
+        let half_dt = 0.5 * self.sim.dt();
+        let mut changed = false;
+        for (k, o) in w.spec.popups.iter().enumerate() {
+            if !w.appeared[k] && t >= o.time - half_dt {
+                w.appeared[k] = true;
+                w.truth_map
+                    .add_box(o.min, o.max)
+                    .map_err(|e| plan_error(e.into()))?;
+                changed = true;
+            }
+        }
+        if changed {
+            w.truth_field = w.truth_map.distance_field();
+        }
+        let estimate = self.leader.telemetry().payload;
+        // The leader's own view of c2: its payload UKF once it runs, else its reference.
+        let reference_now = self.leader.reference_at(t);
+        let c2_hat = estimate.map_or(reference_now.p, |e| e.p_c2.xy());
+        let mut newly = false;
+        for (k, o) in w.spec.popups.iter().enumerate() {
+            if !w.appeared[k] || w.detected[k].is_some() {
+                continue;
+            }
+            let in_range = w.spec.sensing_range.is_none_or(|r| {
+                let dx = (o.min.x - c2_hat.x).max(c2_hat.x - o.max.x).max(0.0);
+                let dy = (o.min.y - c2_hat.y).max(c2_hat.y - o.max.y).max(0.0);
+                dx.hypot(dy) <= r
+            });
+            if in_range {
+                w.detected[k] = Some(t);
+                w.planner.add_box(o.min, o.max).map_err(plan_error)?;
+                newly = true;
+            }
+        }
+        if !newly || !w.spec.replan {
+            return Ok(None);
+        }
+        let end = self.leader.reference_end();
+        let n = ((end - t) / BLOCK_CHECK_DT).ceil().max(0.0) as usize;
+        let blocked = (0..=n).any(|k| {
+            let s = self
+                .leader
+                .reference_at((t + k as f64 * BLOCK_CHECK_DT).min(end));
+            !w.planner.is_clear(&Pose::new(s.p.x, s.p.y, s.theta))
+        });
+        if !blocked {
+            return Ok(None);
+        }
+        // Start from the leader's estimate of c2 and of the bar heading, so the new reference
+        // begins where the payload is (as the Simulation 2 switch, at rest); if that pose is not
+        // clear by the planner's margin (sideslip towards an obstacle), from the reference now.
+        let mut starts = Vec::new();
+        if let Some(e) = estimate {
+            starts.push(Pose::new(e.p_c2.x, e.p_c2.y, e.theta));
+        }
+        starts.push(Pose::new(
+            reference_now.p.x,
+            reference_now.p.y,
+            reference_now.theta,
+        ));
+        let mut last_err = None;
+        for start in starts {
+            let t0 = std::time::Instant::now();
+            match w.spec.plan(&w.planner, start) {
+                Ok(plan) => {
+                    let ms = t0.elapsed().as_secs_f64() * 1e3;
+                    w.plans.push(plan_record(t, start, &plan, ms));
+                    let settle = w.spec.settle_time;
+                    self.leader
+                        .schedule_reference(t, Box::new(plan.reference.minsnap));
+                    self.end_time = self.leader.reference_end() + settle;
+                    return Ok(None);
+                }
+                Err(e) => last_err = Some(e),
+            }
+        }
+        Ok(Some(format!(
+            "replanning failed at t = {t:.2} s: {}",
+            last_err.map_or_else(String::new, |e| e.to_string())
+        )))
     }
 
     /// Simulates up to `seconds` more, or to the end of the scenario.
     pub fn advance(&mut self, seconds: f64) -> Result<(), BaselineError> {
-        let stop = (self.time() + seconds).min(self.end_time);
-        while !self.done() && self.time() < stop - 0.5 * self.sim.dt() {
+        // The end is re-read every period: an in-flight replan moves it.
+        let target = self.time() + seconds;
+        while !self.done() && self.time() < target.min(self.end_time) - 0.5 * self.sim.dt() {
             self.step_period(ForceOverride::None, ForceOverride::None)?;
         }
         Ok(())
@@ -203,6 +556,10 @@ impl ClosedLoop {
             return Ok(());
         }
         let t = self.sim.time();
+        if let Some(why) = self.update_world(t)? {
+            self.failure = Some(why);
+            return Ok(());
+        }
         let period = self.period();
         let leader_inputs = self.sim.leader_inputs();
         self.leader
@@ -245,6 +602,16 @@ impl ClosedLoop {
             });
         if !finite {
             return Some(format!("diverged: non-finite state at t = {t:.2} s"));
+        }
+        if let Some(w) = self.world.as_mut() {
+            if let Some(what) = w.collision(&truth) {
+                return Some(format!("collision: {what} at t = {t:.2} s"));
+            }
+            if t >= self.leader.reference_end() {
+                let goal = Vector2::new(w.spec.goal.x, w.spec.goal.y);
+                let d = (truth.c2_position.xy() - goal).norm();
+                w.closest_after_arrival = w.closest_after_arrival.min(d);
+            }
         }
         let r = self.leader.reference_at(t);
         let err = (r.p - truth.c2_position.xy()).norm();

@@ -60,6 +60,20 @@ pub struct Metrics {
     pub failure: Option<String>,
     /// Number of trigger switches of the follower (eqs 45-48).
     pub trigger_switches: usize,
+    /// Planning scenarios only: whether the run flew to its end with no failure and c2 came within
+    /// the goal tolerance once the leader's reference had arrived at the goal.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_reached: Option<bool>,
+    /// Planning scenarios only: distance of c2 from the goal at the end [m].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_distance: Option<f64>,
+    /// Planning scenarios only: how often the leader replanned in flight.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replans: Option<usize>,
+    /// Planning scenarios only: smallest clearance between the true system (rotor discs, bar
+    /// ends) and an obstacle over the run, a lower bound up to one cell [m].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_clearance: Option<f64>,
 }
 
 impl Metrics {
@@ -96,6 +110,10 @@ impl Metrics {
             max_abs,
             failure,
             trigger_switches,
+            goal_reached: None,
+            goal_distance: None,
+            replans: None,
+            min_clearance: None,
         }
     }
 }

@@ -1,20 +1,41 @@
 //! The paper's scenarios by name: `figure8` (Simulation 1), `switch` (Simulation 2), `noise1`..
 //! `noise3` (the table of disturbances and noise), `S` and `U` (the experiments' trajectories with
-//! the experiment parameters, gains and leader force bounds).
+//! the experiment parameters, gains and leader force bounds); and two planning scenarios (sec. VII):
+//! `obstacles` (the leader's reference is planned around the static obstacles of a map by hybrid
+//! A* and smoothed by minimum snap) and `popup` (the same, and an obstacle appears across the path
+//! in flight; the leader detects it, replans and switches reference; the follower is not told).
 
 use crate::error::BaselineError;
 use crate::follower_control::FollowerControlConfig;
+use crate::leader_control::ForceBounds;
 use crate::leader_control::LeaderControlConfig;
 use crate::minsnap::MinSnap;
+use crate::planning::{map::MapError, OccupancyMap};
+use crate::planning::{
+    min_turning_radius, Footprint, HybridAStar, Path, PlanError, PlannedReference, PlannerConfig,
+    Pose,
+};
+use crate::reference::Reference;
 use crate::stack::CableLoopGains;
 use nalgebra::Vector2;
+use std::sync::Arc;
 use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::scenario::Scenario;
 use tandemlift_env::sensors::SensorConfig;
-use tandemlift_env::PayloadParams;
+use tandemlift_env::{PayloadParams, QuadParams};
 
 /// Every scenario name `by_name` accepts.
-pub const NAMES: &[&str] = &["figure8", "switch", "noise1", "noise2", "noise3", "S", "U"];
+pub const NAMES: &[&str] = &[
+    "figure8",
+    "switch",
+    "noise1",
+    "noise2",
+    "noise3",
+    "S",
+    "U",
+    "obstacles",
+    "popup",
+];
 
 /// A reference for c2: waypoints and the duration of each segment, smoothed by minimum snap.
 #[derive(Debug, Clone, PartialEq)]
@@ -82,6 +103,11 @@ pub struct ScenarioSpec {
     pub timing: Timing,
     /// Gains of the cable-force loop between the payload-level controllers and eq 53.
     pub cable_loop: CableLoopGains,
+    /// Obstacles, start and goal of a planning scenario (sec. VII). With a world, the closed loop
+    /// plans the leader's first reference itself from `world.start` to `world.goal` (so that a
+    /// payload loaded from a scenario file is planned for), `reference` holds that plan for the
+    /// default parameters, and `switch` is ignored.
+    pub world: Option<ObstacleWorld>,
 }
 
 impl ScenarioSpec {
@@ -90,6 +116,309 @@ impl ScenarioSpec {
         self.env = Scenario::from_file(path)?;
         Ok(())
     }
+}
+
+/// An obstacle that appears in flight: from `time` on, the axis-aligned box [min, max] is occupied
+/// in the true world. The leader learns of it when it is within its sensing range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PopupObstacle {
+    /// When it appears [s].
+    pub time: f64,
+    /// Lower-left corner [m].
+    pub min: Vector2<f64>,
+    /// Upper-right corner [m].
+    pub max: Vector2<f64>,
+}
+
+/// How the leader plans (sec. VII-A hybrid A*, VII-B minimum snap).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanningSpec {
+    /// Peak speed of the minimum-snap reference [m/s].
+    pub v_max: f64,
+    /// Arc length between the waypoints handed to minimum snap [m].
+    pub waypoint_spacing: f64,
+    /// Force budget for the turning radius and the cable lean of the footprint: the leader
+    /// controller's bounds if it has them, otherwise these (the simulation gains run unclipped).
+    pub bounds: ForceBounds,
+    /// Floor on the turning radius [m], above [`min_turning_radius`] when that is smaller: the
+    /// follower's impedance law estimates the curvature from its own path, and wide turns keep
+    /// the baseline's sideslip small.
+    pub min_radius: f64,
+    /// Safety margin of the planning footprint beyond the rotor discs and the cable lean [m]: it
+    /// must cover the baseline's tracking error (sideslip of c2 of a few decimetres).
+    pub margin: f64,
+    /// Propeller radius added to the arm length for a UAV's disc [m].
+    pub propeller_radius: f64,
+    /// Half-width of the bar [m].
+    pub bar_radius: f64,
+}
+
+impl PlanningSpec {
+    fn validate(&self) -> Result<(), BaselineError> {
+        for (name, v) in [
+            ("v_max", self.v_max),
+            ("waypoint_spacing", self.waypoint_spacing),
+            ("min_radius", self.min_radius),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(
+                    &format!("world.planning.{name}"),
+                    format!("must be finite and > 0, got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The obstacle world of a planning scenario: the map the leader owns, where it starts and must
+/// go, and the obstacles that appear in flight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleWorld {
+    /// Static occupancy (shared: specs are cloned per episode).
+    pub map: Arc<OccupancyMap>,
+    /// Start pose of c2 (bar heading); the plant is set down there.
+    pub start: Pose,
+    /// Goal pose of c2.
+    pub goal: Pose,
+    pub popups: Vec<PopupObstacle>,
+    /// The leader detects a popped-up obstacle once its estimate of c2 is within this distance
+    /// of the obstacle's box [m]; `None`: at once when it appears.
+    pub sensing_range: Option<f64>,
+    /// Whether the leader replans when a detected obstacle blocks its reference (off: a test of
+    /// the collision check).
+    pub replan: bool,
+    /// The run is flown this long past the reference's end so that c2 can reach the goal [s]. Short:
+    /// the baseline does not hold a point at rest (measured on `obstacles`, 10 s instead of 5 s
+    /// lets seeds drift off by several metres or diverge).
+    pub settle_time: f64,
+    /// c2 within this distance of the goal at some instant after the leader's reference has
+    /// arrived counts as reaching it [m]. The baseline does not come to rest on a point: its
+    /// follower keeps pushing and pulling, and c2 circles the goal by up to a metre.
+    pub goal_tolerance: f64,
+    pub planning: PlanningSpec,
+}
+
+/// A plan of the leader: the hybrid A* path and its checked minimum-snap reference.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub path: Path,
+    pub reference: PlannedReference,
+}
+
+impl ObstacleWorld {
+    /// Every field finite and in range, start and goal inside the map.
+    pub fn validate(&self) -> Result<(), BaselineError> {
+        self.planning.validate()?;
+        for (name, p) in [("start", self.start), ("goal", self.goal)] {
+            if !(p.x.is_finite() && p.y.is_finite() && p.theta.is_finite()) {
+                return Err(invalid(&format!("world.{name}"), "must be finite".into()));
+            }
+            if self.map.cell_of(p.x, p.y).is_none() {
+                return Err(invalid(
+                    &format!("world.{name}"),
+                    format!("({}, {}) is outside the map", p.x, p.y),
+                ));
+            }
+        }
+        for (k, o) in self.popups.iter().enumerate() {
+            let finite = [o.time, o.min.x, o.min.y, o.max.x, o.max.y]
+                .iter()
+                .all(|v| v.is_finite());
+            if !finite || o.time < 0.0 || o.max.x < o.min.x || o.max.y < o.min.y {
+                return Err(invalid(
+                    &format!("world.popups[{k}]"),
+                    "needs a finite time >= 0 and min <= max".into(),
+                ));
+            }
+        }
+        if let Some(r) = self.sensing_range {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(invalid(
+                    "world.sensing_range",
+                    format!("must be finite and > 0, got {r}"),
+                ));
+            }
+        }
+        for (name, v) in [
+            ("settle_time", self.settle_time),
+            ("goal_tolerance", self.goal_tolerance),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(
+                    &format!("world.{name}"),
+                    format!("must be finite and >= 0, got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The leader's planner on the static map for this payload and leader quadrotor: the
+    /// footprint of [`Footprint::from_params`] (cable lean at the force budget) and the turning
+    /// radius max([`min_turning_radius`], `min_radius`) at `v_max`.
+    pub fn planner(
+        &self,
+        payload: &PayloadParams,
+        leader: &QuadParams,
+        bounds: Option<ForceBounds>,
+    ) -> Result<HybridAStar, BaselineError> {
+        let p = &self.planning;
+        let bounds = bounds.unwrap_or(p.bounds);
+        let r_min = min_turning_radius(payload, &bounds, p.v_max)
+            .map_err(plan_error)?
+            .max(p.min_radius);
+        let footprint = Footprint::from_params(
+            payload,
+            leader,
+            &bounds,
+            p.propeller_radius,
+            p.bar_radius,
+            p.margin,
+        )
+        .map_err(plan_error)?;
+        HybridAStar::new(
+            (*self.map).clone(),
+            footprint,
+            PlannerConfig::for_radius(r_min),
+        )
+        .map_err(plan_error)
+    }
+
+    /// Hybrid A* from `start` to the goal and the clearance-checked minimum-snap reference
+    /// (through the waypoints [`HybridAStar::reference`] checked, re-timed by [`retime`] when that
+    /// stays clear).
+    pub fn plan(&self, planner: &HybridAStar, start: Pose) -> Result<Plan, PlanError> {
+        let path = planner.plan(start, self.goal)?;
+        let mut reference =
+            planner.reference(&path, self.planning.waypoint_spacing, self.planning.v_max)?;
+        if let Ok(ms) = retime(&reference.waypoints, self.planning.v_max) {
+            if let Some(slack) = min_slack(planner, &ms) {
+                if slack > 0.0 {
+                    reference.minsnap = ms;
+                    reference.min_slack = slack;
+                }
+            }
+        }
+        Ok(Plan { path, reference })
+    }
+}
+
+/// Time allocation for minimum snap (sec. VII-B; the paper sets segment times by hand): each
+/// segment takes its chord length at cruising speed, the first and last twice that (they start or
+/// end at rest, so their mean speed is about half the cruise), and all times are then scaled
+/// together so that the peak speed is `v_max`. Times proportional to the chords alone make the
+/// first segment overshoot to the peak and the rest crawl at half of it with dips below a fifth
+/// (the spline rings after the start), which leaves the leader's unicycle controller (eqs 42-44)
+/// with near-zero reference speeds mid-route.
+pub fn retime(
+    waypoints: &[Vector2<f64>],
+    v_max: f64,
+) -> Result<MinSnap, crate::minsnap::MinSnapError> {
+    let n = waypoints.len().saturating_sub(1);
+    let mut times: Vec<f64> = waypoints
+        .windows(2)
+        .map(|w| (w[1] - w[0]).norm() / v_max)
+        .collect();
+    if n >= 2 {
+        times[0] *= 2.0;
+        times[n - 1] *= 2.0;
+    } else if n == 1 {
+        times[0] *= 2.0;
+    }
+    let trial = MinSnap::new(waypoints, &times)?;
+    let scale = trial.peak_speed() / v_max;
+    if !(scale.is_finite() && scale > 0.0) {
+        return Ok(trial);
+    }
+    let scaled: Vec<f64> = times.iter().map(|t| t * scale).collect();
+    MinSnap::new(waypoints, &scaled)
+}
+
+/// Smallest footprint slack of `planner` along `ms`, sampled so that no footprint point moves
+/// more than half a map cell between samples; None for an empty trajectory.
+fn min_slack(planner: &HybridAStar, ms: &MinSnap) -> Option<f64> {
+    let fp = planner.footprint();
+    let sweep = ms.peak_speed().max(1e-9) * (1.0 + fp.bar_length / planner.config().r_min);
+    let dt = 0.5 * planner.map().resolution() / sweep;
+    let n = (ms.duration() / dt).ceil() as usize;
+    (0..=n)
+        .map(|k| {
+            let s = ms.sample((k as f64 * dt).min(ms.duration()));
+            fp.slack(planner.field(), &Pose::new(s.p.x, s.p.y, s.theta))
+        })
+        .reduce(f64::min)
+}
+
+/// A planning failure as the crate's error.
+pub fn plan_error(e: PlanError) -> BaselineError {
+    invalid("planning", e.to_string())
+}
+
+fn invalid(field: &str, reason: String) -> BaselineError {
+    BaselineError::Invalid {
+        field: field.to_string(),
+        reason,
+    }
+}
+
+/// The static map of the planning scenarios, `maps/obstacles38.txt`: 38 m x 20 m at 0.2 m/cell, a
+/// 4 m x 6 m block in the middle of the way (x 11-15 m, y 7-13 m) and two gates of wall stubs from
+/// the edges (x 5-7 m leaving y 4-16 m open, x 20-22 m leaving y 3-17 m open). Compiled
+/// in so that the scenarios work from any directory. The gaps are wide because the baseline is not
+/// a precise tracker: c2 sideslips by up to a metre or more in turns.
+const OBSTACLES38_TXT: &str = include_str!("../../maps/obstacles38.txt");
+
+/// Resolution of `maps/obstacles38.txt` [m/cell].
+pub const OBSTACLES38_RESOLUTION: f64 = 0.2;
+
+fn obstacles38() -> Result<OccupancyMap, MapError> {
+    OccupancyMap::from_text_grid(OBSTACLES38_TXT, OBSTACLES38_RESOLUTION, Vector2::zeros())
+}
+
+/// The `obstacles` / `popup` world: simulation payload, start (2.5 m, 10 m) heading east at the
+/// block's height, goal (33 m, 10 m) heading east, so the path swings round the block and through
+/// both gates; peak speed 1 m/s, turning radius at least 3 m, footprint margin 1 m, goal tolerance
+/// one bar length. The speed is the figure-8's: measured on this map, the baseline tracks worse at
+/// 0.5 m/s (the leader's kinematic controller, eq 44, gets little authority from a slow reference
+/// and c2 sideslips by 2-3 m) than at 1 m/s (1.3-1.9 m at most).
+fn bench_world() -> Result<ObstacleWorld, BaselineError> {
+    Ok(ObstacleWorld {
+        map: Arc::new(obstacles38().map_err(|e| plan_error(e.into()))?),
+        start: Pose::new(2.5, 10.0, 0.0),
+        goal: Pose::new(33.0, 10.0, 0.0),
+        popups: Vec::new(),
+        sensing_range: None,
+        replan: true,
+        settle_time: 5.0,
+        goal_tolerance: 1.0,
+        planning: PlanningSpec {
+            v_max: 1.0,
+            waypoint_spacing: 1.5,
+            bounds: ForceBounds::experiment(),
+            min_radius: 3.0,
+            margin: 1.0,
+            propeller_radius: 0.1,
+            bar_radius: 0.02,
+        },
+    })
+}
+
+fn planning_spec(name: &str, world: ObstacleWorld) -> Result<ScenarioSpec, BaselineError> {
+    world.validate()?;
+    let mut spec = simulation_spec(name, SensorConfig::paper(), DisturbanceConfig::default());
+    let planner = world.planner(
+        &spec.env.plant.payload,
+        &spec.env.plant.leader,
+        spec.leader.bounds,
+    )?;
+    let plan = world.plan(&planner, world.start).map_err(plan_error)?;
+    spec.reference = RefSpec {
+        waypoints: plan.reference.minsnap.waypoints().to_vec(),
+        segment_times: plan.reference.minsnap.segment_times().to_vec(),
+    };
+    spec.world = Some(world);
+    Ok(spec)
 }
 
 /// The figure-8 waypoints of Simulation 1 (c2, metres).
@@ -127,6 +456,7 @@ fn simulation_spec(
         altitude: 1.0,
         timing: Timing::default(),
         cable_loop: CableLoopGains::default(),
+        world: None,
     }
 }
 
@@ -144,6 +474,7 @@ fn experiment_spec(name: &str, reference: RefSpec) -> ScenarioSpec {
         altitude: 1.0,
         timing: Timing::default(),
         cable_loop: CableLoopGains::default(),
+        world: None,
     }
 }
 
@@ -181,6 +512,21 @@ pub fn by_name(name: &str) -> Result<ScenarioSpec, BaselineError> {
                 vec![5.0, 6.0, 5.0],
             ),
         ),
+        "obstacles" => planning_spec(name, bench_world()?)?,
+        "popup" => {
+            let mut world = bench_world()?;
+            // Across the last straight (the first plan passes y = 12.1 m there), 3 m beyond the second
+            // gate; it appears at 18 s, when c2 is about 9 m before it, and the leader sees it
+            // from 10 m, so at once. Measured over seeds 0-7: a 6 m range (detection ~6 m ahead,
+            // the replanned reference starting at rest there) lets 2 of 8 seeds slide into it.
+            world.popups = vec![PopupObstacle {
+                time: 18.0,
+                min: Vector2::new(25.0, 10.5),
+                max: Vector2::new(26.4, 13.7),
+            }];
+            world.sensing_range = Some(10.0);
+            planning_spec(name, world)?
+        }
         "U" => experiment_spec(
             name,
             RefSpec::from_pairs(
@@ -213,6 +559,35 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("figure9"));
+    }
+
+    #[test]
+    fn retime_reaches_the_peak_speed_and_cruises_near_it() {
+        // Eight equal 1.5 m segments on a straight line: the interior should cruise close to the
+        // peak instead of dipping as with times proportional to the chords.
+        let wps: Vec<Vector2<f64>> = (0..9).map(|k| Vector2::new(1.5 * k as f64, 0.0)).collect();
+        let ms = retime(&wps, 1.0).unwrap();
+        assert!((ms.peak_speed() - 1.0).abs() < 1e-3);
+        let mid = ms.waypoint_times()[4];
+        assert!(ms.sample(mid).v_r > 0.9, "{}", ms.sample(mid).v_r);
+        let t = ms.segment_times();
+        assert!((t[0] / t[1] - 2.0).abs() < 1e-9 && (t[7] / t[6] - 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn planning_worlds_validate() {
+        let mut s = by_name("popup").unwrap();
+        let w = s.world.as_mut().unwrap();
+        assert_eq!(w.popups.len(), 1);
+        w.popups[0].max.x = w.popups[0].min.x - 1.0;
+        assert!(w.validate().unwrap_err().to_string().contains("popups[0]"));
+        let mut w = by_name("obstacles").unwrap().world.unwrap();
+        w.start = Pose::new(-5.0, 1.0, 0.0);
+        assert!(w
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("outside the map"));
     }
 
     #[test]

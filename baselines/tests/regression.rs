@@ -59,3 +59,13 @@ fn experiment_s() {
 fn experiment_u() {
     check("U");
 }
+
+#[test]
+fn planning_obstacles() {
+    check("obstacles");
+}
+
+#[test]
+fn planning_popup() {
+    check("popup");
+}

@@ -1,8 +1,9 @@
 """The ``tandemlift`` command line.
 
 ``tandemlift run SCENARIO --out DIR [--seed N] [--scenario-file F]`` runs the paper's baseline on a
-named scenario, writes ``DIR/trace.csv``, ``DIR/metrics.json`` and PNG plots, and prints our RMSEs
-beside the paper's.
+named scenario, writes ``DIR/trace.csv``, ``DIR/metrics.json`` and PNG plots (for the planning
+scenarios ``obstacles`` and ``popup`` also ``DIR/map.png``), and prints our RMSEs beside the
+paper's.
 """
 
 from __future__ import annotations
@@ -76,13 +77,25 @@ def cmd_run(args: argparse.Namespace) -> int:
     write_trace_csv(trace, out / "trace.csv")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     if not args.no_plots:
-        from tandemlift.plots import plot_run
+        from tandemlift.plots import plot_run, plot_world
 
-        for p in plot_run(trace, out, title=f"{args.scenario} (seed {args.seed})"):
+        title = f"{args.scenario} (seed {args.seed})"
+        for p in plot_run(trace, out, title=title):
             print(f"wrote {p}")
+        world = run.world()
+        if world is not None:
+            print(f"wrote {plot_world(world, trace, out, title=title)}")
     print(f"wrote {out / 'trace.csv'} and {out / 'metrics.json'}")
     print()
     print(format_table(args.scenario, metrics))
+    if "goal_reached" in metrics:
+        clearance = metrics.get("min_clearance")
+        clearance_s = "-" if clearance is None else f"{clearance:.2f} m"
+        print(
+            f"\ngoal reached: {'yes' if metrics['goal_reached'] else 'no'} "
+            f"(final distance {metrics['goal_distance']:.2f} m, {metrics['replans']} replan(s), "
+            f"min clearance {clearance_s})"
+        )
     if metrics.get("failure"):
         print(f"\nrun ended early: {metrics['failure']}")
     return 0

@@ -1,4 +1,5 @@
-"""PNG plots of a baseline run, one per figure of the paper's Simulation 1."""
+"""PNG plots of a baseline run, one per figure of the paper's Simulation 1, and the map of a
+planning scenario (paper sec. VII)."""
 
 from __future__ import annotations
 
@@ -108,3 +109,61 @@ def plot_run(trace: dict[str, np.ndarray], out: Path, title: str = "") -> list[P
     ax.grid(True, alpha=0.3)
     save(fig, "trigger")
     return written
+
+
+def plot_world(world: dict, trace: dict[str, np.ndarray], out: Path, title: str = "") -> Path:
+    """Draw ``map.png``: the occupancy grid of the true world (popped-up obstacles outlined in
+    red with their appearance and detection times), every hybrid A* path the leader planned
+    (before and after replanning), their minimum-snap references, the flown c2 trail, start and
+    goal. ``world`` is ``BaselineRun.world()``."""
+    out = Path(out)
+    fig, ax = plt.subplots(figsize=(10, 6))
+    grid = np.asarray(world["occupancy"])
+    ax.imshow(
+        grid,
+        origin="lower",
+        extent=world["extent"],
+        cmap="Greys",
+        vmin=0,
+        vmax=1.4,
+        interpolation="nearest",
+    )
+    for o in world["popups"]:
+        (x0, y0), (x1, y1) = o["min"], o["max"]
+        label = f"popup at {o['time']:.1f} s"
+        if o["detected"] is not None:
+            label += f", seen at {o['detected']:.1f} s"
+        ax.add_patch(
+            plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="red", lw=1.5, label=label)
+        )
+    for k, p in enumerate(world["plans"]):
+        color = f"C{(k + 1) % 10}"
+        when = "initial plan" if k == 0 else f"replan at {p['t']:.1f} s"
+        path = np.asarray(p["path"])
+        ref = np.asarray(p["reference"])
+        if len(path):
+            ax.plot(path[:, 0], path[:, 1], ":", color=color, lw=1.0, label=f"A* path ({when})")
+        if len(ref):
+            ax.plot(ref[:, 1], ref[:, 2], "--", color=color, lw=1.2, label=f"reference ({when})")
+        wps = np.asarray(p["waypoints"])
+        if len(wps):
+            ax.plot(wps[:, 0], wps[:, 1], "o", color=color, ms=2.5)
+    if "c2_x" in trace and len(trace["c2_x"]):
+        ax.plot(trace["c2_x"], trace["c2_y"], "C0", lw=1.4, label="c2 flown")
+    sx, sy, _ = world["start"]
+    gx, gy, _ = world["goal"]
+    ax.plot([sx], [sy], "g^", ms=8, label="start")
+    ax.plot([gx], [gy], "r*", ms=11, label="goal")
+    ax.add_patch(plt.Circle((gx, gy), world["goal_tolerance"], fill=False, ec="r", ls=":"))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    ax.set_xlim(world["extent"][0], world["extent"][1])
+    ax.set_ylim(world["extent"][2], world["extent"][3])
+    ax.legend(loc="lower right", fontsize=7, framealpha=0.85)
+    ax.set_title(f"{title}: map" if title else "map")
+    fig.tight_layout()
+    path = out / "map.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
