@@ -14,7 +14,9 @@ batch.
 Keyword arguments (all three)
 -----------------------------
 ``scenario``            ``"figure8"`` (default), ``"switch"``, ``"noise1"``..``"noise3"``, ``"S"``,
-                        ``"U"`` (the paper's, for evaluation) or ``"random"`` (training: 3-6 random
+                        ``"U"`` (the paper's, for evaluation), ``"obstacles"``, ``"popup"``
+                        (hybrid A* around obstacles; a collision terminates) or ``"random"``
+                        (training: 3-6 random
                         waypoints in a 10 m box through minimum snap at a random peak speed of
                         0.3-0.8 m/s, a random row of the paper's disturbance table or none,
                         payload mass 0.4-0.6 kg and each cable 0.15-0.22 m, all from the reset's
