@@ -17,6 +17,8 @@ pub enum BaselineError {
     Geometric(#[from] crate::geometric::GeometricError),
     #[error("minimum-snap trajectory: {0}")]
     MinSnap(#[from] crate::minsnap::MinSnapError),
+    #[error("planning: {0}")]
+    Plan(#[from] crate::planning::PlanError),
     #[error("{0}")]
     UnknownScenario(String),
     #[error("invalid argument `{field}`: {reason}")]

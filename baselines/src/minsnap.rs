@@ -484,16 +484,7 @@ mod tests {
     use nalgebra::{SMatrix, SVector};
 
     fn figure8() -> (Vec<Vector2<f64>>, Vec<f64>) {
-        let w = [
-            (1.0, 1.0),
-            (3.0, 5.0),
-            (12.0, 0.0),
-            (3.0, -5.0),
-            (-3.0, 5.0),
-            (-12.0, 0.0),
-            (-3.0, -5.0),
-            (0.0, 0.0),
-        ];
+        let w = crate::scenarios::FIGURE8_WAYPOINTS;
         (
             w.iter().map(|&(x, y)| Vector2::new(x, y)).collect(),
             vec![16.0; 7],

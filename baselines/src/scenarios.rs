@@ -352,7 +352,7 @@ fn min_slack(planner: &HybridAStar, ms: &MinSnap) -> Option<f64> {
 
 /// A planning failure as the crate's error.
 pub fn plan_error(e: PlanError) -> BaselineError {
-    invalid("planning", e.to_string())
+    BaselineError::Plan(e)
 }
 
 fn invalid(field: &str, reason: String) -> BaselineError {
