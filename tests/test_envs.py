@@ -316,17 +316,18 @@ def test_render_returns_an_rgb_frame_and_record_video_works(tmp_path):
     vec.reset(seed=0)
     frames = vec.render()
     assert len(frames) == 2 and frames[0].shape == (400, 400, 3)
-    try:
-        import moviepy  # noqa: F401
-    except ImportError:
-        return
+    # RecordVideo writes through moviepy (a dependency in requirements.txt).
     from gymnasium.wrappers import RecordVideo
 
     rec = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True)
     rec.reset(seed=0)
-    for _ in range(3):
-        rec.step(np.zeros(2, np.float32))
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = rec.step(np.zeros(2, np.float32))
+        done = terminated or truncated
     rec.close()
+    videos = list(tmp_path.glob("*.mp4"))
+    assert videos and videos[0].stat().st_size > 1000
 
 
 def test_sb3_vec_env_same_step_reset_and_ppo_smoke():
