@@ -70,6 +70,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let hold = std::env::var("TL_HOLD").is_ok();
     let start = std::time::Instant::now();
     let mut diag_rows = String::new();
+    let want_diag = std::env::var("TL_DIAG").is_ok();
     let square: Option<Vec<f64>> = match std::env::var("TL_SQUARE") {
         Ok(g) => Some(g.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?),
         Err(_) => None,
@@ -93,7 +94,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             } else {
                 run.step_period(zero, f)?;
             }
-            diag(&run, &mut diag_rows);
+            if want_diag {
+                diag(&run, &mut diag_rows);
+            }
         }
     } else if hold {
         let zero = ForceOverride::Replace(nalgebra::Vector2::zeros());
@@ -111,7 +114,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         while !run.done() {
             run.step_period(la, fa)?;
-            diag(&run, &mut diag_rows);
+            if want_diag {
+                diag(&run, &mut diag_rows);
+            }
         }
     }
     let wall = start.elapsed().as_secs_f64();
