@@ -62,6 +62,9 @@ pub enum MinSnapError {
     /// The KKT system could not be solved accurately (extreme segment-time ratios).
     #[error("the minimum-snap KKT system is singular or too ill-conditioned (relative residual {residual:e})")]
     Singular { residual: f64 },
+    /// A start velocity, acceleration or jerk for [`MinSnap::with_start`] that is not finite.
+    #[error("start {0} must be finite")]
+    NonFiniteStart(&'static str),
 }
 
 /// j (j-1) ... (j-k+1): the factor of u^(j-k) in the k-th derivative of u^j.
@@ -108,7 +111,28 @@ fn check_waypoints(waypoints: &[Vector2<f64>]) -> Result<(), MinSnapError> {
     Ok(())
 }
 
-/// A minimum-snap piecewise polynomial through planar waypoints (eqs 73-74), at rest at both ends.
+/// Velocity, acceleration and jerk with which a trajectory leaves its first waypoint [m/s,
+/// m/s^2, m/s^3]; the default is at rest.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StartState {
+    pub v: Vector2<f64>,
+    pub a: Vector2<f64>,
+    pub j: Vector2<f64>,
+}
+
+impl StartState {
+    /// The state of a reference sample.
+    pub fn of(sample: &RefSample) -> Self {
+        Self {
+            v: sample.v,
+            a: sample.a,
+            j: sample.j,
+        }
+    }
+}
+
+/// A minimum-snap piecewise polynomial through planar waypoints (eqs 73-74), at rest at the end
+/// and, unless built [`MinSnap::with_start`], at the start.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MinSnap {
     waypoints: Vec<Vector2<f64>>,
@@ -122,6 +146,8 @@ pub struct MinSnap {
     cost: f64,
     heading_start: f64,
     heading_end: f64,
+    /// The trajectory leaves its first waypoint with a non-zero velocity, acceleration or jerk.
+    moving_start: bool,
     /// Length scale: the longest chord, or 1 m for a trajectory that never moves [m].
     len_scale: f64,
     /// Time scale: the mean segment time [s].
@@ -132,7 +158,24 @@ impl MinSnap {
     /// The minimum-snap trajectory (eqs 73-74) through `waypoints`, reaching waypoint i at
     /// `sum(segment_times[..i])`, at rest (zero velocity, acceleration and jerk) at both ends.
     pub fn new(waypoints: &[Vector2<f64>], segment_times: &[f64]) -> Result<MinSnap, MinSnapError> {
+        Self::with_start(waypoints, segment_times, &StartState::default())
+    }
+
+    /// As [`MinSnap::new`], but leaving the first waypoint with the velocity, acceleration and
+    /// jerk of `start` instead of at rest (it still ends at rest). A reference that takes over
+    /// from another one in flight (the leader's switch of Simulation 2, a replan around an
+    /// obstacle) starts this way, continuous up to jerk with the one it replaces.
+    pub fn with_start(
+        waypoints: &[Vector2<f64>],
+        segment_times: &[f64],
+        start: &StartState,
+    ) -> Result<MinSnap, MinSnapError> {
         check_waypoints(waypoints)?;
+        for (name, d) in [("v", start.v), ("a", start.a), ("j", start.j)] {
+            if !(d.x.is_finite() && d.y.is_finite()) {
+                return Err(MinSnapError::NonFiniteStart(name));
+            }
+        }
         let m = waypoints.len() - 1;
         if segment_times.len() != m {
             return Err(MinSnapError::LengthMismatch {
@@ -152,7 +195,7 @@ impl MinSnap {
                 value: time_scale,
             });
         }
-        let coeffs = solve_kkt(waypoints, segment_times, time_scale)?;
+        let coeffs = solve_kkt(waypoints, segment_times, time_scale, start)?;
 
         let q = snap_hessian();
         let mut cost = 0.0;
@@ -185,13 +228,17 @@ impl MinSnap {
             cost: cost.max(0.0),
             heading_start: 0.0,
             heading_end: 0.0,
+            moving_start: *start != StartState::default(),
             len_scale,
             time_scale,
         };
-        traj.heading_start = traj
-            .rest_heading(0, 0.0, true)
-            .or_else(|| chord_heading(&traj.waypoints, 0))
-            .unwrap_or(0.0);
+        traj.heading_start = if start.v.norm() > 0.0 {
+            start.v.y.atan2(start.v.x)
+        } else {
+            traj.rest_heading(0, 0.0, true)
+                .or_else(|| chord_heading(&traj.waypoints, 0))
+                .unwrap_or(0.0)
+        };
         traj.heading_end = traj
             .rest_heading(m - 1, 1.0, false)
             .or_else(|| chord_heading(&traj.waypoints, m - 1))
@@ -310,6 +357,7 @@ fn solve_kkt(
     waypoints: &[Vector2<f64>],
     segment_times: &[f64],
     time_scale: f64,
+    start: &StartState,
 ) -> Result<Vec<[Vector2<f64>; NC]>, MinSnapError> {
     let m = segment_times.len();
     let n = NC * m;
@@ -374,8 +422,12 @@ fn solve_kkt(
         &[(m - 1, monomial_derivs(0, 1.0))],
         waypoints[m],
     );
+    // The first piece's coefficients are in its own normalised time u = t / T_0, so a physical
+    // derivative d enters as d T_0^k.
+    let start_derivs = [start.v, start.a, start.j];
     for k in 1..=REST_ORDER {
-        put(&mut kkt, &mut rhs, &[(0, monomial_derivs(k, 0.0))], zero);
+        let d = start_derivs[k - 1] * segment_times[0].powi(k as i32);
+        put(&mut kkt, &mut rhs, &[(0, monomial_derivs(k, 0.0))], d);
         put(
             &mut kkt,
             &mut rhs,
@@ -432,7 +484,9 @@ impl Reference for MinSnap {
     fn sample(&self, t: f64) -> RefSample {
         let m = self.times.len();
         let end = self.knots[m];
-        if t.is_nan() || t <= 0.0 {
+        // A trajectory that leaves its start in motion is evaluated at t = 0 itself; one that
+        // leaves at rest reports the exact rest sample there.
+        if t.is_nan() || t < 0.0 || (t == 0.0 && !self.moving_start) {
             return self.rest_sample(t, self.waypoints[0], self.heading_start);
         }
         if t >= end {
@@ -481,6 +535,40 @@ impl Reference for MinSnap {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn with_start_leaves_with_the_given_state_and_keeps_the_optimum_structure() {
+        let w = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(4.0, 1.0),
+            Vector2::new(6.0, -2.0),
+        ];
+        let start = StartState {
+            v: Vector2::new(0.8, -0.3),
+            a: Vector2::new(0.1, 0.2),
+            j: Vector2::new(-0.05, 0.0),
+        };
+        let ms = MinSnap::with_start(&w, &[6.0, 5.0], &start).unwrap();
+        let s0 = ms.sample(0.0);
+        assert!((s0.v - start.v).norm() < 1e-9, "{:?}", s0.v);
+        assert!((s0.a - start.a).norm() < 1e-9, "{:?}", s0.a);
+        assert!((s0.j - start.j).norm() < 1e-9, "{:?}", s0.j);
+        assert!((s0.theta - start.v.y.atan2(start.v.x)).abs() < 1e-12);
+        assert!((s0.v_r - start.v.norm()).abs() < 1e-9);
+        // Still through the waypoints, at rest at the end, and at rest-start when asked.
+        assert!((ms.sample(6.0).p - w[1]).norm() < 1e-9);
+        assert!(ms.sample(11.0).v.norm() < 1e-9);
+        let rest = MinSnap::with_start(&w, &[6.0, 5.0], &StartState::default()).unwrap();
+        assert_eq!(rest, MinSnap::new(&w, &[6.0, 5.0]).unwrap());
+        let bad = StartState {
+            a: Vector2::new(f64::NAN, 0.0),
+            ..start
+        };
+        assert!(matches!(
+            MinSnap::with_start(&w, &[6.0, 5.0], &bad),
+            Err(MinSnapError::NonFiniteStart("a"))
+        ));
+    }
     use nalgebra::{SMatrix, SVector};
 
     fn figure8() -> (Vec<Vector2<f64>>, Vec<f64>) {

@@ -82,7 +82,7 @@
 use crate::closed_loop::ClosedLoop;
 use crate::error::BaselineError;
 use crate::leader_control::{tracking_errors, ForceBounds};
-use crate::minsnap::MinSnap;
+use crate::minsnap::{MinSnap, StartState};
 use crate::reference::RefSample;
 use crate::scenarios::{self, RefSpec, ScenarioSpec};
 use crate::stack::{FollowerTelemetry, ForceOverride, LeaderTelemetry};
@@ -768,9 +768,10 @@ impl TandemEnv {
         if !(t.is_finite() && t >= 0.0) {
             return Err(invalid("at", format!("must be finite and >= 0, got {t}")));
         }
-        let mut points = vec![ep.lp.reference_at(t).p];
+        let now = ep.lp.reference_at(t);
+        let mut points = vec![now.p];
         points.extend_from_slice(waypoints);
-        let reference = MinSnap::new(&points, segment_times)?;
+        let reference = MinSnap::with_start(&points, segment_times, &StartState::of(&now))?;
         ep.lp.schedule_leader_reference(t, Box::new(reference));
         Ok(())
     }

@@ -376,7 +376,8 @@ class TandemLiftEnv(gym.Env):
 
     def schedule_leader_reference(self, waypoints, segment_times, at: float | None = None):
         """From time ``at`` (default: now) the leader follows a minimum-snap reference from its
-        current reference point through ``waypoints``; the follower is not told."""
+        current reference point through ``waypoints``, continuing the current reference's
+        velocity, acceleration and jerk; the follower is not told."""
         self.core.schedule_leader_reference(
             0, [tuple(map(float, w)) for w in waypoints], [float(t) for t in segment_times], at
         )
