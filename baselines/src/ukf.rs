@@ -367,6 +367,12 @@ impl<const N: usize> Ukf<N> {
         let k = kt.transpose();
         let x = self.x + k * (z - z_hat);
         let p = self.p - pxz * kt;
+        self.accept_update(x, p)
+    }
+
+    /// Takes an updated state and covariance: re-symmetrises the covariance (rounding leaves it
+    /// slightly asymmetric), refuses non-finite results, and keeps them.
+    fn accept_update(&mut self, x: SVector<f64, N>, p: SMatrix<f64, N, N>) -> Result<(), UkfError> {
         let p = (p + p.transpose()) * 0.5;
         if !(all_finite(x.as_slice()) && all_finite(p.as_slice())) {
             return Err(UkfError::NonFinite("updated state"));
@@ -399,13 +405,7 @@ impl<const N: usize> Ukf<N> {
         let kt = chol.solve(&pxz.transpose());
         let x = self.x + kt.transpose() * (z - h * self.x);
         let p = self.p - pxz * kt;
-        let p = (p + p.transpose()) * 0.5;
-        if !(all_finite(x.as_slice()) && all_finite(p.as_slice())) {
-            return Err(UkfError::NonFinite("updated state"));
-        }
-        self.x = x;
-        self.p = p;
-        Ok(())
+        self.accept_update(x, p)
     }
 
     /// [`Ukf::update_linear`] with `h = selection(offset)` (z measures state rows
@@ -460,13 +460,7 @@ impl<const N: usize> Ukf<N> {
         }
         let x = self.x + kt.transpose() * (z - hx);
         let p = self.p - pxz * kt;
-        let p = (p + p.transpose()) * 0.5;
-        if !(all_finite(x.as_slice()) && all_finite(p.as_slice())) {
-            return Err(UkfError::NonFinite("updated state"));
-        }
-        self.x = x;
-        self.p = p;
-        Ok(())
+        self.accept_update(x, p)
     }
 }
 
