@@ -195,12 +195,15 @@ struct FlightController {
 }
 
 impl FlightController {
+    /// A flight controller hovering its UAV with half the payload's weight on its cable.
     fn new(
         quad: &QuadParams,
-        hover_thrust: f64,
-        force0: Vector3<f64>,
+        payload_mass: f64,
+        gravity: f64,
         gains: &CableLoopGains,
     ) -> Result<Self, BaselineError> {
+        let force0 = Vector3::new(0.0, 0.0, 0.5 * payload_mass * gravity);
+        let hover_thrust = quad.mass * gravity + force0.z;
         let mut geo = GeometricGains::default();
         for i in 0..2 {
             geo.k_r[i] = quad.inertia[i] * gains.attitude_wn.powi(2);
@@ -318,7 +321,6 @@ impl LeaderStack {
         altitude: f64,
         gains: CableLoopGains,
     ) -> Result<Self, BaselineError> {
-        let half_weight = Vector3::new(0.0, 0.0, 0.5 * payload.mass * gravity);
         Ok(Self {
             ukf1: UavForceUkf::new(uav_ukf_config(quad, gravity, &gains))?,
             ukf2: PayloadUkf::new({
@@ -331,12 +333,7 @@ impl LeaderStack {
                 c
             })?,
             control: LeaderController::new(control)?,
-            fc: FlightController::new(
-                quad,
-                quad.mass * gravity + half_weight.z,
-                half_weight,
-                &gains,
-            )?,
+            fc: FlightController::new(quad, payload.mass, gravity, &gains)?,
             gains,
             references: vec![(0.0, reference)],
             payload: payload.clone(),
@@ -495,16 +492,10 @@ impl FollowerStack {
         altitude: f64,
         gains: CableLoopGains,
     ) -> Result<Self, BaselineError> {
-        let half_weight = Vector3::new(0.0, 0.0, 0.5 * payload.mass * gravity);
         Ok(Self {
             ukf: UavForceUkf::new(uav_ukf_config(quad, gravity, &gains))?,
             control: FollowerController::new(control)?,
-            fc: FlightController::new(
-                quad,
-                quad.mass * gravity + half_weight.z,
-                half_weight,
-                &gains,
-            )?,
+            fc: FlightController::new(quad, payload.mass, gravity, &gains)?,
             gains,
             payload_mass: payload.mass,
             cable: payload.cable_follower,
