@@ -42,21 +42,8 @@ fn main() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/bench20.pgm");
     let map = OccupancyMap::from_pgm_file(std::path::Path::new(path), 0.05, Vector2::zeros(), 0.65)
         .expect("maps/bench20.pgm");
-    let payload = PayloadParams::experiment();
-    let bounds = ForceBounds::experiment();
     let v_max = 1.0;
-    let r_min = min_turning_radius(&payload, &bounds, v_max).expect("valid parameters");
-    let footprint = Footprint::from_params(
-        &payload,
-        &QuadParams::rotors_hummingbird(),
-        &bounds,
-        0.1,
-        0.02,
-        0.1,
-    )
-    .expect("valid footprint");
-    let planner = HybridAStar::new(map.clone(), footprint, PlannerConfig::for_radius(r_min))
-        .expect("valid planner");
+    let planner = planner_for(map.clone(), &PayloadParams::experiment(), v_max);
     let start = Pose::new(1.5, 2.0, PI / 2.0);
     let goal = Pose::new(16.0, 15.0, PI / 2.0);
     println!(
@@ -64,8 +51,8 @@ fn main() {
         map.width(),
         map.height(),
         map.resolution(),
-        r_min,
-        footprint.uav_radius,
+        planner.config().r_min,
+        planner.footprint().uav_radius,
         (goal.x - start.x).hypot(goal.y - start.y)
     );
 
@@ -93,7 +80,8 @@ fn main() {
     stats(
         "full plan (incl. EDT)",
         time(|| {
-            let p = HybridAStar::new(map.clone(), footprint, *planner.config()).expect("planner");
+            let p = HybridAStar::new(map.clone(), *planner.footprint(), *planner.config())
+                .expect("planner");
             p.plan(start, goal).expect("path")
         }),
     );
@@ -119,20 +107,7 @@ fn maze_case() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/maze_path.txt");
     let text = std::fs::read_to_string(path).expect("maps/maze_path.txt");
     let map = OccupancyMap::from_text_grid(&text, 0.25, Vector2::zeros()).expect("valid maze");
-    let payload = PayloadParams::simulation();
-    let bounds = ForceBounds::experiment();
-    let r_min = min_turning_radius(&payload, &bounds, 1.0).expect("valid parameters");
-    let footprint = Footprint::from_params(
-        &payload,
-        &QuadParams::rotors_hummingbird(),
-        &bounds,
-        0.1,
-        0.02,
-        0.1,
-    )
-    .expect("valid footprint");
-    let planner =
-        HybridAStar::new(map, footprint, PlannerConfig::for_radius(r_min)).expect("valid planner");
+    let planner = planner_for(map, &PayloadParams::simulation(), 1.0);
     let (start, goal) = (Pose::new(1.5, 2.0, 0.0), Pose::new(17.0, 12.0, PI / 2.0));
     let probe = planner.plan(start, goal).expect("the maze has a path");
     println!(
@@ -144,4 +119,21 @@ fn maze_case() {
         "maze full plan",
         time(|| planner.plan(start, goal).expect("path")),
     );
+}
+
+/// The planner the scenarios build for `payload`: hummingbird UAVs, the experiments' force
+/// bounds, 0.1 m propellers, a 0.02 m bar and a 0.1 m margin, turning radius for `v_max`.
+fn planner_for(map: OccupancyMap, payload: &PayloadParams, v_max: f64) -> HybridAStar {
+    let bounds = ForceBounds::experiment();
+    let r_min = min_turning_radius(payload, &bounds, v_max).expect("valid parameters");
+    let footprint = Footprint::from_params(
+        payload,
+        &QuadParams::rotors_hummingbird(),
+        &bounds,
+        0.1,
+        0.02,
+        0.1,
+    )
+    .expect("valid footprint");
+    HybridAStar::new(map, footprint, PlannerConfig::for_radius(r_min)).expect("valid planner")
 }

@@ -72,6 +72,17 @@ pub struct UavSensorConfig {
 }
 
 impl UavSensorConfig {
+    /// The five sensors, for settings that apply to each alike.
+    pub fn specs_mut(&mut self) -> [&mut SensorSpec; 5] {
+        [
+            &mut self.position,
+            &mut self.velocity,
+            &mut self.attitude,
+            &mut self.gyro,
+            &mut self.accel,
+        ]
+    }
+
     fn validate(&self, name: &str) -> Result<()> {
         self.position
             .validate(&format!("sensors.{name}.position"))?;
@@ -175,13 +186,7 @@ impl SensorConfig {
     pub fn none() -> Self {
         let mut c = Self::paper();
         for u in [&mut c.leader, &mut c.follower] {
-            for s in [
-                &mut u.position,
-                &mut u.velocity,
-                &mut u.attitude,
-                &mut u.gyro,
-                &mut u.accel,
-            ] {
+            for s in u.specs_mut() {
                 s.noise_std = 0.0;
             }
         }
@@ -766,13 +771,7 @@ pub(crate) mod tests {
     fn noise_statistics_match_configured_std() {
         let mut cfg = SensorConfig::paper().leader;
         // Every sensor every step, so that n samples take n steps.
-        for s in [
-            &mut cfg.position,
-            &mut cfg.velocity,
-            &mut cfg.attitude,
-            &mut cfg.gyro,
-            &mut cfg.accel,
-        ] {
+        for s in cfg.specs_mut() {
             s.rate_hz = 1000.0;
         }
         cfg.position.noise_std = 0.002;
