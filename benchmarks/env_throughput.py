@@ -2,7 +2,10 @@
 
 For 1, 16, 64 and 256 sub-envs and each ``action_repeat`` given, reports env-steps/s and the
 share of wall time spent outside the Rust batch call (Python validation, copies, info dicts).
-Run: ``python benchmarks/env_throughput.py [--seconds 2] [--repeats 1 5]``; set
+Each figure is the median of ``--trials`` measurements. Because the machines are shared, each row
+also gives its rate as a ratio to the 1-env rate of the same ``action_repeat``, measured in the
+same run: that ratio is the batch's scaling and is steadier than the absolute rate.
+Run: ``python benchmarks/env_throughput.py [--seconds 2] [--repeats 1 5] [--trials 3]``; set
 ``RAYON_NUM_THREADS`` to pin the thread count.
 """
 
@@ -10,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import time
 
 import gymnasium as gym
@@ -67,19 +71,25 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=2.0, help="wall time per measurement")
     ap.add_argument("--repeats", type=int, nargs="+", default=[1, 5], help="action_repeat values")
     ap.add_argument("--envs", type=int, nargs="+", default=[1, 16, 64, 256])
+    ap.add_argument("--trials", type=int, default=3, help="measurements per row (median)")
     args = ap.parse_args()
     threads = os.environ.get("RAYON_NUM_THREADS", f"default ({os.cpu_count()} cores)")
     print(f"TandemLift/Leader-v0, scenario=random, rayon threads: {threads}")
     print(
         f"{'envs':>6} {'periods/step':>12} {'env-steps/s':>12} {'sim-s/s':>9} "
-        f"{'ms/batch':>9} {'outside Rust':>13}"
+        f"{'ms/batch':>9} {'outside Rust':>13} {'x 1-env':>8}"
     )
     for repeat in args.repeats:
-        for n in args.envs:
-            rate, outside, per_batch = measure(n, repeat, args.seconds)
+        single = None
+        for n in sorted(set(args.envs) | {1}):
+            trials = [measure(n, repeat, args.seconds) for _ in range(args.trials)]
+            rate, outside, per_batch = (statistics.median(t[i] for t in trials) for i in range(3))
+            single = rate if n == 1 else single
+            if n not in args.envs:
+                continue
             print(
                 f"{n:>6} {repeat:>12} {rate:>12.0f} {rate * 0.01 * repeat:>9.1f} "
-                f"{per_batch * 1e3:>9.3f} {outside * 100:>12.1f}%"
+                f"{per_batch * 1e3:>9.3f} {outside * 100:>12.1f}% {rate / single:>8.2f}"
             )
 
 

@@ -12,8 +12,8 @@ cargo fmt --all -- --check
 echo "== cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --release -- -D warnings
 echo "== ruff"
-ruff check python tests train benchmarks
-ruff format --check python tests train benchmarks
+ruff check python tests train benchmarks scripts
+ruff format --check python tests train benchmarks scripts
 echo "== cargo test (release)"
 cargo test --workspace --release
 echo "== pytest"

@@ -2,11 +2,12 @@
 //! `cargo run --release -p tandemlift-baselines --example run_scenario -- figure8 [seed] [trace.csv]`
 //! With `TL_HOLD=1` both stacks command zero horizontal force (a hover check of the low level).
 //! Diagnostics: `TL_GAINS="name=value,..."` sets [`CableLoopGains`] fields by name,
-//! `TL_LEADER="k1,k2,k3,k_v,k_w"`, `TL_SENSORS=none|paper`, `TL_ZERO=leader|follower` (that stack
+//! `TL_LEADER="k1,k2,k3,k_v,k_w"`, `TL_FOLLOWER="k_F1,k_F2,k_d,b_d,M_d"`, `TL_SENSORS=none|paper`, `TL_ZERO=leader|follower` (that stack
 //! commands zero horizontal force while the other flies), `TL_SQUARE="who,fx,fy,period"` (a square
 //! wave of force on stack `who`, 0 leader / 1 follower, from t = 1 s to 6 s: the force loop in
 //! isolation) and `TL_DIAG=file.csv` (t, true F_L xy, UKF 1's F_L xy, UKF 2's p_c1, v_c1, a_c1
-//! errors xy per outer step).
+//! errors xy per outer step), `TL_TRUE_ESTIMATES=1` (both stacks act on ground truth instead of
+//! their UKFs' estimates: the ablation of `ClosedLoop::use_true_estimates`).
 //!
 //! [`CableLoopGains`]: tandemlift_baselines::stack::CableLoopGains
 
@@ -60,6 +61,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let k = &mut spec.leader.gains;
         [k.k1, k.k2, k.k3, k.k_v, k.k_w] = [v[0], v[1], v[2], v[3], v[4]];
     }
+    if let Ok(g) = std::env::var("TL_FOLLOWER") {
+        let v: Vec<f64> = g.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?;
+        let k = &mut spec.follower.gains;
+        [k.k_f1, k.k_f2, k.k_d, k.b_d, k.m_d] = [v[0], v[1], v[2], v[3], v[4]];
+    }
     if let Ok(o) = std::env::var("TL_OUTER") {
         spec.timing.outer_steps = o.parse()?;
     }
@@ -67,6 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         spec.env.sensors = tandemlift_env::sensors::SensorConfig::preset(&p)?;
     }
     let mut run = ClosedLoop::new(&spec, seed)?;
+    run.use_true_estimates(std::env::var("TL_TRUE_ESTIMATES").is_ok());
     let hold = std::env::var("TL_HOLD").is_ok();
     let start = std::time::Instant::now();
     let mut diag_rows = String::new();

@@ -11,6 +11,7 @@
 //! period; touching an obstacle ends the run with `collision: ...`.
 
 use crate::error::BaselineError;
+use crate::estimators;
 use crate::leader_control::tracking_errors;
 use crate::metrics::Metrics;
 use crate::minsnap::MinSnap;
@@ -62,6 +63,7 @@ pub struct ClosedLoop {
     record: bool,
     failure: Option<String>,
     world: Option<WorldState>,
+    true_estimates: bool,
 }
 
 /// One plan of the leader, for plots and reports.
@@ -340,7 +342,16 @@ impl ClosedLoop {
             record: true,
             failure: None,
             world,
+            true_estimates: false,
         })
+    }
+
+    /// Ablation only: from the next period on, both stacks act on ground-truth estimates
+    /// ([`crate::estimators::truth`]) instead of their UKFs'. The follower still takes the
+    /// payload axis from its own (now true) velocity. Off by default; the paper's method never
+    /// has this information.
+    pub fn use_true_estimates(&mut self, on: bool) {
+        self.true_estimates = on;
     }
 
     /// Stop (or resume) recording the trace; metrics then cover only what was recorded.
@@ -561,12 +572,25 @@ impl ClosedLoop {
             return Ok(());
         }
         let period = self.period();
-        let leader_inputs = self.sim.leader_inputs();
-        self.leader
-            .outer(t, period, &leader_inputs, leader_action)?;
-        let follower_inputs = self.sim.follower_inputs();
-        self.follower
-            .outer(t, period, &follower_inputs, follower_action)?;
+        if self.true_estimates {
+            let truth = self.sim.truth();
+            let (own_l, own_f) = (
+                estimators::truth::uav_estimate(truth, UavId::Leader),
+                estimators::truth::uav_estimate(truth, UavId::Follower),
+            );
+            let pe = estimators::truth::payload_estimate(truth);
+            self.leader
+                .outer_with_estimates(t, period, &own_l, &pe, leader_action)?;
+            self.follower
+                .outer_with_estimate(t, period, &own_f, follower_action)?;
+        } else {
+            let leader_inputs = self.sim.leader_inputs();
+            self.leader
+                .outer(t, period, &leader_inputs, leader_action)?;
+            let follower_inputs = self.sim.follower_inputs();
+            self.follower
+                .outer(t, period, &follower_inputs, follower_action)?;
+        }
         if self.record {
             let row = self.row();
             self.trace.rows.push(row);

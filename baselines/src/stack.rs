@@ -383,8 +383,7 @@ impl LeaderStack {
         action: ForceOverride,
     ) -> Result<&LeaderTelemetry, BaselineError> {
         let thrust = self.fc.take_mean_thrust();
-        let reference = self.reference_at(t);
-        self.telemetry.reference = reference;
+        self.telemetry.reference = self.reference_at(t);
         let own = self
             .ukf1
             .step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
@@ -397,6 +396,38 @@ impl LeaderStack {
         let Some(pe) = payload else {
             return Ok(&self.telemetry);
         };
+        self.command(dt, &own, &pe, action)
+    }
+
+    /// Ablation only: the outer step at time `t` on estimates handed in by the caller instead
+    /// of those of UKF 1 and 2, which are not run. `ClosedLoop::use_true_estimates` feeds it
+    /// ground truth to separate the estimators' share of the tracking error from the
+    /// controllers' and the plant's; it breaks the stack's isolation by design, so nothing
+    /// else calls it.
+    pub fn outer_with_estimates(
+        &mut self,
+        t: f64,
+        dt: f64,
+        own: &UavForceEstimate,
+        pe: &PayloadEstimate,
+        action: ForceOverride,
+    ) -> Result<&LeaderTelemetry, BaselineError> {
+        self.fc.take_mean_thrust();
+        self.telemetry.reference = self.reference_at(t);
+        self.telemetry.own = Some(*own);
+        self.telemetry.payload = Some(*pe);
+        self.command(dt, own, pe, action)
+    }
+
+    /// Backstepping (eqs 42-44) on the estimates, then the thrust-vector command (eq 53).
+    fn command(
+        &mut self,
+        dt: f64,
+        own: &UavForceEstimate,
+        pe: &PayloadEstimate,
+        action: ForceOverride,
+    ) -> Result<&LeaderTelemetry, BaselineError> {
+        let reference = self.telemetry.reference;
         let (c, s) = (pe.theta.cos(), pe.theta.sin());
         let x_b = Vector3::new(c, s, 0.0);
         let y_b = Vector3::new(-s, c, 0.0);
@@ -526,6 +557,33 @@ impl FollowerStack {
         let Some(own) = own else {
             return Ok(&self.telemetry);
         };
+        self.command(t, dt, &own, action)
+    }
+
+    /// Ablation only: the outer step on an estimate of its own UAV handed in by the caller
+    /// instead of its UKF's (see [`LeaderStack::outer_with_estimates`]). The follower law still
+    /// takes the payload axis from this UAV's own velocity.
+    pub fn outer_with_estimate(
+        &mut self,
+        t: f64,
+        dt: f64,
+        own: &UavForceEstimate,
+        action: ForceOverride,
+    ) -> Result<&FollowerTelemetry, BaselineError> {
+        self.fc.take_mean_thrust();
+        self.telemetry.own = Some(*own);
+        self.command(t, dt, own, action)
+    }
+
+    /// The follower laws (eqs 45-51) on its estimate, then the thrust-vector command (eq 53).
+    fn command(
+        &mut self,
+        t: f64,
+        dt: f64,
+        own: &UavForceEstimate,
+        action: ForceOverride,
+    ) -> Result<&FollowerTelemetry, BaselineError> {
+        let own = *own;
         let ctrl = self.control.update(&FollowerControlInput {
             t,
             dt,

@@ -457,8 +457,10 @@ class TandemLiftVectorEnv(VectorEnv):
     def _infos(self) -> dict[str, Any]:
         b = self._batch
         infos: dict[str, Any] = {}
+        # One copy for every key: each value is a contiguous row of the transposed table.
+        cols = b.info[:, :-2].T.copy()
         for j, k in enumerate(_INFO_KEYS[:-2]):
-            infos[k] = b.info[:, j].copy()
+            infos[k] = cols[j]
             infos["_" + k] = self._all
         infos["baseline_action"] = b.info[:, -2:].astype(np.float32)
         infos["_baseline_action"] = self._all

@@ -1,4 +1,5 @@
 //! The onboard estimators of sec. IV.
 
 pub mod payload;
+pub mod truth;
 pub mod uav_force;

@@ -1,0 +1,104 @@
+"""Random search over the baseline's gains on this plant, scored against the paper's figures.
+
+Each candidate multiplies the paper's simulation gains (leader k1 k2 k3 k_v k_w, follower k_F1
+k_F2 k_d b_d M_d) and the cable-loop gains (align_kp, align_kd, attitude_wn) by log-uniform
+factors, then flies ``figure8`` and ``noise3`` on a few seeds through the ``run_scenario``
+example. The score is the mean over the paper's six figure-8 metrics of RMSE / paper value, plus
+the noise3 x_e and y_e over the paper's row, plus 10 per failed run. Prints the best candidates
+as JSON lines. Run from the repository root after
+``cargo build --release -p tandemlift-baselines --examples``:
+``python3 scripts/gain_search.py --candidates 200 --seeds 0 1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import subprocess
+from concurrent.futures import ThreadPoolExecutor
+
+BIN = "./target/release/examples/run_scenario"
+LEADER = {"k1": 3.0, "k2": 1.0, "k3": 5.0, "k_v": 5.0, "k_w": 11.0}
+FOLLOWER = {"k_F1": 1.0, "k_F2": 3.0, "k_d": 13.6, "b_d": 2.0, "M_d": 1.5}
+CABLE = {"align_kp": 6.0, "align_kd": 14.0, "attitude_wn": 20.0}
+PAPER = {"x_e": 0.36, "y_e": 0.42, "eta1": 0.13, "eta2": 0.13, "F_Fx_hat": 0.75, "F_Fy_hat": 0.25}
+NOISE3 = {"x_e": 0.9, "y_e": 0.82}
+
+
+def fly(scenario: str, seed: int, cand: dict[str, float]) -> dict:
+    env = dict(os.environ)
+    env["TL_LEADER"] = ",".join(str(cand[k]) for k in LEADER)
+    env["TL_FOLLOWER"] = ",".join(str(cand[k]) for k in FOLLOWER)
+    env["TL_GAINS"] = ",".join(f"{k}={cand[k]}" for k in CABLE)
+    out = subprocess.run(
+        [BIN, scenario, str(seed)], env=env, capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout)
+
+
+def score(cand: dict[str, float], seeds: list[int]) -> tuple[float, dict]:
+    total, fails, summary = 0.0, 0, {}
+    for seed in seeds:
+        m = fly("figure8", seed, cand)
+        fails += m["failure"] is not None
+        for k in PAPER:
+            summary[k] = summary.get(k, 0.0) + m["rmse"][k] / len(seeds)
+        n = fly("noise3", seed, cand)
+        fails += n["failure"] is not None
+        for k in NOISE3:
+            summary["n3_" + k] = summary.get("n3_" + k, 0.0) + n["rmse"][k] / len(seeds)
+    total = sum(summary[k] / p for k, p in PAPER.items()) / len(PAPER)
+    total += sum(summary["n3_" + k] / p for k, p in NOISE3.items()) / len(NOISE3)
+    summary["failures"] = fails
+    return total + 10.0 * fails, summary
+
+
+def validate(cand: dict[str, float], seeds: list[int], scenarios: list[str], workers: int) -> None:
+    """Mean RMSE and failed seeds of one gain set on each scenario (held-out check)."""
+    jobs = [(sc, sd) for sc in scenarios for sd in seeds]
+    with ThreadPoolExecutor(workers) as pool:
+        runs = list(pool.map(lambda j: fly(j[0], j[1], cand), jobs))
+    for sc in scenarios:
+        ms = [(sd, m) for (s, sd), m in zip(jobs, runs, strict=True) if s == sc]
+        mean = {k: sum(m["rmse"][k] for _, m in ms) / len(ms) for k in PAPER}
+        failed = [sd for sd, m in ms if m["failure"] is not None]
+        print(sc, " ".join(f"{k}={v:.2f}" for k, v in mean.items()), "failed:", failed)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--candidates", type=int, default=200)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    ap.add_argument("--spread", type=float, default=4.0, help="max factor from the paper's gain")
+    ap.add_argument("--rng", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--validate",
+        nargs="+",
+        metavar="SCENARIO",
+        help="only fly the --around gains on these scenarios and --seeds",
+    )
+    ap.add_argument("--around", help="JSON object of gains to search around (default: paper's)")
+    args = ap.parse_args()
+    rng = random.Random(args.rng)
+    base = {**LEADER, **FOLLOWER, **CABLE}
+    if args.around:
+        base.update(json.loads(args.around))
+    if args.validate:
+        validate(base, args.seeds, args.validate, args.workers)
+        return
+    cands = [dict(base)]
+    for _ in range(args.candidates - 1):
+        cands.append({k: v * args.spread ** rng.uniform(-1, 1) for k, v in base.items()})
+    with ThreadPoolExecutor(args.workers) as pool:
+        results = list(pool.map(lambda c: (*score(c, args.seeds), c), cands))
+    results.sort(key=lambda r: r[0])
+    for s, summary, cand in results[:10]:
+        print(json.dumps({"score": round(s, 3), "metrics": summary, "gains": cand}))
+    print(json.dumps({"start": results[[r[2] for r in results].index(base)][:2]}))
+
+
+if __name__ == "__main__":
+    main()
