@@ -4,8 +4,9 @@ Each candidate multiplies the paper's simulation gains (leader k1 k2 k3 k_v k_w,
 k_F2 k_d b_d M_d) and the cable-loop gains (align_kp, align_kd, attitude_wn) by log-uniform
 factors, then flies ``figure8`` and ``noise3`` on a few seeds through the ``run_scenario``
 example. The score is the mean over the paper's six figure-8 metrics of RMSE / paper value, plus
-the noise3 x_e and y_e over the paper's row, plus 10 per failed run. Prints the best candidates
-as JSON lines. Run from the repository root after
+the noise3 x_e and y_e over the paper's row, plus 10 per failed run. With ``--experiment`` it
+starts from the experiments' gains and scores x_e and y_e of ``S`` and ``U`` against the flights.
+Prints the best candidates as JSON lines. Run from the repository root after
 ``cargo build --release -p tandemlift-baselines --examples``:
 ``python3 scripts/gain_search.py --candidates 200 --seeds 0 1``.
 """
@@ -25,6 +26,9 @@ FOLLOWER = {"k_F1": 1.0, "k_F2": 3.0, "k_d": 13.6, "b_d": 2.0, "M_d": 1.5}
 CABLE = {"align_kp": 6.0, "align_kd": 14.0, "attitude_wn": 20.0}
 PAPER = {"x_e": 0.36, "y_e": 0.42, "eta1": 0.13, "eta2": 0.13, "F_Fx_hat": 0.75, "F_Fy_hat": 0.25}
 NOISE3 = {"x_e": 0.9, "y_e": 0.82}
+EXPERIMENT_LEADER = {"k1": 3.0, "k2": 0.1, "k3": 1.0, "k_v": 3.0, "k_w": 30.0}
+EXPERIMENT_FOLLOWER = {"k_F1": 0.04, "k_F2": 4.0, "k_d": 12.26, "b_d": 2.0, "M_d": 2.0}
+EXPERIMENT = {"S": {"x_e": 0.3176, "y_e": 0.1366}, "U": {"x_e": 0.2835, "y_e": 0.1376}}
 
 
 def fly(scenario: str, seed: int, cand: dict[str, float]) -> dict:
@@ -38,6 +42,9 @@ def fly(scenario: str, seed: int, cand: dict[str, float]) -> dict:
     return json.loads(out.stdout)
 
 
+WEIGHTS: dict[str, float] = {}
+
+
 def score(cand: dict[str, float], seeds: list[int]) -> tuple[float, dict]:
     total, fails, summary = 0.0, 0, {}
     for seed in seeds:
@@ -49,8 +56,23 @@ def score(cand: dict[str, float], seeds: list[int]) -> tuple[float, dict]:
         fails += n["failure"] is not None
         for k in NOISE3:
             summary["n3_" + k] = summary.get("n3_" + k, 0.0) + n["rmse"][k] / len(seeds)
-    total = sum(summary[k] / p for k, p in PAPER.items()) / len(PAPER)
+    total = sum(WEIGHTS.get(k, 1.0) * summary[k] / p for k, p in PAPER.items()) / len(PAPER)
     total += sum(summary["n3_" + k] / p for k, p in NOISE3.items()) / len(NOISE3)
+    summary["failures"] = fails
+    return total + 10.0 * fails, summary
+
+
+def score_experiment(cand: dict[str, float], seeds: list[int]) -> tuple[float, dict]:
+    """The experiments' S and U: mean of x_e and y_e over the paper's flight RMSE."""
+    total, fails, summary = 0.0, 0, {}
+    for sc, target in EXPERIMENT.items():
+        for seed in seeds:
+            m = fly(sc, seed, cand)
+            fails += m["failure"] is not None
+            for k, p in target.items():
+                key = f"{sc}_{k}"
+                summary[key] = summary.get(key, 0.0) + m["rmse"][k] / len(seeds)
+                total += m["rmse"][k] / p / len(seeds) / 4
     summary["failures"] = fails
     return total + 10.0 * fails, summary
 
@@ -75,15 +97,30 @@ def main() -> None:
     ap.add_argument("--rng", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument(
+        "--experiment", action="store_true", help="the experiments' gains, scored on S and U"
+    )
+    ap.add_argument(
         "--validate",
         nargs="+",
         metavar="SCENARIO",
         help="only fly the --around gains on these scenarios and --seeds",
     )
     ap.add_argument("--around", help="JSON object of gains to search around (default: paper's)")
+    ap.add_argument(
+        "--weight",
+        nargs="+",
+        default=[],
+        metavar="METRIC=W",
+        help="weight of a figure-8 metric in the score (default 1 each)",
+    )
     args = ap.parse_args()
+    WEIGHTS.update({k: float(w) for k, w in (kv.split("=") for kv in args.weight)})
     rng = random.Random(args.rng)
     base = {**LEADER, **FOLLOWER, **CABLE}
+    scorer = score
+    if args.experiment:
+        base = {**EXPERIMENT_LEADER, **EXPERIMENT_FOLLOWER, **CABLE}
+        scorer = score_experiment
     if args.around:
         base.update(json.loads(args.around))
     if args.validate:
@@ -93,7 +130,7 @@ def main() -> None:
     for _ in range(args.candidates - 1):
         cands.append({k: v * args.spread ** rng.uniform(-1, 1) for k, v in base.items()})
     with ThreadPoolExecutor(args.workers) as pool:
-        results = list(pool.map(lambda c: (*score(c, args.seeds), c), cands))
+        results = list(pool.map(lambda c: (*scorer(c, args.seeds), c), cands))
     results.sort(key=lambda r: r[0])
     for s, summary, cand in results[:10]:
         print(json.dumps({"score": round(s, 3), "metrics": summary, "gains": cand}))

@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use tandemlift_baselines::closed_loop::ClosedLoop;
+use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::scenarios;
 
 mod vec_env;
@@ -50,15 +51,15 @@ struct BaselineRun {
 #[pymethods]
 impl BaselineRun {
     #[new]
-    #[pyo3(signature = (scenario, seed = 0, scenario_file = None))]
-    fn new(scenario: &str, seed: i64, scenario_file: Option<&str>) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, seed = 0, scenario_file = None, gains = "tuned"))]
+    fn new(scenario: &str, seed: i64, scenario_file: Option<&str>, gains: &str) -> PyResult<Self> {
         if seed < 0 {
             return Err(TandemLiftError::new_err(format!(
                 "seed must be a non-negative integer, got {seed}"
             )));
         }
         let inner = guarded(|| {
-            let mut spec = scenarios::by_name(scenario)?;
+            let mut spec = scenarios::by_name_with(scenario, GainChoice::parse(gains)?)?;
             if let Some(path) = scenario_file {
                 spec.load_env_file(std::path::Path::new(path))?;
             }

@@ -15,6 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 use std::path::PathBuf;
+use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 use tandemlift_baselines::rl::{
     ActionMode, DisturbanceChoice, EnvConfig, Role, StepInfo, TandemEnv, ACTION_DIM,
@@ -157,7 +158,7 @@ impl NativeVecEnv {
         num_envs, role, scenario = "figure8", disturbance = None, scenario_file = None,
         action_mode = "replace", action_repeat = 5, privileged = false, team_reward = false,
         max_episode_seconds = None, record_trace = false, autoreset = "next_step", entropy = 0,
-        leader_bounds = None, follower_bound = 2.0, residual_bound = 1.0
+        leader_bounds = None, follower_bound = 2.0, residual_bound = 1.0, gains = "tuned"
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -177,6 +178,7 @@ impl NativeVecEnv {
         leader_bounds: Option<(f64, f64, f64, f64)>,
         follower_bound: f64,
         residual_bound: f64,
+        gains: &str,
     ) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(TandemLiftError::new_err("num_envs must be at least 1"));
@@ -203,6 +205,7 @@ impl NativeVecEnv {
             }
             config.follower_bound = follower_bound;
             config.residual_bound = residual_bound;
+            config.gains = GainChoice::parse(gains)?;
             (0..num_envs)
                 .map(|i| TandemEnv::new(config.clone(), entropy.wrapping_add(i as u64)))
                 .collect()

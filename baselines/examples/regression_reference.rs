@@ -5,7 +5,6 @@
 
 use std::collections::BTreeMap;
 use tandemlift_baselines::regression::{self, CHECKED};
-use tandemlift_baselines::scenarios::NAMES;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(
@@ -13,7 +12,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "/reference/baseline_metrics.json"
     );
     let mut all = BTreeMap::new();
-    for name in NAMES {
+    for name in regression::keys() {
         let r = regression::reference_of(name)?;
         let row: Vec<String> = CHECKED
             .iter()

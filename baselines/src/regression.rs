@@ -12,11 +12,16 @@
 //! next to no spread do not fail on rounding. A scenario that flew to its end in the reference
 //! and fails now is a regression whatever its RMSE.
 //!
+//! The reference is keyed by scenario name, flown with the default (tuned) gains; a key
+//! `name@paper` is the same scenario with the paper's published gains ([`crate::gains`]), so
+//! that the reproduction with the paper's numbers cannot drift either.
+//!
 //! Regenerate after an intended change with
 //! `cargo run --release -p tandemlift-baselines --example regression_reference`.
 
 use crate::closed_loop::ClosedLoop;
 use crate::error::BaselineError;
+use crate::gains::GainChoice;
 use crate::metrics::Metrics;
 use crate::scenarios;
 use serde::{Deserialize, Serialize};
@@ -59,9 +64,26 @@ impl ScenarioReference {
 /// Every scenario's reference, by name.
 pub type Reference = BTreeMap<String, ScenarioReference>;
 
-/// Runs `scenario` to its end with `seed` and returns its metrics.
+/// Reference keys besides the scenario names: scenarios flown with the paper's gains.
+pub const PAPER_GAIN_KEYS: [&str; 1] = ["figure8@paper"];
+
+/// Every key of the reference: each scenario, then [`PAPER_GAIN_KEYS`].
+pub fn keys() -> Vec<&'static str> {
+    scenarios::NAMES
+        .iter()
+        .copied()
+        .chain(PAPER_GAIN_KEYS)
+        .collect()
+}
+
+/// Runs the scenario of reference key `scenario` (`name` or `name@gains`) to its end with
+/// `seed` and returns its metrics.
 pub fn run(scenario: &str, seed: u64) -> Result<Metrics, BaselineError> {
-    let spec = scenarios::by_name(scenario)?;
+    let (name, gains) = match scenario.split_once('@') {
+        Some((name, gains)) => (name, GainChoice::parse(gains)?),
+        None => (scenario, GainChoice::default()),
+    };
+    let spec = scenarios::by_name_with(name, gains)?;
     let mut run = ClosedLoop::new(&spec, seed)?;
     run.advance(f64::INFINITY)?;
     Ok(run.metrics())

@@ -81,6 +81,7 @@
 
 use crate::closed_loop::ClosedLoop;
 use crate::error::BaselineError;
+use crate::gains::GainChoice;
 use crate::leader_control::{tracking_errors, ForceBounds};
 use crate::minsnap::{MinSnap, StartState};
 use crate::reference::RefSample;
@@ -265,6 +266,8 @@ pub struct EnvConfig {
     pub follower_bound: f64,
     /// The `Residual` range, +- per component [N].
     pub residual_bound: f64,
+    /// The gains of the baseline stack(s) in the episode ([`crate::gains`]).
+    pub gains: GainChoice,
 }
 
 impl EnvConfig {
@@ -285,6 +288,7 @@ impl EnvConfig {
             leader_bounds: ForceBounds::experiment(),
             follower_bound: 2.0,
             residual_bound: 1.0,
+            gains: GainChoice::default(),
         }
     }
 
@@ -350,8 +354,12 @@ impl EnvConfig {
 /// domain-randomised payload mass and cable lengths. Plant, gains and the baseline's models are
 /// those of the simulation scenarios; the baseline's models take the drawn values (as
 /// `ClosedLoop::new` gives them the plant's).
-pub fn random_spec(cfg: &RandomScenarioConfig, seed: u64) -> Result<ScenarioSpec, BaselineError> {
-    let mut spec = scenarios::by_name("figure8")?;
+pub fn random_spec(
+    cfg: &RandomScenarioConfig,
+    gains: GainChoice,
+    seed: u64,
+) -> Result<ScenarioSpec, BaselineError> {
+    let mut spec = scenarios::by_name_with("figure8", gains)?;
     spec.name = RANDOM_SCENARIO.into();
     let mut rng = Rng::new(seed, stream::SCENARIO);
     let span = (cfg.waypoints.1 - cfg.waypoints.0 + 1) as u64;
@@ -462,7 +470,7 @@ impl TandemEnv {
             seed: 0,
         };
         if env.config.scenario != RANDOM_SCENARIO {
-            let mut spec = scenarios::by_name(&env.config.scenario)?;
+            let mut spec = scenarios::by_name_with(&env.config.scenario, env.config.gains)?;
             env.customise(&mut spec);
             spec.env.validate()?;
             env.named = Some(spec);
@@ -489,7 +497,7 @@ impl TandemEnv {
         let spec = match &self.named {
             Some(s) => s.clone(),
             None => {
-                let mut s = random_spec(&self.config.random, 0)?;
+                let mut s = random_spec(&self.config.random, self.config.gains, 0)?;
                 self.customise(&mut s);
                 s
             }
@@ -534,7 +542,7 @@ impl TandemEnv {
         let spec = match &self.named {
             Some(s) => s.clone(),
             None => {
-                let mut s = random_spec(&self.config.random, seed)?;
+                let mut s = random_spec(&self.config.random, self.config.gains, seed)?;
                 self.customise(&mut s);
                 s
             }
@@ -1126,11 +1134,12 @@ mod tests {
     #[test]
     fn random_scenarios_follow_the_seed_and_stay_in_their_ranges() {
         let cfg = RandomScenarioConfig::default();
-        let a = random_spec(&cfg, 3).unwrap();
-        assert_eq!(a, random_spec(&cfg, 3).unwrap());
+        let g = GainChoice::default();
+        let a = random_spec(&cfg, g, 3).unwrap();
+        assert_eq!(a, random_spec(&cfg, g, 3).unwrap());
         let mut distinct = 0;
         for seed in 0..20 {
-            let s = random_spec(&cfg, seed).unwrap();
+            let s = random_spec(&cfg, g, seed).unwrap();
             let n = s.reference.waypoints.len();
             assert!((3..=6).contains(&n));
             assert!(s

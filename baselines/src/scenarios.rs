@@ -7,6 +7,7 @@
 
 use crate::error::BaselineError;
 use crate::follower_control::FollowerControlConfig;
+use crate::gains::{GainChoice, GainSet};
 use crate::leader_control::ForceBounds;
 use crate::leader_control::LeaderControlConfig;
 use crate::minsnap::MinSnap;
@@ -111,6 +112,13 @@ pub struct ScenarioSpec {
 }
 
 impl ScenarioSpec {
+    fn with_gains(mut self, set: GainSet) -> Self {
+        self.leader.gains = set.leader;
+        self.follower.gains = set.follower;
+        self.cable_loop = set.cable_loop;
+        self
+    }
+
     /// Replaces the plant, sensors and disturbances by those of a TOML scenario file.
     pub fn load_env_file(&mut self, path: &std::path::Path) -> Result<(), BaselineError> {
         self.env = Scenario::from_file(path)?;
@@ -404,9 +412,18 @@ fn bench_world() -> Result<ObstacleWorld, BaselineError> {
     })
 }
 
-fn planning_spec(name: &str, world: ObstacleWorld) -> Result<ScenarioSpec, BaselineError> {
+fn planning_spec(
+    name: &str,
+    world: ObstacleWorld,
+    gains: GainChoice,
+) -> Result<ScenarioSpec, BaselineError> {
     world.validate()?;
-    let mut spec = simulation_spec(name, SensorConfig::paper(), DisturbanceConfig::default());
+    let mut spec = simulation_spec(
+        name,
+        SensorConfig::paper(),
+        DisturbanceConfig::default(),
+        gains,
+    );
     let planner = world.planner(
         &spec.env.plant.payload,
         &spec.env.plant.leader,
@@ -441,6 +458,7 @@ fn simulation_spec(
     name: &str,
     sensors: SensorConfig,
     disturbance: DisturbanceConfig,
+    gains: GainChoice,
 ) -> ScenarioSpec {
     let mut env = Scenario::default();
     env.plant.payload = PayloadParams::simulation();
@@ -458,9 +476,10 @@ fn simulation_spec(
         cable_loop: CableLoopGains::default(),
         world: None,
     }
+    .with_gains(GainSet::simulation(gains))
 }
 
-fn experiment_spec(name: &str, reference: RefSpec) -> ScenarioSpec {
+fn experiment_spec(name: &str, reference: RefSpec, gains: GainChoice) -> ScenarioSpec {
     let mut env = Scenario::default();
     env.plant.payload = PayloadParams::experiment();
     env.sensors = SensorConfig::paper();
@@ -476,14 +495,30 @@ fn experiment_spec(name: &str, reference: RefSpec) -> ScenarioSpec {
         cable_loop: CableLoopGains::default(),
         world: None,
     }
+    .with_gains(GainSet::experiment(gains))
 }
 
-/// A named scenario.
+/// A named scenario, flown with the default ([`GainChoice::Tuned`]) gains.
 pub fn by_name(name: &str) -> Result<ScenarioSpec, BaselineError> {
+    by_name_with(name, GainChoice::default())
+}
+
+/// A named scenario flown with the gain set `gains`.
+pub fn by_name_with(name: &str, gains: GainChoice) -> Result<ScenarioSpec, BaselineError> {
     let spec = match name {
-        "figure8" => simulation_spec(name, SensorConfig::paper(), DisturbanceConfig::default()),
+        "figure8" => simulation_spec(
+            name,
+            SensorConfig::paper(),
+            DisturbanceConfig::default(),
+            gains,
+        ),
         "switch" => {
-            let mut s = simulation_spec(name, SensorConfig::paper(), DisturbanceConfig::default());
+            let mut s = simulation_spec(
+                name,
+                SensorConfig::paper(),
+                DisturbanceConfig::default(),
+                gains,
+            );
             // The first reference is the figure-8; at 40 s, in its third segment, the leader turns
             // away to a second route the follower never learns of.
             s.switch = Some(SwitchSpec {
@@ -503,6 +538,7 @@ pub fn by_name(name: &str) -> Result<ScenarioSpec, BaselineError> {
                 name,
                 SensorConfig::paper(),
                 DisturbanceConfig::paper_run(run)?,
+                gains,
             )
         }
         "S" => experiment_spec(
@@ -511,8 +547,9 @@ pub fn by_name(name: &str) -> Result<ScenarioSpec, BaselineError> {
                 &[(-1.20, 0.90), (-0.80, 0.85), (0.00, 0.15), (0.40, 0.10)],
                 vec![5.0, 6.0, 5.0],
             ),
+            gains,
         ),
-        "obstacles" => planning_spec(name, bench_world()?)?,
+        "obstacles" => planning_spec(name, bench_world()?, gains)?,
         "popup" => {
             let mut world = bench_world()?;
             // Across the last straight (the first plan passes y = 12.1 m there), 3 m beyond the second
@@ -525,7 +562,7 @@ pub fn by_name(name: &str) -> Result<ScenarioSpec, BaselineError> {
                 max: Vector2::new(26.4, 13.7),
             }];
             world.sensing_range = Some(10.0);
-            planning_spec(name, world)?
+            planning_spec(name, world, gains)?
         }
         "U" => experiment_spec(
             name,
@@ -533,6 +570,7 @@ pub fn by_name(name: &str) -> Result<ScenarioSpec, BaselineError> {
                 &[(-1.20, 0.90), (-0.40, 0.90), (-0.15, 0.45), (-0.35, 0.45)],
                 vec![7.0, 5.0, 3.0],
             ),
+            gains,
         ),
         other => {
             return Err(BaselineError::UnknownScenario(format!(

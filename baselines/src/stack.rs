@@ -60,12 +60,16 @@ impl ForceOverride {
 /// the force settles at F_d. The follower, which cannot sense c2, compares force directions and
 /// damps against its low-passed own velocity.
 ///
-/// Why the defaults (still the first hand-tuned loop, which the checked-in regression reference
-/// records). Leader UKF 1's force estimate lags the true force by about 0.18 s with
+/// Why the defaults. They are the loop hand-tuned first, for the paper's published gains
+/// ([`crate::gains::GainChoice::Paper`]); the default baseline ([`crate::gains::GainSet`],
+/// `Tuned`) overrides `align_kp`, `align_kd` and `attitude_wn` with the values of its gain
+/// search. Leader UKF 1's force estimate lags the true force by about 0.18 s with
 /// `force_process` 0.3 / `uav_velocity_process` 0.1, and the UAV-to-cable-end relative mode is
 /// ~9.7 rad/s (sqrt(k_c (1/m_U + 1/m_eff)), k_c = tension / l = 13.6 N/m, m_eff ~0.2 kg for the
-/// bar end), so no realisable force loop is much faster than the paper's k_w = 11 rad/s yaw-rate
-/// loop, which therefore limit-cycles at ~10 rad/s. Measured alternatives (paper sensors):
+/// bar end). With the paper's gains the bar yaws in a ~10 rad/s limit cycle; fed ground truth
+/// instead of the UKFs' estimates (`ClosedLoop::use_true_estimates`) the same gains track w with
+/// eta2 ~0.09 rad/s, so the cycle needs the estimators' lag inside the k_w = 11 loop. Measured
+/// alternatives with the paper's gains (paper sensors):
 /// - `align_kd` 20, `align_kp` 10, `motor_model` on: on `figure8` seeds 0-1 eta2 ~1.5 -> ~1.1
 ///   rad/s and the follower UKF's force error ~1.4 -> ~0.8 N, `S`/`U` errors roughly halved, but
 ///   y_e 0.62 -> 1.0-1.2 m and new failures (noise1 seed 1, U seed 2, switch seed 3); with
@@ -74,8 +78,9 @@ impl ForceOverride {
 /// - more damping (`align_kd` 25-40) kills the limit cycle (force errors 0.2 N) but the leader
 ///   then trails c1 instead of leading it, no longer realises its commanded force, and the bar
 ///   drifts into a steady sideslip (y_e 1.2-1.6 m). Ground truth fed to both stacks shows the
-///   same sideslip (y_e 1.5 m): the follower law cannot hold v_c2,y = 0 because its only axis
-///   estimate is its own velocity direction, which sideslips with it.
+///   same sideslip with the paper's gains (y_e 1.5 m): the follower law cannot hold
+///   v_c2,y = 0 because its only axis estimate is its own velocity direction, which sideslips
+///   with it. The tuned follower gains (stiffer k_d, heavier M_d) hold it.
 /// - `accel_ff_weight` > 0 stiffens the relative mode but asks for end accelerations of
 ///   F / m_eff (35 m/s^2 at 7 N) and tips the leader over within a second.
 #[derive(Debug, Clone, Copy, PartialEq)]

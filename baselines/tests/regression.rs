@@ -20,9 +20,14 @@ fn check(scenario: &str) {
 #[test]
 fn every_scenario_has_a_reference() {
     let all = reference();
-    for name in tandemlift_baselines::scenarios::NAMES {
-        assert!(all.contains_key(*name), "{name} missing from the reference");
+    for name in regression::keys() {
+        assert!(all.contains_key(name), "{name} missing from the reference");
     }
+}
+
+#[test]
+fn figure8_with_the_papers_gains() {
+    check("figure8@paper");
 }
 
 #[test]

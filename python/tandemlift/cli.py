@@ -67,19 +67,22 @@ def format_table(scenario: str, metrics: dict) -> str:
 def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    run = _core.BaselineRun(args.scenario, seed=args.seed, scenario_file=args.scenario_file)
+    run = _core.BaselineRun(
+        args.scenario, seed=args.seed, scenario_file=args.scenario_file, gains=args.gains
+    )
     progress = _Progress(f"{args.scenario} seed {args.seed}")
     while not run.done:
         run.advance(1.0)
         progress(run.time, run.duration)
     trace = run.trace()
     metrics = run.metrics()
+    metrics["gains"] = args.gains
     write_trace_csv(trace, out / "trace.csv")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     if not args.no_plots:
         from tandemlift.plots import plot_run, plot_world
 
-        title = f"{args.scenario} (seed {args.seed})"
+        title = f"{args.scenario} (seed {args.seed}, {args.gains} gains)"
         for p in plot_run(trace, out, title=title):
             print(f"wrote {p}")
         world = run.world()
@@ -176,6 +179,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario-file",
         default=None,
         help="TOML file overriding the scenario's plant, sensors and disturbances",
+    )
+    run.add_argument(
+        "--gains",
+        choices=["tuned", "paper"],
+        default="tuned",
+        help="the baseline's gains: re-tuned for this plant (default) or the paper's published ones",
     )
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.set_defaults(func=cmd_run)

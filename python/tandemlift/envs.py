@@ -31,6 +31,8 @@ Keyword arguments (all three)
 ``team_reward``         follower: add the leader's tracking term to its reward; default False.
 ``max_episode_seconds`` truncate after this much simulated time; default: the scenario's end.
 ``record_trace``        keep the closed loop's full trace (for :meth:`TandemLiftEnv.metrics`).
+``gains``               the baseline's gains: ``"tuned"`` (default, re-tuned for this plant)
+                        or ``"paper"`` (the paper's published numbers); see ``gains.rs``.
 
 Actions
 -------
@@ -174,6 +176,7 @@ def _config(
     team_reward: bool = False,
     max_episode_seconds: float | None = None,
     record_trace: bool = False,
+    gains: str = "tuned",
 ) -> dict[str, Any]:
     """Checks the keyword values shared by every env; returns the Rust core's keywords."""
     known = [*_core.scenario_names(), "random"]
@@ -190,6 +193,8 @@ def _config(
             )
     if action_mode not in ("replace", "residual"):
         raise ValueError(f"action_mode={action_mode!r}: expected 'replace' or 'residual'")
+    if gains not in ("tuned", "paper"):
+        raise ValueError(f"gains={gains!r}: expected 'tuned' or 'paper'")
     if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)):
         raise TypeError(f"action_repeat must be an int, got {type(action_repeat).__name__}")
     if not 1 <= int(action_repeat) <= 10_000:
@@ -209,6 +214,7 @@ def _config(
         team_reward=bool(team_reward),
         max_episode_seconds=max_episode_seconds,
         record_trace=bool(record_trace),
+        gains=gains,
     )
 
 

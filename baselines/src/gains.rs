@@ -1,0 +1,160 @@
+//! The baseline's gain sets: the paper's own, and the same laws re-tuned for this plant.
+//!
+//! The paper gives its gains (sec. VI) for its own simulator, whose UAV model it does not name;
+//! it gives none for the cable-force loop and the attitude loop, which any realisation of eq 53
+//! needs. On TandemLift's plant (RotorS hummingbird, Rapier cables) the paper's gains fly but
+//! keep the bar in a ~1.6 Hz yaw limit cycle: the ablation with ground-truth estimates
+//! (`ClosedLoop::use_true_estimates`) removes it, so it comes from the lag of the UKFs' force
+//! estimates inside the fast k_w = 11 yaw loop, not from the control laws themselves.
+//!
+//! [`GainChoice::Tuned`] keeps every law of the paper and changes only numbers: a random search
+//! over the ten payload-level gains and three loop gains (`scripts/gain_search.py`), scored on
+//! `figure8` and `noise3` against the paper's figures on seeds 0-2, then checked on seeds 0-7 of
+//! every scenario. It is the default; [`GainChoice::Paper`] keeps the published numbers for
+//! comparison (`tandemlift run figure8 --gains paper`).
+
+use crate::error::BaselineError;
+use crate::follower_control::FollowerGains;
+use crate::leader_control::LeaderGains;
+use crate::stack::CableLoopGains;
+
+/// Which numbers the baseline flies with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GainChoice {
+    /// The paper's gains re-tuned for this plant (the default).
+    #[default]
+    Tuned,
+    /// The paper's published gains, with the cable loop hand-tuned for them.
+    Paper,
+}
+
+impl GainChoice {
+    /// Every name [`GainChoice::parse`] accepts.
+    pub const NAMES: [&'static str; 2] = ["tuned", "paper"];
+
+    pub fn parse(name: &str) -> Result<Self, BaselineError> {
+        match name {
+            "tuned" => Ok(Self::Tuned),
+            "paper" => Ok(Self::Paper),
+            other => Err(BaselineError::Invalid {
+                field: "gains".into(),
+                reason: format!("unknown gain set `{other}` (known: tuned, paper)"),
+            }),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Tuned => "tuned",
+            Self::Paper => "paper",
+        }
+    }
+}
+
+/// One complete set: the leader's eqs 42-44, the follower's eqs 45-51 and the cable loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainSet {
+    pub leader: LeaderGains,
+    pub follower: FollowerGains,
+    pub cable_loop: CableLoopGains,
+}
+
+impl GainSet {
+    /// Gains for the simulation payload (`figure8`, `switch`, `noise1`-`noise3`, planning).
+    pub fn simulation(choice: GainChoice) -> Self {
+        let paper = Self {
+            leader: LeaderGains::simulation(),
+            follower: FollowerGains::simulation(),
+            cable_loop: CableLoopGains::default(),
+        };
+        match choice {
+            GainChoice::Paper => paper,
+            GainChoice::Tuned => Self {
+                leader: LeaderGains {
+                    k1: 0.83,
+                    k2: 4.73,
+                    k3: 1.58,
+                    k_v: 9.78,
+                    k_w: 12.26,
+                },
+                follower: FollowerGains {
+                    k_f1: 1.59,
+                    k_f2: 2.71,
+                    k_d: 30.53,
+                    b_d: 0.46,
+                    m_d: 5.92,
+                    ..paper.follower
+                },
+                cable_loop: CableLoopGains {
+                    align_kp: 3.38,
+                    align_kd: 15.64,
+                    attitude_wn: 15.59,
+                    ..paper.cable_loop
+                },
+            },
+        }
+    }
+
+    /// Gains for the experiment payload (`S`, `U`).
+    pub fn experiment(choice: GainChoice) -> Self {
+        let paper = Self {
+            leader: LeaderGains::experiment(),
+            follower: FollowerGains::experiment(),
+            cable_loop: CableLoopGains::default(),
+        };
+        match choice {
+            GainChoice::Paper => paper,
+            GainChoice::Tuned => Self {
+                leader: LeaderGains {
+                    k1: 0.80,
+                    k2: 0.364,
+                    k3: 0.434,
+                    k_v: 8.93,
+                    k_w: 9.51,
+                },
+                follower: FollowerGains {
+                    k_f1: 0.036,
+                    k_f2: 1.85,
+                    k_d: 30.56,
+                    b_d: 2.75,
+                    m_d: 2.96,
+                    ..paper.follower
+                },
+                cable_loop: CableLoopGains {
+                    align_kp: 12.39,
+                    align_kd: 39.24,
+                    attitude_wn: 13.05,
+                    ..paper.cable_loop
+                },
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_set_validates_and_names_round_trip() {
+        for name in GainChoice::NAMES {
+            let choice = GainChoice::parse(name).unwrap();
+            assert_eq!(choice.name(), name);
+            for set in [GainSet::simulation(choice), GainSet::experiment(choice)] {
+                set.follower.validate().unwrap();
+                assert!(set.leader.k_w > 0.0 && set.cable_loop.attitude_wn > 0.0);
+            }
+        }
+        let e = GainChoice::parse("fast").unwrap_err().to_string();
+        assert!(e.contains("fast") && e.contains("tuned"), "{e}");
+    }
+
+    #[test]
+    fn the_paper_set_is_the_published_one() {
+        let p = GainSet::simulation(GainChoice::Paper);
+        assert_eq!(
+            (p.leader.k_w, p.follower.k_d, p.follower.m_d),
+            (11.0, 13.6, 1.5)
+        );
+    }
+}
