@@ -28,6 +28,17 @@ def test_run_writes_trace_metrics_and_plots(tmp_path, capsys):
     assert "| x_e |" in printed and "paper" in printed
 
 
+def test_run_flies_the_chosen_gain_set(tmp_path):
+    out = tmp_path / "paper"
+    assert main(["run", "S", "--out", str(out), "--gains", "paper", "--no-plots"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["gains"] == "paper"
+    tuned = tmp_path / "tuned"
+    assert main(["run", "S", "--out", str(tuned), "--no-plots"]) == 0
+    assert json.loads((tuned / "metrics.json").read_text())["gains"] == "tuned"
+    assert metrics["rmse"] != json.loads((tuned / "metrics.json").read_text())["rmse"]
+
+
 def test_unknown_scenario_is_a_clear_error(tmp_path, capsys):
     assert main(["run", "figure9", "--out", str(tmp_path)]) == 2
     assert "unknown scenario `figure9`" in capsys.readouterr().err

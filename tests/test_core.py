@@ -76,11 +76,22 @@ def test_metrics_have_the_required_keys():
         ({"scenario": "figure9"}, "unknown scenario `figure9`"),
         ({"scenario": "figure8", "seed": -1}, "seed"),
         ({"scenario": "figure8", "scenario_file": "/nonexistent.toml"}, "nonexistent"),
+        ({"scenario": "figure8", "gains": "fast"}, "unknown gain set `fast`"),
     ],
 )
 def test_bad_arguments_raise_named_errors(kwargs, fragment):
     with pytest.raises(TandemLiftError, match=fragment):
         _core.BaselineRun(**kwargs)
+
+
+def test_the_papers_gains_fly_a_different_baseline():
+    tuned = _core.BaselineRun("figure8", seed=0)
+    paper = _core.BaselineRun("figure8", seed=0, gains="paper")
+    default = _core.BaselineRun("figure8", seed=0, gains="tuned")
+    for run in (tuned, paper, default):
+        run.advance(5.0)
+    assert tuned.metrics()["rmse"] == default.metrics()["rmse"]
+    assert tuned.metrics()["rmse"] != paper.metrics()["rmse"]
 
 
 @pytest.mark.parametrize("seconds", [float("nan"), float("inf"), -1.0, 0.0])

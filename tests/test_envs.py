@@ -261,6 +261,7 @@ def test_bad_vector_actions_raise():
         ({"scenario": "figure9"}, ValueError, "figure9"),
         ({"disturbance": "noise7"}, ValueError, "noise7"),
         ({"action_mode": "add"}, ValueError, "action_mode"),
+        ({"gains": "fast"}, ValueError, "gains"),
         ({"action_repeat": 0}, ValueError, "action_repeat"),
         ({"max_episode_seconds": -1.0}, ValueError, "max_episode_seconds"),
         ({"render_mode": "ansi"}, ValueError, "render_mode"),

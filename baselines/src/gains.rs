@@ -10,8 +10,11 @@
 //! [`GainChoice::Tuned`] keeps every law of the paper and changes only numbers: a random search
 //! over the ten payload-level gains and three loop gains (`scripts/gain_search.py`), scored on
 //! `figure8` and `noise3` against the paper's figures on seeds 0-2, then checked on seeds 0-7 of
-//! every scenario. It is the default; [`GainChoice::Paper`] keeps the published numbers for
-//! comparison (`tandemlift run figure8 --gains paper`).
+//! every scenario (no failures). It is the default; [`GainChoice::Paper`] keeps the published
+//! numbers for comparison (`tandemlift run figure8 --gains paper`). What the search found, in
+//! short: a similar yaw-rate gain k_w but a kinematic controller that leans on the lateral error
+//! (k2 5.2 against 1) rather than on x_e (k1 0.83 against 3), and a follower whose impedance is
+//! heavier and stiffer (M_d 7.6, k_d 23) with less damping, which holds the bar's sideslip.
 
 use crate::error::BaselineError;
 use crate::follower_control::FollowerGains;
@@ -72,23 +75,23 @@ impl GainSet {
             GainChoice::Tuned => Self {
                 leader: LeaderGains {
                     k1: 0.83,
-                    k2: 4.73,
-                    k3: 1.58,
-                    k_v: 9.78,
-                    k_w: 12.26,
+                    k2: 5.2,
+                    k3: 1.69,
+                    k_v: 13.0,
+                    k_w: 12.22,
                 },
                 follower: FollowerGains {
-                    k_f1: 1.59,
-                    k_f2: 2.71,
-                    k_d: 30.53,
-                    b_d: 0.46,
-                    m_d: 5.92,
+                    k_f1: 2.01,
+                    k_f2: 2.73,
+                    k_d: 23.15,
+                    b_d: 0.5,
+                    m_d: 7.62,
                     ..paper.follower
                 },
                 cable_loop: CableLoopGains {
-                    align_kp: 3.38,
-                    align_kd: 15.64,
-                    attitude_wn: 15.59,
+                    align_kp: 3.22,
+                    align_kd: 14.87,
+                    attitude_wn: 16.97,
                     ..paper.cable_loop
                 },
             },

@@ -184,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--gains",
         choices=["tuned", "paper"],
         default="tuned",
-        help="the baseline's gains: re-tuned for this plant (default) or the paper's published ones",
+        help="the baseline's gains: tuned for this plant (default) or the paper's published ones",
     )
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.set_defaults(func=cmd_run)
