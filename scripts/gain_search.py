@@ -4,8 +4,10 @@ Each candidate multiplies the paper's simulation gains (leader k1 k2 k3 k_v k_w,
 k_F2 k_d b_d M_d) and the cable-loop gains (align_kp, align_kd, attitude_wn) by log-uniform
 factors, then flies ``figure8`` and ``noise3`` on a few seeds through the ``run_scenario``
 example. The score is the mean over the paper's six figure-8 metrics of RMSE / paper value, plus
-the noise3 x_e and y_e over the paper's row, plus 10 per failed run. With ``--experiment`` it
-starts from the experiments' gains and scores x_e and y_e of ``S`` and ``U`` against the flights.
+the noise3 x_e and y_e over the paper's row (``--noise1``: and noise1's eta2 and F_Fy_hat),
+plus 10 per failed run; ``--estimators`` adds the UKFs' process noise to the search. With
+``--experiment`` it starts from the experiments' gains and scores x_e and y_e of ``S`` and ``U``
+against the flights.
 Prints the best candidates as JSON lines. Run from the repository root after
 ``cargo build --release -p tandemlift-baselines --examples``:
 ``python3 scripts/gain_search.py --candidates 200 --seeds 0 1``.
@@ -26,16 +28,40 @@ FOLLOWER = {"k_F1": 1.0, "k_F2": 3.0, "k_d": 13.6, "b_d": 2.0, "M_d": 1.5}
 CABLE = {"align_kp": 6.0, "align_kd": 14.0, "attitude_wn": 20.0}
 PAPER = {"x_e": 0.36, "y_e": 0.42, "eta1": 0.13, "eta2": 0.13, "F_Fx_hat": 0.75, "F_Fy_hat": 0.25}
 NOISE3 = {"x_e": 0.9, "y_e": 0.82}
+NOISE1 = {"eta2": 0.29, "F_Fy_hat": 0.4}
+# UKF tuning the paper leaves open (CableLoopGains fields), searched with --estimators.
+ESTIMATORS = {
+    "force_process": 0.3,
+    "uav_velocity_process": 0.1,
+    "p1_position_process": 0.01,
+    "p1_velocity_process": 0.05,
+    "p1_accel_process": 0.3,
+    "p1_rate_tau": 0.03,
+    "ff_follower_tau": 3.0,
+}
+SCORE_NOISE1 = False
 EXPERIMENT_LEADER = {"k1": 3.0, "k2": 0.1, "k3": 1.0, "k_v": 3.0, "k_w": 30.0}
 EXPERIMENT_FOLLOWER = {"k_F1": 0.04, "k_F2": 4.0, "k_d": 12.26, "b_d": 2.0, "M_d": 2.0}
 EXPERIMENT = {"S": {"x_e": 0.3176, "y_e": 0.1366}, "U": {"x_e": 0.2835, "y_e": 0.1376}}
 
 
-def fly(scenario: str, seed: int, cand: dict[str, float]) -> dict:
+def fly(scenario: str, seed: int, cand: dict[str, float] | None) -> dict:
+    """One run's metrics; ``cand`` None flies the binary's default (``tuned``) gains."""
     env = dict(os.environ)
+    if cand is None:
+        out = subprocess.run(
+            [BIN, scenario, str(seed)], env=env, capture_output=True, text=True, check=True
+        )
+        return json.loads(out.stdout)
     env["TL_LEADER"] = ",".join(str(cand[k]) for k in LEADER)
     env["TL_FOLLOWER"] = ",".join(str(cand[k]) for k in FOLLOWER)
-    env["TL_GAINS"] = ",".join(f"{k}={cand[k]}" for k in CABLE)
+    # The UKF tuning is always pinned (to the paper-set defaults unless searched), so a pass is
+    # reproducible whatever the binary's default gain set.
+    loop = {
+        **ESTIMATORS,
+        **{k: v for k, v in cand.items() if k not in LEADER and k not in FOLLOWER},
+    }
+    env["TL_GAINS"] = ",".join(f"{k}={v}" for k, v in loop.items())
     out = subprocess.run(
         [BIN, scenario, str(seed)], env=env, capture_output=True, text=True, check=True
     )
@@ -56,8 +82,15 @@ def score(cand: dict[str, float], seeds: list[int]) -> tuple[float, dict]:
         fails += n["failure"] is not None
         for k in NOISE3:
             summary["n3_" + k] = summary.get("n3_" + k, 0.0) + n["rmse"][k] / len(seeds)
+        if SCORE_NOISE1:
+            o = fly("noise1", seed, cand)
+            fails += o["failure"] is not None
+            for k in NOISE1:
+                summary["n1_" + k] = summary.get("n1_" + k, 0.0) + o["rmse"][k] / len(seeds)
     total = sum(WEIGHTS.get(k, 1.0) * summary[k] / p for k, p in PAPER.items()) / len(PAPER)
     total += sum(summary["n3_" + k] / p for k, p in NOISE3.items()) / len(NOISE3)
+    if SCORE_NOISE1:
+        total += sum(summary["n1_" + k] / p for k, p in NOISE1.items()) / len(NOISE1)
     summary["failures"] = fails
     return total + 10.0 * fails, summary
 
@@ -77,7 +110,9 @@ def score_experiment(cand: dict[str, float], seeds: list[int]) -> tuple[float, d
     return total + 10.0 * fails, summary
 
 
-def validate(cand: dict[str, float], seeds: list[int], scenarios: list[str], workers: int) -> None:
+def validate(
+    cand: dict[str, float] | None, seeds: list[int], scenarios: list[str], workers: int
+) -> None:
     """Mean RMSE and failed seeds of one gain set on each scenario (held-out check)."""
     jobs = [(sc, sd) for sc in scenarios for sd in seeds]
     with ThreadPoolExecutor(workers) as pool:
@@ -96,6 +131,13 @@ def main() -> None:
     ap.add_argument("--spread", type=float, default=4.0, help="max factor from the paper's gain")
     ap.add_argument("--rng", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--estimators", action="store_true", help="also search the UKFs' process noise")
+    ap.add_argument("--noise1", action="store_true", help="also score noise1's eta2 and F_Fy_hat")
+    ap.add_argument(
+        "--defaults",
+        action="store_true",
+        help="with --validate: fly the default (tuned) gains of gains.rs, no overrides",
+    )
     ap.add_argument(
         "--experiment", action="store_true", help="the experiments' gains, scored on S and U"
     )
@@ -115,6 +157,10 @@ def main() -> None:
     )
     args = ap.parse_args()
     WEIGHTS.update({k: float(w) for k, w in (kv.split("=") for kv in args.weight)})
+    global SCORE_NOISE1
+    SCORE_NOISE1 = args.noise1
+    if args.estimators:
+        CABLE.update(ESTIMATORS)
     rng = random.Random(args.rng)
     base = {**LEADER, **FOLLOWER, **CABLE}
     scorer = score
@@ -124,7 +170,7 @@ def main() -> None:
     if args.around:
         base.update(json.loads(args.around))
     if args.validate:
-        validate(base, args.seeds, args.validate, args.workers)
+        validate(None if args.defaults else base, args.seeds, args.validate, args.workers)
         return
     cands = [dict(base)]
     for _ in range(args.candidates - 1):

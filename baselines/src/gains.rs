@@ -7,14 +7,24 @@
 //! (`ClosedLoop::use_true_estimates`) removes it, so it comes from the lag of the UKFs' force
 //! estimates inside the fast k_w = 11 yaw loop, not from the control laws themselves.
 //!
-//! [`GainChoice::Tuned`] keeps every law of the paper and changes only numbers: a random search
-//! over the ten payload-level gains and three loop gains (`scripts/gain_search.py`), scored on
-//! `figure8` and `noise3` against the paper's figures on seeds 0-2, then checked on seeds 0-7 of
-//! every scenario (no failures). It is the default; [`GainChoice::Paper`] keeps the published
-//! numbers for comparison (`tandemlift run figure8 --gains paper`). What the search found, in
-//! short: a similar yaw-rate gain k_w but a kinematic controller that leans on the lateral error
-//! (k2 5.2 against 1) rather than on x_e (k1 0.83 against 3), and a follower whose impedance is
-//! heavier and stiffer (M_d 7.6, k_d 23) with less damping, which holds the bar's sideslip.
+//! [`GainChoice::Tuned`] keeps every law of the paper and changes only numbers. They come from a
+//! random search (`scripts/gain_search.py`, every pass listed in `docs/GAIN_SEARCH.md`). The
+//! search covers the ten payload-level gains, three loop gains and seven UKF tuning numbers the
+//! paper leaves open. It is scored against the paper's figures on `figure8`, `noise3` and
+//! `noise1`, seeds 0-2, and every kept candidate was checked on held-out seeds 3-7 of every
+//! scenario.
+//!
+//! `Tuned` is the default. [`GainChoice::Paper`] keeps the published numbers for comparison
+//! (`tandemlift run figure8 --gains paper`).
+//!
+//! What the search found:
+//! - a slightly slower yaw-rate loop (k_w 9.2 against 11) and a much stiffer speed loop (k_v 19
+//!   against 5);
+//! - a kinematic controller (eq 44) that leans on the lateral error (k2 3.2 against 1) rather than
+//!   on x_e (k1 0.51 against 3);
+//! - a follower whose impedance is stiffer and heavier with less damping (k_d 31, M_d 5.2,
+//!   b_d 0.42), which holds the bar's sideslip;
+//! - UKF force random walks near the paper-set defaults.
 
 use crate::error::BaselineError;
 use crate::follower_control::FollowerGains;
@@ -74,24 +84,31 @@ impl GainSet {
             GainChoice::Paper => paper,
             GainChoice::Tuned => Self {
                 leader: LeaderGains {
-                    k1: 0.83,
-                    k2: 5.2,
-                    k3: 1.69,
-                    k_v: 13.0,
-                    k_w: 12.22,
+                    k1: 0.514,
+                    k2: 3.202,
+                    k3: 0.89,
+                    k_v: 19.035,
+                    k_w: 9.224,
                 },
                 follower: FollowerGains {
-                    k_f1: 2.01,
-                    k_f2: 2.73,
-                    k_d: 23.15,
-                    b_d: 0.5,
-                    m_d: 7.62,
+                    k_f1: 2.793,
+                    k_f2: 1.886,
+                    k_d: 31.21,
+                    b_d: 0.42,
+                    m_d: 5.238,
                     ..paper.follower
                 },
                 cable_loop: CableLoopGains {
-                    align_kp: 3.22,
-                    align_kd: 14.87,
-                    attitude_wn: 16.97,
+                    align_kp: 4.337,
+                    align_kd: 12.339,
+                    attitude_wn: 18.091,
+                    force_process: 0.231,
+                    uav_velocity_process: 0.077,
+                    p1_position_process: 0.012,
+                    p1_velocity_process: 0.049,
+                    p1_accel_process: 0.385,
+                    p1_rate_tau: 0.03,
+                    ff_follower_tau: 2.092,
                     ..paper.cable_loop
                 },
             },
