@@ -11,6 +11,7 @@ use nalgebra::Vector2;
 use numpy::{
     IntoPyArray, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
 };
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
@@ -360,10 +361,12 @@ impl NativeVecEnv {
         let mut acts: Vec<Option<[f32; 2]>> = Vec::with_capacity(n);
         for (i, row) in view.rows().into_iter().enumerate() {
             let a = [row[0], row[1]];
+            // A ValueError worded as the Python wrapper's own check, which skips this scan for
+            // well-formed float32 batches and leaves it to this loop.
             if let Some(j) = a.iter().position(|v| !v.is_finite()) {
-                return Err(TandemLiftError::new_err(format!(
-                    "action of sub-env {i}, component {j} is {} (must be finite)",
-                    a[j]
+                return Err(PyValueError::new_err(format!(
+                    "action ({i}, {j}) is {}: actions must be finite",
+                    fmt_py_float(a[j])
                 )));
             }
             acts.push(if baseline { None } else { Some(a) });
@@ -530,5 +533,16 @@ impl NativeVecEnv {
             d.set_item(name, col.into_pyarray(py))?;
         }
         Ok(d)
+    }
+}
+
+/// A float as Python prints it (`nan`, `inf`, `-inf`), for error messages.
+fn fmt_py_float(v: f32) -> String {
+    if v.is_nan() {
+        "nan".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.into()
+    } else {
+        v.to_string()
     }
 }

@@ -253,6 +253,12 @@ def test_bad_vector_actions_raise():
     bad[2, 1] = np.nan
     with pytest.raises(ValueError, match="finite"):
         vec.step(bad)
+    bad[2, 1] = -np.inf
+    with pytest.raises(ValueError, match=r"action \(2, 1\) is -inf"):
+        vec.step(bad)
+    # Finite entries whose sum overflows float32 are still valid actions (clipped into the box).
+    huge = np.full((3, 2), 3e38, np.float32)
+    vec.step(huge)
 
 
 @pytest.mark.parametrize(

@@ -159,6 +159,8 @@ ROLES = {"TandemLift/Leader-v0": "leader", "TandemLift/Follower-v0": "follower"}
 
 _INFO_KEYS = list(_core.NativeVecEnv.info_keys())
 _SCALAR_INFO = [k for k in _INFO_KEYS if not k.startswith("baseline_action")]
+# (key, Gymnasium's "_key" mask key) of every per-env scalar in the vector env's info dict.
+_VECTOR_INFO_KEYS = [(k, "_" + k) for k in _INFO_KEYS[:-2]]
 _RENDER_SIZE = 400
 
 
@@ -226,6 +228,15 @@ def _check_render_mode(render_mode: str | None) -> None:
 def _actions(actions: Any, n: int) -> tuple[np.ndarray, bool]:
     """Validated (n, 2) float32 actions and whether they stand for the baseline."""
     baseline = isinstance(actions, BaselineAction)
+    if (
+        type(actions) is np.ndarray
+        and actions.dtype == np.float32
+        and actions.shape == (n, 2)
+        and actions.flags.c_contiguous
+    ):
+        # The common case (a policy's batch) goes to Rust as is; the core's own scan raises the
+        # same ValueError for a non-finite entry.
+        return actions, False
     a = np.asarray(actions)
     if not (np.issubdtype(a.dtype, np.floating)):
         raise TypeError(f"actions must be floating point (float32), got dtype {a.dtype}")
@@ -465,9 +476,9 @@ class TandemLiftVectorEnv(VectorEnv):
         infos: dict[str, Any] = {}
         # One copy for every key: each value is a contiguous row of the transposed table.
         cols = b.info[:, :-2].T.copy()
-        for j, k in enumerate(_INFO_KEYS[:-2]):
+        for j, (k, mask_key) in enumerate(_VECTOR_INFO_KEYS):
             infos[k] = cols[j]
-            infos["_" + k] = self._all
+            infos[mask_key] = self._all
         infos["baseline_action"] = b.info[:, -2:].astype(np.float32)
         infos["_baseline_action"] = self._all
         if b.ended:
