@@ -2,8 +2,9 @@
 //! `cargo run --release -p tandemlift-baselines --example run_scenario -- figure8 [seed] [trace.csv]`
 //! With `TL_HOLD=1` both stacks command zero horizontal force (a hover check of the low level).
 //! Diagnostics: `TL_GAINS="name=value,..."` sets [`CableLoopGains`] fields by name,
-//! `TL_LEADER="k1,k2,k3,k_v,k_w"`, `TL_FOLLOWER="k_F1,k_F2,k_d,b_d,M_d"`, `TL_SENSORS=none|paper`, `TL_ZERO=leader|follower` (that stack
-//! commands zero horizontal force while the other flies), `TL_SQUARE="who,fx,fy,period"` (a square
+//! `TL_LEADER="k1,k2,k3,k_v,k_w"`, `TL_FOLLOWER="k_F1,k_F2,k_d,b_d,M_d"` (both over the default
+//! `tuned` gain set), `TL_SENSORS=none|paper`, `TL_ZERO=leader|follower` (that stack commands
+//! zero horizontal force while the other flies), `TL_SQUARE="who,fx,fy,period"` (a square
 //! wave of force on stack `who`, 0 leader / 1 follower, from t = 1 s to 6 s: the force loop in
 //! isolation) and `TL_DIAG=file.csv` (t, true F_L xy, UKF 1's F_L xy, UKF 2's p_c1, v_c1, a_c1
 //! errors xy per outer step), `TL_TRUE_ESTIMATES=1` (both stacks act on ground truth instead of

@@ -73,7 +73,8 @@ pub struct GainSet {
 }
 
 impl GainSet {
-    /// Gains for the simulation payload (`figure8`, `switch`, `noise1`-`noise3`, planning).
+    /// Gains for the simulation payload (`figure8`, `switch`, `noise1`-`noise3`, planning, and
+    /// the RL env's `random` scenario).
     pub fn simulation(choice: GainChoice) -> Self {
         let paper = Self {
             leader: LeaderGains::simulation(),
@@ -115,7 +116,9 @@ impl GainSet {
         }
     }
 
-    /// Gains for the experiment payload (`S`, `U`).
+    /// Gains for the experiment payload (`S`, `U`). `Tuned` comes from the `--experiment` passes
+    /// of `docs/GAIN_SEARCH.md`, scored on x_e and y_e against the paper's flights; it keeps the
+    /// default UKF tuning.
     pub fn experiment(choice: GainChoice) -> Self {
         let paper = Self {
             leader: LeaderGains::experiment(),

@@ -62,8 +62,8 @@ impl ForceOverride {
 ///
 /// Why the defaults. They are the loop hand-tuned first, for the paper's published gains
 /// ([`crate::gains::GainChoice::Paper`]); the default baseline ([`crate::gains::GainSet`],
-/// `Tuned`) overrides `align_kp`, `align_kd` and `attitude_wn` with the values of its gain
-/// search. Leader UKF 1's force estimate lags the true force by about 0.18 s with
+/// `Tuned`) overrides `align_kp`, `align_kd`, `attitude_wn` and the UKF tuning with the values
+/// of its gain search. Leader UKF 1's force estimate lags the true force by about 0.18 s with
 /// `force_process` 0.3 / `uav_velocity_process` 0.1, and the UAV-to-cable-end relative mode is
 /// ~9.7 rad/s (sqrt(k_c (1/m_U + 1/m_eff)), k_c = tension / l = 13.6 N/m, m_eff ~0.2 kg for the
 /// bar end). With the paper's gains the bar yaws in a ~10 rad/s limit cycle; fed ground truth
