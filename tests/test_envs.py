@@ -140,9 +140,16 @@ def test_follower_observation_ignores_a_new_leader_reference():
     assert oa.tobytes() != ob.tobytes()
 
 
-def test_baseline_policy_reproduces_the_baseline_run_exactly():
+@pytest.mark.parametrize("gains", ["tuned", "paper"])
+def test_baseline_policy_reproduces_the_baseline_run_exactly(gains):
     seconds, seed = 2.0, 3
-    env = gym.make(IDS[0], scenario="figure8", max_episode_seconds=seconds, record_trace=True)
+    env = gym.make(
+        IDS[0],
+        scenario="figure8",
+        max_episode_seconds=seconds,
+        record_trace=True,
+        gains=gains,
+    )
     policy = envs.baseline_policy(env)
     obs, _ = env.reset(seed=seed)
     done = False
@@ -152,7 +159,7 @@ def test_baseline_policy_reproduces_the_baseline_run_exactly():
         assert env.action_space.contains(np.asarray(action))
         obs, _, term, trunc, info = env.step(action)
         done = term or trunc
-    run = _core.BaselineRun("figure8", seed=seed)
+    run = _core.BaselineRun("figure8", seed=seed, gains=gains)
     run.advance(seconds)
     assert env.unwrapped.metrics()["rmse"] == run.metrics()["rmse"]
     ta, tb = env.unwrapped.trace(), run.trace()
