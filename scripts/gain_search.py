@@ -39,7 +39,7 @@ ESTIMATORS = {
     "p1_rate_tau": 0.03,
     "ff_follower_tau": 3.0,
 }
-SCORE_NOISE1 = False
+
 EXPERIMENT_LEADER = {"k1": 3.0, "k2": 0.1, "k3": 1.0, "k_v": 3.0, "k_w": 30.0}
 EXPERIMENT_FOLLOWER = {"k_F1": 0.04, "k_F2": 4.0, "k_d": 12.26, "b_d": 2.0, "M_d": 2.0}
 EXPERIMENT = {"S": {"x_e": 0.3176, "y_e": 0.1366}, "U": {"x_e": 0.2835, "y_e": 0.1376}}
@@ -68,10 +68,12 @@ def fly(scenario: str, seed: int, cand: dict[str, float] | None) -> dict:
     return json.loads(out.stdout)
 
 
-WEIGHTS: dict[str, float] = {}
-
-
-def score(cand: dict[str, float], seeds: list[int]) -> tuple[float, dict]:
+def score(
+    cand: dict[str, float],
+    seeds: list[int],
+    weights: dict[str, float],
+    with_noise1: bool,
+) -> tuple[float, dict]:
     total, fails, summary = 0.0, 0, {}
     for seed in seeds:
         m = fly("figure8", seed, cand)
@@ -82,14 +84,14 @@ def score(cand: dict[str, float], seeds: list[int]) -> tuple[float, dict]:
         fails += n["failure"] is not None
         for k in NOISE3:
             summary["n3_" + k] = summary.get("n3_" + k, 0.0) + n["rmse"][k] / len(seeds)
-        if SCORE_NOISE1:
+        if with_noise1:
             o = fly("noise1", seed, cand)
             fails += o["failure"] is not None
             for k in NOISE1:
                 summary["n1_" + k] = summary.get("n1_" + k, 0.0) + o["rmse"][k] / len(seeds)
-    total = sum(WEIGHTS.get(k, 1.0) * summary[k] / p for k, p in PAPER.items()) / len(PAPER)
+    total = sum(weights.get(k, 1.0) * summary[k] / p for k, p in PAPER.items()) / len(PAPER)
     total += sum(summary["n3_" + k] / p for k, p in NOISE3.items()) / len(NOISE3)
-    if SCORE_NOISE1:
+    if with_noise1:
         total += sum(summary["n1_" + k] / p for k, p in NOISE1.items()) / len(NOISE1)
     summary["failures"] = fails
     return total + 10.0 * fails, summary
@@ -156,17 +158,20 @@ def main() -> None:
         help="weight of a figure-8 metric in the score (default 1 each)",
     )
     args = ap.parse_args()
-    WEIGHTS.update({k: float(w) for k, w in (kv.split("=") for kv in args.weight)})
-    global SCORE_NOISE1
-    SCORE_NOISE1 = args.noise1
-    if args.estimators:
-        CABLE.update(ESTIMATORS)
+    weights = {k: float(w) for k, w in (kv.split("=") for kv in args.weight)}
+    loop = {**CABLE, **(ESTIMATORS if args.estimators else {})}
     rng = random.Random(args.rng)
-    base = {**LEADER, **FOLLOWER, **CABLE}
-    scorer = score
     if args.experiment:
-        base = {**EXPERIMENT_LEADER, **EXPERIMENT_FOLLOWER, **CABLE}
-        scorer = score_experiment
+        base = {**EXPERIMENT_LEADER, **EXPERIMENT_FOLLOWER, **loop}
+
+        def scorer(c: dict[str, float]) -> tuple[float, dict]:
+            return score_experiment(c, args.seeds)
+    else:
+        base = {**LEADER, **FOLLOWER, **loop}
+
+        def scorer(c: dict[str, float]) -> tuple[float, dict]:
+            return score(c, args.seeds, weights, args.noise1)
+
     if args.around:
         base.update(json.loads(args.around))
     if args.validate:
@@ -176,7 +181,7 @@ def main() -> None:
     for _ in range(args.candidates - 1):
         cands.append({k: v * args.spread ** rng.uniform(-1, 1) for k, v in base.items()})
     with ThreadPoolExecutor(args.workers) as pool:
-        results = list(pool.map(lambda c: (*scorer(c, args.seeds), c), cands))
+        results = list(pool.map(lambda c: (*scorer(c), c), cands))
     results.sort(key=lambda r: r[0])
     for s, summary, cand in results[:10]:
         print(json.dumps({"score": round(s, 3), "metrics": summary, "gains": cand}))
