@@ -184,6 +184,12 @@ impl BaselineRun {
     }
 }
 
+/// Names of the baseline's gain sets (`tuned`, the default, then `paper`).
+#[pyfunction]
+fn gain_set_names() -> Vec<&'static str> {
+    GainChoice::NAMES.to_vec()
+}
+
 /// Names of the scenarios `tandemlift run` knows.
 #[pyfunction]
 fn scenario_names() -> Vec<&'static str> {
@@ -197,5 +203,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<BaselineRun>()?;
     m.add_class::<vec_env::NativeVecEnv>()?;
     m.add_function(wrap_pyfunction!(scenario_names, m)?)?;
+    m.add_function(wrap_pyfunction!(gain_set_names, m)?)?;
     Ok(())
 }

@@ -361,8 +361,8 @@ impl NativeVecEnv {
         let mut acts: Vec<Option<[f32; 2]>> = Vec::with_capacity(n);
         for (i, row) in view.rows().into_iter().enumerate() {
             let a = [row[0], row[1]];
-            // A ValueError worded as the Python wrapper's own check, which skips this scan for
-            // well-formed float32 batches and leaves it to this loop.
+            // The only finiteness check of an action (the Python wrapper checks dtype and shape
+            // only), so it raises the ValueError the env documents.
             if let Some(j) = a.iter().position(|v| !v.is_finite()) {
                 return Err(PyValueError::new_err(format!(
                     "action ({i}, {j}) is {}: actions must be finite",
@@ -536,13 +536,13 @@ impl NativeVecEnv {
     }
 }
 
-/// A float as Python prints it (`nan`, `inf`, `-inf`), for error messages.
-fn fmt_py_float(v: f32) -> String {
+/// A non-finite float as Python prints it, for error messages.
+fn fmt_py_float(v: f32) -> &'static str {
     if v.is_nan() {
-        "nan".into()
-    } else if v.is_infinite() {
-        if v > 0.0 { "inf" } else { "-inf" }.into()
+        "nan"
+    } else if v > 0.0 {
+        "inf"
     } else {
-        v.to_string()
+        "-inf"
     }
 }

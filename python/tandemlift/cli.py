@@ -182,8 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--gains",
-        choices=["tuned", "paper"],
-        default="tuned",
+        choices=_core.gain_set_names(),
+        default=_core.gain_set_names()[0],
         help="the baseline's gains: tuned for this plant (default) or the paper's published ones",
     )
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")

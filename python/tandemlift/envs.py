@@ -195,8 +195,8 @@ def _config(
             )
     if action_mode not in ("replace", "residual"):
         raise ValueError(f"action_mode={action_mode!r}: expected 'replace' or 'residual'")
-    if gains not in ("tuned", "paper"):
-        raise ValueError(f"gains={gains!r}: expected 'tuned' or 'paper'")
+    if gains not in _core.gain_set_names():
+        raise ValueError(f"gains={gains!r}: expected one of {_core.gain_set_names()}")
     if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)):
         raise TypeError(f"action_repeat must be an int, got {type(action_repeat).__name__}")
     if not 1 <= int(action_repeat) <= 10_000:
@@ -226,7 +226,8 @@ def _check_render_mode(render_mode: str | None) -> None:
 
 
 def _actions(actions: Any, n: int) -> tuple[np.ndarray, bool]:
-    """Validated (n, 2) float32 actions and whether they stand for the baseline."""
+    """(n, 2) float32 actions and whether they stand for the baseline. Dtype and shape are
+    checked here; NaN and inf are caught by the Rust core's scan, which raises ValueError."""
     baseline = isinstance(actions, BaselineAction)
     if (
         type(actions) is np.ndarray
@@ -234,8 +235,7 @@ def _actions(actions: Any, n: int) -> tuple[np.ndarray, bool]:
         and actions.shape == (n, 2)
         and actions.flags.c_contiguous
     ):
-        # The common case (a policy's batch) goes to Rust as is; the core's own scan raises the
-        # same ValueError for a non-finite entry.
+        # The common case (a policy's batch) goes to Rust as is.
         return actions, False
     a = np.asarray(actions)
     if not (np.issubdtype(a.dtype, np.floating)):
@@ -243,13 +243,7 @@ def _actions(actions: Any, n: int) -> tuple[np.ndarray, bool]:
     if a.size != 2 * n or a.shape not in ((2,), (n, 2)) or (a.shape == (2,) and n != 1):
         want = "(2,)" if n == 1 else f"({n}, 2)"
         raise ValueError(f"actions must have shape {want}, got {a.shape}")
-    a = np.ascontiguousarray(a.reshape(n, 2), dtype=np.float32)
-    if not baseline and not np.isfinite(a).all():
-        bad = np.argwhere(~np.isfinite(a))[0]
-        raise ValueError(
-            f"action {tuple(int(i) for i in bad)} is {a[tuple(bad)]}: actions must be finite"
-        )
-    return a, baseline
+    return np.ascontiguousarray(a.reshape(n, 2), dtype=np.float32), baseline
 
 
 class _Batch:
