@@ -14,6 +14,10 @@ cargo clippy --workspace --all-targets --release -- -D warnings
 echo "== ruff"
 ruff check python tests train benchmarks scripts
 ruff format --check python tests train benchmarks scripts
+echo "== isolation: the paper's stacks cannot name ground truth"
+# Built alone, tandemlift-baselines gets tandemlift-env without its `world` feature: any use of
+# GroundTruth, Sim or Plant there fails to compile.
+cargo check -p tandemlift-baselines --all-targets --release
 echo "== cargo test (release)"
 cargo test --workspace --release
 echo "== pytest"

@@ -1,45 +1,24 @@
-//! The Python module `tandemlift._core`: TandemLift's Rust core seen from Python.
+//! The Python module `tandemlift._core`: TandemLift's Rust core seen from Python. Bindings only:
+//! argument conversion, numpy buffers and errors; what runs is `tandemlift-tasks`.
 //!
-//! Every entry point validates its input and converts errors to `TandemLiftError`; every call
-//! into Rust that could panic runs under `catch_unwind`, so a panic surfaces as a Python
-//! exception instead of crossing the FFI boundary.
+//! Every entry point converts errors to `TandemLiftError` (a bad argument value to
+//! `InvalidArgumentError`, which is also a `ValueError`); every call into Rust that could panic
+//! runs under `catch_unwind`, so a panic surfaces as a Python exception instead of crossing the
+//! FFI boundary.
 
+use errors::{guarded, invalid_argument_type, TandemLiftError};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
-use pyo3::create_exception;
-use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use std::panic::{catch_unwind, AssertUnwindSafe};
-use tandemlift_baselines::closed_loop::ClosedLoop;
 use tandemlift_baselines::gains::GainChoice;
-use tandemlift_baselines::scenarios;
+use tandemlift_tasks::closed_loop::ClosedLoop;
+use tandemlift_tasks::rl::config::{KeywordValue, Role};
+use tandemlift_tasks::rl::observation::layout;
+use tandemlift_tasks::rl::EnvConfig;
+use tandemlift_tasks::scenarios;
 
+mod errors;
 mod vec_env;
-
-create_exception!(
-    _core,
-    TandemLiftError,
-    PyException,
-    "Invalid input or a failure inside TandemLift's Rust core."
-);
-
-/// Runs `f`, turning both its error and any panic into a `TandemLiftError`.
-pub(crate) fn guarded<T, E: std::fmt::Display>(f: impl FnOnce() -> Result<T, E>) -> PyResult<T> {
-    match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(Ok(v)) => Ok(v),
-        Ok(Err(e)) => Err(TandemLiftError::new_err(e.to_string())),
-        Err(panic) => {
-            let msg = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown panic".to_string());
-            Err(TandemLiftError::new_err(format!(
-                "internal error in the Rust core (please report): {msg}"
-            )))
-        }
-    }
-}
 
 /// A run of the paper's baseline on a named scenario, advanced in chunks so that Python can
 /// show progress. The GIL is released while it simulates.
@@ -59,7 +38,8 @@ impl BaselineRun {
             )));
         }
         let inner = guarded(|| {
-            let mut spec = scenarios::by_name_with(scenario, GainChoice::parse(gains)?)?;
+            let choice = GainChoice::parse(gains).map_err(tandemlift_tasks::TaskError::from)?;
+            let mut spec = scenarios::by_name_with(scenario, choice)?;
             if let Some(path) = scenario_file {
                 spec.load_env_file(std::path::Path::new(path))?;
             }
@@ -179,8 +159,7 @@ impl BaselineRun {
 
     /// The run's metrics (the content of `metrics.json`).
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let s = guarded(|| serde_json::to_string(&self.inner.metrics()))?;
-        py.import("json")?.call_method1("loads", (s,))
+        metrics_to_py(py, &self.inner.metrics())
     }
 }
 
@@ -196,10 +175,70 @@ fn scenario_names() -> Vec<&'static str> {
     scenarios::NAMES.to_vec()
 }
 
+/// A run's metrics as the dict `metrics.json` holds.
+pub(crate) fn metrics_to_py<'py>(
+    py: Python<'py>,
+    m: &tandemlift_tasks::metrics::Metrics,
+) -> PyResult<Bound<'py, PyAny>> {
+    let s = serde_json::to_string(m).map_err(|e| TandemLiftError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (s,))
+}
+
+fn keyword_to_py<'py>(py: Python<'py>, v: &KeywordValue) -> PyResult<Bound<'py, PyAny>> {
+    use KeywordValue as K;
+    Ok(match v {
+        K::Str(s) => s.into_pyobject(py)?.into_any(),
+        K::OptStr(s) => s.into_pyobject(py)?.into_any(),
+        K::Int(i) => i.into_pyobject(py)?.into_any(),
+        K::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        K::Float(f) => f.into_pyobject(py)?.into_any(),
+        K::OptFloat(f) => f.into_pyobject(py)?.into_any(),
+        K::Bounds(b) => (b[0], b[1], b[2], b[3]).into_pyobject(py)?.into_any(),
+    })
+}
+
+/// The keywords of the environments, in order: dicts with `name`, `default` and `doc`. The
+/// Python envs take their signatures and defaults from here.
+#[pyfunction]
+fn env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+    let out = PyList::empty(py);
+    for k in EnvConfig::new(Role::Leader).keywords() {
+        let d = PyDict::new(py);
+        d.set_item("name", k.name)?;
+        d.set_item("default", keyword_to_py(py, &k.value)?)?;
+        d.set_item("doc", k.doc)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
+/// The observation layout of `role` (`"leader"` or `"follower"`): one dict per component in
+/// vector order, with `name`, `meaning`, `unit`, `scale` (what the value is divided by) and
+/// `frame`.
+#[pyfunction]
+fn observation_layout<'py>(py: Python<'py>, role: &str) -> PyResult<Bound<'py, PyList>> {
+    let role = guarded(|| Role::parse(role))?;
+    let out = PyList::empty(py);
+    for c in layout(role) {
+        let d = PyDict::new(py);
+        d.set_item("name", c.name)?;
+        d.set_item("meaning", c.meaning)?;
+        d.set_item("unit", c.unit)?;
+        d.set_item("scale", c.scale.label())?;
+        d.set_item("frame", c.frame)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("TandemLiftError", m.py().get_type::<TandemLiftError>())?;
+    m.add("InvalidArgumentError", invalid_argument_type(m.py())?)?;
+    m.add_function(wrap_pyfunction!(env_keywords, m)?)?;
+    m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
+
     m.add_class::<BaselineRun>()?;
     m.add_class::<vec_env::NativeVecEnv>()?;
     m.add_function(wrap_pyfunction!(scenario_names, m)?)?;

@@ -1,5 +1,5 @@
 //! Hybrid A* planning time (paper sec. VII-A) on a 20 m x 20 m map at 0.05 m/cell (400 x 400
-//! cells, `maps/bench20.pgm`: a few walls and discs), start and goal 19.5 m apart, experiment payload
+//! cells, `baselines/maps/bench20.pgm`: a few walls and discs), start and goal 19.5 m apart, experiment payload
 //! (L = 1.59 m) at 1 m/s. Bar: a full plan (distance transform + heuristic + search) under 50 ms.
 //!
 //! Plain `main` (harness = false): prints the median, min and max over repeated runs of each
@@ -39,9 +39,9 @@ fn time<T>(mut f: impl FnMut() -> T) -> Vec<f64> {
 }
 
 fn main() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/bench20.pgm");
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/bench20.pgm");
     let map = OccupancyMap::from_pgm_file(std::path::Path::new(path), 0.05, Vector2::zeros(), 0.65)
-        .expect("maps/bench20.pgm");
+        .expect("baselines/maps/bench20.pgm");
     let v_max = 1.0;
     let planner = planner_for(map.clone(), &PayloadParams::experiment(), v_max);
     let start = Pose::new(1.5, 2.0, PI / 2.0);
@@ -101,11 +101,11 @@ fn main() {
     );
 }
 
-/// A harder search for context: the slalom maze `maps/maze_path.txt` (20 m x 15 m, 0.25 m/cell,
+/// A harder search for context: the slalom maze `baselines/maps/maze_path.txt` (20 m x 15 m, 0.25 m/cell,
 /// three walls with 3 m gaps) with the simulation payload (L = 1 m).
 fn maze_case() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../maps/maze_path.txt");
-    let text = std::fs::read_to_string(path).expect("maps/maze_path.txt");
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/maze_path.txt");
+    let text = std::fs::read_to_string(path).expect("baselines/maps/maze_path.txt");
     let map = OccupancyMap::from_text_grid(&text, 0.25, Vector2::zeros()).expect("valid maze");
     let planner = planner_for(map, &PayloadParams::simulation(), 1.0);
     let (start, goal) = (Pose::new(1.5, 2.0, 0.0), Pose::new(17.0, 12.0, PI / 2.0));

@@ -19,8 +19,6 @@ pub enum BaselineError {
     MinSnap(#[from] crate::minsnap::MinSnapError),
     #[error("planning: {0}")]
     Plan(#[from] crate::planning::PlanError),
-    #[error("{0}")]
-    UnknownScenario(String),
     #[error("invalid argument `{field}`: {reason}")]
     Invalid { field: String, reason: String },
 }

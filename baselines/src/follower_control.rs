@@ -2,7 +2,7 @@
 //! (eqs 45-48), the longitudinal switching law (eq 49) and the transverse impedance law (eqs 50-51).
 //!
 //! The follower uses its own signals only (own UKF: position, velocity, F^_F). Readings where the
-//! paper is silent or inconsistent (see NOTES.md):
+//! paper is silent or inconsistent:
 //! - **Payload axis.** The follower estimates x^B as the direction of its own horizontal velocity
 //!   (under the nonholonomic motion c2, and the follower trailing it, move along x^B), low-pass
 //!   filtered, held while slower than `axis_min_speed`, and held when the velocity points more than

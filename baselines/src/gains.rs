@@ -29,7 +29,7 @@
 use crate::error::BaselineError;
 use crate::follower_control::FollowerGains;
 use crate::leader_control::LeaderGains;
-use crate::stack::CableLoopGains;
+use crate::stack::{AttitudeGains, CableLoopGains, StackTuning, UkfTuning};
 
 /// Which numbers the baseline flies with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -64,12 +64,13 @@ impl GainChoice {
     }
 }
 
-/// One complete set: the leader's eqs 42-44, the follower's eqs 45-51 and the cable loop.
+/// One complete set: the leader's eqs 42-44, the follower's eqs 45-51 and the stacks' tuning
+/// (cable loop, attitude loop, UKFs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GainSet {
     pub leader: LeaderGains,
     pub follower: FollowerGains,
-    pub cable_loop: CableLoopGains,
+    pub tuning: StackTuning,
 }
 
 impl GainSet {
@@ -79,7 +80,7 @@ impl GainSet {
         let paper = Self {
             leader: LeaderGains::simulation(),
             follower: FollowerGains::simulation(),
-            cable_loop: CableLoopGains::default(),
+            tuning: StackTuning::default(),
         };
         match choice {
             GainChoice::Paper => paper,
@@ -99,18 +100,26 @@ impl GainSet {
                     m_d: 5.238,
                     ..paper.follower
                 },
-                cable_loop: CableLoopGains {
-                    align_kp: 4.337,
-                    align_kd: 12.339,
-                    attitude_wn: 18.091,
-                    force_process: 0.231,
-                    uav_velocity_process: 0.077,
-                    p1_position_process: 0.012,
-                    p1_velocity_process: 0.049,
-                    p1_accel_process: 0.385,
-                    p1_rate_tau: 0.03,
-                    ff_follower_tau: 2.092,
-                    ..paper.cable_loop
+                tuning: StackTuning {
+                    cable_loop: CableLoopGains {
+                        align_kp: 4.337,
+                        align_kd: 12.339,
+                        ff_follower_tau: 2.092,
+                        ..paper.tuning.cable_loop
+                    },
+                    attitude: AttitudeGains {
+                        wn: 18.091,
+                        ..paper.tuning.attitude
+                    },
+                    ukf: UkfTuning {
+                        force_process: 0.231,
+                        uav_velocity_process: 0.077,
+                        p1_position_process: 0.012,
+                        p1_velocity_process: 0.049,
+                        p1_accel_process: 0.385,
+                        p1_rate_tau: 0.03,
+                        ..paper.tuning.ukf
+                    },
                 },
             },
         }
@@ -123,7 +132,7 @@ impl GainSet {
         let paper = Self {
             leader: LeaderGains::experiment(),
             follower: FollowerGains::experiment(),
-            cable_loop: CableLoopGains::default(),
+            tuning: StackTuning::default(),
         };
         match choice {
             GainChoice::Paper => paper,
@@ -143,11 +152,17 @@ impl GainSet {
                     m_d: 2.96,
                     ..paper.follower
                 },
-                cable_loop: CableLoopGains {
-                    align_kp: 12.39,
-                    align_kd: 39.24,
-                    attitude_wn: 13.05,
-                    ..paper.cable_loop
+                tuning: StackTuning {
+                    cable_loop: CableLoopGains {
+                        align_kp: 12.39,
+                        align_kd: 39.24,
+                        ..paper.tuning.cable_loop
+                    },
+                    attitude: AttitudeGains {
+                        wn: 13.05,
+                        ..paper.tuning.attitude
+                    },
+                    ukf: paper.tuning.ukf,
                 },
             },
         }
@@ -165,7 +180,7 @@ mod tests {
             assert_eq!(choice.name(), name);
             for set in [GainSet::simulation(choice), GainSet::experiment(choice)] {
                 set.follower.validate().unwrap();
-                assert!(set.leader.k_w > 0.0 && set.cable_loop.attitude_wn > 0.0);
+                assert!(set.leader.k_w > 0.0 && set.tuning.attitude.wn > 0.0);
             }
         }
         let e = GainChoice::parse("fast").unwrap_err().to_string();

@@ -6,7 +6,7 @@
 //! the payload frame. Readings where the paper is silent or inconsistent:
 //! - eq 43 is used with the `+ (2 I_zz / L)(...)` sign (the robustness section, eq 59, prints a
 //!   minus). Only the plus sign turns w' = L/(2 I_zz)(F_Ly - F_Fy) (eq 29) into the closed loop
-//!   eta2' = -k_w eta2 - sin(th_e)/k2 (eq 56) the proof needs (NOTES.md).
+//!   eta2' = -k_w eta2 - sin(th_e)/k2 (eq 56) the proof needs.
 //! - v_d' and w_d' are differentiated analytically (no finite differences), using the error
 //!   kinematics of eq 14 driven by the *measured* v and omega:
 //!   x_e' = w y_e + v_r cos th_e - v, y_e' = -w x_e + v_r sin th_e, th_e' = w_r - w, so

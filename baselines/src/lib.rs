@@ -1,8 +1,13 @@
 //! The paper's method (Wu, Yang, Cheng: "Cooperative Transportation of UAVs Without Inter-UAV
-//! Communication") as TandemLift's baseline policy. See `docs/ARCHITECTURE.md`.
+//! Communication") as TandemLift's baseline policy, and nothing else: the UKFs, the controllers,
+//! minimum snap, the planners and the two onboard stacks that combine them. What is flown and
+//! scored (the closed loop, scenarios, metrics, the RL tasks) is `tandemlift-tasks`; see
+//! `docs/ARCHITECTURE.md`.
+//!
+//! This crate depends on `tandemlift-env` without its `world` feature: it can name sensor
+//! measurements and vehicle parameters, never the simulator's ground truth.
 
 pub mod attitude;
-pub mod closed_loop;
 pub mod curvature;
 pub mod error;
 pub mod estimators;
@@ -10,15 +15,10 @@ pub mod follower_control;
 pub mod gains;
 pub mod geometric;
 pub mod leader_control;
-pub mod metrics;
 pub mod minsnap;
 pub mod planning;
 pub mod reference;
-pub mod regression;
-pub mod rl;
-pub mod scenarios;
 pub mod stack;
-pub mod trace;
 pub mod ukf;
 
 pub use error::BaselineError;

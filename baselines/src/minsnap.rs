@@ -571,8 +571,18 @@ mod tests {
     }
     use nalgebra::{SMatrix, SVector};
 
+    /// Simulation 1's figure-8 (the `figure8` scenario of `tandemlift-tasks`).
     fn figure8() -> (Vec<Vector2<f64>>, Vec<f64>) {
-        let w = crate::scenarios::FIGURE8_WAYPOINTS;
+        let w = [
+            (1., 1.),
+            (3., 5.),
+            (12., 0.),
+            (3., -5.),
+            (-3., 5.),
+            (-12., 0.),
+            (-3., -5.),
+            (0., 0.),
+        ];
         (
             w.iter().map(|&(x, y)| Vector2::new(x, y)).collect(),
             vec![16.0; 7],

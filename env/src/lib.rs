@@ -9,18 +9,30 @@
 //! - [`sensors`], [`disturbance`], [`wind`]: sensor models, disturbances, Dryden wind.
 //! - [`scenario`]: the TOML scenario file (plant, sensors, disturbances).
 //! - [`sim`]: plant + disturbances + sensors, one object stepped by the closed loop.
+//!
+//! Everything that simulates the world, ground truth included, is behind the default feature
+//! `world`. Without it the crate holds only what an onboard computer may know (parameters,
+//! measurement types, the rotor model, errors, random streams): the paper's stacks depend on it
+//! that way, so ground truth is out of their reach at compile time.
 
+#[cfg(feature = "world")]
 pub mod disturbance;
 pub mod error;
 pub mod measurements;
 pub mod params;
+#[cfg(feature = "world")]
 pub mod plant;
 pub mod rng;
 pub mod rotor;
+#[cfg(feature = "world")]
 pub mod scenario;
+#[cfg(feature = "world")]
 pub mod sensors;
+#[cfg(feature = "world")]
 pub mod sim;
+#[cfg(feature = "world")]
 pub mod truth;
+#[cfg(feature = "world")]
 pub mod wind;
 
 pub use error::{EnvError, Result};
@@ -28,4 +40,5 @@ pub use measurements::{
     FollowerInputs, LeaderInputs, PayloadImuMeasurements, Sample, UavMeasurements,
 };
 pub use params::{PayloadParams, PlantConfig, QuadParams};
+#[cfg(feature = "world")]
 pub use truth::{BodyId, BodyState, CableState, GroundTruth, UavId};

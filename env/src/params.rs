@@ -100,7 +100,7 @@ impl QuadParams {
 pub struct PayloadParams {
     /// Payload mass m_p [kg].
     pub mass: f64,
-    /// Yaw inertia I_zz about the centre of mass [kg m^2] (used as given, see NOTES.md).
+    /// Yaw inertia I_zz about the centre of mass [kg m^2] (used as the paper gives it).
     pub izz: f64,
     /// Roll inertia about the bar's own axis [kg m^2]; the paper is silent, a thin bar has little.
     pub ixx: f64,

@@ -468,9 +468,8 @@ impl Plant {
     }
 
     /// Tension of one cable [N] straight from Rapier's rope-limit impulse, before the sign check
-    /// of [`GroundTruth`]'s `tension`: the impulse is the last substep's, so
-    /// tension = impulse * substeps / dt (TOOLCHAIN.md; checked against m_p g / 2 by the hover
-    /// test). Zero when the joint or its limit is missing, which a plant built by `new` never has.
+    /// of [`GroundTruth`]'s `tension`: Rapier reports the last substep's impulse, so
+    /// tension = impulse * substeps / dt (checked against m_p g / 2 by the hover test). Zero when the joint or its limit is missing, which a plant built by `new` never has.
     pub fn raw_cable_tension(&self, uav: UavId) -> f64 {
         if self.params.dt <= 0.0 {
             return 0.0;

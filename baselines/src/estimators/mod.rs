@@ -1,5 +1,4 @@
 //! The onboard estimators of sec. IV.
 
 pub mod payload;
-pub mod truth;
 pub mod uav_force;

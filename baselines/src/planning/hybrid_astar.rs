@@ -1019,9 +1019,9 @@ mod tests {
     use super::*;
     use tandemlift_env::params::QuadParams;
 
-    const MAZE_PATH: &str = include_str!("../../../maps/maze_path.txt");
-    const MAZE_BLOCKED: &str = include_str!("../../../maps/maze_blocked.txt");
-    const BENCH: &[u8] = include_bytes!("../../../maps/bench20.pgm");
+    const MAZE_PATH: &str = include_str!("../../maps/maze_path.txt");
+    const MAZE_BLOCKED: &str = include_str!("../../maps/maze_blocked.txt");
+    const BENCH: &[u8] = include_bytes!("../../maps/bench20.pgm");
 
     fn sim_footprint() -> Footprint {
         Footprint::from_params(
@@ -1188,7 +1188,7 @@ mod tests {
         assert!(path.length() > 1.5 * (15.5f64.hypot(10.0)));
         // The same map read from the P2 image plans identically.
         let pgm = OccupancyMap::from_pgm_bytes(
-            include_bytes!("../../../maps/maze_path.pgm"),
+            include_bytes!("../../maps/maze_path.pgm"),
             0.25,
             Vector2::zeros(),
             0.65,

@@ -690,8 +690,8 @@ impl DistanceField {
 mod tests {
     use super::*;
 
-    const MAZE_PATH: &str = include_str!("../../../maps/maze_path.txt");
-    const BENCH_PGM: &[u8] = include_bytes!("../../../maps/bench20.pgm");
+    const MAZE_PATH: &str = include_str!("../../maps/maze_path.txt");
+    const BENCH_PGM: &[u8] = include_bytes!("../../maps/bench20.pgm");
 
     fn o() -> Vector2<f64> {
         Vector2::zeros()

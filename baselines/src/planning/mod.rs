@@ -5,17 +5,20 @@
 //! - [`map`]: occupancy maps (PGM, text grids), obstacles added at run time, the exact Euclidean
 //!   distance transform;
 //! - [`footprint`]: the bar and both UAVs around a pose of c2, checked against the distance field;
-//! - [`hybrid_astar`]: the planner, Dubins curves, the turning-radius limit, the reference.
+//! - [`hybrid_astar`]: the planner, Dubins curves, the turning-radius limit, the reference;
+//! - [`route`]: the leader's route: planning problem, plan, minimum-snap re-timing.
 
 pub mod footprint;
 pub mod hybrid_astar;
 pub mod map;
+pub mod route;
 
 pub use footprint::Footprint;
 pub use hybrid_astar::{
     dubins_shortest, min_turning_radius, HybridAStar, Path, PlannedReference, PlannerConfig,
 };
 pub use map::{DistanceField, MapError, OccupancyMap};
+pub use route::{retime, Plan, PlanRecord, PlanningSpec, RoutePlanner};
 
 use serde::Serialize;
 use thiserror::Error;

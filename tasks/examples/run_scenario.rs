@@ -1,7 +1,8 @@
 //! Runs a named scenario with the baseline and prints its metrics as JSON, with the wall time.
-//! `cargo run --release -p tandemlift-baselines --example run_scenario -- figure8 [seed] [trace.csv]`
+//! `cargo run --release -p tandemlift-tasks --example run_scenario -- figure8 [seed] [trace.csv]`
 //! With `TL_HOLD=1` both stacks command zero horizontal force (a hover check of the low level).
-//! Diagnostics: `TL_GAINS="name=value,..."` sets [`CableLoopGains`] fields by name,
+//! Diagnostics: `TL_GAINS="name=value,..."` sets [`StackTuning`] numbers by name (the cable
+//! loop's field names, `attitude_wn`/`attitude_zeta`/`attitude_rate_ff` and the UKF tuning's),
 //! `TL_LEADER="k1,k2,k3,k_v,k_w"`, `TL_FOLLOWER="k_F1,k_F2,k_d,b_d,M_d"` (both over the default
 //! `tuned` gain set), `TL_SENSORS=none|paper`, `TL_ZERO=leader|follower` (that stack commands
 //! zero horizontal force while the other flies), `TL_SQUARE="who,fx,fy,period"` (a square
@@ -10,12 +11,12 @@
 //! errors xy per outer step), `TL_TRUE_ESTIMATES=1` (both stacks act on ground truth instead of
 //! their UKFs' estimates: the ablation of `ClosedLoop::use_true_estimates`).
 //!
-//! [`CableLoopGains`]: tandemlift_baselines::stack::CableLoopGains
+//! [`StackTuning`]: tandemlift_baselines::stack::StackTuning
 
-use tandemlift_baselines::closed_loop::ClosedLoop;
-use tandemlift_baselines::scenarios;
 use tandemlift_baselines::stack::ForceOverride;
-use tandemlift_baselines::trace::COLUMNS;
+use tandemlift_tasks::closed_loop::ClosedLoop;
+use tandemlift_tasks::scenarios;
+use tandemlift_tasks::trace::COLUMNS;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -24,7 +25,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut spec = scenarios::by_name(name)?;
     // Tuning knob: TL_GAINS="name=value,..." over the cable-loop gains.
     if let Ok(g) = std::env::var("TL_GAINS") {
-        let c = &mut spec.cable_loop;
+        let tuning = &mut spec.tuning;
+        let (c, a, u) = (
+            &mut tuning.cable_loop,
+            &mut tuning.attitude,
+            &mut tuning.ukf,
+        );
         for kv in g.split(',') {
             let (k, v) = kv.split_once('=').ok_or("TL_GAINS wants name=value")?;
             let v: f64 = v.parse()?;
@@ -38,21 +44,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "follower_velocity_tau" => c.follower_velocity_tau = v,
                 "accel_ff_weight" => c.accel_ff_weight = v,
                 "offset_source" => c.offset_source = v,
-                "attitude_wn" => c.attitude_wn = v,
+                "attitude_wn" => a.wn = v,
                 "track_ff" => c.track_ff = v,
                 "track_kv" => c.track_kv = v,
                 "ff_follower_tau" => c.ff_follower_tau = v,
-                "attitude_rate_ff" => c.attitude_rate_ff = v != 0.0,
-                "motor_model" => c.motor_model = v != 0.0,
-                "attitude_zeta" => c.attitude_zeta = v,
-                "force_process" => c.force_process = v,
+                "attitude_rate_ff" => a.rate_ff = v != 0.0,
+                "motor_model" => u.motor_model = v != 0.0,
+                "attitude_zeta" => a.zeta = v,
+                "force_process" => u.force_process = v,
                 "ff_follower" => c.ff_follower = v,
-                "uav_velocity_process" => c.uav_velocity_process = v,
-                "p1_position_process" => c.p1_position_process = v,
-                "p1_velocity_process" => c.p1_velocity_process = v,
-                "p1_accel_process" => c.p1_accel_process = v,
-                "p1_rate_tau" => c.p1_rate_tau = v,
-                "p1_rate_dot_tau" => c.p1_rate_dot_tau = v,
+                "uav_velocity_process" => u.uav_velocity_process = v,
+                "p1_position_process" => u.p1_position_process = v,
+                "p1_velocity_process" => u.p1_velocity_process = v,
+                "p1_accel_process" => u.p1_accel_process = v,
+                "p1_rate_tau" => u.p1_rate_tau = v,
+                "p1_rate_dot_tau" => u.p1_rate_dot_tau = v,
                 other => return Err(format!("unknown gain {other}").into()),
             }
         }

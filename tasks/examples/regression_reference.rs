@@ -1,10 +1,10 @@
-//! Regenerates `baselines/reference/baseline_metrics.json`, the reference of the baseline RMSE
-//! regression test (see `tandemlift_baselines::regression` for seeds and tolerance), and prints
+//! Regenerates `tasks/reference/baseline_metrics.json`, the reference of the baseline RMSE
+//! regression test (see `tandemlift_tasks::regression` for seeds and tolerance), and prints
 //! each scenario's mean and spread.
-//! `cargo run --release -p tandemlift-baselines --example regression_reference`
+//! `cargo run --release -p tandemlift-tasks --example regression_reference`
 
 use std::collections::BTreeMap;
-use tandemlift_baselines::regression::{self, CHECKED};
+use tandemlift_tasks::regression::{self, CHECKED};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(

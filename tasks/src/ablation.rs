@@ -3,8 +3,8 @@
 //! of the three UKFs (sec. IV), which separates the estimators' share of the tracking error from
 //! that of the controllers and the plant. Nothing on the baseline's default path uses this.
 
-use crate::estimators::payload::PayloadEstimate;
-use crate::estimators::uav_force::UavForceEstimate;
+use tandemlift_baselines::estimators::payload::PayloadEstimate;
+use tandemlift_baselines::estimators::uav_force::UavForceEstimate;
 use tandemlift_env::truth::{GroundTruth, UavId};
 
 /// What UKF 1 (leader) or the follower UKF estimates, exactly: the UAV's state and the force its

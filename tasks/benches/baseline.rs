@@ -2,11 +2,11 @@
 //! seconds per wall second, physics (1 kHz), sensors, three UKFs (100 Hz), both controllers and
 //! both flight controllers (500 Hz) included. The bar is 100x.
 //!
-//! `cargo bench -p tandemlift-baselines --bench baseline`
+//! `cargo bench -p tandemlift-tasks --bench baseline`
 
 use std::time::Instant;
-use tandemlift_baselines::closed_loop::ClosedLoop;
-use tandemlift_baselines::scenarios;
+use tandemlift_tasks::closed_loop::ClosedLoop;
+use tandemlift_tasks::scenarios;
 
 fn main() {
     let spec = scenarios::by_name("figure8").expect("figure8 is a known scenario");

@@ -2,14 +2,14 @@
 //! UKFs on the scenario's sensors, with its UKFs on noiseless sensors, and on ground-truth
 //! estimates (`ClosedLoop::use_true_estimates`); mean RMSE over the regression seeds, printed as
 //! a Markdown table.
-//! `cargo run --release -p tandemlift-baselines --example ablation -- [scenario ...]`
+//! `cargo run --release -p tandemlift-tasks --example ablation -- [scenario ...]`
 //! (default: figure8 noise3).
 
-use tandemlift_baselines::closed_loop::ClosedLoop;
 use tandemlift_baselines::gains::GainChoice;
-use tandemlift_baselines::regression::TEST_SEEDS;
-use tandemlift_baselines::scenarios;
 use tandemlift_env::sensors::SensorConfig;
+use tandemlift_tasks::closed_loop::ClosedLoop;
+use tandemlift_tasks::regression::TEST_SEEDS;
+use tandemlift_tasks::scenarios;
 
 const METRICS: [&str; 6] = ["x_e", "y_e", "eta1", "eta2", "F_Fx_hat", "F_Fy_hat"];
 

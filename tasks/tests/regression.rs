@@ -1,7 +1,7 @@
 //! Baseline RMSE regression: every named scenario on the fixed seeds must not exceed the
-//! checked-in reference by more than its tolerance (see `tandemlift_baselines::regression`).
+//! checked-in reference by more than its tolerance (see `tandemlift_tasks::regression`).
 
-use tandemlift_baselines::regression::{self, Reference};
+use tandemlift_tasks::regression::{self, Reference};
 
 fn reference() -> Reference {
     let text = include_str!("../reference/baseline_metrics.json");

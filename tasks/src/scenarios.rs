@@ -5,21 +5,17 @@
 //! A* and smoothed by minimum snap) and `popup` (the same, and an obstacle appears across the path
 //! in flight; the leader detects it, replans and switches reference; the follower is not told).
 
-use crate::error::BaselineError;
-use crate::follower_control::FollowerControlConfig;
-use crate::gains::{GainChoice, GainSet};
-use crate::leader_control::ForceBounds;
-use crate::leader_control::LeaderControlConfig;
-use crate::minsnap::MinSnap;
-use crate::planning::{map::MapError, OccupancyMap};
-use crate::planning::{
-    min_turning_radius, Footprint, HybridAStar, Path, PlanError, PlannedReference, PlannerConfig,
-    Pose,
-};
-use crate::reference::Reference;
-use crate::stack::CableLoopGains;
+use crate::error::TaskError;
 use nalgebra::Vector2;
 use std::sync::Arc;
+use tandemlift_baselines::follower_control::FollowerControlConfig;
+use tandemlift_baselines::gains::{GainChoice, GainSet};
+use tandemlift_baselines::leader_control::{ForceBounds, LeaderControlConfig};
+use tandemlift_baselines::minsnap::MinSnap;
+use tandemlift_baselines::planning::PlanError;
+use tandemlift_baselines::planning::{map::MapError, OccupancyMap};
+use tandemlift_baselines::planning::{PlanningSpec, Pose, RoutePlanner};
+use tandemlift_baselines::stack::StackTuning;
 use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::scenario::Scenario;
 use tandemlift_env::sensors::SensorConfig;
@@ -47,7 +43,7 @@ pub struct RefSpec {
 
 impl RefSpec {
     /// The minimum-snap trajectory through the waypoints (sec. VII-B).
-    pub fn build(&self) -> Result<MinSnap, BaselineError> {
+    pub fn build(&self) -> Result<MinSnap, TaskError> {
         Ok(MinSnap::new(&self.waypoints, &self.segment_times)?)
     }
 
@@ -102,8 +98,8 @@ pub struct ScenarioSpec {
     /// Flight height of the bar, z_r [m].
     pub altitude: f64,
     pub timing: Timing,
-    /// Gains of the cable-force loop between the payload-level controllers and eq 53.
-    pub cable_loop: CableLoopGains,
+    /// The stacks' tuning beyond the paper's gains (cable loop, attitude loop, UKFs).
+    pub tuning: StackTuning,
     /// Obstacles, start and goal of a planning scenario (sec. VII). With a world, the closed loop
     /// plans the leader's first reference itself from `world.start` to `world.goal` (so that a
     /// payload loaded from a scenario file is planned for), `reference` holds that plan for the
@@ -115,12 +111,12 @@ impl ScenarioSpec {
     fn with_gains(mut self, set: GainSet) -> Self {
         self.leader.gains = set.leader;
         self.follower.gains = set.follower;
-        self.cable_loop = set.cable_loop;
+        self.tuning = set.tuning;
         self
     }
 
     /// Replaces the plant, sensors and disturbances by those of a TOML scenario file.
-    pub fn load_env_file(&mut self, path: &std::path::Path) -> Result<(), BaselineError> {
+    pub fn load_env_file(&mut self, path: &std::path::Path) -> Result<(), TaskError> {
         self.env = Scenario::from_file(path)?;
         Ok(())
     }
@@ -136,47 +132,6 @@ pub struct PopupObstacle {
     pub min: Vector2<f64>,
     /// Upper-right corner [m].
     pub max: Vector2<f64>,
-}
-
-/// How the leader plans (sec. VII-A hybrid A*, VII-B minimum snap).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlanningSpec {
-    /// Peak speed of the minimum-snap reference [m/s].
-    pub v_max: f64,
-    /// Arc length between the waypoints handed to minimum snap [m].
-    pub waypoint_spacing: f64,
-    /// Force budget for the turning radius and the cable lean of the footprint: the leader
-    /// controller's bounds if it has them, otherwise these (the simulation gains run unclipped).
-    pub bounds: ForceBounds,
-    /// Floor on the turning radius [m], above [`min_turning_radius`] when that is smaller: the
-    /// follower's impedance law estimates the curvature from its own path, and wide turns keep
-    /// the baseline's sideslip small.
-    pub min_radius: f64,
-    /// Safety margin of the planning footprint beyond the rotor discs and the cable lean [m]: it
-    /// must cover the baseline's tracking error (sideslip of c2 of a few decimetres).
-    pub margin: f64,
-    /// Propeller radius added to the arm length for a UAV's disc [m].
-    pub propeller_radius: f64,
-    /// Half-width of the bar [m].
-    pub bar_radius: f64,
-}
-
-impl PlanningSpec {
-    fn validate(&self) -> Result<(), BaselineError> {
-        for (name, v) in [
-            ("v_max", self.v_max),
-            ("waypoint_spacing", self.waypoint_spacing),
-            ("min_radius", self.min_radius),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(
-                    &format!("world.planning.{name}"),
-                    format!("must be finite and > 0, got {v}"),
-                ));
-            }
-        }
-        Ok(())
-    }
 }
 
 /// The obstacle world of a planning scenario: the map the leader owns, where it starts and must
@@ -207,16 +162,9 @@ pub struct ObstacleWorld {
     pub planning: PlanningSpec,
 }
 
-/// A plan of the leader: the hybrid A* path and its checked minimum-snap reference.
-#[derive(Debug, Clone)]
-pub struct Plan {
-    pub path: Path,
-    pub reference: PlannedReference,
-}
-
 impl ObstacleWorld {
     /// Every field finite and in range, start and goal inside the map.
-    pub fn validate(&self) -> Result<(), BaselineError> {
+    pub fn validate(&self) -> Result<(), TaskError> {
         self.planning.validate()?;
         for (name, p) in [("start", self.start), ("goal", self.goal)] {
             if !(p.x.is_finite() && p.y.is_finite() && p.theta.is_finite()) {
@@ -262,122 +210,40 @@ impl ObstacleWorld {
         Ok(())
     }
 
-    /// The leader's planner on the static map for this payload and leader quadrotor: the
-    /// footprint of [`Footprint::from_params`] (cable lean at the force budget) and the turning
-    /// radius max([`min_turning_radius`], `min_radius`) at `v_max`.
-    pub fn planner(
+    /// The leader's route planner on this world's static map (the map it is given before
+    /// take-off) for this payload and leader quadrotor.
+    pub fn route_planner(
         &self,
         payload: &PayloadParams,
         leader: &QuadParams,
         bounds: Option<ForceBounds>,
-    ) -> Result<HybridAStar, BaselineError> {
-        let p = &self.planning;
-        let bounds = bounds.unwrap_or(p.bounds);
-        let r_min = min_turning_radius(payload, &bounds, p.v_max)
-            .map_err(plan_error)?
-            .max(p.min_radius);
-        let footprint = Footprint::from_params(
+    ) -> Result<RoutePlanner, TaskError> {
+        Ok(RoutePlanner::new(
+            (*self.map).clone(),
+            self.goal,
+            self.planning,
             payload,
             leader,
-            &bounds,
-            p.propeller_radius,
-            p.bar_radius,
-            p.margin,
-        )
-        .map_err(plan_error)?;
-        HybridAStar::new(
-            (*self.map).clone(),
-            footprint,
-            PlannerConfig::for_radius(r_min),
-        )
-        .map_err(plan_error)
-    }
-
-    /// Hybrid A* from `start` to the goal and the clearance-checked minimum-snap reference
-    /// (through the waypoints [`HybridAStar::reference`] checked, re-timed by [`retime`] when that
-    /// stays clear).
-    pub fn plan(&self, planner: &HybridAStar, start: Pose) -> Result<Plan, PlanError> {
-        let path = planner.plan(start, self.goal)?;
-        let mut reference =
-            planner.reference(&path, self.planning.waypoint_spacing, self.planning.v_max)?;
-        if let Ok(ms) = retime(&reference.waypoints, self.planning.v_max) {
-            if let Some(slack) = min_slack(planner, &ms) {
-                if slack > 0.0 {
-                    reference.minsnap = ms;
-                    reference.min_slack = slack;
-                }
-            }
-        }
-        Ok(Plan { path, reference })
+            bounds,
+        )?)
     }
 }
 
-/// Time allocation for minimum snap (sec. VII-B; the paper sets segment times by hand): each
-/// segment takes its chord length at cruising speed, the first and last twice that (they start or
-/// end at rest, so their mean speed is about half the cruise), and all times are then scaled
-/// together so that the peak speed is `v_max`. Times proportional to the chords alone make the
-/// first segment overshoot to the peak and the rest crawl at half of it with dips below a fifth
-/// (the spline rings after the start), which leaves the leader's unicycle controller (eqs 42-44)
-/// with near-zero reference speeds mid-route.
-pub fn retime(
-    waypoints: &[Vector2<f64>],
-    v_max: f64,
-) -> Result<MinSnap, crate::minsnap::MinSnapError> {
-    let n = waypoints.len().saturating_sub(1);
-    let mut times: Vec<f64> = waypoints
-        .windows(2)
-        .map(|w| (w[1] - w[0]).norm() / v_max)
-        .collect();
-    if n >= 2 {
-        times[0] *= 2.0;
-        times[n - 1] *= 2.0;
-    } else if n == 1 {
-        times[0] *= 2.0;
-    }
-    let trial = MinSnap::new(waypoints, &times)?;
-    let scale = trial.peak_speed() / v_max;
-    if !(scale.is_finite() && scale > 0.0) {
-        return Ok(trial);
-    }
-    let scaled: Vec<f64> = times.iter().map(|t| t * scale).collect();
-    MinSnap::new(waypoints, &scaled)
-}
-
-/// Smallest footprint slack of `planner` along `ms`, sampled so that no footprint point moves
-/// more than half a map cell between samples; None for an empty trajectory.
-fn min_slack(planner: &HybridAStar, ms: &MinSnap) -> Option<f64> {
-    let fp = planner.footprint();
-    let sweep = ms.peak_speed().max(1e-9) * (1.0 + fp.bar_length / planner.config().r_min);
-    let dt = 0.5 * planner.map().resolution() / sweep;
-    let n = (ms.duration() / dt).ceil() as usize;
-    (0..=n)
-        .map(|k| {
-            let s = ms.sample((k as f64 * dt).min(ms.duration()));
-            fp.slack(planner.field(), &Pose::new(s.p.x, s.p.y, s.theta))
-        })
-        .reduce(f64::min)
-}
-
-/// A planning failure as the crate's error.
-pub fn plan_error(e: PlanError) -> BaselineError {
-    BaselineError::Plan(e)
-}
-
-fn invalid(field: &str, reason: String) -> BaselineError {
-    BaselineError::Invalid {
+fn invalid(field: &str, reason: String) -> TaskError {
+    TaskError::Invalid {
         field: field.to_string(),
         reason,
     }
 }
 
-/// The static map of the planning scenarios, `maps/obstacles38.txt`: 38 m x 20 m at 0.2 m/cell, a
+/// The static map of the planning scenarios, `tasks/maps/obstacles38.txt`: 38 m x 20 m at 0.2 m/cell, a
 /// 4 m x 6 m block in the middle of the way (x 11-15 m, y 7-13 m) and two gates of wall stubs from
 /// the edges (x 5-7 m leaving y 4-16 m open, x 20-22 m leaving y 3-17 m open). Compiled
 /// in so that the scenarios work from any directory. The gaps are wide because the map was drawn
 /// for the baseline with the paper's gains, whose c2 sideslips by up to a metre or more in turns.
-const OBSTACLES38_TXT: &str = include_str!("../../maps/obstacles38.txt");
+const OBSTACLES38_TXT: &str = include_str!("../maps/obstacles38.txt");
 
-/// Resolution of `maps/obstacles38.txt` [m/cell].
+/// Resolution of `tasks/maps/obstacles38.txt` [m/cell].
 pub const OBSTACLES38_RESOLUTION: f64 = 0.2;
 
 fn obstacles38() -> Result<OccupancyMap, MapError> {
@@ -390,9 +256,9 @@ fn obstacles38() -> Result<OccupancyMap, MapError> {
 /// one bar length. The speed is the figure-8's: measured on this map with the paper's gains, the
 /// baseline tracks worse at 0.5 m/s (the leader's kinematic controller, eq 44, gets little
 /// authority from a slow reference and c2 sideslips by 2-3 m) than at 1 m/s (1.3-1.9 m at most).
-fn bench_world() -> Result<ObstacleWorld, BaselineError> {
+fn bench_world() -> Result<ObstacleWorld, TaskError> {
     Ok(ObstacleWorld {
-        map: Arc::new(obstacles38().map_err(|e| plan_error(e.into()))?),
+        map: Arc::new(obstacles38().map_err(PlanError::from)?),
         start: Pose::new(2.5, 10.0, 0.0),
         goal: Pose::new(33.0, 10.0, 0.0),
         popups: Vec::new(),
@@ -416,7 +282,7 @@ fn planning_spec(
     name: &str,
     world: ObstacleWorld,
     gains: GainChoice,
-) -> Result<ScenarioSpec, BaselineError> {
+) -> Result<ScenarioSpec, TaskError> {
     world.validate()?;
     let mut spec = simulation_spec(
         name,
@@ -424,12 +290,12 @@ fn planning_spec(
         DisturbanceConfig::default(),
         gains,
     );
-    let planner = world.planner(
+    let planner = world.route_planner(
         &spec.env.plant.payload,
         &spec.env.plant.leader,
         spec.leader.bounds,
     )?;
-    let plan = world.plan(&planner, world.start).map_err(plan_error)?;
+    let plan = planner.plan(world.start)?;
     spec.reference = RefSpec {
         waypoints: plan.reference.minsnap.waypoints().to_vec(),
         segment_times: plan.reference.minsnap.segment_times().to_vec(),
@@ -473,7 +339,7 @@ fn simulation_spec(
         follower: FollowerControlConfig::simulation(),
         altitude: 1.0,
         timing: Timing::default(),
-        cable_loop: CableLoopGains::default(),
+        tuning: StackTuning::default(),
         world: None,
     }
     .with_gains(GainSet::simulation(gains))
@@ -492,19 +358,19 @@ fn experiment_spec(name: &str, reference: RefSpec, gains: GainChoice) -> Scenari
         follower: FollowerControlConfig::experiment(),
         altitude: 1.0,
         timing: Timing::default(),
-        cable_loop: CableLoopGains::default(),
+        tuning: StackTuning::default(),
         world: None,
     }
     .with_gains(GainSet::experiment(gains))
 }
 
 /// A named scenario, flown with the default ([`GainChoice::Tuned`]) gains.
-pub fn by_name(name: &str) -> Result<ScenarioSpec, BaselineError> {
+pub fn by_name(name: &str) -> Result<ScenarioSpec, TaskError> {
     by_name_with(name, GainChoice::default())
 }
 
 /// A named scenario flown with the gain set `gains`.
-pub fn by_name_with(name: &str, gains: GainChoice) -> Result<ScenarioSpec, BaselineError> {
+pub fn by_name_with(name: &str, gains: GainChoice) -> Result<ScenarioSpec, TaskError> {
     let spec = match name {
         "figure8" => simulation_spec(
             name,
@@ -574,7 +440,7 @@ pub fn by_name_with(name: &str, gains: GainChoice) -> Result<ScenarioSpec, Basel
             gains,
         ),
         other => {
-            return Err(BaselineError::UnknownScenario(format!(
+            return Err(TaskError::UnknownScenario(format!(
                 "unknown scenario `{other}` (known: {})",
                 NAMES.join(", ")
             )))
@@ -598,19 +464,6 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("figure9"));
-    }
-
-    #[test]
-    fn retime_reaches_the_peak_speed_and_cruises_near_it() {
-        // Eight equal 1.5 m segments on a straight line: the interior should cruise close to the
-        // peak instead of dipping as with times proportional to the chords.
-        let wps: Vec<Vector2<f64>> = (0..9).map(|k| Vector2::new(1.5 * k as f64, 0.0)).collect();
-        let ms = retime(&wps, 1.0).unwrap();
-        assert!((ms.peak_speed() - 1.0).abs() < 1e-3);
-        let mid = ms.waypoint_times()[4];
-        assert!(ms.sample(mid).v_r > 0.9, "{}", ms.sample(mid).v_r);
-        let t = ms.segment_times();
-        assert!((t[0] / t[1] - 2.0).abs() < 1e-9 && (t[7] / t[6] - 2.0).abs() < 1e-9);
     }
 
     #[test]

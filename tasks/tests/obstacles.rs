@@ -3,10 +3,10 @@
 //! replanned one, to the goal without touching anything; with replanning off the same popup is
 //! hit, which shows that the collision check works.
 
-use tandemlift_baselines::closed_loop::ClosedLoop;
 use tandemlift_baselines::planning::Pose;
 use tandemlift_baselines::reference::Reference;
-use tandemlift_baselines::scenarios::{self, ScenarioSpec};
+use tandemlift_tasks::closed_loop::ClosedLoop;
+use tandemlift_tasks::scenarios::{self, ScenarioSpec};
 
 fn fly(spec: &ScenarioSpec, seed: u64) -> ClosedLoop {
     let mut run = ClosedLoop::new(spec, seed).expect("the scenario builds");
@@ -112,7 +112,7 @@ fn the_first_reference_is_the_plan_and_starts_at_the_world_start() {
     assert!((end.p.x - w.goal.x).abs() < 1e-6 && (end.p.y - w.goal.y).abs() < 1e-6);
     // The planner's footprint is clear all along the reference on the static map.
     let planner = w
-        .planner(&spec.env.plant.payload, &spec.env.plant.leader, None)
+        .route_planner(&spec.env.plant.payload, &spec.env.plant.leader, None)
         .unwrap();
     let n = (ms.duration() / 0.05) as usize;
     for k in 0..=n {

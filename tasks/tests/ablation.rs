@@ -1,10 +1,10 @@
 //! The ground-truth ablation behind the README's analysis of the paper's gains: their yaw limit
 //! cycle needs the estimators' lag, so feeding both stacks ground truth removes it.
 
-use tandemlift_baselines::closed_loop::ClosedLoop;
 use tandemlift_baselines::gains::GainChoice;
-use tandemlift_baselines::metrics::Metrics;
-use tandemlift_baselines::scenarios;
+use tandemlift_tasks::closed_loop::ClosedLoop;
+use tandemlift_tasks::metrics::Metrics;
+use tandemlift_tasks::scenarios;
 
 fn fly(gains: GainChoice, truth: bool, seconds: f64) -> Metrics {
     let spec = scenarios::by_name_with("figure8", gains).unwrap();

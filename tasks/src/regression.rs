@@ -1,5 +1,5 @@
 //! The baseline's RMSE regression check: fixed seeds, a checked-in reference of every scenario's
-//! metrics (`baselines/reference/baseline_metrics.json`) and the tolerance that decides when a
+//! metrics (`tasks/reference/baseline_metrics.json`) and the tolerance that decides when a
 //! change made the baseline worse.
 //!
 //! Tolerance: a run is deterministic, so the same code reproduces the reference exactly; what the
@@ -13,19 +13,19 @@
 //! and fails now is a regression whatever its RMSE.
 //!
 //! The reference is keyed by scenario name, flown with the default (tuned) gains; a key
-//! `name@paper` is the same scenario with the paper's published gains ([`crate::gains`]), so
+//! `name@paper` is the same scenario with the paper's published gains (`tandemlift_baselines::gains`), so
 //! that the reproduction with the paper's numbers cannot drift either.
 //!
 //! Regenerate after an intended change with
-//! `cargo run --release -p tandemlift-baselines --example regression_reference`.
+//! `cargo run --release -p tandemlift-tasks --example regression_reference`.
 
 use crate::closed_loop::ClosedLoop;
-use crate::error::BaselineError;
-use crate::gains::GainChoice;
+use crate::error::TaskError;
 use crate::metrics::Metrics;
 use crate::scenarios;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use tandemlift_baselines::gains::GainChoice;
 
 /// Seeds the regression test runs.
 pub const TEST_SEEDS: [u64; 3] = [0, 1, 2];
@@ -78,7 +78,7 @@ pub fn keys() -> Vec<&'static str> {
 
 /// Runs the scenario of reference key `scenario` (`name` or `name@gains`) to its end with
 /// `seed` and returns its metrics.
-pub fn run(scenario: &str, seed: u64) -> Result<Metrics, BaselineError> {
+pub fn run(scenario: &str, seed: u64) -> Result<Metrics, TaskError> {
     let (name, gains) = match scenario.split_once('@') {
         Some((name, gains)) => (name, GainChoice::parse(gains)?),
         None => (scenario, GainChoice::default()),
@@ -105,7 +105,7 @@ pub fn mean_of(runs: &[Metrics]) -> BTreeMap<String, f64> {
 }
 
 /// The reference of one scenario, from runs over [`SPREAD_SEEDS`].
-pub fn reference_of(scenario: &str) -> Result<ScenarioReference, BaselineError> {
+pub fn reference_of(scenario: &str) -> Result<ScenarioReference, TaskError> {
     let runs: Vec<Metrics> = SPREAD_SEEDS
         .iter()
         .map(|&s| run(scenario, s))
@@ -134,7 +134,7 @@ pub fn reference_of(scenario: &str) -> Result<ScenarioReference, BaselineError> 
 }
 
 /// Compares fresh runs of `scenario` with its reference; returns every regression found.
-pub fn check(scenario: &str, reference: &ScenarioReference) -> Result<Vec<String>, BaselineError> {
+pub fn check(scenario: &str, reference: &ScenarioReference) -> Result<Vec<String>, TaskError> {
     let runs: Vec<Metrics> = TEST_SEEDS
         .iter()
         .map(|&s| run(scenario, s))

@@ -1,0 +1,150 @@
+//! The follower's onboard computer (sec. V): its UKF (sec. IV-B), the triggered switching and
+//! impedance laws (eqs 45-51) and its flight controller.
+
+use super::flight::FlightController;
+use super::tuning::{CableLoopGains, StackTuning};
+use super::{horizontal, uav_ukf_config, unit_or, ForceOverride};
+use crate::error::BaselineError;
+use crate::estimators::uav_force::{UavCommand, UavForceEstimate, UavForceUkf};
+use crate::follower_control::{
+    FollowerControlConfig, FollowerControlInput, FollowerControlOutput, FollowerController,
+};
+use nalgebra::{Vector2, Vector3};
+use tandemlift_env::measurements::FollowerInputs;
+use tandemlift_env::{PayloadParams, QuadParams};
+
+/// What the follower stack computed at its last outer step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FollowerTelemetry {
+    pub own: Option<UavForceEstimate>,
+    pub control: Option<FollowerControlOutput>,
+    /// The horizontal force it commanded, in its own estimate of the payload frame [N].
+    pub force_cmd: Vector2<f64>,
+}
+
+/// The follower's onboard computer: its UKF, the triggered switching and impedance laws, its
+/// flight controller. It never sees the reference, the payload IMU or anything of the leader's.
+pub struct FollowerStack {
+    ukf: UavForceUkf,
+    control: FollowerController,
+    fc: FlightController,
+    gains: CableLoopGains,
+    payload_mass: f64,
+    cable: f64,
+    gravity: f64,
+    z_uav: f64,
+    slow_velocity: Option<Vector3<f64>>,
+    telemetry: FollowerTelemetry,
+}
+
+impl FollowerStack {
+    pub fn new(
+        quad: &QuadParams,
+        payload: &PayloadParams,
+        gravity: f64,
+        control: FollowerControlConfig,
+        altitude: f64,
+        tuning: StackTuning,
+    ) -> Result<Self, BaselineError> {
+        Ok(Self {
+            ukf: UavForceUkf::new(uav_ukf_config(quad, gravity, &tuning.ukf))?,
+            control: FollowerController::new(control)?,
+            fc: FlightController::new(quad, payload.mass, gravity, &tuning)?,
+            gains: tuning.cable_loop,
+            payload_mass: payload.mass,
+            cable: payload.cable_follower,
+            gravity,
+            z_uav: altitude + payload.cable_follower,
+            slow_velocity: None,
+            telemetry: FollowerTelemetry::default(),
+        })
+    }
+
+    pub fn telemetry(&self) -> &FollowerTelemetry {
+        &self.telemetry
+    }
+
+    /// Outer step at time `t`: its UKF, the follower laws, and the thrust-vector command.
+    pub fn outer(
+        &mut self,
+        t: f64,
+        dt: f64,
+        inputs: &FollowerInputs,
+        action: ForceOverride,
+    ) -> Result<&FollowerTelemetry, BaselineError> {
+        let thrust = self.fc.take_mean_thrust();
+        let own = self
+            .ukf
+            .step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
+        self.telemetry.own = own;
+        let Some(own) = own else {
+            return Ok(&self.telemetry);
+        };
+        self.command(t, dt, &own, action)
+    }
+
+    /// Ablation only: the outer step on an estimate of its own UAV handed in by the caller
+    /// instead of its UKF's (see [`LeaderStack::outer_with_estimates`]). The follower law still
+    /// takes the payload axis from this UAV's own velocity.
+    pub fn outer_with_estimate(
+        &mut self,
+        t: f64,
+        dt: f64,
+        own: &UavForceEstimate,
+        action: ForceOverride,
+    ) -> Result<&FollowerTelemetry, BaselineError> {
+        self.fc.take_mean_thrust();
+        self.telemetry.own = Some(*own);
+        self.command(t, dt, own, action)
+    }
+
+    /// The follower laws (eqs 45-51) on its estimate, then the thrust-vector command (eq 53).
+    fn command(
+        &mut self,
+        t: f64,
+        dt: f64,
+        own: &UavForceEstimate,
+        action: ForceOverride,
+    ) -> Result<&FollowerTelemetry, BaselineError> {
+        let own = *own;
+        let ctrl = self.control.update(&FollowerControlInput {
+            t,
+            dt,
+            position: own.position,
+            velocity: own.velocity,
+            force: own.force,
+        })?;
+        let f_xy = action.apply(ctrl.force);
+        self.telemetry.control = Some(ctrl);
+        self.telemetry.force_cmd = f_xy;
+        let x_b = Vector3::new(ctrl.axis.x, ctrl.axis.y, 0.0);
+        let y_b = Vector3::new(-ctrl.axis.y, ctrl.axis.x, 0.0);
+        let force = x_b * f_xy.x
+            + y_b * f_xy.y
+            + Vector3::new(0.0, 0.0, 0.5 * self.payload_mass * self.gravity);
+
+        // The follower cannot sense c2; its cable points along its own force estimate, so the
+        // alignment term compares directions, and its low-passed velocity stands in for c2's.
+        let g = &self.gains;
+        let alpha = (dt / g.follower_velocity_tau).min(1.0);
+        let slow = match self.slow_velocity {
+            Some(s) => s + alpha * (own.velocity - s),
+            None => own.velocity,
+        };
+        self.slow_velocity = Some(slow);
+        let dir_error = unit_or(&force, Vector3::z()) - unit_or(&own.force, Vector3::z());
+        let mut accel = horizontal(
+            &(g.follower_align_kp * self.cable * dir_error
+                + g.follower_align_kd * (slow - own.velocity)),
+        );
+        accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
+        self.fc.force_cmd = force;
+        self.fc.accel_ff = accel;
+        Ok(&self.telemetry)
+    }
+
+    /// Inner step: rotor speed commands from the flight controller.
+    pub fn inner(&mut self, dt: f64, inputs: &FollowerInputs) -> Result<[f64; 4], BaselineError> {
+        self.fc.step(dt, &inputs.own)
+    }
+}

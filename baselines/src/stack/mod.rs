@@ -1,0 +1,75 @@
+//! The two onboard computers. Each owns one UAV's estimators and controllers and is fed only that
+//! UAV's sensors: the leader's `LeaderInputs` (own sensors plus the payload IMU) and the
+//! reference; the follower's `FollowerInputs` (own sensors only). Nothing passes between the two
+//! stacks except through the physics: the follower stack's methods cannot be handed the reference,
+//! the payload IMU or anything of the leader's, because their signatures do not take them, and
+//! this crate cannot name the simulator's ground truth at all (`tandemlift-env` without its
+//! `world` feature).
+//!
+//! Each stack has two rates: `outer` (estimators and the payload-level controller, sec. IV-V) and
+//! `inner` (the geometric attitude controller, eqs 53-57, on the flight controller's attitude and
+//! gyro samples).
+//!
+//! - [`leader`]: [`LeaderStack`], UKF 1 and 2, backstepping, and its own route replanning;
+//! - [`follower`]: [`FollowerStack`], its UKF and the triggered switching and impedance laws;
+//! - [`flight`]: the flight controller both share;
+//! - [`tuning`]: the numbers the paper leaves open (cable loop, attitude loop, UKFs).
+
+pub mod flight;
+pub mod follower;
+pub mod leader;
+pub mod tuning;
+
+pub use follower::{FollowerStack, FollowerTelemetry};
+pub use leader::{LeaderStack, LeaderTelemetry};
+pub use tuning::{AttitudeGains, CableLoopGains, StackTuning, UkfTuning};
+
+use crate::estimators::uav_force::UavForceConfig;
+use nalgebra::{Vector2, Vector3};
+use tandemlift_env::QuadParams;
+
+/// How an external command (a learned policy's action) enters a stack's payload-level force.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ForceOverride {
+    /// Use the stack's own controller.
+    None,
+    /// Replace the controller's horizontal force (payload frame of the stack's own estimate) [N].
+    Replace(Vector2<f64>),
+    /// Add to the controller's horizontal force [N].
+    Residual(Vector2<f64>),
+}
+
+impl ForceOverride {
+    pub(crate) fn apply(self, own: Vector2<f64>) -> Vector2<f64> {
+        match self {
+            ForceOverride::None => own,
+            ForceOverride::Replace(f) => f,
+            ForceOverride::Residual(df) => own + df,
+        }
+    }
+}
+
+/// Leader UKF 1 and the follower UKF for `quad`, with the stack's tuning.
+pub(crate) fn uav_ukf_config(
+    quad: &QuadParams,
+    gravity: f64,
+    tuning: &UkfTuning,
+) -> UavForceConfig {
+    let mut c = UavForceConfig::for_quad(quad, gravity);
+    c.force_process = tuning.force_process;
+    c.velocity_process = tuning.uav_velocity_process;
+    c
+}
+
+pub(crate) fn unit_or(v: &Vector3<f64>, fallback: Vector3<f64>) -> Vector3<f64> {
+    let n = v.norm();
+    if n > 1e-9 {
+        v / n
+    } else {
+        fallback
+    }
+}
+
+pub(crate) fn horizontal(v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, 0.0)
+}

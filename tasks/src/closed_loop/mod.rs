@@ -1,0 +1,350 @@
+//! The closed loop: the plant with its sensors and disturbances, and the two onboard stacks, each
+//! fed only its own UAV's sensors. One outer period (estimators and payload-level control) is the
+//! unit of progress; inside it the physics runs at its own step and the flight controllers at
+//! theirs.
+//!
+//! Planning scenarios (a [`ScenarioSpec::world`], paper sec. VII): the leader plans its first
+//! reference with hybrid A* and minimum snap on its map; obstacles that pop up appear in the true
+//! world at their time and in the leader's map once it detects them; when one blocks the rest of
+//! its reference the leader replans from its own estimate of c2 and switches reference (the
+//! follower is not told). The true footprint is checked against the true world every outer
+//! period; touching an obstacle ends the run with `collision: ...`.
+
+mod failure;
+mod row;
+mod world;
+
+pub use failure::FailureLimits;
+pub use world::{PopupRecord, WorldView};
+
+use crate::ablation;
+use crate::error::TaskError;
+use crate::metrics::Metrics;
+use crate::scenarios::{ScenarioSpec, Timing};
+use crate::trace::Trace;
+use nalgebra::{Vector2, Vector3};
+use tandemlift_baselines::minsnap::MinSnap;
+use tandemlift_baselines::planning::PlanRecord;
+use tandemlift_baselines::reference::{RefSample, Reference};
+use tandemlift_baselines::stack::leader::Replan;
+use tandemlift_baselines::stack::{
+    FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack, LeaderTelemetry,
+};
+use tandemlift_env::plant::InitialPose;
+use tandemlift_env::sim::Sim;
+use tandemlift_env::{GroundTruth, UavId};
+use world::WorldState;
+
+/// A run of the baseline (or of a baseline with one stack's force overridden by a policy).
+pub struct ClosedLoop {
+    scenario: String,
+    seed: u64,
+    sim: Sim,
+    leader: LeaderStack,
+    follower: FollowerStack,
+    timing: Timing,
+    end_time: f64,
+    limits: FailureLimits,
+    slack_since: [Option<f64>; 2],
+    trace: Trace,
+    record: bool,
+    failure: Option<String>,
+    world: Option<WorldState>,
+    true_estimates: bool,
+}
+
+impl ClosedLoop {
+    /// Builds the plant at the reference's start and both stacks; `seed` fixes every random
+    /// stream (sensor noise, disturbances).
+    pub fn new(spec: &ScenarioSpec, seed: u64) -> Result<Self, TaskError> {
+        spec.env.validate()?;
+        if spec.timing.outer_steps == 0 || spec.timing.inner_steps == 0 {
+            return Err(TaskError::Invalid {
+                field: "timing".into(),
+                reason: "outer_steps and inner_steps must be at least 1".into(),
+            });
+        }
+        let plant = &spec.env.plant;
+        let (first, route) = match &spec.world {
+            Some(w) => {
+                w.validate()?;
+                let planner = w.route_planner(&plant.payload, &plant.leader, spec.leader.bounds)?;
+                let t0 = std::time::Instant::now();
+                let plan = planner.plan(w.start)?;
+                let ms = t0.elapsed().as_secs_f64() * 1e3;
+                let first = plan.reference.minsnap.clone();
+                let record = PlanRecord::new(0.0, w.start, &plan, ms);
+                (first, Some((planner, record)))
+            }
+            None => (spec.reference.build()?, None),
+        };
+        let start = first.sample(0.0);
+        let init = InitialPose {
+            c2: Vector3::new(start.p.x, start.p.y, spec.altitude),
+            yaw: start.theta,
+        };
+        let sim = Sim::new(&spec.env, init, seed)?;
+        let tuning = spec.tuning;
+        // The stacks' models carry the scenario's nominal parameters. The follower's initial
+        // estimate of the payload axis is the heading it was set down with before take-off.
+        let mut leader_cfg = spec.leader;
+        leader_cfg.payload.mass = plant.payload.mass;
+        leader_cfg.payload.i_zz = plant.payload.izz;
+        leader_cfg.payload.length = plant.payload.length;
+        let mut follower_cfg = spec.follower;
+        follower_cfg.physical.m_f = plant.follower.mass;
+        follower_cfg.physical.m_p = plant.payload.mass;
+        follower_cfg.physical.l2 = plant.payload.cable_follower;
+        follower_cfg.physical.g = plant.gravity;
+        follower_cfg.initial_yaw = start.theta;
+        let mut leader = LeaderStack::new(
+            &plant.leader,
+            &plant.payload,
+            plant.gravity,
+            leader_cfg,
+            Box::new(first.clone()),
+            spec.altitude,
+            tuning,
+        )?;
+        let world = match (&spec.world, route) {
+            (Some(w), Some((planner, record))) => {
+                leader.enable_replanning(planner, record, w.sensing_range, w.replan);
+                Some(WorldState::new(w, plant.leader.arm_length))
+            }
+            _ => None,
+        };
+        if let (Some(sw), None) = (&spec.switch, &world) {
+            let mut waypoints = vec![first.sample(sw.time).p];
+            waypoints.extend(sw.waypoints.iter().copied());
+            let second = MinSnap::new(&waypoints, &sw.segment_times)?;
+            leader.schedule_reference(sw.time, Box::new(second));
+        }
+        let follower = FollowerStack::new(
+            &plant.follower,
+            &plant.payload,
+            plant.gravity,
+            follower_cfg,
+            spec.altitude,
+            tuning,
+        )?;
+        let end_time = leader.reference_end() + world.as_ref().map_or(0.0, |w| w.spec.settle_time);
+        Ok(Self {
+            scenario: spec.name.clone(),
+            seed,
+            sim,
+            leader,
+            follower,
+            timing: spec.timing,
+            end_time,
+            limits: FailureLimits::default(),
+            slack_since: [None, None],
+            trace: Trace::default(),
+            record: true,
+            failure: None,
+            world,
+            true_estimates: false,
+        })
+    }
+
+    /// Ablation only: from the next period on, both stacks act on ground-truth estimates
+    /// ([`crate::estimators::truth`]) instead of their UKFs'. The follower still takes the
+    /// payload axis from its own (now true) velocity. Off by default; the paper's method never
+    /// has this information.
+    pub fn use_true_estimates(&mut self, on: bool) {
+        self.true_estimates = on;
+    }
+
+    /// Stop (or resume) recording the trace; metrics then cover only what was recorded.
+    pub fn set_recording(&mut self, record: bool) {
+        self.record = record;
+    }
+
+    pub fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    /// The scenario's end time [s].
+    pub fn duration(&self) -> f64 {
+        self.end_time
+    }
+
+    /// Length of one outer period [s].
+    pub fn period(&self) -> f64 {
+        self.sim.dt() * self.timing.outer_steps as f64
+    }
+
+    /// The scenario ended or the run failed.
+    pub fn done(&self) -> bool {
+        self.failure.is_some() || self.time() >= self.end_time - 0.5 * self.sim.dt()
+    }
+
+    pub fn failure(&self) -> Option<&str> {
+        self.failure.as_deref()
+    }
+
+    pub fn truth(&self) -> &GroundTruth {
+        self.sim.truth()
+    }
+
+    pub fn sim(&self) -> &Sim {
+        &self.sim
+    }
+
+    pub fn leader_telemetry(&self) -> &LeaderTelemetry {
+        self.leader.telemetry()
+    }
+
+    pub fn follower_telemetry(&self) -> &FollowerTelemetry {
+        self.follower.telemetry()
+    }
+
+    /// Schedules a new leader reference from time `t` on (the follower is not told).
+    pub fn schedule_leader_reference(&mut self, t: f64, reference: Box<dyn Reference>) {
+        self.leader.schedule_reference(t, reference);
+        self.end_time = self.leader.reference_end() + self.settle_time();
+    }
+
+    fn settle_time(&self) -> f64 {
+        self.world.as_ref().map_or(0.0, |w| w.spec.settle_time)
+    }
+
+    pub fn trace(&self) -> &Trace {
+        &self.trace
+    }
+
+    pub fn metrics(&self) -> Metrics {
+        let mut m =
+            Metrics::from_trace(&self.scenario, self.seed, &self.trace, self.failure.clone());
+        if let Some(w) = &self.world {
+            let c2 = self.sim.truth().c2_position.xy();
+            let d = (c2 - Vector2::new(w.spec.goal.x, w.spec.goal.y)).norm();
+            m.goal_distance = Some(d);
+            m.goal_reached = Some(
+                self.failure.is_none()
+                    && self.done()
+                    && w.closest_after_arrival <= w.spec.goal_tolerance,
+            );
+            m.replans = Some(self.leader.plans().len() - 1);
+            m.min_clearance = w.min_clearance.is_finite().then_some(w.min_clearance);
+        }
+        m
+    }
+
+    /// The obstacle world of a planning scenario as plain data (None for the others).
+    pub fn world_view(&self) -> Option<WorldView> {
+        let w = self.world.as_ref()?;
+        Some(WorldView {
+            map: w.truth_map.plot_data(),
+            start: w.spec.start,
+            goal: w.spec.goal,
+            goal_tolerance: w.spec.goal_tolerance,
+            popups: w
+                .spec
+                .popups
+                .iter()
+                .enumerate()
+                .map(|(id, o)| PopupRecord {
+                    time: o.time,
+                    min: [o.min.x, o.min.y],
+                    max: [o.max.x, o.max.y],
+                    detected: self.leader.detected_at(id),
+                })
+                .collect(),
+            plans: self.leader.plans().to_vec(),
+            uav_radius: w.uav_radius,
+            bar_radius: w.bar_radius,
+        })
+    }
+
+    /// The world's events at time `t`: popups whose time has come appear, and the leader senses
+    /// the obstacles present and decides whether to replan (its own decision, in its stack).
+    /// Ok(Some(reason)) when replanning failed: the run ends there.
+    fn update_world(&mut self, t: f64) -> Result<Option<String>, TaskError> {
+        let half_dt = 0.5 * self.sim.dt();
+        let Some(w) = self.world.as_mut() else {
+            return Ok(None);
+        };
+        let present = w.appear(t, half_dt)?;
+        match self.leader.sense_obstacles(t, &present)? {
+            Replan::Kept => Ok(None),
+            Replan::Replanned => {
+                self.end_time = self.leader.reference_end() + self.settle_time();
+                Ok(None)
+            }
+            Replan::Failed(why) => Ok(Some(why)),
+        }
+    }
+
+    /// Simulates up to `seconds` more, or to the end of the scenario.
+    pub fn advance(&mut self, seconds: f64) -> Result<(), TaskError> {
+        // The end is re-read every period: an in-flight replan moves it.
+        let target = self.time() + seconds;
+        while !self.done() && self.time() < target.min(self.end_time) - 0.5 * self.sim.dt() {
+            self.step_period(ForceOverride::None, ForceOverride::None)?;
+        }
+        Ok(())
+    }
+
+    /// One outer period: both stacks' outer steps (with optional overrides of their horizontal
+    /// force), the trace row, then the physics and the flight controllers until the next one.
+    pub fn step_period(
+        &mut self,
+        leader_action: ForceOverride,
+        follower_action: ForceOverride,
+    ) -> Result<(), TaskError> {
+        if self.failure.is_some() {
+            return Ok(());
+        }
+        let t = self.sim.time();
+        if let Some(why) = self.update_world(t)? {
+            self.failure = Some(why);
+            return Ok(());
+        }
+        let period = self.period();
+        if self.true_estimates {
+            let truth = self.sim.truth();
+            let (own_l, own_f) = (
+                ablation::uav_estimate(truth, UavId::Leader),
+                ablation::uav_estimate(truth, UavId::Follower),
+            );
+            let pe = ablation::payload_estimate(truth);
+            self.leader
+                .outer_with_estimates(t, period, &own_l, &pe, leader_action)?;
+            self.follower
+                .outer_with_estimate(t, period, &own_f, follower_action)?;
+        } else {
+            let leader_inputs = self.sim.leader_inputs();
+            self.leader
+                .outer(t, period, &leader_inputs, leader_action)?;
+            let follower_inputs = self.sim.follower_inputs();
+            self.follower
+                .outer(t, period, &follower_inputs, follower_action)?;
+        }
+        if self.record {
+            let row = self.row();
+            self.trace.rows.push(row);
+        }
+        let dt = self.sim.dt();
+        let inner_dt = dt * self.timing.inner_steps as f64;
+        for k in 0..self.timing.outer_steps {
+            if k % self.timing.inner_steps == 0 {
+                let cmd_l = self.leader.inner(inner_dt, &self.sim.leader_inputs())?;
+                let cmd_f = self.follower.inner(inner_dt, &self.sim.follower_inputs())?;
+                self.sim.set_rotor_commands(UavId::Leader, cmd_l)?;
+                self.sim.set_rotor_commands(UavId::Follower, cmd_f)?;
+            }
+            self.sim.step();
+        }
+        self.failure = self.check_failure();
+        Ok(())
+    }
+}
+
+/// Read-only views the RL episodes (`crate::rl`) need.
+impl ClosedLoop {
+    /// The leader's active reference at time `t` (eqs 4-5): what the tracking errors of eqs 6-7
+    /// are taken against.
+    pub fn reference_at(&self, t: f64) -> RefSample {
+        self.leader.reference_at(t)
+    }
+}

@@ -1,0 +1,535 @@
+//! N environments stepped together: the semantics of the vector envs (autoreset, seeding, whole
+//! input checked before any sub-environment moves), in Rust so that `cargo test` covers them.
+//!
+//! The sub-environments share nothing and each owns its random streams, and rayon's ordered
+//! `collect` puts every result back at its index, so the results are the same bits whatever the
+//! number of threads or their scheduling.
+
+use super::action::ACTION_DIM;
+use super::config::EnvConfig;
+use super::env::{StepInfo, TandemEnv, INFO_DIM};
+use crate::error::TaskError;
+use rayon::prelude::*;
+
+/// When a sub-environment whose episode ended is reset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Autoreset {
+    /// Gymnasium 1.x default: the next step ignores its action and resets.
+    NextStep,
+    /// SB3: the ending step resets at once; its last observation goes to `final_obs`.
+    SameStep,
+    /// Never: stepping an ended sub-environment is an error.
+    Disabled,
+}
+
+impl Autoreset {
+    /// `"next_step"`, `"same_step"` or `"disabled"`.
+    pub fn parse(s: &str) -> Result<Self, TaskError> {
+        match s {
+            "next_step" => Ok(Self::NextStep),
+            "same_step" => Ok(Self::SameStep),
+            "disabled" => Ok(Self::Disabled),
+            other => Err(TaskError::invalid(
+                "autoreset",
+                format!("`{other}`: expected `next_step`, `same_step` or `disabled`"),
+            )),
+        }
+    }
+}
+
+/// Where a batch step writes its results: one row (or entry) per sub-environment.
+pub struct StepOutput<'a> {
+    /// (N, obs_dim), row-major.
+    pub obs: &'a mut [f32],
+    pub rewards: &'a mut [f64],
+    pub terminated: &'a mut [bool],
+    pub truncated: &'a mut [bool],
+    /// (N, [`INFO_DIM`]), row-major.
+    pub info: &'a mut [f64],
+    /// Same-step autoreset only: the ended episodes' last observations, (N, obs_dim).
+    pub final_obs: Option<&'a mut [f32]>,
+    /// Same-step autoreset only: which rows were reset in this step.
+    pub reset: Option<&'a mut [bool]>,
+}
+
+/// A reset sub-env's first observation and info.
+type ResetRow = (Vec<f32>, StepInfo);
+
+/// What one sub-environment's step produced.
+struct Outcome {
+    obs: Vec<f32>,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    info: StepInfo,
+    /// The ended episode's last observation (same-step autoreset only).
+    final_obs: Option<Vec<f32>>,
+    reason: Option<String>,
+}
+
+fn step_one(
+    env: &mut TandemEnv,
+    action: Option<[f32; 2]>,
+    mode: Autoreset,
+) -> Result<Outcome, TaskError> {
+    let mut obs = vec![0f32; env.obs_dim()];
+    if mode == Autoreset::NextStep && env.needs_reset() {
+        let info = env.reset(None, &mut obs)?;
+        return Ok(Outcome {
+            obs,
+            reward: 0.0,
+            terminated: false,
+            truncated: false,
+            info,
+            final_obs: None,
+            reason: None,
+        });
+    }
+    let r = env.step(action, &mut obs)?;
+    let mut final_obs = None;
+    if mode == Autoreset::SameStep && (r.terminated || r.truncated) {
+        final_obs = Some(obs.clone());
+        env.reset(None, &mut obs)?;
+    }
+    Ok(Outcome {
+        obs,
+        reward: r.reward,
+        terminated: r.terminated,
+        truncated: r.truncated,
+        info: r.info,
+        final_obs,
+        reason: r.reason,
+    })
+}
+
+fn check_len(name: &str, got: usize, want: usize) -> Result<(), TaskError> {
+    if got != want {
+        return Err(TaskError::invalid(
+            name,
+            format!("has {got} elements, expected {want}"),
+        ));
+    }
+    Ok(())
+}
+
+/// An error of sub-environment `index`, with the index in its message.
+fn in_sub_env(index: usize, e: TaskError) -> TaskError {
+    match e {
+        TaskError::Invalid { field, reason } => TaskError::Invalid {
+            field,
+            reason: format!("sub-env {index}: {reason}"),
+        },
+        other => TaskError::SubEnv {
+            index,
+            source: Box::new(other),
+        },
+    }
+}
+
+/// A batch of [`TandemEnv`]s of one configuration.
+pub struct Batch {
+    envs: Vec<TandemEnv>,
+    autoreset: Autoreset,
+    obs_dim: usize,
+    step_seconds: f64,
+}
+
+impl Batch {
+    /// `num_envs` environments of `config`; sub-env `i` draws its unseeded episode seeds from
+    /// `entropy + i` until its first seeded reset.
+    pub fn new(
+        num_envs: usize,
+        config: &EnvConfig,
+        autoreset: Autoreset,
+        entropy: u64,
+    ) -> Result<Self, TaskError> {
+        if num_envs == 0 {
+            return Err(TaskError::invalid("num_envs", "must be at least 1"));
+        }
+        let envs = (0..num_envs)
+            .map(|i| TandemEnv::new(config.clone(), entropy.wrapping_add(i as u64)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let obs_dim = envs[0].obs_dim();
+        let step_seconds = envs[0].step_seconds()?;
+        Ok(Self {
+            envs,
+            autoreset,
+            obs_dim,
+            step_seconds,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Simulated seconds per step.
+    pub fn step_seconds(&self) -> f64 {
+        self.step_seconds
+    }
+
+    pub fn autoreset(&self) -> Autoreset {
+        self.autoreset
+    }
+
+    /// Sub-environment `index`.
+    pub fn env(&self, index: usize) -> Result<&TandemEnv, TaskError> {
+        self.envs.get(index).ok_or_else(|| self.out_of_range(index))
+    }
+
+    /// Sub-environment `index`, mutably.
+    pub fn env_mut(&mut self, index: usize) -> Result<&mut TandemEnv, TaskError> {
+        let n = self.envs.len();
+        self.envs.get_mut(index).ok_or_else(|| {
+            TaskError::invalid("index", format!("{index} out of range for {n} envs"))
+        })
+    }
+
+    fn out_of_range(&self, index: usize) -> TaskError {
+        TaskError::invalid(
+            "index",
+            format!("{index} out of range for {} envs", self.envs.len()),
+        )
+    }
+
+    /// Every sub-environment, in order.
+    pub fn envs(&self) -> &[TandemEnv] {
+        &self.envs
+    }
+
+    /// Resets the sub-envs whose `mask` entry is true (all when `mask` is None): `Some(seed)`
+    /// seeds it, `None` draws its next episode seed. Writes their rows of `obs` and `info`.
+    pub fn reset(
+        &mut self,
+        seeds: &[Option<u64>],
+        mask: Option<&[bool]>,
+        obs: &mut [f32],
+        info: &mut [f64],
+    ) -> Result<(), TaskError> {
+        let n = self.envs.len();
+        let dim = self.obs_dim;
+        check_len("seeds", seeds.len(), n)?;
+        if let Some(m) = mask {
+            check_len("reset_mask", m.len(), n)?;
+        }
+        check_len("obs", obs.len(), n * dim)?;
+        check_len("info", info.len(), n * INFO_DIM)?;
+        let results: Vec<Result<Option<ResetRow>, TaskError>> = self
+            .envs
+            .par_iter_mut()
+            .zip(seeds.par_iter())
+            .enumerate()
+            .map(|(k, (env, seed))| {
+                if !mask.is_none_or(|m| m[k]) {
+                    return Ok(None);
+                }
+                let mut o = vec![0f32; dim];
+                let i = env.reset(*seed, &mut o).map_err(|e| in_sub_env(k, e))?;
+                Ok(Some((o, i)))
+            })
+            .collect();
+        for (k, r) in results.into_iter().enumerate() {
+            if let Some((o, i)) = r? {
+                obs[k * dim..(k + 1) * dim].copy_from_slice(&o);
+                info[k * INFO_DIM..(k + 1) * INFO_DIM].copy_from_slice(&i.values);
+            }
+        }
+        Ok(())
+    }
+
+    /// Steps every sub-env once. `actions` (N, 2) in [-1, 1] (clipped); with `baseline` they are
+    /// ignored and each learned UAV flies its baseline controller. The whole input is checked
+    /// before any sub-env steps. Returns `(index, reason)` for every episode that ended.
+    pub fn step(
+        &mut self,
+        actions: &[f32],
+        baseline: bool,
+        out: StepOutput<'_>,
+    ) -> Result<Vec<(usize, String)>, TaskError> {
+        let n = self.envs.len();
+        let dim = self.obs_dim;
+        check_len("actions", actions.len(), n * ACTION_DIM)?;
+        check_len("obs", out.obs.len(), n * dim)?;
+        check_len("rewards", out.rewards.len(), n)?;
+        check_len("terminated", out.terminated.len(), n)?;
+        check_len("truncated", out.truncated.len(), n)?;
+        check_len("info", out.info.len(), n * INFO_DIM)?;
+        let same_step = self.autoreset == Autoreset::SameStep;
+        if same_step != out.final_obs.is_some() || same_step != out.reset.is_some() {
+            return Err(TaskError::invalid(
+                "final_obs",
+                "same-step autoreset needs the final_obs and autoreset buffers, the others neither",
+            ));
+        }
+        if let Some(f) = &out.final_obs {
+            check_len("final_obs", f.len(), n * dim)?;
+        }
+        if let Some(a) = &out.reset {
+            check_len("autoreset", a.len(), n)?;
+        }
+        let mut acts: Vec<Option<[f32; 2]>> = Vec::with_capacity(n);
+        for (i, a) in actions.chunks_exact(ACTION_DIM).enumerate() {
+            if let Some(j) = a.iter().position(|v| !v.is_finite()) {
+                return Err(TaskError::invalid(
+                    "actions",
+                    format!(
+                        "action ({i}, {j}) is {}: actions must be finite",
+                        non_finite_name(a[j])
+                    ),
+                ));
+            }
+            acts.push(if baseline { None } else { Some([a[0], a[1]]) });
+        }
+        if self.autoreset == Autoreset::Disabled {
+            if let Some(i) = self.envs.iter().position(|e| e.needs_reset()) {
+                return Err(TaskError::invalid(
+                    "env",
+                    format!("sub-env {i}: no running episode (call reset() first)"),
+                ));
+            }
+        }
+        let mode = self.autoreset;
+        let outcomes: Vec<Result<Outcome, TaskError>> = self
+            .envs
+            .par_iter_mut()
+            .zip(acts.par_iter())
+            .enumerate()
+            .map(|(k, (env, a))| step_one(env, *a, mode).map_err(|e| in_sub_env(k, e)))
+            .collect();
+        let StepOutput {
+            obs,
+            rewards,
+            terminated,
+            truncated,
+            info,
+            mut final_obs,
+            mut reset,
+        } = out;
+        let mut ended = Vec::new();
+        for (k, r) in outcomes.into_iter().enumerate() {
+            let o = r?;
+            obs[k * dim..(k + 1) * dim].copy_from_slice(&o.obs);
+            rewards[k] = o.reward;
+            terminated[k] = o.terminated;
+            truncated[k] = o.truncated;
+            info[k * INFO_DIM..(k + 1) * INFO_DIM].copy_from_slice(&o.info.values);
+            if let (Some(f), Some(fo)) = (final_obs.as_deref_mut(), &o.final_obs) {
+                f[k * dim..(k + 1) * dim].copy_from_slice(fo);
+            }
+            if let Some(flags) = reset.as_deref_mut() {
+                flags[k] = o.final_obs.is_some();
+            }
+            if let Some(reason) = o.reason {
+                ended.push((k, reason));
+            }
+        }
+        Ok(ended)
+    }
+
+    /// The baseline action of every sub-env as `info` reports it, (N, 2) row-major.
+    pub fn baseline_actions(&self) -> Vec<f64> {
+        self.envs.iter().flat_map(|e| e.baseline_action()).collect()
+    }
+}
+
+/// A non-finite float as Python prints it, for error messages.
+fn non_finite_name(v: f32) -> &'static str {
+    if v.is_nan() {
+        "nan"
+    } else if v > 0.0 {
+        "inf"
+    } else {
+        "-inf"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rl::config::Role;
+    use crate::rl::env::TandemEnv;
+
+    /// Episodes of 0.1 s: two steps of 50 ms.
+    fn config(role: Role) -> EnvConfig {
+        let mut c = EnvConfig::new(role);
+        c.max_episode_seconds = Some(0.1);
+        c
+    }
+
+    struct Buffers {
+        obs: Vec<f32>,
+        rewards: Vec<f64>,
+        terminated: Vec<bool>,
+        truncated: Vec<bool>,
+        info: Vec<f64>,
+        final_obs: Vec<f32>,
+        reset: Vec<bool>,
+    }
+
+    impl Buffers {
+        fn new(b: &Batch) -> Self {
+            let n = b.len();
+            Self {
+                obs: vec![0.0; n * b.obs_dim()],
+                rewards: vec![0.0; n],
+                terminated: vec![false; n],
+                truncated: vec![false; n],
+                info: vec![0.0; n * INFO_DIM],
+                final_obs: vec![0.0; n * b.obs_dim()],
+                reset: vec![false; n],
+            }
+        }
+
+        fn step(
+            &mut self,
+            b: &mut Batch,
+            actions: &[f32],
+        ) -> Result<Vec<(usize, String)>, TaskError> {
+            let same = b.autoreset() == Autoreset::SameStep;
+            b.step(
+                actions,
+                false,
+                StepOutput {
+                    obs: &mut self.obs,
+                    rewards: &mut self.rewards,
+                    terminated: &mut self.terminated,
+                    truncated: &mut self.truncated,
+                    info: &mut self.info,
+                    final_obs: same.then_some(&mut self.final_obs[..]),
+                    reset: same.then_some(&mut self.reset[..]),
+                },
+            )
+        }
+    }
+
+    fn reset(b: &mut Batch, buf: &mut Buffers, seeds: &[Option<u64>]) {
+        b.reset(seeds, None, &mut buf.obs, &mut buf.info).unwrap();
+    }
+
+    #[test]
+    fn sub_env_i_equals_a_single_env_with_its_seed_whatever_the_threads() {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut b = Batch::new(3, &config(Role::Follower), Autoreset::NextStep, 0).unwrap();
+                let mut buf = Buffers::new(&b);
+                reset(&mut b, &mut buf, &[Some(4), Some(5), Some(6)]);
+                let mut all = buf.obs.clone();
+                for k in 0..5 {
+                    let a: Vec<f32> = (0..6).map(|i| ((i + k) as f32 * 0.4).sin()).collect();
+                    buf.step(&mut b, &a).unwrap();
+                    all.extend_from_slice(&buf.obs);
+                    all.extend(buf.rewards.iter().map(|r| *r as f32));
+                }
+                all
+            })
+        };
+        let one = run(1);
+        assert_eq!(one, run(2), "bitwise equal on 1 and 2 threads");
+        // Sub-env 1 on its own, seeded 5, given the same actions.
+        let mut e = TandemEnv::new(config(Role::Follower), 1).unwrap();
+        let dim = e.obs_dim();
+        let mut obs = vec![0.0; dim];
+        e.reset(Some(5), &mut obs).unwrap();
+        assert_eq!(&one[dim..2 * dim], &obs[..]);
+        let row = 3 * dim + 3;
+        for k in 0..2 {
+            let a = [((2 + k) as f32 * 0.4).sin(), ((3 + k) as f32 * 0.4).sin()];
+            let r = e.step(Some(a), &mut obs).unwrap();
+            let at = 3 * dim + k * row;
+            assert_eq!(&one[at + dim..at + 2 * dim], &obs[..], "step {k}");
+            assert_eq!(one[at + 3 * dim + 1], r.reward as f32);
+        }
+    }
+
+    #[test]
+    fn next_step_autoreset_resets_on_the_step_after_the_end() {
+        let mut b = Batch::new(2, &config(Role::Leader), Autoreset::NextStep, 0).unwrap();
+        let mut buf = Buffers::new(&b);
+        reset(&mut b, &mut buf, &[Some(1), Some(2)]);
+        let a = [0.0f32; 4];
+        assert!(buf.step(&mut b, &a).unwrap().is_empty());
+        let ended = buf.step(&mut b, &a).unwrap();
+        assert_eq!(ended.len(), 2, "both truncate at 0.1 s: {ended:?}");
+        assert!(buf.truncated.iter().all(|t| *t));
+        // The next step ignores the action and starts new episodes at t = 0.
+        buf.step(&mut b, &a).unwrap();
+        assert!(buf.truncated.iter().chain(&buf.terminated).all(|t| !*t));
+        assert_eq!(buf.rewards, vec![0.0, 0.0]);
+        assert_eq!((buf.info[0], buf.info[INFO_DIM]), (0.0, 0.0));
+        assert!(!b.env(0).unwrap().needs_reset());
+    }
+
+    #[test]
+    fn same_step_autoreset_keeps_the_last_observation() {
+        let mut b = Batch::new(1, &config(Role::Leader), Autoreset::SameStep, 0).unwrap();
+        let mut buf = Buffers::new(&b);
+        reset(&mut b, &mut buf, &[Some(3)]);
+        let a = [0.0f32; 2];
+        buf.step(&mut b, &a).unwrap();
+        assert!(!buf.reset[0]);
+        let ended = buf.step(&mut b, &a).unwrap();
+        assert_eq!(ended[0].1, "time limit");
+        assert!(buf.reset[0] && buf.truncated[0]);
+        assert!(buf.final_obs.iter().any(|v| *v != 0.0), "the ended episode's");
+        assert!(buf.obs.iter().all(|v| *v == 0.0), "the new episode's, before any estimate");
+        assert!((buf.info[0] - 0.1).abs() < 1e-9, "info is the ending step's (SB3)");
+    }
+
+    #[test]
+    fn bad_input_names_the_buffer_or_the_sub_env_and_steps_nothing() {
+        let mut b = Batch::new(2, &config(Role::Leader), Autoreset::Disabled, 0).unwrap();
+        let mut buf = Buffers::new(&b);
+        let mut o = buf.obs.clone();
+        let e = b
+            .reset(&[Some(0)], None, &mut o, &mut buf.info)
+            .unwrap_err();
+        assert!(e.to_string().contains("seeds"), "{e}");
+        let e = b
+            .reset(&[None, None], Some(&[true]), &mut o, &mut buf.info)
+            .unwrap_err();
+        assert!(e.to_string().contains("reset_mask"), "{e}");
+        let e = buf.step(&mut b, &[0.0; 4]).unwrap_err();
+        assert!(e.to_string().contains("sub-env 0"), "{e}");
+        reset(&mut b, &mut buf, &[Some(0), Some(1)]);
+        let e = buf.step(&mut b, &[0.0, 0.0, 0.0, f32::NAN]).unwrap_err();
+        assert!(e.is_invalid_argument());
+        assert!(e.to_string().contains("action (1, 1) is nan"), "{e}");
+        let e = buf.step(&mut b, &[0.0; 3]).unwrap_err();
+        assert!(e.to_string().contains("actions"), "{e}");
+        // Nothing moved: the next good step equals a batch that never saw the bad ones.
+        buf.step(&mut b, &[0.1; 4]).unwrap();
+        let mut fresh = Batch::new(2, &config(Role::Leader), Autoreset::Disabled, 0).unwrap();
+        let mut fbuf = Buffers::new(&fresh);
+        reset(&mut fresh, &mut fbuf, &[Some(0), Some(1)]);
+        fbuf.step(&mut fresh, &[0.1; 4]).unwrap();
+        assert_eq!(buf.obs, fbuf.obs);
+        assert!(b.env(2).is_err());
+        // An ended episode in a batch without autoreset is an error naming that sub-env.
+        buf.step(&mut b, &[0.0; 4]).unwrap();
+        let e = buf.step(&mut b, &[0.0; 4]).unwrap_err();
+        assert!(
+            e.to_string().contains("sub-env 0: no running episode"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_failure_inside_one_sub_env_names_it() {
+        let e = in_sub_env(3, TaskError::UnknownScenario("x".into()));
+        assert_eq!(e.to_string(), "sub-env 3: x");
+        assert!(Autoreset::parse("sometimes").is_err());
+        assert!(Batch::new(0, &config(Role::Leader), Autoreset::NextStep, 0).is_err());
+    }
+}

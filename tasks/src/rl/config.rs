@@ -1,0 +1,383 @@
+//! What fixes an environment: the role, the scenario, the action mode and the rest, with their
+//! defaults and checks. The Python environments take exactly these keywords
+//! ([`EnvConfig::keywords`]); nothing is validated or defaulted a second time there.
+
+use super::observation;
+use super::random::RandomScenarioConfig;
+use crate::error::TaskError;
+use crate::scenarios;
+use std::path::PathBuf;
+use tandemlift_baselines::gains::GainChoice;
+use tandemlift_baselines::leader_control::ForceBounds;
+
+/// The scenario name that draws a random training scenario from each reset's seed.
+pub const RANDOM_SCENARIO: &str = "random";
+
+fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
+    TaskError::invalid(field, reason)
+}
+
+/// Which UAV the agent flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    Leader,
+    Follower,
+}
+
+impl Role {
+    /// `"leader"` or `"follower"`.
+    pub fn parse(s: &str) -> Result<Self, TaskError> {
+        match s {
+            "leader" => Ok(Role::Leader),
+            "follower" => Ok(Role::Follower),
+            other => Err(invalid(
+                "role",
+                format!("`{other}`: expected `leader` or `follower`"),
+            )),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Leader => "leader",
+            Role::Follower => "follower",
+        }
+    }
+
+    /// Length of this role's observation vector.
+    pub fn obs_dim(self) -> usize {
+        observation::layout(self).len()
+    }
+}
+
+/// How an action enters the learned UAV's payload-level force.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionMode {
+    /// The action is the force (`ForceOverride::Replace`).
+    Replace,
+    /// The action is added to the baseline controller's force (`ForceOverride::Residual`).
+    Residual,
+}
+
+impl ActionMode {
+    /// `"replace"` or `"residual"`.
+    pub fn parse(s: &str) -> Result<Self, TaskError> {
+        match s {
+            "replace" => Ok(ActionMode::Replace),
+            "residual" => Ok(ActionMode::Residual),
+            other => Err(invalid(
+                "action_mode",
+                format!("`{other}`: expected `replace` or `residual`"),
+            )),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ActionMode::Replace => "replace",
+            ActionMode::Residual => "residual",
+        }
+    }
+}
+
+/// The disturbance an episode flies with.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DisturbanceChoice {
+    /// The scenario's own (for `random`: a random row of the paper's table, or none).
+    ScenarioDefault,
+    /// No random forces, wind, impulses or dropouts.
+    Off,
+    /// Row 1, 2 or 3 of the paper's table of disturbances and noise.
+    Paper(u32),
+    /// The `[disturbance]` table of a TOML scenario file (its plant and sensors are not used).
+    File(PathBuf),
+}
+
+impl DisturbanceChoice {
+    /// `None` -> scenario default; `"none"`; `"noise1"`..`"noise3"`; a path ending in `.toml`.
+    pub fn parse(s: Option<&str>) -> Result<Self, TaskError> {
+        match s {
+            None => Ok(Self::ScenarioDefault),
+            Some("none") => Ok(Self::Off),
+            Some("noise1") => Ok(Self::Paper(1)),
+            Some("noise2") => Ok(Self::Paper(2)),
+            Some("noise3") => Ok(Self::Paper(3)),
+            Some(p) if p.ends_with(".toml") => Ok(Self::File(PathBuf::from(p))),
+            Some(other) => Err(invalid(
+                "disturbance",
+                format!("`{other}`: expected None, `none`, `noise1`..`noise3` or a .toml path"),
+            )),
+        }
+    }
+
+    /// The keyword value [`DisturbanceChoice::parse`] reads back as `self`.
+    pub fn keyword(&self) -> Option<String> {
+        match self {
+            Self::ScenarioDefault => None,
+            Self::Off => Some("none".into()),
+            Self::Paper(row) => Some(format!("noise{row}")),
+            Self::File(p) => Some(p.display().to_string()),
+        }
+    }
+}
+
+/// Everything that fixes an environment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvConfig {
+    pub role: Role,
+    /// A name of [`scenarios::NAMES`] or [`RANDOM_SCENARIO`].
+    pub scenario: String,
+    pub disturbance: DisturbanceChoice,
+    /// Replaces plant, sensors and disturbance by those of a TOML file (applied before
+    /// `disturbance`).
+    pub scenario_file: Option<PathBuf>,
+    pub action_mode: ActionMode,
+    /// Outer periods per environment step.
+    pub action_repeat: usize,
+    pub privileged: bool,
+    pub team_reward: bool,
+    /// Truncate after this much simulated time [s].
+    pub max_episode_seconds: Option<f64>,
+    /// Record the closed loop's trace (needed for `metrics`).
+    pub record_trace: bool,
+    pub random: RandomScenarioConfig,
+    /// The leader's `Replace` range [N].
+    pub leader_bounds: ForceBounds,
+    /// The follower's `Replace` range, +- per component [N].
+    pub follower_bound: f64,
+    /// The `Residual` range, +- per component [N].
+    pub residual_bound: f64,
+    /// The gains of the baseline stack(s) in the episode (`tandemlift_baselines::gains`).
+    pub gains: GainChoice,
+}
+
+impl EnvConfig {
+    /// Defaults for a role: figure-8, scenario disturbance, `Replace`, 5 periods per step.
+    pub fn new(role: Role) -> Self {
+        Self {
+            role,
+            scenario: "figure8".into(),
+            disturbance: DisturbanceChoice::ScenarioDefault,
+            scenario_file: None,
+            action_mode: ActionMode::Replace,
+            action_repeat: 5,
+            privileged: false,
+            team_reward: false,
+            max_episode_seconds: None,
+            record_trace: false,
+            random: RandomScenarioConfig::default(),
+            leader_bounds: ForceBounds::experiment(),
+            follower_bound: 2.0,
+            residual_bound: 1.0,
+            gains: GainChoice::default(),
+        }
+    }
+
+    /// Checks every field that can be checked without building an episode.
+    pub fn validate(&self) -> Result<(), TaskError> {
+        if self.scenario != RANDOM_SCENARIO && !scenarios::NAMES.contains(&self.scenario.as_str()) {
+            return Err(TaskError::UnknownScenario(format!(
+                "unknown scenario `{}` (known: {}, {RANDOM_SCENARIO})",
+                self.scenario,
+                scenarios::NAMES.join(", ")
+            )));
+        }
+        if !(1..=10_000).contains(&self.action_repeat) {
+            return Err(invalid(
+                "action_repeat",
+                format!("must be in 1..=10000, got {}", self.action_repeat),
+            ));
+        }
+        if let Some(s) = self.max_episode_seconds {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(invalid(
+                    "max_episode_seconds",
+                    format!("must be finite and > 0, got {s}"),
+                ));
+            }
+        }
+        self.leader_bounds.validate()?;
+        for (name, v) in [
+            ("follower_bound", self.follower_bound),
+            ("residual_bound", self.residual_bound),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(name, format!("must be finite and > 0, got {v}")));
+            }
+        }
+        let r = &self.random;
+        if r.waypoints.0 < 2 || r.waypoints.0 > r.waypoints.1 {
+            return Err(invalid("random.waypoints", "need 2 <= min <= max"));
+        }
+        for (name, (lo, hi)) in [
+            ("random.speed", r.speed),
+            ("random.payload_mass", r.payload_mass),
+            ("random.cable_length", r.cable_length),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+                return Err(invalid(
+                    name,
+                    format!("need 0 < min <= max, got ({lo}, {hi})"),
+                ));
+            }
+        }
+        if !(r.half_box.is_finite() && r.min_leg.is_finite() && r.min_leg > 0.0)
+            || r.min_leg > r.half_box
+        {
+            return Err(invalid("random", "need 0 < min_leg <= half_box"));
+        }
+        Ok(())
+    }
+}
+
+/// A keyword's value as the bindings see it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum KeywordValue {
+    Str(String),
+    OptStr(Option<String>),
+    Int(u64),
+    Bool(bool),
+    Float(f64),
+    OptFloat(Option<f64>),
+    /// x_min, x_max, y_min, y_max [N].
+    Bounds([f64; 4]),
+}
+
+/// One keyword of an environment: name, value and what it means.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Keyword {
+    pub name: &'static str,
+    pub value: KeywordValue,
+    pub doc: &'static str,
+}
+
+impl EnvConfig {
+    /// Every keyword of the environments with its value in `self`; on [`EnvConfig::new`] these
+    /// are the defaults, the only place they are written down. The bindings build their
+    /// signatures and docs from this list and set values through [`EnvConfig::set_keyword`].
+    pub fn keywords(&self) -> Vec<Keyword> {
+        use KeywordValue as V;
+        let b = &self.leader_bounds;
+        vec![
+            Keyword {
+                name: "scenario",
+                value: V::Str(self.scenario.clone()),
+                doc: "a named scenario (`tandemlift list`) or `random` (training: random \
+                      waypoints, payload and disturbance row drawn from each reset's seed)",
+            },
+            Keyword {
+                name: "disturbance",
+                value: V::OptStr(self.disturbance.keyword()),
+                doc: "None (the scenario's own), `none`, `noise1`..`noise3` (the paper's table) \
+                      or a .toml scenario file whose [disturbance] table is used",
+            },
+            Keyword {
+                name: "scenario_file",
+                value: V::OptStr(self.scenario_file.as_ref().map(|p| p.display().to_string())),
+                doc: "a TOML scenario file replacing plant, sensors and disturbance",
+            },
+            Keyword {
+                name: "action_mode",
+                value: V::Str(self.action_mode.name().into()),
+                doc: "`replace` (the action is the force) or `residual` (added to the \
+                      baseline's force)",
+            },
+            Keyword {
+                name: "action_repeat",
+                value: V::Int(self.action_repeat as u64),
+                doc: "outer periods (10 ms each) per step, 1..=10000",
+            },
+            Keyword {
+                name: "privileged",
+                value: V::Bool(self.privileged),
+                doc: "ground-truth observations in the same layout (ablations only)",
+            },
+            Keyword {
+                name: "team_reward",
+                value: V::Bool(self.team_reward),
+                doc: "follower: average its reward with the leader's tracking terms",
+            },
+            Keyword {
+                name: "max_episode_seconds",
+                value: V::OptFloat(self.max_episode_seconds),
+                doc: "truncate after this much simulated time [s]; None: the scenario's end",
+            },
+            Keyword {
+                name: "record_trace",
+                value: V::Bool(self.record_trace),
+                doc: "keep the closed loop's trace (for metrics() and trace())",
+            },
+            Keyword {
+                name: "leader_bounds",
+                value: V::Bounds([b.x_min, b.x_max, b.y_min, b.y_max]),
+                doc: "the leader's `replace` force range (x_min, x_max, y_min, y_max) [N]",
+            },
+            Keyword {
+                name: "follower_bound",
+                value: V::Float(self.follower_bound),
+                doc: "the follower's `replace` force range, +- per component [N]",
+            },
+            Keyword {
+                name: "residual_bound",
+                value: V::Float(self.residual_bound),
+                doc: "the `residual` range, +- per component [N]",
+            },
+            Keyword {
+                name: "gains",
+                value: V::Str(self.gains.name().into()),
+                doc: "the baseline's gain set: `tuned` (re-tuned for this plant) or `paper`",
+            },
+        ]
+    }
+
+    /// The kind of value keyword `name` takes (its default's), or None for an unknown keyword.
+    pub fn keyword_kind(name: &str) -> Option<KeywordValue> {
+        EnvConfig::new(Role::Leader)
+            .keywords()
+            .into_iter()
+            .find(|k| k.name == name)
+            .map(|k| k.value)
+    }
+
+    /// Sets keyword `name`; a value of the wrong kind or out of its set of names is an
+    /// [`TaskError::Invalid`] naming the keyword. Ranges are checked by [`EnvConfig::validate`].
+    pub fn set_keyword(&mut self, name: &str, value: KeywordValue) -> Result<(), TaskError> {
+        use KeywordValue as V;
+        match (name, value) {
+            ("scenario", V::Str(s)) => self.scenario = s,
+            ("disturbance", V::OptStr(s)) => {
+                self.disturbance = DisturbanceChoice::parse(s.as_deref())?
+            }
+            ("scenario_file", V::OptStr(s)) => self.scenario_file = s.map(PathBuf::from),
+            ("action_mode", V::Str(s)) => self.action_mode = ActionMode::parse(&s)?,
+            ("action_repeat", V::Int(n)) => {
+                self.action_repeat = usize::try_from(n).unwrap_or(usize::MAX)
+            }
+            ("privileged", V::Bool(b)) => self.privileged = b,
+            ("team_reward", V::Bool(b)) => self.team_reward = b,
+            ("max_episode_seconds", V::OptFloat(s)) => self.max_episode_seconds = s,
+            ("record_trace", V::Bool(b)) => self.record_trace = b,
+            ("leader_bounds", V::Bounds([x_min, x_max, y_min, y_max])) => {
+                self.leader_bounds = ForceBounds {
+                    x_min,
+                    x_max,
+                    y_min,
+                    y_max,
+                }
+            }
+            ("follower_bound", V::Float(v)) => self.follower_bound = v,
+            ("residual_bound", V::Float(v)) => self.residual_bound = v,
+            ("gains", V::Str(s)) => self.gains = GainChoice::parse(&s)?,
+            (name, value) => {
+                return Err(match Self::keyword_kind(name) {
+                    None => invalid(name, "unknown keyword"),
+                    Some(kind) => invalid(
+                        name,
+                        format!("expected a value like {kind:?}, got {value:?}"),
+                    ),
+                })
+            }
+        }
+        Ok(())
+    }
+}

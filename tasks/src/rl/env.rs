@@ -1,0 +1,537 @@
+//! One environment: an episode of the [`ClosedLoop`] with one UAV's payload-level force set by
+//! actions, the other UAV flown by the paper's baseline; reset, step, observation and info.
+//!
+//! One step is `action_repeat` outer periods of the closed loop (default 5, i.e. 50 ms, 20 Hz,
+//! with the paper's 100 Hz outer loop). The action is held over the step: it overrides the learned
+//! UAV's horizontal force at every outer update of the step ([`super::action`]), while that UAV's
+//! estimators, cable-force loop and geometric controller run as in the baseline. Terminated on the
+//! closed loop's failure (crash, slack cable beyond its limit, divergence, excessive tilt,
+//! collision) or a numerical error of a stack; truncated at the scenario's end or after
+//! `max_episode_seconds`.
+
+use super::action;
+use super::config::{DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
+use super::observation::{self, EpisodeConsts, Source};
+use super::random::random_spec;
+use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
+use crate::closed_loop::ClosedLoop;
+use crate::error::TaskError;
+use crate::scenarios::{self, ScenarioSpec};
+use nalgebra::Vector2;
+use tandemlift_baselines::minsnap::{MinSnap, StartState};
+use tandemlift_baselines::stack::ForceOverride;
+use tandemlift_env::disturbance::DisturbanceConfig;
+use tandemlift_env::rng::Rng;
+use tandemlift_env::scenario::Scenario;
+
+/// Names of the per-step numbers [`StepInfo::values`] holds, in order: the ground-truth errors,
+/// the reward terms ([`TERM_KEYS`]) and the baseline action last.
+pub const INFO_KEYS: [&str; INFO_DIM] = [
+    "t",
+    "x_e",
+    "y_e",
+    "theta_e",
+    "F_Fx",
+    "v_c2y",
+    TERM_KEYS[0],
+    TERM_KEYS[1],
+    TERM_KEYS[2],
+    TERM_KEYS[3],
+    "baseline_action_x",
+    "baseline_action_y",
+];
+/// Number of per-step info numbers.
+pub const INFO_DIM: usize = 12;
+/// Seed stream of the episode seeds drawn for unseeded resets.
+const EPISODE_SEED_STREAM: u64 = 40;
+
+fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
+    TaskError::invalid(field, reason)
+}
+
+/// The numbers of one step's `info` (see [`INFO_KEYS`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInfo {
+    pub values: [f64; INFO_DIM],
+}
+
+/// One step's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepResult {
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    /// Why the episode ended, if it did.
+    pub reason: Option<String>,
+    pub info: StepInfo,
+}
+
+struct Episode {
+    lp: ClosedLoop,
+    consts: EpisodeConsts,
+    ended: bool,
+}
+
+/// One environment: a [`ClosedLoop`] per episode with one UAV's force overridden by actions.
+pub struct TandemEnv {
+    config: EnvConfig,
+    /// The named scenario's spec with `scenario_file` and `disturbance` applied (None for random).
+    named: Option<ScenarioSpec>,
+    file_env: Option<Scenario>,
+    disturbance: Option<DisturbanceConfig>,
+    seeds: Rng,
+    episode: Option<Episode>,
+    seed: u64,
+}
+
+impl TandemEnv {
+    /// Validates `config`, reads its files once; `entropy` seeds the episode seeds of resets
+    /// without a seed until the first seeded reset.
+    pub fn new(config: EnvConfig, entropy: u64) -> Result<Self, TaskError> {
+        config.validate()?;
+        let file_env = match &config.scenario_file {
+            Some(p) => Some(Scenario::from_file(p)?),
+            None => None,
+        };
+        let disturbance = match &config.disturbance {
+            DisturbanceChoice::ScenarioDefault => None,
+            DisturbanceChoice::Off => Some(DisturbanceConfig::default()),
+            DisturbanceChoice::Paper(row) => Some(DisturbanceConfig::paper_run(*row)?),
+            DisturbanceChoice::File(p) => Some(Scenario::from_file(p)?.disturbance),
+        };
+        let mut env = Self {
+            config,
+            named: None,
+            file_env,
+            disturbance,
+            seeds: Rng::new(entropy, EPISODE_SEED_STREAM),
+            episode: None,
+            seed: 0,
+        };
+        if env.config.scenario != RANDOM_SCENARIO {
+            let mut spec = scenarios::by_name_with(&env.config.scenario, env.config.gains)?;
+            env.customise(&mut spec);
+            spec.env.validate()?;
+            env.named = Some(spec);
+        }
+        Ok(env)
+    }
+
+    fn customise(&self, spec: &mut ScenarioSpec) {
+        if let Some(file) = &self.file_env {
+            spec.env = file.clone();
+        }
+        if let Some(d) = &self.disturbance {
+            spec.env.disturbance = d.clone();
+        }
+    }
+
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// Simulated time one step covers [s]: `action_repeat` outer periods of the scenario's
+    /// timing (a step that ends the episode may be shorter).
+    pub fn step_seconds(&self) -> Result<f64, TaskError> {
+        let spec = match &self.named {
+            Some(s) => s.clone(),
+            None => {
+                let mut s = random_spec(&self.config.random, self.config.gains, 0)?;
+                self.customise(&mut s);
+                s
+            }
+        };
+        Ok(spec.env.plant.dt * (spec.timing.outer_steps * self.config.action_repeat) as f64)
+    }
+
+    /// Length of the observation vector.
+    pub fn obs_dim(&self) -> usize {
+        self.config.role.obs_dim()
+    }
+
+    /// Seed of the current episode.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The current episode's closed loop.
+    pub fn closed_loop(&self) -> Option<&ClosedLoop> {
+        self.episode.as_ref().map(|e| &e.lp)
+    }
+
+    /// True after a step that terminated or truncated, until the next reset.
+    pub fn needs_reset(&self) -> bool {
+        self.episode.as_ref().is_none_or(|e| e.ended)
+    }
+
+    /// Starts an episode. With `Some(seed)` the episode's closed loop gets exactly `seed` (so it
+    /// matches `ClosedLoop::new(spec, seed)`) and later unseeded resets draw from a stream of
+    /// `seed`; with `None` the next seed of that stream is used. Writes the first observation.
+    pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<StepInfo, TaskError> {
+        self.check_obs_len(obs)?;
+        let seed = match seed {
+            Some(s) => {
+                self.seeds = Rng::new(s, EPISODE_SEED_STREAM);
+                s
+            }
+            None => self.seeds.next_u64(),
+        };
+        // A failed build leaves no episode behind, so a later step cannot run a stale one.
+        self.episode = None;
+        let spec = match &self.named {
+            Some(s) => s.clone(),
+            None => {
+                let mut s = random_spec(&self.config.random, self.config.gains, seed)?;
+                self.customise(&mut s);
+                s
+            }
+        };
+        let mut lp = ClosedLoop::new(&spec, seed)?;
+        lp.set_recording(self.config.record_trace);
+        let p = &spec.env.plant.payload;
+        let consts = EpisodeConsts {
+            half_weight: 0.5 * p.mass * spec.env.plant.gravity,
+            cable_leader: p.cable_leader,
+            cable_follower: p.cable_follower,
+            z_leader: spec.altitude + p.cable_leader,
+            z_follower: spec.altitude + p.cable_follower,
+        };
+        self.seed = seed;
+        self.episode = Some(Episode {
+            lp,
+            consts,
+            ended: false,
+        });
+        self.observe(obs)?;
+        Ok(self.info())
+    }
+
+    fn check_obs_len(&self, obs: &[f32]) -> Result<(), TaskError> {
+        if obs.len() != self.obs_dim() {
+            return Err(invalid(
+                "obs",
+                format!(
+                    "buffer of length {} for an observation of {}",
+                    obs.len(),
+                    self.obs_dim()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn episode(&self) -> Result<&Episode, TaskError> {
+        self.episode
+            .as_ref()
+            .ok_or_else(|| invalid("env", "no episode: call reset() first"))
+    }
+
+    /// The force override an action stands for (`None`: the baseline's own force).
+    pub fn action_override(&self, action: Option<[f32; 2]>) -> Result<ForceOverride, TaskError> {
+        action::force_override(&self.config, action)
+    }
+
+    /// The baseline controller's force of the last outer step in action units
+    /// ([`action::baseline_action`]).
+    pub fn baseline_action(&self) -> [f64; 2] {
+        let own = self.episode.as_ref().and_then(|ep| match self.config.role {
+            Role::Leader => ep.lp.leader_telemetry().control.map(|c| c.force),
+            Role::Follower => ep.lp.follower_telemetry().control.map(|c| c.force),
+        });
+        action::baseline_action(&self.config, own)
+    }
+
+    /// One environment step: `action_repeat` outer periods with the action held (`None`: the
+    /// baseline's own force, bit-identical to `ClosedLoop::advance`). Writes the observation.
+    pub fn step(
+        &mut self,
+        action: Option<[f32; 2]>,
+        obs: &mut [f32],
+    ) -> Result<StepResult, TaskError> {
+        self.check_obs_len(obs)?;
+        let ovr = self.action_override(action)?;
+        let (role, repeat, limit) = (
+            self.config.role,
+            self.config.action_repeat,
+            self.config.max_episode_seconds,
+        );
+        let ep = self
+            .episode
+            .as_mut()
+            .ok_or_else(|| invalid("env", "no episode: call reset() first"))?;
+        if ep.ended {
+            return Err(invalid("env", "the episode has ended: call reset() first"));
+        }
+        let (leader, follower) = match role {
+            Role::Leader => (ovr, ForceOverride::None),
+            Role::Follower => (ForceOverride::None, ovr),
+        };
+        let half_dt = 0.5 * ep.lp.sim().dt();
+        let time_up = |lp: &ClosedLoop| limit.is_some_and(|s| lp.time() >= s - half_dt);
+        let mut error = None;
+        for _ in 0..repeat {
+            if ep.lp.done() || time_up(&ep.lp) {
+                break;
+            }
+            if let Err(e) = ep.lp.step_period(leader, follower) {
+                error = Some(e);
+                break;
+            }
+        }
+        let (terminated, truncated, reason) = if let Some(e) = error {
+            (true, false, Some(format!("error: {e}")))
+        } else if let Some(f) = ep.lp.failure() {
+            (true, false, Some(f.to_string()))
+        } else if ep.lp.done() {
+            (false, true, Some("end of scenario".to_string()))
+        } else if time_up(&ep.lp) {
+            (false, true, Some("time limit".to_string()))
+        } else {
+            (false, false, None)
+        };
+        ep.ended = terminated || truncated;
+        let terms = RewardTerms::of(&TruthErrors::of(&ep.lp));
+        let reward = terms.reward(role, self.config.team_reward);
+        self.observe(obs)?;
+        Ok(StepResult {
+            reward,
+            terminated,
+            truncated,
+            reason,
+            info: self.info(),
+        })
+    }
+
+    /// Ground-truth tracking errors, the reward terms and the baseline action at the current
+    /// instant, in the order of [`INFO_KEYS`].
+    pub fn info(&self) -> StepInfo {
+        let Some(ep) = self.episode.as_ref() else {
+            return StepInfo::default();
+        };
+        let e = TruthErrors::of(&ep.lp);
+        let r = RewardTerms::of(&e).values();
+        let b = self.baseline_action();
+        StepInfo {
+            values: [
+                ep.lp.truth().time,
+                e.x_e,
+                e.y_e,
+                e.theta_e,
+                e.f_fx,
+                e.v_c2y,
+                r[0],
+                r[1],
+                r[2],
+                r[3],
+                b[0],
+                b[1],
+            ],
+        }
+    }
+
+    /// Writes the current observation of the learned UAV into `obs`.
+    pub fn observe(&self, obs: &mut [f32]) -> Result<(), TaskError> {
+        self.check_obs_len(obs)?;
+        let ep = self.episode()?;
+        let lp = &ep.lp;
+        let source = match (self.config.role, self.config.privileged) {
+            (Role::Leader, false) => Source::Leader(lp.leader_telemetry()),
+            (Role::Leader, true) => Source::LeaderPrivileged(lp.leader_telemetry(), lp.truth()),
+            (Role::Follower, false) => Source::Follower(lp.follower_telemetry()),
+            (Role::Follower, true) => {
+                Source::FollowerPrivileged(lp.follower_telemetry(), lp.truth())
+            }
+        };
+        observation::write(source, &ep.consts, obs);
+        Ok(())
+    }
+
+    /// From time `at` (default: now) the leader follows a minimum-snap reference from the active
+    /// reference's position at `at` through `waypoints` (as Simulation 2's switch); the follower
+    /// is not told. Extends the scenario's end to the new reference's.
+    pub fn schedule_leader_reference(
+        &mut self,
+        at: Option<f64>,
+        waypoints: &[Vector2<f64>],
+        segment_times: &[f64],
+    ) -> Result<(), TaskError> {
+        let ep = self
+            .episode
+            .as_mut()
+            .ok_or_else(|| invalid("env", "no episode: call reset() first"))?;
+        let t = at.unwrap_or_else(|| ep.lp.time());
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(invalid("at", format!("must be finite and >= 0, got {t}")));
+        }
+        let now = ep.lp.reference_at(t);
+        let mut points = vec![now.p];
+        points.extend_from_slice(waypoints);
+        let reference = MinSnap::with_start(&points, segment_times, &StartState::of(&now))?;
+        ep.lp.schedule_leader_reference(t, Box::new(reference));
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rl::config::ActionMode;
+    use crate::rl::observation::OBS_LIMIT;
+
+    fn env(role: Role, scenario: &str) -> TandemEnv {
+        let mut c = EnvConfig::new(role);
+        c.scenario = scenario.into();
+        c.max_episode_seconds = Some(1.0);
+        TandemEnv::new(c, 7).unwrap()
+    }
+
+    #[test]
+    fn baseline_steps_reproduce_the_closed_loop_bitwise() {
+        let mut c = EnvConfig::new(Role::Leader);
+        c.record_trace = true;
+        c.max_episode_seconds = Some(0.5);
+        let mut e = TandemEnv::new(c, 0).unwrap();
+        let mut obs = vec![0.0; e.obs_dim()];
+        e.reset(Some(11), &mut obs).unwrap();
+        let mut steps = 0;
+        while !e.step(None, &mut obs).unwrap().truncated {
+            steps += 1;
+        }
+        // 0.5 s of 10 ms periods, 5 per step: the tenth step truncates.
+        assert_eq!(steps + 1, 10);
+        let mut reference = ClosedLoop::new(&scenarios::by_name("figure8").unwrap(), 11).unwrap();
+        reference.advance(0.5).unwrap();
+        let (a, b) = (e.closed_loop().unwrap().trace(), reference.trace());
+        assert_eq!(a.rows.len(), 50);
+        assert_eq!(a.rows, b.rows);
+    }
+
+    #[test]
+    fn same_seed_same_observations_and_reset_restarts() {
+        let run = |e: &mut TandemEnv, seed| {
+            let mut obs = vec![0.0; e.obs_dim()];
+            e.reset(Some(seed), &mut obs).unwrap();
+            let mut all = obs.clone();
+            for i in 0..8 {
+                let a = [(i as f32 * 0.3).sin(), 0.2];
+                e.step(Some(a), &mut obs).unwrap();
+                all.extend_from_slice(&obs);
+            }
+            all
+        };
+        let mut e = env(Role::Follower, "figure8");
+        let first = run(&mut e, 5);
+        assert_eq!(first, run(&mut e, 5));
+        assert_ne!(first, run(&mut e, 6));
+    }
+
+    #[test]
+    fn observations_become_valid_and_stay_bounded() {
+        for role in [Role::Leader, Role::Follower] {
+            let mut e = env(role, "figure8");
+            let mut obs = vec![0.0; e.obs_dim()];
+            e.reset(Some(1), &mut obs).unwrap();
+            assert!(obs.iter().all(|v| *v == 0.0), "no estimate yet at t = 0");
+            for _ in 0..4 {
+                e.step(None, &mut obs).unwrap();
+            }
+            assert_eq!(*obs.last().unwrap(), 1.0, "{role:?} estimators running");
+            assert!(obs.iter().all(|v| v.abs() <= OBS_LIMIT));
+        }
+    }
+
+    #[test]
+    fn leader_heading_features_are_a_unit_vector() {
+        let mut e = env(Role::Leader, "figure8");
+        let mut obs = vec![0.0; e.obs_dim()];
+        e.reset(Some(2), &mut obs).unwrap();
+        for _ in 0..6 {
+            e.step(None, &mut obs).unwrap();
+        }
+        let n = (obs[2] * obs[2] + obs[3] * obs[3]).sqrt();
+        assert!((n - 1.0).abs() < 1e-5, "sin^2 + cos^2 = {n}");
+        // At rest on the reference's start the estimated tracking error is small.
+        assert!(obs[0].abs() < 0.5 && obs[1].abs() < 0.5, "{:?}", &obs[..2]);
+    }
+
+    #[test]
+    fn actions_map_onto_the_stated_force_ranges() {
+        let e = env(Role::Leader, "figure8");
+        assert_eq!(
+            e.action_override(Some([-1.0, 1.0])).unwrap(),
+            ForceOverride::Replace(Vector2::new(-2.6, 10.0))
+        );
+        assert_eq!(
+            e.action_override(Some([1.0, -1.0])).unwrap(),
+            ForceOverride::Replace(Vector2::new(2.0, -7.0))
+        );
+        // Out-of-range actions are clipped, NaN is refused.
+        assert_eq!(
+            e.action_override(Some([5.0, -5.0])).unwrap(),
+            e.action_override(Some([1.0, -1.0])).unwrap()
+        );
+        let err = e.action_override(Some([f32::NAN, 0.0])).unwrap_err();
+        assert!(err.to_string().contains("component 0"), "{err}");
+        let f = env(Role::Follower, "figure8");
+        assert_eq!(
+            f.action_override(Some([0.5, -1.0])).unwrap(),
+            ForceOverride::Replace(Vector2::new(1.0, -2.0))
+        );
+    }
+
+    #[test]
+    fn episode_truncates_at_the_time_limit_and_then_needs_a_reset() {
+        let mut e = env(Role::Leader, "S");
+        let mut obs = vec![0.0; e.obs_dim()];
+        e.reset(Some(0), &mut obs).unwrap();
+        let mut last = None;
+        for _ in 0..100 {
+            let r = e.step(Some([0.0, 0.0]), &mut obs).unwrap();
+            if r.terminated || r.truncated {
+                last = Some(r);
+                break;
+            }
+        }
+        let r = last.expect("a 1 s episode ends within 100 steps");
+        assert!(
+            r.terminated || r.reason.as_deref() == Some("time limit"),
+            "{r:?}"
+        );
+        assert!(e.needs_reset());
+        assert!(e
+            .step(None, &mut obs)
+            .unwrap_err()
+            .to_string()
+            .contains("reset"));
+        e.reset(None, &mut obs).unwrap();
+        assert!(!e.needs_reset());
+    }
+
+    #[test]
+    fn bad_configurations_name_the_field() {
+        let mut c = EnvConfig::new(Role::Leader);
+        c.scenario = "figure9".into();
+        assert!(TandemEnv::new(c, 0)
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("figure9"));
+        let mut c = EnvConfig::new(Role::Leader);
+        c.action_repeat = 0;
+        assert!(TandemEnv::new(c, 0)
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("action_repeat"));
+        let mut c = EnvConfig::new(Role::Leader);
+        c.max_episode_seconds = Some(f64::NAN);
+        assert!(TandemEnv::new(c, 0)
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("max_episode_seconds"));
+        assert!(DisturbanceChoice::parse(Some("noise4")).is_err());
+        assert!(Role::parse("pilot").is_err());
+        assert!(ActionMode::parse("add").is_err());
+    }
+}

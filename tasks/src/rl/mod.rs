@@ -1,0 +1,25 @@
+//! The reinforcement-learning episode core: one learned UAV on the closed loop, the other flown by
+//! the paper's baseline stack. The Python module `tandemlift._core` exposes [`batch::Batch`] and
+//! `tandemlift.envs` wraps it as Gymnasium and SB3 environments.
+//!
+//! - [`config`]: the keywords that fix an environment, their defaults and checks;
+//! - [`random`]: the random training scenario;
+//! - [`observation`]: each role's observation layout and builders;
+//! - [`action`]: what an action means;
+//! - [`reward`]: the rewards and their terms;
+//! - [`env`]: one environment's episode lifecycle ([`TandemEnv`]);
+//! - [`batch`]: N environments stepped together, with autoreset and seeding.
+
+pub mod action;
+pub mod batch;
+pub mod config;
+pub mod env;
+pub mod observation;
+pub mod random;
+pub mod reward;
+
+pub use action::ACTION_DIM;
+pub use config::{ActionMode, DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
+pub use env::{StepInfo, StepResult, TandemEnv, INFO_DIM, INFO_KEYS};
+pub use observation::OBS_LIMIT;
+pub use random::RandomScenarioConfig;

@@ -1,0 +1,387 @@
+//! What a learned UAV observes: each role's layout declared once (names, meaning, unit, scale,
+//! frame), the builders from that UAV's own stack telemetry, and their ground-truth variants for
+//! ablations. The Python envs read the same layouts (`_core.observation_layout`) for their
+//! `obs_names` and docstring tables.
+//!
+//! Vectors are in the UAV's own estimate of the payload frame (leader: B^, UKF 2's x^B; follower:
+//! A^, its axis estimate, y = e3 x x). Each component is its physical value divided by its scale;
+//! non-finite values become 0 and the whole vector is clipped to [-[`OBS_LIMIT`], [`OBS_LIMIT`]].
+//! Before the estimators have their first estimate the vector is all zeros (`valid` says which).
+//!
+//! `privileged` observations keep the layout but replace every estimated quantity by its ground
+//! truth (true payload frame, forces, velocities, positions); the follower's controller-internal
+//! quantities and both commands stay as computed; `valid` is 1.
+
+use super::config::Role;
+use nalgebra::{Vector2, Vector3};
+use tandemlift_baselines::leader_control::tracking_errors;
+use tandemlift_baselines::reference::RefSample;
+use tandemlift_baselines::stack::{FollowerTelemetry, LeaderTelemetry};
+use tandemlift_env::GroundTruth;
+
+/// Observations are clipped to [-OBS_LIMIT, OBS_LIMIT].
+pub const OBS_LIMIT: f32 = 10.0;
+
+/// What a component is divided by.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scale {
+    /// A constant in the component's unit.
+    By(f64),
+    /// The leader's cable length l1 [m].
+    LeaderCable,
+    /// The follower's cable length l2 [m].
+    FollowerCable,
+}
+
+impl Scale {
+    fn divisor(self, k: &EpisodeConsts) -> f64 {
+        match self {
+            Scale::By(v) => v,
+            Scale::LeaderCable => k.cable_leader,
+            Scale::FollowerCable => k.cable_follower,
+        }
+    }
+
+    /// `"2"`, `"l1"`, `"l2"` (and `"1"` for none).
+    pub fn label(self) -> String {
+        match self {
+            Scale::By(v) => format!("{v}"),
+            Scale::LeaderCable => "l1".into(),
+            Scale::FollowerCable => "l2".into(),
+        }
+    }
+}
+
+/// One component of an observation vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Component {
+    pub name: &'static str,
+    pub meaning: &'static str,
+    /// Unit of the physical value before scaling (`-` for none).
+    pub unit: &'static str,
+    pub scale: Scale,
+    /// `B^`, `A^`, `world z` or `-`.
+    pub frame: &'static str,
+}
+
+/// Declares an observation once: the struct of its physical values (set by name, so adding or
+/// removing a component cannot shift the others), its layout table, and the scaled writer.
+macro_rules! observation {
+    ($(#[$m:meta])* $name:ident, $layout:ident {
+        $($field:ident: $unit:literal, $scale:expr, $frame:literal, $meaning:literal;)*
+    }) => {
+        $(#[$m])*
+        #[derive(Debug, Clone, Copy, Default, PartialEq)]
+        pub struct $name {
+            $(#[doc = $meaning] pub $field: f64,)*
+        }
+
+        /// The layout of
+        #[doc = concat!("[`", stringify!($name), "`],")]
+        /// one entry per component in vector order.
+        pub const $layout: &[Component] = &[$(Component {
+            name: stringify!($field),
+            meaning: $meaning,
+            unit: $unit,
+            scale: $scale,
+            frame: $frame,
+        },)*];
+
+        impl $name {
+            /// Writes every component divided by its scale, in layout order.
+            fn write(&self, k: &EpisodeConsts, obs: &mut [f32]) {
+                let values = [$(self.$field),*];
+                debug_assert_eq!(obs.len(), values.len());
+                for ((o, v), c) in obs.iter_mut().zip(values).zip($layout) {
+                    *o = (v / c.scale.divisor(k)) as f32;
+                }
+            }
+        }
+    };
+}
+
+observation! {
+    /// The leader's observation (frame B^ = UKF 2's payload frame).
+    LeaderObs, LEADER_LAYOUT {
+        x_e: "m", Scale::By(1.0), "B^", "tracking error x_e of c2 (eq 6), from UKF 2's p_c2";
+        y_e: "m", Scale::By(1.0), "B^", "tracking error y_e of c2 (eq 6), from UKF 2's p_c2";
+        sin_theta_e: "-", Scale::By(1.0), "-", "sin of theta_e = theta_r - theta^";
+        cos_theta_e: "-", Scale::By(1.0), "-", "cos of theta_e";
+        v_r: "m/s", Scale::By(1.0), "-", "reference speed v_r (eq 5)";
+        w_r: "rad/s", Scale::By(1.0), "-", "reference yaw rate w_r";
+        a_r_x: "m/s^2", Scale::By(1.0), "B^", "reference acceleration of c2, x";
+        a_r_y: "m/s^2", Scale::By(1.0), "B^", "reference acceleration of c2, y";
+        v_hat: "m/s", Scale::By(1.0), "B^", "UKF 2's speed v^ of c1 along x^B (eq 39)";
+        w_hat: "rad/s", Scale::By(1.0), "-", "UKF 2's yaw rate w^";
+        f_follower_x: "N", Scale::By(2.0), "B^", "UKF 2's follower cable force on the payload F^_F, x";
+        f_follower_y: "N", Scale::By(2.0), "B^", "UKF 2's follower cable force on the payload F^_F, y";
+        f_leader_x: "N", Scale::By(2.0), "B^", "UKF 1's own cable force on the payload F^_L, x";
+        f_leader_y: "N", Scale::By(2.0), "B^", "UKF 1's own cable force on the payload F^_L, y";
+        f_leader_z: "N", Scale::By(2.0), "world z", "F^_L z - m_p g / 2";
+        velocity_x: "m/s", Scale::By(1.0), "B^", "own velocity (UKF 1), x";
+        velocity_y: "m/s", Scale::By(1.0), "B^", "own velocity (UKF 1), y";
+        velocity_z: "m/s", Scale::By(1.0), "world z", "own vertical velocity";
+        offset_x: "m", Scale::LeaderCable, "B^", "own position minus UKF 2's p_c1, x";
+        offset_y: "m", Scale::LeaderCable, "B^", "own position minus UKF 2's p_c1, y";
+        altitude_error: "m", Scale::By(0.1), "world z", "own altitude minus its set point z_r + l1";
+        force_cmd_x: "N", Scale::By(5.0), "B^", "horizontal force commanded at the last outer step, x";
+        force_cmd_y: "N", Scale::By(5.0), "B^", "horizontal force commanded at the last outer step, y";
+        valid: "-", Scale::By(1.0), "-", "1 once UKF 1 and UKF 2 have estimates";
+    }
+}
+
+observation! {
+    /// The follower's observation (frame A^ = its axis estimate, y = e3 x x). It never holds the
+    /// reference, the payload IMU or anything of the leader's.
+    FollowerObs, FOLLOWER_LAYOUT {
+        f_x: "N", Scale::By(2.0), "A^", "f^_x: its UKF's cable force on the payload (input of eqs 45-51)";
+        f_y: "N", Scale::By(2.0), "A^", "f^_y: its UKF's cable force on the payload";
+        f_z: "N", Scale::By(2.0), "world z", "F^_F z - m_p g / 2";
+        velocity_x: "m/s", Scale::By(1.0), "A^", "own velocity (UKF), x";
+        velocity_y: "m/s", Scale::By(1.0), "A^", "own velocity (UKF), y";
+        velocity_z: "m/s", Scale::By(1.0), "world z", "own vertical velocity";
+        altitude_error: "m", Scale::By(0.1), "world z", "own altitude minus its set point z_r + l2";
+        lean_error: "m", Scale::FollowerCable, "-", "lean error e = y - y_d (eq 51)";
+        lean_rate: "m/s", Scale::By(0.5), "-", "filtered e'";
+        curvature: "1/m", Scale::By(1.0), "-", "signed curvature kappa of its own path, clipped to +-5";
+        normal_accel: "m/s^2", Scale::By(1.0), "-", "normal acceleration a_n = v^2 kappa";
+        triggered: "-", Scale::By(1.0), "-", "trigger enabled (eq 47), 0 or 1";
+        force_cmd_x: "N", Scale::By(2.0), "A^", "horizontal force commanded at the last outer step, x";
+        force_cmd_y: "N", Scale::By(2.0), "A^", "horizontal force commanded at the last outer step, y";
+        valid: "-", Scale::By(1.0), "-", "1 once its UKF has an estimate";
+    }
+}
+
+/// The observation layout of `role`.
+pub fn layout(role: Role) -> &'static [Component] {
+    match role {
+        Role::Leader => LEADER_LAYOUT,
+        Role::Follower => FOLLOWER_LAYOUT,
+    }
+}
+
+/// Quantities of the episode the observations are taken relative to or scaled by.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EpisodeConsts {
+    pub half_weight: f64,
+    pub cable_leader: f64,
+    pub cable_follower: f64,
+    pub z_leader: f64,
+    pub z_follower: f64,
+}
+
+/// The payload frame of yaw `theta`: x^B and y^B = e3 x x^B.
+pub(crate) fn frame(theta: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let (c, s) = (theta.cos(), theta.sin());
+    (Vector3::new(c, s, 0.0), Vector3::new(-s, c, 0.0))
+}
+
+fn in_frame(v: &Vector3<f64>, x_b: &Vector3<f64>, y_b: &Vector3<f64>) -> (f64, f64) {
+    (v.dot(x_b), v.dot(y_b))
+}
+
+fn in_frame2(v: &Vector2<f64>, x_b: &Vector3<f64>, y_b: &Vector3<f64>) -> (f64, f64) {
+    in_frame(&Vector3::new(v.x, v.y, 0.0), x_b, y_b)
+}
+
+/// The reference-derived part of the leader's observation in the frame of yaw `theta`.
+fn with_reference(mut o: LeaderObs, r: &RefSample, p_c2: &Vector2<f64>, theta: f64) -> LeaderObs {
+    let (x_b, y_b) = frame(theta);
+    let (x_e, y_e, th_e) = tracking_errors(r, p_c2, theta);
+    let (ax, ay) = in_frame2(&r.a, &x_b, &y_b);
+    o.x_e = x_e;
+    o.y_e = y_e;
+    o.sin_theta_e = th_e.sin();
+    o.cos_theta_e = th_e.cos();
+    o.v_r = r.v_r;
+    o.w_r = r.w_r;
+    o.a_r_x = ax;
+    o.a_r_y = ay;
+    o
+}
+
+fn leader(lt: &LeaderTelemetry, k: &EpisodeConsts) -> Option<LeaderObs> {
+    let (own, pe) = (lt.own?, lt.payload?);
+    let (x_b, y_b) = frame(pe.theta);
+    let (ffx, ffy) = in_frame(&pe.follower_force, &x_b, &y_b);
+    let (flx, fly) = in_frame(&own.force, &x_b, &y_b);
+    let (vx, vy) = in_frame(&own.velocity, &x_b, &y_b);
+    let (dx, dy) = in_frame(&(own.position - pe.p_c1), &x_b, &y_b);
+    let o = LeaderObs {
+        v_hat: pe.v,
+        w_hat: pe.omega,
+        f_follower_x: ffx,
+        f_follower_y: ffy,
+        f_leader_x: flx,
+        f_leader_y: fly,
+        f_leader_z: own.force.z - k.half_weight,
+        velocity_x: vx,
+        velocity_y: vy,
+        velocity_z: own.velocity.z,
+        offset_x: dx,
+        offset_y: dy,
+        altitude_error: own.position.z - k.z_leader,
+        force_cmd_x: lt.force_cmd.x,
+        force_cmd_y: lt.force_cmd.y,
+        valid: 1.0,
+        ..LeaderObs::default()
+    };
+    Some(with_reference(o, &lt.reference, &pe.p_c2.xy(), pe.theta))
+}
+
+fn leader_privileged(lt: &LeaderTelemetry, t: &GroundTruth, k: &EpisodeConsts) -> LeaderObs {
+    let theta = t.payload_yaw();
+    let (x_b, y_b) = frame(theta);
+    let ff = t.follower_cable.force_on_payload;
+    let fl = t.leader_cable.force_on_payload;
+    let (ffx, ffy) = in_frame(&ff, &x_b, &y_b);
+    let (flx, fly) = in_frame(&fl, &x_b, &y_b);
+    let (vx, vy) = in_frame(&t.leader.velocity, &x_b, &y_b);
+    let (dx, dy) = in_frame(&(t.leader.position - t.c1_position), &x_b, &y_b);
+    let o = LeaderObs {
+        v_hat: t.c1_velocity.dot(&x_b),
+        w_hat: t.payload_yaw_rate(),
+        f_follower_x: ffx,
+        f_follower_y: ffy,
+        f_leader_x: flx,
+        f_leader_y: fly,
+        f_leader_z: fl.z - k.half_weight,
+        velocity_x: vx,
+        velocity_y: vy,
+        velocity_z: t.leader.velocity.z,
+        offset_x: dx,
+        offset_y: dy,
+        altitude_error: t.leader.position.z - k.z_leader,
+        force_cmd_x: lt.force_cmd.x,
+        force_cmd_y: lt.force_cmd.y,
+        valid: 1.0,
+        ..LeaderObs::default()
+    };
+    with_reference(o, &lt.reference, &t.c2_position.xy(), theta)
+}
+
+/// The follower controller's internal quantities and its command.
+fn with_controller(mut o: FollowerObs, ft: &FollowerTelemetry) -> FollowerObs {
+    if let Some(c) = ft.control {
+        o.lean_error = c.e;
+        o.lean_rate = c.e_dot;
+        o.curvature = c.kappa.clamp(-5.0, 5.0);
+        o.normal_accel = c.a_n;
+        o.triggered = if c.triggered { 1.0 } else { 0.0 };
+    }
+    o.force_cmd_x = ft.force_cmd.x;
+    o.force_cmd_y = ft.force_cmd.y;
+    o.valid = 1.0;
+    o
+}
+
+fn follower(ft: &FollowerTelemetry, k: &EpisodeConsts) -> Option<FollowerObs> {
+    let (own, ctrl) = (ft.own?, ft.control?);
+    let theta = ctrl.axis.y.atan2(ctrl.axis.x);
+    let (x_b, y_b) = frame(theta);
+    let (vx, vy) = in_frame(&own.velocity, &x_b, &y_b);
+    let o = FollowerObs {
+        f_x: ctrl.f_hat_x,
+        f_y: ctrl.f_hat_y,
+        f_z: own.force.z - k.half_weight,
+        velocity_x: vx,
+        velocity_y: vy,
+        velocity_z: own.velocity.z,
+        altitude_error: own.position.z - k.z_follower,
+        ..FollowerObs::default()
+    };
+    Some(with_controller(o, ft))
+}
+
+fn follower_privileged(ft: &FollowerTelemetry, t: &GroundTruth, k: &EpisodeConsts) -> FollowerObs {
+    let (x_b, y_b) = frame(t.payload_yaw());
+    let ff = t.follower_cable.force_on_payload;
+    let (fx, fy) = in_frame(&ff, &x_b, &y_b);
+    let (vx, vy) = in_frame(&t.follower.velocity, &x_b, &y_b);
+    let o = FollowerObs {
+        f_x: fx,
+        f_y: fy,
+        f_z: ff.z - k.half_weight,
+        velocity_x: vx,
+        velocity_y: vy,
+        velocity_z: t.follower.velocity.z,
+        altitude_error: t.follower.position.z - k.z_follower,
+        ..FollowerObs::default()
+    };
+    with_controller(o, ft)
+}
+
+/// What an observation is built from: one stack's telemetry, and ground truth only when the
+/// observation is privileged.
+pub(crate) enum Source<'a> {
+    Leader(&'a LeaderTelemetry),
+    Follower(&'a FollowerTelemetry),
+    LeaderPrivileged(&'a LeaderTelemetry, &'a GroundTruth),
+    FollowerPrivileged(&'a FollowerTelemetry, &'a GroundTruth),
+}
+
+/// Writes the observation of `source` into `obs` (its layout's length): zeros before the
+/// estimators start, then the scaled components, non-finite values as 0, clipped to the limit.
+pub(crate) fn write(source: Source<'_>, k: &EpisodeConsts, obs: &mut [f32]) {
+    obs.fill(0.0);
+    match source {
+        Source::Leader(lt) => {
+            if let Some(o) = leader(lt, k) {
+                o.write(k, obs);
+            }
+        }
+        Source::Follower(ft) => {
+            if let Some(o) = follower(ft, k) {
+                o.write(k, obs);
+            }
+        }
+        Source::LeaderPrivileged(lt, t) => leader_privileged(lt, t, k).write(k, obs),
+        Source::FollowerPrivileged(ft, t) => follower_privileged(ft, t, k).write(k, obs),
+    }
+    for v in obs.iter_mut() {
+        *v = if v.is_finite() {
+            v.clamp(-OBS_LIMIT, OBS_LIMIT)
+        } else {
+            0.0
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+
+    #[test]
+    fn layouts_have_their_documented_lengths_and_unique_names() {
+        assert_eq!(LEADER_LAYOUT.len(), 24);
+        assert_eq!(FOLLOWER_LAYOUT.len(), 15);
+        for l in [LEADER_LAYOUT, FOLLOWER_LAYOUT] {
+            let names: HashSet<_> = l.iter().map(|c| c.name).collect();
+            assert_eq!(names.len(), l.len());
+            assert_eq!(l.last().unwrap().name, "valid");
+        }
+    }
+
+    #[test]
+    fn components_are_written_by_name_in_layout_order() {
+        let k = EpisodeConsts {
+            half_weight: 0.0,
+            cable_leader: 0.2,
+            cable_follower: 0.25,
+            z_leader: 0.0,
+            z_follower: 0.0,
+        };
+        let o = FollowerObs {
+            lean_error: 0.5,
+            f_y: 3.0,
+            ..FollowerObs::default()
+        };
+        let mut obs = vec![0.0; FOLLOWER_LAYOUT.len()];
+        o.write(&k, &mut obs);
+        let at = |name| FOLLOWER_LAYOUT.iter().position(|c| c.name == name).unwrap();
+        assert_eq!(obs[at("lean_error")], 2.0, "divided by l2");
+        assert_eq!(obs[at("f_y")], 1.5, "divided by 2 N");
+        assert_eq!(obs.iter().filter(|v| **v != 0.0).count(), 2);
+    }
+}

@@ -1,0 +1,162 @@
+//! The per-step rewards, from ground truth at the step's end, and their terms.
+//!
+//! Each term is `weight * exp(-e^2 / width^2)` of one error of the task's objective, so a reward
+//! lies in [0, 1]: a positive bounded reward makes surviving worth more than crashing without a
+//! tuned penalty.
+//! - leader: [`POSITION`] on the tracking error |(x_e, y_e)| of c2 and [`HEADING`] on theta_e
+//!   (the objective of eqs 6-7);
+//! - follower: [`FOLLOWER_FORCE`] on F_F along x^B and [`SIDESLIP`] on the velocity of c2 along
+//!   y^B (sec. V: F_Fx -> 0, v_c2,y -> 0); with `team_reward` the mean of that and the leader's
+//!   two terms.
+//!
+//! Every term goes into the step's `info` (`reward_position`, ...) whichever role is learned.
+
+use super::config::Role;
+use super::observation::frame;
+use crate::closed_loop::ClosedLoop;
+use tandemlift_baselines::leader_control::tracking_errors;
+
+/// One reward term: `weight * exp(-e^2 / width_sq)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Term {
+    pub weight: f64,
+    /// The squared width of the bell [unit of e, squared].
+    pub width_sq: f64,
+}
+
+impl Term {
+    fn of(self, e_sq: f64) -> f64 {
+        self.weight * (-e_sq / self.width_sq).exp()
+    }
+}
+
+/// Leader: c2's position error, width 0.5 m.
+pub const POSITION: Term = Term {
+    weight: 0.5,
+    width_sq: 0.25,
+};
+/// Leader: heading error theta_e, width 0.5 rad.
+pub const HEADING: Term = Term {
+    weight: 0.5,
+    width_sq: 0.25,
+};
+/// Follower: its cable force along the bar, width 0.5 N.
+pub const FOLLOWER_FORCE: Term = Term {
+    weight: 0.5,
+    width_sq: 0.25,
+};
+/// Follower: c2's sideslip velocity, width 0.2 m/s.
+pub const SIDESLIP: Term = Term {
+    weight: 0.5,
+    width_sq: 0.04,
+};
+
+/// Ground-truth errors the rewards and `info` use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TruthErrors {
+    pub x_e: f64,
+    pub y_e: f64,
+    pub theta_e: f64,
+    /// F_F along the true x^B [N].
+    pub f_fx: f64,
+    /// Velocity of c2 along the true y^B [m/s].
+    pub v_c2y: f64,
+}
+
+impl TruthErrors {
+    /// The errors of the closed loop's current instant.
+    pub fn of(lp: &ClosedLoop) -> Self {
+        let truth = lp.truth();
+        let theta = truth.payload_yaw();
+        let reference = lp.reference_at(truth.time);
+        let (x_e, y_e, theta_e) = tracking_errors(&reference, &truth.c2_position.xy(), theta);
+        let (x_b, y_b) = frame(theta);
+        Self {
+            x_e,
+            y_e,
+            theta_e,
+            f_fx: truth.follower_cable.force_on_payload.dot(&x_b),
+            v_c2y: truth.c2_velocity.dot(&y_b),
+        }
+    }
+}
+
+/// Names of [`RewardTerms::values`], as they appear in `info`.
+pub const TERM_KEYS: [&str; 4] = [
+    "reward_position",
+    "reward_heading",
+    "reward_force",
+    "reward_sideslip",
+];
+
+/// Every reward term at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RewardTerms {
+    pub position: f64,
+    pub heading: f64,
+    pub force: f64,
+    pub sideslip: f64,
+}
+
+impl RewardTerms {
+    pub fn of(e: &TruthErrors) -> Self {
+        Self {
+            position: POSITION.of(e.x_e * e.x_e + e.y_e * e.y_e),
+            heading: HEADING.of(e.theta_e * e.theta_e),
+            force: FOLLOWER_FORCE.of(e.f_fx * e.f_fx),
+            sideslip: SIDESLIP.of(e.v_c2y * e.v_c2y),
+        }
+    }
+
+    /// In the order of [`TERM_KEYS`].
+    pub fn values(&self) -> [f64; 4] {
+        [self.position, self.heading, self.force, self.sideslip]
+    }
+
+    /// The reward of `role` (0 where it is not finite).
+    pub fn reward(&self, role: Role, team: bool) -> f64 {
+        let tracking = self.position + self.heading;
+        let r = match role {
+            Role::Leader => tracking,
+            Role::Follower => {
+                let own = self.force + self.sideslip;
+                if team {
+                    0.5 * (own + tracking)
+                } else {
+                    own
+                }
+            }
+        };
+        if r.is_finite() {
+            r
+        } else {
+            0.0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn perfect_tracking_earns_one_and_terms_halve_at_their_width() {
+        let zero = TruthErrors {
+            x_e: 0.0,
+            y_e: 0.0,
+            theta_e: 0.0,
+            f_fx: 0.0,
+            v_c2y: 0.0,
+        };
+        let t = RewardTerms::of(&zero);
+        assert_eq!(t.reward(Role::Leader, false), 1.0);
+        assert_eq!(t.reward(Role::Follower, true), 1.0);
+        let off = RewardTerms::of(&TruthErrors { v_c2y: 0.2, ..zero });
+        assert!((off.sideslip - 0.5 * (-1.0f64).exp()).abs() < 1e-15);
+        assert_eq!(
+            off.reward(Role::Leader, false),
+            1.0,
+            "the leader ignores sideslip"
+        );
+    }
+}
