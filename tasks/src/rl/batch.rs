@@ -482,9 +482,18 @@ mod tests {
         let ended = buf.step(&mut b, &a).unwrap();
         assert_eq!(ended[0].1, "time limit");
         assert!(buf.reset[0] && buf.truncated[0]);
-        assert!(buf.final_obs.iter().any(|v| *v != 0.0), "the ended episode's");
-        assert!(buf.obs.iter().all(|v| *v == 0.0), "the new episode's, before any estimate");
-        assert!((buf.info[0] - 0.1).abs() < 1e-9, "info is the ending step's (SB3)");
+        assert!(
+            buf.final_obs.iter().any(|v| *v != 0.0),
+            "the ended episode's"
+        );
+        assert!(
+            buf.obs.iter().all(|v| *v == 0.0),
+            "the new episode's, before any estimate"
+        );
+        assert!(
+            (buf.info[0] - 0.1).abs() < 1e-9,
+            "info is the ending step's (SB3)"
+        );
     }
 
     #[test]
