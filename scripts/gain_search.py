@@ -9,7 +9,7 @@ plus 10 per failed run; ``--estimators`` adds the UKFs' process noise to the sea
 ``--experiment`` it starts from the experiments' gains and scores x_e and y_e of ``S`` and ``U``
 against the flights.
 Prints the best candidates as JSON lines. Run from the repository root after
-``cargo build --release -p tandemlift-baselines --examples``:
+``cargo build --release -p tandemlift-tasks --examples``:
 ``python3 scripts/gain_search.py --candidates 200 --seeds 0 1``.
 """
 
