@@ -2,25 +2,34 @@
 
     python train/train_ppo.py train/configs/leader.toml [--total-timesteps N] [--out DIR]
 
-One config per task (``train/configs/*.toml``). The run writes to ``--out`` (default
+One config per task (``train/configs/*.toml``); ``train/config.py`` defines every key, its type
+and its default (an unknown or mistyped key is an error). The run writes to ``--out`` (default
 ``train/policies/<config name>``): ``model.zip`` (the SB3 PPO policy), ``vecnormalize.pkl``
 (observation-normalisation statistics the policy needs at evaluation), ``training.json`` (the
-exact command, config, seed, budget, wall time and the training curve), ``curve.png``, and
-checkpoints under ``checkpoints/``. TensorBoard logs go to ``runs/<name>`` (``--tensorboard``).
+exact command, the full effective config with defaults and command-line overrides, seed, budget,
+wall time, the training curve, the versions of Python and the libraries, and the git commit),
+``curve.png``, and checkpoints under ``checkpoints/``. TensorBoard logs go to ``runs/<name>``
+(``--tensorboard``). Runs on Python 3.10+.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import shlex
+import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
+import gymnasium
 import numpy as np
-import tomllib
+import stable_baselines3
+import torch
+from config import TrainConfig  # train/config.py (this script's folder is on sys.path)
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
@@ -73,27 +82,67 @@ def tensorboard_dir(arg: str | None, name: str) -> str | None:
     return str(Path(arg or "runs") / name)
 
 
-def load_config(path: Path) -> dict:
-    with open(path, "rb") as f:
-        cfg = tomllib.load(f)
-    for section in ("env", "ppo"):
-        if section not in cfg:
-            raise SystemExit(f"{path}: missing [{section}] table")
-    return cfg
+def effective_config(args: argparse.Namespace) -> TrainConfig:
+    """The config file with the command line's overrides applied (type-checked again)."""
+    cfg = TrainConfig.from_toml(args.config)
+    ppo: dict[str, Any] = {}
+    if args.total_timesteps is not None:
+        ppo["total_timesteps"] = args.total_timesteps
+    if args.seed is not None:
+        ppo["seed"] = args.seed
+    env = {} if args.n_envs is None else {"n_envs": args.n_envs}
+    return dataclasses.replace(
+        cfg,
+        env=dataclasses.replace(cfg.env, **env),
+        ppo=dataclasses.replace(cfg.ppo, **ppo),
+    )
 
 
-def make_env(cfg: dict, seed: int) -> VecNormalize:
-    env_cfg = dict(cfg["env"])
-    env_id = env_cfg.pop("id")
-    n_envs = env_cfg.pop("n_envs", 8)
-    venv = VecMonitor(make_sb3_vec_env(env_id, n_envs=n_envs, seed=seed, **env_cfg))
-    ppo = cfg["ppo"]
+def make_env(cfg: TrainConfig) -> VecNormalize:
+    venv = VecMonitor(
+        make_sb3_vec_env(
+            cfg.env.id, n_envs=cfg.env.n_envs, seed=cfg.ppo.seed, **cfg.env.env_kwargs()
+        )
+    )
     return VecNormalize(
         venv,
-        norm_obs=ppo.get("normalize_obs", True),
-        norm_reward=ppo.get("normalize_reward", True),
-        gamma=ppo.get("gamma", 0.99),
+        norm_obs=cfg.ppo.normalize_obs,
+        norm_reward=cfg.ppo.normalize_reward,
+        gamma=cfg.ppo.gamma,
     )
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and of the libraries a run depends on."""
+    return {
+        "tandemlift": tandemlift.__version__,
+        "python": platform.python_version(),
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": str(torch.__version__),
+        "gymnasium": gymnasium.__version__,
+        "numpy": np.__version__,
+    }
+
+
+def _git(repo: Path, *args: str) -> str | None:
+    try:
+        done = subprocess.run(
+            ["git", *args], cwd=repo, capture_output=True, text=True, timeout=30, check=True
+        )
+    except (OSError, subprocess.SubprocessError):  # no git, not a repository, ...
+        return None
+    return done.stdout
+
+
+def git_state(repo: Path) -> tuple[str | None, bool | None]:
+    """``(commit, dirty)`` of the repository holding ``repo``: ``git rev-parse HEAD`` and whether
+    tracked files differ from it or untracked (non-ignored) files exist; ``None`` where git cannot
+    tell. Never raises."""
+    head = _git(repo, "rev-parse", "HEAD")
+    if not head or not head.strip():
+        return None, None
+    status = _git(repo, "status", "--porcelain")
+    return head.strip(), None if status is None else bool(status.strip())
 
 
 def save_curve_png(curve: list[dict], path: Path, title: str) -> None:
@@ -114,35 +163,28 @@ def save_curve_png(curve: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def train(args: argparse.Namespace) -> Path:
+def train(args: argparse.Namespace, cfg: TrainConfig) -> Path:
     cfg_path = Path(args.config)
-    cfg = load_config(cfg_path)
     name = cfg_path.stem
-    ppo_cfg = dict(cfg["ppo"])
-    if args.total_timesteps is not None:
-        ppo_cfg["total_timesteps"] = args.total_timesteps
-    if args.n_envs is not None:
-        cfg["env"]["n_envs"] = args.n_envs
-    seed = args.seed if args.seed is not None else int(ppo_cfg.get("seed", 0))
+    ppo = cfg.ppo
+    seed = ppo.seed
     out = Path(args.out) if args.out else Path("train/policies") / name
     out.mkdir(parents=True, exist_ok=True)
+    git_commit, git_dirty = git_state(Path(__file__).resolve().parent)
 
-    env = make_env(cfg, seed)
+    env = make_env(cfg)
     model = PPO(
-        ppo_cfg.get("policy", "MlpPolicy"),
+        ppo.policy,
         env,
-        learning_rate=ppo_cfg.get("learning_rate", 3e-4),
-        n_steps=ppo_cfg.get("n_steps", 256),
-        batch_size=ppo_cfg.get("batch_size", 512),
-        n_epochs=ppo_cfg.get("n_epochs", 5),
-        gamma=ppo_cfg.get("gamma", 0.99),
-        gae_lambda=ppo_cfg.get("gae_lambda", 0.95),
-        clip_range=ppo_cfg.get("clip_range", 0.2),
-        ent_coef=ppo_cfg.get("ent_coef", 0.0),
-        policy_kwargs={
-            "net_arch": list(ppo_cfg.get("net_arch", [64, 64])),
-            "log_std_init": ppo_cfg.get("log_std_init", 0.0),
-        },
+        learning_rate=ppo.learning_rate,
+        n_steps=ppo.n_steps,
+        batch_size=ppo.batch_size,
+        n_epochs=ppo.n_epochs,
+        gamma=ppo.gamma,
+        gae_lambda=ppo.gae_lambda,
+        clip_range=ppo.clip_range,
+        ent_coef=ppo.ent_coef,
+        policy_kwargs={"net_arch": list(ppo.net_arch), "log_std_init": ppo.log_std_init},
         tensorboard_log=tensorboard_dir(args.tensorboard, name),
         seed=seed,
         device="cpu",
@@ -150,7 +192,7 @@ def train(args: argparse.Namespace) -> Path:
     )
     curve = CurveCallback()
     callbacks = [curve]
-    every = int(cfg.get("log", {}).get("checkpoint_every", 0))
+    every = cfg.log.checkpoint_every
     if every > 0:
         n_envs = model.n_envs
         callbacks.append(
@@ -158,7 +200,7 @@ def train(args: argparse.Namespace) -> Path:
         )
     t0 = time.perf_counter()
     model.learn(
-        total_timesteps=int(ppo_cfg["total_timesteps"]),
+        total_timesteps=ppo.total_timesteps,
         callback=CallbackList(callbacks),
         progress_bar=has_progress_bar() and not args.no_progress,
         tb_log_name=name,
@@ -169,16 +211,15 @@ def train(args: argparse.Namespace) -> Path:
     record = {
         "command": "python " + " ".join(shlex.quote(a) for a in sys.argv),
         "config_file": str(cfg_path),
-        "config": cfg,
+        "config": cfg.to_dict(),
         "seed": seed,
         "total_timesteps": int(model.num_timesteps),
         "wall_seconds": wall,
         "steps_per_second": model.num_timesteps / wall if wall > 0 else None,
         "curve": curve.curve,
-        "versions": {
-            "tandemlift": tandemlift.__version__,
-            "python": platform.python_version(),
-        },
+        "versions": versions(),
+        "git_commit": git_commit,
+        "git_dirty": git_dirty,
     }
     (out / "training.json").write_text(json.dumps(record, indent=2) + "\n")
     save_curve_png(curve.curve, out / "curve.png", f"PPO {name}, seed {seed}")
@@ -196,7 +237,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=None, help="output folder")
     parser.add_argument("--tensorboard", default=None, help="TensorBoard root (default runs/)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    train(parser.parse_args(argv))
+    args = parser.parse_args(argv)
+    try:
+        cfg = effective_config(args)
+    except (OSError, ValueError) as e:
+        parser.error(str(e))
+    train(args, cfg)
     return 0
 
 

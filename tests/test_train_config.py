@@ -1,0 +1,201 @@
+"""``train/config.py``: the typed training config (unknown keys, types, defaults in one place)."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import importlib.util
+import inspect
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = sorted((ROOT / "train/configs").glob("*.toml"))
+SHIPPED = sorted((ROOT / "train/policies").glob("*/training.json"))
+
+
+def load_config_module():
+    """``train/config.py`` (train/ is not a package: train_ppo.py imports it as a script)."""
+    if "train_config" not in sys.modules:
+        spec = importlib.util.spec_from_file_location("train_config", ROOT / "train/config.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["train_config"] = module  # dataclasses resolve annotations through it
+        spec.loader.exec_module(module)
+    return sys.modules["train_config"]
+
+
+C = load_config_module()
+MINIMAL = {"env": {"id": "TandemLift/Leader-v0"}, "ppo": {"total_timesteps": 1000}}
+
+
+def with_entry(table: str, key: str, value) -> dict:
+    d = {t: dict(v) for t, v in MINIMAL.items()}
+    d.setdefault(table, {})[key] = value
+    return d
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "cfg.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+def test_every_shipped_config_parses(path):
+    cfg = C.TrainConfig.from_toml(path)
+    raw = C.tomllib.loads(path.read_text())
+    recorded = cfg.to_dict()
+    for table, entries in raw.items():
+        for key, value in entries.items():
+            assert recorded[table][key] == value, (table, key)
+    assert C.TrainConfig.from_dict(json.loads(json.dumps(recorded))) == cfg
+
+
+def test_configs_exist():
+    assert {p.stem for p in CONFIGS} >= {"leader", "follower", "leader_figure8"}
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.parent.name for p in SHIPPED])
+def test_config_recorded_by_shipped_policies_parses(path):
+    config = json.loads(path.read_text())["config"]
+    cfg = C.TrainConfig.from_dict(config)
+    assert cfg.env.id == config["env"]["id"]
+
+
+def test_unknown_key_is_an_error_naming_table_and_key(tmp_path):
+    path = write(
+        tmp_path, '[env]\nid = "TandemLift/Leader-v0"\n[ppo]\ntotal_timesteps = 1\ngama = 0.9\n'
+    )
+    with pytest.raises(ValueError, match=r"unknown key 'gama' in \[ppo\]") as e:
+        C.TrainConfig.from_toml(path)
+    assert str(path) in str(e.value)
+    with pytest.raises(ValueError, match=r"unknown key 'n_env' in \[env\]"):
+        C.TrainConfig.from_dict(with_entry("env", "n_env", 4))
+
+
+def test_unknown_table_is_an_error_naming_it(tmp_path):
+    with pytest.raises(ValueError, match=r"unknown table \[optim\]"):
+        C.TrainConfig.from_dict({**MINIMAL, "optim": {"lr": 1e-3}})
+    path = write(
+        tmp_path, 'seed = 3\n[env]\nid = "TandemLift/Leader-v0"\n[ppo]\ntotal_timesteps = 1\n'
+    )
+    with pytest.raises(ValueError, match=r"unknown table \[seed\]"):
+        C.TrainConfig.from_toml(path)
+
+
+def test_a_known_table_must_be_a_table():
+    with pytest.raises(ValueError, match=r"\[log\] must be a table"):
+        C.TrainConfig.from_dict({**MINIMAL, "log": 5})
+
+
+@pytest.mark.parametrize(
+    "table,key,value",
+    [
+        ("ppo", "gamma", "0.99"),  # a string for a float
+        ("ppo", "learning_rate", True),  # a boolean is not a number
+        ("ppo", "n_steps", 256.0),  # a float for an int
+        ("ppo", "n_steps", True),  # a boolean is not an int
+        ("ppo", "net_arch", [64, "64"]),
+        ("ppo", "net_arch", 64),
+        ("ppo", "normalize_obs", 1),  # an int is not a boolean
+        ("env", "team_reward", "true"),
+        ("env", "id", 3),
+        ("env", "action_mode", "resid"),
+        ("env", "max_episode_seconds", "30"),
+        ("log", "checkpoint_every", 1e5),
+    ],
+)
+def test_a_wrong_type_is_an_error_naming_table_and_key(table, key, value):
+    with pytest.raises(ValueError, match=rf"\[{table}\] {key}(\[\d+\])?: expected "):
+        C.TrainConfig.from_dict(with_entry(table, key, value))
+
+
+def test_ints_are_accepted_for_floats():
+    cfg = C.TrainConfig.from_dict(with_entry("ppo", "gamma", 1))
+    assert cfg.ppo.gamma == 1.0 and type(cfg.ppo.gamma) is float
+    cfg = C.TrainConfig.from_dict(with_entry("env", "max_episode_seconds", 30))
+    assert type(cfg.env.max_episode_seconds) is float
+
+
+def test_missing_required_key_or_table_is_an_error():
+    with pytest.raises(ValueError, match=r"missing key 'total_timesteps' in \[ppo\]"):
+        C.TrainConfig.from_dict({"env": MINIMAL["env"], "ppo": {}})
+    with pytest.raises(ValueError, match=r"missing key 'id' in \[env\]"):
+        C.TrainConfig.from_dict({"env": {}, "ppo": MINIMAL["ppo"]})
+    with pytest.raises(ValueError, match=r"missing table \[ppo\]"):
+        C.TrainConfig.from_dict({"env": MINIMAL["env"]})
+
+
+def test_construction_and_replace_are_checked_too():
+    cfg = C.TrainConfig.from_dict(MINIMAL)
+    with pytest.raises(ValueError, match=r"\[ppo\] n_steps: expected an integer"):
+        dataclasses.replace(cfg.ppo, n_steps="256")
+    with pytest.raises(ValueError, match=r"\[env\] n_envs"):
+        C.EnvConfig(id="TandemLift/Leader-v0", n_envs=False)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.ppo.gamma = 0.5
+
+
+def test_defaults_come_from_the_dataclasses():
+    cfg = C.TrainConfig.from_dict(MINIMAL)
+    for name, table_cls in C.TrainConfig.TABLES.items():
+        table = getattr(cfg, name)
+        for f in dataclasses.fields(table_cls):
+            if f.default is not dataclasses.MISSING:
+                assert getattr(table, f.name) == f.default, (name, f.name)
+    assert cfg.log == C.LogConfig()
+    assert cfg.env.n_envs == 8 and cfg.ppo.net_arch == (64, 64) and cfg.log.checkpoint_every == 0
+    # every key, defaults included, is recorded
+    recorded = cfg.to_dict()
+    for name, table_cls in C.TrainConfig.TABLES.items():
+        assert list(recorded[name]) == [f.name for f in dataclasses.fields(table_cls)]
+
+
+def test_train_ppo_repeats_no_default():
+    """The script reads the dataclasses' fields; no ``.get(key, default)`` on the config."""
+    src = (ROOT / "train/train_ppo.py").read_text()
+    assert not re.search(r"\.get\(\s*[\"']", src)
+    assert "tomllib" not in src
+
+
+def test_env_fields_are_environment_keywords_with_its_defaults():
+    """Every [env] field but id and n_envs is a keyword of the environment, with its default."""
+    envs = pytest.importorskip("tandemlift.envs")
+    if not hasattr(envs, "_config"):
+        pytest.skip("tandemlift.envs._config (the environment's keyword parser) is gone")
+    params = inspect.signature(envs._config).parameters
+    env = C.EnvConfig(id="TandemLift/Leader-v0")
+    for key, value in env.env_kwargs().items():
+        assert key in params, key
+        assert params[key].default == value, key
+    assert set(C.EnvConfig(id="x").env_kwargs()) | {"id", "n_envs"} == {
+        f.name for f in dataclasses.fields(C.EnvConfig)
+    }
+
+
+@pytest.mark.parametrize("name", ["train_ppo.py", "config.py"])
+def test_training_scripts_parse_as_python_3_10(name):
+    src = (ROOT / "train" / name).read_text()
+    tree = ast.parse(src, feature_version=(3, 10))
+    # tomllib (3.11+) only under a version check
+    for node in tree.body:
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            names = [a.name for a in node.names] + [getattr(node, "module", None) or ""]
+            assert "tomllib" not in names, name
+
+
+def test_train_ppo_rejects_a_bad_config_before_training(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("tandemlift.envs")
+    path = write(tmp_path, '[env]\nid = "TandemLift/Leader-v0"\n[ppo]\ntotal_timesteps = "1"\n')
+    out = tmp_path / "out"
+    cmd = [sys.executable, str(ROOT / "train/train_ppo.py"), str(path), "--out", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert done.returncode == 2, done.stderr
+    assert "[ppo] total_timesteps: expected an integer" in done.stderr
+    assert not out.exists()
