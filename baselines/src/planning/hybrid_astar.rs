@@ -1,5 +1,5 @@
 //! Hybrid A* for the payload's point c2 (paper sec. VII-A, after Petereit et al. 2012 and Dolgov
-//! et al. 2010), Dubins curves as its analytic expansion, the turning-radius limit, and the
+//! et al. 2010), with Dubins curves ([`super::dubins`]) as its analytic expansion and the
 //! hand-over of the path to the minimum-snap generator (sec. VII-B, eqs 73-74).
 //!
 //! Model: under Assumption 3 c2 has no transverse velocity, so it moves like the rear axle of a
@@ -19,278 +19,17 @@
 //! the shortest Dubins path to the exact goal pose is tried; if its footprint is clear along it the
 //! search ends there.
 
+use super::dubins::{angle_diff, arc, dubins_shortest, wrap_2pi, DubinsPath};
 use super::footprint::Footprint;
 use super::map::{DistanceField, OccupancyMap};
+use super::turning::positive;
 use super::{PlanError, PlanPlotData, Pose};
-use crate::leader_control::ForceBounds;
 use crate::minsnap::MinSnap;
 use crate::reference::Reference;
 use nalgebra::Vector2;
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
-use std::f64::consts::{PI, TAU};
-use tandemlift_env::params::PayloadParams;
-
-/// Fraction of each leader force bound budgeted for the steady turn's feed-forward force; the rest
-/// stays available to the feedback terms of eqs 42-43.
-pub const TURN_FORCE_BUDGET: f64 = 0.5;
-/// Largest angle between c1's velocity and the bar, delta = atan(L / R) [rad]: 60 deg keeps the
-/// leader's speed v / cos(delta) within twice the planning speed.
-pub const MAX_LEADER_STEER: f64 = PI / 3.0;
-
-/// The minimum turning radius R_min [m] of c2 at planning speed `v_max` [m/s].
-///
-/// Steady turn of c2 at speed v on radius R (yaw rate w = v / R), the turn centre at R y^B from c2.
-/// The payload's centre of mass, at L/2 on x^B, then accelerates by w^2 (-L/2, R) in the payload
-/// frame, so eqs 28-29 with v' = w' = 0 need F_Lx + F_Fx = -m_p L w^2 / 2 and F_Ly = F_Fy, with
-/// F_Ly + F_Fy = m_p v^2 / R. The follower's impedance law (eq 51) supplies F_Fy = F_n =
-/// (m_p / 2) v^2 / rho and drives F_Fx to 0, so the leader must supply
-/// - F_Ly = m_p v^2 / (2 R) <= TURN_FORCE_BUDGET * F_y,max, i.e. R >= m_p v^2 / F_y,max with the
-///   budget of 1/2, where F_y,max = min(|y_min|, y_max) so that both turn directions work;
-/// - |F_Lx| = m_p L v^2 / (2 R^2) <= TURN_FORCE_BUDGET * |x_min|, i.e.
-///   R >= v sqrt(m_p L / (2 TURN_FORCE_BUDGET |x_min|));
-///
-/// and kinematically c1 moves with v x^B + w L y^B, at angle delta = atan(L / R) to the bar, which
-/// must stay below [`MAX_LEADER_STEER`]: R >= L / tan(MAX_LEADER_STEER) (0.58 L).
-/// R_min is the largest of the three. The bounds must allow transverse force of both signs and a
-/// negative longitudinal force, otherwise one turn direction (or any turn) is impossible.
-pub fn min_turning_radius(
-    payload: &PayloadParams,
-    bounds: &ForceBounds,
-    v_max: f64,
-) -> Result<f64, PlanError> {
-    positive("v_max", v_max)?;
-    positive("payload.mass", payload.mass)?;
-    positive("payload.length", payload.length)?;
-    bounds
-        .validate()
-        .map_err(|e| PlanError::InvalidBounds(e.to_string()))?;
-    if !(bounds.y_min < 0.0 && bounds.y_max > 0.0 && bounds.x_min < 0.0) {
-        return Err(PlanError::InvalidBounds(
-            "turning needs y_min < 0 < y_max and x_min < 0".into(),
-        ));
-    }
-    let fy = bounds.y_min.abs().min(bounds.y_max);
-    let r_lateral = payload.mass * v_max * v_max / (2.0 * TURN_FORCE_BUDGET * fy);
-    let r_longitudinal = v_max
-        * (payload.mass * payload.length / (2.0 * TURN_FORCE_BUDGET * bounds.x_min.abs())).sqrt();
-    let r_kinematic = payload.length / MAX_LEADER_STEER.tan();
-    Ok(r_lateral.max(r_longitudinal).max(r_kinematic))
-}
-
-fn positive(name: &'static str, value: f64) -> Result<(), PlanError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(PlanError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and > 0",
-        })
-    }
-}
-
-fn wrap_2pi(a: f64) -> f64 {
-    let r = a.rem_euclid(TAU);
-    if r >= TAU {
-        0.0
-    } else {
-        r
-    }
-}
-
-fn angle_diff(a: f64, b: f64) -> f64 {
-    let d = wrap_2pi(a - b);
-    if d > PI {
-        d - TAU
-    } else {
-        d
-    }
-}
-
-/// The pose reached from `p` after arc length `s` at curvature `kappa` (exact unicycle flow).
-pub fn arc(p: &Pose, kappa: f64, s: f64) -> Pose {
-    let th = p.theta + kappa * s;
-    if (kappa * s).abs() < 1e-9 {
-        // Second-order expansion avoids 0/0 on (nearly) straight arcs.
-        let mid = p.theta + 0.5 * kappa * s;
-        return Pose::new(p.x + s * mid.cos(), p.y + s * mid.sin(), th);
-    }
-    Pose::new(
-        p.x + (th.sin() - p.theta.sin()) / kappa,
-        p.y - (th.cos() - p.theta.cos()) / kappa,
-        th,
-    )
-}
-
-/// The six Dubins words (Dubins 1957; formulas of Shkel & Lumelsky 2001).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DubinsWord {
-    Lsl,
-    Rsr,
-    Lsr,
-    Rsl,
-    Rlr,
-    Lrl,
-}
-
-impl DubinsWord {
-    /// All six.
-    pub const ALL: [DubinsWord; 6] = [
-        DubinsWord::Lsl,
-        DubinsWord::Rsr,
-        DubinsWord::Lsr,
-        DubinsWord::Rsl,
-        DubinsWord::Rlr,
-        DubinsWord::Lrl,
-    ];
-
-    /// Curvature sign of each of the three segments: +1 left, -1 right, 0 straight.
-    pub fn signs(self) -> [f64; 3] {
-        match self {
-            DubinsWord::Lsl => [1.0, 0.0, 1.0],
-            DubinsWord::Rsr => [-1.0, 0.0, -1.0],
-            DubinsWord::Lsr => [1.0, 0.0, -1.0],
-            DubinsWord::Rsl => [-1.0, 0.0, 1.0],
-            DubinsWord::Rlr => [-1.0, 1.0, -1.0],
-            DubinsWord::Lrl => [1.0, -1.0, 1.0],
-        }
-    }
-}
-
-/// A forward-only Dubins path: three segments of `lengths` [m] with turning radius `radius`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DubinsPath {
-    pub start: Pose,
-    pub radius: f64,
-    pub word: DubinsWord,
-    pub lengths: [f64; 3],
-}
-
-impl DubinsPath {
-    /// Total length [m].
-    pub fn length(&self) -> f64 {
-        self.lengths.iter().sum()
-    }
-
-    /// The pose at arc length `s` from the start, clamped to [0, length].
-    pub fn sample(&self, s: f64) -> Pose {
-        let mut p = self.start;
-        let mut rest = s.clamp(0.0, self.length());
-        for (len, sign) in self.lengths.iter().zip(self.word.signs()) {
-            let l = rest.min(*len);
-            p = arc(&p, sign / self.radius, l);
-            rest -= l;
-            if rest <= 0.0 {
-                break;
-            }
-        }
-        p
-    }
-}
-
-/// Tolerance on the existence tests of the Dubins words: tangent configurations (a zero straight
-/// segment) sit exactly on the boundary and rounding must not reject them.
-const ROUNDING: f64 = 1e-10;
-
-/// Normalised (radius-1) segment lengths of `word` for the canonical problem: start at the origin
-/// heading alpha, goal at (d, 0) heading beta. None if the word does not exist.
-fn dubins_word(word: DubinsWord, alpha: f64, beta: f64, d: f64) -> Option<[f64; 3]> {
-    let (sa, ca, sb, cb) = (alpha.sin(), alpha.cos(), beta.sin(), beta.cos());
-    let cab = (alpha - beta).cos();
-    match word {
-        DubinsWord::Lsl => {
-            let p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb);
-            if p2 < -ROUNDING {
-                return None;
-            }
-            let p2 = p2.max(0.0);
-            let tmp = (cb - ca).atan2(d + sa - sb);
-            Some([wrap_2pi(tmp - alpha), p2.sqrt(), wrap_2pi(beta - tmp)])
-        }
-        DubinsWord::Rsr => {
-            let p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa);
-            if p2 < -ROUNDING {
-                return None;
-            }
-            let p2 = p2.max(0.0);
-            let tmp = (ca - cb).atan2(d - sa + sb);
-            Some([wrap_2pi(alpha - tmp), p2.sqrt(), wrap_2pi(tmp - beta)])
-        }
-        DubinsWord::Lsr => {
-            let p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb);
-            if p2 < -ROUNDING {
-                return None;
-            }
-            let p2 = p2.max(0.0);
-            let p = p2.sqrt();
-            let tmp = (-ca - cb).atan2(d + sa + sb) - (-2.0f64).atan2(p);
-            Some([wrap_2pi(tmp - alpha), p, wrap_2pi(tmp - beta)])
-        }
-        DubinsWord::Rsl => {
-            let p2 = -2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb);
-            if p2 < -ROUNDING {
-                return None;
-            }
-            let p2 = p2.max(0.0);
-            let p = p2.sqrt();
-            let tmp = (ca + cb).atan2(d - sa - sb) - 2.0f64.atan2(p);
-            Some([wrap_2pi(alpha - tmp), p, wrap_2pi(beta - tmp)])
-        }
-        DubinsWord::Rlr => {
-            let c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0;
-            if c.abs() > 1.0 + ROUNDING {
-                return None;
-            }
-            let c = c.clamp(-1.0, 1.0);
-            let p = wrap_2pi(TAU - c.acos());
-            let t = wrap_2pi(alpha - (ca - cb).atan2(d - sa + sb) + p / 2.0);
-            Some([t, p, wrap_2pi(alpha - beta - t + p)])
-        }
-        DubinsWord::Lrl => {
-            let c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0;
-            if c.abs() > 1.0 + ROUNDING {
-                return None;
-            }
-            let c = c.clamp(-1.0, 1.0);
-            let p = wrap_2pi(TAU - c.acos());
-            let t = wrap_2pi(-alpha - (ca - cb).atan2(d + sa - sb) + p / 2.0);
-            Some([t, p, wrap_2pi(beta - alpha - t + p)])
-        }
-    }
-}
-
-/// Every existing Dubins word from `start` to `goal` with turning radius `radius`.
-pub fn dubins_all(start: &Pose, goal: &Pose, radius: f64) -> Vec<DubinsPath> {
-    let (dx, dy) = (goal.x - start.x, goal.y - start.y);
-    let d = (dx * dx + dy * dy).sqrt() / radius;
-    let phi = if d > 0.0 { dy.atan2(dx) } else { 0.0 };
-    let alpha = wrap_2pi(start.theta - phi);
-    let beta = wrap_2pi(goal.theta - phi);
-    DubinsWord::ALL
-        .iter()
-        .filter_map(|&word| {
-            dubins_word(word, alpha, beta, d).map(|n| DubinsPath {
-                start: *start,
-                radius,
-                word,
-                lengths: [n[0] * radius, n[1] * radius, n[2] * radius],
-            })
-        })
-        .collect()
-}
-
-/// The shortest forward-only path of bounded curvature 1 / `radius` from `start` to `goal`
-/// (Dubins 1957): the shortest of the six words. None only for invalid input (NaN, radius <= 0).
-pub fn dubins_shortest(start: &Pose, goal: &Pose, radius: f64) -> Option<DubinsPath> {
-    if !(radius.is_finite() && radius > 0.0) {
-        return None;
-    }
-    dubins_all(start, goal, radius)
-        .into_iter()
-        .filter(|p| p.length().is_finite())
-        .min_by(|a, b| a.length().total_cmp(&b.length()))
-}
+use std::f64::consts::TAU;
 
 /// Tuning of the search. [`PlannerConfig::for_radius`] gives workable defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1016,7 +755,12 @@ impl HybridAStar {
 
 #[cfg(test)]
 mod tests {
+    use super::super::dubins::*;
+    use super::super::turning::*;
     use super::*;
+    use crate::leader_control::ForceBounds;
+    use std::f64::consts::PI;
+    use tandemlift_env::params::PayloadParams;
     use tandemlift_env::params::QuadParams;
 
     const MAZE_PATH: &str = include_str!("../../maps/maze_path.txt");

@@ -5,20 +5,24 @@
 //! - [`map`]: occupancy maps (PGM, text grids), obstacles added at run time, the exact Euclidean
 //!   distance transform;
 //! - [`footprint`]: the bar and both UAVs around a pose of c2, checked against the distance field;
-//! - [`hybrid_astar`]: the planner, Dubins curves, the turning-radius limit, the reference;
+//! - [`turning`]: the minimum turning radius from the force bounds;
+//! - [`dubins`]: Dubins curves;
+//! - [`hybrid_astar`]: the planner and the hand-over of its path to minimum snap;
 //! - [`route`]: the leader's route: planning problem, plan, minimum-snap re-timing.
 
+pub mod dubins;
 pub mod footprint;
 pub mod hybrid_astar;
 pub mod map;
 pub mod route;
+pub mod turning;
 
+pub use dubins::dubins_shortest;
 pub use footprint::Footprint;
-pub use hybrid_astar::{
-    dubins_shortest, min_turning_radius, HybridAStar, Path, PlannedReference, PlannerConfig,
-};
+pub use hybrid_astar::{HybridAStar, Path, PlannedReference, PlannerConfig};
 pub use map::{DistanceField, MapError, OccupancyMap};
 pub use route::{retime, Plan, PlanRecord, PlanningSpec, RoutePlanner};
+pub use turning::min_turning_radius;
 
 use serde::Serialize;
 use thiserror::Error;
