@@ -1,0 +1,222 @@
+//! What a scenario is: the world (plant, sensors, disturbances), the reference of c2 and its
+//! in-flight switch, the stacks' configurations and gains, the loop rates, and for planning
+//! scenarios the obstacle world. The named scenarios are in [`catalogue`].
+
+mod catalogue;
+
+pub use catalogue::{by_name, by_name_with, FIGURE8_WAYPOINTS, NAMES, OBSTACLES38_RESOLUTION};
+
+use crate::error::TaskError;
+use nalgebra::Vector2;
+use std::sync::Arc;
+use tandemlift_baselines::follower_control::FollowerControlConfig;
+use tandemlift_baselines::gains::GainSet;
+use tandemlift_baselines::leader_control::{ForceBounds, LeaderControlConfig};
+use tandemlift_baselines::minsnap::MinSnap;
+use tandemlift_baselines::planning::OccupancyMap;
+use tandemlift_baselines::planning::{PlanningSpec, Pose, RoutePlanner};
+use tandemlift_baselines::stack::StackTuning;
+use tandemlift_env::scenario::Scenario;
+use tandemlift_env::{PayloadParams, QuadParams};
+
+/// A reference for c2: waypoints and the duration of each segment, smoothed by minimum snap.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RefSpec {
+    pub waypoints: Vec<Vector2<f64>>,
+    pub segment_times: Vec<f64>,
+}
+
+impl RefSpec {
+    /// The minimum-snap trajectory through the waypoints (sec. VII-B).
+    pub fn build(&self) -> Result<MinSnap, TaskError> {
+        Ok(MinSnap::new(&self.waypoints, &self.segment_times)?)
+    }
+
+    fn from_pairs(points: &[(f64, f64)], segment_times: Vec<f64>) -> Self {
+        Self {
+            waypoints: points.iter().map(|&(x, y)| Vector2::new(x, y)).collect(),
+            segment_times,
+        }
+    }
+}
+
+/// The leader switches to a second reference mid-flight (Simulation 2); the follower is not told.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SwitchSpec {
+    /// Time of the switch [s].
+    pub time: f64,
+    /// Waypoints of the second reference after the switch point; it starts at the first
+    /// reference's position at `time`.
+    pub waypoints: Vec<Vector2<f64>>,
+    pub segment_times: Vec<f64>,
+}
+
+/// Rates of the onboard loops, in physics steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// Estimators and payload-level controllers run every `outer_steps` physics steps.
+    pub outer_steps: usize,
+    /// The geometric attitude controller runs every `inner_steps` physics steps.
+    pub inner_steps: usize,
+}
+
+impl Default for Timing {
+    /// 100 Hz estimators and payload control, 500 Hz attitude control at the 1 kHz physics.
+    fn default() -> Self {
+        Self {
+            outer_steps: 10,
+            inner_steps: 2,
+        }
+    }
+}
+
+/// Everything a baseline run needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioSpec {
+    pub name: String,
+    /// Plant, sensors and disturbances (overridable from a TOML file).
+    pub env: Scenario,
+    pub reference: RefSpec,
+    pub switch: Option<SwitchSpec>,
+    pub leader: LeaderControlConfig,
+    pub follower: FollowerControlConfig,
+    /// Flight height of the bar, z_r [m].
+    pub altitude: f64,
+    pub timing: Timing,
+    /// The stacks' tuning beyond the paper's gains (cable loop, attitude loop, UKFs).
+    pub tuning: StackTuning,
+    /// Obstacles, start and goal of a planning scenario (sec. VII). With a world, the closed loop
+    /// plans the leader's first reference itself from `world.start` to `world.goal` (so that a
+    /// payload loaded from a scenario file is planned for), `reference` holds that plan for the
+    /// default parameters, and `switch` is ignored.
+    pub world: Option<ObstacleWorld>,
+}
+
+impl ScenarioSpec {
+    pub(crate) fn with_gains(mut self, set: GainSet) -> Self {
+        self.leader.gains = set.leader;
+        self.follower.gains = set.follower;
+        self.tuning = set.tuning;
+        self
+    }
+
+    /// Replaces the plant, sensors and disturbances by those of a TOML scenario file.
+    pub fn load_env_file(&mut self, path: &std::path::Path) -> Result<(), TaskError> {
+        self.env = Scenario::from_file(path)?;
+        Ok(())
+    }
+}
+
+/// An obstacle that appears in flight: from `time` on, the axis-aligned box [min, max] is occupied
+/// in the true world. The leader learns of it when it is within its sensing range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PopupObstacle {
+    /// When it appears [s].
+    pub time: f64,
+    /// Lower-left corner [m].
+    pub min: Vector2<f64>,
+    /// Upper-right corner [m].
+    pub max: Vector2<f64>,
+}
+
+/// The obstacle world of a planning scenario: the map the leader owns, where it starts and must
+/// go, and the obstacles that appear in flight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleWorld {
+    /// Static occupancy (shared: specs are cloned per episode).
+    pub map: Arc<OccupancyMap>,
+    /// Start pose of c2 (bar heading); the plant is set down there.
+    pub start: Pose,
+    /// Goal pose of c2.
+    pub goal: Pose,
+    pub popups: Vec<PopupObstacle>,
+    /// The leader detects a popped-up obstacle once its estimate of c2 is within this distance
+    /// of the obstacle's box [m]; `None`: at once when it appears.
+    pub sensing_range: Option<f64>,
+    /// Whether the leader replans when a detected obstacle blocks its reference (off: a test of
+    /// the collision check).
+    pub replan: bool,
+    /// The run is flown this long past the reference's end so that c2 can reach the goal [s]. Short:
+    /// the baseline does not hold a point at rest (measured on `obstacles`, 10 s instead of 5 s
+    /// lets seeds drift off by several metres or diverge).
+    pub settle_time: f64,
+    /// c2 within this distance of the goal at some instant after the leader's reference has
+    /// arrived counts as reaching it [m]. The baseline does not come to rest on a point: its
+    /// follower keeps pushing and pulling, and c2 circles the goal by up to a metre.
+    pub goal_tolerance: f64,
+    pub planning: PlanningSpec,
+}
+
+impl ObstacleWorld {
+    /// Every field finite and in range, start and goal inside the map.
+    pub fn validate(&self) -> Result<(), TaskError> {
+        self.planning.validate()?;
+        for (name, p) in [("start", self.start), ("goal", self.goal)] {
+            if !(p.x.is_finite() && p.y.is_finite() && p.theta.is_finite()) {
+                return Err(invalid(&format!("world.{name}"), "must be finite".into()));
+            }
+            if self.map.cell_of(p.x, p.y).is_none() {
+                return Err(invalid(
+                    &format!("world.{name}"),
+                    format!("({}, {}) is outside the map", p.x, p.y),
+                ));
+            }
+        }
+        for (k, o) in self.popups.iter().enumerate() {
+            let finite = [o.time, o.min.x, o.min.y, o.max.x, o.max.y]
+                .iter()
+                .all(|v| v.is_finite());
+            if !finite || o.time < 0.0 || o.max.x < o.min.x || o.max.y < o.min.y {
+                return Err(invalid(
+                    &format!("world.popups[{k}]"),
+                    "needs a finite time >= 0 and min <= max".into(),
+                ));
+            }
+        }
+        if let Some(r) = self.sensing_range {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(invalid(
+                    "world.sensing_range",
+                    format!("must be finite and > 0, got {r}"),
+                ));
+            }
+        }
+        for (name, v) in [
+            ("settle_time", self.settle_time),
+            ("goal_tolerance", self.goal_tolerance),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(
+                    &format!("world.{name}"),
+                    format!("must be finite and >= 0, got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The leader's route planner on this world's static map (the map it is given before
+    /// take-off) for this payload and leader quadrotor.
+    pub fn route_planner(
+        &self,
+        payload: &PayloadParams,
+        leader: &QuadParams,
+        bounds: Option<ForceBounds>,
+    ) -> Result<RoutePlanner, TaskError> {
+        Ok(RoutePlanner::new(
+            (*self.map).clone(),
+            self.goal,
+            self.planning,
+            payload,
+            leader,
+            bounds,
+        )?)
+    }
+}
+
+fn invalid(field: &str, reason: String) -> TaskError {
+    TaskError::Invalid {
+        field: field.to_string(),
+        reason,
+    }
+}
