@@ -36,7 +36,7 @@ pub const NAMES: &[&str] = &[
 /// 4 m x 6 m block in the middle of the way (x 11-15 m, y 7-13 m) and two gates of wall stubs from
 /// the edges (x 5-7 m leaving y 4-16 m open, x 20-22 m leaving y 3-17 m open). Compiled
 /// in so that the scenarios work from any directory. The gaps are wide because the map was drawn
-/// for the baseline with the paper's gains, whose c2 sideslips by up to a metre or more in turns.
+/// for the baseline with the paper's gains, whose c2 sideslips by a metre or more in turns.
 const OBSTACLES38_TXT: &str = include_str!("../../maps/obstacles38.txt");
 
 /// Resolution of `tasks/maps/obstacles38.txt` [m/cell].
@@ -49,9 +49,7 @@ fn obstacles38() -> Result<OccupancyMap, MapError> {
 /// The `obstacles` / `popup` world: simulation payload, start (2.5 m, 10 m) heading east at the
 /// block's height, goal (33 m, 10 m) heading east, so the path swings round the block and through
 /// both gates; peak speed 1 m/s, turning radius at least 3 m, footprint margin 1 m, goal tolerance
-/// one bar length. The speed is the figure-8's: measured on this map with the paper's gains, the
-/// baseline tracks worse at 0.5 m/s (the leader's kinematic controller, eq 44, gets little
-/// authority from a slow reference and c2 sideslips by 2-3 m) than at 1 m/s (1.3-1.9 m at most).
+/// one bar length. Why these numbers: `docs/PLANNING_SCENARIOS.md`.
 fn bench_world() -> Result<ObstacleWorld, TaskError> {
     Ok(ObstacleWorld {
         map: Arc::new(obstacles38().map_err(PlanError::from)?),
@@ -214,11 +212,8 @@ pub fn by_name_with(name: &str, gains: GainChoice) -> Result<ScenarioSpec, TaskE
         "obstacles" => planning_spec(name, bench_world()?, gains)?,
         "popup" => {
             let mut world = bench_world()?;
-            // Across the last straight (the first plan passes y = 12.1 m there), 3 m beyond the second
-            // gate; it appears at 18 s, when c2 is about 9 m before it, and the leader sees it
-            // from 10 m, so at once. Measured over seeds 0-7 with the paper's gains: a 6 m range
-            // (detection ~6 m ahead, the replanned reference starting at rest there) lets 2 of
-            // 8 seeds slide into it.
+            // Across the last straight, 3 m beyond the second gate; it appears at 18 s and the
+            // leader sees it from 10 m, so at once (`docs/PLANNING_SCENARIOS.md`).
             world.popups = vec![PopupObstacle {
                 time: 18.0,
                 min: Vector2::new(25.0, 10.5),

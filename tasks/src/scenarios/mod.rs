@@ -136,9 +136,8 @@ pub struct ObstacleWorld {
     /// Whether the leader replans when a detected obstacle blocks its reference (off: a test of
     /// the collision check).
     pub replan: bool,
-    /// The run is flown this long past the reference's end so that c2 can reach the goal [s]. Short:
-    /// the baseline does not hold a point at rest (measured on `obstacles`, 10 s instead of 5 s
-    /// lets seeds drift off by several metres or diverge).
+    /// The run is flown this long past the reference's end so that c2 can reach the goal [s]; kept
+    /// short because the baseline does not hold a point at rest (`docs/PLANNING_SCENARIOS.md`).
     pub settle_time: f64,
     /// c2 within this distance of the goal at some instant after the leader's reference has
     /// arrived counts as reaching it [m]. The baseline does not come to rest on a point: its
