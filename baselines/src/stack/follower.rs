@@ -84,7 +84,7 @@ impl FollowerStack {
     }
 
     /// Ablation only: the outer step on an estimate of its own UAV handed in by the caller
-    /// instead of its UKF's (see [`LeaderStack::outer_with_estimates`]). The follower law still
+    /// instead of its UKF's (see [`super::LeaderStack::outer_with_estimates`]). The follower law still
     /// takes the payload axis from this UAV's own velocity.
     pub fn outer_with_estimate(
         &mut self,

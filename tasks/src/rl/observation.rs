@@ -200,64 +200,81 @@ fn with_reference(mut o: LeaderObs, r: &RefSample, p_c2: &Vector2<f64>, theta: f
     o
 }
 
-fn leader(lt: &LeaderTelemetry, k: &EpisodeConsts) -> Option<LeaderObs> {
-    let (own, pe) = (lt.own?, lt.payload?);
-    let (x_b, y_b) = frame(pe.theta);
-    let (ffx, ffy) = in_frame(&pe.follower_force, &x_b, &y_b);
-    let (flx, fly) = in_frame(&own.force, &x_b, &y_b);
-    let (vx, vy) = in_frame(&own.velocity, &x_b, &y_b);
-    let (dx, dy) = in_frame(&(own.position - pe.p_c1), &x_b, &y_b);
+/// The physical quantities of a leader observation, from estimates or from ground truth.
+struct LeaderView {
+    /// Heading of the payload frame and the position of c2.
+    theta: f64,
+    p_c2: Vector2<f64>,
+    /// Speed of c1 along x^B and the yaw rate.
+    v: f64,
+    omega: f64,
+    f_follower: Vector3<f64>,
+    f_leader: Vector3<f64>,
+    velocity: Vector3<f64>,
+    /// Own position minus c1's.
+    offset: Vector3<f64>,
+    altitude: f64,
+}
+
+fn leader_obs(q: &LeaderView, lt: &LeaderTelemetry, k: &EpisodeConsts) -> LeaderObs {
+    let (x_b, y_b) = frame(q.theta);
+    let (ffx, ffy) = in_frame(&q.f_follower, &x_b, &y_b);
+    let (flx, fly) = in_frame(&q.f_leader, &x_b, &y_b);
+    let (vx, vy) = in_frame(&q.velocity, &x_b, &y_b);
+    let (dx, dy) = in_frame(&q.offset, &x_b, &y_b);
     let o = LeaderObs {
-        v_hat: pe.v,
-        w_hat: pe.omega,
+        v_hat: q.v,
+        w_hat: q.omega,
         f_follower_x: ffx,
         f_follower_y: ffy,
         f_leader_x: flx,
         f_leader_y: fly,
-        f_leader_z: own.force.z - k.half_weight,
+        f_leader_z: q.f_leader.z - k.half_weight,
         velocity_x: vx,
         velocity_y: vy,
-        velocity_z: own.velocity.z,
+        velocity_z: q.velocity.z,
         offset_x: dx,
         offset_y: dy,
-        altitude_error: own.position.z - k.z_leader,
+        altitude_error: q.altitude - k.z_leader,
         force_cmd_x: lt.force_cmd.x,
         force_cmd_y: lt.force_cmd.y,
         valid: 1.0,
         ..LeaderObs::default()
     };
-    Some(with_reference(o, &lt.reference, &pe.p_c2.xy(), pe.theta))
+    with_reference(o, &lt.reference, &q.p_c2, q.theta)
+}
+
+fn leader(lt: &LeaderTelemetry, k: &EpisodeConsts) -> Option<LeaderObs> {
+    let (own, pe) = (lt.own?, lt.payload?);
+    let view = LeaderView {
+        theta: pe.theta,
+        p_c2: pe.p_c2.xy(),
+        v: pe.v,
+        omega: pe.omega,
+        f_follower: pe.follower_force,
+        f_leader: own.force,
+        velocity: own.velocity,
+        offset: own.position - pe.p_c1,
+        altitude: own.position.z,
+    };
+    Some(leader_obs(&view, lt, k))
 }
 
 fn leader_privileged(lt: &LeaderTelemetry, t: &GroundTruth, k: &EpisodeConsts) -> LeaderObs {
     let theta = t.payload_yaw();
-    let (x_b, y_b) = frame(theta);
-    let ff = t.follower_cable.force_on_payload;
-    let fl = t.leader_cable.force_on_payload;
-    let (ffx, ffy) = in_frame(&ff, &x_b, &y_b);
-    let (flx, fly) = in_frame(&fl, &x_b, &y_b);
-    let (vx, vy) = in_frame(&t.leader.velocity, &x_b, &y_b);
-    let (dx, dy) = in_frame(&(t.leader.position - t.c1_position), &x_b, &y_b);
-    let o = LeaderObs {
-        v_hat: t.c1_velocity.dot(&x_b),
-        w_hat: t.payload_yaw_rate(),
-        f_follower_x: ffx,
-        f_follower_y: ffy,
-        f_leader_x: flx,
-        f_leader_y: fly,
-        f_leader_z: fl.z - k.half_weight,
-        velocity_x: vx,
-        velocity_y: vy,
-        velocity_z: t.leader.velocity.z,
-        offset_x: dx,
-        offset_y: dy,
-        altitude_error: t.leader.position.z - k.z_leader,
-        force_cmd_x: lt.force_cmd.x,
-        force_cmd_y: lt.force_cmd.y,
-        valid: 1.0,
-        ..LeaderObs::default()
+    let (x_b, _) = frame(theta);
+    let view = LeaderView {
+        theta,
+        p_c2: t.c2_position.xy(),
+        v: t.c1_velocity.dot(&x_b),
+        omega: t.payload_yaw_rate(),
+        f_follower: t.follower_cable.force_on_payload,
+        f_leader: t.leader_cable.force_on_payload,
+        velocity: t.leader.velocity,
+        offset: t.leader.position - t.c1_position,
+        altitude: t.leader.position.z,
     };
-    with_reference(o, &lt.reference, &t.c2_position.xy(), theta)
+    leader_obs(&view, lt, k)
 }
 
 /// The follower controller's internal quantities and its command.
@@ -275,40 +292,47 @@ fn with_controller(mut o: FollowerObs, ft: &FollowerTelemetry) -> FollowerObs {
     o
 }
 
-fn follower(ft: &FollowerTelemetry, k: &EpisodeConsts) -> Option<FollowerObs> {
-    let (own, ctrl) = (ft.own?, ft.control?);
-    let theta = ctrl.axis.y.atan2(ctrl.axis.x);
+/// The follower's own quantities in its frame of heading `theta`: the horizontal cable force
+/// there, the vertical force, velocity and altitude.
+fn follower_obs(
+    theta: f64,
+    (f_x, f_y): (f64, f64),
+    f_z: f64,
+    velocity: &Vector3<f64>,
+    altitude: f64,
+    ft: &FollowerTelemetry,
+    k: &EpisodeConsts,
+) -> FollowerObs {
     let (x_b, y_b) = frame(theta);
-    let (vx, vy) = in_frame(&own.velocity, &x_b, &y_b);
+    let (vx, vy) = in_frame(velocity, &x_b, &y_b);
     let o = FollowerObs {
-        f_x: ctrl.f_hat_x,
-        f_y: ctrl.f_hat_y,
-        f_z: own.force.z - k.half_weight,
+        f_x,
+        f_y,
+        f_z: f_z - k.half_weight,
         velocity_x: vx,
         velocity_y: vy,
-        velocity_z: own.velocity.z,
-        altitude_error: own.position.z - k.z_follower,
-        ..FollowerObs::default()
-    };
-    Some(with_controller(o, ft))
-}
-
-fn follower_privileged(ft: &FollowerTelemetry, t: &GroundTruth, k: &EpisodeConsts) -> FollowerObs {
-    let (x_b, y_b) = frame(t.payload_yaw());
-    let ff = t.follower_cable.force_on_payload;
-    let (fx, fy) = in_frame(&ff, &x_b, &y_b);
-    let (vx, vy) = in_frame(&t.follower.velocity, &x_b, &y_b);
-    let o = FollowerObs {
-        f_x: fx,
-        f_y: fy,
-        f_z: ff.z - k.half_weight,
-        velocity_x: vx,
-        velocity_y: vy,
-        velocity_z: t.follower.velocity.z,
-        altitude_error: t.follower.position.z - k.z_follower,
+        velocity_z: velocity.z,
+        altitude_error: altitude - k.z_follower,
         ..FollowerObs::default()
     };
     with_controller(o, ft)
+}
+
+fn follower(ft: &FollowerTelemetry, k: &EpisodeConsts) -> Option<FollowerObs> {
+    let (own, ctrl) = (ft.own?, ft.control?);
+    let theta = ctrl.axis.y.atan2(ctrl.axis.x);
+    let f_xy = (ctrl.f_hat_x, ctrl.f_hat_y);
+    let (v, z) = (&own.velocity, own.position.z);
+    Some(follower_obs(theta, f_xy, own.force.z, v, z, ft, k))
+}
+
+fn follower_privileged(ft: &FollowerTelemetry, t: &GroundTruth, k: &EpisodeConsts) -> FollowerObs {
+    let theta = t.payload_yaw();
+    let (x_b, y_b) = frame(theta);
+    let ff = t.follower_cable.force_on_payload;
+    let f_xy = in_frame(&ff, &x_b, &y_b);
+    let (v, z) = (&t.follower.velocity, t.follower.position.z);
+    follower_obs(theta, f_xy, ff.z, v, z, ft, k)
 }
 
 /// What an observation is built from: one stack's telemetry, and ground truth only when the
