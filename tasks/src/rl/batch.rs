@@ -8,6 +8,7 @@
 use super::action::ACTION_DIM;
 use super::config::EnvConfig;
 use super::env::{StepInfo, TandemEnv, INFO_DIM};
+use super::observation::MAX_OBS_DIM;
 use crate::error::TaskError;
 use rayon::prelude::*;
 
@@ -53,17 +54,18 @@ pub struct StepOutput<'a> {
 }
 
 /// A reset sub-env's first observation and info.
-type ResetRow = (Vec<f32>, StepInfo);
+type ResetRow = ([f32; MAX_OBS_DIM], StepInfo);
 
 /// What one sub-environment's step produced.
 struct Outcome {
-    obs: Vec<f32>,
+    /// The first `obs_dim` entries are the observation (no allocation per step).
+    obs: [f32; MAX_OBS_DIM],
     reward: f64,
     terminated: bool,
     truncated: bool,
     info: StepInfo,
     /// The ended episode's last observation (same-step autoreset only).
-    final_obs: Option<Vec<f32>>,
+    final_obs: Option<[f32; MAX_OBS_DIM]>,
     reason: Option<String>,
 }
 
@@ -72,9 +74,10 @@ fn step_one(
     action: Option<[f32; 2]>,
     mode: Autoreset,
 ) -> Result<Outcome, TaskError> {
-    let mut obs = vec![0f32; env.obs_dim()];
+    let dim = env.obs_dim();
+    let mut obs = [0f32; MAX_OBS_DIM];
     if mode == Autoreset::NextStep && env.needs_reset() {
-        let info = env.reset(None, &mut obs)?;
+        let info = env.reset(None, &mut obs[..dim])?;
         return Ok(Outcome {
             obs,
             reward: 0.0,
@@ -85,11 +88,11 @@ fn step_one(
             reason: None,
         });
     }
-    let r = env.step(action, &mut obs)?;
+    let r = env.step(action, &mut obs[..dim])?;
     let mut final_obs = None;
     if mode == Autoreset::SameStep && (r.terminated || r.truncated) {
-        final_obs = Some(obs.clone());
-        env.reset(None, &mut obs)?;
+        final_obs = Some(obs);
+        env.reset(None, &mut obs[..dim])?;
     }
     Ok(Outcome {
         obs,
@@ -231,14 +234,16 @@ impl Batch {
                 if !mask.is_none_or(|m| m[k]) {
                     return Ok(None);
                 }
-                let mut o = vec![0f32; dim];
-                let i = env.reset(*seed, &mut o).map_err(|e| in_sub_env(k, e))?;
+                let mut o = [0f32; MAX_OBS_DIM];
+                let i = env
+                    .reset(*seed, &mut o[..dim])
+                    .map_err(|e| in_sub_env(k, e))?;
                 Ok(Some((o, i)))
             })
             .collect();
         for (k, r) in results.into_iter().enumerate() {
             if let Some((o, i)) = r? {
-                obs[k * dim..(k + 1) * dim].copy_from_slice(&o);
+                obs[k * dim..(k + 1) * dim].copy_from_slice(&o[..dim]);
                 info[k * INFO_DIM..(k + 1) * INFO_DIM].copy_from_slice(&i.values);
             }
         }
@@ -316,13 +321,13 @@ impl Batch {
         let mut ended = Vec::new();
         for (k, r) in outcomes.into_iter().enumerate() {
             let o = r?;
-            obs[k * dim..(k + 1) * dim].copy_from_slice(&o.obs);
+            obs[k * dim..(k + 1) * dim].copy_from_slice(&o.obs[..dim]);
             rewards[k] = o.reward;
             terminated[k] = o.terminated;
             truncated[k] = o.truncated;
             info[k * INFO_DIM..(k + 1) * INFO_DIM].copy_from_slice(&o.info.values);
             if let (Some(f), Some(fo)) = (final_obs.as_deref_mut(), &o.final_obs) {
-                f[k * dim..(k + 1) * dim].copy_from_slice(fo);
+                f[k * dim..(k + 1) * dim].copy_from_slice(&fo[..dim]);
             }
             if let Some(flags) = reset.as_deref_mut() {
                 flags[k] = o.final_obs.is_some();

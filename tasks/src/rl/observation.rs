@@ -152,6 +152,13 @@ observation! {
     }
 }
 
+/// The longest observation of any role.
+pub const MAX_OBS_DIM: usize = if LEADER_LAYOUT.len() > FOLLOWER_LAYOUT.len() {
+    LEADER_LAYOUT.len()
+} else {
+    FOLLOWER_LAYOUT.len()
+};
+
 /// The observation layout of `role`.
 pub fn layout(role: Role) -> &'static [Component] {
     match role {
