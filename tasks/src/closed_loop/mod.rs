@@ -287,6 +287,9 @@ impl ClosedLoop {
 
     /// One outer period: both stacks' outer steps (with optional overrides of their horizontal
     /// force), the trace row, then the physics and the flight controllers until the next one.
+    /// A numerical failure inside it (a stack's estimator or controller, a non-finite command)
+    /// ends the run with the failure `error: ...`, keeping what was recorded so far: a failed run
+    /// still has its trace and metrics, with the failure named.
     pub fn step_period(
         &mut self,
         leader_action: ForceOverride,
@@ -295,6 +298,17 @@ impl ClosedLoop {
         if self.failure.is_some() {
             return Ok(());
         }
+        if let Err(e) = self.try_step_period(leader_action, follower_action) {
+            self.failure = Some(format!("error: {e}"));
+        }
+        Ok(())
+    }
+
+    fn try_step_period(
+        &mut self,
+        leader_action: ForceOverride,
+        follower_action: ForceOverride,
+    ) -> Result<(), TaskError> {
         let t = self.sim.time();
         if let Some(why) = self.update_world(t)? {
             self.failure = Some(why);
