@@ -75,3 +75,25 @@ pub(crate) fn guarded<T, E: Into<TaskError>>(f: impl FnOnce() -> Result<T, E>) -
         }
     }
 }
+
+/// A seed: a Python int in [0, 2**64), the one range every seed of TandemLift has. A non-int is a
+/// `TypeError`, an int outside the range an `InvalidArgumentError` naming `name`.
+pub(crate) fn seed_from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<u64> {
+    use pyo3::types::{PyBool, PyInt};
+    let is_int = v.is_instance_of::<PyInt>() && !v.is_instance_of::<PyBool>();
+    if !is_int && v.call_method0("__index__").is_err() {
+        let ty = v
+            .get_type()
+            .name()
+            .map_or_else(|_| "?".to_string(), |n| n.to_string());
+        return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "{name} must be an int in [0, 2**64), got {ty}"
+        )));
+    }
+    v.extract::<u64>().map_err(|_| {
+        to_py(TaskError::invalid(
+            name,
+            format!("must be an integer in [0, 2**64), got {v}"),
+        ))
+    })
+}

@@ -6,7 +6,7 @@
 //! runs under `catch_unwind`, so a panic surfaces as a Python exception instead of crossing the
 //! FFI boundary.
 
-use errors::{guarded, invalid_argument_type, TandemLiftError};
+use errors::{guarded, invalid_argument_type, seed_from_py, TandemLiftError};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -30,20 +30,22 @@ struct BaselineRun {
 #[pymethods]
 impl BaselineRun {
     #[new]
-    #[pyo3(signature = (scenario, seed = 0, scenario_file = None, gains = "tuned"))]
-    fn new(scenario: &str, seed: i64, scenario_file: Option<&str>, gains: &str) -> PyResult<Self> {
-        if seed < 0 {
-            return Err(TandemLiftError::new_err(format!(
-                "seed must be a non-negative integer, got {seed}"
-            )));
-        }
+    /// `seed`: an int in [0, 2**64); None means 0.
+    #[pyo3(signature = (scenario, seed = None, scenario_file = None, gains = "tuned"))]
+    fn new(
+        scenario: &str,
+        seed: Option<&Bound<'_, PyAny>>,
+        scenario_file: Option<&str>,
+        gains: &str,
+    ) -> PyResult<Self> {
+        let seed = seed.map_or(Ok(0), |s| seed_from_py("seed", s))?;
         let inner = guarded(|| {
             let choice = GainChoice::parse(gains).map_err(tandemlift_tasks::TaskError::from)?;
             let mut spec = scenarios::by_name_with(scenario, choice)?;
             if let Some(path) = scenario_file {
                 spec.load_env_file(std::path::Path::new(path))?;
             }
-            ClosedLoop::new(&spec, seed as u64)
+            ClosedLoop::new(&spec, seed)
         })?;
         Ok(Self { inner })
     }

@@ -3,7 +3,7 @@
 //! it), numpy buffers are checked for dtype and contiguity and handed to the batch as slices, the
 //! GIL is released while it steps, and errors become Python exceptions.
 
-use crate::errors::{guarded, TandemLiftError};
+use crate::errors::{guarded, seed_from_py, TandemLiftError};
 use nalgebra::Vector2;
 use numpy::{
     IntoPyArray, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
@@ -205,11 +205,15 @@ impl NativeVecEnv {
     fn reset(
         &mut self,
         py: Python<'_>,
-        seeds: Vec<Option<u64>>,
+        seeds: Vec<Option<Bound<'_, PyAny>>>,
         mut obs: PyReadwriteArray2<'_, f32>,
         mut info: PyReadwriteArray2<'_, f64>,
         mask: Option<Vec<bool>>,
     ) -> PyResult<()> {
+        let seeds = seeds
+            .iter()
+            .map(|s| s.as_ref().map(|s| seed_from_py("seed", s)).transpose())
+            .collect::<PyResult<Vec<Option<u64>>>>()?;
         let obs_s = slice_mut("obs", &mut obs)?;
         let info_s = slice_mut("info", &mut info)?;
         let batch = &mut self.batch;
