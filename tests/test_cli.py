@@ -50,3 +50,52 @@ def test_console_script_is_installed():
         pytest.skip("console script not on this interpreter's bin path")
     res = subprocess.run([str(exe), "list"], capture_output=True, text=True, check=True)
     assert "figure8" in res.stdout.split()
+
+
+def test_evaluate_gains_choices_and_default():
+    from tandemlift import _core
+    from tandemlift.cli import build_parser
+
+    argv = ["evaluate", "--role", "leader", "--policy", "baseline", "--out", "x"]
+    args = build_parser().parse_args(argv)
+    default = next(k["default"] for k in _core.env_keywords() if k["name"] == "gains")
+    assert args.gains == default == "tuned"
+    for gains in _core.gain_set_names():
+        assert build_parser().parse_args([*argv, "--gains", gains]).gains == gains
+    with pytest.raises(SystemExit):
+        build_parser().parse_args([*argv, "--gains", "fast"])
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    import csv
+
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("gains", ["tuned", "paper"])
+def test_evaluate_flies_and_records_the_chosen_gain_set(tmp_path, gains):
+    from tandemlift import _core
+
+    out = tmp_path / gains
+    argv = ["evaluate", "--role", "follower", "--policy", "baseline", "--scenarios", "S"]
+    argv += ["--seeds", "1", "--out", str(out), "--quiet", "--gains", gains]
+    assert main(argv) == 0
+    (episode,) = read_csv(out / "episodes.csv")
+    assert episode["gains"] == gains
+    (row,) = read_csv(out / "summary.csv")
+    assert row["gains"] == gains
+    assert f"`{gains}`" in (out / "summary.md").read_text()
+    direct = _core.BaselineRun("S", seed=0, gains=gains)
+    direct.advance(1e9)
+    assert float(episode["x_e"]) == pytest.approx(direct.metrics()["rmse"]["x_e"], abs=1e-6)
+
+
+def test_evaluate_refuses_a_bad_scenario_before_running_any_episode(tmp_path, capsys):
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--role", "leader", "--policy", "baseline", "--scenarios", "S,figure9"]
+    assert main([*argv, "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert "unknown scenario `figure9`" in captured.err
+    assert "seed" not in captured.err  # no episode ran (none was reported)
+    assert not (out / "episodes.csv").exists()

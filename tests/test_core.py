@@ -118,3 +118,24 @@ def test_impossible_parameters_name_the_field(tmp_path):
         f.write_text(body)
         with pytest.raises(TandemLiftError, match=field.replace(".", r"\.")):
             _core.BaselineRun("figure8", scenario_file=str(f))
+
+
+@pytest.mark.parametrize("gains", ["tuned", "paper"])
+def test_run_baseline_flies_the_chosen_gain_set(gains):
+    trace, metrics = tandemlift.run_baseline("S", seed=1, gains=gains)
+    run = _core.BaselineRun("S", seed=1, gains=gains)
+    run.advance(1e9)
+    assert metrics["rmse"] == run.metrics()["rmse"]
+    assert trace["x_e"].tobytes() == run.trace()["x_e"].tobytes()
+
+
+def test_run_baseline_defaults_to_the_environments_gains():
+    import inspect
+
+    default = inspect.signature(tandemlift.run_baseline).parameters["gains"].default
+    assert default == next(k["default"] for k in _core.env_keywords() if k["name"] == "gains")
+    tuned = tandemlift.run_baseline("S")[1]
+    assert tuned["rmse"] != tandemlift.run_baseline("S", gains="paper")[1]["rmse"]
+    with pytest.raises(ValueError, match="gains") as e:
+        tandemlift.run_baseline("S", gains="fast")
+    assert isinstance(e.value, TandemLiftError)

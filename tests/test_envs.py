@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import inspect
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -372,3 +374,269 @@ def test_import_does_not_pull_in_torch():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "False"
     assert tandemlift.envs is envs
+
+
+# The interface as the Rust core describes it: signatures and docstrings built from
+# _core.env_keywords and _core.observation_layout, obs_names, the reward terms in info, keyword
+# errors raised by Rust, and the package's layout.
+
+SECTIONS = [
+    "Description",
+    "Action Space",
+    "Observation Space",
+    "Rewards",
+    "Starting State",
+    "Episode End",
+    "Arguments",
+    "Version History",
+]
+TERMS = ["reward_position", "reward_heading", "reward_force", "reward_sideslip"]
+
+
+def cells_of(line: str) -> list[str]:
+    """The cells of a Markdown table row (``\\|`` is a ``|`` inside a cell)."""
+    return [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+
+
+def env_classes():
+    from tandemlift.envs.sb3 import TandemLiftSB3VecEnv
+
+    return [envs.TandemLiftEnv, envs.TandemLiftVectorEnv, TandemLiftSB3VecEnv]
+
+
+def make(kind: str, env_id: str = IDS[0], **kw):
+    """A single env, a vector env or an SB3 vec env of ``env_id``."""
+    if kind == "single":
+        return gym.make(env_id, **kw)
+    if kind == "vector":
+        return gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", **kw)
+    return envs.make_sb3_vec_env(env_id, n_envs=2, **kw)
+
+
+KINDS = ["single", "vector", "sb3"]
+
+
+@pytest.mark.parametrize("cls", env_classes(), ids=lambda c: c.__name__)
+def test_signature_spells_out_every_keyword_with_the_rust_default(cls):
+    params = inspect.signature(cls.__init__).parameters
+    keyword_only = [p for p in params.values() if p.kind is inspect.Parameter.KEYWORD_ONLY]
+    table = _core.env_keywords()
+    assert [p.name for p in keyword_only] == [k["name"] for k in table]
+    for p, k in zip(keyword_only, table, strict=True):
+        assert p.default == k["default"], p.name
+        assert type(p.default) is type(k["default"]), p.name
+    # Nothing hides behind **kwargs: an unknown keyword is Python's own TypeError.
+    assert all(p.kind is not inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+
+@pytest.mark.parametrize("cls", env_classes(), ids=lambda c: c.__name__)
+def test_docstring_has_gymnasiums_sections_and_generated_tables(cls):
+    doc = inspect.getdoc(cls)
+    heads = re.findall(r"^## (.+)$", doc, re.MULTILINE)
+    assert heads == SECTIONS
+    assert not re.search(r"^\s*\{\w+\}\s*$", doc, re.MULTILINE), "an unfilled placeholder"
+    # Observation Space: one row per component of each role, in order.
+    for role in ("leader", "follower"):
+        layout = _core.observation_layout(role)
+        head = f"### {role.capitalize()} ("
+        block = doc[doc.index(head) :].split("\n\n")[0].splitlines()
+        cells = [cells_of(line) for line in block[1:]]
+        assert cells[0] == ["Num", "Name", "Meaning", "Unit", "Scale", "Frame"]
+        assert cells[2:] == [
+            [str(i), f"`{c['name']}`", c["meaning"], c["unit"], c["scale"], c["frame"]]
+            for i, c in enumerate(layout)
+        ]
+    # Arguments: every keyword with the Rust core's default and description.
+    args = doc[doc.index("## Arguments") : doc.index("## Version History")]
+    rows = {
+        cells[0].strip("`"): cells
+        for cells in (cells_of(line) for line in args.splitlines() if line.startswith("| `"))
+    }
+    for k in _core.env_keywords():
+        assert rows[k["name"]][2] == f"`{k['default']!r}`", k["name"]
+        assert rows[k["name"]][3] == k["doc"].replace("|", "\\|"), k["name"]
+    assert "render_mode" in rows
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("env_id", IDS)
+def test_obs_names_follow_the_observation_layout(kind, env_id):
+    env = make(kind, env_id, **SHORT)
+    target = env.unwrapped
+    vector = kind == "vector"
+    space = target.single_observation_space if vector else target.observation_space
+    role = envs.ROLES[env_id]
+    assert target.obs_names == tuple(c["name"] for c in _core.observation_layout(role))
+    assert len(target.obs_names) == space.shape[0] == (24 if role == "leader" else 15)
+    env.close()
+
+
+def run_random(env, steps: int, seed: int = 0):
+    """(reward, info) of every step of ``env`` under random actions."""
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    out = []
+    for _ in range(steps):
+        _, reward, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        out.append((reward, info))
+        if term or trunc:
+            break
+    return out
+
+
+def test_leader_info_carries_the_reward_terms_and_the_reward_is_its_own():
+    env = gym.make(IDS[0], **SHORT)
+    _, info = env.reset(seed=0)
+    for k in TERMS:
+        assert isinstance(info[k], float), k
+    steps = run_random(env, 20)
+    assert len(steps) == 20
+    for reward, info in steps:
+        assert reward == pytest.approx(info["reward_position"] + info["reward_heading"], abs=1e-12)
+    # the terms move with the state, so the check above is not vacuous
+    assert len({info["reward_position"] for _, info in steps}) > 1
+
+
+@pytest.mark.parametrize("team_reward", [False, True])
+def test_follower_reward_from_its_terms(team_reward):
+    env = gym.make(IDS[1], team_reward=team_reward, **SHORT)
+    for reward, info in run_random(env, 20, seed=3):
+        own = info["reward_force"] + info["reward_sideslip"]
+        tracking = info["reward_position"] + info["reward_heading"]
+        want = 0.5 * (own + tracking) if team_reward else own
+        assert reward == pytest.approx(want, abs=1e-12)
+
+
+def test_vector_infos_carry_the_reward_terms_with_masks():
+    vec = envs.TandemLiftVectorEnv(num_envs=3, role="follower", team_reward=True, **SHORT)
+    vec.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        _, rewards, _, _, infos = vec.step(rng.uniform(-1, 1, (3, 2)).astype(np.float32))
+        for k in TERMS:
+            assert infos[k].shape == (3,) and infos["_" + k].all(), k
+        own = infos["reward_force"] + infos["reward_sideslip"]
+        tracking = infos["reward_position"] + infos["reward_heading"]
+        np.testing.assert_allclose(rewards, 0.5 * (own + tracking), rtol=0, atol=1e-12)
+    # every scalar column of the core's info table is there
+    for k in _core.NativeVecEnv.info_keys():
+        if not k.startswith("baseline_action"):
+            assert k in infos, k
+    assert infos["baseline_action"].shape == (3, 2)
+    assert infos["baseline_action"].flags.c_contiguous
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"privileged": "no"}, "privileged"),
+        ({"team_reward": 1}, "team_reward"),
+        ({"action_repeat": True}, "action_repeat"),
+        ({"scenario": 3}, "scenario"),
+        ({"max_episode_seconds": "30"}, "max_episode_seconds"),
+    ],
+)
+def test_a_keyword_of_the_wrong_type_is_a_type_error_naming_it(kind, kwargs, name):
+    with pytest.raises(TypeError, match=name):
+        make(kind, **kwargs)
+
+
+def test_gym_make_privileged_no_is_a_type_error():
+    with pytest.raises(TypeError, match="privileged"):
+        gym.make("TandemLift/Leader-v0", privileged="no")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"action_mode": "add"}, "action_mode"),
+        ({"gains": "fast"}, "gains"),
+        ({"scenario": "figure9"}, "figure9"),
+        ({"disturbance": "noise7"}, "disturbance"),
+        ({"action_repeat": 0}, "action_repeat"),
+        ({"max_episode_seconds": -1.0}, "max_episode_seconds"),
+        ({"follower_bound": 0.0}, "follower_bound"),
+    ],
+)
+def test_a_bad_keyword_value_is_a_value_error_and_a_tandemlift_error(kind, kwargs, name):
+    with pytest.raises(ValueError, match=name) as e:
+        make(kind, **kwargs)
+    assert isinstance(e.value, TandemLiftError)
+    assert isinstance(e.value, _core.InvalidArgumentError)
+
+
+def test_roles_and_counts_are_checked():
+    with pytest.raises(_core.InvalidArgumentError, match="role"):
+        envs.TandemLiftEnv(role="pilot")
+    with pytest.raises(ValueError, match="role"):
+        envs.TandemLiftVectorEnv(num_envs=2, role="pilot")
+    with pytest.raises(_core.InvalidArgumentError, match="num_envs"):
+        envs.TandemLiftVectorEnv(num_envs=0)
+    for bad in (True, 2.0, "2"):
+        with pytest.raises(TypeError, match="num_envs"):
+            envs.TandemLiftVectorEnv(num_envs=bad)
+        with pytest.raises(TypeError, match="n_envs"):
+            envs.make_sb3_vec_env(IDS[0], n_envs=bad)
+    with pytest.raises(ValueError, match="num_envs"):
+        envs.TandemLiftVectorEnv(num_envs=-1)
+    with pytest.raises(ValueError, match="unknown env id"):
+        envs.make_sb3_vec_env("TandemLift/Pilot-v0")
+
+
+def test_keywords_reach_the_rust_core():
+    # A narrower follower range changes the flight; the defaults passed explicitly do not.
+    acts = np.tile(np.float32([1.0, -1.0]), (10, 1))
+
+    def run(**kw):
+        env = gym.make(IDS[1], **SHORT, **kw)
+        env.reset(seed=1)
+        return np.array([env.step(a)[0] for a in acts])
+
+    defaults = {k["name"]: k["default"] for k in _core.env_keywords()}
+    base = run()
+    assert run(follower_bound=defaults["follower_bound"]).tobytes() == base.tobytes()
+    assert run(follower_bound=0.5).tobytes() != base.tobytes()
+
+
+def test_public_names_and_entry_points():
+    for name in [
+        "TandemLiftEnv",
+        "TandemLiftVectorEnv",
+        "BaselineAction",
+        "baseline_policy",
+        "make_sb3_vec_env",
+        "ROLES",
+        "register_envs",
+    ]:
+        assert hasattr(envs, name), name
+    assert envs.ROLES == {"TandemLift/Leader-v0": "leader", "TandemLift/Follower-v0": "follower"}
+    for env_id in IDS:
+        spec = gym.spec(env_id)
+        assert spec.entry_point == "tandemlift.envs:TandemLiftEnv"
+        assert spec.vector_entry_point == "tandemlift.envs:TandemLiftVectorEnv"
+    envs.register_envs()  # idempotent
+    assert not hasattr(envs, "_config")
+    assert isinstance(gym.make(IDS[0]).unwrapped, envs.single.TandemLiftEnv)
+    from tandemlift.envs.sb3 import TandemLiftSB3VecEnv
+
+    assert isinstance(envs.make_sb3_vec_env(IDS[0], n_envs=1), TandemLiftSB3VecEnv)
+    assert tandemlift.envs is envs
+
+
+IMPORT_CHECK = (
+    "import tandemlift, sys; "
+    "assert 'torch' not in sys.modules and 'stable_baselines3' not in sys.modules"
+)
+
+
+@pytest.mark.parametrize(
+    "code",
+    [
+        IMPORT_CHECK,
+        IMPORT_CHECK.replace("import tandemlift,", "import tandemlift.envs, tandemlift.evaluate,"),
+    ],
+)
+def test_import_tandemlift_imports_neither_sb3_nor_torch(code):
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import ast
 import dataclasses
 import importlib.util
-import inspect
 import json
 import re
 import subprocess
@@ -165,14 +164,13 @@ def test_train_ppo_repeats_no_default():
 
 def test_env_fields_are_environment_keywords_with_its_defaults():
     """Every [env] field but id and n_envs is a keyword of the environment, with its default."""
-    envs = pytest.importorskip("tandemlift.envs")
-    if not hasattr(envs, "_config"):
-        pytest.skip("tandemlift.envs._config (the environment's keyword parser) is gone")
-    params = inspect.signature(envs._config).parameters
+    core = pytest.importorskip("tandemlift._core")
+    # The Rust core's keyword table: the only place the environments' defaults are written.
+    defaults = {k["name"]: k["default"] for k in core.env_keywords()}
     env = C.EnvConfig(id="TandemLift/Leader-v0")
     for key, value in env.env_kwargs().items():
-        assert key in params, key
-        assert params[key].default == value, key
+        assert key in defaults, key
+        assert defaults[key] == value, key
     assert set(C.EnvConfig(id="x").env_kwargs()) | {"id", "n_envs"} == {
         f.name for f in dataclasses.fields(C.EnvConfig)
     }

@@ -40,8 +40,8 @@ def test_baseline_row_equals_the_baseline_run_exactly():
 
 
 def test_baseline_row_equals_the_regression_reference():
-    ref = json.loads((ROOT / "baselines/reference/baseline_metrics.json").read_text())["U"]
-    seeds = [0, 1, 2]  # tandemlift_baselines::regression::TEST_SEEDS
+    ref = json.loads((ROOT / "tasks/reference/baseline_metrics.json").read_text())["U"]
+    seeds = [0, 1, 2]  # tandemlift_tasks::regression::TEST_SEEDS
     _, rows = ev.evaluate("follower", [ev.baseline("follower")], ["U"], seeds)
     for m in ["x_e", "y_e", "theta_e", "eta1", "eta2"]:
         assert rows[0][f"{m}_mean"] == pytest.approx(ref["mean"][m], rel=1e-12), m
@@ -78,6 +78,25 @@ def test_short_training_leaves_a_loadable_checkpoint(smoke_policy):
     episodes, rows = ev.evaluate("leader", [ev.baseline("leader"), policy], ["S"], [3])
     assert [e.policy for e in episodes] == ["baseline", "leader"]
     assert all(np.isfinite(e.rmse["x_e"]) for e in episodes)
+
+
+def test_training_json_records_config_versions_and_git_commit(smoke_policy):
+    from test_train_config import load_config_module
+
+    record = json.loads((smoke_policy / "training.json").read_text())
+    versions = record["versions"]
+    for k in ["python", "stable_baselines3", "torch", "gymnasium", "numpy", "tandemlift"]:
+        assert isinstance(versions[k], str) and versions[k], k
+    assert "git_commit" in record and "git_dirty" in record
+    if record["git_commit"] is None:
+        assert record["git_dirty"] is None
+    else:
+        assert len(record["git_commit"]) == 40 and int(record["git_commit"], 16) >= 0
+        assert record["git_dirty"] in (True, False, None)
+    # the effective config: every key, with the command line's overrides
+    cfg = load_config_module().TrainConfig.from_dict(record["config"])
+    assert cfg.ppo.total_timesteps == 2048 and cfg.env.n_envs == 4 and cfg.ppo.seed == 0
+    assert record["config"]["env"]["id"] == "TandemLift/Leader-v0"
 
 
 def test_a_policy_for_the_other_role_is_refused(smoke_policy):
@@ -146,3 +165,35 @@ def test_evaluate_cli_rejects_bad_input(tmp_path, capsys):
         == 2
     )
     assert "figure9" in capsys.readouterr().err
+
+
+def test_evaluate_flies_every_env_with_the_chosen_gains(monkeypatch):
+    """The gain set reaches every env: the baseline's, and a learned policy's, whose partner
+    then flies those gains (a zero residual flies exactly the baseline, so both rows must
+    equal the baseline run with the paper's gains)."""
+    made = []
+    make = ev.gym.make
+
+    def recording_make(env_id, **kw):
+        made.append(kw)
+        return make(env_id, **kw)
+
+    monkeypatch.setattr(ev.gym, "make", recording_make)
+    zero_residual = ev.Policy(
+        "zero_residual",
+        {"action_mode": "residual"},
+        lambda _env: lambda _obs: np.zeros(2, np.float32),
+    )
+    episodes, rows = ev.evaluate(
+        "leader", [ev.baseline("leader"), zero_residual], ["S"], [0], gains="paper"
+    )
+    assert made and all(kw["gains"] == "paper" for kw in made)
+    assert [e.gains for e in episodes] == ["paper", "paper"]
+    assert [r["gains"] for r in rows] == ["paper", "paper"]
+    direct = _core.BaselineRun("S", seed=0, gains="paper")
+    direct.advance(1e9)
+    for e in episodes:
+        for m in ev.METRICS:
+            assert e.rmse[m] == direct.metrics()["rmse"][m], (e.policy, m)
+    tuned, _ = ev.evaluate("leader", [zero_residual], ["S"], [0])
+    assert tuned[0].gains == "tuned" and tuned[0].rmse != episodes[1].rmse

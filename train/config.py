@@ -133,8 +133,9 @@ class EnvConfig(_Table):
 
     Every field but ``id`` and ``n_envs`` is passed as a keyword to
     ``tandemlift.envs.make_sb3_vec_env`` (see :meth:`env_kwargs`); their defaults are the
-    environment's own (``tests/test_train_config.py`` checks that they agree), so leaving a key
-    out behaves as not passing it.
+    environment's own, from the Rust core's ``tandemlift._core.env_keywords()``
+    (``tests/test_train_config.py`` checks that they agree), so leaving a key out behaves as not
+    passing it.
     """
 
     TABLE: ClassVar[str] = "env"

@@ -15,17 +15,23 @@ __version__ = _core.__version__
 # Registers TandemLift/Leader-v0 and TandemLift/Follower-v0 with Gymnasium (see tandemlift.envs).
 from tandemlift import envs  # noqa: E402
 
-envs.register_envs()
 
-
-def run_baseline(scenario: str, seed: int = 0, scenario_file: str | None = None, progress=None):
+def run_baseline(
+    scenario: str,
+    seed: int = 0,
+    scenario_file: str | None = None,
+    progress=None,
+    gains: str = envs._keywords.DEFAULTS["gains"],
+):
     """Run the paper's baseline on a named scenario; returns ``(trace, metrics)``.
 
     ``trace`` maps signal names to numpy arrays (one row per recorded instant), ``metrics`` is
     the dictionary written to ``metrics.json``. ``progress``, if given, is called with the
-    simulated time after every simulated second.
+    simulated time after every simulated second. ``gains`` picks the baseline's gain set (one of
+    ``_core.gain_set_names()``: ``"tuned"``, re-tuned for this plant, or ``"paper"``, the
+    paper's published numbers), as the environments' keyword of the same name does.
     """
-    run = _core.BaselineRun(scenario, seed=seed, scenario_file=scenario_file)
+    run = _core.BaselineRun(scenario, seed=seed, scenario_file=scenario_file, gains=gains)
     while not run.done:
         run.advance(1.0)
         if progress is not None:

@@ -3,7 +3,9 @@
 ``tandemlift run SCENARIO --out DIR [--seed N] [--scenario-file F]`` runs the paper's baseline on a
 named scenario, writes ``DIR/trace.csv``, ``DIR/metrics.json`` and PNG plots (for the planning
 scenarios ``obstacles`` and ``popup`` also ``DIR/map.png``), and prints our RMSEs beside the
-paper's.
+paper's. ``tandemlift evaluate --role R --policy P [--policy P2 ...] --out DIR`` compares policies
+with the baseline under identical disturbances (:mod:`tandemlift.evaluate`). Both take ``--gains
+tuned|paper``, the baseline's gain set. ``tandemlift list`` lists the named scenarios.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from tandemlift import _core
+from tandemlift.envs import ROLES
 from tandemlift.paper import PAPER_RMSE, UNITS
 
 
@@ -139,15 +142,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if len(set(names)) != len(names):
         print(f"tandemlift: error: policy names repeat: {names}", file=sys.stderr)
         return 2
+    # Scenario names (and every other setting) are checked by the Rust core when evaluate()
+    # builds the environments, before the first episode; main() reports its error.
     scenarios = [s for s in args.scenarios.split(",") if s]
-    known = set(_core.scenario_names())
-    bad = [s for s in scenarios if s not in known]
-    if bad:
-        print(
-            f"tandemlift: error: unknown scenario(s) {bad} (known: {sorted(known)})",
-            file=sys.stderr,
-        )
-        return 2
     out = Path(args.out)
     _, rows = ev.evaluate(
         args.role,
@@ -156,9 +153,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         args.seeds,
         out,
         progress=None if args.quiet else (lambda msg: print(msg, file=sys.stderr)),
+        gains=args.gains,
     )
     print((out / "summary.md").read_text())
-    print(f"wrote {out}/episodes.csv, summary.csv, summary.md and plots")
+    print(f"wrote {out}/episodes.csv, summary.csv, summary.md and plots ({args.gains} gains)")
     return 0
 
 
@@ -166,6 +164,11 @@ def cmd_list(_args: argparse.Namespace) -> int:
     for name in _core.scenario_names():
         print(name)
     return 0
+
+
+def _env_default(name: str):
+    """The environments' default of keyword ``name`` (``_core.env_keywords``)."""
+    return next(k["default"] for k in _core.env_keywords() if k["name"] == name)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -183,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--gains",
         choices=_core.gain_set_names(),
-        default=_core.gain_set_names()[0],
+        default=_env_default("gains"),
         help="the baseline's gains: tuned for this plant (default) or the paper's published ones",
     )
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -193,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--role",
-        choices=["leader", "follower"],
+        choices=list(dict.fromkeys(ROLES.values())),
         required=True,
         help="which UAV the policies fly (the other keeps the baseline)",
     )
@@ -213,6 +216,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=parse_seeds,
         default=parse_seeds("20"),
         help="`20` (seeds 0-19, default), `5-9` or `1,4,7`",
+    )
+    ev.add_argument(
+        "--gains",
+        choices=_core.gain_set_names(),
+        default=_env_default("gains"),
+        help="the baseline's gains in every environment (the baseline's UAVs and a learned "
+        "policy's partner): tuned for this plant (default) or the paper's published ones",
     )
     ev.add_argument("--out", required=True, help="output folder")
     ev.add_argument("--quiet", action="store_true", help="no per-episode lines")

@@ -6,11 +6,14 @@ disturbance streams of the plant (they do not depend on the actions), so every p
 very same disturbance sequence. A policy is ``baseline`` (the paper's controller for the role's
 UAV, through the same environment code path: :func:`tandemlift.envs.baseline_policy`) or a folder
 written by ``train/train_ppo.py`` (``model.zip``, ``vecnormalize.pkl``, ``training.json``, whose
-environment settings it is evaluated with).
+environment settings it is evaluated with). ``gains`` (``--gains``; default the environments'
+own, ``tuned``) picks the baseline's gain set for every environment of the evaluation: the UAVs
+the baseline flies, and the partner of a learned policy.
 
 Outputs in ``--out``: ``episodes.csv`` (one row per policy, scenario and seed), ``summary.csv``
 and ``summary.md`` (mean, standard deviation, 95 % confidence interval of the mean and worst case
-over seeds of the RMSE of x_e, y_e, theta_e, eta1, eta2, and the failure rate), and plots:
+over seeds of the RMSE of x_e, y_e, theta_e, eta1, eta2, and the failure rate); both CSV files
+have a ``gains`` column and ``summary.md`` names the gain set. Plots:
 ``trajectories_<scenario>.png`` (c2 paths of every policy on the first seed),
 ``errors_<scenario>.png`` (x_e, y_e against time on the first seed), ``spread.png`` (every
 seed's RMSE per policy and scenario).
@@ -31,12 +34,15 @@ import gymnasium as gym
 import numpy as np
 
 from tandemlift.envs import ROLES, baseline_policy
+from tandemlift.envs._keywords import DEFAULTS
 
 METRICS = ["x_e", "y_e", "theta_e", "eta1", "eta2"]
 ENV_IDS = {role: env_id for env_id, role in ROLES.items()}
 # Environment settings a trained policy carries over from its training config; the scenario,
 # episode length and batch size are the evaluation's own.
 _CARRIED = ("action_mode", "action_repeat", "privileged")
+#: The baseline's gain set when none is given: the environments' default.
+DEFAULT_GAINS: str = DEFAULTS["gains"]
 
 
 # Student's t 0.975 quantiles for 1..30 degrees of freedom (standard tables).
@@ -147,11 +153,35 @@ class Episode:
     rmse: dict[str, float]
     failure: str | None
     duration: float
+    gains: str
     trace: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
 
-def run_episode(policy: Policy, role: str, scenario: str, seed: int, keep_trace: bool) -> Episode:
-    env = gym.make(ENV_IDS[role], scenario=scenario, record_trace=True, **policy.env_kwargs)
+def env_kwargs(policy: Policy, scenario: str, gains: str) -> dict[str, Any]:
+    """The keywords of ``policy``'s env on ``scenario``: its own settings, the evaluation's
+    scenario and gain set, and the trace the metrics need."""
+    return {**policy.env_kwargs, "scenario": scenario, "gains": gains, "record_trace": True}
+
+
+def check_settings(
+    role: str, policies: list[Policy], scenarios: list[str], gains: str = DEFAULT_GAINS
+) -> None:
+    """Builds (and closes) every env the evaluation will use, so that a bad scenario name or
+    setting fails at once, with the Rust core's error, before the first episode runs."""
+    for p in policies:
+        for sc in scenarios:
+            gym.make(ENV_IDS[role], **env_kwargs(p, sc, gains)).close()
+
+
+def run_episode(
+    policy: Policy,
+    role: str,
+    scenario: str,
+    seed: int,
+    keep_trace: bool,
+    gains: str = DEFAULT_GAINS,
+) -> Episode:
+    env = gym.make(ENV_IDS[role], **env_kwargs(policy, scenario, gains))
     try:
         act = policy.make_act(env)
         obs, _ = env.reset(seed=seed)
@@ -171,18 +201,24 @@ def run_episode(policy: Policy, role: str, scenario: str, seed: int, keep_trace:
         {k: float(m["rmse"][k]) for k in METRICS},
         m.get("failure"),
         float(m["duration"]),
+        gains,
         trace,
     )
 
 
 def summarise(episodes: list[Episode]) -> list[dict[str, Any]]:
-    """One row per (policy, scenario): mean, std, CI95 half-width, worst case, failure rate."""
+    """One row per (policy, scenario, gains): mean, std, CI95 half-width, worst case, failure
+    rate."""
     rows = []
-    keys = sorted({(e.policy, e.scenario) for e in episodes}, key=lambda k: (k[1], k[0]))
+    keys = sorted({(e.policy, e.scenario, e.gains) for e in episodes}, key=lambda k: (k[1], k[0]))
     order = {p: i for i, p in enumerate(dict.fromkeys(e.policy for e in episodes))}
-    keys.sort(key=lambda k: (k[1], order[k[0]]))
-    for policy, scenario in keys:
-        eps = [e for e in episodes if e.policy == policy and e.scenario == scenario]
+    keys.sort(key=lambda k: (k[1], order[k[0]], k[2]))
+    for policy, scenario, gains in keys:
+        eps = [
+            e
+            for e in episodes
+            if e.policy == policy and e.scenario == scenario and e.gains == gains
+        ]
         n = len(eps)
         row: dict[str, Any] = {"policy": policy, "scenario": scenario, "n": n}
         for m in METRICS:
@@ -193,6 +229,7 @@ def summarise(episodes: list[Episode]) -> list[dict[str, Any]]:
             row[f"{m}_ci95"] = t_quantile_975(n - 1) * std / math.sqrt(n) if n > 1 else 0.0
             row[f"{m}_worst"] = float(v.max())
         row["failure_rate"] = sum(e.failure is not None for e in eps) / n
+        row["gains"] = gains
         rows.append(row)
     return rows
 
@@ -210,14 +247,19 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             + " | ".join(cells)
             + f" | {100 * r['failure_rate']:.0f} % | {r['x_e_worst']:.3f} | {r['y_e_worst']:.3f} |"
         )
-    return "\n".join(lines) + "\n\nRMSE in m, rad, m/s, rad/s: mean ± 95 % CI half-width (sd).\n"
+    gains = ", ".join(f"`{g}`" for g in dict.fromkeys(r["gains"] for r in rows))
+    return (
+        "\n".join(lines)
+        + "\n\nRMSE in m, rad, m/s, rad/s: mean ± 95 % CI half-width (sd)."
+        + f"\nThe baseline's gains (every UAV it flies): {gains}.\n"
+    )
 
 
 def write_outputs(episodes: list[Episode], out: Path) -> list[dict[str, Any]]:
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "episodes.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["policy", "scenario", "seed", *METRICS, "failure", "duration"])
+        w.writerow(["policy", "scenario", "seed", *METRICS, "failure", "duration", "gains"])
         for e in episodes:
             w.writerow(
                 [
@@ -227,6 +269,7 @@ def write_outputs(episodes: list[Episode], out: Path) -> list[dict[str, Any]]:
                     *(f"{e.rmse[m]:.6f}" for m in METRICS),
                     e.failure or "",
                     f"{e.duration:.2f}",
+                    e.gains,
                 ]
             )
     rows = summarise(episodes)
@@ -297,13 +340,18 @@ def evaluate(
     seeds: list[int],
     out: Path | None = None,
     progress: Callable[[str], None] | None = None,
+    gains: str = DEFAULT_GAINS,
 ) -> tuple[list[Episode], list[dict[str, Any]]]:
-    """Runs every policy on every (scenario, seed); writes the outputs when ``out`` is given."""
+    """Runs every policy on every (scenario, seed), the baseline with gain set ``gains`` in every
+    env; writes the outputs when ``out`` is given. Every env's settings are checked (by the Rust
+    core) before the first episode runs."""
+    check_settings(role, policies, scenarios, gains)
     episodes = []
     for sc in scenarios:
         for i, seed in enumerate(seeds):
             for p in policies:
-                e = run_episode(p, role, sc, seed, keep_trace=(i == 0 and out is not None))
+                keep = i == 0 and out is not None
+                e = run_episode(p, role, sc, seed, keep_trace=keep, gains=gains)
                 episodes.append(e)
                 if progress:
                     progress(

@@ -1,0 +1,230 @@
+"""The env classes' docstrings, in the sections of Gymnasium's own environments.
+
+Each class's docstring holds its Description and placeholder lines (``{action_space}``, ...) in
+the order of Gymnasium's sections (see ``gymnasium/envs/mujoco/hopper_v5.py``); :func:`document`
+fills them at import. The shared prose is written once, here; the Observation Space tables and
+the Arguments table are generated from ``_core.observation_layout`` and ``_core.env_keywords``
+(and the class's signature, for the types), so they cannot drift from the Rust core.
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+import textwrap
+from collections.abc import Sequence
+from typing import Any, TypeVar
+
+from tandemlift.envs import _keywords
+from tandemlift.envs._batch import SCALAR_INFO
+
+T = TypeVar("T", bound=type)
+
+
+def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A Markdown table with padded columns."""
+    cells = [[str(c).replace("|", "\\|") for c in row] for row in [header, *rows]]
+    widths = [max(len(row[j]) for row in cells) for j in range(len(header))]
+
+    def line(row: Sequence[str]) -> str:
+        return "| " + " | ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) + " |"
+
+    rule = "| " + " | ".join("-" * w for w in widths) + " |"
+    return "\n".join([line(cells[0]), rule, *(line(r) for r in cells[1:])])
+
+
+def observation_table(role: str) -> str:
+    """Num / Name / Meaning / Unit / Scale / Frame of every component of ``role``'s vector."""
+    rows = [
+        (str(i), f"`{c['name']}`", c["meaning"], c["unit"], c["scale"], c["frame"])
+        for i, c in enumerate(_keywords.observation_layout(role))
+    ]
+    return table(["Num", "Name", "Meaning", "Unit", "Scale", "Frame"], rows)
+
+
+#: The parameters of the env classes that are not env keywords (Python's own).
+PYTHON_PARAMETERS = {
+    "num_envs": "sub-environments in the batch (an int, at least 1)",
+    "n_envs": "sub-environments in the batch (an int, at least 1)",
+    "role": "the UAV the agent flies, `'leader'` or `'follower'` (the registered id sets it)",
+    "render_mode": "`None` or `'rgb_array'` (a 400x400 top-down image per sub-env)",
+    "seed": "sub-env `i` is seeded `seed + i` at the first reset; `None`: fresh entropy",
+}
+
+
+def arguments_table(cls: type) -> str:
+    """Parameter / Type / Default / Description of ``cls.__init__``: its own parameters, then
+    every env keyword with the Rust core's default and description."""
+    params = inspect.signature(cls.__init__).parameters
+    rows = []
+
+    def type_of(name: str) -> str:
+        p = params.get(name)
+        if p is None or p.annotation is inspect.Parameter.empty:
+            return "-"
+        return f"`{p.annotation}`"
+
+    for name, p in params.items():
+        if name in PYTHON_PARAMETERS:
+            default = "required" if p.default is inspect.Parameter.empty else f"`{p.default!r}`"
+            rows.append((f"`{name}`", type_of(name), default, PYTHON_PARAMETERS[name]))
+    for k in _keywords.KEYWORDS:
+        rows.append((f"`{k['name']}`", type_of(k["name"]), f"`{k['default']!r}`", k["doc"]))
+    return table(["Parameter", "Type", "Default", "Description"], rows)
+
+
+def _action_space() -> str:
+    d = _keywords.DEFAULTS
+    x0, x1, y0, y1 = d["leader_bounds"]
+    fb, rb = d["follower_bound"], d["residual_bound"]
+    residual = f"+-{rb} N per component (`residual_bound`), added to the baseline's force"
+    rows = [
+        (
+            "leader",
+            f"F_x in [{x0}, {x1}] N, F_y in [{y0}, {y1}] N, affine (`leader_bounds`)",
+            residual,
+        ),
+        ("follower", f"F_x, F_y in [-{fb}, {fb}] N (`follower_bound`)", residual),
+    ]
+    return f"""\
+The action space is a `Box(-1, 1, (2,), float32)`; actions are clipped into the box. An action
+is the learned UAV's desired horizontal cable force on the payload, in its own estimate of the
+payload frame (the leader: UKF 2's x^B; the follower: its axis estimate), held over the step
+(`action_repeat` outer periods of 10 ms). What it means depends on `action_mode` (the ranges
+are the keywords' defaults):
+
+{table(["Role", "`action_mode='replace'`", "`action_mode='residual'`"], rows)}
+
+### The baseline as a policy
+`tandemlift.envs.baseline_policy(env)` returns `obs -> action`; its actions are
+`BaselineAction` arrays that every TandemLift env recognises and executes as "no override"
+(`ForceOverride::None`), so a run with it is bit-identical to `_core.BaselineRun`. Their numbers
+are the baseline's force of the last outer step mapped into action units (zeros in `residual`
+mode); the force the baseline will compute at the next outer step cannot be known before it
+runs, so executing those numbers as a plain array would only approximate the baseline.
+
+### Bad actions
+An action of the wrong shape raises `ValueError`; of a non-floating dtype, `TypeError`; with NaN
+or inf, `ValueError` (the Rust core's `InvalidArgumentError`, naming the entry). Finite actions
+outside the box are clipped, not refused."""
+
+
+def _observation_space() -> str:
+    dims = {r: len(_keywords.observation_layout(r)) for r in ("leader", "follower")}
+    return f"""\
+The observation space is a `Box(-L, L, ({dims["leader"]},), float32)` for the leader and
+`({dims["follower"]},)` for the follower (L is the core's `obs_limit`; entries are clipped into
+it), computed from that UAV's own stack only: the follower's never holds the reference, the
+payload IMU or leader data. Vectors are in the UAV's own estimate of the payload frame;
+non-finite entries become 0; the vector is all zeros until the estimators start.
+
+An entry is the quantity in *Unit* divided by *Scale* (l1, l2: the leader's and the follower's
+cable lengths). *Frame*: `B^` is UKF 2's payload frame (the leader's estimate), `A^` the
+follower's estimate of the payload axis (y = e3 x x), `world z` the world's vertical, `-` none.
+`privileged=True` keeps the layout with every estimate replaced by its ground truth. The *Name*
+column is the env's `obs_names`. Both tables come from `_core.observation_layout(role)`.
+
+### Leader (`TandemLift/Leader-v0`)
+{observation_table("leader")}
+
+### Follower (`TandemLift/Follower-v0`)
+{observation_table("follower")}"""
+
+
+def _rewards() -> str:
+    keys = ", ".join(f"`{k}`" for k in SCALAR_INFO)
+    keys = textwrap.fill(
+        "As in Gymnasium's MuJoCo environments, `info` carries every term, whichever UAV "
+        f"learns, beside the time and the ground-truth errors: {keys} and `baseline_action`.",
+        width=96,
+    )
+    return f"""\
+Per step, in [0, 1], from ground truth at the step's end. Each term is a bell
+`0.5 exp(-e^2 / w^2)` of one error of the task:
+
+- *reward_position* `= 0.5 exp(-(x_e^2 + y_e^2) / 0.25)`: c2's tracking error (eq 6), w = 0.5 m;
+- *reward_heading* `= 0.5 exp(-theta_e^2 / 0.25)`: the bar's heading error, w = 0.5 rad;
+- *reward_force* `= 0.5 exp(-F_Fx^2 / 0.25)`: the follower's cable force along the bar,
+  w = 0.5 N;
+- *reward_sideslip* `= 0.5 exp(-v_c2y^2 / 0.04)`: c2's velocity across the bar, w = 0.2 m/s.
+
+The leader's reward is `reward_position + reward_heading`; the follower's is
+`reward_force + reward_sideslip`, with `team_reward=True` the mean of that and the leader's.
+{keys}"""
+
+
+def _starting_state() -> str:
+    return """\
+`reset(seed=s)` starts a new episode: the bar level at the scenario's altitude, c2 at the start
+of the leader's reference and the bar along its heading, each UAV straight above its cable end,
+everything at rest with the rotors at hover speed. The seed fixes every random stream of the
+episode (sensor noise, disturbances and, for `scenario='random'`, the 3-6 waypoints in a 10 m
+box through minimum snap at a peak speed of 0.3-0.8 m/s, a row of the paper's disturbance table
+or none, the payload mass of 0.4-0.6 kg and each cable's length of 0.15-0.22 m): the same seed
+gives the same episode, bit for bit. A reset without a seed draws the next seed of the env's own
+stream. The first observation is all zeros (no estimator has started)."""
+
+
+def _episode_end() -> str:
+    return """\
+### Termination
+The closed loop failed: a crash (a body reached the ground), a cable slack for more than 0.5 s,
+c2 more than 5 m off its reference, a UAV tilted by more than 60 deg, a collision (the planning
+scenarios `obstacles` and `popup`), a non-finite state, or a stack hit a numerical error.
+`info["reason"]` says which.
+
+### Truncation
+The scenario's end, or `max_episode_seconds` of simulated time."""
+
+
+def _arguments(cls: type) -> str:
+    return f"""\
+The keywords of `gym.make`, `gym.make_vec` and `make_sb3_vec_env`, e.g.
+`gym.make("TandemLift/Leader-v0", scenario="random", action_mode="residual")`. The defaults and
+descriptions of the environment keywords come from `_core.env_keywords()`, and the Rust core
+checks every value:
+
+{arguments_table(cls)}
+
+### Errors
+An unknown keyword, or a value of the wrong Python type (`privileged="no"`, `action_repeat=True`,
+`scenario=3`): `TypeError` naming the keyword. A bad value (an unknown scenario, role, mode, gain
+set or disturbance, `action_repeat=0`, a non-positive `max_episode_seconds`, `num_envs=0`):
+`ValueError`, precisely `_core.InvalidArgumentError`, which is also a `tandemlift.TandemLiftError`,
+naming the keyword. Files that cannot be read or parsed, and anything else the Rust core refuses:
+`TandemLiftError`. A Rust panic surfaces as `TandemLiftError`, never as a crash."""
+
+
+def _version_history() -> str:
+    return """\
+* v0: the initial version. Later additions that change neither dynamics, observations nor
+  rewards, so the ids stayed: the reward terms in `info`; `obs_names`; the keywords `gains`,
+  `leader_bounds`, `follower_bound` and `residual_bound`; every keyword checked by the Rust core
+  (a value of the wrong type, such as `privileged="no"`, is a `TypeError` instead of being
+  converted)."""
+
+
+_PLACEHOLDER = re.compile(r"^([ \t]*)\{(\w+)\}[ \t]*$", re.MULTILINE)
+
+
+def document(cls: T) -> T:
+    """Fills the placeholder lines of ``cls.__doc__`` (``{action_space}``, ``{observation_space}``,
+    ``{rewards}``, ``{starting_state}``, ``{episode_end}``, ``{arguments}``,
+    ``{version_history}``), each indented as its line."""
+    sections: dict[str, Any] = {
+        "action_space": _action_space,
+        "observation_space": _observation_space,
+        "rewards": _rewards,
+        "starting_state": _starting_state,
+        "episode_end": _episode_end,
+        "arguments": lambda: _arguments(cls),
+        "version_history": _version_history,
+    }
+
+    def fill(m: re.Match[str]) -> str:
+        indent, name = m.group(1), m.group(2)
+        text = sections[name]()
+        return "\n".join(indent + line if line else "" for line in text.splitlines())
+
+    cls.__doc__ = _PLACEHOLDER.sub(fill, cls.__doc__ or "")
+    return cls

@@ -1,0 +1,45 @@
+"""What the Rust core says about the environments: their keywords and their observations.
+
+``_core.env_keywords()`` is the only place the keywords, their defaults and their meanings are
+written down, and ``_core.NativeVecEnv`` checks every value; ``_core.observation_layout(role)``
+is the only place the observation components are described. The env classes spell the keywords
+out in their signatures with the defaults taken from :data:`DEFAULTS` and pass them on unchecked
+(:func:`collect`); ``tests/test_envs.py`` checks that the signatures match this table.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from tandemlift import _core
+
+#: ``{name, default, doc}`` of every keyword, in the Rust core's order.
+KEYWORDS: tuple[dict[str, Any], ...] = tuple(_core.env_keywords())
+#: The keywords' names, in order.
+NAMES: tuple[str, ...] = tuple(k["name"] for k in KEYWORDS)
+#: Keyword name -> default.
+DEFAULTS: dict[str, Any] = {k["name"]: k["default"] for k in KEYWORDS}
+
+
+def collect(values: Mapping[str, Any]) -> dict[str, Any]:
+    """The env keywords out of ``values`` (an ``__init__``'s ``locals()``), for
+    ``_core.NativeVecEnv``, which checks them."""
+    return {name: values[name] for name in NAMES}
+
+
+def observation_layout(role: str) -> list[dict[str, str]]:
+    """``{name, meaning, unit, scale, frame}`` of every observation component of ``role``."""
+    return list(_core.observation_layout(role))
+
+
+def obs_names(role: str, dim: int) -> tuple[str, ...]:
+    """The names of ``role``'s observation components, checked against the observation
+    space's length ``dim``."""
+    names = tuple(c["name"] for c in observation_layout(role))
+    if len(names) != dim:
+        raise RuntimeError(
+            f"the Rust core describes {len(names)} observation components for the {role} "
+            f"but its observations have {dim}"
+        )
+    return names

@@ -1,0 +1,159 @@
+"""The Stable-Baselines3 ``VecEnv`` on the native batch.
+
+This module imports stable-baselines3 (and so PyTorch); :mod:`tandemlift.envs` does not import
+it, :func:`tandemlift.envs.make_sb3_vec_env` does, on its first call.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv
+
+from tandemlift.envs import _docs, _keywords
+from tandemlift.envs._batch import Batch, Renderer, check_count, check_render_mode
+
+_DEFAULTS = _keywords.DEFAULTS
+
+
+@_docs.document
+class TandemLiftSB3VecEnv(VecEnv):
+    """An SB3 ``VecEnv`` of TandemLift episodes on the native batch.
+
+    ## Description
+    `n_envs` sub-envs of `TandemLift/Leader-v0` or `TandemLift/Follower-v0` (see
+    `TandemLiftEnv` for the task) in one native batch, stepped in one call into Rust.
+    `tandemlift.envs.make_sb3_vec_env(id, n_envs, seed, **keywords)` builds one;
+    `PPO("MlpPolicy", env)` trains on it directly. Wrap it in `VecMonitor` for episode
+    statistics.
+
+    SB3's convention: an ending sub-env is reset in the same step (in Rust);
+    `infos[i]["terminal_observation"]` holds its last observation and
+    `infos[i]["TimeLimit.truncated"]` says whether it was truncated; `infos[i]` also holds the
+    episode's `reason`, `x_e` and `y_e`. The infos of the other sub-envs are empty. Rewards are
+    float32. `seed(s)` (or `seed=` here) seeds sub-env `i` with `s + i` at the next reset.
+
+    ## Action Space
+    A sub-env's, as below.
+
+    {action_space}
+
+    ## Observation Space
+    A sub-env's, as below.
+
+    {observation_space}
+
+    ## Rewards
+    {rewards}
+
+    ## Starting State
+    {starting_state}
+
+    ## Episode End
+    {episode_end}
+
+    ## Arguments
+    {arguments}
+
+    ## Version History
+    {version_history}
+    """
+
+    def __init__(
+        self,
+        role: str,
+        n_envs: int,
+        seed: int | None = None,
+        render_mode: str | None = None,
+        *,
+        scenario: str = _DEFAULTS["scenario"],
+        disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
+        scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
+        action_mode: str = _DEFAULTS["action_mode"],
+        action_repeat: int = _DEFAULTS["action_repeat"],
+        privileged: bool = _DEFAULTS["privileged"],
+        team_reward: bool = _DEFAULTS["team_reward"],
+        max_episode_seconds: float | None = _DEFAULTS["max_episode_seconds"],
+        record_trace: bool = _DEFAULTS["record_trace"],
+        leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
+        follower_bound: float = _DEFAULTS["follower_bound"],
+        residual_bound: float = _DEFAULTS["residual_bound"],
+        gains: str = _DEFAULTS["gains"],
+    ):
+        keywords = _keywords.collect(locals())
+        check_render_mode(render_mode)
+        n = check_count("n_envs", n_envs)
+        self._batch = Batch(n, role, "same_step", keywords)
+        self.role = role
+        self.render_mode = render_mode
+        obs_space = self._batch.observation_space()
+        self._obs_names = _keywords.obs_names(role, obs_space.shape[0])
+        self._renderers = [Renderer() for _ in range(n)]
+        super().__init__(n, obs_space, self._batch.action_space())
+        self._actions: Any = None
+        if seed is not None:
+            self.seed(seed)
+
+    @property
+    def obs_names(self) -> tuple[str, ...]:
+        """The name of every component of a sub-env's observation, in order."""
+        return self._obs_names
+
+    def reset(self):
+        self._batch.reset(list(self._seeds))
+        self._reset_seeds()
+        self._reset_options()
+        if self.render_mode is not None:
+            for i, r in enumerate(self._renderers):
+                r.restart(self._batch.core, i)
+        return self._batch.obs.copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        b = self._batch
+        b.step(self._actions)
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for i, reason in b.ended:
+            infos[i]["terminal_observation"] = b.final_obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = bool(b.truncated[i] and not b.terminated[i])
+            infos[i]["reason"] = reason
+            infos[i]["x_e"] = b.info_value(i, "x_e")
+            infos[i]["y_e"] = b.info_value(i, "y_e")
+        if self.render_mode is not None:
+            for i, r in enumerate(self._renderers):
+                if b.autoreset[i]:
+                    r.restart(b.core, i)
+                else:
+                    r.record(b.core, i)
+        return (
+            b.obs.copy(),
+            b.rewards.astype(np.float32),
+            b.terminated | b.truncated,
+            infos,
+        )
+
+    def close(self) -> None:
+        self._batch = None
+
+    def get_images(self):
+        return [r.frame(self._batch.core, i) for i, r in enumerate(self._renderers)]
+
+    def _indices(self, indices) -> list[int]:
+        return list(self._get_indices(indices))
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [getattr(self, attr_name) for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
+        core = self._batch.core
+        return [getattr(core, method_name)(i, *args, **kwargs) for i in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._indices(indices)]

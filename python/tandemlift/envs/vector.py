@@ -1,0 +1,202 @@
+"""The Gymnasium vector environment: a batch of TandemLift episodes stepped natively in Rust."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from tandemlift.envs import _docs, _keywords
+from tandemlift.envs._batch import (
+    SCALAR_INFO,
+    Batch,
+    Renderer,
+    check_count,
+    check_render_mode,
+    seed_list,
+)
+
+_DEFAULTS = _keywords.DEFAULTS
+# Gymnasium's mask key ("_k") of every key k of the infos.
+_MASK = {k: "_" + k for k in (*SCALAR_INFO, "baseline_action")}
+
+
+@_docs.document
+class TandemLiftVectorEnv(VectorEnv):
+    """A batch of TandemLift episodes stepped natively in Rust.
+
+    ## Description
+    `num_envs` sub-envs of `TandemLift/Leader-v0` or `TandemLift/Follower-v0` (see
+    `TandemLiftEnv` for the task) in one native batch: a batch step is one call into Rust (GIL
+    released, sub-envs spread over cores with rayon, results written into preallocated numpy
+    arrays). `gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", **keywords)`
+    builds one.
+
+    Autoreset: Gymnasium 1.x's default `AutoresetMode.NEXT_STEP`. The step in which a sub-env
+    terminates or truncates returns that episode's last observation; the *next* step ignores
+    that sub-env's action, resets it (with the next seed of its own stream) and returns the new
+    episode's first observation with reward 0 and terminated = truncated = False.
+
+    Seeding: `reset(seed=s)` seeds sub-env `i` with `s + i` (a list gives each its own), so
+    sub-env `i` equals `gym.make(id).reset(seed=s + i)` bit for bit, whatever the number of
+    threads (`RAYON_NUM_THREADS`). `reset(options={"reset_mask": mask})` resets only the
+    sub-envs whose entry is true.
+
+    `infos` maps every scalar of the core's info table (the time, the ground-truth errors and
+    the reward terms, see Rewards) to (N,) arrays, `baseline_action` to (N, 2), and, in a step
+    where episodes ended, `reason` to an object array ('' for the others); each key `k` has its
+    mask `_k`.
+
+    ## Action Space
+    A sub-env's, as below; the batch's (`action_space`) stacks N of them, shape (N, 2).
+
+    {action_space}
+
+    ## Observation Space
+    A sub-env's (`single_observation_space`), as below; the batch's stacks N of them.
+
+    {observation_space}
+
+    ## Rewards
+    {rewards}
+
+    ## Starting State
+    {starting_state}
+
+    ## Episode End
+    {episode_end}
+
+    ## Arguments
+    {arguments}
+
+    ## Version History
+    {version_history}
+    """
+
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 20,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        role: str = "leader",
+        render_mode: str | None = None,
+        *,
+        scenario: str = _DEFAULTS["scenario"],
+        disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
+        scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
+        action_mode: str = _DEFAULTS["action_mode"],
+        action_repeat: int = _DEFAULTS["action_repeat"],
+        privileged: bool = _DEFAULTS["privileged"],
+        team_reward: bool = _DEFAULTS["team_reward"],
+        max_episode_seconds: float | None = _DEFAULTS["max_episode_seconds"],
+        record_trace: bool = _DEFAULTS["record_trace"],
+        leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
+        follower_bound: float = _DEFAULTS["follower_bound"],
+        residual_bound: float = _DEFAULTS["residual_bound"],
+        gains: str = _DEFAULTS["gains"],
+    ):
+        keywords = _keywords.collect(locals())
+        n = check_count("num_envs", num_envs)
+        check_render_mode(render_mode)
+        self._batch = Batch(n, role, "next_step", keywords)
+        self.role = role
+        self.render_mode = render_mode
+        self.num_envs = n
+        self.single_observation_space = self._batch.observation_space()
+        self.single_action_space = self._batch.action_space()
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
+        self._obs_names = _keywords.obs_names(role, self.single_observation_space.shape[0])
+        self._all = np.ones(n, np.bool_)
+        self._renderers = [Renderer() for _ in range(n)]
+        self._needs_restart = np.zeros(n, np.bool_)
+
+    @property
+    def core(self) -> Any:
+        """The underlying ``_core.NativeVecEnv``."""
+        return self._batch.core
+
+    @property
+    def obs_names(self) -> tuple[str, ...]:
+        """The name of every component of a sub-env's observation, in order."""
+        return self._obs_names
+
+    def _infos(self) -> dict[str, Any]:
+        b = self._batch
+        infos: dict[str, Any] = {}
+        for k, v in b.info_columns().items():
+            infos[k] = v
+            infos[_MASK[k]] = self._all
+        if b.ended:
+            reason = np.full(self.num_envs, "", dtype=object)
+            mask = np.zeros(self.num_envs, np.bool_)
+            for i, r in b.ended:
+                reason[i] = r
+                mask[i] = True
+            infos["reason"] = reason
+            infos["_reason"] = mask
+        return infos
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        if self.closed:
+            raise RuntimeError("reset() on a closed TandemLiftVectorEnv")
+        super().reset(seed=seed)
+        mask = None if options is None else options.get("reset_mask")
+        if mask is not None:
+            mask = np.asarray(mask, dtype=np.bool_)
+            if mask.shape != (self.num_envs,):
+                raise ValueError(f"reset_mask must have shape ({self.num_envs},)")
+        self._batch.ended = []
+        self._batch.reset(seed_list(seed, self.num_envs), mask)
+        if self.render_mode is not None:
+            for i in range(self.num_envs):
+                if mask is None or mask[i]:
+                    self._renderers[i].restart(self.core, i)
+        return self._batch.obs.copy(), self._infos()
+
+    def step(self, actions: Any):
+        if self.closed:
+            raise RuntimeError("step() on a closed TandemLiftVectorEnv")
+        b = self._batch
+        b.step(actions)
+        if self.render_mode is not None:
+            for i in range(self.num_envs):
+                if self._needs_restart[i]:
+                    self._renderers[i].restart(self.core, i)
+                else:
+                    self._renderers[i].record(self.core, i)
+            self._needs_restart = b.terminated | b.truncated
+        return (
+            b.obs.copy(),
+            b.rewards.copy(),
+            b.terminated.copy(),
+            b.truncated.copy(),
+            self._infos(),
+        )
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode='rgb_array'")
+            return None
+        return tuple(r.frame(self.core, i) for i, r in enumerate(self._renderers))
+
+    def schedule_leader_reference(self, index: int, waypoints, segment_times, at=None) -> None:
+        """Sub-env ``index``'s leader switches to a new reference (see TandemLiftEnv's)."""
+        self.core.schedule_leader_reference(
+            int(index),
+            [tuple(map(float, w)) for w in waypoints],
+            [float(t) for t in segment_times],
+            at,
+        )
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._batch = None  # frees the Rust envs; further calls raise
