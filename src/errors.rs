@@ -10,7 +10,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use tandemlift_tasks::TaskError;
 
 create_exception!(
-    _core,
+    tandemlift._core,
     TandemLiftError,
     PyException,
     "Invalid input or a failure inside TandemLift's Rust core."

@@ -3,7 +3,7 @@
 //! it), numpy buffers are checked for dtype and contiguity and handed to the batch as slices, the
 //! GIL is released while it steps, and errors become Python exceptions.
 
-use crate::errors::{guarded, seed_from_py, TandemLiftError};
+use crate::errors::{guarded, seed_from_py, to_py, TandemLiftError};
 use nalgebra::Vector2;
 use numpy::{
     IntoPyArray, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
@@ -16,6 +16,7 @@ use tandemlift_tasks::closed_loop::ClosedLoop;
 use tandemlift_tasks::rl::batch::{Autoreset, Batch, StepOutput};
 use tandemlift_tasks::rl::config::{KeywordValue, Role};
 use tandemlift_tasks::rl::{EnvConfig, ACTION_DIM, INFO_KEYS, OBS_LIMIT};
+use tandemlift_tasks::TaskError;
 
 fn type_error(name: &str, want: &str, got: &Bound<'_, PyAny>) -> PyErr {
     let ty = got
@@ -69,7 +70,10 @@ fn keyword_value(name: &str, kind: &KeywordValue, v: &Bound<'_, PyAny>) -> PyRes
                 .extract::<i128>()
                 .map_err(|_| type_error(name, "an int", v))?;
             K::Int(u64::try_from(i).map_err(|_| {
-                PyValueError::new_err(format!("`{name}` must be a non-negative integer, got {i}"))
+                to_py(TaskError::invalid(
+                    name,
+                    format!("must be a non-negative integer, got {i}"),
+                ))
             })?)
         }
         K::Float(_) => K::Float(float(name, v)?),
@@ -84,9 +88,12 @@ fn keyword_value(name: &str, kind: &KeywordValue, v: &Bound<'_, PyAny>) -> PyRes
                 .map_err(|_| type_error(name, "4 floats", v))?
                 .collect::<PyResult<_>>()?;
             if items.len() != 4 {
-                return Err(PyValueError::new_err(format!(
-                    "`{name}` must have 4 entries (x_min, x_max, y_min, y_max), got {}",
-                    items.len()
+                return Err(to_py(TaskError::invalid(
+                    name,
+                    format!(
+                        "must have 4 entries (x_min, x_max, y_min, y_max), got {}",
+                        items.len()
+                    ),
                 )));
             }
             let mut b = [0.0; 4];
@@ -95,6 +102,22 @@ fn keyword_value(name: &str, kind: &KeywordValue, v: &Bound<'_, PyAny>) -> PyRes
             }
             K::Bounds(b)
         }
+    })
+}
+
+/// A count: an int >= 1 (`TypeError` for a non-int or a bool, `InvalidArgumentError` below 1).
+fn count(name: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
+    if v.is_instance_of::<PyBool>() {
+        return Err(type_error(name, "an int", v));
+    }
+    let i = v
+        .extract::<i128>()
+        .map_err(|_| type_error(name, "an int", v))?;
+    usize::try_from(i).ok().filter(|n| *n >= 1).ok_or_else(|| {
+        to_py(TaskError::invalid(
+            name,
+            format!("must be at least 1, got {i}"),
+        ))
     })
 }
 
@@ -152,12 +175,13 @@ impl NativeVecEnv {
     #[new]
     #[pyo3(signature = (num_envs, role, autoreset = "next_step", entropy = 0, **kwargs))]
     fn new(
-        num_envs: usize,
+        num_envs: &Bound<'_, PyAny>,
         role: &str,
         autoreset: &str,
         entropy: u64,
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
+        let num_envs = count("num_envs", num_envs)?;
         let config = config_from_kwargs(role, kwargs)?;
         let batch = guarded(|| {
             let mode = Autoreset::parse(autoreset)?;

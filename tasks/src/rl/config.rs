@@ -196,7 +196,9 @@ impl EnvConfig {
                 ));
             }
         }
-        self.leader_bounds.validate()?;
+        self.leader_bounds
+            .validate()
+            .map_err(|e| invalid("leader_bounds", e.to_string()))?;
         for (name, v) in [
             ("follower_bound", self.follower_bound),
             ("residual_bound", self.residual_bound),
