@@ -25,31 +25,23 @@ pub struct Term {
 }
 
 impl Term {
+    pub const fn new(weight: f64, width_sq: f64) -> Self {
+        Self { weight, width_sq }
+    }
+
     fn of(self, e_sq: f64) -> f64 {
         self.weight * (-e_sq / self.width_sq).exp()
     }
 }
 
 /// Leader: c2's position error, width 0.5 m.
-pub const POSITION: Term = Term {
-    weight: 0.5,
-    width_sq: 0.25,
-};
+pub const POSITION: Term = Term::new(0.5, 0.25);
 /// Leader: heading error theta_e, width 0.5 rad.
-pub const HEADING: Term = Term {
-    weight: 0.5,
-    width_sq: 0.25,
-};
+pub const HEADING: Term = Term::new(0.5, 0.25);
 /// Follower: its cable force along the bar, width 0.5 N.
-pub const FOLLOWER_FORCE: Term = Term {
-    weight: 0.5,
-    width_sq: 0.25,
-};
+pub const FOLLOWER_FORCE: Term = Term::new(0.5, 0.25);
 /// Follower: c2's sideslip velocity, width 0.2 m/s.
-pub const SIDESLIP: Term = Term {
-    weight: 0.5,
-    width_sq: 0.04,
-};
+pub const SIDESLIP: Term = Term::new(0.5, 0.04);
 
 /// Ground-truth errors the rewards and `info` use.
 #[derive(Debug, Clone, Copy, PartialEq)]
