@@ -68,6 +68,9 @@ pub struct Scenario {
     pub plant: PlantConfig,
     pub sensors: SensorConfig,
     pub disturbance: DisturbanceConfig,
+    /// `[task]`, what is flown in this world: read by `tandemlift-tasks`, passed over here.
+    #[serde(default, skip_serializing)]
+    pub task: serde::de::IgnoredAny,
 }
 
 // `[plant]` as written in a file. Mirrors `PlantConfig` field for field (keep in step with it).

@@ -51,6 +51,15 @@ pub struct ClosedLoop {
     failure: Option<String>,
     world: Option<WorldState>,
     true_estimates: bool,
+    hold: f64,
+    max_duration: Option<f64>,
+}
+
+/// When a run whose reference ends at `reference_end` ends: `hold` later (plus a world's
+/// `settle`), at `max_duration` at the latest.
+fn end_after(reference_end: f64, hold: f64, settle: f64, max_duration: Option<f64>) -> f64 {
+    let end = reference_end + hold + settle;
+    max_duration.map_or(end, |d| end.min(d))
 }
 
 impl ClosedLoop {
@@ -127,7 +136,8 @@ impl ClosedLoop {
             spec.altitude,
             tuning,
         )?;
-        let end_time = leader.reference_end() + world.as_ref().map_or(0.0, |w| w.spec.settle_time);
+        let settle = world.as_ref().map_or(0.0, |w| w.spec.settle_time);
+        let end_time = end_after(leader.reference_end(), spec.hold, settle, spec.max_duration);
         Ok(Self {
             scenario: spec.name.clone(),
             seed,
@@ -136,7 +146,9 @@ impl ClosedLoop {
             follower,
             timing: spec.timing,
             end_time,
-            limits: FailureLimits::default(),
+            limits: spec.limits,
+            hold: spec.hold,
+            max_duration: spec.max_duration,
             slack_since: [None, None],
             trace: Trace::default(),
             record: true,
@@ -201,11 +213,18 @@ impl ClosedLoop {
     /// Schedules a new leader reference from time `t` on (the follower is not told).
     pub fn schedule_leader_reference(&mut self, t: f64, reference: Box<dyn Reference>) {
         self.leader.schedule_reference(t, reference);
-        self.end_time = self.leader.reference_end() + self.settle_time();
+        self.end_time = self.end_time_now();
     }
 
-    fn settle_time(&self) -> f64 {
-        self.world.as_ref().map_or(0.0, |w| w.spec.settle_time)
+    /// The end time for the leader's current reference schedule.
+    fn end_time_now(&self) -> f64 {
+        let settle = self.world.as_ref().map_or(0.0, |w| w.spec.settle_time);
+        end_after(
+            self.leader.reference_end(),
+            self.hold,
+            settle,
+            self.max_duration,
+        )
     }
 
     pub fn trace(&self) -> &Trace {
@@ -268,7 +287,7 @@ impl ClosedLoop {
         match self.leader.sense_obstacles(t, &present)? {
             Replan::Kept => Ok(None),
             Replan::Replanned => {
-                self.end_time = self.leader.reference_end() + self.settle_time();
+                self.end_time = self.end_time_now();
                 Ok(None)
             }
             Replan::Failed(why) => Ok(Some(why)),

@@ -175,9 +175,12 @@ impl EnvConfig {
 
     /// Checks every field that can be checked without building an episode.
     pub fn validate(&self) -> Result<(), TaskError> {
-        if self.scenario != RANDOM_SCENARIO && !scenarios::NAMES.contains(&self.scenario.as_str()) {
+        let known = self.scenario == RANDOM_SCENARIO
+            || scenarios::is_path(&self.scenario)
+            || scenarios::NAMES.contains(&self.scenario.as_str());
+        if !known {
             return Err(TaskError::UnknownScenario(format!(
-                "unknown scenario `{}` (known: {}, {RANDOM_SCENARIO})",
+                "unknown scenario `{}` (known: {}, {RANDOM_SCENARIO}, or a .toml scenario file)",
                 self.scenario,
                 scenarios::NAMES.join(", ")
             )));
@@ -264,8 +267,9 @@ impl EnvConfig {
             Keyword {
                 name: "scenario",
                 value: V::Str(self.scenario.clone()),
-                doc: "a named scenario (`tandemlift list`) or `random` (training: random \
-                      waypoints, payload and disturbance row drawn from each reset's seed)",
+                doc: "a named scenario (`tandemlift list`), a .toml scenario file with a [task], \
+                      or `random` (training: random waypoints, payload and disturbance row drawn \
+                      from each reset's seed)",
             },
             Keyword {
                 name: "disturbance",

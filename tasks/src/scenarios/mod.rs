@@ -1,11 +1,16 @@
 //! What a scenario is: the world (plant, sensors, disturbances), the reference of c2 and its
-//! in-flight switch, the stacks' configurations and gains, the loop rates, and for planning
-//! scenarios the obstacle world. The named scenarios are in [`catalogue`].
+//! in-flight switch, the stacks' configurations and gains, the loop rates, how long a run lasts
+//! and what ends it, and for planning scenarios the obstacle world. Scenarios are TOML files
+//! ([`file`]); the named ones are compiled in ([`named`]); [`catalogue`] holds the paper's
+//! configurations of the baseline they start from.
 
 mod catalogue;
+pub mod file;
+pub mod named;
 
-pub use catalogue::{by_name, by_name_with, FIGURE8_WAYPOINTS, NAMES, OBSTACLES38_RESOLUTION};
+pub use named::{by_name, by_name_with, description, from_file, is_path, NAMES};
 
+use crate::closed_loop::FailureLimits;
 use crate::error::TaskError;
 use nalgebra::Vector2;
 use std::sync::Arc;
@@ -30,13 +35,6 @@ impl RefSpec {
     /// The minimum-snap trajectory through the waypoints (sec. VII-B).
     pub fn build(&self) -> Result<MinSnap, TaskError> {
         Ok(MinSnap::new(&self.waypoints, &self.segment_times)?)
-    }
-
-    fn from_pairs(points: &[(f64, f64)], segment_times: Vec<f64>) -> Self {
-        Self {
-            waypoints: points.iter().map(|&(x, y)| Vector2::new(x, y)).collect(),
-            segment_times,
-        }
     }
 }
 
@@ -90,6 +88,13 @@ pub struct ScenarioSpec {
     /// payload loaded from a scenario file is planned for), `reference` holds that plan for the
     /// default parameters, and `switch` is ignored.
     pub world: Option<ObstacleWorld>,
+    /// The run is flown this long past the reference's end [s] (with a world, on top of its
+    /// `settle_time`).
+    pub hold: f64,
+    /// The run ends at this time at the latest [s].
+    pub max_duration: Option<f64>,
+    /// What ends a run as failed.
+    pub limits: FailureLimits,
 }
 
 impl ScenarioSpec {
