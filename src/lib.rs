@@ -177,6 +177,12 @@ fn scenario_names() -> Vec<&'static str> {
     scenarios::NAMES.to_vec()
 }
 
+/// The one-line description of a named scenario (its file's `task.description`).
+#[pyfunction]
+fn scenario_description(name: &str) -> PyResult<String> {
+    guarded(|| scenarios::description(name))
+}
+
 /// A run's metrics as the dict `metrics.json` holds.
 pub(crate) fn metrics_to_py<'py>(
     py: Python<'py>,
@@ -244,6 +250,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<BaselineRun>()?;
     m.add_class::<vec_env::NativeVecEnv>()?;
     m.add_function(wrap_pyfunction!(scenario_names, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_description, m)?)?;
     m.add_function(wrap_pyfunction!(gain_set_names, m)?)?;
     Ok(())
 }
