@@ -169,5 +169,20 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    #[test]
+    fn the_held_out_set_builds() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/heldout");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_some_and(|e| e == "toml") {
+                let s = from_file(&p, GainChoice::default()).unwrap();
+                s.reference.build().unwrap();
+                n += 1;
+            }
+        }
+        assert_eq!(n, 3);
+    }
+
     const NAMES_FILE_FIGURE8: &str = include_str!("../../scenarios/figure8.toml");
 }
