@@ -371,6 +371,14 @@ impl NativeVecEnv {
         d.set_item("cable_leader", p.cable_leader)?;
         d.set_item("cable_follower", p.cable_follower)?;
         d.set_item("bar_length", p.length)?;
+        d.set_item("payload_izz", p.izz)?;
+        if let Some(r) = env.random_draw() {
+            d.set_item("waypoints", r.waypoints)?;
+            d.set_item("speed", r.speed)?;
+            d.set_item("disturbance_row", r.disturbance_row)?;
+            d.set_item("wind", (r.wind[0], r.wind[1], r.wind[2]))?;
+            d.set_item("linear_drag", r.linear_drag)?;
+        }
         Ok(d)
     }
 

@@ -141,6 +141,8 @@ pub struct EnvConfig {
     /// Record the closed loop's trace (needed for `metrics`).
     pub record_trace: bool,
     pub random: RandomScenarioConfig,
+    /// The file `random` was read from (None: the default ranges).
+    pub random_ranges: Option<PathBuf>,
     /// The leader's `Replace` range [N].
     pub leader_bounds: ForceBounds,
     /// The follower's `Replace` range, +- per component [N].
@@ -166,6 +168,7 @@ impl EnvConfig {
             max_episode_seconds: None,
             record_trace: false,
             random: RandomScenarioConfig::default(),
+            random_ranges: None,
             leader_bounds: ForceBounds::experiment(),
             follower_bound: 2.0,
             residual_bound: 1.0,
@@ -210,27 +213,7 @@ impl EnvConfig {
                 return Err(invalid(name, format!("must be finite and > 0, got {v}")));
             }
         }
-        let r = &self.random;
-        if r.waypoints.0 < 2 || r.waypoints.0 > r.waypoints.1 {
-            return Err(invalid("random.waypoints", "need 2 <= min <= max"));
-        }
-        for (name, (lo, hi)) in [
-            ("random.speed", r.speed),
-            ("random.payload_mass", r.payload_mass),
-            ("random.cable_length", r.cable_length),
-        ] {
-            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
-                return Err(invalid(
-                    name,
-                    format!("need 0 < min <= max, got ({lo}, {hi})"),
-                ));
-            }
-        }
-        if !(r.half_box.is_finite() && r.min_leg.is_finite() && r.min_leg > 0.0)
-            || r.min_leg > r.half_box
-        {
-            return Err(invalid("random", "need 0 < min_leg <= half_box"));
-        }
+        self.random.validate()?;
         Ok(())
     }
 }
@@ -281,6 +264,12 @@ impl EnvConfig {
                 name: "scenario_file",
                 value: V::OptStr(self.scenario_file.as_ref().map(|p| p.display().to_string())),
                 doc: "a TOML scenario file replacing plant, sensors and disturbance",
+            },
+            Keyword {
+                name: "random_ranges",
+                value: V::OptStr(self.random_ranges.as_ref().map(|p| p.display().to_string())),
+                doc: "a .toml file with the `random` scenario's ranges ([random] table, as \
+                      tasks/scenarios/random.toml); None: those defaults",
             },
             Keyword {
                 name: "action_mode",
@@ -355,6 +344,14 @@ impl EnvConfig {
                 self.disturbance = DisturbanceChoice::parse(s.as_deref())?
             }
             ("scenario_file", V::OptStr(s)) => self.scenario_file = s.map(PathBuf::from),
+            ("random_ranges", V::OptStr(s)) => {
+                let path = s.map(PathBuf::from);
+                self.random = match &path {
+                    Some(p) => RandomScenarioConfig::from_file(p)?,
+                    None => RandomScenarioConfig::default(),
+                };
+                self.random_ranges = path;
+            }
             ("action_mode", V::Str(s)) => self.action_mode = ActionMode::parse(&s)?,
             ("action_repeat", V::Int(n)) => {
                 self.action_repeat = usize::try_from(n).unwrap_or(usize::MAX)

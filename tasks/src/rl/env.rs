@@ -12,7 +12,7 @@
 use super::action;
 use super::config::{DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
 use super::observation::{self, EpisodeConsts, Source};
-use super::random::random_spec;
+use super::random::{random_spec, RandomDraw};
 use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
 use crate::closed_loop::ClosedLoop;
 use crate::error::TaskError;
@@ -82,6 +82,8 @@ pub struct TandemEnv {
     seeds: Rng,
     episode: Option<Episode>,
     seed: u64,
+    /// What the current episode's random scenario drew (None for a named or file scenario).
+    draw: Option<RandomDraw>,
 }
 
 impl TandemEnv {
@@ -107,6 +109,7 @@ impl TandemEnv {
             seeds: Rng::new(entropy, EPISODE_SEED_STREAM),
             episode: None,
             seed: 0,
+            draw: None,
         };
         if env.config.scenario != RANDOM_SCENARIO {
             let mut spec = scenarios::by_name_with(&env.config.scenario, env.config.gains)?;
@@ -136,7 +139,7 @@ impl TandemEnv {
         let spec = match &self.named {
             Some(s) => s.clone(),
             None => {
-                let mut s = random_spec(&self.config.random, self.config.gains, 0)?;
+                let (mut s, _) = random_spec(&self.config.random, self.config.gains, 0)?;
                 self.customise(&mut s);
                 s
             }
@@ -147,6 +150,11 @@ impl TandemEnv {
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {
         self.config.role.obs_dim()
+    }
+
+    /// What the current episode's random scenario drew (None for a named or file scenario).
+    pub fn random_draw(&self) -> Option<&RandomDraw> {
+        self.draw.as_ref()
     }
 
     /// Seed of the current episode.
@@ -178,10 +186,12 @@ impl TandemEnv {
         };
         // A failed build leaves no episode behind, so a later step cannot run a stale one.
         self.episode = None;
+        self.draw = None;
         let spec = match &self.named {
             Some(s) => s.clone(),
             None => {
-                let mut s = random_spec(&self.config.random, self.config.gains, seed)?;
+                let (mut s, draw) = random_spec(&self.config.random, self.config.gains, seed)?;
+                self.draw = Some(draw);
                 self.customise(&mut s);
                 s
             }

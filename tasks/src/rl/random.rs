@@ -2,15 +2,21 @@
 
 use super::config::RANDOM_SCENARIO;
 use crate::error::TaskError;
+use crate::scenarios::file::{read_regular_file, MAX_SCENARIO_BYTES};
 use crate::scenarios::{self, RefSpec, ScenarioSpec};
 use nalgebra::Vector2;
+use serde::Deserialize;
+use std::path::Path;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::minsnap::MinSnap;
 use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::rng::{stream, Rng};
 
-/// Ranges of the random training scenario.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Ranges of the random training scenario: the `[random]` table of a ranges file (the shipped
+/// default is `tasks/scenarios/random.toml`, equal to [`RandomScenarioConfig::default`]).
+/// Ranges are `[min, max]`, drawn uniformly.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct RandomScenarioConfig {
     /// Number of waypoints, inclusive range.
     pub waypoints: (usize, usize),
@@ -22,8 +28,17 @@ pub struct RandomScenarioConfig {
     pub speed: (f64, f64),
     /// Payload mass range [kg].
     pub payload_mass: (f64, f64),
+    /// Payload yaw inertia range [kg m^2]; absent: the simulation bar's.
+    pub payload_izz: Option<(f64, f64)>,
     /// Cable length range, drawn separately for each cable [m].
     pub cable_length: (f64, f64),
+    /// Rows of the paper's disturbance table drawn from, equally likely (0: none).
+    pub disturbance_rows: Vec<u32>,
+    /// Mean wind speed range, in a uniformly random horizontal direction [m/s]; absent: no wind.
+    /// It acts through `linear_drag`.
+    pub wind_speed: Option<(f64, f64)>,
+    /// Both UAVs' linear drag coefficient range [N s/m]; absent: the plant's.
+    pub linear_drag: Option<(f64, f64)>,
 }
 
 impl Default for RandomScenarioConfig {
@@ -34,21 +49,115 @@ impl Default for RandomScenarioConfig {
             min_leg: 1.5,
             speed: (0.3, 0.8),
             payload_mass: (0.4, 0.6),
+            payload_izz: None,
             cable_length: (0.15, 0.22),
+            disturbance_rows: vec![0, 1, 2, 3],
+            wind_speed: None,
+            linear_drag: None,
         }
     }
 }
 
-/// A random training scenario from `seed`: 3-6 waypoints in a 10 m box joined by minimum snap at
-/// a random peak speed (sec. VII-B), a random row (or none) of the paper's disturbance table, and
-/// domain-randomised payload mass and cable lengths. Plant, gains and the baseline's models are
-/// those of the simulation scenarios; the baseline's models take the drawn values (as
-/// `ClosedLoop::new` gives them the plant's).
+/// `[random]` of a ranges file.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RangesFile {
+    random: RandomScenarioConfig,
+}
+
+impl RandomScenarioConfig {
+    /// The ranges of a TOML text with a `[random]` table; unknown keys name key and line.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, TaskError> {
+        let f: RangesFile = toml::from_str(text)
+            .map_err(|e| TaskError::invalid("random_ranges", format!("{origin}: {e}")))?;
+        f.random.validate()?;
+        Ok(f.random)
+    }
+
+    /// The ranges of a file.
+    pub fn from_file(path: &Path) -> Result<Self, TaskError> {
+        let bytes = read_regular_file(path, MAX_SCENARIO_BYTES)
+            .map_err(|e| TaskError::invalid("random_ranges", e))?;
+        let text = String::from_utf8(bytes)
+            .map_err(|_| TaskError::invalid("random_ranges", "not UTF-8 text"))?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Every range ordered and inside its physical bounds.
+    pub fn validate(&self) -> Result<(), TaskError> {
+        let invalid = |field: &str, reason: String| TaskError::invalid(field, reason);
+        if self.waypoints.0 < 2 || self.waypoints.0 > self.waypoints.1 || self.waypoints.1 > 64 {
+            return Err(invalid(
+                "random.waypoints",
+                "need 2 <= min <= max <= 64".into(),
+            ));
+        }
+        let mut positive = vec![
+            ("random.speed", self.speed),
+            ("random.payload_mass", self.payload_mass),
+            ("random.cable_length", self.cable_length),
+        ];
+        positive.extend(self.payload_izz.map(|r| ("random.payload_izz", r)));
+        positive.extend(self.linear_drag.map(|r| ("random.linear_drag", r)));
+        for (name, (lo, hi)) in positive {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+                return Err(invalid(
+                    name,
+                    format!("need 0 < min <= max, got ({lo}, {hi})"),
+                ));
+            }
+        }
+        if let Some((lo, hi)) = self.wind_speed {
+            if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && lo <= hi && hi <= 30.0) {
+                return Err(invalid(
+                    "random.wind_speed",
+                    format!("need 0 <= min <= max <= 30 m/s, got ({lo}, {hi})"),
+                ));
+            }
+        }
+        if !(self.half_box.is_finite() && self.min_leg.is_finite() && self.min_leg > 0.0)
+            || self.min_leg > self.half_box
+        {
+            return Err(invalid("random", "need 0 < min_leg <= half_box".into()));
+        }
+        if self.disturbance_rows.is_empty() || self.disturbance_rows.iter().any(|r| *r > 3) {
+            return Err(invalid(
+                "random.disturbance_rows",
+                "need at least one row, each 0 (none) or 1-3".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What one random scenario drew (reported in `episode_info`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RandomDraw {
+    pub waypoints: usize,
+    pub speed: f64,
+    pub disturbance_row: u32,
+    pub payload_mass: f64,
+    pub payload_izz: f64,
+    pub cable_leader: f64,
+    pub cable_follower: f64,
+    /// Mean wind [m/s], world frame.
+    pub wind: [f64; 3],
+    pub linear_drag: f64,
+}
+
+/// Seed stream of the wind and drag draws.
+const WIND_DRAW_STREAM: u64 = 22;
+
+/// A random training scenario from `seed`: waypoints in a box joined by minimum snap at a random
+/// peak speed (sec. VII-B), a random row (or none) of the paper's disturbance table, and
+/// domain-randomised payload and cables (and, if the ranges ask, wind and drag). Plant, gains and
+/// the baseline's models are those of the simulation scenarios; the baseline's models take the
+/// drawn values (as `ClosedLoop::new` gives them the plant's).
 pub fn random_spec(
     cfg: &RandomScenarioConfig,
     gains: GainChoice,
     seed: u64,
-) -> Result<ScenarioSpec, TaskError> {
+) -> Result<(ScenarioSpec, RandomDraw), TaskError> {
     let mut spec = scenarios::by_name_with("figure8", gains)?;
     spec.name = RANDOM_SCENARIO.into();
     let mut rng = Rng::new(seed, stream::SCENARIO);
@@ -76,18 +185,48 @@ pub fn random_spec(
         segment_times: trajectory.segment_times().to_vec(),
         waypoints: points,
     };
-    let row = rng.next_u64() % 4;
+    let rows = &cfg.disturbance_rows;
+    let row = rows[(rng.next_u64() % rows.len() as u64) as usize];
     spec.env.disturbance = if row == 0 {
         DisturbanceConfig::default()
     } else {
-        DisturbanceConfig::paper_run(row as u32)?
+        DisturbanceConfig::paper_run(row)?
     };
     let mut dr = Rng::new(seed, stream::DOMAIN_RANDOMISATION);
     let payload = &mut spec.env.plant.payload;
     payload.mass = dr.uniform_in(cfg.payload_mass.0, cfg.payload_mass.1);
     payload.cable_leader = dr.uniform_in(cfg.cable_length.0, cfg.cable_length.1);
     payload.cable_follower = dr.uniform_in(cfg.cable_length.0, cfg.cable_length.1);
-    Ok(spec)
+    if let Some((lo, hi)) = cfg.payload_izz {
+        payload.izz = dr.uniform_in(lo, hi);
+    }
+    let mut wd = Rng::new(seed, WIND_DRAW_STREAM);
+    if let Some((lo, hi)) = cfg.wind_speed {
+        let (v, dir) = (
+            wd.uniform_in(lo, hi),
+            wd.uniform_in(0.0, std::f64::consts::TAU),
+        );
+        spec.env.disturbance.wind.mean = [v * dir.cos(), v * dir.sin(), 0.0];
+    }
+    if let Some((lo, hi)) = cfg.linear_drag {
+        let c = wd.uniform_in(lo, hi);
+        spec.env.plant.leader.linear_drag = c;
+        spec.env.plant.follower.linear_drag = c;
+    }
+    let p = &spec.env.plant.payload;
+    let draw = RandomDraw {
+        waypoints: n,
+        speed,
+        disturbance_row: row,
+        payload_mass: p.mass,
+        payload_izz: p.izz,
+        cable_leader: p.cable_leader,
+        cable_follower: p.cable_follower,
+        wind: spec.env.disturbance.wind.mean,
+        linear_drag: spec.env.plant.leader.linear_drag,
+    };
+    spec.env.validate()?;
+    Ok((spec, draw))
 }
 
 #[cfg(test)]
@@ -98,11 +237,11 @@ mod tests {
     fn random_scenarios_follow_the_seed_and_stay_in_their_ranges() {
         let cfg = RandomScenarioConfig::default();
         let g = GainChoice::default();
-        let a = random_spec(&cfg, g, 3).unwrap();
-        assert_eq!(a, random_spec(&cfg, g, 3).unwrap());
+        let a = random_spec(&cfg, g, 3).unwrap().0;
+        assert_eq!(a, random_spec(&cfg, g, 3).unwrap().0);
         let mut distinct = 0;
         for seed in 0..20 {
-            let s = random_spec(&cfg, g, seed).unwrap();
+            let s = random_spec(&cfg, g, seed).unwrap().0;
             let n = s.reference.waypoints.len();
             assert!((3..=6).contains(&n));
             assert!(s
@@ -121,5 +260,42 @@ mod tests {
             }
         }
         assert!(distinct >= 18);
+    }
+
+    #[test]
+    fn the_shipped_ranges_file_is_the_default_and_bad_ranges_name_their_key() {
+        let shipped = include_str!("../../scenarios/random.toml");
+        let cfg = RandomScenarioConfig::from_toml_str(shipped, "random.toml").unwrap();
+        assert_eq!(cfg, RandomScenarioConfig::default());
+        let e = RandomScenarioConfig::from_toml_str("[random]\nspeed = [0.8, 0.3]", "r.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("random.speed"), "{e}");
+        let e = RandomScenarioConfig::from_toml_str("[random]\nspeeds = [0.3, 0.8]", "r.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("speeds") && e.contains("line"), "{e}");
+    }
+
+    #[test]
+    fn wider_ranges_draw_inertia_wind_and_drag_and_record_them() {
+        let cfg = RandomScenarioConfig {
+            payload_izz: Some((0.05, 0.12)),
+            wind_speed: Some((1.0, 3.0)),
+            linear_drag: Some((0.1, 0.3)),
+            disturbance_rows: vec![2],
+            ..RandomScenarioConfig::default()
+        };
+        let (spec, d) = random_spec(&cfg, GainChoice::default(), 9).unwrap();
+        assert!((0.05..=0.12).contains(&d.payload_izz));
+        assert_eq!(spec.env.plant.payload.izz, d.payload_izz);
+        let w = (d.wind[0].powi(2) + d.wind[1].powi(2)).sqrt();
+        assert!((1.0..=3.0).contains(&w), "{w}");
+        assert_eq!(d.disturbance_row, 2);
+        assert_eq!(spec.env.plant.follower.linear_drag, d.linear_drag);
+        // The default ranges draw what they always drew: the new draws use their own stream.
+        let a = random_spec(&RandomScenarioConfig::default(), GainChoice::default(), 9).unwrap();
+        assert_eq!(a.0.reference, spec.reference);
+        assert_eq!(a.0.env.plant.payload.mass, spec.env.plant.payload.mass);
     }
 }
