@@ -10,6 +10,7 @@
 //! axes x, y (world frame) are disturbed; `axes = "xyz"` adds the vertical.
 
 use crate::error::{self, EnvError, Result};
+use crate::limits;
 use crate::rng::{self, Rng};
 use crate::sensors::{period_steps, Dropouts, SensorId};
 use crate::wind::{Wind, WindConfig};
@@ -93,8 +94,8 @@ impl RandomForceConfig {
     }
 
     fn validate(&self, field: &str) -> Result<()> {
-        error::non_negative(&format!("{field}.variance"), self.variance)?;
-        error::positive(&format!("{field}.hold"), self.hold)?;
+        limits::FORCE_VARIANCE.check(&format!("{field}.variance"), self.variance)?;
+        limits::FORCE_HOLD.check(&format!("{field}.hold"), self.hold)?;
         Ok(())
     }
 }
@@ -106,6 +107,7 @@ pub struct ImpulseConfig {
     /// When [s]; applied at the start of the physics step nearest to it.
     pub time: f64,
     /// Impulse, world frame [N s].
+    #[serde(deserialize_with = "crate::limits::de::impulse")]
     pub impulse: [f64; 3],
 }
 
@@ -165,26 +167,33 @@ impl DisturbanceConfig {
         )
     }
 
-    /// Checks every value; the error names the field (`disturbance.impulses[1].time`, ...).
+    /// Checks every value against its range in [`crate::limits`]; the error names the field
+    /// (`disturbance.impulses[1].time`, ...). A dropout's `end` must exceed its `start` and be
+    /// at most [`limits::EVENT_TIME`]'s maximum, or be `inf` (the sensor never comes back).
     pub fn validate(&self) -> Result<()> {
         self.leader_force.validate("disturbance.leader_force")?;
         self.follower_force.validate("disturbance.follower_force")?;
         self.wind.validate("disturbance.wind")?;
         for (i, imp) in self.impulses.iter().enumerate() {
             let f = format!("disturbance.impulses[{i}]");
-            error::non_negative(&format!("{f}.time"), imp.time)?;
+            limits::EVENT_TIME.check(&format!("{f}.time"), imp.time)?;
             for (j, v) in imp.impulse.iter().enumerate() {
-                error::finite(&format!("{f}.impulse[{j}]"), *v)?;
+                limits::IMPULSE.check(&format!("{f}.impulse[{j}]"), *v)?;
             }
         }
         for (i, d) in self.dropouts.iter().enumerate() {
             let f = format!("disturbance.dropouts[{i}]");
-            error::non_negative(&format!("{f}.start"), d.start)?;
-            if d.end.is_nan() || d.end <= d.start {
+            limits::EVENT_TIME.check(&format!("{f}.start"), d.start)?;
+            let end_ok = d.end == f64::INFINITY || limits::EVENT_TIME.contains(d.end);
+            if !end_ok || d.end <= d.start {
                 return Err(EnvError::OutOfRange {
                     field: format!("{f}.end"),
                     value: d.end,
-                    reason: format!("must be > start = {}", d.start),
+                    reason: format!(
+                        "must be > start = {} and at most {} s, or inf",
+                        d.start,
+                        limits::format_number(limits::EVENT_TIME.max)
+                    ),
                 });
             }
         }

@@ -2,6 +2,7 @@
 //! Rapier (rigid bodies and rope joints), with rotor models, noisy sensors and disturbances.
 //!
 //! - [`params`]: physical parameters and presets, validated.
+//! - [`limits`]: the admissible range of every numeric scenario value (`scenarios/README.md`).
 //! - [`plant`]: the Rapier world, stepped at the physics rate.
 //! - [`rotor`]: motor dynamics and the X-quadrotor allocation matrix (eqs 56-57).
 //! - [`truth`]: ground truth, for tests, rewards and metrics only.
@@ -18,6 +19,7 @@
 #[cfg(feature = "world")]
 pub mod disturbance;
 pub mod error;
+pub mod limits;
 pub mod measurements;
 pub mod params;
 #[cfg(feature = "world")]
@@ -41,4 +43,4 @@ pub use measurements::{
 };
 pub use params::{PayloadParams, PlantConfig, QuadParams};
 #[cfg(feature = "world")]
-pub use truth::{BodyId, BodyState, CableState, GroundTruth, UavId};
+pub use truth::{BodyId, BodyState, CableState, GroundTruth, NonFinite, UavId};

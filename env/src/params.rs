@@ -5,6 +5,7 @@
 //! end), so that r_{c2/p} = [-L/2, 0, 0] as in the paper (sec. III-B).
 
 use crate::error::{self, EnvError, Result};
+use crate::limits;
 use serde::{Deserialize, Serialize};
 
 /// An X-configured quadrotor (rotor model f = k w^2, eq 57 of the paper).
@@ -21,6 +22,7 @@ pub struct QuadParams {
     /// Total mass [kg].
     pub mass: f64,
     /// Principal moments of inertia about body x, y, z [kg m^2].
+    #[serde(deserialize_with = "crate::limits::de::inertia")]
     pub inertia: [f64; 3],
     /// Distance from the centre of mass to each rotor [m].
     pub arm_length: f64,
@@ -37,6 +39,7 @@ pub struct QuadParams {
     /// Linear body drag coefficient [N s/m]: F = -c (v - v_wind). Zero disables drag.
     pub linear_drag: f64,
     /// Cable attachment point in the UAV body frame [m].
+    #[serde(deserialize_with = "crate::limits::de::attach_offset")]
     pub attach_offset: [f64; 3],
 }
 
@@ -68,27 +71,32 @@ impl QuadParams {
         self.motor_constant * self.max_rotor_speed * self.max_rotor_speed
     }
 
-    /// Checks every field; `name` prefixes the field names in errors (e.g. "leader").
+    /// Checks every field against its range in [`crate::limits`]; `name` prefixes the field
+    /// names in errors (e.g. "leader").
     pub fn validate(&self, name: &str) -> Result<()> {
-        error::positive(&format!("{name}.mass"), self.mass)?;
+        limits::QUAD_MASS.check(&format!("{name}.mass"), self.mass)?;
+        for (i, v) in self.inertia.iter().enumerate() {
+            limits::QUAD_INERTIA.check(&format!("{name}.inertia[{i}]"), *v)?;
+        }
         error::inertia(
             &format!("{name}.inertia"),
             self.inertia[0],
             self.inertia[1],
             self.inertia[2],
         )?;
-        error::positive(&format!("{name}.arm_length"), self.arm_length)?;
-        error::positive(&format!("{name}.motor_constant"), self.motor_constant)?;
-        error::positive(&format!("{name}.moment_constant"), self.moment_constant)?;
-        error::positive(&format!("{name}.time_constant_up"), self.time_constant_up)?;
-        error::positive(
+        limits::ARM_LENGTH.check(&format!("{name}.arm_length"), self.arm_length)?;
+        limits::MOTOR_CONSTANT.check(&format!("{name}.motor_constant"), self.motor_constant)?;
+        limits::MOMENT_CONSTANT.check(&format!("{name}.moment_constant"), self.moment_constant)?;
+        limits::MOTOR_TIME_CONSTANT
+            .check(&format!("{name}.time_constant_up"), self.time_constant_up)?;
+        limits::MOTOR_TIME_CONSTANT.check(
             &format!("{name}.time_constant_down"),
             self.time_constant_down,
         )?;
-        error::positive(&format!("{name}.max_rotor_speed"), self.max_rotor_speed)?;
-        error::non_negative(&format!("{name}.linear_drag"), self.linear_drag)?;
+        limits::MAX_ROTOR_SPEED.check(&format!("{name}.max_rotor_speed"), self.max_rotor_speed)?;
+        limits::LINEAR_DRAG.check(&format!("{name}.linear_drag"), self.linear_drag)?;
         for (i, v) in self.attach_offset.iter().enumerate() {
-            error::finite(&format!("{name}.attach_offset[{i}]"), *v)?;
+            limits::ATTACH_OFFSET.check(&format!("{name}.attach_offset[{i}]"), *v)?;
         }
         Ok(())
     }
@@ -159,16 +167,17 @@ impl PayloadParams {
         [self.ixx, self.izz, self.izz]
     }
 
-    /// Checks every field.
+    /// Checks every field against its range in [`crate::limits`], and that the bar's principal
+    /// moments (ixx, izz, izz) are those of a rigid body (ixx <= 2 izz).
     pub fn validate(&self) -> Result<()> {
-        error::positive("payload.mass", self.mass)?;
-        error::positive("payload.izz", self.izz)?;
-        error::positive("payload.ixx", self.ixx)?;
+        limits::PAYLOAD_MASS.check("payload.mass", self.mass)?;
+        limits::PAYLOAD_INERTIA.check("payload.izz", self.izz)?;
+        limits::PAYLOAD_INERTIA.check("payload.ixx", self.ixx)?;
         let [a, b, c] = self.principal_inertia();
-        error::inertia("payload.inertia", a, b, c)?;
-        error::positive("payload.length", self.length)?;
-        error::positive("payload.cable_leader", self.cable_leader)?;
-        error::positive("payload.cable_follower", self.cable_follower)?;
+        error::inertia("payload.inertia (ixx, izz, izz)", a, b, c)?;
+        limits::PAYLOAD_LENGTH.check("payload.length", self.length)?;
+        limits::PAYLOAD_LENGTH.check("payload.cable_leader", self.cable_leader)?;
+        limits::PAYLOAD_LENGTH.check("payload.cable_follower", self.cable_follower)?;
         Ok(())
     }
 }
@@ -205,24 +214,13 @@ impl Default for PlantConfig {
 }
 
 impl PlantConfig {
-    /// Checks every field.
+    /// Checks every field against its range in [`crate::limits`].
     pub fn validate(&self) -> Result<()> {
-        error::positive("plant.dt", self.dt)?;
-        if self.dt > 0.01 {
-            return Err(EnvError::OutOfRange {
-                field: "plant.dt".into(),
-                value: self.dt,
-                reason: "must be at most 0.01 s for the motor and cable dynamics".into(),
-            });
-        }
-        if self.solver_iterations == 0 {
-            return Err(EnvError::OutOfRange {
-                field: "plant.solver_iterations".into(),
-                value: 0.0,
-                reason: "must be at least 1".into(),
-            });
-        }
-        error::positive("plant.gravity", self.gravity)?;
+        limits::DT.check("plant.dt", self.dt)?;
+        // usize -> f64 is exact far beyond the range's bound of 64.
+        limits::SOLVER_ITERATIONS
+            .check("plant.solver_iterations", self.solver_iterations as f64)?;
+        limits::GRAVITY.check("plant.gravity", self.gravity)?;
         self.leader.validate("leader")?;
         self.follower.validate("follower")?;
         self.payload.validate()?;

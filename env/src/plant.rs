@@ -6,12 +6,34 @@
 //! linear drag against the wind and the held disturbance forces; Rapier then integrates gravity,
 //! the wrenches and the rope constraints; finally the ground truth is refreshed.
 //!
+//! # Cable forces
+//! Each UAV hangs on exactly one cable and has no collider, so over a step its momentum changes
+//! by gravity, the force the plant applied (thrust, drag, disturbance, held constant over the
+//! step) and the cable's impulse, and nothing else: `J = m (v_after - v_before) - (F + m g) dt`
+//! is the cable's whole impulse on the UAV over the step, and `-J / dt` its step-averaged pull on
+//! the payload. Rapier adds `(F + m g) / m * dt / n` to the velocity in each of its n substeps
+//! and the joint impulses in between (Rapier 0.36's solver; its linear damping is zero here), so
+//! the balance is exact to rounding. Rapier's own rope-limit impulse is only the last substep's (see
+//! [`Plant::raw_cable_tension`]), which misreports a step where a slack cable snaps taut; it is
+//! used only for held (kinematic) UAVs, whose velocity is prescribed.
+//!
+//! # Non-finite state
+//! Every step the plant checks the new ground truth ([`GroundTruth::find_non_finite`]) and the
+//! forces it computed ([`crate::truth::vector_is_finite`]: a drag against a wind of 1e300 m/s
+//! overflows) and latches the first non-finite quantity in [`GroundTruth::non_finite`]. Rapier's
+//! speed caps (400 m/s per substep, a quarter turn per step) are switched off: they exist for
+//! contacts and continuous collision detection, which a world without colliders has none of, and
+//! they hid a divergence instead of reporting it (the linear cap rescales by `400 / |v|`, which is
+//! zero once `|v|^2` overflows: an impulse of 1e154 N s vanished, a huge drag froze the bodies).
+//!
 //! Rapier's glam types stay inside this file; the public API speaks nalgebra.
 
 use crate::error::{self, EnvError, Result};
 use crate::params::{PlantConfig, QuadParams};
 use crate::rotor::Motors;
-use crate::truth::{BodyId, BodyState, CableState, GroundTruth, UavId};
+use crate::truth::{
+    vector_is_finite, BodyId, BodyState, CableState, GroundTruth, NonFinite, UavId,
+};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
     CCDSolver, ColliderSet, DefaultBroadPhase, ImpulseJointHandle, ImpulseJointSet,
@@ -24,9 +46,29 @@ use rapier3d_f64::prelude::{
 /// Bodies have no colliders; a small margin stands in for their size (rotor disc, bar radius).
 pub const CRASH_HEIGHT: f64 = 0.02;
 
-/// A cable whose tension is at most this is reported slack [N]. Rapier's rope limit impulse is
-/// exactly zero when the constraint is inactive; the threshold only absorbs solver round-off.
+/// A cable whose tension is at most this is reported slack [N]. A slack cable's impulse is zero
+/// up to the rounding of the momentum balance; the threshold only absorbs round-off (see also
+/// [`CABLE_ROUND_OFF`]).
 pub const SLACK_TENSION: f64 = 1e-9;
+
+/// Relative rounding allowance of a UAV's momentum balance: a cable whose impulse along it is at
+/// most this times the step's momentum scale, `m (|v_before| + |v_after|) + (|F| + m g) dt`, is
+/// slack. A step rounds the velocity a few dozen times (substeps, solver passes) at about 1e-16
+/// relative each; 1e-12 is far above that and far below any physical tension (1e-11 N in hover).
+pub const CABLE_ROUND_OFF: f64 = 1e-12;
+
+/// How the cables of one step are read (see the module documentation).
+#[derive(Debug, Clone, Copy)]
+enum CableReading {
+    /// A dynamic UAV's momentum balance: the cable's impulse on the payload over the step
+    /// [N s, world] and its rounding allowance [N s].
+    Balance {
+        impulse: Vector3<f64>,
+        round_off: f64,
+    },
+    /// Rapier's last-substep rope impulse: at construction (no step yet) and for held UAVs.
+    Raw,
+}
 
 /// Initial configuration of the plant: the bar level at the height of c2 with heading `yaw`
 /// (x^B = (cos yaw, sin yaw, 0), c1 = c2 + L x^B), each UAV straight above its cable end at cable
@@ -161,7 +203,10 @@ impl Plant {
                 RigidBodyBuilder::dynamic()
                     .pose(Pose::from_parts(to_glam(&pos), q_glam))
                     .additional_mass_properties(props)
-                    .can_sleep(false),
+                    .can_sleep(false)
+                    // No colliders: the rotation cap protects nothing and would hide a
+                    // divergence (see the module documentation).
+                    .allow_fast_rotation(true),
             )
         };
         let leader = make(leader_pos, config.leader.mass, config.leader.inertia);
@@ -182,6 +227,8 @@ impl Plant {
         let params = IntegrationParameters {
             dt: config.dt,
             num_solver_iterations: config.solver_iterations,
+            // f64::MAX is Rapier's "no linear speed cap" (see the module documentation).
+            normalized_max_linear_velocity: f64::MAX,
             ..IntegrationParameters::default()
         };
         let hover_speed = [
@@ -244,12 +291,13 @@ impl Plant {
                 follower_cable: slack,
                 rotor_speeds: [[0.0; 4]; 2],
                 crashed: false,
+                non_finite: None,
             },
         };
         // A zero-length step only registers the bodies and joints (mass properties, world centres
         // of mass), so impulses applied before the first step see the right masses.
         plant.rapier_step(0.0);
-        plant.refresh_truth(None);
+        plant.refresh_truth(None, [CableReading::Raw; 2], None);
         Ok(plant)
     }
 
@@ -390,7 +438,12 @@ impl Plant {
 
     /// Advances the plant by one physics step of dt.
     pub fn step(&mut self) {
+        const FORCE: [&str; 2] = ["leader.force", "follower.force"];
+        const TORQUE: [&str; 2] = ["leader.torque", "follower.torque"];
         let dt = self.config.dt;
+        // The first force or torque computed non-finite this step, if any.
+        let mut non_finite: Option<&'static str> = None;
+        let mut forces = [Vector3::zeros(); 2];
         for uav in UavId::BOTH {
             let i = uav.index();
             let rotor_thrusts = self.motors[i].step(dt, self.commands[i]);
@@ -405,6 +458,14 @@ impl Plant {
                 force -= drag * (rb.linvel() - wind);
             }
             let torque = r * to_glam(&moment);
+            forces[i] = to_na(force);
+            if non_finite.is_none() {
+                if !vector_is_finite(&forces[i]) {
+                    non_finite = Some(FORCE[i]);
+                } else if !vector_is_finite(&to_na(torque)) {
+                    non_finite = Some(TORQUE[i]);
+                }
+            }
             // Rapier keeps user forces between steps: replace, never accumulate.
             rb.reset_forces(false);
             rb.reset_torques(false);
@@ -419,15 +480,37 @@ impl Plant {
             pay.add_force(to_glam(&self.disturbance[2]), false);
             self.payload_force_applied = self.disturbance[2];
         }
+        if non_finite.is_none() && !vector_is_finite(&self.disturbance[2]) {
+            non_finite = Some("payload.force");
+        }
 
         let before = [
             self.truth.leader.velocity,
             self.truth.follower.velocity,
             self.truth.payload.velocity,
         ];
+        // The UAVs' velocities as the solver starts from them: after any impulse applied since
+        // the last step, which is then not counted as the cable's.
+        let v_start = [0, 1].map(|i| to_na(self.bodies[self.handles[i]].linvel()));
         self.rapier_step(dt);
         self.time += dt;
-        self.refresh_truth(Some(before));
+        let g = Vector3::new(0.0, 0.0, -self.config.gravity);
+        let cables = [0, 1].map(|i| {
+            let rb = &self.bodies[self.handles[i]];
+            if !rb.is_dynamic() {
+                return CableReading::Raw;
+            }
+            let m = self.quad(UavId::BOTH[i]).mass;
+            let v_end = to_na(rb.linvel());
+            let external = forces[i] + m * g;
+            // The cable's impulse on the UAV is m dv - (F + m g) dt; on the payload, minus that.
+            CableReading::Balance {
+                impulse: external * dt - m * (v_end - v_start[i]),
+                round_off: CABLE_ROUND_OFF
+                    * (m * (v_start[i].norm() + v_end.norm()) + external.norm() * dt),
+            }
+        });
+        self.refresh_truth(Some(before), cables, non_finite);
     }
 
     fn quad(&self, uav: UavId) -> &QuadParams {
@@ -467,9 +550,12 @@ impl Plant {
         }
     }
 
-    /// Tension of one cable [N] straight from Rapier's rope-limit impulse, before the sign check
-    /// of [`GroundTruth`]'s `tension`: Rapier reports the last substep's impulse, so
-    /// tension = impulse * substeps / dt (checked against m_p g / 2 by the hover test). Zero when the joint or its limit is missing, which a plant built by `new` never has.
+    /// Tension of one cable [N] straight from Rapier's rope-limit impulse: Rapier reports the
+    /// last substep's impulse only, so this is impulse * substeps / dt, right while the cable
+    /// stays steadily taut but wrong on a step where it snaps taut (every substep then carries a
+    /// different impulse). [`GroundTruth`]'s cables therefore come from the UAVs' momentum
+    /// balance (see the module documentation); this readout serves only held UAVs. Zero when the
+    /// joint or its limit is missing, which a plant built by `new` never has.
     pub fn raw_cable_tension(&self, uav: UavId) -> f64 {
         if self.params.dt <= 0.0 {
             return 0.0;
@@ -482,7 +568,15 @@ impl Plant {
             })
     }
 
-    fn refresh_truth(&mut self, before: Option<[Vector3<f64>; 3]>) {
+    /// Rebuilds the ground truth after a step: `before` are the bodies' velocities at the end of
+    /// the previous step (for the accelerations), `cables` how to read each cable, `non_finite`
+    /// a force of this step that was already found non-finite.
+    fn refresh_truth(
+        &mut self,
+        before: Option<[Vector3<f64>; 3]>,
+        cables: [CableReading; 2],
+        non_finite: Option<&'static str>,
+    ) {
         let dt = self.config.dt;
         let [hl, hf, hp] = self.handles;
         let leader = Self::body_state(&self.bodies[hl], before.map(|b| b[0]), dt);
@@ -498,33 +592,57 @@ impl Plant {
         };
         let (c1_position, c1_velocity) = end(half);
         let (c2_position, c2_velocity) = end(-half);
-        let cable = |uav: &BodyState, q: &QuadParams, c: Vector3<f64>, tension: f64| {
+        let cable = |uav: &BodyState, q: &QuadParams, c: Vector3<f64>, reading, raw: f64| {
             let attach = uav.position + uav.orientation * Vector3::from(q.attach_offset);
             let d = attach - c;
             let span = d.norm();
-            let slack = tension <= SLACK_TENSION;
-            let force_on_payload = if slack || span <= 0.0 {
-                Vector3::zeros()
-            } else {
-                d * (tension / span)
+            // The step-averaged pull on the payload, its magnitude, and whether it is slack.
+            let (force, tension, slack) = match reading {
+                CableReading::Balance { impulse, round_off } => {
+                    // Its component along the cable (towards the UAV) decides slack; a rope
+                    // cannot push, so a negative one is rounding too.
+                    let along = if span > 0.0 {
+                        impulse.dot(&d) / span
+                    } else {
+                        0.0
+                    };
+                    let force: Vector3<f64> = impulse / dt;
+                    let slack = along <= round_off.max(SLACK_TENSION * dt);
+                    (force, force.norm(), slack)
+                }
+                CableReading::Raw => {
+                    let slack = raw <= SLACK_TENSION || span <= 0.0;
+                    (d * (raw / span), raw, slack)
+                }
             };
-            CableState {
-                force_on_payload,
-                tension: if slack { 0.0 } else { tension },
-                slack,
-                span,
+            if slack {
+                CableState {
+                    force_on_payload: Vector3::zeros(),
+                    tension: 0.0,
+                    slack: true,
+                    span,
+                }
+            } else {
+                CableState {
+                    force_on_payload: force,
+                    tension,
+                    slack: false,
+                    span,
+                }
             }
         };
         let leader_cable = cable(
             &leader,
             &self.config.leader,
             c1_position,
+            cables[0],
             self.raw_cable_tension(UavId::Leader),
         );
         let follower_cable = cable(
             &follower,
             &self.config.follower,
             c2_position,
+            cables[1],
             self.raw_cable_tension(UavId::Follower),
         );
         let crashed = self.truth.crashed
@@ -532,7 +650,7 @@ impl Plant {
                 && [&leader, &follower, &payload]
                     .iter()
                     .any(|b| b.position.z < CRASH_HEIGHT));
-        self.truth = GroundTruth {
+        let mut truth = GroundTruth {
             time: self.time,
             leader,
             follower,
@@ -545,7 +663,17 @@ impl Plant {
             follower_cable,
             rotor_speeds: [self.motors[0].speeds(), self.motors[1].speeds()],
             crashed,
+            non_finite: self.truth.non_finite,
         };
+        if truth.non_finite.is_none() {
+            truth.non_finite = non_finite
+                .or_else(|| truth.find_non_finite())
+                .map(|quantity| NonFinite {
+                    quantity,
+                    time: self.time,
+                });
+        }
+        self.truth = truth;
     }
 }
 

@@ -49,6 +49,10 @@
 //! end = 3.5
 //! ```
 //!
+//! Every numeric value has a documented range (`crate::limits`, `scenarios/README.md`), every
+//! fixed-length array must have exactly its length, and [`Scenario::from_file`] reads only
+//! regular files of at most [`MAX_FILE_BYTES`].
+//!
 //! `[plant]` is read through a mirror of `PlantConfig` so that it can take `payload_preset`;
 //! giving both `payload_preset` and `[plant.payload]` is an error (which one wins would be a
 //! guess). Serialising a scenario writes the payload out in full, which parses back unchanged.
@@ -59,6 +63,75 @@ use crate::params::{PayloadParams, PlantConfig, QuadParams};
 use crate::sensors::SensorConfig;
 use serde::{Deserialize, Deserializer, Serialize};
 use std::path::Path;
+
+/// Largest scenario document read [bytes]: 1 MiB, a thousand times the longest shipped file.
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
+/// What a non-regular path is, for the error message.
+fn file_kind(t: std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a directory"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// The text of the regular file `path`, at most [`MAX_FILE_BYTES`] long (see
+/// [`Scenario::from_file`]).
+fn read_bounded(path: &Path) -> Result<String> {
+    let fail = |why: String| EnvError::Scenario(format!("cannot read {}: {why}", path.display()));
+    let not_regular = |t: std::fs::FileType| {
+        fail(format!(
+            "{} is {}; a scenario must be a regular file",
+            path.display(),
+            file_kind(t)
+        ))
+    };
+    let meta = std::fs::metadata(path).map_err(|e| fail(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    let meta = file.metadata().map_err(|e| fail(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(not_regular(meta.file_type()));
+    }
+    read_capped(file, path)
+}
+
+/// Reads at most [`MAX_FILE_BYTES`] + 1 bytes of `source` as UTF-8: whatever the source does
+/// (a file that keeps growing), no more is ever read or held.
+fn read_capped(source: impl std::io::Read, path: &Path) -> Result<String> {
+    use std::io::Read;
+    let fail = |why: String| EnvError::Scenario(format!("cannot read {}: {why}", path.display()));
+    let mut bytes = Vec::new();
+    source
+        .take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| fail(e.to_string()))?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(fail(format!(
+            "larger than the limit of {MAX_FILE_BYTES} bytes (1 MiB)"
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| fail(format!("not UTF-8 text: {e}")))
+}
 
 /// One run's plant, sensors and disturbances.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -133,15 +206,26 @@ impl Scenario {
     /// `EnvError::Scenario` with toml's message (key and line); bad values give the typed error
     /// of [`Scenario::validate`].
     pub fn from_toml_str(s: &str) -> Result<Scenario> {
+        if s.len() as u64 > MAX_FILE_BYTES {
+            return Err(EnvError::Scenario(format!(
+                "the document is {} bytes long, more than the limit of {MAX_FILE_BYTES} (1 MiB)",
+                s.len()
+            )));
+        }
         let sc: Scenario = toml::from_str(s).map_err(|e| EnvError::Scenario(e.to_string()))?;
         sc.validate()?;
         Ok(sc)
     }
 
     /// Reads, parses and validates a scenario file.
+    ///
+    /// Only a regular file (or a symbolic link to one) of at most [`MAX_FILE_BYTES`] is read:
+    /// a FIFO would block the caller forever and `/dev/zero` would fill its memory. The type is
+    /// checked before opening (opening a FIFO for reading already blocks until a writer
+    /// appears) and again on the opened file, and the read itself stops one byte past the
+    /// limit, so a file that grows while it is read is still refused rather than read whole.
     pub fn from_file(path: &Path) -> Result<Scenario> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| EnvError::Scenario(format!("cannot read {}: {e}", path.display())))?;
+        let text = read_bounded(path)?;
         Self::from_toml_str(&text).map_err(|e| match e {
             EnvError::Scenario(m) => EnvError::Scenario(format!("{}: {m}", path.display())),
             other => other,
@@ -293,6 +377,166 @@ mod tests {
             let e = Scenario::from_toml_str(text).unwrap_err();
             assert!(!matches!(e, EnvError::Scenario(_)), "{field}: untyped {e}");
             assert!(e.to_string().contains(field), "{field}: {e}");
+        }
+    }
+
+    #[test]
+    fn fixed_length_arrays_refuse_extra_and_missing_elements() {
+        for (table, key) in [
+            ("[plant.leader]", "inertia"),
+            ("[plant.follower]", "attach_offset"),
+            ("[disturbance.wind]", "mean"),
+            ("[disturbance.wind]", "sigma"),
+            ("[disturbance.wind]", "length_scale"),
+        ] {
+            for (values, n) in [("[1.0, 0.0, 0.0, 0.0]", 4), ("[1.0, 0.0]", 2), ("[]", 0)] {
+                let m = scenario_error(&format!("{table}\n{key} = {values}\n"));
+                assert!(
+                    m.contains(&format!("`{key}` must have exactly 3 elements, got {n}")),
+                    "{key} = {values}: {m}"
+                );
+            }
+        }
+        let m = scenario_error(
+            "[[disturbance.impulses]]\ntime = 1.0\nimpulse = [0.1, 0.0, 0.0, 0.0]\n",
+        );
+        assert!(
+            m.contains("`impulse` must have exactly 3 elements, got 4"),
+            "{m}"
+        );
+        // Exactly three still parse.
+        let s = Scenario::from_toml_str("[disturbance.wind]\nmean = [1, 0, 0]\n").unwrap();
+        assert_eq!(s.disturbance.wind.mean, [1.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn values_that_hang_or_explode_are_refused_naming_the_key() {
+        for (text, field) in [
+            (
+                "[plant]\nsolver_iterations = 1000000000\n",
+                "plant.solver_iterations",
+            ),
+            ("[plant]\ndt = 1e-9\n", "plant.dt"),
+            ("[plant]\ngravity = 1e6\n", "plant.gravity"),
+            ("[plant.leader]\nmass = 1e-9\n", "leader.mass"),
+            (
+                "[plant.follower]\ninertia = [1e9, 1e9, 1e9]\n",
+                "follower.inertia[0]",
+            ),
+            ("[plant.leader]\nlinear_drag = 1e6\n", "leader.linear_drag"),
+            (
+                "[plant.leader]\nmax_rotor_speed = 1e300\n",
+                "leader.max_rotor_speed",
+            ),
+            ("[plant.payload]\nlength = 1e12\n", "payload.length"),
+            ("[plant.payload]\nixx = 1.0\nizz = 0.1\n", "payload.inertia"),
+            (
+                "[sensors.leader.accel]\nnoise_std = 1e300\n",
+                "sensors.leader.accel.noise_std",
+            ),
+            (
+                "[sensors.follower.gyro]\nrate_hz = 1e12\n",
+                "sensors.follower.gyro.rate_hz",
+            ),
+            (
+                "[sensors.payload_imu]\norientation_std = 7.0\n",
+                "sensors.payload_imu.orientation_std",
+            ),
+            (
+                "[disturbance.wind]\nmean = [1e300, 0, 0]\n",
+                "disturbance.wind.mean[0]",
+            ),
+            (
+                "[disturbance.wind]\nsigma = [0, 1e9, 0]\n",
+                "disturbance.wind.sigma[1]",
+            ),
+            (
+                "[disturbance.wind]\nlength_scale = [1, 1, 1e-9]\n",
+                "disturbance.wind.length_scale[2]",
+            ),
+            (
+                "[disturbance.follower_force]\nvariance = 1e300\n",
+                "disturbance.follower_force.variance",
+            ),
+            (
+                "[disturbance.leader_force]\nhold = 1e-12\n",
+                "disturbance.leader_force.hold",
+            ),
+            (
+                "[[disturbance.impulses]]\ntime = 1.0\nimpulse = [1e154, 0, 0]\n",
+                "disturbance.impulses[0].impulse[0]",
+            ),
+            (
+                "[[disturbance.impulses]]\ntime = 1e300\nimpulse = [0, 0, 0]\n",
+                "disturbance.impulses[0].time",
+            ),
+            (
+                "[[disturbance.dropouts]]\nsensor = \"payload_imu\"\nstart = 1.0\nend = 1e300\n",
+                "disturbance.dropouts[0].end",
+            ),
+        ] {
+            let e = Scenario::from_toml_str(text).unwrap_err();
+            assert!(!matches!(e, EnvError::Scenario(_)), "{field}: untyped {e}");
+            let m = e.to_string();
+            assert!(m.contains(field), "{field}: {m}");
+        }
+        // The message gives the value and the documented range with its unit.
+        let m = Scenario::from_toml_str("[plant]\ndt = 1e-9\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("0.000000001") && m.contains("[1e-4, 0.01] s"),
+            "{m}"
+        );
+        // A sensor that never comes back is still allowed.
+        Scenario::from_toml_str(
+            "[[disturbance.dropouts]]\nsensor = \"payload_imu\"\nstart = 1.0\nend = inf\n",
+        )
+        .unwrap();
+    }
+
+    #[test]
+    fn an_endless_source_is_read_only_to_the_limit() {
+        // Stands in for a file that grows while it is read: an endless stream of comment bytes.
+        let e = read_capped(std::io::repeat(b'#'), Path::new("growing.toml")).unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains("growing.toml") && m.contains("1 MiB"), "{m}");
+    }
+
+    #[test]
+    fn documents_longer_than_the_limit_are_refused() {
+        let text = format!("# {}\n", "x".repeat(MAX_FILE_BYTES as usize));
+        let m = scenario_error(&text);
+        assert!(m.contains("1 MiB"), "{m}");
+    }
+
+    /// Every range of `crate::limits::TABLE` appears in `scenarios/README.md` as a row
+    /// `| `key` | min | max | unit |` of the section headed by its table.
+    #[test]
+    fn readme_documents_every_range() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/README.md");
+        let readme = std::fs::read_to_string(&path).unwrap();
+        let sections: Vec<(&str, &str)> = readme
+            .split("\n### ")
+            .skip(1)
+            .map(|s| s.split_once('\n').unwrap_or((s, "")))
+            .collect();
+        for (table, key, r) in crate::limits::TABLE {
+            let (_, body) = sections
+                .iter()
+                .find(|(head, _)| head.trim() == *table)
+                .unwrap_or_else(|| panic!("no section `### {table}` in {}", path.display()));
+            let unit = if r.unit.is_empty() { "-" } else { r.unit };
+            let row = format!(
+                "| `{key}` | {} | {} | {unit} |",
+                crate::limits::format_number(r.min),
+                crate::limits::format_number(r.max)
+            );
+            assert!(
+                body.lines().any(|l| l.starts_with(&row)),
+                "{table}: no row starting `{row}` in {}",
+                path.display()
+            );
         }
     }
 

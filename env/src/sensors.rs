@@ -30,7 +30,8 @@
 //! Default rates (both presets): position and velocity 100 Hz (mocap), attitude, gyro and
 //! accelerometer 500 Hz (flight controller), payload IMU 200 Hz.
 
-use crate::error::{self, EnvError, Result};
+use crate::error::{EnvError, Result};
+use crate::limits::{self, Range};
 use crate::measurements::{PayloadImuMeasurements, Sample, UavMeasurements};
 use crate::rng::{self, Rng};
 use crate::truth::{GroundTruth, UavId};
@@ -48,9 +49,11 @@ pub struct SensorSpec {
 }
 
 impl SensorSpec {
-    fn validate(&self, field: &str) -> Result<()> {
-        error::positive(&format!("{field}.rate_hz"), self.rate_hz)?;
-        error::non_negative(&format!("{field}.noise_std"), self.noise_std)?;
+    /// Checks the rate and the noise (whose range depends on the sensor's unit) against
+    /// [`crate::limits`].
+    fn validate(&self, field: &str, noise: Range) -> Result<()> {
+        limits::RATE_HZ.check(&format!("{field}.rate_hz"), self.rate_hz)?;
+        noise.check(&format!("{field}.noise_std"), self.noise_std)?;
         Ok(())
     }
 }
@@ -85,13 +88,15 @@ impl UavSensorConfig {
 
     fn validate(&self, name: &str) -> Result<()> {
         self.position
-            .validate(&format!("sensors.{name}.position"))?;
+            .validate(&format!("sensors.{name}.position"), limits::NOISE_POSITION)?;
         self.velocity
-            .validate(&format!("sensors.{name}.velocity"))?;
+            .validate(&format!("sensors.{name}.velocity"), limits::NOISE_VELOCITY)?;
         self.attitude
-            .validate(&format!("sensors.{name}.attitude"))?;
-        self.gyro.validate(&format!("sensors.{name}.gyro"))?;
-        self.accel.validate(&format!("sensors.{name}.accel"))?;
+            .validate(&format!("sensors.{name}.attitude"), limits::NOISE_ATTITUDE)?;
+        self.gyro
+            .validate(&format!("sensors.{name}.gyro"), limits::NOISE_GYRO)?;
+        self.accel
+            .validate(&format!("sensors.{name}.accel"), limits::NOISE_ACCEL)?;
         Ok(())
     }
 }
@@ -112,10 +117,11 @@ pub struct PayloadImuConfig {
 
 impl PayloadImuConfig {
     fn validate(&self) -> Result<()> {
-        error::positive("sensors.payload_imu.rate_hz", self.rate_hz)?;
-        error::non_negative("sensors.payload_imu.orientation_std", self.orientation_std)?;
-        error::non_negative("sensors.payload_imu.gyro_std", self.gyro_std)?;
-        error::non_negative("sensors.payload_imu.accel_std", self.accel_std)?;
+        limits::RATE_HZ.check("sensors.payload_imu.rate_hz", self.rate_hz)?;
+        limits::NOISE_ATTITUDE
+            .check("sensors.payload_imu.orientation_std", self.orientation_std)?;
+        limits::NOISE_GYRO.check("sensors.payload_imu.gyro_std", self.gyro_std)?;
+        limits::NOISE_ACCEL.check("sensors.payload_imu.accel_std", self.accel_std)?;
         Ok(())
     }
 }
@@ -215,7 +221,7 @@ impl SensorConfig {
         }
     }
 
-    /// Checks every rate is finite and > 0 and every noise std finite and >= 0.
+    /// Checks every rate and noise std against its range in [`crate::limits`].
     pub fn validate(&self) -> Result<()> {
         self.leader.validate("leader")?;
         self.follower.validate("follower")?;
@@ -739,6 +745,7 @@ pub(crate) mod tests {
             follower_cable: cable,
             rotor_speeds: [[400.0; 4]; 2],
             crashed: false,
+            non_finite: None,
         }
     }
 

@@ -132,6 +132,14 @@ impl Sim {
         &self.plant
     }
 
+    /// The plant, to drive it beyond what the scenario file can say (tests that push it past
+    /// its limits, tools). Each [`Sim::step`] still sets the scenario's UAV forces, wind and
+    /// impulses first, so changes to those last one step; rotor commands, held UAVs and the
+    /// payload's disturbance force persist.
+    pub fn plant_mut(&mut self) -> &mut Plant {
+        &mut self.plant
+    }
+
     /// Holds the UAVs fixed in place or releases them (see `Plant::hold_uavs`).
     pub fn hold_uavs(&mut self, held: bool) {
         self.plant.hold_uavs(held);

@@ -100,6 +100,28 @@ pub struct GroundTruth {
     pub rotor_speeds: [[f64; 4]; 2],
     /// A body touched the ground plane.
     pub crashed: bool,
+    /// The first quantity of the plant that went non-finite, and when; latched like `crashed`.
+    /// The plant checks every step (see [`GroundTruth::find_non_finite`]) and also records a
+    /// force it computed non-finite (`leader.force`, ...) before handing it to Rapier, so a
+    /// divergence is reported on the step it happens, not when it finally reaches a position.
+    pub non_finite: Option<NonFinite>,
+}
+
+/// A quantity of the plant that went non-finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NonFinite {
+    /// Which quantity: `leader.position`, `payload.velocity`, `follower_cable.tension`,
+    /// `leader.force`, ... (see [`GroundTruth::find_non_finite`]).
+    pub quantity: &'static str,
+    /// Simulation time of the first ground truth that reported it [s].
+    pub time: f64,
+}
+
+/// Whether a vector counts as finite: its squared norm is. That needs every component finite and
+/// below about 1.3e154 in magnitude; beyond that every norm taken downstream (tension, tilt,
+/// tracking errors, rewards) overflows to infinity, so such a vector is as unusable as a NaN.
+pub fn vector_is_finite(v: &Vector3<f64>) -> bool {
+    v.norm_squared().is_finite()
 }
 
 impl GroundTruth {
@@ -117,6 +139,112 @@ impl GroundTruth {
         }
     }
 
+    /// The first quantity that is non-finite (see [`vector_is_finite`]) in this truth, checked
+    /// in the order positions, velocities, orientations, angular velocities, cable forces and
+    /// tensions, accelerations; `None` when everything is finite. About a hundred comparisons:
+    /// cheap enough for every step. The plant latches its first answer in
+    /// [`GroundTruth::non_finite`].
+    pub fn find_non_finite(&self) -> Option<&'static str> {
+        let bodies = [&self.leader, &self.follower, &self.payload];
+        let body = |names: [&'static str; 3], ok: fn(&BodyState) -> bool| {
+            names
+                .into_iter()
+                .zip(bodies)
+                .find(|(_, b)| !ok(b))
+                .map(|(n, _)| n)
+        };
+        let cables = [&self.leader_cable, &self.follower_cable];
+        let cable = |names: [&'static str; 2], ok: fn(&CableState) -> bool| {
+            names
+                .into_iter()
+                .zip(cables)
+                .find(|(_, c)| !ok(c))
+                .map(|(n, _)| n)
+        };
+        let points = |named: [(&'static str, &Vector3<f64>); 2]| {
+            named
+                .into_iter()
+                .find(|(_, v)| !vector_is_finite(v))
+                .map(|(n, _)| n)
+        };
+        body(
+            ["leader.position", "follower.position", "payload.position"],
+            |b| vector_is_finite(&b.position),
+        )
+        .or_else(|| {
+            points([
+                ("c1_position", &self.c1_position),
+                ("c2_position", &self.c2_position),
+            ])
+        })
+        .or_else(|| {
+            body(
+                ["leader.velocity", "follower.velocity", "payload.velocity"],
+                |b| vector_is_finite(&b.velocity),
+            )
+        })
+        .or_else(|| {
+            points([
+                ("c1_velocity", &self.c1_velocity),
+                ("c2_velocity", &self.c2_velocity),
+            ])
+        })
+        .or_else(|| {
+            body(
+                [
+                    "leader.orientation",
+                    "follower.orientation",
+                    "payload.orientation",
+                ],
+                |b| b.orientation.coords.iter().all(|c| c.is_finite()),
+            )
+        })
+        .or_else(|| {
+            body(
+                [
+                    "leader.angular_velocity",
+                    "follower.angular_velocity",
+                    "payload.angular_velocity",
+                ],
+                |b| vector_is_finite(&b.angular_velocity),
+            )
+        })
+        .or_else(|| {
+            cable(
+                [
+                    "leader_cable.force_on_payload",
+                    "follower_cable.force_on_payload",
+                ],
+                |c| vector_is_finite(&c.force_on_payload),
+            )
+        })
+        .or_else(|| {
+            cable(["leader_cable.tension", "follower_cable.tension"], |c| {
+                c.tension.is_finite()
+            })
+        })
+        .or_else(|| {
+            cable(["leader_cable.span", "follower_cable.span"], |c| {
+                c.span.is_finite()
+            })
+        })
+        .or_else(|| {
+            body(
+                [
+                    "leader.acceleration",
+                    "follower.acceleration",
+                    "payload.acceleration",
+                ],
+                |b| vector_is_finite(&b.acceleration),
+            )
+        })
+        .or_else(|| {
+            let mut rotors = self.rotor_speeds.iter().flatten();
+            rotors.any(|w| !w.is_finite()).then_some("rotor_speeds")
+        })
+        .or_else(|| (!self.time.is_finite()).then_some("time"))
+    }
+
     /// Payload yaw theta: angle of x^B (from c2 to c1) from the world X axis (eq 3).
     pub fn payload_yaw(&self) -> f64 {
         let d = self.c1_position - self.c2_position;
@@ -131,5 +259,34 @@ impl GroundTruth {
     /// Rotation from the payload's planar frame (yaw only, Assumption 2) to the world.
     pub fn payload_planar_rotation(&self) -> nalgebra::Rotation3<f64> {
         nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), self.payload_yaw())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sensors::tests::synthetic_truth;
+
+    #[test]
+    fn finds_the_first_non_finite_quantity_in_its_order() {
+        let mut t = synthetic_truth(1.0);
+        assert_eq!(t.find_non_finite(), None);
+        t.payload.acceleration.z = f64::NAN;
+        assert_eq!(t.find_non_finite(), Some("payload.acceleration"));
+        // Cable tensions come before accelerations, velocities before both.
+        t.follower_cable.tension = f64::INFINITY;
+        assert_eq!(t.find_non_finite(), Some("follower_cable.tension"));
+        // A finite component whose square overflows counts as non-finite.
+        t.leader.velocity.y = 1e200;
+        assert_eq!(t.find_non_finite(), Some("leader.velocity"));
+        t.follower.orientation =
+            UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(f64::NAN, 0.0, 0.0, 0.0));
+        assert_eq!(t.find_non_finite(), Some("leader.velocity"));
+        t.c2_position.x = f64::NEG_INFINITY;
+        assert_eq!(t.find_non_finite(), Some("c2_position"));
+        t.payload.position.x = f64::NAN;
+        assert_eq!(t.find_non_finite(), Some("payload.position"));
+        assert!(vector_is_finite(&Vector3::new(1e150, -1e150, 0.0)));
+        assert!(!vector_is_finite(&Vector3::new(1e155, 0.0, 0.0)));
     }
 }

@@ -18,6 +18,7 @@
 //! at speed V); a natural choice is the mean wind speed.
 
 use crate::error::{self, Result};
+use crate::limits;
 use crate::rng::Rng;
 use nalgebra::{Matrix2, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -27,10 +28,13 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields, default)]
 pub struct WindConfig {
     /// Mean wind, world frame [m/s].
+    #[serde(deserialize_with = "crate::limits::de::mean")]
     pub mean: [f64; 3],
     /// Turbulence intensities sigma_u, sigma_v, sigma_w [m/s]; zero turns a component off.
+    #[serde(deserialize_with = "crate::limits::de::sigma")]
     pub sigma: [f64; 3],
     /// Turbulence length scales L_u, L_v, L_w [m].
+    #[serde(deserialize_with = "crate::limits::de::length_scale")]
     pub length_scale: [f64; 3],
     /// Convection speed V of the frozen turbulence [m/s].
     pub airspeed: f64,
@@ -71,17 +75,19 @@ impl WindConfig {
         self.sigma.iter().any(|&s| s > 0.0)
     }
 
-    /// Checks every field; `field` prefixes the names (e.g. "disturbance.wind").
+    /// Checks every field against its range in [`crate::limits`]; `field` prefixes the names
+    /// (e.g. "disturbance.wind").
     pub fn validate(&self, field: &str) -> Result<()> {
         for (i, axis) in ["u", "v", "w"].iter().enumerate() {
-            error::finite(&format!("{field}.mean[{i}]"), self.mean[i])?;
-            error::non_negative(&format!("{field}.sigma[{i}] (sigma_{axis})"), self.sigma[i])?;
-            error::positive(
-                &format!("{field}.length_scale_{axis}"),
+            limits::WIND_MEAN.check(&format!("{field}.mean[{i}]"), self.mean[i])?;
+            limits::WIND_SIGMA
+                .check(&format!("{field}.sigma[{i}] (sigma_{axis})"), self.sigma[i])?;
+            limits::WIND_LENGTH_SCALE.check(
+                &format!("{field}.length_scale[{i}] (L_{axis})"),
                 self.length_scale[i],
             )?;
         }
-        error::positive(&format!("{field}.airspeed"), self.airspeed)?;
+        limits::WIND_AIRSPEED.check(&format!("{field}.airspeed"), self.airspeed)?;
         Ok(())
     }
 }

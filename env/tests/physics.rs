@@ -506,3 +506,75 @@ fn released_uavs_hover_again() {
     assert!((t.leader.position - held).norm() < 1e-6);
     assert!((t.leader_cable.tension - half_weight).abs() < 1e-6 * half_weight);
 }
+
+#[test]
+fn slack_cables_snapping_taut_report_the_steps_real_impulse() {
+    // From hover, an upward push of 1 m/s on the bar throws it up by about 5 cm: both cables go
+    // slack (the UAVs, still at hover thrust, climb too) until the bar falls back and both snap
+    // taut at once. The payload's own momentum balance over each step,
+    // m_p dv - m_p g dt = J_L + J_F, is the independent truth the readout must match.
+    let cfg = PlantConfig::default();
+    let (m_p, g, dt) = (cfg.payload.mass, cfg.gravity, cfg.dt);
+    let mut p = plant(cfg);
+    let push = Vector3::new(0.0, 0.0, m_p * 1.0);
+    p.apply_impulse(BodyId::Payload, push);
+    let mut v0 = p.truth().payload.velocity + push / m_p;
+    let (mut slack_steps, mut snap_step) = (0, None);
+    let (mut worst, mut worst_raw, mut scale): (f64, f64, f64) = (0.0, 0.0, 0.0);
+    let (mut snap_true, mut snap_read, mut snap_raw) = (0.0, 0.0, 0.0);
+    for k in 0..400 {
+        p.step();
+        let t = *p.truth();
+        let truth = m_p * (t.payload.velocity - v0) - m_p * Vector3::new(0.0, 0.0, -g) * dt;
+        v0 = t.payload.velocity;
+        let read = (t.leader_cable.force_on_payload + t.follower_cable.force_on_payload) * dt;
+        // What the tension used to be read from: Rapier's last-substep impulse times the
+        // substep count, along the cable.
+        let raw = |uav: UavId, end: Vector3<f64>| {
+            let d = t.uav(uav).position - end;
+            d / d.norm() * p.raw_cable_tension(uav) * dt
+        };
+        let raw = raw(UavId::Leader, t.c1_position) + raw(UavId::Follower, t.c2_position);
+        worst = worst.max((read - truth).norm());
+        worst_raw = worst_raw.max((raw - truth).norm());
+        scale = scale.max(truth.norm());
+        let both_slack = t.leader_cable.slack && t.follower_cable.slack;
+        if both_slack {
+            slack_steps += 1;
+            assert_eq!(read, Vector3::zeros(), "step {k}");
+        }
+        if slack_steps > 0 && !both_slack && snap_step.is_none() {
+            snap_step = Some(k);
+        }
+        // The snap: its step and the next, where the substeps carry very different impulses.
+        if snap_step.is_some_and(|s| k <= s + 1) {
+            snap_true += truth.z;
+            snap_read += read.z;
+            snap_raw += raw.z;
+        }
+        // Tension is the magnitude of the pull, and the pull points from the bar to the UAV.
+        for uav in UavId::BOTH {
+            let c = t.cable(uav);
+            assert!(
+                (c.tension - c.force_on_payload.norm()).abs() <= 1e-12 * c.tension,
+                "step {k}"
+            );
+        }
+    }
+    let snap = snap_step.expect("the cables snap taut again");
+    println!(
+        "snap at step {snap} after {slack_steps} slack steps: over its two steps the cables' \
+         impulse is {snap_true:.6} N s, read {snap_read:.6} N s, last-substep readout \
+         {snap_raw:.6} N s ({:+.1} %); worst per-step error {worst:e} N s (last-substep readout \
+         {worst_raw:e} N s, largest impulse {scale:.4} N s)",
+        100.0 * (snap_raw / snap_true - 1.0)
+    );
+    assert!(
+        slack_steps > 50,
+        "both cables slack for {slack_steps} steps"
+    );
+    // The payload's balance and the UAVs' readout differ only by rounding (measured 1e-16 N s
+    // against impulses up to 0.26 N s; the last-substep readout was off by 0.79 N s).
+    assert!(worst < 1e-12, "per-step cable impulse off by {worst} N s");
+    assert!((snap_read - snap_true).abs() < 1e-12);
+}

@@ -1,6 +1,6 @@
-//! The named scenarios are files now (`tasks/scenarios/`); flown from them, the baseline gives
-//! the metrics of the checked-in reference, made before they were files, to the last bits a JSON
-//! round trip keeps.
+//! The named scenarios are files (`tasks/scenarios/`); flown from them, the baseline gives the
+//! metrics of the checked-in reference to the last bits a JSON round trip keeps. (When they became
+//! files, this test passed against the reference made from the coded catalogue before them.)
 
 use tandemlift_tasks::regression::{self, Reference, TEST_SEEDS};
 

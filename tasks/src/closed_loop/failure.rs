@@ -34,16 +34,20 @@ impl ClosedLoop {
         if truth.crashed {
             return Some(format!("crash: a body reached the ground at t = {t:.2} s"));
         }
-        let finite = [truth.leader, truth.follower, truth.payload]
-            .iter()
-            .all(|b| {
-                b.position
-                    .iter()
-                    .chain(b.velocity.iter())
-                    .all(|x| x.is_finite())
-            });
-        if !finite {
-            return Some(format!("diverged: non-finite state at t = {t:.2} s"));
+        // The plant latches the first quantity that went non-finite (positions, velocities,
+        // orientations, cable forces and tensions, accelerations, the forces it applied) on the
+        // step it happened; checking only positions and velocities let a run go on for seconds
+        // with NaN tensions and bodies Rapier had frozen. `find_non_finite` also covers a truth
+        // that did not come from the plant's own check.
+        if let Some(what) = truth
+            .non_finite
+            .map(|n| (n.quantity, n.time))
+            .or_else(|| truth.find_non_finite().map(|q| (q, t)))
+        {
+            let (quantity, since) = what;
+            return Some(format!(
+                "diverged: non-finite state ({quantity}, first at t = {since:.3} s) at t = {t:.2} s"
+            ));
         }
         if let Some(w) = self.world.as_mut() {
             if let Some(what) = w.collision(&truth) {
@@ -88,5 +92,42 @@ impl ClosedLoop {
             }
         }
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::ClosedLoop;
+    use crate::scenarios;
+    use nalgebra::Vector3;
+    use tandemlift_baselines::stack::ForceOverride;
+    use tandemlift_env::BodyId;
+
+    /// A force on the payload whose acceleration overflows (what a wind of 1e300 m/s does
+    /// through drag) must end the run at the first check, naming the quantity, instead of
+    /// letting it fly on with NaN tensions.
+    #[test]
+    fn non_finite_state_ends_the_run_at_once_naming_the_quantity() {
+        let spec = scenarios::by_name("figure8").unwrap();
+        let mut run = ClosedLoop::new(&spec, 0).unwrap();
+        run.step_period(ForceOverride::None, ForceOverride::None)
+            .unwrap();
+        assert_eq!(run.failure, None);
+        run.sim
+            .plant_mut()
+            .try_set_disturbance_force(BodyId::Payload, Vector3::new(1e300, 0.0, 0.0))
+            .unwrap();
+        // The stacks may refuse the non-finite measurements before the period ends; either way
+        // the failure is set from the truth by the time the period is over.
+        let period = run.step_period(ForceOverride::None, ForceOverride::None);
+        let why = run.failure.clone().or_else(|| run.check_failure());
+        let why = why.expect("the run must have failed");
+        println!("step_period: {period:?}; failure: {why}");
+        assert!(
+            why.starts_with("diverged: non-finite state (payload."),
+            "{why}"
+        );
+        let t0 = run.sim.truth().non_finite.unwrap().time;
+        assert!(t0 <= 2.0 * run.period() + 1e-9, "first at {t0}");
     }
 }

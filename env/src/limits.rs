@@ -1,0 +1,248 @@
+//! The admissible range of every numeric value of a scenario file, in one place.
+//!
+//! Validation (`PlantConfig::validate`, `SensorConfig::validate`, `DisturbanceConfig::validate`)
+//! checks each value against the constant here, and `scenarios/README.md` documents the same
+//! numbers in one table per TOML table (a unit test of `crate::scenario` checks that every row
+//! of [`TABLE`] appears there, so the two cannot drift apart).
+//!
+//! Why ranges and not just "finite and positive": values that are finite and positive can still
+//! hang or explode a run. `dt = 1e-9` takes a billion steps per simulated second, and
+//! `solver_iterations = 1000000000` a billion solver passes per step, so both hang; a wind of
+//! 1e300 m/s pushes through the UAVs' drag a force whose square overflows, and an impulse of
+//! 1e154 N s a velocity whose square does, so both turn the state non-finite. The bounds are
+//! physically generous (an order of magnitude or more around the shipped presets, the paper's
+//! values and RotorS's hummingbird) so that no sensible experiment is refused, and tight enough
+//! that every product the plant forms stays far from overflow.
+
+use crate::error::{EnvError, Result};
+
+/// A closed interval `[min, max]` in `unit`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    pub min: f64,
+    pub max: f64,
+    /// SI unit, as written in `scenarios/README.md` ("" for a pure number).
+    pub unit: &'static str,
+}
+
+impl Range {
+    pub const fn new(min: f64, max: f64, unit: &'static str) -> Self {
+        Self { min, max, unit }
+    }
+
+    /// Whether `value` lies in `[min, max]` (NaN never does).
+    pub fn contains(&self, value: f64) -> bool {
+        value >= self.min && value <= self.max
+    }
+
+    /// `value` if it lies in the range, else `EnvError::OutOfRange` naming `field`, the value
+    /// and the range with its unit.
+    pub fn check(&self, field: &str, value: f64) -> Result<f64> {
+        if self.contains(value) {
+            Ok(value)
+        } else {
+            Err(EnvError::OutOfRange {
+                field: field.to_string(),
+                value,
+                reason: format!("must be in {}", self.describe()),
+            })
+        }
+    }
+
+    /// `[min, max] unit`, with the numbers as [`format_number`] writes them.
+    pub fn describe(&self) -> String {
+        let r = format!("[{}, {}]", format_number(self.min), format_number(self.max));
+        if self.unit.is_empty() {
+            r
+        } else {
+            format!("{r} {}", self.unit)
+        }
+    }
+}
+
+/// A number as the README and the error messages write it: integers below 1e6 in full, other
+/// values from 1e-3 to 1e6 in plain decimal, the rest in exponent form (`1e-4`, `1e6`).
+pub fn format_number(x: f64) -> String {
+    let a = x.abs();
+    if x == x.trunc() && a < 1e6 {
+        format!("{x:.0}")
+    } else if (1e-3..1e6).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+// [plant]
+/// Physics step: below 0.1 ms a run takes too many steps (and the sensors' rates stop at the
+/// physics rate anyway); above 10 ms the motors (12.5 ms time constant) and the stiff cables are
+/// no longer resolved.
+pub const DT: Range = Range::new(1e-4, 1e-2, "s");
+/// Rapier solver substeps per physics step: the default is 4; more than 64 only costs time.
+pub const SOLVER_ITERATIONS: Range = Range::new(1.0, 64.0, "");
+/// From a small moon's to ten times Earth's.
+pub const GRAVITY: Range = Range::new(0.1, 100.0, "m/s^2");
+
+// [plant.leader], [plant.follower]
+pub const QUAD_MASS: Range = Range::new(0.01, 100.0, "kg");
+/// Each principal moment; they must also satisfy the triangle inequality.
+pub const QUAD_INERTIA: Range = Range::new(1e-6, 100.0, "kg m^2");
+pub const ARM_LENGTH: Range = Range::new(0.01, 5.0, "m");
+pub const MOTOR_CONSTANT: Range = Range::new(1e-8, 1e-2, "N s^2/rad^2");
+pub const MOMENT_CONSTANT: Range = Range::new(1e-4, 1.0, "m");
+/// Both motor time constants; the motors are integrated exactly, so any dt works with them.
+pub const MOTOR_TIME_CONSTANT: Range = Range::new(1e-4, 10.0, "s");
+pub const MAX_ROTOR_SPEED: Range = Range::new(1.0, 1e4, "rad/s");
+pub const LINEAR_DRAG: Range = Range::new(0.0, 10.0, "N s/m");
+/// Each component of the cable attachment point in the body frame.
+pub const ATTACH_OFFSET: Range = Range::new(-5.0, 5.0, "m");
+
+// [plant.payload]
+pub const PAYLOAD_MASS: Range = Range::new(0.01, 1000.0, "kg");
+/// `izz` and `ixx`; they must also satisfy `ixx <= 2 izz` (the bar's triangle inequality).
+pub const PAYLOAD_INERTIA: Range = Range::new(1e-6, 1e4, "kg m^2");
+/// Bar length and both cable lengths.
+pub const PAYLOAD_LENGTH: Range = Range::new(0.01, 20.0, "m");
+
+// [sensors.<uav>.<sensor>], [sensors.payload_imu]
+/// Below 0.1 Hz a sensor is as good as absent; above 10 kHz it exceeds the fastest physics
+/// rate (dt = 0.1 ms), where a sensor samples every step anyway.
+pub const RATE_HZ: Range = Range::new(0.1, 1e4, "Hz");
+pub const NOISE_POSITION: Range = Range::new(0.0, 10.0, "m");
+pub const NOISE_VELOCITY: Range = Range::new(0.0, 10.0, "m/s");
+/// Attitude and payload orientation: the std of a small error rotation, so at most 1 rad.
+pub const NOISE_ATTITUDE: Range = Range::new(0.0, 1.0, "rad");
+pub const NOISE_GYRO: Range = Range::new(0.0, 10.0, "rad/s");
+pub const NOISE_ACCEL: Range = Range::new(0.0, 100.0, "m/s^2");
+
+// [disturbance.leader_force], [disturbance.follower_force]
+/// A std of 10 N, one and a half times a hummingbird's weight (the paper's largest is 1.5 N^2).
+pub const FORCE_VARIANCE: Range = Range::new(0.0, 100.0, "N^2");
+pub const FORCE_HOLD: Range = Range::new(1e-4, 10.0, "s");
+
+// [disturbance.wind]
+/// Each component; 50 m/s is beyond a hurricane's sustained wind.
+pub const WIND_MEAN: Range = Range::new(-50.0, 50.0, "m/s");
+pub const WIND_SIGMA: Range = Range::new(0.0, 20.0, "m/s");
+/// MIL-F-8785C's low-altitude scales reach 1000 ft (about 300 m) and 1750 ft above it.
+pub const WIND_LENGTH_SCALE: Range = Range::new(0.1, 1000.0, "m");
+pub const WIND_AIRSPEED: Range = Range::new(0.1, 100.0, "m/s");
+
+// [[disturbance.impulses]], [[disturbance.dropouts]]
+/// Times of impulses and dropout windows: up to about eleven days of simulated time.
+pub const EVENT_TIME: Range = Range::new(0.0, 1e6, "s");
+/// Each component; 100 N s moves even the heaviest payload (1000 kg) by 0.1 m/s.
+pub const IMPULSE: Range = Range::new(-100.0, 100.0, "N s");
+
+/// Every range by scenario-file table (as `scenarios/README.md` heads its section) and key
+/// (relative to that table, as the README's rows write it), in the README's order.
+/// Array keys (`inertia`, `attach_offset`, `mean`, `sigma`, `length_scale`, `impulse`) apply
+/// the range to each element. Keys whose rule is not a plain range (a dropout's `end`, which
+/// must exceed its `start` or be `inf`) are documented in the README only.
+pub const TABLE: &[(&str, &str, Range)] = &[
+    ("[plant]", "dt", DT),
+    ("[plant]", "solver_iterations", SOLVER_ITERATIONS),
+    ("[plant]", "gravity", GRAVITY),
+    (QUAD, "mass", QUAD_MASS),
+    (QUAD, "inertia", QUAD_INERTIA),
+    (QUAD, "arm_length", ARM_LENGTH),
+    (QUAD, "motor_constant", MOTOR_CONSTANT),
+    (QUAD, "moment_constant", MOMENT_CONSTANT),
+    (QUAD, "time_constant_up", MOTOR_TIME_CONSTANT),
+    (QUAD, "time_constant_down", MOTOR_TIME_CONSTANT),
+    (QUAD, "max_rotor_speed", MAX_ROTOR_SPEED),
+    (QUAD, "linear_drag", LINEAR_DRAG),
+    (QUAD, "attach_offset", ATTACH_OFFSET),
+    ("[plant.payload]", "mass", PAYLOAD_MASS),
+    ("[plant.payload]", "izz", PAYLOAD_INERTIA),
+    ("[plant.payload]", "ixx", PAYLOAD_INERTIA),
+    ("[plant.payload]", "length", PAYLOAD_LENGTH),
+    ("[plant.payload]", "cable_leader", PAYLOAD_LENGTH),
+    ("[plant.payload]", "cable_follower", PAYLOAD_LENGTH),
+    (UAV_SENSORS, "<sensor>.rate_hz", RATE_HZ),
+    (UAV_SENSORS, "position.noise_std", NOISE_POSITION),
+    (UAV_SENSORS, "velocity.noise_std", NOISE_VELOCITY),
+    (UAV_SENSORS, "attitude.noise_std", NOISE_ATTITUDE),
+    (UAV_SENSORS, "gyro.noise_std", NOISE_GYRO),
+    (UAV_SENSORS, "accel.noise_std", NOISE_ACCEL),
+    ("[sensors.payload_imu]", "rate_hz", RATE_HZ),
+    ("[sensors.payload_imu]", "orientation_std", NOISE_ATTITUDE),
+    ("[sensors.payload_imu]", "gyro_std", NOISE_GYRO),
+    ("[sensors.payload_imu]", "accel_std", NOISE_ACCEL),
+    (FORCES, "variance", FORCE_VARIANCE),
+    (FORCES, "hold", FORCE_HOLD),
+    ("[disturbance.wind]", "mean", WIND_MEAN),
+    ("[disturbance.wind]", "sigma", WIND_SIGMA),
+    ("[disturbance.wind]", "length_scale", WIND_LENGTH_SCALE),
+    ("[disturbance.wind]", "airspeed", WIND_AIRSPEED),
+    ("[[disturbance.impulses]]", "time", EVENT_TIME),
+    ("[[disturbance.impulses]]", "impulse", IMPULSE),
+    ("[[disturbance.dropouts]]", "start", EVENT_TIME),
+];
+
+const QUAD: &str = "[plant.leader], [plant.follower]";
+const UAV_SENSORS: &str = "[sensors.leader], [sensors.follower]";
+const FORCES: &str = "[disturbance.leader_force], [disturbance.follower_force]";
+
+/// Deserialisers of the scenario file's fixed-length arrays. serde's own `[f64; 3]` stops after
+/// three elements and toml does not complain about the rest, so `mean = [1, 0, 0, 0]` used to be
+/// read as `[1, 0, 0]`; these read the whole array and refuse any length but 3, naming the key.
+pub(crate) mod de {
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer};
+
+    fn array3<'de, D: Deserializer<'de>>(d: D, key: &str) -> Result<[f64; 3], D::Error> {
+        // The file is at most `scenario::MAX_FILE_BYTES` long, which bounds this vector.
+        let v = Vec::<f64>::deserialize(d)?;
+        <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+            D::Error::custom(format!(
+                "`{key}` must have exactly 3 elements, got {}",
+                v.len()
+            ))
+        })
+    }
+
+    macro_rules! keys {
+        ($($key:ident),*) => {$(
+            pub(crate) fn $key<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+                array3(d, stringify!($key))
+            }
+        )*};
+    }
+
+    keys!(inertia, attach_offset);
+    // The wind and impulse tables exist only with the simulated world.
+    #[cfg(feature = "world")]
+    keys!(mean, sigma, length_scale, impulse);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_names_field_value_and_range() {
+        let e = DT.check("plant.dt", 1e-9).unwrap_err().to_string();
+        assert!(
+            e.contains("plant.dt") && e.contains("0.000000001") && e.contains("[1e-4, 0.01] s"),
+            "{e}"
+        );
+        assert!(DT.check("plant.dt", f64::NAN).is_err());
+        assert_eq!(DT.check("plant.dt", 1e-2), Ok(1e-2));
+        assert_eq!(format_number(64.0), "64");
+        assert_eq!(format_number(-50.0), "-50");
+        assert_eq!(format_number(1e6), "1e6");
+        assert_eq!(format_number(1e-8), "1e-8");
+        assert_eq!(format_number(0.01), "0.01");
+    }
+
+    #[test]
+    fn every_range_is_ordered_and_finite() {
+        for (table, key, r) in TABLE {
+            assert!(
+                r.min.is_finite() && r.max.is_finite() && r.min < r.max,
+                "{table} {key}"
+            );
+        }
+    }
+}
