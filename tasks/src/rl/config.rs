@@ -269,7 +269,7 @@ impl EnvConfig {
                 name: "random_ranges",
                 value: V::OptStr(self.random_ranges.as_ref().map(|p| p.display().to_string())),
                 doc: "a .toml file with the `random` scenario's ranges ([random] table, as \
-                      tasks/scenarios/random.toml); None: those defaults",
+                      tasks/scenarios/ranges/default.toml); None: those defaults",
             },
             Keyword {
                 name: "action_mode",

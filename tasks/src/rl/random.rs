@@ -13,7 +13,7 @@ use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::rng::{stream, Rng};
 
 /// Ranges of the random training scenario: the `[random]` table of a ranges file (the shipped
-/// default is `tasks/scenarios/random.toml`, equal to [`RandomScenarioConfig::default`]).
+/// default is `tasks/scenarios/ranges/default.toml`, equal to [`RandomScenarioConfig::default`]).
 /// Ranges are `[min, max]`, drawn uniformly.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -264,7 +264,7 @@ mod tests {
 
     #[test]
     fn the_shipped_ranges_file_is_the_default_and_bad_ranges_name_their_key() {
-        let shipped = include_str!("../../scenarios/random.toml");
+        let shipped = include_str!("../../scenarios/ranges/default.toml");
         let cfg = RandomScenarioConfig::from_toml_str(shipped, "random.toml").unwrap();
         assert_eq!(cfg, RandomScenarioConfig::default());
         let e = RandomScenarioConfig::from_toml_str("[random]\nspeed = [0.8, 0.3]", "r.toml")
