@@ -35,6 +35,8 @@ def test_shipped_policy_files_exist(role):
     for f in [
         "model.zip",
         "vecnormalize.pkl",
+        "policy.pth",
+        "normalization.json",
         "training.json",
         "curve.png",
         "evaluation/episodes.csv",

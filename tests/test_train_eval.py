@@ -69,7 +69,14 @@ def smoke_policy(tmp_path_factory):
 
 
 def test_short_training_leaves_a_loadable_checkpoint(smoke_policy):
-    for f in ["model.zip", "vecnormalize.pkl", "training.json", "curve.png"]:
+    for f in [
+        "model.zip",
+        "vecnormalize.pkl",
+        "policy.pth",
+        "normalization.json",
+        "training.json",
+        "curve.png",
+    ]:
         assert (smoke_policy / f).stat().st_size > 0, f
     record = json.loads((smoke_policy / "training.json").read_text())
     assert record["total_timesteps"] >= 2048 and record["seed"] == 0
@@ -78,6 +85,27 @@ def test_short_training_leaves_a_loadable_checkpoint(smoke_policy):
     episodes, rows = ev.evaluate("leader", [ev.baseline("leader"), policy], ["S"], [3])
     assert [e.policy for e in episodes] == ["baseline", "leader"]
     assert all(np.isfinite(e.rmse["x_e"]) for e in episodes)
+
+
+def test_a_trained_policy_loads_without_pickle_and_acts_as_the_sb3_files(smoke_policy):
+    """train_ppo.py writes the data-only files; they give bit for bit the actions of SB3's
+    pickled model.zip and vecnormalize.pkl (read by the trusted loader)."""
+    record = json.loads((smoke_policy / "training.json").read_text())
+    assert record["config"]["ppo"]["activation_fn"] == "tanh"
+    new = ev.load_trained(smoke_policy, "leader")
+    old = ev.load_pickled(smoke_policy, "leader")
+    env = ev.gym.make(ev.ENV_IDS["leader"], **new.env_kwargs)
+    act_new, act_old = new.make_act(env), old.make_act(env)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for i in range(300):
+        x = obs if i % 2 == 0 else (obs * rng.normal(scale=20.0, size=obs.shape))
+        a_new, a_old = act_new(x), act_old(x)
+        assert a_new.dtype == np.float32 and a_new.tobytes() == a_old.tobytes(), i
+        obs, _, terminated, truncated, _ = env.step(a_new)
+        if terminated or truncated:
+            obs, _ = env.reset(seed=i)
+    env.close()
 
 
 def test_training_json_records_config_versions_and_git_commit(smoke_policy):

@@ -178,6 +178,9 @@ class PPOConfig(_Table):
     """SB3 policy class name."""
     net_arch: tuple[int, ...] = (64, 64)
     """Hidden layer widths of the policy and value MLPs (units per layer)."""
+    activation_fn: Literal["tanh", "relu"] = "tanh"
+    """Activation of the hidden layers (SB3's ``activation_fn``: ``torch.nn.Tanh``, its default,
+    or ``torch.nn.ReLU``); ``tandemlift evaluate`` rebuilds the network with it."""
     learning_rate: float = 3e-4
     """Adam step size (constant)."""
     n_steps: int = 256

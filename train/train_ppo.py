@@ -4,12 +4,16 @@
 
 One config per task (``train/configs/*.toml``); ``train/config.py`` defines every key, its type
 and its default (an unknown or mistyped key is an error). The run writes to ``--out`` (default
-``train/policies/<config name>``): ``model.zip`` (the SB3 PPO policy), ``vecnormalize.pkl``
-(observation-normalisation statistics the policy needs at evaluation), ``training.json`` (the
-exact command, the full effective config with defaults and command-line overrides, seed, budget,
-wall time, the training curve, the versions of Python and the libraries, and the git commit),
-``curve.png``, and checkpoints under ``checkpoints/``. TensorBoard logs go to ``runs/<name>``
-(``--tensorboard``). Runs on Python 3.10+.
+``train/policies/<config name>``): what ``tandemlift evaluate`` loads, without unpickling anything
+(see :mod:`tandemlift.evaluate`): ``policy.pth`` (the network's weights), ``normalization.json``
+(the observation-normalisation statistics the policy needs) and ``training.json`` (the exact
+command, the full effective config with defaults and command-line overrides, from which the
+network is rebuilt, seed, budget, wall time, the training curve, the versions of Python and the
+libraries, and the git commit); SB3's own pickles for resuming training, ``model.zip`` (the PPO
+model, also saved under ``checkpoints/``) and ``vecnormalize.pkl`` (the ``VecNormalize``
+wrapper); and ``curve.png``. Before it returns, the run checks that the saved policy, loaded as
+``tandemlift evaluate`` loads it, acts bit for bit as the trained model. TensorBoard logs go to
+``runs/<name>`` (``--tensorboard``). Runs on Python 3.10+.
 """
 
 from __future__ import annotations
@@ -35,7 +39,8 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 import tandemlift
-from tandemlift.envs import make_sb3_vec_env
+from tandemlift import evaluate
+from tandemlift.envs import ROLES, make_sb3_vec_env
 
 
 class CurveCallback(BaseCallback):
@@ -163,6 +168,24 @@ def save_curve_png(curve: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def check_saved_policy(out: Path, cfg: TrainConfig, model: PPO, env: VecNormalize) -> None:
+    """The policy as ``tandemlift evaluate`` loads it from ``out`` (no pickle) acts bit for bit as
+    ``model`` on ``env``'s normalised observations: the last batch and random ones around the
+    statistics (some far out, clipped)."""
+    loaded = evaluate.load_trained(out, ROLES[cfg.env.id]).make_act(None)
+    rng = np.random.default_rng(0)
+    raw = np.asarray(env.get_original_obs(), np.float32).reshape(-1, env.observation_space.shape[0])
+    if cfg.ppo.normalize_obs:
+        spread = np.sqrt(env.obs_rms.var + env.epsilon) * rng.choice([1.0, 30.0], (64, 1))
+        far = env.obs_rms.mean + spread * rng.normal(size=(64, raw.shape[1]))
+        raw = np.concatenate([raw, far.astype(np.float32)])
+    for x in raw:
+        want, _ = model.predict(env.normalize_obs(x), deterministic=True)
+        got = loaded(x)
+        if got.tobytes() != np.asarray(want, np.float32).tobytes():
+            raise RuntimeError(f"{out}: the saved policy acts {got}, the trained model {want}")
+
+
 def train(args: argparse.Namespace, cfg: TrainConfig) -> Path:
     cfg_path = Path(args.config)
     name = cfg_path.stem
@@ -184,7 +207,11 @@ def train(args: argparse.Namespace, cfg: TrainConfig) -> Path:
         gae_lambda=ppo.gae_lambda,
         clip_range=ppo.clip_range,
         ent_coef=ppo.ent_coef,
-        policy_kwargs={"net_arch": list(ppo.net_arch), "log_std_init": ppo.log_std_init},
+        policy_kwargs={
+            "net_arch": list(ppo.net_arch),
+            "activation_fn": getattr(torch.nn, evaluate.ACTIVATIONS[ppo.activation_fn]),
+            "log_std_init": ppo.log_std_init,
+        },
         tensorboard_log=tensorboard_dir(args.tensorboard, name),
         seed=seed,
         device="cpu",
@@ -222,6 +249,8 @@ def train(args: argparse.Namespace, cfg: TrainConfig) -> Path:
         "git_dirty": git_dirty,
     }
     (out / "training.json").write_text(json.dumps(record, indent=2) + "\n")
+    evaluate.save_policy(out, model.policy, env)
+    check_saved_policy(out, cfg, model, env)
     save_curve_png(curve.curve, out / "curve.png", f"PPO {name}, seed {seed}")
     env.close()
     print(f"trained {name}: {model.num_timesteps} steps in {wall:.0f} s -> {out}")
