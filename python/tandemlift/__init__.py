@@ -6,8 +6,11 @@ The physics (Rapier), the sensors, the disturbances and the paper's baseline run
 
 from __future__ import annotations
 
+import os
+
 from tandemlift import _core
 from tandemlift._core import TandemLiftError, scenario_names
+from tandemlift._seeds import check_seed
 
 __all__ = ["TandemLiftError", "scenario_names", "run_baseline", "_core", "envs"]
 __version__ = _core.__version__
@@ -19,7 +22,7 @@ from tandemlift import envs  # noqa: E402
 def run_baseline(
     scenario: str,
     seed: int = 0,
-    scenario_file: str | None = None,
+    scenario_file: str | os.PathLike[str] | None = None,
     progress=None,
     gains: str = envs._keywords.DEFAULTS["gains"],
 ):
@@ -29,8 +32,13 @@ def run_baseline(
     the dictionary written to ``metrics.json``. ``progress``, if given, is called with the
     simulated time after every simulated second. ``gains`` picks the baseline's gain set (one of
     ``_core.gain_set_names()``: ``"tuned"``, re-tuned for this plant, or ``"paper"``, the
-    paper's published numbers), as the environments' keyword of the same name does.
+    paper's published numbers), as the environments' keyword of the same name does. ``seed`` is
+    a u64 (an int in [0, 2**64)). A run that fails (a crash, a divergence, a numerical error)
+    ends early: ``metrics["failure"]`` names why and the trace holds what was flown.
     """
+    if isinstance(scenario_file, os.PathLike):
+        scenario_file = os.fspath(scenario_file)
+    seed = None if seed is None else check_seed(seed)
     run = _core.BaselineRun(scenario, seed=seed, scenario_file=scenario_file, gains=gains)
     while not run.done:
         run.advance(1.0)

@@ -6,32 +6,83 @@ scenarios ``obstacles`` and ``popup`` also ``DIR/map.png``), and prints our RMSE
 paper's. ``tandemlift evaluate --role R --policy P [--policy P2 ...] --out DIR`` compares policies
 with the baseline under identical disturbances (:mod:`tandemlift.evaluate`). Both take ``--gains
 tuned|paper``, the baseline's gain set. ``tandemlift list`` lists the named scenarios.
+
+A bad argument (a seed outside [0, 2**64), an ``--out`` that is empty, a file or cannot be
+created, an unknown scenario, a bad scenario file) is one ``tandemlift: error: ...`` line on
+stderr and exit code 2, before anything is written. A run that fails (a crash, a divergence, a
+numerical error) still writes what it flew, with ``metrics.json``'s ``failure`` naming why, and
+exits 0; Ctrl-C (SIGINT) stops a run within a fraction of a second, writes what it has
+(``failure``: ``interrupted (SIGINT) at t = ... s``) and exits 130. ``metrics.json`` writes a
+NaN or infinite metric as ``null``; the printed table shows it as ``-``. See
+``docs/ROBUSTNESS.md``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from tandemlift import _core
+from tandemlift._seeds import SEED_LIMIT, check_seed
 from tandemlift.envs import ROLES
 from tandemlift.paper import PAPER_RMSE, UNITS
+
+#: Simulated seconds per ``BaselineRun.advance`` call of ``tandemlift run``: a few ms of wall
+#: time, so that Ctrl-C is noticed within a fraction of a second.
+CHUNK_SECONDS = 0.1
+#: The exit code of a run stopped by SIGINT (128 + 2, the shells' convention).
+EXIT_SIGINT = 130
+#: The most seeds ``--seeds`` may list.
+MAX_SEEDS = 1_000_000
+
+
+class CliError(Exception):
+    """A bad argument or an output that cannot be written: ``tandemlift: error: ...``, exit 2."""
+
+
+class _Sigint:
+    """While active (``with``), the first SIGINT only sets :attr:`caught` (the loop polls it and
+    stops cleanly); a second one raises ``KeyboardInterrupt`` as usual. Outside the main thread,
+    where signal handlers cannot be set, it does nothing."""
+
+    def __init__(self) -> None:
+        self.caught = False
+        self._previous: Any = None
+
+    def _handle(self, signum, frame) -> None:
+        self.caught = True
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    def __enter__(self) -> _Sigint:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
 
 
 class _Progress:
     """A one-line progress bar on stderr (no extra dependency)."""
 
-    def __init__(self, label: str, stream=sys.stderr):
+    def __init__(self, label: str, stream=None):
         self.label = label
-        self.stream = stream
+        self.stream = sys.stderr if stream is None else stream
         self.start = time.perf_counter()
-        self.interactive = stream.isatty()
+        self.interactive = self.stream.isatty()
         self.last_pct = -10
+        self.open_line = False
 
     def __call__(self, t: float, duration: float) -> None:
         pct = int(100 * min(t / duration, 1.0)) if duration > 0 else 100
@@ -46,7 +97,15 @@ class _Progress:
         elif pct >= self.last_pct + 10 or pct >= 100 and self.last_pct < 100:
             self.stream.write(msg + "\n")
             self.last_pct = pct
+        self.open_line = self.interactive and pct < 100
         self.stream.flush()
+
+    def stop(self) -> None:
+        """Ends an interactive bar's line when the run stopped before 100 %."""
+        if self.open_line:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.open_line = False
 
 
 def write_trace_csv(trace: dict[str, np.ndarray], path: Path) -> None:
@@ -55,73 +114,193 @@ def write_trace_csv(trace: dict[str, np.ndarray], path: Path) -> None:
     np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
 
 
+def format_value(value: Any, spec: str = ".3f", unit: str = "") -> str:
+    """``value`` formatted with ``spec`` (and `` unit``); ``-`` for None (a metric Rust could not
+    compute: NaN), ``nan`` / ``inf`` / ``-inf`` for a non-finite float."""
+    if value is None:
+        return "-"
+    if isinstance(value, (float, np.floating)) and not math.isfinite(value):
+        return str(float(value))
+    out = format(value, spec)
+    return f"{out} {unit}" if unit else out
+
+
 def format_table(scenario: str, metrics: dict) -> str:
-    """Markdown table of our RMSEs beside the paper's for this scenario."""
-    ours = metrics["rmse"]
+    """Markdown table of our RMSEs beside the paper's for this scenario (``-`` where a value is
+    missing or NaN)."""
+    ours = metrics.get("rmse") or {}
     paper = PAPER_RMSE.get(scenario, {})
     rows = ["| metric | ours | paper | unit |", "|---|---|---|---|"]
     for key, value in ours.items():
-        ref = paper.get(key)
-        ref_s = f"{ref:.3f}" if ref is not None else "-"
-        rows.append(f"| {key} | {value:.3f} | {ref_s} | {UNITS.get(key, '')} |")
+        rows.append(
+            f"| {key} | {format_value(value)} | {format_value(paper.get(key))} | "
+            f"{UNITS.get(key, '')} |"
+        )
     return "\n".join(rows)
 
 
+def json_safe(value: Any) -> Any:
+    """``value`` with every NaN or infinite float replaced by None (JSON ``null``), numpy
+    scalars and arrays as Python numbers and lists: what ``metrics.json`` holds."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [json_safe(v) for v in value.tolist()]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def write_metrics_json(metrics: dict, path: Path) -> None:
+    """``metrics`` as JSON, NaN and inf written as ``null`` (strict JSON, never ``NaN``)."""
+    text = json.dumps(json_safe(metrics), indent=2, sort_keys=True, allow_nan=False)
+    path.write_text(text + "\n")
+
+
+def out_folder(text: str) -> Path:
+    """``--out``: checked at once (argparse type), created only once the run's settings are
+    known to be good (:func:`make_out_folder`). Refuses an empty name, an existing file, and a
+    path under a file or a folder this process cannot write."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            "an empty name would write into the current folder; give a folder name (e.g. out)"
+        )
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a folder")
+    # The nearest existing ancestor must be a folder we may write into.
+    probe = path if path.exists() else path.parent
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r}: {str(probe)!r} is not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{text!r}: {str(probe)!r} is not writable")
+    return path
+
+
+def make_out_folder(path: Path) -> None:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f"cannot create the output folder {str(path)!r}: {exc}") from None
+
+
+def seed_arg(text: str) -> int:
+    """``--seed``: an integer in [0, 2**64) (seeds are u64)."""
+    try:
+        return check_seed(int(text.strip()), "--seed")
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"invalid seed {text!r}: a seed is an integer in [0, 2**64)"
+        ) from None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    run = _core.BaselineRun(
-        args.scenario, seed=args.seed, scenario_file=args.scenario_file, gains=args.gains
-    )
-    progress = _Progress(f"{args.scenario} seed {args.seed}")
-    while not run.done:
-        run.advance(1.0)
-        progress(run.time, run.duration)
+    out: Path = args.out
+    # Everything is checked (scenario, scenario file, gains, seed) before the folder is made.
+    with _Sigint() as sigint:
+        run = _core.BaselineRun(
+            args.scenario, seed=args.seed, scenario_file=args.scenario_file, gains=args.gains
+        )
+        progress = _Progress(f"{args.scenario} seed {args.seed}")
+        error = None
+        while not run.done and not sigint.caught:
+            try:
+                run.advance(CHUNK_SECONDS)
+            except _core.TandemLiftError as exc:  # the core ends failed runs; just in case
+                error = f"error: {exc}"
+                break
+            progress(run.time, run.duration)
+        progress.stop()
+    interrupted = sigint.caught
+    make_out_folder(out)
     trace = run.trace()
     metrics = run.metrics()
     metrics["gains"] = args.gains
+    if interrupted:
+        metrics["failure"] = f"interrupted (SIGINT) at t = {run.time:.2f} s"
+    elif error is not None and not metrics.get("failure"):
+        metrics["failure"] = error
     write_trace_csv(trace, out / "trace.csv")
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
-    if not args.no_plots:
-        from tandemlift.plots import plot_run, plot_world
+    write_metrics_json(metrics, out / "metrics.json")
+    if not args.no_plots and not interrupted:
+        try:
+            from tandemlift.plots import plot_run, plot_world
 
-        title = f"{args.scenario} (seed {args.seed}, {args.gains} gains)"
-        for p in plot_run(trace, out, title=title):
-            print(f"wrote {p}")
-        world = run.world()
-        if world is not None:
-            print(f"wrote {plot_world(world, trace, out, title=title)}")
+            title = f"{args.scenario} (seed {args.seed}, {args.gains} gains)"
+            for p in plot_run(trace, out, title=title):
+                print(f"wrote {p}")
+            world = run.world()
+            if world is not None:
+                print(f"wrote {plot_world(world, trace, out, title=title)}")
+        except Exception as exc:  # the plots are a courtesy: trace and metrics are written
+            print(f"tandemlift: warning: no plots ({type(exc).__name__}: {exc})", file=sys.stderr)
     print(f"wrote {out / 'trace.csv'} and {out / 'metrics.json'}")
     print()
     print(format_table(args.scenario, metrics))
     if "goal_reached" in metrics:
-        clearance = metrics.get("min_clearance")
-        clearance_s = "-" if clearance is None else f"{clearance:.2f} m"
         print(
             f"\ngoal reached: {'yes' if metrics['goal_reached'] else 'no'} "
-            f"(final distance {metrics['goal_distance']:.2f} m, {metrics['replans']} replan(s), "
-            f"min clearance {clearance_s})"
+            f"(final distance {format_value(metrics.get('goal_distance'), '.2f', 'm')}, "
+            f"{metrics.get('replans', '-')} replan(s), "
+            f"min clearance {format_value(metrics.get('min_clearance'), '.2f', 'm')})"
         )
     if metrics.get("failure"):
         print(f"\nrun ended early: {metrics['failure']}")
+    if interrupted:
+        print(f"tandemlift: {metrics['failure']}; wrote what was flown", file=sys.stderr)
+        return EXIT_SIGINT
     return 0
 
 
+SEED_LIST_HELP = (
+    "a seed list is N (the seeds 0 to N-1), LO-HI (LO to HI, both included) or S1,S2,... "
+    f"(each seed an integer in [0, 2**64), at most {MAX_SEEDS} seeds)"
+)
+
+
 def parse_seeds(text: str) -> list[int]:
-    """``20`` (seeds 0..19), ``5-9`` or ``1,4,7``."""
+    """``20`` (seeds 0..19), ``5-9`` or ``1,4,7``; every seed in [0, 2**64)."""
     text = text.strip()
-    try:
-        if "," in text:
-            seeds = [int(x) for x in text.split(",")]
-        elif "-" in text:
-            lo, hi = (int(x) for x in text.split("-", 1))
-            seeds = list(range(lo, hi + 1))
-        else:
-            seeds = list(range(int(text)))
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"bad seed list {text!r}: {exc}") from exc
-    if not seeds or min(seeds) < 0:
-        raise argparse.ArgumentTypeError(f"bad seed list {text!r}: need non-negative seeds")
+
+    def bad(why: str) -> argparse.ArgumentTypeError:
+        return argparse.ArgumentTypeError(f"bad seed list {text!r}: {why}; {SEED_LIST_HELP}")
+
+    def number(tok: str) -> int:
+        tok = tok.strip()
+        if not (tok.isascii() and tok.isdigit()):
+            raise bad(f"{tok!r} is not a non-negative integer")
+        return int(tok)
+
+    if any(tok.strip().startswith("-") for tok in text.split(",")):
+        raise bad("seeds are never negative")
+    if "," in text:
+        seeds = [number(x) for x in text.split(",")]
+    elif "-" in text:
+        lo, hi = (number(x) for x in text.split("-", 1))
+        if hi < lo:
+            raise bad(f"{hi} < {lo}")
+        if hi - lo + 1 > MAX_SEEDS:
+            raise bad(f"{hi - lo + 1} seeds")
+        seeds = list(range(lo, hi + 1))
+    else:
+        n = number(text)
+        if n == 0:
+            raise bad("no seeds")
+        if n > MAX_SEEDS:
+            raise bad(f"{n} seeds")
+        seeds = list(range(n))
+    if len(seeds) > MAX_SEEDS:
+        raise bad(f"{len(seeds)} seeds")
+    if max(seeds) >= SEED_LIMIT:
+        raise bad(f"{max(seeds)} is not below 2**64")
     return seeds
 
 
@@ -134,7 +313,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             policies.append(ev.baseline(args.role))
         else:
             try:
-                policies.append(ev.load_trained(Path(spec), args.role))
+                policies.append(
+                    ev.load_trained(Path(spec), args.role, trust_pickle=args.trust_pickle)
+                )
             except (FileNotFoundError, ValueError, KeyError) as exc:
                 print(f"tandemlift: error: policy {spec}: {exc}", file=sys.stderr)
                 return 2
@@ -142,27 +323,59 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if len(set(names)) != len(names):
         print(f"tandemlift: error: policy names repeat: {names}", file=sys.stderr)
         return 2
-    # Scenario names (and every other setting) are checked by the Rust core when evaluate()
-    # builds the environments, before the first episode; main() reports its error.
+    # Scenario names (and every other setting) are checked by the Rust core before the first
+    # episode (evaluate.check_settings); main() reports its error.
     scenarios = [s for s in args.scenarios.split(",") if s]
-    out = Path(args.out)
-    _, rows = ev.evaluate(
-        args.role,
-        policies,
-        scenarios,
-        args.seeds,
-        out,
-        progress=None if args.quiet else (lambda msg: print(msg, file=sys.stderr)),
-        gains=args.gains,
-    )
+    if not scenarios:
+        raise CliError(f"--scenarios {args.scenarios!r} names no scenario")
+    out: Path = args.out
+    say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    episodes, total, interrupted = _run_evaluation(ev, args, policies, scenarios, say)
+    if interrupted:
+        done = f"interrupted (SIGINT) after {len(episodes)} of {total} episodes"
+        if not episodes:
+            print(f"tandemlift: {done}; nothing written", file=sys.stderr)
+            return EXIT_SIGINT
+        ev.write_outputs(episodes, out)
+        with open(out / "summary.md", "a") as f:
+            f.write(f"\n**Incomplete**: {done}.\n")
+        print(f"tandemlift: {done}; wrote them to {out}", file=sys.stderr)
+        return EXIT_SIGINT
+    ev.write_outputs(episodes, out)
     print((out / "summary.md").read_text())
     print(f"wrote {out}/episodes.csv, summary.csv, summary.md and plots ({args.gains} gains)")
     return 0
 
 
+def _run_evaluation(ev, args, policies, scenarios, say) -> tuple[list, int, bool]:
+    """The episodes of ``evaluate.evaluate``'s loop (same order, same traces kept), stopping at
+    Ctrl-C with the episodes that have ended: ``(episodes, total, interrupted)``. Each episode is
+    a gym env stepped from Python, so ``KeyboardInterrupt`` arrives within one env step."""
+    total = len(scenarios) * len(args.seeds) * len(policies)
+    episodes: list = []
+    try:
+        ev.check_settings(args.role, policies, scenarios, args.gains)
+        for sc in scenarios:
+            for i, seed in enumerate(args.seeds):
+                for p in policies:
+                    e = ev.run_episode(p, args.role, sc, seed, keep_trace=i == 0, gains=args.gains)
+                    episodes.append(e)
+                    if say:
+                        say(
+                            f"{sc} seed {seed} {p.name}: x_e {format_value(e.rmse['x_e'])} "
+                            f"y_e {format_value(e.rmse['y_e'])}"
+                            + (f" FAILED ({e.failure})" if e.failure else "")
+                        )
+    except KeyboardInterrupt:
+        return episodes, total, True
+    return episodes, total, False
+
+
 def cmd_list(_args: argparse.Namespace) -> int:
-    for name in _core.scenario_names():
-        print(name)
+    names = list(_core.scenario_names())
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name:<{width}}  {_core.scenario_description(name)}")
     return 0
 
 
@@ -176,8 +389,15 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run the paper's baseline on a scenario")
     run.add_argument("scenario", help="scenario name (see `tandemlift list`)")
-    run.add_argument("--out", required=True, help="output folder")
-    run.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    run.add_argument(
+        "--out",
+        required=True,
+        type=out_folder,
+        help="output folder (made after the settings are checked)",
+    )
+    run.add_argument(
+        "--seed", type=seed_arg, default=0, help="master seed, an integer in [0, 2**64) (default 0)"
+    )
     run.add_argument(
         "--scenario-file",
         default=None,
@@ -204,7 +424,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         required=True,
-        help="`baseline` or a folder written by train/train_ppo.py; repeatable",
+        help="`baseline` or a policy folder written by train/train_ppo.py (training.json, "
+        "policy.pth, normalization.json: loaded without unpickling anything); repeatable",
+    )
+    ev.add_argument(
+        "--trust-pickle",
+        action="store_true",
+        help="load an old policy folder (SB3's model.zip and vecnormalize.pkl only) by "
+        "unpickling it, which runs any code the files hold: only for folders you trust "
+        "(better: convert it once with train/convert_policy.py)",
     )
     ev.add_argument(
         "--scenarios",
@@ -215,7 +443,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--seeds",
         type=parse_seeds,
         default=parse_seeds("20"),
-        help="`20` (seeds 0-19, default), `5-9` or `1,4,7`",
+        help="`20` (seeds 0-19, default), `5-9` or `1,4,7`; seeds are integers in [0, 2**64)",
     )
     ev.add_argument(
         "--gains",
@@ -224,7 +452,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the baseline's gains in every environment (the baseline's UAVs and a learned "
         "policy's partner): tuned for this plant (default) or the paper's published ones",
     )
-    ev.add_argument("--out", required=True, help="output folder")
+    ev.add_argument("--out", required=True, type=out_folder, help="output folder")
     ev.add_argument("--quiet", action="store_true", help="no per-episode lines")
     ev.set_defaults(func=cmd_evaluate)
     lst = sub.add_parser("list", help="list the named scenarios")
@@ -233,12 +461,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Runs the command line; returns the exit code (argparse's 2 for a usage error, 2 for a
+    bad setting or an output that cannot be written, 130 after Ctrl-C)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error argparse has already printed
+        return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
     try:
         return args.func(args)
-    except _core.TandemLiftError as exc:
+    except (_core.TandemLiftError, CliError) as exc:
         print(f"tandemlift: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # writing an output (disk full, permissions changed meanwhile)
+        print(f"tandemlift: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("tandemlift: interrupted (SIGINT)", file=sys.stderr)
+        return EXIT_SIGINT
 
 
 if __name__ == "__main__":

@@ -1,15 +1,16 @@
 """The native batch every env class wraps, and what the classes share around it.
 
 :class:`Batch` owns a ``_core.NativeVecEnv`` and its preallocated result arrays. Rust checks the
-env keywords, the role, the batch size and the actions' values; this module checks only what
-Rust does not see: the ``render_mode``, that a sub-env count is an int, the actions' dtype and
-shape, and the seeds.
+env keywords, the role, the batch size, every seed and the actions' values; this module checks
+only what Rust does not see: the ``render_mode``, the actions' dtype and shape (and clips finite
+actions before their cast to float32), and whether the env was closed. Seeds are checked by
+:mod:`tandemlift._seeds` (shared with the command line).
 """
 
 from __future__ import annotations
 
 import secrets
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 from gymnasium import spaces
@@ -43,67 +44,61 @@ class BaselineAction(np.ndarray):
 
 
 def check_render_mode(render_mode: str | None) -> None:
-    if render_mode not in (None, "rgb_array"):
+    if render_mode is None:
+        return
+    if not isinstance(render_mode, str):
+        raise TypeError(
+            f"render_mode must be None or 'rgb_array', got {type(render_mode).__name__}"
+        )
+    if render_mode != "rgb_array":
         raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
 
 
-def check_count(name: str, value: Any) -> int:
-    """A sub-env count as an int. Rust refuses 0; a bool or a negative number never reaches it
-    (a bool would pass as 1, a negative int fails the conversion to an unsigned one)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an int, got {type(value).__name__}")
-    if value < 0:
-        raise ValueError(f"{name} must be at least 1, got {value}")
-    return int(value)
-
-
-def check_actions(actions: Any, n: int) -> tuple[np.ndarray, bool]:
-    """(n, 2) float32 actions and whether they stand for the baseline. Dtype and shape are
-    checked here; NaN and inf are caught by the Rust core's scan, which raises ValueError."""
+def check_actions(actions: Any, shape: tuple[int, ...], n: int) -> tuple[np.ndarray, bool]:
+    """``actions`` of ``shape`` ((2,) for the single env, (n, 2) for a batch) as (n, 2) float32,
+    and whether they stand for the baseline. Dtype and shape are checked here; finite values are
+    clipped into [-1, 1] before the cast to float32 (so a finite float64 beyond float32's range
+    stays finite); NaN and inf go on unchanged to the Rust core's scan, which raises the
+    ``InvalidArgumentError`` (a ``ValueError``) naming the entry."""
     baseline = isinstance(actions, BaselineAction)
     if (
         type(actions) is np.ndarray
         and actions.dtype == np.float32
-        and actions.shape == (n, 2)
+        and actions.shape == shape
         and actions.flags.c_contiguous
     ):
-        # The common case (a policy's batch) goes to Rust as is.
-        return actions, False
-    a = np.asarray(actions)
-    if not (np.issubdtype(a.dtype, np.floating)):
+        # The common case (a policy's batch) goes to Rust as is (Rust clips float32 itself).
+        return actions.reshape(n, 2), False
+    try:
+        a = np.asarray(actions)
+    except (TypeError, ValueError, OverflowError) as exc:  # ragged nesting, odd objects
+        kind = TypeError if isinstance(exc, TypeError) else ValueError
+        raise kind(f"actions must be a float array of shape {shape}: {exc}") from None
+    if not np.issubdtype(a.dtype, np.floating):
         raise TypeError(f"actions must be floating point (float32), got dtype {a.dtype}")
-    if a.size != 2 * n or a.shape not in ((2,), (n, 2)) or (a.shape == (2,) and n != 1):
-        want = "(2,)" if n == 1 else f"({n}, 2)"
-        raise ValueError(f"actions must have shape {want}, got {a.shape}")
+    if a.shape != shape:
+        raise ValueError(f"actions must have shape {shape}, got {a.shape}")
+    if a.dtype != np.float32:
+        # Clip the finite entries in their own dtype; NaN and inf stay as they are for Rust.
+        a = np.where(np.isfinite(a), np.clip(a, -1.0, 1.0), a)
     return np.ascontiguousarray(a.reshape(n, 2), dtype=np.float32), baseline
-
-
-def seed_list(seed: int | list[int | None] | None, n: int) -> list[int | None]:
-    """One seed (or None) per sub-env: ``seed + i``, or a list's entries."""
-    if seed is None:
-        return [None] * n
-    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-        if seed < 0:
-            raise ValueError(f"seed must be non-negative, got {seed}")
-        return [int(seed) + i for i in range(n)]
-    seeds = list(seed)
-    if len(seeds) != n:
-        raise ValueError(f"{len(seeds)} seeds for {n} envs")
-    for s in seeds:
-        if s is not None and (not isinstance(s, (int, np.integer)) or s < 0):
-            raise ValueError(f"seeds must be non-negative ints or None, got {s!r}")
-    return [None if s is None else int(s) for s in seeds]
 
 
 class Batch:
     """The Rust batch with its preallocated result arrays."""
 
-    def __init__(self, n: int, role: str, autoreset: str, keywords: dict[str, Any]):
+    def __init__(
+        self, num_envs: Any, role: str, autoreset: str, keywords: dict[str, Any], single: bool
+    ):
+        # Rust checks num_envs (TypeError for a non-int or a bool, InvalidArgumentError below 1).
         self.core = _core.NativeVecEnv(
-            n, role, autoreset=autoreset, entropy=secrets.randbits(63), **keywords
+            num_envs, role, autoreset=autoreset, entropy=secrets.randbits(63), **keywords
         )
         d = self.core.obs_dim
+        n = self.core.num_envs
         self.n = n
+        #: The shape ``step`` takes: (2,) for the single env, (N, 2) for a batch.
+        self.action_shape: tuple[int, ...] = (self.core.action_dim,) if single else (n, 2)
         self.obs = np.zeros((n, d), np.float32)
         self.rewards = np.zeros(n, np.float64)
         self.terminated = np.zeros(n, np.bool_)
@@ -131,7 +126,7 @@ class Batch:
         self.core.reset(seeds, self.obs, self.info, m)
 
     def step(self, actions: Any) -> None:
-        a, baseline = check_actions(actions, self.n)
+        a, baseline = check_actions(actions, self.action_shape, self.n)
         self.ended = self.core.step(
             a,
             baseline,
@@ -184,6 +179,25 @@ class Renderer:
         return render.draw(
             core.render_state(i), self.path, np.asarray(self.trail), size=_RENDER_SIZE
         )
+
+
+def closed(env: Any, what: str) -> NoReturn:
+    """The error of using ``what`` (``"step()"``, ``"core"``) of a closed env: all three env
+    classes raise it."""
+    raise RuntimeError(f"{what} on a closed {type(env).__name__}: make a new env")
+
+
+def check_options(options: Any, known: tuple[str, ...]) -> dict[str, Any]:
+    """A reset's ``options``: None or a dict whose keys are among ``known``."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+    unknown = [k for k in options if k not in known]
+    if unknown:
+        allowed = ", ".join(repr(k) for k in known) if known else "none"
+        raise ValueError(f"options: unknown key(s) {unknown!r} (known: {allowed})")
+    return options
 
 
 def native_batch(env: Any) -> Batch:

@@ -48,7 +48,8 @@ PYTHON_PARAMETERS = {
     "n_envs": "sub-environments in the batch (an int, at least 1)",
     "role": "the UAV the agent flies, `'leader'` or `'follower'` (the registered id sets it)",
     "render_mode": "`None` or `'rgb_array'` (a 400x400 top-down image per sub-env)",
-    "seed": "sub-env `i` is seeded `seed + i` at the first reset; `None`: fresh entropy",
+    "seed": "sub-env `i` is seeded `seed + i` at the first reset (seeds are u64: `seed + n_envs "
+    "- 1` must be below 2**64); `None`: fresh entropy",
 }
 
 
@@ -104,9 +105,11 @@ mode); the force the baseline will compute at the next outer step cannot be know
 runs, so executing those numbers as a plain array would only approximate the baseline.
 
 ### Bad actions
-An action of the wrong shape raises `ValueError`; of a non-floating dtype, `TypeError`; with NaN
-or inf, `ValueError` (the Rust core's `InvalidArgumentError`, naming the entry). Finite actions
-outside the box are clipped, not refused."""
+An action of the wrong shape raises `ValueError` (the single env takes `(2,)` only, the vector
+and SB3 envs `(N, 2)` only); of a non-floating dtype, `TypeError`; with NaN or inf, `ValueError`
+(the Rust core's `InvalidArgumentError`, naming the entry). Finite actions of any float dtype
+outside the box are clipped, not refused: in their own dtype, before the cast to float32, so
+`1e300` in float64 is 1, not inf. See `docs/ROBUSTNESS.md`."""
 
 
 def _observation_space() -> str:
@@ -161,8 +164,10 @@ everything at rest with the rotors at hover speed. The seed fixes every random s
 episode (sensor noise, disturbances and, for `scenario='random'`, the 3-6 waypoints in a 10 m
 box through minimum snap at a peak speed of 0.3-0.8 m/s, a row of the paper's disturbance table
 or none, the payload mass of 0.4-0.6 kg and each cable's length of 0.15-0.22 m): the same seed
-gives the same episode, bit for bit. A reset without a seed draws the next seed of the env's own
-stream. The first observation is all zeros (no estimator has started)."""
+gives the same episode, bit for bit. A seed is a u64, an int in [0, 2**64) (a bool, a float or
+an int outside the range raises `TypeError` or `ValueError` naming it). A reset without a seed
+draws the next seed of the env's own stream. The first observation is all zeros (no estimator
+has started)."""
 
 
 def _episode_end() -> str:

@@ -12,8 +12,10 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
+from tandemlift._core import TandemLiftError
+from tandemlift._seeds import seed_list
 from tandemlift.envs import _docs, _keywords
-from tandemlift.envs._batch import Batch, Renderer, check_count, check_render_mode
+from tandemlift.envs._batch import Batch, Renderer, check_render_mode, closed
 
 _DEFAULTS = _keywords.DEFAULTS
 
@@ -33,7 +35,9 @@ class TandemLiftSB3VecEnv(VecEnv):
     `infos[i]["terminal_observation"]` holds its last observation and
     `infos[i]["TimeLimit.truncated"]` says whether it was truncated; `infos[i]` also holds the
     episode's `reason`, `x_e` and `y_e`. The infos of the other sub-envs are empty. Rewards are
-    float32. `seed(s)` (or `seed=` here) seeds sub-env `i` with `s + i` at the next reset.
+    float32. `seed(s)` (or `seed=` here) seeds sub-env `i` with `s + i` at the next reset (seeds
+    are u64: `s + n_envs - 1` must be below 2**64). `step` before `reset` raises
+    `TandemLiftError`; after `close()` every call raises `RuntimeError`.
 
     ## Action Space
     A sub-env's, as below.
@@ -71,6 +75,7 @@ class TandemLiftSB3VecEnv(VecEnv):
         scenario: str = _DEFAULTS["scenario"],
         disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
         scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
+        random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
         action_mode: str = _DEFAULTS["action_mode"],
         action_repeat: int = _DEFAULTS["action_repeat"],
         privileged: bool = _DEFAULTS["privileged"],
@@ -84,8 +89,15 @@ class TandemLiftSB3VecEnv(VecEnv):
     ):
         keywords = _keywords.collect(locals())
         check_render_mode(render_mode)
-        n = check_count("n_envs", n_envs)
-        self._batch = Batch(n, role, "same_step", keywords)
+        try:
+            self._batch: Batch | None = Batch(n_envs, role, "same_step", keywords, single=False)
+        except (TypeError, ValueError) as exc:
+            # Rust names the count `num_envs`, SB3's name for it is n_envs.
+            if "num_envs" not in str(exc):
+                raise
+            raise type(exc)(str(exc).replace("num_envs", "n_envs")) from None
+        n = self._batch.n
+        self._started = False
         self.role = role
         self.render_mode = render_mode
         obs_space = self._batch.observation_space()
@@ -101,20 +113,39 @@ class TandemLiftSB3VecEnv(VecEnv):
         """The name of every component of a sub-env's observation, in order."""
         return self._obs_names
 
+    def _open(self, what: str) -> Batch:
+        """The batch, or the error of using ``what`` of a closed env."""
+        if self._batch is None:
+            closed(self, what)
+        return self._batch
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        """Sub-env ``i`` gets ``seed + i`` at the next reset (``seed + n_envs - 1`` must be below
+        2**64: seeds are u64); None draws a random one, as SB3 does."""
+        if seed is None:
+            return list(super().seed(None))
+        self._seeds = seed_list(seed, self.num_envs)
+        return self._seeds
+
     def reset(self):
-        self._batch.reset(list(self._seeds))
+        b = self._open("reset()")
+        b.reset(list(self._seeds))
+        self._started = True
         self._reset_seeds()
         self._reset_options()
         if self.render_mode is not None:
             for i, r in enumerate(self._renderers):
-                r.restart(self._batch.core, i)
-        return self._batch.obs.copy()
+                r.restart(b.core, i)
+        return b.obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
+        self._open("step()")
         self._actions = actions
 
     def step_wait(self):
-        b = self._batch
+        b = self._open("step()")
+        if not self._started:
+            raise TandemLiftError("step() before reset(): call reset() first")
         b.step(self._actions)
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i, reason in b.ended:
@@ -137,10 +168,12 @@ class TandemLiftSB3VecEnv(VecEnv):
         )
 
     def close(self) -> None:
+        """Frees the Rust envs; every later call but ``close`` raises ``RuntimeError``."""
         self._batch = None
 
     def get_images(self):
-        return [r.frame(self._batch.core, i) for i, r in enumerate(self._renderers)]
+        b = self._open("get_images()")
+        return [r.frame(b.core, i) for i, r in enumerate(self._renderers)]
 
     def _indices(self, indices) -> list[int]:
         return list(self._get_indices(indices))
@@ -152,7 +185,7 @@ class TandemLiftSB3VecEnv(VecEnv):
         setattr(self, attr_name, value)
 
     def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
-        core = self._batch.core
+        core = self._open("env_method()").core
         return [getattr(core, method_name)(i, *args, **kwargs) for i in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:

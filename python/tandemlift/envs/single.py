@@ -8,8 +8,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from tandemlift._seeds import check_seed
 from tandemlift.envs import _docs, _keywords
-from tandemlift.envs._batch import Batch, Renderer, check_render_mode, seed_list
+from tandemlift.envs._batch import Batch, Renderer, check_options, check_render_mode, closed
 
 _DEFAULTS = _keywords.DEFAULTS
 
@@ -31,8 +32,10 @@ class TandemLiftEnv(gym.Env):
     `step` returns an `info` dict with every scalar of the core's info table as a float (see
     Rewards), `baseline_action` (2,) and, at an episode's end, `reason`; `reset` returns the
     same keys but `reason`. Stepping after `terminated` or `truncated` without `reset()` raises
-    `TandemLiftError`. `metrics()` and `trace()` give the episode's metrics and trace (with
-    `record_trace=True`), `episode_info()` its seed and drawn parameters.
+    `TandemLiftError`; after `close()` every call raises `RuntimeError`. `metrics()` and
+    `trace()` give the episode's metrics and trace (with `record_trace=True`), `episode_info()`
+    its seed and drawn parameters. Bad input (keywords, seeds, actions) raises the exceptions
+    listed in `docs/ROBUSTNESS.md`.
 
     ## Action Space
     {action_space}
@@ -66,6 +69,7 @@ class TandemLiftEnv(gym.Env):
         scenario: str = _DEFAULTS["scenario"],
         disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
         scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
+        random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
         action_mode: str = _DEFAULTS["action_mode"],
         action_repeat: int = _DEFAULTS["action_repeat"],
         privileged: bool = _DEFAULTS["privileged"],
@@ -79,7 +83,7 @@ class TandemLiftEnv(gym.Env):
     ):
         keywords = _keywords.collect(locals())
         check_render_mode(render_mode)
-        self._batch = Batch(1, role, "disabled", keywords)
+        self._batch: Batch | None = Batch(1, role, "disabled", keywords, single=True)
         self.role = role
         self.render_mode = render_mode
         self.observation_space = self._batch.observation_space()
@@ -88,10 +92,16 @@ class TandemLiftEnv(gym.Env):
         self._obs_names = _keywords.obs_names(role, self.observation_space.shape[0])
         self._renderer = Renderer()
 
+    def _open(self, what: str) -> Batch:
+        """The batch, or the error of using ``what`` of a closed env."""
+        if self._batch is None:
+            closed(self, what)
+        return self._batch
+
     @property
     def core(self) -> Any:
         """The underlying ``_core.NativeVecEnv`` (one sub-env, index 0)."""
-        return self._batch.core
+        return self._open("core").core
 
     @property
     def obs_names(self) -> tuple[str, ...]:
@@ -99,14 +109,17 @@ class TandemLiftEnv(gym.Env):
         return self._obs_names
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
-        self._batch.reset(seed_list(seed, 1))
+        b = self._open("reset()")
+        check_options(options, ())
+        s = None if seed is None else check_seed(seed)
+        b.reset([s])
+        super().reset(seed=s)
         if self.render_mode is not None:
-            self._renderer.restart(self.core, 0)
-        return self._batch.obs[0].copy(), self._batch.info_row(0)
+            self._renderer.restart(b.core, 0)
+        return b.obs[0].copy(), b.info_row(0)
 
     def step(self, action: Any):
-        b = self._batch
+        b = self._open("step()")
         b.step(action)
         info = b.info_row(0)
         for _, reason in b.ended:
@@ -122,6 +135,7 @@ class TandemLiftEnv(gym.Env):
         )
 
     def render(self) -> np.ndarray | None:
+        self._open("render()")
         if self.render_mode is None:
             gym.logger.warn("render() called without render_mode='rgb_array'")
             return None
@@ -148,3 +162,8 @@ class TandemLiftEnv(gym.Env):
     def episode_info(self) -> dict[str, Any]:
         """Seed, scenario and the drawn payload parameters of the episode."""
         return self.core.episode_info(0)
+
+    def close(self) -> None:
+        """Frees the Rust env; every later call but ``close`` raises ``RuntimeError``."""
+        self._batch = None
+        super().close()

@@ -10,14 +10,16 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from tandemlift._core import TandemLiftError
+from tandemlift._seeds import seed_list
 from tandemlift.envs import _docs, _keywords
 from tandemlift.envs._batch import (
     SCALAR_INFO,
     Batch,
     Renderer,
-    check_count,
+    check_options,
     check_render_mode,
-    seed_list,
+    closed,
 )
 
 _DEFAULTS = _keywords.DEFAULTS
@@ -41,10 +43,13 @@ class TandemLiftVectorEnv(VectorEnv):
     that sub-env's action, resets it (with the next seed of its own stream) and returns the new
     episode's first observation with reward 0 and terminated = truncated = False.
 
-    Seeding: `reset(seed=s)` seeds sub-env `i` with `s + i` (a list gives each its own), so
-    sub-env `i` equals `gym.make(id).reset(seed=s + i)` bit for bit, whatever the number of
-    threads (`RAYON_NUM_THREADS`). `reset(options={"reset_mask": mask})` resets only the
-    sub-envs whose entry is true.
+    Seeding: every seed is a u64, an int in [0, 2**64). `reset(seed=s)` seeds sub-env `i` with
+    `s + i` (so `s + num_envs - 1` must be below 2**64), a list (one int or None per sub-env)
+    gives each its own; sub-env `i` equals `gym.make(id).reset(seed=s + i)` bit for bit,
+    whatever the number of threads (`RAYON_NUM_THREADS`). Gymnasium's `np_random` is seeded with
+    sub-env 0's seed. `reset(options={"reset_mask": mask})` resets only the sub-envs whose entry
+    is true; `options` takes no other key. `step()` before every sub-env has been reset raises
+    `TandemLiftError`; after `close()` every call raises `RuntimeError`.
 
     `infos` maps every scalar of the core's info table (the time, the ground-truth errors and
     the reward terms, see Rewards) to (N,) arrays, `baseline_action` to (N, 2), and, in a step
@@ -92,6 +97,7 @@ class TandemLiftVectorEnv(VectorEnv):
         scenario: str = _DEFAULTS["scenario"],
         disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
         scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
+        random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
         action_mode: str = _DEFAULTS["action_mode"],
         action_repeat: int = _DEFAULTS["action_repeat"],
         privileged: bool = _DEFAULTS["privileged"],
@@ -104,9 +110,9 @@ class TandemLiftVectorEnv(VectorEnv):
         gains: str = _DEFAULTS["gains"],
     ):
         keywords = _keywords.collect(locals())
-        n = check_count("num_envs", num_envs)
         check_render_mode(render_mode)
-        self._batch = Batch(n, role, "next_step", keywords)
+        self._batch: Batch | None = Batch(num_envs, role, "next_step", keywords, single=False)
+        n = self._batch.n
         self.role = role
         self.render_mode = render_mode
         self.num_envs = n
@@ -119,11 +125,19 @@ class TandemLiftVectorEnv(VectorEnv):
         self._all = np.ones(n, np.bool_)
         self._renderers = [Renderer() for _ in range(n)]
         self._needs_restart = np.zeros(n, np.bool_)
+        # Which sub-envs have been reset at least once: step() needs all of them.
+        self._started = np.zeros(n, np.bool_)
+
+    def _open(self, what: str) -> Batch:
+        """The batch, or the error of using ``what`` of a closed env."""
+        if self.closed or self._batch is None:
+            closed(self, what)
+        return self._batch
 
     @property
     def core(self) -> Any:
         """The underlying ``_core.NativeVecEnv``."""
-        return self._batch.core
+        return self._open("core").core
 
     @property
     def obs_names(self) -> tuple[str, ...]:
@@ -131,7 +145,7 @@ class TandemLiftVectorEnv(VectorEnv):
         return self._obs_names
 
     def _infos(self) -> dict[str, Any]:
-        b = self._batch
+        b = self._open("infos")
         infos: dict[str, Any] = {}
         for k, v in b.info_columns().items():
             infos[k] = v
@@ -147,33 +161,44 @@ class TandemLiftVectorEnv(VectorEnv):
         return infos
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
-        if self.closed:
-            raise RuntimeError("reset() on a closed TandemLiftVectorEnv")
-        super().reset(seed=seed)
-        mask = None if options is None else options.get("reset_mask")
+        b = self._open("reset()")
+        mask = check_options(options, ("reset_mask",)).get("reset_mask")
         if mask is not None:
-            mask = np.asarray(mask, dtype=np.bool_)
+            try:
+                mask = np.asarray(mask, dtype=np.bool_)
+            except (TypeError, ValueError) as exc:
+                raise TypeError(f"options['reset_mask'] must be a bool array: {exc}") from None
             if mask.shape != (self.num_envs,):
-                raise ValueError(f"reset_mask must have shape ({self.num_envs},)")
-        self._batch.ended = []
-        self._batch.reset(seed_list(seed, self.num_envs), mask)
+                raise ValueError(
+                    f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}"
+                )
+        seeds = seed_list(seed, self.num_envs)
+        b.ended = []
+        b.reset(seeds, mask)
+        # Gymnasium's own generator (self.np_random): seeded with sub-env 0's seed, if it has one.
+        super().reset(seed=seeds[0] if mask is None or mask[0] else None)
+        self._started |= True if mask is None else mask
         if self.render_mode is not None:
             for i in range(self.num_envs):
                 if mask is None or mask[i]:
-                    self._renderers[i].restart(self.core, i)
-        return self._batch.obs.copy(), self._infos()
+                    self._renderers[i].restart(b.core, i)
+        return b.obs.copy(), self._infos()
 
     def step(self, actions: Any):
-        if self.closed:
-            raise RuntimeError("step() on a closed TandemLiftVectorEnv")
-        b = self._batch
+        b = self._open("step()")
+        if not self._started.all():
+            never = np.flatnonzero(~self._started).tolist()
+            raise TandemLiftError(
+                f"step() before reset(): sub-env(s) {never} have never been reset; call reset() "
+                "first"
+            )
         b.step(actions)
         if self.render_mode is not None:
             for i in range(self.num_envs):
                 if self._needs_restart[i]:
-                    self._renderers[i].restart(self.core, i)
+                    self._renderers[i].restart(b.core, i)
                 else:
-                    self._renderers[i].record(self.core, i)
+                    self._renderers[i].record(b.core, i)
             self._needs_restart = b.terminated | b.truncated
         return (
             b.obs.copy(),
@@ -184,6 +209,7 @@ class TandemLiftVectorEnv(VectorEnv):
         )
 
     def render(self) -> tuple[np.ndarray, ...] | None:
+        self._open("render()")
         if self.render_mode is None:
             gym.logger.warn("render() called without render_mode='rgb_array'")
             return None
