@@ -80,8 +80,9 @@ pub(crate) fn guarded<T, E: Into<TaskError>>(f: impl FnOnce() -> Result<T, E>) -
 /// `TypeError`, an int outside the range an `InvalidArgumentError` naming `name`.
 pub(crate) fn seed_from_py(name: &str, v: &Bound<'_, PyAny>) -> PyResult<u64> {
     use pyo3::types::{PyBool, PyInt};
-    let is_int = v.is_instance_of::<PyInt>() && !v.is_instance_of::<PyBool>();
-    if !is_int && v.call_method0("__index__").is_err() {
+    let is_bool = v.is_instance_of::<PyBool>();
+    let is_int = v.is_instance_of::<PyInt>() && !is_bool;
+    if is_bool || (!is_int && v.call_method0("__index__").is_err()) {
         let ty = v
             .get_type()
             .name()

@@ -105,7 +105,12 @@ fn keyword_value(name: &str, kind: &KeywordValue, v: &Bound<'_, PyAny>) -> PyRes
     })
 }
 
-/// A count: an int >= 1 (`TypeError` for a non-int or a bool, `InvalidArgumentError` below 1).
+/// The most sub-environments one batch holds: far above what one machine steps usefully, and low
+/// enough that a typo cannot exhaust memory.
+const MAX_ENVS: usize = 4096;
+
+/// A count: an int in 1..=MAX_ENVS (`TypeError` for a non-int or a bool, `InvalidArgumentError`
+/// outside).
 fn count(name: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
     if v.is_instance_of::<PyBool>() {
         return Err(type_error(name, "an int", v));
@@ -113,12 +118,15 @@ fn count(name: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
     let i = v
         .extract::<i128>()
         .map_err(|_| type_error(name, "an int", v))?;
-    usize::try_from(i).ok().filter(|n| *n >= 1).ok_or_else(|| {
-        to_py(TaskError::invalid(
-            name,
-            format!("must be at least 1, got {i}"),
-        ))
-    })
+    usize::try_from(i)
+        .ok()
+        .filter(|n| (1..=MAX_ENVS).contains(n))
+        .ok_or_else(|| {
+            to_py(TaskError::invalid(
+                name,
+                format!("must be in 1..={MAX_ENVS}, got {i}"),
+            ))
+        })
 }
 
 /// The environment configuration of `role` with `kwargs` applied.

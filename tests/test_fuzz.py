@@ -389,12 +389,13 @@ def test_fuzz_env_keywords(kind, good, bad, seed, n):
         env.close()
 
 
-# Counts of any type; the ints stay at most 64 for now: the Rust core takes any count and
-# allocates it (reported: TandemLiftVectorEnv(num_envs=10**7) aborts the process, "memory
-# allocation of 6463422464 bytes failed", in tasks::rl::batch::Batch::new, with the GIL held).
+# Counts of any type. Valid ones stay at most 64 to keep examples fast; above the core's cap
+# (4096) a count is refused before anything is allocated (num_envs=10**7 used to abort the
+# process: "memory allocation of 6463422464 bytes failed").
 counts = st.one_of(
     st.integers(-3, 4),
     st.integers(-(2**70), 64),
+    st.integers(4097, 2**70),
     st.none(),
     st.booleans(),
     floats64,
@@ -493,10 +494,6 @@ def test_fuzz_seeds(kind, seed, n):
 @settings(max_examples=examples(80))
 def test_fuzz_baseline_run_seeds(seed):
     valid = seed_is_valid(seed, None)
-    if isinstance(seed, bool):
-        # Known, reported: the Rust seed check (src/errors.rs, seed_from_py) takes a Python bool
-        # through __index__ as 0 or 1; the Python side (run_baseline, the envs) refuses it.
-        valid = None
     with watchdog(f"test_fuzz_baseline_run_seeds seed={seed!r}"):
         try:
             run = _core.BaselineRun("S", seed=seed)
@@ -526,15 +523,14 @@ def test_fuzz_run_baseline_seeds(seed):
 
 # -- scenario files -----------------------------------------------------------------------------
 
-# (kind, low, high) of a plausible value of each documented key (scenarios/README.md).
-# The Rust core still accepts some absurd values that hang a run or make NaN (the env engineer
-# is adding ranges); until then the absurd values of these keys stay inside BOUNDED (reported):
-#   [plant] dt = 1e-9                      -> a run of 1 s takes 1e9 physics steps (hangs)
-#   [plant] solver_iterations = 100000000  -> hangs
+# (kind, low, high) of a plausible value of each documented key (scenarios/README.md). Absurd
+# values are drawn from every float and int: before the scenario files' numeric ranges these
+# hung a run or made NaN, and are refused now (guards):
+#   [plant] dt = 1e-9                      -> a run of 1 s took 1e9 physics steps (hung)
+#   [plant] solver_iterations = 100000000  -> hung
 #   [[disturbance.impulses]] time = 0.1, impulse = [1e300, 0, 0]
 #                                          -> NaN cable forces: info F_Fx and reward_force NaN,
 #                                             the follower's reward 0.0, no failure reported
-BOUNDED = {"dt": (1e-4, 1.0), "solver_iterations": (-5, 200), "impulse": (-1e4, 1e4)}
 QUAD = {
     "mass": ("f", 0.5, 1.0),
     "inertia": ("v", 0.005, 0.02),
@@ -605,11 +601,7 @@ ident = st.text(alphabet="abcdefghijklmnopqrstuvwxyz_", min_size=1, max_size=8)
 
 
 def _absurd(key: str) -> st.SearchStrategy:
-    lo, hi = BOUNDED.get(key, (None, None))
-    if lo is None:
-        return st.one_of(floats64, st.integers(-(2**63), 2**63 - 1))
-    # Bounded for now (see BOUNDED): inside [lo, hi], still outside the plausible range.
-    return st.one_of(st.floats(lo, hi), st.integers(int(lo), int(hi)))
+    return st.one_of(floats64, st.integers(-(2**63), 2**63 - 1))
 
 
 @st.composite
