@@ -300,15 +300,18 @@ impl TandemEnv {
             (false, false, None)
         };
         ep.ended = terminated || truncated;
-        let terms = RewardTerms::of(&TruthErrors::of(&ep.lp));
+        // The errors and terms feed both the reward and `info`: computed once per step.
+        let errors = TruthErrors::of(&ep.lp);
+        let terms = RewardTerms::of(&errors);
         let reward = terms.reward(role, self.config.team_reward);
+        let info = self.info_of(&errors, &terms);
         self.observe(obs)?;
         Ok(StepResult {
             reward,
             terminated,
             truncated,
             reason,
-            info: self.info(),
+            info,
         })
     }
 
@@ -319,22 +322,17 @@ impl TandemEnv {
             return StepInfo::default();
         };
         let e = TruthErrors::of(&ep.lp);
-        let r = RewardTerms::of(&e).values();
+        self.info_of(&e, &RewardTerms::of(&e))
+    }
+
+    /// `info` from the current instant's errors and reward terms.
+    fn info_of(&self, e: &TruthErrors, terms: &RewardTerms) -> StepInfo {
+        let r = terms.values();
         let b = self.baseline_action();
+        let t = self.episode.as_ref().map_or(0.0, |ep| ep.lp.truth().time);
         StepInfo {
             values: [
-                ep.lp.truth().time,
-                e.x_e,
-                e.y_e,
-                e.theta_e,
-                e.f_fx,
-                e.v_c2y,
-                r[0],
-                r[1],
-                r[2],
-                r[3],
-                b[0],
-                b[1],
+                t, e.x_e, e.y_e, e.theta_e, e.f_fx, e.v_c2y, r[0], r[1], r[2], r[3], b[0], b[1],
             ],
         }
     }
