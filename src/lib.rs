@@ -12,8 +12,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_tasks::closed_loop::ClosedLoop;
-use tandemlift_tasks::rl::config::{KeywordValue, Role};
+use tandemlift_tasks::rl::config::{Keyword, KeywordValue, Role};
 use tandemlift_tasks::rl::observation::layout;
+use tandemlift_tasks::rl::team::TeamConfig;
 use tandemlift_tasks::rl::EnvConfig;
 use tandemlift_tasks::scenarios;
 
@@ -205,12 +206,9 @@ fn keyword_to_py<'py>(py: Python<'py>, v: &KeywordValue) -> PyResult<Bound<'py, 
     })
 }
 
-/// The keywords of the environments, in order: dicts with `name`, `default` and `doc`. The
-/// Python envs take their signatures and defaults from here.
-#[pyfunction]
-fn env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+fn keywords_to_py<'py>(py: Python<'py>, keywords: &[Keyword]) -> PyResult<Bound<'py, PyList>> {
     let out = PyList::empty(py);
-    for k in EnvConfig::new(Role::Leader).keywords() {
+    for k in keywords {
         let d = PyDict::new(py);
         d.set_item("name", k.name)?;
         d.set_item("default", keyword_to_py(py, &k.value)?)?;
@@ -218,6 +216,19 @@ fn env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         out.append(d)?;
     }
     Ok(out)
+}
+
+/// The keywords of the single-agent environments, in order: dicts with `name`, `default` and
+/// `doc`. The Python envs take their signatures and defaults from here.
+#[pyfunction]
+fn env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+    keywords_to_py(py, &EnvConfig::new(Role::Leader).keywords())
+}
+
+/// The keywords of the team environments, as [`env_keywords`].
+#[pyfunction]
+fn team_env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+    keywords_to_py(py, &TeamConfig::default().keywords())
 }
 
 /// The observation layout of `role` (`"leader"` or `"follower"`): one dict per component in
@@ -245,6 +256,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TandemLiftError", m.py().get_type::<TandemLiftError>())?;
     m.add("InvalidArgumentError", invalid_argument_type(m.py())?)?;
     m.add_function(wrap_pyfunction!(env_keywords, m)?)?;
+    m.add_function(wrap_pyfunction!(team_env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
 
     m.add_class::<BaselineRun>()?;

@@ -6,15 +6,18 @@
 use crate::errors::{guarded, seed_from_py, to_py, TandemLiftError};
 use nalgebra::Vector2;
 use numpy::{
-    IntoPyArray, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
+    IntoPyArray, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyReadwriteArrayDyn,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyString};
 use std::path::PathBuf;
 use tandemlift_tasks::closed_loop::ClosedLoop;
-use tandemlift_tasks::rl::batch::{Autoreset, Batch, StepOutput};
+use tandemlift_tasks::rl::batch::{Autoreset, Batch, StepOutput, TeamBatch, STATE_DIM};
 use tandemlift_tasks::rl::config::{KeywordValue, Role};
+use tandemlift_tasks::rl::episode::EpisodeCore;
+use tandemlift_tasks::rl::team::{TeamConfig, AGENTS, TEAM_INFO_KEYS};
 use tandemlift_tasks::rl::{EnvConfig, ACTION_DIM, INFO_KEYS, OBS_LIMIT};
 use tandemlift_tasks::TaskError;
 
@@ -129,20 +132,94 @@ fn count(name: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
         })
 }
 
+/// Applies `kwargs` through `set`, each converted to the kind `kind` gives its name (an unknown
+/// name is a `TypeError`, as for any Python function).
+fn apply_kwargs(
+    kwargs: Option<&Bound<'_, PyDict>>,
+    kind: fn(&str) -> Option<KeywordValue>,
+    mut set: impl FnMut(&str, KeywordValue) -> Result<(), TaskError>,
+) -> PyResult<()> {
+    for (k, v) in kwargs.into_iter().flat_map(|d| d.iter()) {
+        let name: String = k.extract()?;
+        let kind = kind(&name)
+            .ok_or_else(|| PyTypeError::new_err(format!("unexpected keyword argument `{name}`")))?;
+        let value = keyword_value(&name, &kind, &v)?;
+        guarded(|| set(&name, value))?;
+    }
+    Ok(())
+}
+
 /// The environment configuration of `role` with `kwargs` applied.
 pub(crate) fn config_from_kwargs(
     role: &str,
     kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<EnvConfig> {
     let mut config = EnvConfig::new(guarded(|| Role::parse(role))?);
-    for (k, v) in kwargs.into_iter().flat_map(|d| d.iter()) {
-        let name: String = k.extract()?;
-        let kind = EnvConfig::keyword_kind(&name)
-            .ok_or_else(|| PyTypeError::new_err(format!("unexpected keyword argument `{name}`")))?;
-        let value = keyword_value(&name, &kind, &v)?;
-        guarded(|| config.set_keyword(&name, value))?;
-    }
+    apply_kwargs(kwargs, EnvConfig::keyword_kind, |n, v| {
+        config.set_keyword(n, v)
+    })?;
     Ok(config)
+}
+
+/// The team environment configuration with `kwargs` applied.
+fn team_config_from_kwargs(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<TeamConfig> {
+    let mut config = TeamConfig::default();
+    apply_kwargs(kwargs, TeamConfig::keyword_kind, |n, v| {
+        config.set_keyword(n, v)
+    })?;
+    Ok(config)
+}
+
+/// The role that makes a batch of team environments.
+const TEAM: &str = "team";
+
+/// A batch of single-agent or of team environments: the same methods on both.
+enum AnyBatch {
+    Single(Batch),
+    Team(TeamBatch),
+}
+
+/// `$body` with `$b` bound to the batch, whichever kind it is.
+macro_rules! with_batch {
+    ($batch:expr, $b:ident => $body:expr) => {
+        match $batch {
+            AnyBatch::Single($b) => $body,
+            AnyBatch::Team($b) => $body,
+        }
+    };
+}
+
+impl AnyBatch {
+    fn core(&self, index: usize) -> Result<&EpisodeCore, TaskError> {
+        Ok(match self {
+            AnyBatch::Single(b) => b.env(index)?.core(),
+            AnyBatch::Team(b) => b.env(index)?.core(),
+        })
+    }
+
+    fn core_mut(&mut self, index: usize) -> Result<&mut EpisodeCore, TaskError> {
+        Ok(match self {
+            AnyBatch::Single(b) => b.env_mut(index)?.core_mut(),
+            AnyBatch::Team(b) => b.env_mut(index)?.core_mut(),
+        })
+    }
+}
+
+/// `baseline`: a bool for every agent, or one bool per agent.
+fn baseline_flags(v: &Bound<'_, PyAny>, agents: usize) -> PyResult<Vec<bool>> {
+    if let Ok(b) = v.cast::<PyBool>() {
+        return Ok(vec![b.is_true(); agents]);
+    }
+    let flags: Vec<bool> = v
+        .extract()
+        .map_err(|_| type_error("baseline", "a bool or a sequence of bools", v))?;
+    if flags.len() != agents {
+        return Err(to_py(TaskError::invalid(
+            "baseline",
+            format!("{} flags for {agents} agents", flags.len()),
+        )));
+    }
+    Ok(flags)
 }
 
 fn slice_mut<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
@@ -163,23 +240,34 @@ fn check_shape(name: &str, shape: &[usize], want: &[usize]) -> PyResult<()> {
     Ok(())
 }
 
-/// A batch of TandemLift RL environments stepped natively (see `tandemlift.envs`).
+/// A batch of TandemLift RL environments stepped natively (see `tandemlift.envs`): of one
+/// learned role (`leader`, `follower`) or of the team (`team`, both learned; a row holds the
+/// leader's observation, then the follower's; actions and rewards one per agent).
 #[pyclass(module = "tandemlift._core")]
 pub struct NativeVecEnv {
-    batch: Batch,
+    batch: AnyBatch,
 }
 
 impl NativeVecEnv {
     fn closed_loop(&self, index: usize) -> PyResult<&ClosedLoop> {
-        guarded(|| self.batch.env(index))?
+        guarded(|| self.batch.core(index))?
             .closed_loop()
             .ok_or_else(|| TandemLiftError::new_err("no episode: call reset() first"))
+    }
+
+    fn len(&self) -> usize {
+        with_batch!(&self.batch, b => b.len())
+    }
+
+    fn agents(&self) -> usize {
+        with_batch!(&self.batch, b => b.agents())
     }
 }
 
 #[pymethods]
 impl NativeVecEnv {
-    /// `num_envs` environments of `role`; every other keyword is one of `env_keywords()`.
+    /// `num_envs` environments of `role` (`leader`, `follower` or `team`); every other keyword
+    /// is one of `env_keywords()` (`team_env_keywords()` for the team).
     #[new]
     #[pyo3(signature = (num_envs, role, autoreset = "next_step", entropy = 0, **kwargs))]
     fn new(
@@ -190,27 +278,49 @@ impl NativeVecEnv {
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let num_envs = count("num_envs", num_envs)?;
-        let config = config_from_kwargs(role, kwargs)?;
-        let batch = guarded(|| {
-            let mode = Autoreset::parse(autoreset)?;
-            Batch::new(num_envs, &config, mode, entropy)
-        })?;
+        let mode = guarded(|| Autoreset::parse(autoreset))?;
+        let batch = if role == TEAM {
+            let config = team_config_from_kwargs(kwargs)?;
+            AnyBatch::Team(guarded(|| {
+                TeamBatch::new(num_envs, &config, mode, entropy)
+            })?)
+        } else {
+            let config = config_from_kwargs(role, kwargs)?;
+            AnyBatch::Single(guarded(|| Batch::new(num_envs, &config, mode, entropy))?)
+        };
         Ok(Self { batch })
     }
 
     #[getter]
     fn num_envs(&self) -> usize {
-        self.batch.len()
+        self.len()
     }
 
+    /// Observations per row (the team's: the leader's, then the follower's).
     #[getter]
     fn obs_dim(&self) -> usize {
-        self.batch.obs_dim()
+        with_batch!(&self.batch, b => b.obs_dim())
     }
 
+    /// Actions per row: 2 per agent.
     #[getter]
     fn action_dim(&self) -> usize {
-        ACTION_DIM
+        self.agents() * ACTION_DIM
+    }
+
+    /// The learned agents of a row, in the order of actions and rewards.
+    #[getter]
+    fn agent_names(&self) -> Vec<&'static str> {
+        match &self.batch {
+            AnyBatch::Single(b) => vec![b.envs()[0].config().role.name()],
+            AnyBatch::Team(_) => AGENTS.iter().map(|r| r.name()).collect(),
+        }
+    }
+
+    /// Length of a global state row (`states`).
+    #[getter]
+    fn state_dim(&self) -> usize {
+        STATE_DIM
     }
 
     #[getter]
@@ -221,13 +331,28 @@ impl NativeVecEnv {
     /// Simulated seconds per step.
     #[getter]
     fn step_seconds(&self) -> f64 {
-        self.batch.step_seconds()
+        with_batch!(&self.batch, b => b.step_seconds())
     }
 
-    /// Names of the columns of the `info` array.
+    /// Names of the columns of a single-agent batch's `info` array.
     #[staticmethod]
     fn info_keys() -> Vec<&'static str> {
         INFO_KEYS.to_vec()
+    }
+
+    /// Names of the columns of a team batch's `info` array.
+    #[staticmethod]
+    fn team_info_keys() -> Vec<&'static str> {
+        TEAM_INFO_KEYS.to_vec()
+    }
+
+    /// Writes every sub-env's global state (N, state_dim) float32: ground truth in both roles'
+    /// observation layouts, for centralised critics during training only.
+    fn states(&self, py: Python<'_>, mut out: PyReadwriteArray2<'_, f32>) -> PyResult<()> {
+        check_shape("state", out.shape(), &[self.len(), STATE_DIM])?;
+        let s = slice_mut("state", &mut out)?;
+        let batch = &self.batch;
+        py.detach(|| guarded(|| with_batch!(batch, b => b.states(s))))
     }
 
     /// Resets the sub-envs whose `mask` entry is true (all when `mask` is None): `Some(seed)`
@@ -249,12 +374,15 @@ impl NativeVecEnv {
         let obs_s = slice_mut("obs", &mut obs)?;
         let info_s = slice_mut("info", &mut info)?;
         let batch = &mut self.batch;
-        py.detach(|| guarded(|| batch.reset(&seeds, mask.as_deref(), obs_s, info_s)))
+        py.detach(|| {
+            guarded(|| with_batch!(batch, b => b.reset(&seeds, mask.as_deref(), obs_s, info_s)))
+        })
     }
 
-    /// Steps every sub-env once. `actions` (N, 2) float32 in [-1, 1] (clipped); with
-    /// `baseline = True` they are ignored and each learned UAV flies its baseline controller.
-    /// Writes `obs`, `rewards`, `terminated`, `truncated`, `info` and, in same-step mode,
+    /// Steps every sub-env once. `actions` (N, action_dim) float32 in [-1, 1] (clipped); with
+    /// `baseline = True` they are ignored and each learned UAV flies its baseline controller (a
+    /// list of one bool per agent chooses per agent). Writes `obs`, `rewards` ((N,), the team's
+    /// (N, 2)), `terminated`, `truncated`, `info` and, in same-step mode,
     /// `final_obs` (rows of ended episodes) and `autoreset` (which rows were reset). Returns
     /// `(index, reason)` for every episode that ended in this step.
     #[pyo3(signature = (
@@ -266,18 +394,24 @@ impl NativeVecEnv {
         &mut self,
         py: Python<'_>,
         actions: PyReadonlyArray2<'_, f32>,
-        baseline: bool,
+        baseline: &Bound<'_, PyAny>,
         mut obs: PyReadwriteArray2<'_, f32>,
-        mut rewards: PyReadwriteArray1<'_, f64>,
+        mut rewards: PyReadwriteArrayDyn<'_, f64>,
         mut terminated: PyReadwriteArray1<'_, bool>,
         mut truncated: PyReadwriteArray1<'_, bool>,
         mut info: PyReadwriteArray2<'_, f64>,
         mut final_obs: Option<PyReadwriteArray2<'_, f32>>,
         mut autoreset: Option<PyReadwriteArray1<'_, bool>>,
     ) -> PyResult<Vec<(usize, String)>> {
-        let n = self.batch.len();
-        check_shape("actions", actions.shape(), &[n, ACTION_DIM])?;
-        check_shape("obs", obs.shape(), &[n, self.batch.obs_dim()])?;
+        let (n, agents) = (self.len(), self.agents());
+        let baseline = baseline_flags(baseline, agents)?;
+        check_shape("actions", actions.shape(), &[n, agents * ACTION_DIM])?;
+        check_shape("obs", obs.shape(), &[n, self.obs_dim()])?;
+        let reward_shape: &[usize] = match &self.batch {
+            AnyBatch::Single(_) => &[n],
+            AnyBatch::Team(_) => &[n, agents],
+        };
+        check_shape("rewards", rewards.shape(), reward_shape)?;
         let actions = actions
             .as_slice()
             .map_err(|e| TandemLiftError::new_err(format!("actions must be C-contiguous: {e}")))?;
@@ -297,12 +431,13 @@ impl NativeVecEnv {
             },
         };
         let batch = &mut self.batch;
-        py.detach(|| guarded(|| batch.step(actions, baseline, out)))
+        py.detach(|| guarded(|| with_batch!(batch, b => b.step(actions, &baseline, out))))
     }
 
-    /// The baseline action of every sub-env (N, 2) as `info` reports it.
+    /// The baseline action of every agent of every sub-env (N, action_dim) as `info` reports it.
     fn baseline_actions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
-        numpy::ndarray::Array2::from_shape_vec((self.batch.len(), 2), self.batch.baseline_actions())
+        let flat = with_batch!(&self.batch, b => b.baseline_actions());
+        numpy::ndarray::Array2::from_shape_vec((self.len(), self.action_dim()), flat)
             .map(|a| a.into_pyarray(py))
             .map_err(|e| TandemLiftError::new_err(e.to_string()))
     }
@@ -322,7 +457,7 @@ impl NativeVecEnv {
         let batch = &mut self.batch;
         guarded(|| {
             batch
-                .env_mut(index)?
+                .core_mut(index)?
                 .schedule_leader_reference(at, &points, &segment_times)
         })
     }
@@ -368,7 +503,7 @@ impl NativeVecEnv {
 
     /// Seed, scenario and drawn parameters of sub-env `index`'s episode.
     fn episode_info<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
-        let env = guarded(|| self.batch.env(index))?;
+        let env = guarded(|| self.batch.core(index))?;
         let lp = self.closed_loop(index)?;
         let p = &lp.sim().plant().config().payload;
         let d = PyDict::new(py);

@@ -1,5 +1,6 @@
 //! N environments stepped together: the semantics of the vector envs (autoreset, seeding, whole
-//! input checked before any sub-environment moves), in Rust so that `cargo test` covers them.
+//! input checked before any sub-environment moves), in Rust so that `cargo test` covers them. The
+//! same batch steps single-agent environments ([`Batch`]) and team environments ([`TeamBatch`]).
 //!
 //! The sub-environments share nothing and each owns its random streams, and rayon's ordered
 //! `collect` puts every result back at its index, so the results are the same bits whatever the
@@ -7,8 +8,9 @@
 
 use super::action::ACTION_DIM;
 use super::config::EnvConfig;
-use super::env::{StepInfo, TandemEnv, INFO_DIM};
-use super::observation::MAX_OBS_DIM;
+use super::env::{TandemEnv, INFO_DIM};
+use super::episode::{EpisodeCore, TEAM_OBS_DIM};
+use super::team::{TeamConfig, TeamEnv, TEAM_INFO_DIM};
 use crate::error::TaskError;
 use rayon::prelude::*;
 
@@ -38,14 +40,177 @@ impl Autoreset {
     }
 }
 
+/// The longest row of observations of any environment kind.
+const MAX_ROW_OBS: usize = TEAM_OBS_DIM;
+/// The longest row of info of any environment kind.
+const MAX_ROW_INFO: usize = if INFO_DIM > TEAM_INFO_DIM {
+    INFO_DIM
+} else {
+    TEAM_INFO_DIM
+};
+/// The most agents of any environment kind.
+const MAX_AGENTS: usize = 2;
+
+/// What one row of a batch is: an environment with `agents()` agents, each acting by
+/// [`ACTION_DIM`] numbers, observing its part of a row and earning one reward.
+pub trait BatchEnv: Send + Sized {
+    type Config: Sync;
+    fn build(config: &Self::Config, entropy: u64) -> Result<Self, TaskError>;
+    fn core(&self) -> &EpisodeCore;
+    fn core_mut(&mut self) -> &mut EpisodeCore;
+    /// Agents per row: actions per row are `agents() * ACTION_DIM`, rewards `agents()`.
+    fn agents(&self) -> usize;
+    /// Observations per row.
+    fn obs_dim(&self) -> usize;
+    /// Info numbers per row.
+    fn info_dim(&self) -> usize;
+    /// Starts an episode; writes the row's observation and info.
+    fn reset_row(
+        &mut self,
+        seed: Option<u64>,
+        obs: &mut [f32],
+        info: &mut [f64],
+    ) -> Result<(), TaskError>;
+    /// One step with one action per agent (`None`: its baseline controller).
+    fn step_row(
+        &mut self,
+        actions: &[Option<[f32; 2]>],
+        row: RowOut<'_>,
+    ) -> Result<super::episode::Ending, TaskError>;
+    /// Each agent's baseline action as `info` reports it, `agents() * 2` numbers.
+    fn baseline_actions_row(&self) -> Vec<f64>;
+}
+
+/// Where one row's step results go.
+pub struct RowOut<'a> {
+    pub obs: &'a mut [f32],
+    pub rewards: &'a mut [f64],
+    pub info: &'a mut [f64],
+}
+
+impl BatchEnv for TandemEnv {
+    type Config = EnvConfig;
+
+    fn build(config: &EnvConfig, entropy: u64) -> Result<Self, TaskError> {
+        TandemEnv::new(config.clone(), entropy)
+    }
+
+    fn core(&self) -> &EpisodeCore {
+        TandemEnv::core(self)
+    }
+
+    fn core_mut(&mut self) -> &mut EpisodeCore {
+        TandemEnv::core_mut(self)
+    }
+
+    fn agents(&self) -> usize {
+        1
+    }
+
+    fn obs_dim(&self) -> usize {
+        TandemEnv::obs_dim(self)
+    }
+
+    fn info_dim(&self) -> usize {
+        INFO_DIM
+    }
+
+    fn reset_row(
+        &mut self,
+        seed: Option<u64>,
+        obs: &mut [f32],
+        info: &mut [f64],
+    ) -> Result<(), TaskError> {
+        info.copy_from_slice(&self.reset(seed, obs)?.values);
+        Ok(())
+    }
+
+    fn step_row(
+        &mut self,
+        actions: &[Option<[f32; 2]>],
+        row: RowOut<'_>,
+    ) -> Result<super::episode::Ending, TaskError> {
+        let r = self.step(actions[0], row.obs)?;
+        row.rewards[0] = r.reward;
+        row.info.copy_from_slice(&r.info.values);
+        Ok(super::episode::Ending {
+            terminated: r.terminated,
+            truncated: r.truncated,
+            reason: r.reason,
+        })
+    }
+
+    fn baseline_actions_row(&self) -> Vec<f64> {
+        self.baseline_action().to_vec()
+    }
+}
+
+impl BatchEnv for TeamEnv {
+    type Config = TeamConfig;
+
+    fn build(config: &TeamConfig, entropy: u64) -> Result<Self, TaskError> {
+        TeamEnv::new(config, entropy)
+    }
+
+    fn core(&self) -> &EpisodeCore {
+        TeamEnv::core(self)
+    }
+
+    fn core_mut(&mut self) -> &mut EpisodeCore {
+        TeamEnv::core_mut(self)
+    }
+
+    fn agents(&self) -> usize {
+        2
+    }
+
+    fn obs_dim(&self) -> usize {
+        TEAM_OBS_DIM
+    }
+
+    fn info_dim(&self) -> usize {
+        TEAM_INFO_DIM
+    }
+
+    fn reset_row(
+        &mut self,
+        seed: Option<u64>,
+        obs: &mut [f32],
+        info: &mut [f64],
+    ) -> Result<(), TaskError> {
+        info.copy_from_slice(&self.reset(seed, obs)?);
+        Ok(())
+    }
+
+    fn step_row(
+        &mut self,
+        actions: &[Option<[f32; 2]>],
+        row: RowOut<'_>,
+    ) -> Result<super::episode::Ending, TaskError> {
+        let r = self.step([actions[0], actions[1]], row.obs)?;
+        row.rewards.copy_from_slice(&r.rewards);
+        row.info.copy_from_slice(&r.info);
+        Ok(super::episode::Ending {
+            terminated: r.terminated,
+            truncated: r.truncated,
+            reason: r.reason,
+        })
+    }
+
+    fn baseline_actions_row(&self) -> Vec<f64> {
+        self.baseline_actions().to_vec()
+    }
+}
+
 /// Where a batch step writes its results: one row (or entry) per sub-environment.
 pub struct StepOutput<'a> {
     /// (N, obs_dim), row-major.
     pub obs: &'a mut [f32],
+    /// (N, agents), row-major.
     pub rewards: &'a mut [f64],
     pub terminated: &'a mut [bool],
     pub truncated: &'a mut [bool],
-    /// (N, [`INFO_DIM`]), row-major.
+    /// (N, info_dim), row-major.
     pub info: &'a mut [f64],
     /// Same-step autoreset only: the ended episodes' last observations, (N, obs_dim).
     pub final_obs: Option<&'a mut [f32]>,
@@ -53,56 +218,59 @@ pub struct StepOutput<'a> {
     pub reset: Option<&'a mut [bool]>,
 }
 
-/// A reset sub-env's first observation and info.
-type ResetRow = ([f32; MAX_OBS_DIM], StepInfo);
+/// A reset sub-env's first observation and info (no allocation per row).
+type ResetRow = ([f32; MAX_ROW_OBS], [f64; MAX_ROW_INFO]);
 
-/// What one sub-environment's step produced.
+/// What one sub-environment's step produced; the first `obs_dim`, `agents` and `info_dim`
+/// entries of the arrays are the row's.
 struct Outcome {
-    /// The first `obs_dim` entries are the observation (no allocation per step).
-    obs: [f32; MAX_OBS_DIM],
-    reward: f64,
+    obs: [f32; MAX_ROW_OBS],
+    rewards: [f64; MAX_AGENTS],
     terminated: bool,
     truncated: bool,
-    info: StepInfo,
+    info: [f64; MAX_ROW_INFO],
     /// The ended episode's last observation (same-step autoreset only).
-    final_obs: Option<[f32; MAX_OBS_DIM]>,
+    final_obs: Option<[f32; MAX_ROW_OBS]>,
     reason: Option<String>,
 }
 
-fn step_one(
-    env: &mut TandemEnv,
-    action: Option<[f32; 2]>,
+fn step_one<E: BatchEnv>(
+    env: &mut E,
+    actions: &[Option<[f32; 2]>],
     mode: Autoreset,
 ) -> Result<Outcome, TaskError> {
-    let dim = env.obs_dim();
-    let mut obs = [0f32; MAX_OBS_DIM];
-    if mode == Autoreset::NextStep && env.needs_reset() {
-        let info = env.reset(None, &mut obs[..dim])?;
-        return Ok(Outcome {
-            obs,
-            reward: 0.0,
-            terminated: false,
-            truncated: false,
-            info,
-            final_obs: None,
-            reason: None,
-        });
+    let (dim, info_dim) = (env.obs_dim(), env.info_dim());
+    let mut out = Outcome {
+        obs: [0.0; MAX_ROW_OBS],
+        rewards: [0.0; MAX_AGENTS],
+        terminated: false,
+        truncated: false,
+        info: [0.0; MAX_ROW_INFO],
+        final_obs: None,
+        reason: None,
+    };
+    if mode == Autoreset::NextStep && env.core().needs_reset() {
+        env.reset_row(None, &mut out.obs[..dim], &mut out.info[..info_dim])?;
+        return Ok(out);
     }
-    let r = env.step(action, &mut obs[..dim])?;
-    let mut final_obs = None;
-    if mode == Autoreset::SameStep && (r.terminated || r.truncated) {
-        final_obs = Some(obs);
-        env.reset(None, &mut obs[..dim])?;
+    let ending = env.step_row(
+        actions,
+        RowOut {
+            obs: &mut out.obs[..dim],
+            rewards: &mut out.rewards[..env.agents()],
+            info: &mut out.info[..info_dim],
+        },
+    )?;
+    if mode == Autoreset::SameStep && ending.ended() {
+        out.final_obs = Some(out.obs);
+        // SB3 keeps the ending step's info: the reset's goes nowhere.
+        let mut reset_info = [0.0; MAX_ROW_INFO];
+        env.reset_row(None, &mut out.obs[..dim], &mut reset_info[..info_dim])?;
     }
-    Ok(Outcome {
-        obs,
-        reward: r.reward,
-        terminated: r.terminated,
-        truncated: r.truncated,
-        info: r.info,
-        final_obs,
-        reason: r.reason,
-    })
+    out.terminated = ending.terminated;
+    out.truncated = ending.truncated;
+    out.reason = ending.reason;
+    Ok(out)
 }
 
 fn check_len(name: &str, got: usize, want: usize) -> Result<(), TaskError> {
@@ -129,20 +297,27 @@ fn in_sub_env(index: usize, e: TaskError) -> TaskError {
     }
 }
 
-/// A batch of [`TandemEnv`]s of one configuration.
-pub struct Batch {
-    envs: Vec<TandemEnv>,
+/// A batch of single-agent environments.
+pub type Batch = EnvBatch<TandemEnv>;
+/// A batch of team environments.
+pub type TeamBatch = EnvBatch<TeamEnv>;
+
+/// A batch of environments of one configuration.
+pub struct EnvBatch<E: BatchEnv> {
+    envs: Vec<E>,
     autoreset: Autoreset,
     obs_dim: usize,
+    agents: usize,
+    info_dim: usize,
     step_seconds: f64,
 }
 
-impl Batch {
+impl<E: BatchEnv> EnvBatch<E> {
     /// `num_envs` environments of `config`; sub-env `i` draws its unseeded episode seeds from
     /// `entropy + i` until its first seeded reset.
     pub fn new(
         num_envs: usize,
-        config: &EnvConfig,
+        config: &E::Config,
         autoreset: Autoreset,
         entropy: u64,
     ) -> Result<Self, TaskError> {
@@ -150,14 +325,17 @@ impl Batch {
             return Err(TaskError::invalid("num_envs", "must be at least 1"));
         }
         let envs = (0..num_envs)
-            .map(|i| TandemEnv::new(config.clone(), entropy.wrapping_add(i as u64)))
+            .map(|i| E::build(config, entropy.wrapping_add(i as u64)))
             .collect::<Result<Vec<_>, _>>()?;
-        let obs_dim = envs[0].obs_dim();
-        let step_seconds = envs[0].step_seconds()?;
+        let first = &envs[0];
+        let (obs_dim, agents, info_dim) = (first.obs_dim(), first.agents(), first.info_dim());
+        let step_seconds = first.core().step_seconds()?;
         Ok(Self {
             envs,
             autoreset,
             obs_dim,
+            agents,
+            info_dim,
             step_seconds,
         })
     }
@@ -170,8 +348,19 @@ impl Batch {
         self.envs.is_empty()
     }
 
+    /// Observations per row.
     pub fn obs_dim(&self) -> usize {
         self.obs_dim
+    }
+
+    /// Agents per row.
+    pub fn agents(&self) -> usize {
+        self.agents
+    }
+
+    /// Info numbers per row.
+    pub fn info_dim(&self) -> usize {
+        self.info_dim
     }
 
     /// Simulated seconds per step.
@@ -184,16 +373,14 @@ impl Batch {
     }
 
     /// Sub-environment `index`.
-    pub fn env(&self, index: usize) -> Result<&TandemEnv, TaskError> {
+    pub fn env(&self, index: usize) -> Result<&E, TaskError> {
         self.envs.get(index).ok_or_else(|| self.out_of_range(index))
     }
 
     /// Sub-environment `index`, mutably.
-    pub fn env_mut(&mut self, index: usize) -> Result<&mut TandemEnv, TaskError> {
-        let n = self.envs.len();
-        self.envs.get_mut(index).ok_or_else(|| {
-            TaskError::invalid("index", format!("{index} out of range for {n} envs"))
-        })
+    pub fn env_mut(&mut self, index: usize) -> Result<&mut E, TaskError> {
+        let e = self.out_of_range(index);
+        self.envs.get_mut(index).ok_or(e)
     }
 
     fn out_of_range(&self, index: usize) -> TaskError {
@@ -204,7 +391,7 @@ impl Batch {
     }
 
     /// Every sub-environment, in order.
-    pub fn envs(&self) -> &[TandemEnv] {
+    pub fn envs(&self) -> &[E] {
         &self.envs
     }
 
@@ -218,13 +405,13 @@ impl Batch {
         info: &mut [f64],
     ) -> Result<(), TaskError> {
         let n = self.envs.len();
-        let dim = self.obs_dim;
+        let (dim, info_dim) = (self.obs_dim, self.info_dim);
         check_len("seeds", seeds.len(), n)?;
         if let Some(m) = mask {
             check_len("reset_mask", m.len(), n)?;
         }
         check_len("obs", obs.len(), n * dim)?;
-        check_len("info", info.len(), n * INFO_DIM)?;
+        check_len("info", info.len(), n * info_dim)?;
         let results: Vec<Result<Option<ResetRow>, TaskError>> = self
             .envs
             .par_iter_mut()
@@ -234,39 +421,41 @@ impl Batch {
                 if !mask.is_none_or(|m| m[k]) {
                     return Ok(None);
                 }
-                let mut o = [0f32; MAX_OBS_DIM];
-                let i = env
-                    .reset(*seed, &mut o[..dim])
+                let mut row = ([0f32; MAX_ROW_OBS], [0f64; MAX_ROW_INFO]);
+                env.reset_row(*seed, &mut row.0[..dim], &mut row.1[..info_dim])
                     .map_err(|e| in_sub_env(k, e))?;
-                Ok(Some((o, i)))
+                Ok(Some(row))
             })
             .collect();
         for (k, r) in results.into_iter().enumerate() {
             if let Some((o, i)) = r? {
                 obs[k * dim..(k + 1) * dim].copy_from_slice(&o[..dim]);
-                info[k * INFO_DIM..(k + 1) * INFO_DIM].copy_from_slice(&i.values);
+                info[k * info_dim..(k + 1) * info_dim].copy_from_slice(&i[..info_dim]);
             }
         }
         Ok(())
     }
 
-    /// Steps every sub-env once. `actions` (N, 2) in [-1, 1] (clipped); with `baseline` they are
-    /// ignored and each learned UAV flies its baseline controller. The whole input is checked
-    /// before any sub-env steps. Returns `(index, reason)` for every episode that ended.
+    /// Steps every sub-env once. `actions` (N, agents * 2) in [-1, 1] (clipped); agent `j`
+    /// whose `baseline[j]` is true ignores its actions and flies its baseline controller. The
+    /// whole input is checked before any sub-env steps. Returns `(index, reason)` for every
+    /// episode that ended.
     pub fn step(
         &mut self,
         actions: &[f32],
-        baseline: bool,
+        baseline: &[bool],
         out: StepOutput<'_>,
     ) -> Result<Vec<(usize, String)>, TaskError> {
         let n = self.envs.len();
-        let dim = self.obs_dim;
-        check_len("actions", actions.len(), n * ACTION_DIM)?;
+        let (dim, agents, info_dim) = (self.obs_dim, self.agents, self.info_dim);
+        let row_actions = agents * ACTION_DIM;
+        check_len("actions", actions.len(), n * row_actions)?;
+        check_len("baseline", baseline.len(), agents)?;
         check_len("obs", out.obs.len(), n * dim)?;
-        check_len("rewards", out.rewards.len(), n)?;
+        check_len("rewards", out.rewards.len(), n * agents)?;
         check_len("terminated", out.terminated.len(), n)?;
         check_len("truncated", out.truncated.len(), n)?;
-        check_len("info", out.info.len(), n * INFO_DIM)?;
+        check_len("info", out.info.len(), n * info_dim)?;
         let same_step = self.autoreset == Autoreset::SameStep;
         if same_step != out.final_obs.is_some() || same_step != out.reset.is_some() {
             return Err(TaskError::invalid(
@@ -280,21 +469,31 @@ impl Batch {
         if let Some(a) = &out.reset {
             check_len("autoreset", a.len(), n)?;
         }
-        let mut acts: Vec<Option<[f32; 2]>> = Vec::with_capacity(n);
-        for (i, a) in actions.chunks_exact(ACTION_DIM).enumerate() {
-            if let Some(j) = a.iter().position(|v| !v.is_finite()) {
-                return Err(TaskError::invalid(
-                    "actions",
-                    format!(
-                        "action ({i}, {j}) is {}: actions must be finite",
-                        non_finite_name(a[j])
-                    ),
-                ));
-            }
-            acts.push(if baseline { None } else { Some([a[0], a[1]]) });
+        if let Some(j) = actions.iter().position(|v| !v.is_finite()) {
+            return Err(TaskError::invalid(
+                "actions",
+                format!(
+                    "action ({}, {}) is {}: actions must be finite",
+                    j / row_actions,
+                    j % row_actions,
+                    non_finite_name(actions[j])
+                ),
+            ));
         }
+        let acts: Vec<[Option<[f32; 2]>; MAX_AGENTS]> = actions
+            .chunks_exact(row_actions)
+            .map(|row| {
+                let mut a = [None; MAX_AGENTS];
+                for (j, slot) in a.iter_mut().take(agents).enumerate() {
+                    if !baseline[j] {
+                        *slot = Some([row[2 * j], row[2 * j + 1]]);
+                    }
+                }
+                a
+            })
+            .collect();
         if self.autoreset == Autoreset::Disabled {
-            if let Some(i) = self.envs.iter().position(|e| e.needs_reset()) {
+            if let Some(i) = self.envs.iter().position(|e| e.core().needs_reset()) {
                 return Err(TaskError::invalid(
                     "env",
                     format!("sub-env {i}: no running episode (call reset() first)"),
@@ -307,7 +506,7 @@ impl Batch {
             .par_iter_mut()
             .zip(acts.par_iter())
             .enumerate()
-            .map(|(k, (env, a))| step_one(env, *a, mode).map_err(|e| in_sub_env(k, e)))
+            .map(|(k, (env, a))| step_one(env, &a[..agents], mode).map_err(|e| in_sub_env(k, e)))
             .collect();
         let StepOutput {
             obs,
@@ -322,10 +521,10 @@ impl Batch {
         for (k, r) in outcomes.into_iter().enumerate() {
             let o = r?;
             obs[k * dim..(k + 1) * dim].copy_from_slice(&o.obs[..dim]);
-            rewards[k] = o.reward;
+            rewards[k * agents..(k + 1) * agents].copy_from_slice(&o.rewards[..agents]);
             terminated[k] = o.terminated;
             truncated[k] = o.truncated;
-            info[k * INFO_DIM..(k + 1) * INFO_DIM].copy_from_slice(&o.info.values);
+            info[k * info_dim..(k + 1) * info_dim].copy_from_slice(&o.info[..info_dim]);
             if let (Some(f), Some(fo)) = (final_obs.as_deref_mut(), &o.final_obs) {
                 f[k * dim..(k + 1) * dim].copy_from_slice(&fo[..dim]);
             }
@@ -339,11 +538,27 @@ impl Batch {
         Ok(ended)
     }
 
-    /// The baseline action of every sub-env as `info` reports it, (N, 2) row-major.
+    /// Writes every sub-env's global state ([`EpisodeCore::write_state`]), (N, state_dim).
+    pub fn states(&self, out: &mut [f32]) -> Result<(), TaskError> {
+        check_len("state", out.len(), self.envs.len() * TEAM_OBS_DIM)?;
+        // Sequential: a state is a copy of ground truth, far cheaper than a step.
+        for (k, (row, env)) in out.chunks_mut(TEAM_OBS_DIM).zip(&self.envs).enumerate() {
+            env.core().write_state(row).map_err(|e| in_sub_env(k, e))?;
+        }
+        Ok(())
+    }
+
+    /// Every agent's baseline action of every sub-env as `info` reports it, (N, agents * 2).
     pub fn baseline_actions(&self) -> Vec<f64> {
-        self.envs.iter().flat_map(|e| e.baseline_action()).collect()
+        self.envs
+            .iter()
+            .flat_map(|e| e.baseline_actions_row())
+            .collect()
     }
 }
+
+/// Length of a global state row.
+pub const STATE_DIM: usize = TEAM_OBS_DIM;
 
 /// A non-finite float as Python prints it, for error messages.
 fn non_finite_name(v: f32) -> &'static str {
@@ -401,7 +616,7 @@ mod tests {
             let same = b.autoreset() == Autoreset::SameStep;
             b.step(
                 actions,
-                false,
+                &[false],
                 StepOutput {
                     obs: &mut self.obs,
                     rewards: &mut self.rewards,

@@ -10,19 +10,14 @@
 //! `max_episode_seconds`.
 
 use super::action;
-use super::config::{DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
-use super::observation::{self, EpisodeConsts, Source};
-use super::random::{random_spec, RandomDraw};
+use super::config::{EnvConfig, Role};
+use super::episode::{check_obs_len, EpisodeCore};
+use super::random::RandomDraw;
 use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
 use crate::closed_loop::ClosedLoop;
 use crate::error::TaskError;
-use crate::scenarios::{self, ScenarioSpec};
 use nalgebra::Vector2;
-use tandemlift_baselines::minsnap::{MinSnap, StartState};
 use tandemlift_baselines::stack::ForceOverride;
-use tandemlift_env::disturbance::DisturbanceConfig;
-use tandemlift_env::rng::Rng;
-use tandemlift_env::scenario::Scenario;
 
 /// Names of the per-step numbers [`StepInfo::values`] holds, in order: the ground-truth errors,
 /// the reward terms ([`TERM_KEYS`]) and the baseline action last.
@@ -42,12 +37,9 @@ pub const INFO_KEYS: [&str; INFO_DIM] = [
 ];
 /// Number of per-step info numbers.
 pub const INFO_DIM: usize = 12;
-/// Seed stream of the episode seeds drawn for unseeded resets.
-const EPISODE_SEED_STREAM: u64 = 40;
-
-fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
-    TaskError::invalid(field, reason)
-}
+/// How many of [`INFO_KEYS`] come before the baseline action: the instant's time, errors and
+/// reward terms, shared with the team environment's info.
+pub const SHARED_INFO_DIM: usize = 10;
 
 /// The numbers of one step's `info` (see [`INFO_KEYS`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -66,189 +58,82 @@ pub struct StepResult {
     pub info: StepInfo,
 }
 
-struct Episode {
-    lp: ClosedLoop,
-    consts: EpisodeConsts,
-    ended: bool,
-}
-
 /// One environment: a [`ClosedLoop`] per episode with one UAV's force overridden by actions.
 pub struct TandemEnv {
-    config: EnvConfig,
-    /// The named scenario's spec with `scenario_file` and `disturbance` applied (None for random).
-    named: Option<ScenarioSpec>,
-    file_env: Option<Scenario>,
-    disturbance: Option<DisturbanceConfig>,
-    seeds: Rng,
-    episode: Option<Episode>,
-    seed: u64,
-    /// What the current episode's random scenario drew (None for a named or file scenario).
-    draw: Option<RandomDraw>,
+    core: EpisodeCore,
 }
 
 impl TandemEnv {
     /// Validates `config`, reads its files once; `entropy` seeds the episode seeds of resets
     /// without a seed until the first seeded reset.
     pub fn new(config: EnvConfig, entropy: u64) -> Result<Self, TaskError> {
-        config.validate()?;
-        let file_env = match &config.scenario_file {
-            Some(p) => Some(Scenario::from_file(p)?),
-            None => None,
-        };
-        let disturbance = match &config.disturbance {
-            DisturbanceChoice::ScenarioDefault => None,
-            DisturbanceChoice::Off => Some(DisturbanceConfig::default()),
-            DisturbanceChoice::Paper(row) => Some(DisturbanceConfig::paper_run(*row)?),
-            DisturbanceChoice::File(p) => Some(Scenario::from_file(p)?.disturbance),
-        };
-        let mut env = Self {
-            config,
-            named: None,
-            file_env,
-            disturbance,
-            seeds: Rng::new(entropy, EPISODE_SEED_STREAM),
-            episode: None,
-            seed: 0,
-            draw: None,
-        };
-        if env.config.scenario != RANDOM_SCENARIO {
-            let mut spec = scenarios::by_name_with(&env.config.scenario, env.config.gains)?;
-            env.customise(&mut spec);
-            spec.env.validate()?;
-            env.named = Some(spec);
-        }
-        Ok(env)
-    }
-
-    fn customise(&self, spec: &mut ScenarioSpec) {
-        if let Some(file) = &self.file_env {
-            spec.env = file.clone();
-        }
-        if let Some(d) = &self.disturbance {
-            spec.env.disturbance = d.clone();
-        }
+        Ok(Self {
+            core: EpisodeCore::new(config, entropy)?,
+        })
     }
 
     pub fn config(&self) -> &EnvConfig {
-        &self.config
+        self.core.config()
+    }
+
+    /// The episode lifecycle under this environment.
+    pub fn core(&self) -> &EpisodeCore {
+        &self.core
+    }
+
+    pub fn core_mut(&mut self) -> &mut EpisodeCore {
+        &mut self.core
     }
 
     /// Simulated time one step covers [s]: `action_repeat` outer periods of the scenario's
     /// timing (a step that ends the episode may be shorter).
     pub fn step_seconds(&self) -> Result<f64, TaskError> {
-        let spec = match &self.named {
-            Some(s) => s.clone(),
-            None => {
-                let (mut s, _) = random_spec(&self.config.random, self.config.gains, 0)?;
-                self.customise(&mut s);
-                s
-            }
-        };
-        Ok(spec.env.plant.dt * (spec.timing.outer_steps * self.config.action_repeat) as f64)
+        self.core.step_seconds()
     }
 
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {
-        self.config.role.obs_dim()
+        self.config().role.obs_dim()
     }
 
     /// What the current episode's random scenario drew (None for a named or file scenario).
     pub fn random_draw(&self) -> Option<&RandomDraw> {
-        self.draw.as_ref()
+        self.core.random_draw()
     }
 
     /// Seed of the current episode.
     pub fn seed(&self) -> u64 {
-        self.seed
+        self.core.seed()
     }
 
     /// The current episode's closed loop.
     pub fn closed_loop(&self) -> Option<&ClosedLoop> {
-        self.episode.as_ref().map(|e| &e.lp)
+        self.core.closed_loop()
     }
 
     /// True after a step that terminated or truncated, until the next reset.
     pub fn needs_reset(&self) -> bool {
-        self.episode.as_ref().is_none_or(|e| e.ended)
+        self.core.needs_reset()
     }
 
-    /// Starts an episode. With `Some(seed)` the episode's closed loop gets exactly `seed` (so it
-    /// matches `ClosedLoop::new(spec, seed)`) and later unseeded resets draw from a stream of
-    /// `seed`; with `None` the next seed of that stream is used. Writes the first observation.
+    /// Starts an episode ([`EpisodeCore::reset`]) and writes the first observation.
     pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<StepInfo, TaskError> {
-        self.check_obs_len(obs)?;
-        let seed = match seed {
-            Some(s) => {
-                self.seeds = Rng::new(s, EPISODE_SEED_STREAM);
-                s
-            }
-            None => self.seeds.next_u64(),
-        };
-        // A failed build leaves no episode behind, so a later step cannot run a stale one.
-        self.episode = None;
-        self.draw = None;
-        let spec = match &self.named {
-            Some(s) => s.clone(),
-            None => {
-                let (mut s, draw) = random_spec(&self.config.random, self.config.gains, seed)?;
-                self.draw = Some(draw);
-                self.customise(&mut s);
-                s
-            }
-        };
-        let mut lp = ClosedLoop::new(&spec, seed)?;
-        lp.set_recording(self.config.record_trace);
-        let p = &spec.env.plant.payload;
-        let consts = EpisodeConsts {
-            half_weight: 0.5 * p.mass * spec.env.plant.gravity,
-            cable_leader: p.cable_leader,
-            cable_follower: p.cable_follower,
-            z_leader: spec.altitude + p.cable_leader,
-            z_follower: spec.altitude + p.cable_follower,
-        };
-        self.seed = seed;
-        self.episode = Some(Episode {
-            lp,
-            consts,
-            ended: false,
-        });
+        check_obs_len(self.config().role, obs)?;
+        self.core.reset(seed)?;
         self.observe(obs)?;
         Ok(self.info())
     }
 
-    fn check_obs_len(&self, obs: &[f32]) -> Result<(), TaskError> {
-        if obs.len() != self.obs_dim() {
-            return Err(invalid(
-                "obs",
-                format!(
-                    "buffer of length {} for an observation of {}",
-                    obs.len(),
-                    self.obs_dim()
-                ),
-            ));
-        }
-        Ok(())
-    }
-
-    fn episode(&self) -> Result<&Episode, TaskError> {
-        self.episode
-            .as_ref()
-            .ok_or_else(|| invalid("env", "no episode: call reset() first"))
-    }
-
     /// The force override an action stands for (`None`: the baseline's own force).
     pub fn action_override(&self, action: Option<[f32; 2]>) -> Result<ForceOverride, TaskError> {
-        action::force_override(&self.config, action)
+        action::force_override(self.config(), action)
     }
 
     /// The baseline controller's force of the last outer step in action units
     /// ([`action::baseline_action`]).
     pub fn baseline_action(&self) -> [f64; 2] {
-        let own = self.episode.as_ref().and_then(|ep| match self.config.role {
-            Role::Leader => ep.lp.leader_telemetry().control.map(|c| c.force),
-            Role::Follower => ep.lp.follower_telemetry().control.map(|c| c.force),
-        });
-        action::baseline_action(&self.config, own)
+        let c = self.config();
+        action::baseline_action(c, self.core.baseline_force(c.role))
     }
 
     /// One environment step: `action_repeat` outer periods with the action held (`None`: the
@@ -258,59 +143,26 @@ impl TandemEnv {
         action: Option<[f32; 2]>,
         obs: &mut [f32],
     ) -> Result<StepResult, TaskError> {
-        self.check_obs_len(obs)?;
+        let role = self.config().role;
+        check_obs_len(role, obs)?;
         let ovr = self.action_override(action)?;
-        let (role, repeat, limit) = (
-            self.config.role,
-            self.config.action_repeat,
-            self.config.max_episode_seconds,
-        );
-        let ep = self
-            .episode
-            .as_mut()
-            .ok_or_else(|| invalid("env", "no episode: call reset() first"))?;
-        if ep.ended {
-            return Err(invalid("env", "the episode has ended: call reset() first"));
-        }
         let (leader, follower) = match role {
             Role::Leader => (ovr, ForceOverride::None),
             Role::Follower => (ForceOverride::None, ovr),
         };
-        let half_dt = 0.5 * ep.lp.sim().dt();
-        let time_up = |lp: &ClosedLoop| limit.is_some_and(|s| lp.time() >= s - half_dt);
-        let mut error = None;
-        for _ in 0..repeat {
-            if ep.lp.done() || time_up(&ep.lp) {
-                break;
-            }
-            if let Err(e) = ep.lp.step_period(leader, follower) {
-                error = Some(e);
-                break;
-            }
-        }
-        let (terminated, truncated, reason) = if let Some(e) = error {
-            (true, false, Some(format!("error: {e}")))
-        } else if let Some(f) = ep.lp.failure() {
-            (true, false, Some(f.to_string()))
-        } else if ep.lp.done() {
-            (false, true, Some("end of scenario".to_string()))
-        } else if time_up(&ep.lp) {
-            (false, true, Some("time limit".to_string()))
-        } else {
-            (false, false, None)
-        };
-        ep.ended = terminated || truncated;
+        let ending = self.core.advance(leader, follower)?;
         // The errors and terms feed both the reward and `info`: computed once per step.
-        let errors = TruthErrors::of(&ep.lp);
+        let lp = self.core.closed_loop().expect("advanced");
+        let errors = TruthErrors::of(lp);
         let terms = RewardTerms::of(&errors);
-        let reward = terms.reward(role, self.config.team_reward);
+        let reward = terms.reward(role, self.config().team_reward);
         let info = self.info_of(&errors, &terms);
         self.observe(obs)?;
         Ok(StepResult {
             reward,
-            terminated,
-            truncated,
-            reason,
+            terminated: ending.terminated,
+            truncated: ending.truncated,
+            reason: ending.reason,
             info,
         })
     }
@@ -318,73 +170,54 @@ impl TandemEnv {
     /// Ground-truth tracking errors, the reward terms and the baseline action at the current
     /// instant, in the order of [`INFO_KEYS`].
     pub fn info(&self) -> StepInfo {
-        let Some(ep) = self.episode.as_ref() else {
+        let Some(lp) = self.core.closed_loop() else {
             return StepInfo::default();
         };
-        let e = TruthErrors::of(&ep.lp);
+        let e = TruthErrors::of(lp);
         self.info_of(&e, &RewardTerms::of(&e))
     }
 
     /// `info` from the current instant's errors and reward terms.
     fn info_of(&self, e: &TruthErrors, terms: &RewardTerms) -> StepInfo {
-        let r = terms.values();
-        let b = self.baseline_action();
-        let t = self.episode.as_ref().map_or(0.0, |ep| ep.lp.truth().time);
-        StepInfo {
-            values: [
-                t, e.x_e, e.y_e, e.theta_e, e.f_fx, e.v_c2y, r[0], r[1], r[2], r[3], b[0], b[1],
-            ],
-        }
+        let mut values = [0.0; INFO_DIM];
+        let t = self.core.closed_loop().map_or(0.0, |lp| lp.truth().time);
+        values[..SHARED_INFO_DIM].copy_from_slice(&shared_info(t, e, terms));
+        values[SHARED_INFO_DIM..].copy_from_slice(&self.baseline_action());
+        StepInfo { values }
     }
 
     /// Writes the current observation of the learned UAV into `obs`.
     pub fn observe(&self, obs: &mut [f32]) -> Result<(), TaskError> {
-        self.check_obs_len(obs)?;
-        let ep = self.episode()?;
-        let lp = &ep.lp;
-        let source = match (self.config.role, self.config.privileged) {
-            (Role::Leader, false) => Source::Leader(lp.leader_telemetry()),
-            (Role::Leader, true) => Source::LeaderPrivileged(lp.leader_telemetry(), lp.truth()),
-            (Role::Follower, false) => Source::Follower(lp.follower_telemetry()),
-            (Role::Follower, true) => {
-                Source::FollowerPrivileged(lp.follower_telemetry(), lp.truth())
-            }
-        };
-        observation::write(source, &ep.consts, obs);
-        Ok(())
+        let c = self.config();
+        self.core.observe(c.role, c.privileged, obs)
     }
 
-    /// From time `at` (default: now) the leader follows a minimum-snap reference from the active
-    /// reference's position at `at` through `waypoints` (as Simulation 2's switch); the follower
-    /// is not told. Extends the scenario's end to the new reference's.
+    /// See [`EpisodeCore::schedule_leader_reference`].
     pub fn schedule_leader_reference(
         &mut self,
         at: Option<f64>,
         waypoints: &[Vector2<f64>],
         segment_times: &[f64],
     ) -> Result<(), TaskError> {
-        let ep = self
-            .episode
-            .as_mut()
-            .ok_or_else(|| invalid("env", "no episode: call reset() first"))?;
-        let t = at.unwrap_or_else(|| ep.lp.time());
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(invalid("at", format!("must be finite and >= 0, got {t}")));
-        }
-        let now = ep.lp.reference_at(t);
-        let mut points = vec![now.p];
-        points.extend_from_slice(waypoints);
-        let reference = MinSnap::with_start(&points, segment_times, &StartState::of(&now))?;
-        ep.lp.schedule_leader_reference(t, Box::new(reference));
-        Ok(())
+        self.core
+            .schedule_leader_reference(at, waypoints, segment_times)
     }
+}
+
+/// The first [`SHARED_INFO_DIM`] numbers of an `info`: time, ground-truth errors, reward terms.
+pub(crate) fn shared_info(t: f64, e: &TruthErrors, terms: &RewardTerms) -> [f64; SHARED_INFO_DIM] {
+    let r = terms.values();
+    [
+        t, e.x_e, e.y_e, e.theta_e, e.f_fx, e.v_c2y, r[0], r[1], r[2], r[3],
+    ]
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rl::config::ActionMode;
+    use crate::rl::config::{ActionMode, DisturbanceChoice};
     use crate::rl::observation::OBS_LIMIT;
+    use crate::scenarios;
 
     fn env(role: Role, scenario: &str) -> TandemEnv {
         let mut c = EnvConfig::new(role);

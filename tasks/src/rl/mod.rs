@@ -14,9 +14,11 @@ pub mod action;
 pub mod batch;
 pub mod config;
 pub mod env;
+pub mod episode;
 pub mod observation;
 pub mod random;
 pub mod reward;
+pub mod team;
 
 pub use action::ACTION_DIM;
 pub use config::{ActionMode, DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};

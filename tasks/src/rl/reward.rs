@@ -7,7 +7,9 @@
 //!   (the objective of eqs 6-7);
 //! - follower: [`FOLLOWER_FORCE`] on F_F along x^B and [`SIDESLIP`] on the velocity of c2 along
 //!   y^B (sec. V: F_Fx -> 0, v_c2,y -> 0); with `team_reward` the mean of that and the leader's
-//!   two terms.
+//!   two terms;
+//! - team environment: each agent its own reward as above, or with `team_reward` both the shared
+//!   [`RewardTerms::team`] (the mean of the two agents' own rewards).
 //!
 //! Every term goes into the step's `info` (`reward_position`, ...) whichever role is learned.
 
@@ -105,25 +107,40 @@ impl RewardTerms {
         [self.position, self.heading, self.force, self.sideslip]
     }
 
-    /// The reward of `role` (0 where it is not finite).
+    /// The reward of `role` (0 where it is not finite): the leader's tracking terms, the
+    /// follower's own terms or, with `team`, the follower gets [`RewardTerms::team`].
     pub fn reward(&self, role: Role, team: bool) -> f64 {
-        let tracking = self.position + self.heading;
-        let r = match role {
-            Role::Leader => tracking,
-            Role::Follower => {
-                let own = self.force + self.sideslip;
-                if team {
-                    0.5 * (own + tracking)
-                } else {
-                    own
-                }
-            }
-        };
-        if r.is_finite() {
-            r
-        } else {
-            0.0
-        }
+        finite_or_zero(match role {
+            Role::Leader => self.tracking(),
+            Role::Follower if team => self.team_sum(),
+            Role::Follower => self.follower_own(),
+        })
+    }
+
+    /// The shared team reward (0 where it is not finite): the mean of the follower's own terms
+    /// and the leader's tracking terms, i.e. the mean of the two agents' own rewards.
+    pub fn team(&self) -> f64 {
+        finite_or_zero(self.team_sum())
+    }
+
+    fn tracking(&self) -> f64 {
+        self.position + self.heading
+    }
+
+    fn follower_own(&self) -> f64 {
+        self.force + self.sideslip
+    }
+
+    fn team_sum(&self) -> f64 {
+        0.5 * (self.follower_own() + self.tracking())
+    }
+}
+
+fn finite_or_zero(r: f64) -> f64 {
+    if r.is_finite() {
+        r
+    } else {
+        0.0
     }
 }
 
@@ -143,6 +160,7 @@ mod tests {
         let t = RewardTerms::of(&zero);
         assert_eq!(t.reward(Role::Leader, false), 1.0);
         assert_eq!(t.reward(Role::Follower, true), 1.0);
+        assert_eq!(t.team(), 1.0);
         let off = RewardTerms::of(&TruthErrors { v_c2y: 0.2, ..zero });
         assert!((off.sideslip - 0.5 * (-1.0f64).exp()).abs() < 1e-15);
         assert_eq!(

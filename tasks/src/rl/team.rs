@@ -1,0 +1,503 @@
+//! Both UAVs learned: one episode of the [`ClosedLoop`](crate::closed_loop::ClosedLoop) with the
+//! leader's and the follower's payload-level forces each set by its own agent's action, without
+//! communication.
+//!
+//! Each agent sees exactly what the single-agent environment of its role shows
+//! ([`super::observation`], from its own stack's telemetry), acts exactly as there
+//! ([`super::action`], each with its own action mode) and earns its own reward
+//! ([`RewardTerms::reward`]) or, with `team_reward`, the shared [`RewardTerms::team`]. Both agents
+//! end together: terminated when the system fails, truncated at the scenario's end or the time
+//! limit ([`EpisodeCore::advance`]). The global state ([`EpisodeCore::write_state`]: ground truth
+//! in both roles' layouts) is for centralised critics while training; no actor reads it.
+
+use super::action;
+use super::config::{ActionMode, EnvConfig, Keyword, KeywordValue, Role};
+use super::env::{shared_info, SHARED_INFO_DIM};
+use super::episode::{EpisodeCore, TEAM_OBS_DIM};
+use super::reward::{RewardTerms, TruthErrors};
+use crate::error::TaskError;
+
+/// The agents, in the order of rows, actions and rewards.
+pub const AGENTS: [Role; 2] = [Role::Leader, Role::Follower];
+/// Number of per-step team info numbers.
+pub const TEAM_INFO_DIM: usize = SHARED_INFO_DIM + 4;
+/// Names of the team info numbers: those of the single-agent info up to the reward terms, then
+/// each agent's baseline action.
+pub const TEAM_INFO_KEYS: [&str; TEAM_INFO_DIM] = [
+    super::env::INFO_KEYS[0],
+    super::env::INFO_KEYS[1],
+    super::env::INFO_KEYS[2],
+    super::env::INFO_KEYS[3],
+    super::env::INFO_KEYS[4],
+    super::env::INFO_KEYS[5],
+    super::env::INFO_KEYS[6],
+    super::env::INFO_KEYS[7],
+    super::env::INFO_KEYS[8],
+    super::env::INFO_KEYS[9],
+    "baseline_action_leader_x",
+    "baseline_action_leader_y",
+    "baseline_action_follower_x",
+    "baseline_action_follower_y",
+];
+
+/// Everything that fixes a team environment: the keywords shared with the single-agent
+/// environments and one action mode per agent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamConfig {
+    /// Scenario, disturbance, timing, bounds, gains... (`role`, `action_mode` and `privileged`
+    /// are not used: each agent has its own mode and observes through its own stack).
+    pub shared: EnvConfig,
+    pub leader_mode: ActionMode,
+    pub follower_mode: ActionMode,
+}
+
+impl Default for TeamConfig {
+    fn default() -> Self {
+        Self {
+            shared: EnvConfig::new(Role::Leader),
+            leader_mode: ActionMode::Replace,
+            follower_mode: ActionMode::Replace,
+        }
+    }
+}
+
+/// Keywords of the single-agent environments a team environment does not take.
+const NOT_TEAM_KEYWORDS: [&str; 2] = ["action_mode", "privileged"];
+
+impl TeamConfig {
+    /// The single-agent configuration `role`'s agent acts by.
+    pub fn role_config(&self, role: Role) -> EnvConfig {
+        let mut c = self.shared.clone();
+        c.role = role;
+        c.action_mode = match role {
+            Role::Leader => self.leader_mode,
+            Role::Follower => self.follower_mode,
+        };
+        c.privileged = false;
+        c
+    }
+
+    /// Every keyword of the team environments with its value in `self` (the defaults on
+    /// [`TeamConfig::default`]), as [`EnvConfig::keywords`].
+    pub fn keywords(&self) -> Vec<Keyword> {
+        let mut out = vec![
+            Keyword {
+                name: "leader_action_mode",
+                value: KeywordValue::Str(self.leader_mode.name().into()),
+                doc: "the leader's action mode: `replace` (the action is the force) or \
+                      `residual` (added to its baseline's force)",
+            },
+            Keyword {
+                name: "follower_action_mode",
+                value: KeywordValue::Str(self.follower_mode.name().into()),
+                doc: "the follower's action mode: `replace` or `residual`",
+            },
+        ];
+        for mut k in self.shared.keywords() {
+            if NOT_TEAM_KEYWORDS.contains(&k.name) {
+                continue;
+            }
+            if k.name == "team_reward" {
+                k.doc = "both agents get the shared team reward (the mean of the leader's and \
+                         the follower's own rewards) instead of their own";
+            }
+            out.push(k);
+        }
+        out
+    }
+
+    /// The kind of value keyword `name` takes, or None for an unknown keyword.
+    pub fn keyword_kind(name: &str) -> Option<KeywordValue> {
+        TeamConfig::default()
+            .keywords()
+            .into_iter()
+            .find(|k| k.name == name)
+            .map(|k| k.value)
+    }
+
+    /// Sets keyword `name` as [`EnvConfig::set_keyword`].
+    pub fn set_keyword(&mut self, name: &str, value: KeywordValue) -> Result<(), TaskError> {
+        match (name, value) {
+            ("leader_action_mode", KeywordValue::Str(s)) => {
+                self.leader_mode = ActionMode::parse(&s).map_err(|e| rename(e, name))?
+            }
+            ("follower_action_mode", KeywordValue::Str(s)) => {
+                self.follower_mode = ActionMode::parse(&s).map_err(|e| rename(e, name))?
+            }
+            (n, _) if NOT_TEAM_KEYWORDS.contains(&n) => {
+                return Err(TaskError::invalid(
+                    n,
+                    "not a keyword of the team environment (each agent has its own action mode \
+                     and observes through its own stack)",
+                ))
+            }
+            (n, v) => self.shared.set_keyword(n, v)?,
+        }
+        Ok(())
+    }
+}
+
+/// `e` reported under keyword `name`.
+fn rename(e: TaskError, name: &str) -> TaskError {
+    match e {
+        TaskError::Invalid { reason, .. } => TaskError::invalid(name, reason),
+        other => other,
+    }
+}
+
+/// One team step's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamStep {
+    /// Per agent, in the order of [`AGENTS`].
+    pub rewards: [f64; 2],
+    pub terminated: bool,
+    pub truncated: bool,
+    pub reason: Option<String>,
+    pub info: [f64; TEAM_INFO_DIM],
+}
+
+/// One team environment: a closed loop per episode with both UAVs' forces set by actions.
+pub struct TeamEnv {
+    core: EpisodeCore,
+    /// Each agent's action configuration, in the order of [`AGENTS`].
+    roles: [EnvConfig; 2],
+}
+
+impl TeamEnv {
+    /// Validates `config`, reads its files once; `entropy` as [`EpisodeCore::new`].
+    pub fn new(config: &TeamConfig, entropy: u64) -> Result<Self, TaskError> {
+        Ok(Self {
+            core: EpisodeCore::new(config.shared.clone(), entropy)?,
+            roles: AGENTS.map(|r| config.role_config(r)),
+        })
+    }
+
+    /// The episode lifecycle under this environment.
+    pub fn core(&self) -> &EpisodeCore {
+        &self.core
+    }
+
+    pub fn core_mut(&mut self) -> &mut EpisodeCore {
+        &mut self.core
+    }
+
+    /// Starts an episode ([`EpisodeCore::reset`]); writes both observations (leader's first).
+    pub fn reset(
+        &mut self,
+        seed: Option<u64>,
+        obs: &mut [f32],
+    ) -> Result<[f64; TEAM_INFO_DIM], TaskError> {
+        check_row(obs)?;
+        self.core.reset(seed)?;
+        self.observe(obs)?;
+        Ok(self.info())
+    }
+
+    /// One step with each agent's action (`None`: that UAV flies its baseline controller).
+    /// Writes both observations.
+    pub fn step(
+        &mut self,
+        actions: [Option<[f32; 2]>; 2],
+        obs: &mut [f32],
+    ) -> Result<TeamStep, TaskError> {
+        check_row(obs)?;
+        let leader = action::force_override(&self.roles[0], actions[0])?;
+        let follower = action::force_override(&self.roles[1], actions[1])?;
+        let ending = self.core.advance(leader, follower)?;
+        let lp = self.core.closed_loop().expect("advanced");
+        let errors = TruthErrors::of(lp);
+        let terms = RewardTerms::of(&errors);
+        let rewards = if self.core.config().team_reward {
+            [terms.team(); 2]
+        } else {
+            AGENTS.map(|r| terms.reward(r, false))
+        };
+        let info = self.info_of(&errors, &terms);
+        self.observe(obs)?;
+        Ok(TeamStep {
+            rewards,
+            terminated: ending.terminated,
+            truncated: ending.truncated,
+            reason: ending.reason,
+            info,
+        })
+    }
+
+    /// Writes the leader's observation, then the follower's, each from its own stack only.
+    pub fn observe(&self, obs: &mut [f32]) -> Result<(), TaskError> {
+        check_row(obs)?;
+        let (leader, follower) = obs.split_at_mut(Role::Leader.obs_dim());
+        self.core.observe(Role::Leader, false, leader)?;
+        self.core.observe(Role::Follower, false, follower)
+    }
+
+    /// Each agent's baseline action of the last outer step, leader first.
+    pub fn baseline_actions(&self) -> [f64; 4] {
+        let [lx, ly] = self.baseline_action(0);
+        let [fx, fy] = self.baseline_action(1);
+        [lx, ly, fx, fy]
+    }
+
+    fn baseline_action(&self, agent: usize) -> [f64; 2] {
+        let c = &self.roles[agent];
+        action::baseline_action(c, self.core.baseline_force(c.role))
+    }
+
+    /// The instant's info, in the order of [`TEAM_INFO_KEYS`].
+    pub fn info(&self) -> [f64; TEAM_INFO_DIM] {
+        let Some(lp) = self.core.closed_loop() else {
+            return [0.0; TEAM_INFO_DIM];
+        };
+        let e = TruthErrors::of(lp);
+        self.info_of(&e, &RewardTerms::of(&e))
+    }
+
+    fn info_of(&self, e: &TruthErrors, terms: &RewardTerms) -> [f64; TEAM_INFO_DIM] {
+        let mut values = [0.0; TEAM_INFO_DIM];
+        let t = self.core.closed_loop().map_or(0.0, |lp| lp.truth().time);
+        values[..SHARED_INFO_DIM].copy_from_slice(&shared_info(t, e, terms));
+        values[SHARED_INFO_DIM..].copy_from_slice(&self.baseline_actions());
+        values
+    }
+}
+
+fn check_row(obs: &[f32]) -> Result<(), TaskError> {
+    if obs.len() != TEAM_OBS_DIM {
+        return Err(TaskError::invalid(
+            "obs",
+            format!(
+                "buffer of length {} for the team's observations of {TEAM_OBS_DIM} (leader's, \
+                 then follower's)",
+                obs.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rl::batch::{Autoreset, StepOutput, TeamBatch};
+    use crate::rl::env::TandemEnv;
+    use nalgebra::Vector2;
+
+    const LEADER_DIM: usize = 24;
+
+    fn config(seconds: f64) -> TeamConfig {
+        let mut c = TeamConfig::default();
+        c.shared.max_episode_seconds = Some(seconds);
+        c
+    }
+
+    fn actions(k: usize) -> [[f32; 2]; 2] {
+        let f = |i: usize| ((i + 3 * k) as f32 * 0.37).sin();
+        [[f(0), f(1)], [f(2), f(3)]]
+    }
+
+    #[test]
+    fn each_agent_sees_and_earns_what_its_single_agent_env_shows() {
+        // The team with the follower on its baseline is the leader's single-agent env, bit for
+        // bit, and the other way round.
+        for (agent, role) in AGENTS.iter().enumerate() {
+            let mut team = TeamEnv::new(&config(0.5), 0).unwrap();
+            let mut single = TandemEnv::new(team.roles[agent].clone(), 0).unwrap();
+            let mut row = vec![0.0; TEAM_OBS_DIM];
+            let mut obs = vec![0.0; role.obs_dim()];
+            team.reset(Some(9), &mut row).unwrap();
+            single.reset(Some(9), &mut obs).unwrap();
+            let part = |row: &[f32]| match role {
+                Role::Leader => row[..LEADER_DIM].to_vec(),
+                Role::Follower => row[LEADER_DIM..].to_vec(),
+            };
+            assert_eq!(part(&row), obs);
+            for k in 0..6 {
+                let a = actions(k)[agent];
+                let mut both = [None, None];
+                both[agent] = Some(a);
+                let t = team.step(both, &mut row).unwrap();
+                let s = single.step(Some(a), &mut obs).unwrap();
+                assert_eq!(part(&row), obs, "{role:?} step {k}");
+                assert_eq!(t.rewards[agent], s.reward);
+                assert_eq!(t.info[..SHARED_INFO_DIM], s.info.values[..SHARED_INFO_DIM]);
+            }
+        }
+    }
+
+    #[test]
+    fn both_baselines_reproduce_the_closed_loop_and_the_team_reward_is_shared() {
+        let mut c = config(0.3);
+        c.shared.record_trace = true;
+        c.shared.team_reward = true;
+        let mut team = TeamEnv::new(&c, 0).unwrap();
+        let mut row = vec![0.0; TEAM_OBS_DIM];
+        team.reset(Some(4), &mut row).unwrap();
+        let mut last = None;
+        while last.as_ref().is_none_or(|s: &TeamStep| !s.truncated) {
+            last = Some(team.step([None, None], &mut row).unwrap());
+        }
+        let s = last.unwrap();
+        assert_eq!(s.rewards[0], s.rewards[1]);
+        let spec = crate::scenarios::by_name("figure8").unwrap();
+        let mut reference = crate::closed_loop::ClosedLoop::new(&spec, 4).unwrap();
+        reference.advance(0.3).unwrap();
+        let lp = team.core().closed_loop().unwrap();
+        assert_eq!(lp.trace().rows, reference.trace().rows);
+    }
+
+    /// Per step, the leader's observations and the follower's.
+    type Views = (Vec<Vec<f32>>, Vec<Vec<f32>>);
+
+    /// Follower observations of two team episodes of one seed and the same actions, where the
+    /// second one's leader gets a new reference (and, with `leader_action`, a different action)
+    /// at step `at`; also the leader observations of both.
+    fn follower_view(c: &TeamConfig, at: usize, leader_action: Option<[f32; 2]>) -> [Views; 2] {
+        [false, true].map(|changed| {
+            let mut team = TeamEnv::new(c, 0).unwrap();
+            let mut row = vec![0.0; TEAM_OBS_DIM];
+            team.reset(Some(2), &mut row).unwrap();
+            let (mut leader, mut follower) = (vec![], vec![]);
+            for k in 0..at + 3 {
+                let mut a = actions(k).map(Some);
+                if changed && k == at {
+                    let waypoints = [Vector2::new(3.0, -2.0), Vector2::new(6.0, 1.0)];
+                    team.core_mut()
+                        .schedule_leader_reference(None, &waypoints, &[2.0, 2.0])
+                        .unwrap();
+                }
+                if changed && k >= at {
+                    a[0] = leader_action.or(a[0]);
+                }
+                team.step(a, &mut row).unwrap();
+                leader.push(row[..LEADER_DIM].to_vec());
+                follower.push(row[LEADER_DIM..].to_vec());
+            }
+            (leader, follower)
+        })
+    }
+
+    #[test]
+    fn the_follower_learns_of_a_leader_change_only_through_the_payload() {
+        // One outer period per step: the follower's observation after the step of the change
+        // comes from measurements taken before the leader's new force acted, so it is unchanged;
+        // the step after, the cables have carried the change to it.
+        let mut c = config(2.0);
+        c.shared.action_repeat = 1;
+        let at = 20;
+        let [(l0, f0), (l1, f1)] = follower_view(&c, at, Some([-0.9, 0.8]));
+        assert_eq!(
+            f0[..=at],
+            f1[..=at],
+            "nothing reaches the follower in the step itself"
+        );
+        assert_ne!(f0[at + 2], f1[at + 2], "the payload carries the change");
+        assert_ne!(l0[at], l1[at], "the leader sees its new reference at once");
+    }
+
+    #[test]
+    fn a_new_leader_reference_with_the_same_forces_leaves_the_follower_blind_to_it() {
+        // In `replace` mode the leader's force is its action: a new reference changes the
+        // leader's observation and nothing physical, so the follower sees no difference at all.
+        let at = 4;
+        let [(l0, f0), (l1, f1)] = follower_view(&config(1.0), at, None);
+        assert_eq!(f0, f1);
+        assert_ne!(l0[at], l1[at]);
+    }
+
+    #[test]
+    fn a_team_batch_equals_single_team_envs_whatever_the_threads() {
+        let n = 3;
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut b = TeamBatch::new(n, &config(0.2), Autoreset::NextStep, 0).unwrap();
+                let mut obs = vec![0.0; n * TEAM_OBS_DIM];
+                let mut info = vec![0.0; n * TEAM_INFO_DIM];
+                let (mut rewards, mut term, mut trunc) =
+                    (vec![0.0; 2 * n], vec![false; n], vec![false; n]);
+                let mut state = vec![0.0; n * TEAM_OBS_DIM];
+                b.reset(&[Some(7), Some(8), Some(9)], None, &mut obs, &mut info)
+                    .unwrap();
+                let mut all = vec![];
+                for k in 0..6 {
+                    let a: Vec<f32> = (0..n).flat_map(|_| actions(k).concat()).collect();
+                    let out = StepOutput {
+                        obs: &mut obs,
+                        rewards: &mut rewards,
+                        terminated: &mut term,
+                        truncated: &mut trunc,
+                        info: &mut info,
+                        final_obs: None,
+                        reset: None,
+                    };
+                    b.step(&a, &[false, k % 2 == 0], out).unwrap();
+                    b.states(&mut state).unwrap();
+                    all.push((obs.clone(), rewards.clone(), state.clone(), trunc.clone()));
+                }
+                all
+            })
+        };
+        let one = run(1);
+        assert_eq!(one, run(2));
+        // Sub-env 1 alone, seeded 8: same observations, rewards and states.
+        let mut e = TeamEnv::new(&config(0.2), 1).unwrap();
+        let mut row = vec![0.0; TEAM_OBS_DIM];
+        let mut state = vec![0.0; TEAM_OBS_DIM];
+        e.reset(Some(8), &mut row).unwrap();
+        let range = TEAM_OBS_DIM..2 * TEAM_OBS_DIM;
+        for (k, (obs, rewards, states, _)) in one.iter().enumerate().take(4) {
+            let a = actions(k);
+            let s = e
+                .step([Some(a[0]), (k % 2 != 0).then_some(a[1])], &mut row)
+                .unwrap();
+            e.core().write_state(&mut state).unwrap();
+            assert_eq!(obs[range.clone()], row[..], "step {k}");
+            assert_eq!(rewards[2..4], s.rewards);
+            assert_eq!(states[range.clone()], state[..]);
+        }
+        assert!(
+            one[3].3.iter().all(|t| *t),
+            "0.2 s episodes truncate at step 4"
+        );
+    }
+
+    #[test]
+    fn team_keywords_are_the_shared_ones_and_one_mode_per_agent() {
+        let names: Vec<_> = TeamConfig::default()
+            .keywords()
+            .iter()
+            .map(|k| k.name)
+            .collect();
+        assert!(names.contains(&"leader_action_mode") && names.contains(&"scenario"));
+        assert!(!names.contains(&"action_mode") && !names.contains(&"privileged"));
+        let mut c = TeamConfig::default();
+        let e = c
+            .set_keyword("follower_action_mode", KeywordValue::Str("add".into()))
+            .unwrap_err();
+        assert!(e.to_string().contains("follower_action_mode"), "{e}");
+        let e = c
+            .set_keyword("privileged", KeywordValue::Bool(true))
+            .unwrap_err();
+        assert!(e.to_string().contains("team"), "{e}");
+        c.set_keyword("leader_action_mode", KeywordValue::Str("residual".into()))
+            .unwrap();
+        assert_eq!(
+            c.role_config(Role::Leader).action_mode,
+            ActionMode::Residual
+        );
+        assert_eq!(
+            c.role_config(Role::Follower).action_mode,
+            ActionMode::Replace
+        );
+        let mut row = vec![0.0; 5];
+        let mut e = TeamEnv::new(&c, 0).unwrap();
+        assert!(e
+            .reset(None, &mut row)
+            .unwrap_err()
+            .to_string()
+            .contains("39"));
+    }
+}
