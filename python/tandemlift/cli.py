@@ -4,7 +4,8 @@
 named scenario, writes ``DIR/trace.csv``, ``DIR/metrics.json`` and PNG plots (for the planning
 scenarios ``obstacles`` and ``popup`` also ``DIR/map.png``), and prints our RMSEs beside the
 paper's. ``tandemlift evaluate --role R --policy P [--policy P2 ...] --out DIR`` compares policies
-with the baseline under identical disturbances (:mod:`tandemlift.evaluate`). Both take ``--gains
+with the baseline under identical disturbances (:mod:`tandemlift.evaluate`), serially or, with
+``--ray [ADDRESS]``, as Ray tasks (:mod:`tandemlift.grid`, ``docs/RAY.md``). Both take ``--gains
 tuned|paper``, the baseline's gain set. ``tandemlift list`` lists the named scenarios.
 
 A bad argument (a seed outside [0, 2**64), an ``--out`` that is empty, a file or cannot be
@@ -42,6 +43,8 @@ from tandemlift.paper import PAPER_RMSE, UNITS
 CHUNK_SECONDS = 0.1
 #: The exit code of a run stopped by SIGINT (128 + 2, the shells' convention).
 EXIT_SIGINT = 130
+#: The exit code of an evaluation some of whose episodes failed to run (the tables are written).
+EXIT_FAILED_JOBS = 1
 #: The most seeds ``--seeds`` may list.
 MAX_SEEDS = 1_000_000
 
@@ -329,8 +332,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if not scenarios:
         raise CliError(f"--scenarios {args.scenarios!r} names no scenario")
     out: Path = args.out
-    say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
-    episodes, total, interrupted = _run_evaluation(ev, args, policies, scenarios, say)
+    episodes, total, interrupted, failed = _run_evaluation(ev, args, policies, scenarios)
     if interrupted:
         done = f"interrupted (SIGINT) after {len(episodes)} of {total} episodes"
         if not episodes:
@@ -342,33 +344,61 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"tandemlift: {done}; wrote them to {out}", file=sys.stderr)
         return EXIT_SIGINT
     ev.write_outputs(episodes, out)
+    if failed:
+        _report_failed_jobs(failed, total, out)
     print((out / "summary.md").read_text())
     print(f"wrote {out}/episodes.csv, summary.csv, summary.md and plots ({args.gains} gains)")
-    return 0
+    return EXIT_FAILED_JOBS if failed else 0
 
 
-def _run_evaluation(ev, args, policies, scenarios, say) -> tuple[list, int, bool]:
-    """The episodes of ``evaluate.evaluate``'s loop (same order, same traces kept), stopping at
-    Ctrl-C with the episodes that have ended: ``(episodes, total, interrupted)``. Each episode is
-    a gym env stepped from Python, so ``KeyboardInterrupt`` arrives within one env step."""
-    total = len(scenarios) * len(args.seeds) * len(policies)
-    episodes: list = []
+def _run_evaluation(ev, args, policies, scenarios) -> tuple[list, int, bool, list]:
+    """The episodes of the evaluation (``evaluate.episode_jobs``: the order of the tables, the
+    first seed's traces kept), serially or through Ray (``--ray``, :mod:`tandemlift.grid`), with
+    a progress bar and a line per episode unless ``--quiet``; stops at Ctrl-C with the episodes
+    that have ended. Serially each episode is a gym env stepped from Python, so
+    ``KeyboardInterrupt`` arrives within one env step. Returns ``(episodes, total, interrupted,
+    failed jobs)``."""
+    from tandemlift import grid
+
     try:
         ev.check_settings(args.role, policies, scenarios, args.gains)
-        for sc in scenarios:
-            for i, seed in enumerate(args.seeds):
-                for p in policies:
-                    e = ev.run_episode(p, args.role, sc, seed, keep_trace=i == 0, gains=args.gains)
-                    episodes.append(e)
-                    if say:
-                        say(
-                            f"{sc} seed {seed} {p.name}: x_e {format_value(e.rmse['x_e'])} "
-                            f"y_e {format_value(e.rmse['y_e'])}"
-                            + (f" FAILED ({e.failure})" if e.failure else "")
-                        )
     except KeyboardInterrupt:
-        return episodes, total, True
-    return episodes, total, False
+        return [], len(scenarios) * len(args.seeds) * len(policies), True, []
+    jobs = ev.episode_jobs(args.role, policies, scenarios, args.seeds, args.gains)
+    bar = None if args.quiet else grid.ProgressBar(len(jobs), "episodes")
+
+    def report(result, done: int) -> None:
+        e = result.value if result.ok else result.job.failed(result.error)
+        bar.update(done, result.ok, ev.episode_line(e))
+
+    if args.ray is not None:
+        _check_ray_installed()
+    outcome = grid.run(jobs, ray=args.ray, on_result=None if bar is None else report)
+    if bar is not None:
+        bar.close()
+    return ev.episodes_of(outcome), len(jobs), outcome.interrupted, outcome.failed
+
+
+def _check_ray_installed() -> None:
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        raise CliError(
+            "--ray needs Ray: pip install 'tandemlift[ray]' (or: pip install 'ray[tune]')"
+        ) from None
+
+
+def _report_failed_jobs(failed: list, total: int, out: Path) -> None:
+    """Names every episode that did not run (its row in the tables says ``job failed``) on
+    stderr and at the end of ``summary.md``."""
+    lines = [f"- {r.job.label()}: {r.error}" for r in failed]
+    head = f"**Failed jobs**: {len(failed)} of {total} episodes did not run to their end"
+    with open(out / "summary.md", "a") as f:
+        f.write(f"\n{head} (their rows count as failures, with NaN RMSEs):\n\n")
+        f.write("\n".join(lines) + "\n")
+    print(f"tandemlift: {len(failed)} of {total} episodes failed:", file=sys.stderr)
+    for line in lines:
+        print(f"  {line[2:]}", file=sys.stderr)
 
 
 def cmd_list(_args: argparse.Namespace) -> int:
@@ -453,7 +483,17 @@ def build_parser() -> argparse.ArgumentParser:
         "policy's partner): tuned for this plant (default) or the paper's published ones",
     )
     ev.add_argument("--out", required=True, type=out_folder, help="output folder")
-    ev.add_argument("--quiet", action="store_true", help="no per-episode lines")
+    ev.add_argument(
+        "--ray",
+        nargs="?",
+        const="local",
+        default=None,
+        metavar="ADDRESS",
+        help="run the episodes as Ray tasks: on a private local Ray using every core (no "
+        "ADDRESS), or on the Ray cluster at ADDRESS (HOST:PORT, or `auto` for RAY_ADDRESS); "
+        "the results are the serial ones bit for bit (needs tandemlift[ray]; docs/RAY.md)",
+    )
+    ev.add_argument("--quiet", action="store_true", help="no progress bar, no per-episode lines")
     ev.set_defaults(func=cmd_evaluate)
     lst = sub.add_parser("list", help="list the named scenarios")
     lst.set_defaults(func=cmd_list)

@@ -63,6 +63,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from tandemlift import grid
 from tandemlift.envs import ROLES, baseline_policy
 from tandemlift.envs._keywords import DEFAULTS
 
@@ -760,6 +761,73 @@ def plot(episodes: list[Episode], out: Path) -> None:
     plt.close(fig)
 
 
+@dataclass
+class EpisodeJob:
+    """One episode of an evaluation grid, as a :mod:`tandemlift.grid` job: everything the episode
+    depends on (the seed fixes every random stream), so it flies the same wherever it runs."""
+
+    policy: Policy
+    role: str
+    scenario: str
+    seed: int
+    keep_trace: bool
+    gains: str = DEFAULT_GAINS
+
+    def run(self) -> Episode:
+        return run_episode(
+            self.policy, self.role, self.scenario, self.seed, self.keep_trace, self.gains
+        )
+
+    def label(self) -> str:
+        return f"{self.scenario} seed {self.seed} {self.policy.name}"
+
+    def failed(self, error: str) -> Episode:
+        """The row of an episode that did not run to its end (it raised, or its Ray worker kept
+        dying): NaN RMSEs and duration, ``failure`` = ``job failed: <error>``. It counts as a
+        failure in the tables, so a lost episode cannot pass unseen."""
+        rmse = {m: math.nan for m in METRICS}
+        return Episode(
+            self.policy.name,
+            self.scenario,
+            self.seed,
+            rmse,
+            f"job failed: {error}",
+            math.nan,
+            self.gains,
+        )
+
+
+def episode_jobs(
+    role: str,
+    policies: list[Policy],
+    scenarios: list[str],
+    seeds: list[int],
+    gains: str = DEFAULT_GAINS,
+    keep_traces: bool = True,
+) -> list[EpisodeJob]:
+    """The evaluation's episodes in table order (scenario, then seed, then policy); the first
+    seed of each scenario keeps its trace (for the plots) when ``keep_traces``."""
+    return [
+        EpisodeJob(p, role, sc, seed, keep_trace=keep_traces and i == 0, gains=gains)
+        for sc in scenarios
+        for i, seed in enumerate(seeds)
+        for p in policies
+    ]
+
+
+def episodes_of(outcome: grid.Outcome) -> list[Episode]:
+    """The episodes of a grid's outcome, in job order; a failed job as :meth:`EpisodeJob.failed`."""
+    return [r.value if r.ok else r.job.failed(r.error) for r in outcome.results]
+
+
+def episode_line(e: Episode) -> str:
+    """The progress line of a finished episode."""
+    return (
+        f"{e.scenario} seed {e.seed} {e.policy}: x_e {e.rmse['x_e']:.3f} "
+        f"y_e {e.rmse['y_e']:.3f}" + (f" FAILED ({e.failure})" if e.failure else "")
+    )
+
+
 def evaluate(
     role: str,
     policies: list[Policy],
@@ -768,22 +836,22 @@ def evaluate(
     out: Path | None = None,
     progress: Callable[[str], None] | None = None,
     gains: str = DEFAULT_GAINS,
+    ray: str | None = None,
 ) -> tuple[list[Episode], list[dict[str, Any]]]:
     """Runs every policy on every (scenario, seed), the baseline with gain set ``gains`` in every
     env; writes the outputs when ``out`` is given. Every env's settings are checked (by the Rust
-    core) before the first episode runs."""
+    core) before the first episode runs. ``ray`` (``"local"``, ``"auto"`` or a cluster address)
+    runs the episodes as Ray tasks (:mod:`tandemlift.grid`): the same episodes, bit for bit."""
     check_settings(role, policies, scenarios, gains)
-    episodes = []
-    for sc in scenarios:
-        for i, seed in enumerate(seeds):
-            for p in policies:
-                keep = i == 0 and out is not None
-                e = run_episode(p, role, sc, seed, keep_trace=keep, gains=gains)
-                episodes.append(e)
-                if progress:
-                    progress(
-                        f"{sc} seed {seed} {p.name}: x_e {e.rmse['x_e']:.3f} "
-                        f"y_e {e.rmse['y_e']:.3f}" + (f" FAILED ({e.failure})" if e.failure else "")
-                    )
+    jobs = episode_jobs(role, policies, scenarios, seeds, gains, keep_traces=out is not None)
+
+    def report(result: grid.JobResult, _done: int) -> None:
+        e = result.value if result.ok else result.job.failed(result.error)
+        progress(episode_line(e))
+
+    outcome = grid.run(jobs, ray=ray, on_result=report if progress else None)
+    if outcome.interrupted:
+        raise KeyboardInterrupt
+    episodes = episodes_of(outcome)
     rows = write_outputs(episodes, out) if out is not None else summarise(episodes)
     return episodes, rows
