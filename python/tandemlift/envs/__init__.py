@@ -18,6 +18,11 @@ package does not import it) hold the classes, :mod:`~tandemlift.envs.baseline` t
 policy; ``_keywords`` (the keyword table and observation layout of the Rust core), ``_batch``
 (the native batch and the checks Rust cannot make), ``_docs`` (the generated docstrings) and
 ``_registration`` (ids, registration, the SB3 factory) are shared by them.
+
+Both UAVs learned: :mod:`~tandemlift.envs.team` holds the two-agent envs, a PettingZoo
+``ParallelEnv`` (:class:`~tandemlift.envs.team.TeamParallelEnv`) and a native vector env for
+multi-agent trainers (:class:`~tandemlift.envs.team.TeamVectorEnv`); they need PettingZoo
+(``pip install tandemlift[team]``) and are imported on first use.
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ from tandemlift.envs.vector import TandemLiftVectorEnv
 __all__ = [
     "ROLES",
     "BaselineAction",
+    "TeamParallelEnv",
+    "TeamVectorEnv",
     "TandemLiftEnv",
     "TandemLiftVectorEnv",
     "baseline_policy",
@@ -38,3 +45,12 @@ __all__ = [
 ]
 
 register_envs()
+
+
+def __getattr__(name: str):
+    # The team envs need PettingZoo (the optional extra tandemlift[team]): imported when used.
+    if name in ("TeamParallelEnv", "TeamVectorEnv"):
+        from tandemlift.envs import team
+
+        return getattr(team, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

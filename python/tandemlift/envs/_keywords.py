@@ -22,6 +22,13 @@ NAMES: tuple[str, ...] = tuple(k["name"] for k in KEYWORDS)
 DEFAULTS: dict[str, Any] = {k["name"]: k["default"] for k in KEYWORDS}
 
 
+#: The team environments' keywords (``_core.team_env_keywords()``): those above but
+#: ``action_mode`` and ``privileged``, plus one action mode per agent.
+TEAM_KEYWORDS: tuple[dict[str, Any], ...] = tuple(_core.team_env_keywords())
+#: Team keyword name -> default.
+TEAM_DEFAULTS: dict[str, Any] = {k["name"]: k["default"] for k in TEAM_KEYWORDS}
+
+
 def collect(values: Mapping[str, Any]) -> dict[str, Any]:
     """The env keywords out of ``values`` (an ``__init__``'s ``locals()``), for
     ``_core.NativeVecEnv``, which checks them."""

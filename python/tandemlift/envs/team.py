@@ -1,0 +1,399 @@
+"""Both UAVs learned: the two-agent environments, a PettingZoo ``ParallelEnv`` and a native
+vector env for training.
+
+Agents ``"leader"`` and ``"follower"``, each with exactly the observation and action spaces of
+``TandemLift/Leader-v0`` and ``TandemLift/Follower-v0`` (a policy trained alone pairs with one
+trained in the team without change). Each agent's observation comes from its own UAV's stack
+only, as in the single-agent envs; nothing passes between the agents but the payload and its
+cables. :meth:`TeamParallelEnv.state` (ground truth in both roles' observation layouts) is for
+centralised critics during training; no actor reads it.
+
+One native batch underlies both classes (``_core.NativeVecEnv(num_envs, "team", ...)``): a batch
+step is one call into Rust with the GIL released, the sub-envs spread over cores; sub-env ``i``
+seeded ``s`` equals a :class:`TeamParallelEnv` reset with seed ``s`` bit for bit, whatever the
+number of threads.
+
+The keywords are those of the single-agent envs (``tandemlift.envs.TandemLiftEnv``) without
+``role``, ``action_mode`` and ``privileged``, plus ``leader_action_mode`` and
+``follower_action_mode``; ``team_reward=True`` gives both agents the shared team reward (the mean
+of their own rewards) instead of their own. ``inspect.signature`` shows them with their Rust
+defaults (``_core.team_env_keywords()``).
+"""
+
+from __future__ import annotations
+
+import inspect
+import secrets
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from tandemlift import _core
+from tandemlift._core import TandemLiftError
+from tandemlift._seeds import check_seed, seed_list
+from tandemlift.envs import _keywords
+from tandemlift.envs._batch import (
+    BaselineAction,
+    Renderer,
+    check_actions,
+    check_options,
+    check_render_mode,
+    closed,
+)
+
+__all__ = ["AGENTS", "TeamParallelEnv", "TeamVectorEnv"]
+
+#: The agents, in the order of the native rows.
+AGENTS: tuple[str, str] = ("leader", "follower")
+#: Columns of the team info table: time, ground-truth errors, reward terms, then each agent's
+#: baseline action.
+TEAM_INFO_KEYS: tuple[str, ...] = tuple(_core.NativeVecEnv.team_info_keys())
+_SCALARS = [k for k in TEAM_INFO_KEYS if not k.startswith("baseline_action")]
+_N_SCALARS = len(_SCALARS)
+_DIMS = {a: len(_keywords.observation_layout(a)) for a in AGENTS}
+_AUTORESET = ("next_step", "same_step", "disabled")
+
+
+def _with_team_keywords(*leading: inspect.Parameter):
+    """Gives an ``__init__(self, <leading>, **keywords)`` the signature that spells out every
+    team keyword with its Rust default, so that ``inspect.signature`` and ``help`` show them."""
+
+    def wrap(init):
+        params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD), *leading]
+        params += [
+            inspect.Parameter(k["name"], inspect.Parameter.KEYWORD_ONLY, default=k["default"])
+            for k in _keywords.TEAM_KEYWORDS
+        ]
+        init.__signature__ = inspect.Signature(params)
+        return init
+
+    return wrap
+
+
+def _keyword_table() -> str:
+    return "\n".join(
+        f"    {k['name']} (default {k['default']!r}): {k['doc']}" for k in _keywords.TEAM_KEYWORDS
+    )
+
+
+class _TeamBatch:
+    """The native team batch with its preallocated result arrays."""
+
+    def __init__(self, num_envs: Any, autoreset: str, keywords: dict[str, Any]):
+        # Rust checks num_envs, the keywords and their values (TypeError naming an unknown one).
+        self.core = _core.NativeVecEnv(
+            num_envs, "team", autoreset=autoreset, entropy=secrets.randbits(63), **keywords
+        )
+        n = self.n = self.core.num_envs
+        d = self.core.obs_dim
+        self.obs = np.zeros((n, d), np.float32)
+        self.rewards = np.zeros((n, 2), np.float64)
+        self.terminated = np.zeros(n, np.bool_)
+        self.truncated = np.zeros(n, np.bool_)
+        self.info = np.zeros((n, len(TEAM_INFO_KEYS)), np.float64)
+        self.state = np.zeros((n, self.core.state_dim), np.float32)
+        self.same_step = autoreset == "same_step"
+        self.final_obs = np.zeros((n, d), np.float32) if self.same_step else None
+        self.autoreset = np.zeros(n, np.bool_) if self.same_step else None
+        self.actions = np.zeros((n, 4), np.float32)
+        self.ended: list[tuple[int, str]] = []
+
+    def split(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """Each agent's columns of a (N, obs_dim) array, as copies."""
+        d = _DIMS["leader"]
+        return {"leader": rows[:, :d].copy(), "follower": rows[:, d:].copy()}
+
+    def reset(self, seeds: list[int | None], mask: list[bool] | None = None) -> None:
+        self.ended = []
+        self.core.reset(seeds, self.obs, self.info, mask)
+
+    def step(self, actions: Any, shape: tuple[int, ...], baseline: Any = None) -> None:
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions must be a dict keyed by agent, got {type(actions).__name__}")
+        unknown = [k for k in actions if k not in AGENTS]
+        if unknown:
+            raise ValueError(f"actions: unknown agent(s) {unknown!r} (agents: {list(AGENTS)})")
+        baseline = dict(baseline or {})
+        flags = []
+        for j, agent in enumerate(AGENTS):
+            if baseline.get(agent, False) or isinstance(actions.get(agent), BaselineAction):
+                flags.append(True)
+                continue
+            if agent not in actions:
+                raise ValueError(
+                    f"actions: no action for {agent!r} (give one, or baseline={{{agent!r}: True}})"
+                )
+            a, _ = check_actions(actions[agent], shape, self.n)
+            self.actions[:, 2 * j : 2 * j + 2] = a
+            flags.append(False)
+        self.ended = self.core.step(
+            self.actions,
+            flags,
+            self.obs,
+            self.rewards,
+            self.terminated,
+            self.truncated,
+            self.info,
+            self.final_obs,
+            self.autoreset,
+        )
+
+    def write_state(self) -> np.ndarray:
+        self.core.states(self.state)
+        return self.state
+
+    def scalar_infos(self) -> dict[str, np.ndarray]:
+        """Every scalar info column as an (N,) array."""
+        cols = self.info[:, :_N_SCALARS].T.copy()
+        return dict(zip(_SCALARS, cols, strict=True))
+
+    def baseline_actions(self) -> dict[str, np.ndarray]:
+        """Each agent's baseline action (N, 2) float32, as the info reports it."""
+        b = self.info[:, _N_SCALARS:].astype(np.float32)
+        return {"leader": b[:, :2].copy(), "follower": b[:, 2:].copy()}
+
+
+def _spaces(limit: float) -> tuple[dict[str, spaces.Box], dict[str, spaces.Box], spaces.Box]:
+    obs = {a: spaces.Box(-limit, limit, (_DIMS[a],), np.float32) for a in AGENTS}
+    act = {a: spaces.Box(-1.0, 1.0, (2,), np.float32) for a in AGENTS}
+    state = spaces.Box(-limit, limit, (sum(_DIMS.values()),), np.float32)
+    return obs, act, state
+
+
+class TeamVectorEnv:
+    """`num_envs` two-agent TandemLift episodes stepped natively in one Rust call.
+
+    For multi-agent trainers: ``reset(seed=None) -> (obs, infos)`` and
+    ``step(actions) -> (obs, rewards, terminated, truncated, infos)``, where ``obs``,
+    ``rewards`` and ``actions`` are dicts keyed by agent (``"leader"``, ``"follower"``) of
+    (N, dim) float32, (N,) float64 and (N, 2) float arrays, and ``terminated`` / ``truncated``
+    are (N,) bool arrays shared by both agents (they end together). ``state()`` is the (N, 39)
+    global state for a centralised critic. An agent whose action is a
+    :class:`~tandemlift.envs.BaselineAction` (or with ``step(..., baseline={agent: True})``)
+    flies the paper's baseline controller.
+
+    Autoreset and seeding follow the single-agent vector envs (``autoreset_mode``:
+    ``"next_step"``, Gymnasium's default; ``"same_step"``, SB3's, with the ended episodes' last
+    observations in ``infos["final_obs"][agent]`` and the mask in ``infos["_final"]``; or
+    ``"disabled"``): ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i``, a list gives each its
+    own, ``options={"reset_mask": mask}`` resets only some.
+
+    ``infos`` holds every scalar of the team info table as (N,) arrays (the time, the
+    ground-truth errors x_e, y_e, theta_e, F_Fx, v_c2y and the four reward terms),
+    ``baseline_action`` ({agent: (N, 2)}) and, in a step where episodes ended, ``reason``
+    (object array, '' for the others).
+
+    Keywords (besides ``num_envs`` and ``autoreset_mode``):
+    {keywords}
+    """
+
+    possible_agents: tuple[str, str] = AGENTS
+
+    @_with_team_keywords(
+        inspect.Parameter("num_envs", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=1),
+        inspect.Parameter(
+            "autoreset_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default="next_step"
+        ),
+    )
+    def __init__(self, num_envs: int = 1, autoreset_mode: str = "next_step", **keywords: Any):
+        if autoreset_mode not in _AUTORESET:
+            raise ValueError(f"autoreset_mode={autoreset_mode!r}: expected one of {_AUTORESET}")
+        self._batch: _TeamBatch | None = _TeamBatch(num_envs, autoreset_mode, keywords)
+        self.num_envs = self._batch.n
+        self.agents = list(AGENTS)
+        self.observation_spaces, self.action_spaces, self.state_space = _spaces(
+            self._batch.core.obs_limit
+        )
+        self._started = np.zeros(self.num_envs, np.bool_)
+
+    def _open(self, what: str) -> _TeamBatch:
+        if self._batch is None:
+            closed(self, what)
+        return self._batch
+
+    @property
+    def core(self) -> Any:
+        """The underlying ``_core.NativeVecEnv`` (role ``"team"``)."""
+        return self._open("core").core
+
+    @property
+    def step_seconds(self) -> float:
+        """Simulated seconds per step."""
+        return self._open("step_seconds").core.step_seconds
+
+    def _infos(self, b: _TeamBatch) -> dict[str, Any]:
+        infos: dict[str, Any] = b.scalar_infos()
+        infos["baseline_action"] = b.baseline_actions()
+        if b.ended:
+            reason = np.full(self.num_envs, "", dtype=object)
+            for i, r in b.ended:
+                reason[i] = r
+            infos["reason"] = reason
+        if b.same_step:
+            infos["final_obs"] = b.split(b.final_obs)
+            infos["_final"] = b.autoreset.copy()
+        return infos
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        b = self._open("reset()")
+        mask = check_options(options, ("reset_mask",)).get("reset_mask")
+        m = None
+        if mask is not None:
+            m = [bool(v) for v in np.asarray(mask, np.bool_).reshape(-1)]
+            if len(m) != self.num_envs:
+                raise ValueError(
+                    f"options['reset_mask'] must have {self.num_envs} entries, got {len(m)}"
+                )
+        b.reset(seed_list(seed, self.num_envs), m)
+        self._started |= True if m is None else np.asarray(m)
+        infos = self._infos(b)
+        infos.pop("final_obs", None)
+        infos.pop("_final", None)
+        return b.split(b.obs), infos
+
+    def step(self, actions: dict[str, Any], baseline: dict[str, bool] | None = None):
+        return self._step(actions, (self.num_envs, 2), baseline)
+
+    def _step(self, actions: Any, shape: tuple[int, ...], baseline: dict[str, bool] | None):
+        """``step`` with each agent's actions of ``shape`` ((2,) for the parallel env)."""
+        b = self._open("step()")
+        if not self._started.all():
+            never = np.flatnonzero(~self._started).tolist()
+            raise TandemLiftError(f"step() before reset(): sub-env(s) {never} never reset")
+        b.step(actions, shape, baseline)
+        rewards = {a: b.rewards[:, j].copy() for j, a in enumerate(AGENTS)}
+        return b.split(b.obs), rewards, b.terminated.copy(), b.truncated.copy(), self._infos(b)
+
+    def schedule_leader_reference(self, index: int, waypoints, segment_times, at=None) -> None:
+        """Sub-env ``index``'s leader switches to a new reference (see
+        ``TandemLiftEnv.schedule_leader_reference``); the follower is not told."""
+        self.core.schedule_leader_reference(
+            int(index),
+            [tuple(map(float, w)) for w in waypoints],
+            [float(t) for t in segment_times],
+            at,
+        )
+
+    def state(self) -> np.ndarray:
+        """The (N, 39) global state (ground truth), for centralised critics only."""
+        return self._open("state()").write_state().copy()
+
+    def close(self) -> None:
+        self._batch = None
+
+
+class TeamParallelEnv(ParallelEnv):
+    """One two-agent TandemLift episode as a PettingZoo ``ParallelEnv``.
+
+    Agents ``"leader"`` and ``"follower"`` act at once; ``observation_space(agent)`` and
+    ``action_space(agent)`` are those of ``TandemLift/Leader-v0`` and ``TandemLift/Follower-v0``.
+    Each agent's reward is its own (leader: tracking terms; follower: its force and sideslip
+    terms) or, with ``team_reward=True``, the shared team reward. Both agents terminate when the
+    system fails (crash, slack cable, divergence, tilt, collision) and truncate at the
+    scenario's end or ``max_episode_seconds``; then ``agents`` is empty until ``reset``.
+    ``infos[agent]`` holds the info table's scalars, that agent's ``baseline_action`` and, at
+    the end, ``reason``. ``state()`` is the global state for a centralised critic only.
+
+    Keywords (besides ``render_mode``):
+    {keywords}
+    """
+
+    metadata = {"name": "tandemlift_team_v0", "render_modes": ["rgb_array"], "render_fps": 20}
+
+    @_with_team_keywords(
+        inspect.Parameter("render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None)
+    )
+    def __init__(self, render_mode: str | None = None, **keywords: Any):
+        check_render_mode(render_mode)
+        self._vec: TeamVectorEnv | None = TeamVectorEnv(1, "disabled", **keywords)
+        self.render_mode = render_mode
+        self.possible_agents = list(AGENTS)
+        self.agents: list[str] = []
+        self.observation_spaces = self._vec.observation_spaces
+        self.action_spaces = self._vec.action_spaces
+        self.state_space = self._vec.state_space
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self._vec.step_seconds)}
+        self._renderer = Renderer()
+
+    def _open(self, what: str) -> TeamVectorEnv:
+        if self._vec is None:
+            closed(self, what)
+        return self._vec
+
+    @property
+    def core(self) -> Any:
+        """The underlying ``_core.NativeVecEnv`` (role ``"team"``, one sub-env)."""
+        return self._open("core").core
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self.action_spaces[agent]
+
+    def _agent_infos(self, infos: dict[str, Any]) -> dict[str, dict[str, Any]]:
+        shared = {k: float(infos[k][0]) for k in _SCALARS}
+        if "reason" in infos:
+            shared["reason"] = str(infos["reason"][0])
+        return {a: {**shared, "baseline_action": infos["baseline_action"][a][0]} for a in AGENTS}
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        vec = self._open("reset()")
+        # No reset option is defined; PettingZoo's API test passes arbitrary ones, which a
+        # ParallelEnv accepts: a dict is required, its keys are ignored.
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+        if seed is not None:
+            check_seed(seed)
+        obs, infos = vec.reset(seed=seed)
+        self.agents = list(AGENTS)
+        if self.render_mode is not None:
+            self._renderer.restart(vec.core, 0)
+        return {a: o[0] for a, o in obs.items()}, self._agent_infos(infos)
+
+    def step(self, actions: dict[str, Any]):
+        vec = self._open("step()")
+        if not self.agents:
+            raise TandemLiftError("step() without a running episode: call reset() first")
+        obs, rewards, term, trunc, infos = vec._step(actions, (2,), None)
+        done = bool(term[0] or trunc[0])
+        if done:
+            self.agents = []
+        if self.render_mode is not None:
+            self._renderer.record(vec.core, 0)
+        return (
+            {a: o[0] for a, o in obs.items()},
+            {a: float(r[0]) for a, r in rewards.items()},
+            {a: bool(term[0]) for a in AGENTS},
+            {a: bool(trunc[0]) for a in AGENTS},
+            self._agent_infos(infos),
+        )
+
+    def schedule_leader_reference(self, waypoints, segment_times, at=None) -> None:
+        """The leader switches to a new reference (see
+        ``TandemLiftEnv.schedule_leader_reference``); the follower is not told."""
+        self._open("schedule_leader_reference()").schedule_leader_reference(
+            0, waypoints, segment_times, at
+        )
+
+    def state(self) -> np.ndarray:
+        """The (39,) global state: ground truth in both roles' observation layouts, for
+        centralised critics during training only."""
+        return self._open("state()").state()[0]
+
+    def render(self) -> np.ndarray | None:
+        vec = self._open("render()")
+        if self.render_mode is None:
+            return None
+        return self._renderer.frame(vec.core, 0)
+
+    def close(self) -> None:
+        if self._vec is not None:
+            self._vec.close()
+        self._vec = None
+
+
+for _cls in (TeamVectorEnv, TeamParallelEnv):
+    _cls.__doc__ = _cls.__doc__.replace("{keywords}", _keyword_table())
