@@ -1,0 +1,85 @@
+"""Env-steps per second of the team vector env against the single-agent vector env, same run.
+
+Both fly ``scenario="random"`` with random actions from Python at ``--envs`` sub-envs: the
+single-agent ``TandemLift/Leader-v0`` vector env (one learned UAV) and
+:class:`tandemlift.envs.TeamVectorEnv` (both learned; one env-step moves both agents, so it is
+two agent-steps). The two are measured alternately, ``--trials`` times each, and the ratio of
+their medians is reported: on a shared machine the ratio is steadier than either rate.
+Run: ``python benchmarks/team_throughput.py [--envs 64] [--seconds 3] [--trials 3]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import tandemlift  # noqa: F401  (registers the ids)
+from tandemlift.envs import TeamVectorEnv
+
+
+def _rate(step, num_envs: int, seconds: float) -> float:
+    steps = 0
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        step(steps % 64)
+        steps += 1
+    return steps * num_envs / (time.perf_counter() - start)
+
+
+def single_rate(num_envs: int, repeat: int, seconds: float) -> float:
+    vec = gym.make_vec(
+        "TandemLift/Leader-v0",
+        num_envs=num_envs,
+        vectorization_mode="vector_entry_point",
+        scenario="random",
+        action_repeat=repeat,
+    )
+    vec.reset(seed=0)
+    acts = np.random.default_rng(0).uniform(-1, 1, (64, num_envs, 2)).astype(np.float32)
+    rate = _rate(lambda k: vec.step(acts[k]), num_envs, seconds)
+    vec.close()
+    return rate
+
+
+def team_rate(num_envs: int, repeat: int, seconds: float) -> float:
+    vec = TeamVectorEnv(num_envs, scenario="random", action_repeat=repeat)
+    vec.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = [
+        {a: rng.uniform(-1, 1, (num_envs, 2)).astype(np.float32) for a in vec.agents}
+        for _ in range(64)
+    ]
+    rate = _rate(lambda k: vec.step(acts[k]), num_envs, seconds)
+    vec.close()
+    return rate
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--envs", type=int, default=64)
+    ap.add_argument("--repeat", type=int, default=5, help="action_repeat (outer periods/step)")
+    ap.add_argument("--seconds", type=float, default=3.0, help="wall time per measurement")
+    ap.add_argument("--trials", type=int, default=3, help="measurements of each (median)")
+    args = ap.parse_args()
+    threads = os.environ.get("RAYON_NUM_THREADS", f"default ({os.cpu_count()} cores)")
+    print(
+        f"scenario=random, {args.envs} envs, action_repeat {args.repeat}, rayon threads: {threads}"
+    )
+    single, team = [], []
+    for _ in range(args.trials):
+        single.append(single_rate(args.envs, args.repeat, args.seconds))
+        team.append(team_rate(args.envs, args.repeat, args.seconds))
+    s, t = statistics.median(single), statistics.median(team)
+    print(f"{'env':>22} {'env-steps/s':>12} {'agent-steps/s':>14}")
+    print(f"{'single-agent (Leader)':>22} {s:>12.0f} {s:>14.0f}")
+    print(f"{'team (both learned)':>22} {t:>12.0f} {2 * t:>14.0f}")
+    print(f"team / single-agent env-steps: {t / s:.3f}")
+
+
+if __name__ == "__main__":
+    main()
