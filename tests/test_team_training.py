@@ -1,0 +1,203 @@
+"""``train/train_team.py`` (skrl MAPPO co-training) and its typed config ``train/team_config.py``.
+
+The smoke run is tiny (two sub-envs, a few hundred team steps, one update): it checks the whole
+path (the skrl wrapper over the native team batch, MAPPO's update, the export, the pickle-free
+reload that must act bit for bit as the trained actors), not learning.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from tandemlift import evaluate as ev
+
+pytest.importorskip("skrl")
+pytest.importorskip("pettingzoo")
+
+ROOT = Path(__file__).resolve().parents[1]
+TRAIN = ROOT / "train"
+
+
+def load(name: str):
+    """A module of train/ (not a package: its scripts import each other by file name)."""
+    if name not in sys.modules:
+        if str(TRAIN) not in sys.path:
+            sys.path.insert(0, str(TRAIN))
+        spec = importlib.util.spec_from_file_location(name, TRAIN / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+TC = load("team_config")
+SMOKE = """
+[env]
+n_envs = 2
+max_episode_seconds = 2.0
+[mappo]
+total_timesteps = 192
+rollouts = 32
+mini_batches = 2
+learning_epochs = 1
+seed = 3
+[reward]
+yaw_rate_weight = 0.1
+[log]
+checkpoint_every = 128
+"""
+
+
+def test_shipped_team_configs_parse_and_round_trip():
+    paths = sorted((ROOT / "train/configs/team").glob("*.toml"))
+    assert paths, "no team config"
+    for path in paths:
+        cfg = TC.TeamConfig.from_toml(path)
+        raw = TC.tomllib.loads(path.read_text())
+        recorded = cfg.to_dict()
+        for table, entries in raw.items():
+            for key, value in entries.items():
+                assert recorded[table][key] == value, (path, table, key)
+        assert TC.TeamConfig.from_dict(json.loads(json.dumps(recorded))) == cfg
+
+
+def test_config_errors_name_table_and_key(tmp_path):
+    with pytest.raises(ValueError, match=r"unknown key 'lr' in \[mappo\]"):
+        TC.TeamConfig.from_dict({"mappo": {"total_timesteps": 1, "lr": 1.0}})
+    with pytest.raises(ValueError, match=r"missing table \[mappo\]"):
+        TC.TeamConfig.from_dict({"env": {}})
+    with pytest.raises(ValueError, match=r"\[env\] leader_action_mode: expected one of"):
+        TC.TeamConfig.from_dict(
+            {"mappo": {"total_timesteps": 1}, "env": {"leader_action_mode": "add"}}
+        )
+    with pytest.raises(ValueError, match=r"mini_batches: 3 does not divide"):
+        TC.TeamConfig.from_dict({"mappo": {"total_timesteps": 1, "mini_batches": 3}})
+    with pytest.raises(ValueError, match=r"unknown table \[ppo\]"):
+        TC.TeamConfig.from_dict({"mappo": {"total_timesteps": 1}, "ppo": {}})
+
+
+def test_env_keywords_are_the_team_envs_own():
+    """Every [env] key but n_envs is a TeamVectorEnv keyword, with the env's default unless
+    the config documents another (scenario, action modes, episode length)."""
+    from tandemlift.envs import _keywords
+
+    team = {k["name"]: k["default"] for k in _keywords.TEAM_KEYWORDS}
+    own = TC.TeamEnvConfig().env_kwargs()
+    overridden = {"scenario", "leader_action_mode", "follower_action_mode", "max_episode_seconds"}
+    for key, value in own.items():
+        assert key in team, key
+        if key not in overridden:
+            assert value == team[key], key
+
+
+def test_smoke_run_writes_loadable_team_policies(tmp_path):
+    cfg_file = tmp_path / "smoke.toml"
+    cfg_file.write_text(SMOKE)
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [
+            sys.executable,
+            str(TRAIN / "train_team.py"),
+            str(cfg_file),
+            "--out",
+            str(out),
+            "--tensorboard",
+            str(tmp_path / "runs"),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "trained smoke: 192 team steps" in done.stdout
+    for role in ("leader", "follower"):
+        folder = out / role
+        record = json.loads((folder / "training.json").read_text())
+        assert record["role"] == role
+        assert record["seed"] == 3
+        assert "train_team.py" in record["command"]
+        assert record["team_config"]["mappo"]["total_timesteps"] == 192
+        assert record["team_config"]["reward"]["yaw_rate_weight"] == 0.1
+        assert record["config"]["env"]["id"] == ev.ENV_IDS[role]
+        assert {"skrl", "torch", "pettingzoo", "python"} <= set(record["versions"])
+        assert record["curve"] and record["curve"][-1]["timesteps"] == 192
+        assert record["curve"][-1]["episodes"] >= 2  # 2 s episodes: 40 steps each
+        # the pickle-free loader of tandemlift evaluate reads it as a single-agent folder
+        policy = ev.load_trained(folder, role)
+        assert policy.env_kwargs["action_mode"] == "residual"
+        obs = np.zeros(24 if role == "leader" else 15, np.float32)
+        assert policy.make_act(None)(obs).shape == (2,)
+        state = torch.load(folder / "policy.pth", weights_only=True)
+        assert not state["value_net.weight"].any()  # the per-agent value head is unused
+    assert (out / "curve.png").stat().st_size > 0
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == [
+        "agent_128.pt",
+        "agent_192.pt",
+    ]
+    assert list((tmp_path / "runs" / "smoke").glob("events.out.tfevents.*"))
+
+
+def test_critics_see_the_state_and_actors_only_their_own_observation():
+    T = load("train_team")
+    cfg = TC.TeamConfig.from_dict(
+        {"env": {"n_envs": 2}, "mappo": {"total_timesteps": 64, "rollouts": 32}}
+    )
+    env = T.TeamSkrlEnv(cfg)
+    try:
+        agent = T.build_agent(cfg, env)
+        for role, dim in (("leader", 24), ("follower", 15)):
+            assert agent.policies[role].policy_net[0].in_features == dim
+            assert agent.values[role].value_net_body[0].in_features == 39
+            assert agent.values[role].key == "states"
+    finally:
+        env.close()
+
+
+def test_warm_start_copies_a_single_agent_policy_exactly():
+    """[init] leader = the shipped leader: the team actor then acts bit for bit as it."""
+    T = load("train_team")
+    cfg = TC.TeamConfig.from_dict(
+        {
+            "env": {"n_envs": 2},
+            "mappo": {"total_timesteps": 64, "rollouts": 32},
+            "init": {"leader": str(ROOT / "train/policies/leader")},
+        }
+    )
+    env = T.TeamSkrlEnv(cfg)
+    try:
+        agent = T.build_agent(cfg, env)
+        assert T.warm_start(agent, cfg) == {"leader": str(ROOT / "train/policies/leader")}
+        shipped = ev.load_trained(ROOT / "train/policies/leader", "leader").make_act(None)
+        obs, _ = env.reset()
+        rng = np.random.default_rng(1)
+        rows = [obs["leader"][0].numpy(), *rng.normal(size=(8, 24)).astype(np.float32)]
+        for x in rows:
+            assert T.trained_action(agent, "leader", x).tobytes() == shipped(x).tobytes()
+    finally:
+        env.close()
+
+
+def test_warm_start_refuses_another_role():
+    T = load("train_team")
+    cfg = TC.TeamConfig.from_dict(
+        {
+            "env": {"n_envs": 2},
+            "mappo": {"total_timesteps": 64, "rollouts": 32},
+            "init": {"follower": str(ROOT / "train/policies/leader")},
+        }
+    )
+    env = T.TeamSkrlEnv(cfg)
+    try:
+        with pytest.raises(ValueError, match=r"\[init\] follower: .* Leader-v0"):
+            T.warm_start(T.build_agent(cfg, env), cfg)
+    finally:
+        env.close()

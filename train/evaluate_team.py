@@ -1,0 +1,233 @@
+"""Evaluate policy pairs in the two-agent env and check the co-training targets.
+
+    python train/evaluate_team.py --out DIR [--seeds 20] [--scenarios noise1,noise2,noise3]
+        [--heldout] [--pair NAME=LEADER,FOLLOWER ...] [--team train/policies/team]
+
+A pair names who flies each UAV: ``baseline`` or a policy folder (a single-agent one such as
+``train/policies/leader``, or a co-trained actor ``train/policies/team/leader``; loaded without
+unpickling, :mod:`tandemlift.policies`). The default pairs are ``baseline`` (both baseline),
+``team`` (both co-trained actors of ``--team``) and ``mixed`` (the separately trained shipped
+leader and follower). Every pair flies the same (scenario, seed) list: sub-env ``i`` of a
+``TeamVectorEnv`` batch is seeded with seed ``i`` of the list, which fixes the sensor noise and
+the disturbance streams, so every pair meets the same disturbances. ``--heldout`` adds the
+held-out scenarios (``tasks/scenarios/heldout/*.toml``).
+
+Outputs in ``--out``: ``episodes.csv``, ``summary.csv``, ``summary.md`` and plots, as
+``tandemlift evaluate`` writes them (:func:`tandemlift.evaluate.write_outputs`), and
+``targets.md`` / ``targets.json``: the targets of the co-training (issue 13) with their numbers:
+on each noise row, ``team`` against ``baseline``: eta2 at most 0.7x, x_e and y_e no worse (the
+team's mean at most the baseline's plus the 95 % half-width of the paired per-seed difference),
+no more failures; on the held-out scenarios no more failures than the baseline; and eta2 below
+``mixed``'s on every scenario.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tandemlift import evaluate as ev
+from tandemlift.envs import TeamVectorEnv
+from tandemlift.policies import Pair, load_pair
+
+ROOT = Path(__file__).resolve().parents[1]
+HELDOUT = sorted(
+    str(p.relative_to(ROOT)) for p in (ROOT / "tasks/scenarios/heldout").glob("*.toml")
+)
+NOISE = ["noise1", "noise2", "noise3"]
+ETA2_RATIO = 0.7
+
+
+def run_batch(pair: Pair, scenario: str, seeds: list[int], keep_first_trace: bool) -> list:
+    """One episode per seed of ``pair`` on ``scenario``, all seeds in one native batch."""
+    env = TeamVectorEnv(
+        len(seeds),
+        autoreset_mode="next_step",
+        scenario=str(ROOT / scenario) if scenario.endswith(".toml") else scenario,
+        record_trace=True,
+        **pair.env_kwargs(),
+    )
+    flags = pair.baseline_flags()
+    episodes: list[ev.Episode | None] = [None] * len(seeds)
+    try:
+        obs, _ = env.reset(seed=list(seeds))
+        zero = np.zeros((len(seeds), 2), np.float32)
+        while any(e is None for e in episodes):
+            actions = {a: zero for a in flags if flags[a]}
+            actions.update(pair.act(obs))
+            obs, _, terminated, truncated, _ = env.step(actions, baseline=flags)
+            for i in np.flatnonzero(terminated | truncated):
+                if episodes[i] is not None:
+                    continue
+                m = env.core.metrics(int(i))
+                trace = env.core.trace(int(i)) if keep_first_trace and i == 0 else {}
+                episodes[i] = ev.Episode(
+                    pair.name,
+                    scenario,
+                    seeds[i],
+                    {k: float(m["rmse"][k]) for k in ev.METRICS},
+                    m.get("failure"),
+                    float(m["duration"]),
+                    ev.DEFAULT_GAINS,
+                    {k: np.asarray(v) for k, v in trace.items()},
+                )
+    finally:
+        env.close()
+    return episodes
+
+
+def evaluate_pairs(
+    pairs: list[Pair], scenarios: list[str], seeds: list[int], progress=None
+) -> list[ev.Episode]:
+    out = []
+    for sc in scenarios:
+        for p in pairs:
+            t0 = time.perf_counter()
+            eps = run_batch(p, sc, seeds, keep_first_trace=True)
+            out.extend(eps)
+            if progress:
+                eta2 = np.mean([e.rmse["eta2"] for e in eps])
+                fails = sum(e.failure is not None for e in eps)
+                progress(
+                    f"{ev.scenario_label(sc)} {p.name}: eta2 {eta2:.3f}, {fails} failures "
+                    f"({time.perf_counter() - t0:.0f} s)"
+                )
+    return out
+
+
+def _paired(episodes, a: str, b: str, sc: str, metric: str) -> tuple[float, float, float, float]:
+    """Means of ``a`` and ``b`` and the mean and 95 % half-width of the per-seed difference."""
+    ea = {e.seed: e.rmse[metric] for e in episodes if e.policy == a and e.scenario == sc}
+    eb = {e.seed: e.rmse[metric] for e in episodes if e.policy == b and e.scenario == sc}
+    seeds = sorted(set(ea) & set(eb))
+    d = np.array([ea[s] - eb[s] for s in seeds])
+    n = len(d)
+    half = ev.t_quantile_975(n - 1) * d.std(ddof=1) / math.sqrt(n) if n > 1 else float("nan")
+    return (
+        float(np.mean([ea[s] for s in seeds])),
+        float(np.mean([eb[s] for s in seeds])),
+        float(d.mean()),
+        float(half),
+    )
+
+
+def _failures(episodes, policy: str, sc: str) -> int:
+    return sum(e.failure is not None for e in episodes if e.policy == policy and e.scenario == sc)
+
+
+def targets(
+    episodes: list[ev.Episode], team: str, baseline: str, mixed: str | None
+) -> list[dict[str, Any]]:
+    """One row per (scenario, target): the numbers and whether the target is met."""
+    rows = []
+    scenarios = list(dict.fromkeys(e.scenario for e in episodes))
+    for sc in scenarios:
+        label = ev.scenario_label(sc)
+        held_out = sc not in NOISE
+        if not held_out:
+            t, b, _, _ = _paired(episodes, team, baseline, sc, "eta2")
+            rows.append(
+                {
+                    "scenario": label,
+                    "target": f"eta2 <= {ETA2_RATIO} x baseline",
+                    "value": f"{t:.3f} vs {b:.3f} (x{t / b:.2f})",
+                    "met": bool(t <= ETA2_RATIO * b),
+                }
+            )
+            for m in ("x_e", "y_e"):
+                t, b, d, half = _paired(episodes, team, baseline, sc, m)
+                rows.append(
+                    {
+                        "scenario": label,
+                        "target": f"{m} no worse than baseline (95 % CI of the paired difference)",
+                        "value": f"{t:.3f} vs {b:.3f} (diff {d:+.3f} ± {half:.3f})",
+                        "met": bool(d - half <= 0.0),
+                    }
+                )
+        ft, fb = _failures(episodes, team, sc), _failures(episodes, baseline, sc)
+        rows.append(
+            {
+                "scenario": label,
+                "target": "no more failures than baseline",
+                "value": f"{ft} vs {fb}",
+                "met": bool(ft <= fb),
+            }
+        )
+        if mixed is not None:
+            t, x, d, half = _paired(episodes, team, mixed, sc, "eta2")
+            rows.append(
+                {
+                    "scenario": label,
+                    "target": "eta2 below the mixed pair's",
+                    "value": f"{t:.3f} vs {x:.3f} (diff {d:+.3f} ± {half:.3f})",
+                    "met": bool(t < x),
+                }
+            )
+    return rows
+
+
+def targets_markdown(rows: list[dict[str, Any]], n: int) -> str:
+    lines = ["| scenario | target | value | met |", "|---|---|---|---|"]
+    for r in rows:
+        met = "yes" if r["met"] else "**no**"
+        lines.append(f"| {r['scenario']} | {r['target']} | {r['value']} | {met} |")
+    met = sum(r["met"] for r in rows)
+    lines.append("")
+    lines.append(f"{met} of {len(rows)} targets met, {n} seeds per scenario.")
+    lines.append(
+        "x_e, y_e: no worse means the paired per-seed difference (team minus baseline) has a "
+        "95 % interval reaching 0 or below (its lower end <= 0)."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def parse_pair(text: str) -> tuple[str, str, str]:
+    name, sep, rest = text.partition("=")
+    leader, comma, follower = rest.partition(",")
+    if not sep or not comma or not name:
+        raise argparse.ArgumentTypeError(f"--pair {text!r}: expected NAME=LEADER,FOLLOWER")
+    return name, leader, follower
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True, type=Path)
+    parser.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
+    parser.add_argument("--scenarios", default=",".join(NOISE))
+    parser.add_argument("--heldout", action="store_true", help="add tasks/scenarios/heldout/")
+    parser.add_argument("--team", default=str(ROOT / "train/policies/team"))
+    parser.add_argument(
+        "--pair", action="append", type=parse_pair, default=None, metavar="NAME=LEADER,FOLLOWER"
+    )
+    args = parser.parse_args(argv)
+    if args.pair is None:
+        args.pair = [
+            ("baseline", "baseline", "baseline"),
+            ("team", f"{args.team}/leader", f"{args.team}/follower"),
+            ("mixed", str(ROOT / "train/policies/leader"), str(ROOT / "train/policies/follower")),
+        ]
+    pairs = [load_pair(leader=lead, follower=fol, name=name) for name, lead, fol in args.pair]
+    scenarios = [s for s in args.scenarios.split(",") if s] + (HELDOUT if args.heldout else [])
+    seeds = list(range(args.seeds))
+    t0 = time.perf_counter()
+    episodes = evaluate_pairs(pairs, scenarios, seeds, progress=lambda s: print(s, flush=True))
+    ev.write_outputs(episodes, args.out)
+    names = [p.name for p in pairs]
+    if {"team", "baseline"} <= set(names):
+        rows = targets(episodes, "team", "baseline", "mixed" if "mixed" in names else None)
+        (args.out / "targets.md").write_text(targets_markdown(rows, len(seeds)))
+        (args.out / "targets.json").write_text(json.dumps(rows, indent=2) + "\n")
+        print(targets_markdown(rows, len(seeds)))
+    print(f"{len(episodes)} episodes in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
