@@ -5,7 +5,10 @@ named scenario, writes ``DIR/trace.csv``, ``DIR/metrics.json`` and PNG plots (fo
 scenarios ``obstacles`` and ``popup`` also ``DIR/map.png``), and prints our RMSEs beside the
 paper's. ``tandemlift evaluate --role R --policy P [--policy P2 ...] --out DIR`` compares policies
 with the baseline under identical disturbances (:mod:`tandemlift.evaluate`), serially or, with
-``--ray [ADDRESS]``, as Ray tasks (:mod:`tandemlift.grid`, ``docs/RAY.md``). Both take ``--gains
+``--ray [ADDRESS]``, as Ray tasks (:mod:`tandemlift.grid`, ``docs/RAY.md``); ``tandemlift
+evaluate --team --leader L [...] --follower F [...] --out DIR`` flies every (leader, follower)
+pair on the two-agent env and adds the pairing matrix (:mod:`tandemlift.pairing`). Both take
+``--gains
 tuned|paper``, the baseline's gain set. ``tandemlift list`` lists the named scenarios.
 
 A bad argument (a seed outside [0, 2**64), an ``--out`` that is empty, a file or cannot be
@@ -310,6 +313,12 @@ def parse_seeds(text: str) -> list[int]:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from tandemlift import evaluate as ev
 
+    if args.team:
+        return cmd_evaluate_team(args)
+    if args.role is None or not args.policy:
+        raise CliError("evaluate needs --role and --policy (or --team with --leader/--follower)")
+    if args.leader or args.follower:
+        raise CliError("--leader and --follower go with --team")
     policies = []
     for spec in args.policy:
         if spec == "baseline":
@@ -331,14 +340,70 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     scenarios = [s for s in args.scenarios.split(",") if s]
     if not scenarios:
         raise CliError(f"--scenarios {args.scenarios!r} names no scenario")
+
+    def check() -> None:
+        ev.check_settings(args.role, policies, scenarios, args.gains)
+
+    def jobs() -> list:
+        return ev.episode_jobs(args.role, policies, scenarios, args.seeds, args.gains)
+
+    n_jobs = len(scenarios) * len(args.seeds) * len(policies)
+    return _evaluation(ev, args, check, jobs, n_jobs, lambda episodes: None)
+
+
+def cmd_evaluate_team(args: argparse.Namespace) -> int:
+    """``evaluate --team``: every (leader, follower) pair on every (scenario, seed), the tables
+    of ``evaluate`` plus the pairing matrix (:mod:`tandemlift.pairing`)."""
+    from tandemlift import evaluate as ev
+    from tandemlift import pairing
+
+    if args.role is not None or args.policy:
+        raise CliError("--team takes --leader and --follower, not --role or --policy")
+    if not args.leader or not args.follower:
+        raise CliError("--team needs at least one --leader and one --follower")
+    seats = {}
+    for role, specs in (("leader", args.leader), ("follower", args.follower)):
+        try:
+            seats[role] = pairing.load_players(specs, role, trust_pickle=args.trust_pickle)
+        except (FileNotFoundError, ValueError, KeyError) as exc:
+            print(f"tandemlift: error: {role} policies: {exc}", file=sys.stderr)
+            return 2
+    leaders, followers = seats["leader"], seats["follower"]
+    scenarios = [s for s in args.scenarios.split(",") if s]
+    if not scenarios:
+        raise CliError(f"--scenarios {args.scenarios!r} names no scenario")
+
+    def check() -> None:
+        try:
+            pairing.check_settings(leaders, followers, scenarios, args.gains)
+        except ValueError as exc:  # two players that cannot share an env, or a bad setting
+            raise CliError(str(exc)) from None
+
+    def jobs() -> list:
+        return pairing.team_jobs(leaders, followers, scenarios, args.seeds, args.gains)
+
+    n_jobs = len(scenarios) * len(args.seeds) * len(leaders) * len(followers)
+
+    def extra(episodes: list) -> None:
+        pairing.write_pairing(episodes, leaders, followers, args.out)
+        print((args.out / "pairing.md").read_text())
+
+    return _evaluation(ev, args, check, jobs, n_jobs, extra)
+
+
+def _evaluation(ev, args, check, jobs, n_jobs: int, extra) -> int:
+    """Runs an evaluation's episodes (:func:`_run_evaluation`) and writes its outputs, with
+    ``extra(episodes)`` for what a kind of evaluation adds; an interrupted run writes what it
+    flew."""
     out: Path = args.out
-    episodes, total, interrupted, failed = _run_evaluation(ev, args, policies, scenarios)
+    episodes, total, interrupted, failed = _run_evaluation(args, check, jobs, n_jobs)
     if interrupted:
         done = f"interrupted (SIGINT) after {len(episodes)} of {total} episodes"
         if not episodes:
             print(f"tandemlift: {done}; nothing written", file=sys.stderr)
             return EXIT_SIGINT
         ev.write_outputs(episodes, out)
+        extra(episodes)
         with open(out / "summary.md", "a") as f:
             f.write(f"\n**Incomplete**: {done}.\n")
         print(f"tandemlift: {done}; wrote them to {out}", file=sys.stderr)
@@ -347,24 +412,26 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if failed:
         _report_failed_jobs(failed, total, out)
     print((out / "summary.md").read_text())
+    extra(episodes)
     print(f"wrote {out}/episodes.csv, summary.csv, summary.md and plots ({args.gains} gains)")
     return EXIT_FAILED_JOBS if failed else 0
 
 
-def _run_evaluation(ev, args, policies, scenarios) -> tuple[list, int, bool, list]:
+def _run_evaluation(args, check, make_jobs, n_jobs: int) -> tuple[list, int, bool, list]:
     """The episodes of the evaluation (``evaluate.episode_jobs``: the order of the tables, the
     first seed's traces kept), serially or through Ray (``--ray``, :mod:`tandemlift.grid`), with
     a progress bar and a line per episode unless ``--quiet``; stops at Ctrl-C with the episodes
     that have ended. Serially each episode is a gym env stepped from Python, so
     ``KeyboardInterrupt`` arrives within one env step. Returns ``(episodes, total, interrupted,
     failed jobs)``."""
+    from tandemlift import evaluate as ev
     from tandemlift import grid
 
     try:
-        ev.check_settings(args.role, policies, scenarios, args.gains)
+        check()
     except KeyboardInterrupt:
-        return [], len(scenarios) * len(args.seeds) * len(policies), True, []
-    jobs = ev.episode_jobs(args.role, policies, scenarios, args.seeds, args.gains)
+        return [], n_jobs, True, []
+    jobs = make_jobs()
     bar = None if args.quiet else grid.ProgressBar(len(jobs), "episodes")
 
     def report(result, done: int) -> None:
@@ -447,15 +514,34 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--role",
         choices=list(dict.fromkeys(ROLES.values())),
-        required=True,
-        help="which UAV the policies fly (the other keeps the baseline)",
+        default=None,
+        help="which UAV the policies fly (the other keeps the baseline); needed without --team",
     )
     ev.add_argument(
         "--policy",
         action="append",
-        required=True,
+        default=[],
         help="`baseline` or a policy folder written by train/train_ppo.py (training.json, "
         "policy.pth, normalization.json: loaded without unpickling anything); repeatable",
+    )
+    ev.add_argument(
+        "--team",
+        action="store_true",
+        help="fly every (--leader, --follower) pair on the two-agent env and add the pairing "
+        "matrix (pairing.md, pairing.csv, pairing.png) to the tables",
+    )
+    ev.add_argument(
+        "--leader",
+        action="append",
+        default=[],
+        help="with --team: `baseline` or a leader policy folder (single-agent or co-trained); "
+        "repeatable",
+    )
+    ev.add_argument(
+        "--follower",
+        action="append",
+        default=[],
+        help="with --team: `baseline` or a follower policy folder; repeatable",
     )
     ev.add_argument(
         "--trust-pickle",
