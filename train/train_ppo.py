@@ -14,6 +14,9 @@ model, also saved under ``checkpoints/``) and ``vecnormalize.pkl`` (the ``VecNor
 wrapper); and ``curve.png``. Before it returns, the run checks that the saved policy, loaded as
 ``tandemlift evaluate`` loads it, acts bit for bit as the trained model. TensorBoard logs go to
 ``runs/<name>`` (``--tensorboard``). Runs on Python 3.10+.
+
+``main(argv)`` is also the function ``train/sweep.py`` calls for each Ray Tune trial, in the
+trial's process; ``training.json`` then records ``argv`` as the command that reruns the trial.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import platform
 import shlex
 import subprocess
@@ -186,7 +190,18 @@ def check_saved_policy(out: Path, cfg: TrainConfig, model: PPO, env: VecNormaliz
             raise RuntimeError(f"{out}: the saved policy acts {got}, the trained model {want}")
 
 
-def train(args: argparse.Namespace, cfg: TrainConfig) -> Path:
+def command_line(argv: list[str] | None) -> str:
+    """The command that reruns this training: the process's own when ``argv`` is None (run as a
+    script), else this script with ``argv`` (``main(argv)`` called from Python, e.g. a sweep)."""
+    if argv is None:
+        words = sys.argv
+    else:
+        script = os.path.relpath(__file__)
+        words = [script if not script.startswith("..") else str(Path(__file__)), *argv]
+    return "python " + " ".join(shlex.quote(str(a)) for a in words)
+
+
+def train(args: argparse.Namespace, cfg: TrainConfig, command: str | None = None) -> Path:
     cfg_path = Path(args.config)
     name = cfg_path.stem
     ppo = cfg.ppo
@@ -236,7 +251,7 @@ def train(args: argparse.Namespace, cfg: TrainConfig) -> Path:
     model.save(out / "model.zip")
     env.save(str(out / "vecnormalize.pkl"))
     record = {
-        "command": "python " + " ".join(shlex.quote(a) for a in sys.argv),
+        "command": command or command_line(None),
         "config_file": str(cfg_path),
         "config": cfg.to_dict(),
         "seed": seed,
@@ -271,7 +286,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg = effective_config(args)
     except (OSError, ValueError) as e:
         parser.error(str(e))
-    train(args, cfg)
+    train(args, cfg, command_line(argv))
     return 0
 
 

@@ -1,0 +1,167 @@
+"""train/sweep.py: its parsing and config checks, and a two-trial Ray Tune sweep on a local Ray
+started here that is interrupted (SIGINT) after its first trial, resumed by the same command,
+and finished without training the first trial again."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ray = pytest.importorskip("ray")
+
+ROOT = Path(__file__).resolve().parents[1]
+SWEEP = ROOT / "train/sweep.py"
+pytestmark = pytest.mark.timeout(900)
+
+
+def _sweep_module():
+    spec = importlib.util.spec_from_file_location("sweep", SWEEP)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+sweep = _sweep_module()
+
+
+def test_grid_values_are_toml_values():
+    assert sweep.parse_values("1e-4,3e-4") == [1e-4, 3e-4]
+    assert sweep.parse_values("[64,64],[128,128]") == [[64, 64], [128, 128]]
+    assert sweep.parse_values('"random",figure8') == ["random", "figure8"]
+    assert sweep.key_values("ppo.learning_rate=1e-4,3e-4", True) == (
+        "ppo.learning_rate",
+        [1e-4, 3e-4],
+    )
+    assert sweep.key_values("env.privileged=true", False) == ("env.privileged", True)
+    with pytest.raises(Exception, match="TABLE.KEY=VALUE"):
+        sweep.key_values("learning_rate=1e-4", True)
+    assert sweep.points({"a.x": [1, 2], "b.y": ["p", "q"]}) == [
+        {"a.x": 1, "b.y": "p"},
+        {"a.x": 1, "b.y": "q"},
+        {"a.x": 2, "b.y": "p"},
+        {"a.x": 2, "b.y": "q"},
+    ]
+    assert sweep.points({}) == [{}]
+
+
+def test_a_trial_config_is_the_file_with_the_overrides_and_round_trips_through_toml():
+    tomllib = sweep.tomllib  # tomli on Python 3.10
+    doc = tomllib.loads((ROOT / "train/configs/leader.toml").read_text())
+    trial = sweep.with_overrides(doc, {"ppo.learning_rate": 1e-4, "env.n_envs": 2})
+    assert trial["ppo"]["learning_rate"] == 1e-4 and trial["env"]["n_envs"] == 2
+    assert doc["ppo"].get("learning_rate") != 1e-4  # the file's own stays as it was
+    assert tomllib.loads(sweep.toml_text(trial)) == trial
+    sweep.check_config(ROOT / "train/train_ppo.py", trial)
+    with pytest.raises(ValueError, match="learning_rat"):
+        sweep.check_config(
+            ROOT / "train/train_ppo.py", sweep.with_overrides(doc, {"ppo.learning_rat": 1.0})
+        )
+
+
+def test_a_bad_grid_key_stops_the_sweep_before_ray_starts(tmp_path):
+    cmd = [sys.executable, str(SWEEP), str(ROOT / "train/configs/leader.toml"), "--seeds", "2"]
+    cmd += ["--grid", "ppo.gama=0.9,0.99", "--out", str(tmp_path / "sw")]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert "unknown key 'gama' in [ppo]" in done.stderr
+    assert not (tmp_path / "sw").exists()
+
+
+@pytest.fixture(scope="module")
+def ray_address():
+    """A private two-CPU Ray started here; the sweeps connect to it as drivers of their own."""
+    ray.init(address="local", num_cpus=2, include_dashboard=False, logging_level="warning")
+    try:
+        yield ray.get_runtime_context().gcs_address
+    finally:
+        ray.shutdown()
+
+
+def _lines(stream) -> queue.Queue:
+    q: queue.Queue = queue.Queue()
+
+    def pump():
+        for line in stream:
+            q.put(line)
+        q.put(None)
+
+    threading.Thread(target=pump, daemon=True).start()
+    return q
+
+
+def _wait_for(q: queue.Queue, text: str, timeout: float) -> list[str]:
+    seen, end = [], time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            line = q.get(timeout=max(end - time.monotonic(), 0.01))
+        except queue.Empty:
+            break
+        if line is None:
+            break
+        seen.append(line)
+        if text in line:
+            return seen
+    raise AssertionError(f"no {text!r} within {timeout} s:\n{''.join(seen[-40:])}")
+
+
+def _summary(out: Path) -> dict[str, dict[str, str]]:
+    """summary.csv's rows by their budget (the grid's one key)."""
+    import csv
+
+    with open(out / "summary.csv") as f:
+        return {row["ppo.total_timesteps"]: row for row in csv.DictReader(f)}
+
+
+def test_a_two_trial_sweep_is_interrupted_resumes_and_finishes(ray_address, tmp_path):
+    out = tmp_path / "sweep"
+    # Two trials one after the other: a short one, then a longer one that the SIGINT interrupts.
+    cmd = [sys.executable, str(SWEEP), str(ROOT / "train/configs/leader.toml"), "--seeds", "1"]
+    cmd += ["--grid", "ppo.total_timesteps=1024,12000", "--set", "env.n_envs=2"]
+    cmd += ["--max-concurrent", "1", "--eval-scenarios", "S", "--eval-seeds", "1"]
+    cmd += ["--out", str(out), "--ray", ray_address]
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    try:
+        q = _lines(proc.stdout)
+        seen = _wait_for(q, "sweep: started trial_00001", timeout=300)
+        time.sleep(2)
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert code == 130, "".join(seen[-30:])
+    rows = _summary(out)
+    assert rows["1024"]["status"] == "done" and rows["12000"]["status"] == "unfinished", rows
+    first = next(out.glob("trial_00000_seed0_*/checkpoint_000000/training.json"))
+    trained_once = first.read_bytes()
+
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert "sweep: resuming" in done.stdout
+    assert "started trial_00000" not in done.stdout  # the finished trial is not run again
+    assert first.read_bytes() == trained_once
+    rows = _summary(out)
+    assert [rows[n]["status"] for n in ("1024", "12000")] == ["done", "done"]
+    for n in ("1024", "12000"):
+        assert float(rows[n]["eval_x_e"]) > 0 and int(rows[n]["timesteps"]) >= int(n)
+        assert Path(rows[n]["checkpoint"], "policy.pth").is_file()
+        assert Path(rows[n]["checkpoint"], "evaluation", "summary.md").is_file()
+    record = json.loads((out / "sweep.json").read_text())
+    assert record["seeds"] == [0] and record["overrides"] == {"env.n_envs": 2}
+    assert "| 0 | 12000 | done |" in (out / "summary.md").read_text()
+
+    other = [*cmd[: cmd.index("--seeds") + 1], "3", *cmd[cmd.index("--seeds") + 2 :]]
+    refused = subprocess.run(other, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "holds another sweep" in refused.stderr
