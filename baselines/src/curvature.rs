@@ -10,6 +10,7 @@
 //! changes.
 //! Samples live in a fixed-capacity ring buffer allocated once, so an update never allocates.
 
+use crate::check::{fields, InvalidParameter};
 use nalgebra::{Matrix4, Vector2, Vector4};
 
 /// Errors of the curvature estimator.
@@ -56,29 +57,15 @@ impl Default for CurvatureConfig {
 impl CurvatureConfig {
     /// Checks every field; the error names the offending one.
     pub fn validate(&self) -> Result<(), CurvatureError> {
-        let bad = |name, value, reason| {
-            Err(CurvatureError::InvalidParameter {
-                name,
-                value,
-                reason,
-            })
-        };
+        let bad = |name, value, reason| Err(CurvatureError::invalid(name, value, reason));
         if !(2..=3).contains(&self.degree) {
             return bad("degree", self.degree as f64, "must be 2 or 3");
         }
         if self.window < self.degree + 2 {
             return bad("window", self.window as f64, "must be at least degree + 2");
         }
-        if !(self.min_spacing.is_finite() && self.min_spacing >= 0.0) {
-            return bad("min_spacing", self.min_spacing, "must be finite and >= 0");
-        }
-        if !(self.min_speed.is_finite() && self.min_speed > 0.0) {
-            return bad("min_speed", self.min_speed, "must be finite and > 0");
-        }
-        if !(self.rho_max.is_finite() && self.rho_max > 0.0) {
-            return bad("rho_max", self.rho_max, "must be finite and > 0");
-        }
-        Ok(())
+        CurvatureError::non_negative(fields!(self, min_spacing))?;
+        CurvatureError::positive(fields!(self, min_speed, rho_max))
     }
 }
 

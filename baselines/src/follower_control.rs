@@ -34,6 +34,7 @@
 //!   m_p g / (2 l2 cos th_yd) at th_yd = 0 for the simulation payload); e' is a low-pass filtered
 //!   difference quotient.
 
+use crate::check::{fields, InvalidParameter};
 use crate::curvature::{CurvatureConfig, CurvatureError, CurvatureEstimate, CurvatureEstimator};
 use nalgebra::{Vector2, Vector3};
 
@@ -52,30 +53,6 @@ pub enum FollowerControlError {
     NonPositiveDt(f64),
     #[error(transparent)]
     Curvature(#[from] CurvatureError),
-}
-
-fn check_positive(name: &'static str, value: f64) -> Result<(), FollowerControlError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(FollowerControlError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and > 0",
-        })
-    }
-}
-
-fn check_non_negative(name: &'static str, value: f64) -> Result<(), FollowerControlError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(FollowerControlError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and >= 0",
-        })
-    }
 }
 
 /// Gains and thresholds of eqs 45-51.
@@ -126,13 +103,8 @@ impl FollowerGains {
 
     /// Positive gains, 0 <= F_lower < F_upper (the hysteresis band that rules out Zeno switching).
     pub fn validate(&self) -> Result<(), FollowerControlError> {
-        check_positive("k_f1", self.k_f1)?;
-        check_positive("k_f2", self.k_f2)?;
-        check_positive("k_d", self.k_d)?;
-        check_positive("b_d", self.b_d)?;
-        check_positive("m_d", self.m_d)?;
-        check_positive("f_upper", self.f_upper)?;
-        check_non_negative("f_lower", self.f_lower)?;
+        FollowerControlError::positive(fields!(self, k_f1, k_f2, k_d, b_d, m_d, f_upper))?;
+        FollowerControlError::non_negative(fields!(self, f_lower))?;
         if self.f_lower >= self.f_upper {
             return Err(FollowerControlError::InvalidParameter {
                 name: "f_lower",
@@ -179,10 +151,7 @@ impl FollowerPhysical {
 
     /// All positive.
     pub fn validate(&self) -> Result<(), FollowerControlError> {
-        check_positive("m_f", self.m_f)?;
-        check_positive("m_p", self.m_p)?;
-        check_positive("l2", self.l2)?;
-        check_positive("g", self.g)
+        FollowerControlError::positive(fields!(self, m_f, m_p, l2, g))
     }
 
     /// m_p g / (2 l2 cos th_yd): the stiffness for which k_d y_d = F_n (eq 51's note).
@@ -243,9 +212,8 @@ impl FollowerControlConfig {
                 reason: "must be finite",
             });
         }
-        check_positive("axis_min_speed", self.axis_min_speed)?;
-        check_non_negative("axis_tau", self.axis_tau)?;
-        check_non_negative("e_dot_tau", self.e_dot_tau)
+        FollowerControlError::positive(fields!(self, axis_min_speed))?;
+        FollowerControlError::non_negative(fields!(self, axis_tau, e_dot_tau))
     }
 }
 

@@ -18,6 +18,7 @@
 //! - The clipping bounds of the experiment table act per component after eq 42-43; the output keeps
 //!   the unclipped force too, so a caller can see saturation.
 
+use crate::check::{fields, InvalidParameter};
 use crate::reference::RefSample;
 use nalgebra::{Rotation2, Vector2};
 
@@ -32,18 +33,6 @@ pub enum LeaderControlError {
     },
     #[error("leader controller input `{0}` is not finite")]
     NonFinite(&'static str),
-}
-
-fn check_positive(name: &'static str, value: f64) -> Result<(), LeaderControlError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(LeaderControlError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and > 0",
-        })
-    }
 }
 
 /// Gains of eqs 42-44 (k1, k2, k3 of the kinematic controller, k_v, k_w of the dynamic one).
@@ -81,11 +70,7 @@ impl LeaderGains {
 
     /// All gains must be positive (the condition of eq 57's negative semi-definiteness).
     pub fn validate(&self) -> Result<(), LeaderControlError> {
-        check_positive("k1", self.k1)?;
-        check_positive("k2", self.k2)?;
-        check_positive("k3", self.k3)?;
-        check_positive("k_v", self.k_v)?;
-        check_positive("k_w", self.k_w)
+        LeaderControlError::positive(fields!(self, k1, k2, k3, k_v, k_w))
     }
 }
 
@@ -173,9 +158,7 @@ impl LeaderPayloadModel {
 
     /// Positive finite mass, inertia and length.
     pub fn validate(&self) -> Result<(), LeaderControlError> {
-        check_positive("mass", self.mass)?;
-        check_positive("i_zz", self.i_zz)?;
-        check_positive("length", self.length)
+        LeaderControlError::positive(fields!(self, mass, i_zz, length))
     }
 
     /// r_{c2/p,x} = -L/2 (eq 22).
@@ -223,7 +206,7 @@ impl LeaderControlConfig {
         if let Some(b) = &self.bounds {
             b.validate()?;
         }
-        check_positive("v_r_floor", self.v_r_floor)
+        LeaderControlError::positive(fields!(self, v_r_floor))
     }
 }
 

@@ -8,6 +8,7 @@
 //! measurements and vehicle parameters, never the simulator's ground truth.
 
 pub mod attitude;
+mod check;
 pub mod curvature;
 pub mod error;
 pub mod estimators;

@@ -14,6 +14,7 @@
 
 use super::map::DistanceField;
 use super::{PlanError, Pose};
+use crate::check::InvalidParameter;
 use crate::leader_control::ForceBounds;
 use tandemlift_env::params::{PayloadParams, QuadParams};
 
@@ -28,23 +29,6 @@ pub struct Footprint {
     pub bar_radius: f64,
     /// Extra clearance demanded of every part.
     pub margin: f64,
-}
-
-fn check(name: &'static str, value: f64, allow_zero: bool) -> Result<(), PlanError> {
-    let ok = value.is_finite() && (value > 0.0 || (allow_zero && value == 0.0));
-    if ok {
-        Ok(())
-    } else {
-        Err(PlanError::InvalidParameter {
-            name,
-            value,
-            reason: if allow_zero {
-                "must be finite and >= 0"
-            } else {
-                "must be finite and > 0"
-            },
-        })
-    }
 }
 
 /// Horizontal offset [m] of a UAV from its cable's end when the cable of length `cable_length`
@@ -67,10 +51,8 @@ impl Footprint {
         bar_radius: f64,
         margin: f64,
     ) -> Result<Self, PlanError> {
-        check("bar_length", bar_length, false)?;
-        check("uav_radius", uav_radius, false)?;
-        check("bar_radius", bar_radius, true)?;
-        check("margin", margin, true)?;
+        PlanError::positive(&[("bar_length", bar_length), ("uav_radius", uav_radius)])?;
+        PlanError::non_negative(&[("bar_radius", bar_radius), ("margin", margin)])?;
         Ok(Self {
             bar_length,
             uav_radius,
@@ -94,12 +76,14 @@ impl Footprint {
         bar_radius: f64,
         margin: f64,
     ) -> Result<Self, PlanError> {
-        check("payload.mass", payload.mass, false)?;
-        check("payload.length", payload.length, false)?;
-        check("payload.cable_leader", payload.cable_leader, false)?;
-        check("payload.cable_follower", payload.cable_follower, false)?;
-        check("quad.arm_length", quad.arm_length, false)?;
-        check("propeller_radius", propeller_radius, true)?;
+        PlanError::positive(&[
+            ("payload.mass", payload.mass),
+            ("payload.length", payload.length),
+            ("payload.cable_leader", payload.cable_leader),
+            ("payload.cable_follower", payload.cable_follower),
+            ("quad.arm_length", quad.arm_length),
+        ])?;
+        PlanError::non_negative(&[("propeller_radius", propeller_radius)])?;
         bounds
             .validate()
             .map_err(|e| PlanError::InvalidBounds(e.to_string()))?;

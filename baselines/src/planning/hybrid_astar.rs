@@ -22,8 +22,8 @@
 use super::dubins::{angle_diff, arc, dubins_shortest, wrap_2pi, DubinsPath};
 use super::footprint::Footprint;
 use super::map::{DistanceField, OccupancyMap};
-use super::turning::positive;
 use super::{PlanError, PlanPlotData, Pose};
+use crate::check::{fields, InvalidParameter};
 use crate::minsnap::MinSnap;
 use crate::reference::Reference;
 use nalgebra::Vector2;
@@ -94,13 +94,9 @@ impl PlannerConfig {
 
     /// Every field finite and in range.
     pub fn validate(&self) -> Result<(), PlanError> {
-        positive("r_min", self.r_min)?;
-        positive("step", self.step)?;
-        positive("xy_cell", self.xy_cell)?;
-        positive("goal_tolerance", self.goal_tolerance)?;
-        positive("heading_tolerance", self.heading_tolerance)?;
-        positive("heuristic_cell", self.heuristic_cell)?;
-        positive("heuristic_weight", self.heuristic_weight)?;
+        PlanError::positive(fields!(self, r_min, step, xy_cell))?;
+        PlanError::positive(fields!(self, goal_tolerance, heading_tolerance))?;
+        PlanError::positive(fields!(self, heuristic_cell, heuristic_weight))?;
         if self.step < std::f64::consts::SQRT_2 * self.xy_cell {
             return Err(PlanError::InvalidParameter {
                 name: "step",
@@ -108,32 +104,22 @@ impl PlannerConfig {
                 reason: "must be at least sqrt(2) * xy_cell so successors leave the parent's cell",
             });
         }
-        for (name, v) in [
-            ("analytic_range", self.analytic_range),
-            ("turn_penalty", self.turn_penalty),
-            ("switch_penalty", self.switch_penalty),
-            ("smoothing_allowance", self.smoothing_allowance),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(PlanError::InvalidParameter {
-                    name,
-                    value: v,
-                    reason: "must be finite and >= 0",
-                });
-            }
-        }
-        for (name, v) in [
-            ("curvature_steps", self.curvature_steps),
-            ("heading_bins", self.heading_bins),
-            ("max_expansions", self.max_expansions),
-            ("analytic_every", self.analytic_every),
-        ] {
+        PlanError::non_negative(fields!(
+            self,
+            analytic_range,
+            turn_penalty,
+            switch_penalty,
+            smoothing_allowance
+        ))?;
+        for &(name, v) in fields!(
+            self,
+            curvature_steps,
+            heading_bins,
+            max_expansions,
+            analytic_every
+        ) {
             if v == 0 {
-                return Err(PlanError::InvalidParameter {
-                    name,
-                    value: 0.0,
-                    reason: "must be >= 1",
-                });
+                return Err(PlanError::invalid(name, 0.0, "must be >= 1"));
             }
         }
         Ok(())
@@ -216,7 +202,7 @@ impl Path {
     /// Indices of poses about `spacing` [m] of arc length apart, first and last included; the one
     /// before the last is dropped if it would leave a final segment shorter than spacing / 2.
     pub fn waypoint_indices(&self, spacing: f64) -> Result<Vec<usize>, PlanError> {
-        positive("spacing", spacing)?;
+        PlanError::positive(&[("spacing", spacing)])?;
         let n = self.poses.len();
         if n < 2 {
             return Ok((0..n).collect());

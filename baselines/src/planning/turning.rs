@@ -2,6 +2,7 @@
 //! bounds and the bar's geometry allow at the planning speed.
 
 use super::PlanError;
+use crate::check::InvalidParameter;
 use crate::leader_control::ForceBounds;
 use std::f64::consts::PI;
 use tandemlift_env::params::PayloadParams;
@@ -34,9 +35,11 @@ pub fn min_turning_radius(
     bounds: &ForceBounds,
     v_max: f64,
 ) -> Result<f64, PlanError> {
-    positive("v_max", v_max)?;
-    positive("payload.mass", payload.mass)?;
-    positive("payload.length", payload.length)?;
+    PlanError::positive(&[
+        ("v_max", v_max),
+        ("payload.mass", payload.mass),
+        ("payload.length", payload.length),
+    ])?;
     bounds
         .validate()
         .map_err(|e| PlanError::InvalidBounds(e.to_string()))?;
@@ -51,16 +54,4 @@ pub fn min_turning_radius(
         * (payload.mass * payload.length / (2.0 * TURN_FORCE_BUDGET * bounds.x_min.abs())).sqrt();
     let r_kinematic = payload.length / MAX_LEADER_STEER.tan();
     Ok(r_lateral.max(r_longitudinal).max(r_kinematic))
-}
-
-pub(crate) fn positive(name: &'static str, value: f64) -> Result<(), PlanError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(PlanError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and > 0",
-        })
-    }
 }
