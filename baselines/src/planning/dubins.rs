@@ -114,63 +114,54 @@ fn dubins_word(word: DubinsWord, alpha: f64, beta: f64, d: f64) -> Option<[f64; 
     let cab = (alpha - beta).cos();
     match word {
         DubinsWord::Lsl => {
-            let p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb);
-            if p2 < -ROUNDING {
-                return None;
-            }
-            let p2 = p2.max(0.0);
+            let p = straight(2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb))?;
             let tmp = (cb - ca).atan2(d + sa - sb);
-            Some([wrap_2pi(tmp - alpha), p2.sqrt(), wrap_2pi(beta - tmp)])
+            Some([wrap_2pi(tmp - alpha), p, wrap_2pi(beta - tmp)])
         }
         DubinsWord::Rsr => {
-            let p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa);
-            if p2 < -ROUNDING {
-                return None;
-            }
-            let p2 = p2.max(0.0);
+            let p = straight(2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa))?;
             let tmp = (ca - cb).atan2(d - sa + sb);
-            Some([wrap_2pi(alpha - tmp), p2.sqrt(), wrap_2pi(tmp - beta)])
+            Some([wrap_2pi(alpha - tmp), p, wrap_2pi(tmp - beta)])
         }
         DubinsWord::Lsr => {
-            let p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb);
-            if p2 < -ROUNDING {
-                return None;
-            }
-            let p2 = p2.max(0.0);
-            let p = p2.sqrt();
+            let p = straight(-2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb))?;
             let tmp = (-ca - cb).atan2(d + sa + sb) - (-2.0f64).atan2(p);
             Some([wrap_2pi(tmp - alpha), p, wrap_2pi(tmp - beta)])
         }
         DubinsWord::Rsl => {
-            let p2 = -2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb);
-            if p2 < -ROUNDING {
-                return None;
-            }
-            let p2 = p2.max(0.0);
-            let p = p2.sqrt();
+            let p = straight(-2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb))?;
             let tmp = (ca + cb).atan2(d - sa - sb) - 2.0f64.atan2(p);
             Some([wrap_2pi(alpha - tmp), p, wrap_2pi(beta - tmp)])
         }
         DubinsWord::Rlr => {
-            let c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0;
-            if c.abs() > 1.0 + ROUNDING {
-                return None;
-            }
-            let c = c.clamp(-1.0, 1.0);
-            let p = wrap_2pi(TAU - c.acos());
+            let p = middle_arc((6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0)?;
             let t = wrap_2pi(alpha - (ca - cb).atan2(d - sa + sb) + p / 2.0);
             Some([t, p, wrap_2pi(alpha - beta - t + p)])
         }
         DubinsWord::Lrl => {
-            let c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0;
-            if c.abs() > 1.0 + ROUNDING {
-                return None;
-            }
-            let c = c.clamp(-1.0, 1.0);
-            let p = wrap_2pi(TAU - c.acos());
+            let p = middle_arc((6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0)?;
             let t = wrap_2pi(-alpha - (ca - cb).atan2(d + sa - sb) + p / 2.0);
             Some([t, p, wrap_2pi(beta - alpha - t + p)])
         }
+    }
+}
+
+/// The straight segment of a CSC word from its squared length `p2`; None where `p2` is negative
+/// beyond rounding (the word does not exist).
+fn straight(p2: f64) -> Option<f64> {
+    if p2 < -ROUNDING {
+        None
+    } else {
+        Some(p2.max(0.0).sqrt())
+    }
+}
+
+/// The middle arc of a CCC word from its cosine `c`; None where |c| exceeds 1 beyond rounding.
+fn middle_arc(c: f64) -> Option<f64> {
+    if c.abs() > 1.0 + ROUNDING {
+        None
+    } else {
+        Some(wrap_2pi(TAU - c.clamp(-1.0, 1.0).acos()))
     }
 }
 

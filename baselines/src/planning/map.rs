@@ -77,11 +77,29 @@ pub enum MapError {
 /// A planar occupancy bitmap (sec. VII-A): `occupied[j * width + i]` for cell (i, j).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OccupancyMap {
+    grid: Grid,
+    occupied: Vec<bool>,
+}
+
+/// Where a grid of square cells lies: `width` x `height` cells of `resolution` [m/cell], cell
+/// (0, 0)'s lower-left corner at `origin` [m]. A map's, shared by its distance field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Grid {
     width: usize,
     height: usize,
     resolution: f64,
     origin: Vector2<f64>,
-    occupied: Vec<bool>,
+}
+
+impl Grid {
+    /// World point (x, y) in cell units from the origin, if inside the grid.
+    fn coords(&self, x: f64, y: f64) -> Option<(f64, f64)> {
+        let fx = (x - self.origin.x) / self.resolution;
+        let fy = (y - self.origin.y) / self.resolution;
+        // NaN fails both comparisons and lands outside.
+        let inside = fx >= 0.0 && fy >= 0.0 && fx < self.width as f64 && fy < self.height as f64;
+        inside.then_some((fx, fy))
+    }
 }
 
 fn check_frame(resolution: f64, origin: Vector2<f64>) -> Result<(), MapError> {
@@ -168,10 +186,12 @@ impl OccupancyMap {
             });
         }
         Ok(Self {
-            width,
-            height,
-            resolution,
-            origin,
+            grid: Grid {
+                width,
+                height,
+                resolution,
+                origin,
+            },
             occupied,
         })
     }
@@ -335,10 +355,10 @@ impl OccupancyMap {
 
     /// The map as a text grid (top row first), the inverse of [`OccupancyMap::from_text_grid`].
     pub fn to_text_grid(&self) -> String {
-        let mut s = String::with_capacity((self.width + 1) * self.height);
-        for j in (0..self.height).rev() {
-            for i in 0..self.width {
-                s.push(if self.occupied[j * self.width + i] {
+        let mut s = String::with_capacity((self.grid.width + 1) * self.grid.height);
+        for j in (0..self.grid.height).rev() {
+            for i in 0..self.grid.width {
+                s.push(if self.occupied[j * self.grid.width + i] {
                     '#'
                 } else {
                     '.'
@@ -352,10 +372,10 @@ impl OccupancyMap {
     /// The map as a binary 8-bit PGM (occupied 0, free 255), readable by
     /// [`OccupancyMap::from_pgm_bytes`] with any threshold in (0, 1).
     pub fn to_pgm_bytes(&self) -> Vec<u8> {
-        let mut out = format!("P5\n{} {}\n255\n", self.width, self.height).into_bytes();
-        for j in (0..self.height).rev() {
-            for i in 0..self.width {
-                out.push(if self.occupied[j * self.width + i] {
+        let mut out = format!("P5\n{} {}\n255\n", self.grid.width, self.grid.height).into_bytes();
+        for j in (0..self.grid.height).rev() {
+            for i in 0..self.grid.width {
+                out.push(if self.occupied[j * self.grid.width + i] {
                     0
                 } else {
                     255
@@ -366,18 +386,18 @@ impl OccupancyMap {
     }
 
     pub fn width(&self) -> usize {
-        self.width
+        self.grid.width
     }
     pub fn height(&self) -> usize {
-        self.height
+        self.grid.height
     }
     /// Cell size [m/cell].
     pub fn resolution(&self) -> f64 {
-        self.resolution
+        self.grid.resolution
     }
     /// World position of cell (0, 0)'s lower-left corner [m].
     pub fn origin(&self) -> Vector2<f64> {
-        self.origin
+        self.grid.origin
     }
     /// Row-major occupancy, row 0 = lowest y.
     pub fn occupancy(&self) -> &[bool] {
@@ -386,30 +406,24 @@ impl OccupancyMap {
 
     /// The cell containing world point (x, y), if inside the map.
     pub fn cell_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
-        let fx = (x - self.origin.x) / self.resolution;
-        let fy = (y - self.origin.y) / self.resolution;
-        // NaN fails both comparisons and lands outside.
-        if fx >= 0.0 && fy >= 0.0 && fx < self.width as f64 && fy < self.height as f64 {
-            Some((fx as usize, fy as usize))
-        } else {
-            None
-        }
+        let (fx, fy) = self.grid.coords(x, y)?;
+        Some((fx as usize, fy as usize))
     }
 
     /// World position of the centre of cell (i, j) [m].
     pub fn cell_center(&self, i: usize, j: usize) -> Vector2<f64> {
-        self.origin + Vector2::new(i as f64 + 0.5, j as f64 + 0.5) * self.resolution
+        self.grid.origin + Vector2::new(i as f64 + 0.5, j as f64 + 0.5) * self.grid.resolution
     }
 
     /// Whether cell (i, j) is occupied; cells outside the map are.
     pub fn is_occupied_cell(&self, i: usize, j: usize) -> bool {
-        i >= self.width || j >= self.height || self.occupied[j * self.width + i]
+        i >= self.grid.width || j >= self.grid.height || self.occupied[j * self.grid.width + i]
     }
 
     /// Whether the world point (x, y) lies in an occupied cell or outside the map.
     pub fn is_occupied_world(&self, x: f64, y: f64) -> bool {
         match self.cell_of(x, y) {
-            Some((i, j)) => self.occupied[j * self.width + i],
+            Some((i, j)) => self.occupied[j * self.grid.width + i],
             None => true,
         }
     }
@@ -438,15 +452,17 @@ impl OccupancyMap {
                 reason: "the box's max corner must not be below its min corner",
             });
         }
-        let Some((i0, i1)) = self.cell_range(min.x, max.x, self.origin.x, self.width) else {
+        let Some((i0, i1)) = self.cell_range(min.x, max.x, self.grid.origin.x, self.grid.width)
+        else {
             return Ok(());
         };
-        let Some((j0, j1)) = self.cell_range(min.y, max.y, self.origin.y, self.height) else {
+        let Some((j0, j1)) = self.cell_range(min.y, max.y, self.grid.origin.y, self.grid.height)
+        else {
             return Ok(());
         };
         for j in j0..=j1 {
             for i in i0..=i1 {
-                self.occupied[j * self.width + i] = true;
+                self.occupied[j * self.grid.width + i] = true;
             }
         }
         Ok(())
@@ -476,19 +492,19 @@ impl OccupancyMap {
             self.cell_range(
                 center.x - radius,
                 center.x + radius,
-                self.origin.x,
-                self.width,
+                self.grid.origin.x,
+                self.grid.width,
             ),
             self.cell_range(
                 center.y - radius,
                 center.y + radius,
-                self.origin.y,
-                self.height,
+                self.grid.origin.y,
+                self.grid.height,
             ),
         ) else {
             return Ok(());
         };
-        let h = self.resolution / 2.0;
+        let h = self.grid.resolution / 2.0;
         for j in j0..=j1 {
             for i in i0..=i1 {
                 // The disc overlaps the cell iff the cell's closest point is within the radius.
@@ -496,7 +512,7 @@ impl OccupancyMap {
                 let dx = ((center.x - c.x).abs() - h).max(0.0);
                 let dy = ((center.y - c.y).abs() - h).max(0.0);
                 if dx * dx + dy * dy <= radius * radius {
-                    self.occupied[j * self.width + i] = true;
+                    self.occupied[j * self.grid.width + i] = true;
                 }
             }
         }
@@ -505,8 +521,8 @@ impl OccupancyMap {
 
     /// Inclusive cell index range covering world interval [a, b] along one axis, clipped.
     fn cell_range(&self, a: f64, b: f64, origin: f64, n: usize) -> Option<(usize, usize)> {
-        let fa = ((a - origin) / self.resolution).floor();
-        let fb = ((b - origin) / self.resolution).floor();
+        let fa = ((a - origin) / self.grid.resolution).floor();
+        let fb = ((b - origin) / self.grid.resolution).floor();
         if fb < 0.0 || fa >= n as f64 {
             return None;
         }
@@ -523,10 +539,10 @@ impl OccupancyMap {
     /// Plain data for plotting (row 0 = lowest y; draw with `origin='lower'`).
     pub fn plot_data(&self) -> MapPlotData {
         MapPlotData {
-            width: self.width,
-            height: self.height,
-            resolution: self.resolution,
-            origin: [self.origin.x, self.origin.y],
+            width: self.grid.width,
+            height: self.grid.height,
+            resolution: self.grid.resolution,
+            origin: [self.grid.origin.x, self.grid.origin.y],
             occupied: self.occupied.iter().map(|&o| o as u8).collect(),
         }
     }
@@ -597,17 +613,14 @@ fn edt_1d(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
 /// world point to the occupied region.
 #[derive(Debug, Clone)]
 pub struct DistanceField {
-    width: usize,
-    height: usize,
-    resolution: f64,
-    origin: Vector2<f64>,
+    grid: Grid,
     dist: Vec<f64>,
 }
 
 impl DistanceField {
     /// Computes the transform of `map`.
     pub fn new(map: &OccupancyMap) -> Self {
-        let (w, h) = (map.width, map.height);
+        let (w, h) = (map.grid.width, map.grid.height);
         let n_max = w.max(h);
         let mut f = vec![0.0; n_max];
         let mut out = vec![0.0; n_max];
@@ -633,35 +646,24 @@ impl DistanceField {
             for i in 0..w {
                 // The nearest outside cell centre is one step past the nearest border.
                 let border = (i + 1).min(w - i).min(j + 1).min(h - j) as f64;
-                dist[j * w + i] = sq[j * w + i].sqrt().min(border) * map.resolution;
+                dist[j * w + i] = sq[j * w + i].sqrt().min(border) * map.grid.resolution;
             }
         }
         Self {
-            width: w,
-            height: h,
-            resolution: map.resolution,
-            origin: map.origin,
+            grid: map.grid,
             dist,
         }
     }
 
-    pub fn width(&self) -> usize {
-        self.width
-    }
-    pub fn height(&self) -> usize {
-        self.height
-    }
+    /// Cell size [m/cell], its map's.
     pub fn resolution(&self) -> f64 {
-        self.resolution
-    }
-    pub fn origin(&self) -> Vector2<f64> {
-        self.origin
+        self.grid.resolution
     }
 
     /// Centre-to-centre distance of cell (i, j) to the nearest obstacle cell [m] (0 if occupied).
     pub fn cell_distance(&self, i: usize, j: usize) -> f64 {
-        if i < self.width && j < self.height {
-            self.dist[j * self.width + i]
+        if i < self.grid.width && j < self.grid.height {
+            self.dist[j * self.grid.width + i]
         } else {
             0.0
         }
@@ -672,17 +674,15 @@ impl DistanceField {
     /// by the triangle inequality and the half-diagonal of an obstacle cell. Negative when p is
     /// in or next to an obstacle; `-resolution` outside the map.
     pub fn clearance(&self, x: f64, y: f64) -> f64 {
-        let fx = (x - self.origin.x) / self.resolution;
-        let fy = (y - self.origin.y) / self.resolution;
-        if !(fx >= 0.0 && fy >= 0.0 && fx < self.width as f64 && fy < self.height as f64) {
-            return -self.resolution;
-        }
+        let Some((fx, fy)) = self.grid.coords(x, y) else {
+            return -self.grid.resolution;
+        };
         let (i, j) = (fx as usize, fy as usize);
-        let ox = (fx - i as f64 - 0.5) * self.resolution;
-        let oy = (fy - j as f64 - 0.5) * self.resolution;
-        self.dist[j * self.width + i]
+        let ox = (fx - i as f64 - 0.5) * self.grid.resolution;
+        let oy = (fy - j as f64 - 0.5) * self.grid.resolution;
+        self.dist[j * self.grid.width + i]
             - (ox * ox + oy * oy).sqrt()
-            - self.resolution * std::f64::consts::FRAC_1_SQRT_2
+            - self.grid.resolution * std::f64::consts::FRAC_1_SQRT_2
     }
 }
 
@@ -741,82 +741,51 @@ mod tests {
     #[test]
     fn malformed_inputs_name_the_problem() {
         let e = |r: Result<OccupancyMap, MapError>| r.unwrap_err();
+        // The error of PGM bytes at 1 m/cell, threshold 0.5.
+        let pgm = |bytes: &[u8]| e(OccupancyMap::from_pgm_bytes(bytes, 1.0, o(), 0.5));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P6\n1 1\n255\n\0", 1.0, o(), 0.5)),
+            pgm(b"P6\n1 1\n255\n\0"),
             MapError::BadMagic(m) if m == "P6"
         ));
+        assert!(matches!(pgm(b""), MapError::BadMagic(_)));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"", 1.0, o(), 0.5)),
-            MapError::BadMagic(_)
-        ));
-        assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(
-                b"P5\n3 2\n255\n\0\0\0",
-                1.0,
-                o(),
-                0.5
-            )),
+            pgm(b"P5\n3 2\n255\n\0\0\0"),
             MapError::Truncated {
                 expected: 6,
                 got: 3
             }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(
-                b"P2\n2 2\n255\n0 0 0",
-                1.0,
-                o(),
-                0.5
-            )),
+            pgm(b"P2\n2 2\n255\n0 0 0"),
             MapError::Truncated {
                 expected: 4,
                 got: 3
             }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(
-                b"P2\n0 2\n255\n",
-                1.0,
-                o(),
-                0.5
-            )),
+            pgm(b"P2\n0 2\n255\n"),
             MapError::BadHeader { field: "width", .. }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(
-                b"P2\n2 x\n255\n",
-                1.0,
-                o(),
-                0.5
-            )),
+            pgm(b"P2\n2 x\n255\n"),
             MapError::BadHeader {
                 field: "height",
                 ..
             }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(b"P2\n2 2\n", 1.0, o(), 0.5)),
+            pgm(b"P2\n2 2\n"),
             MapError::BadHeader {
                 field: "maxval",
                 ..
             }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(
-                b"P2\n2 1\n255\n0 256",
-                1.0,
-                o(),
-                0.5
-            )),
+            pgm(b"P2\n2 1\n255\n0 256"),
             MapError::PixelOutOfRange { index: 1, .. }
         ));
         assert!(matches!(
-            e(OccupancyMap::from_pgm_bytes(
-                b"P2\n2 1\n255\n0 -3",
-                1.0,
-                o(),
-                0.5
-            )),
+            pgm(b"P2\n2 1\n255\n0 -3"),
             MapError::BadPixel { index: 1, .. }
         ));
         assert!(matches!(
