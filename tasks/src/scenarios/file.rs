@@ -237,20 +237,27 @@ impl Reader<'_> {
         Ok(x)
     }
 
-    fn positive(&self, key: &str, v: &Spanned<f64>) -> Result<f64, TaskError> {
+    /// A finite value for which `ok` holds; `rule` says what `ok` asks ("> 0").
+    fn checked(
+        &self,
+        key: &str,
+        v: &Spanned<f64>,
+        ok: fn(f64) -> bool,
+        rule: &str,
+    ) -> Result<f64, TaskError> {
         let x = self.finite(key, v)?;
-        if x <= 0.0 {
-            return self.err(key, v.span(), format!("must be > 0, got {x}"));
+        if !ok(x) {
+            return self.err(key, v.span(), format!("must be {rule}, got {x}"));
         }
         Ok(x)
     }
 
+    fn positive(&self, key: &str, v: &Spanned<f64>) -> Result<f64, TaskError> {
+        self.checked(key, v, |x| x > 0.0, "> 0")
+    }
+
     fn non_negative(&self, key: &str, v: &Spanned<f64>) -> Result<f64, TaskError> {
-        let x = self.finite(key, v)?;
-        if x < 0.0 {
-            return self.err(key, v.span(), format!("must be >= 0, got {x}"));
-        }
-        Ok(x)
+        self.checked(key, v, |x| x >= 0.0, ">= 0")
     }
 
     fn point(&self, key: &str, v: &Spanned<[f64; 2]>) -> Result<Vector2<f64>, TaskError> {
@@ -309,6 +316,24 @@ impl Reader<'_> {
             return self.err(key, v.span(), "must be finite");
         }
         Ok(Pose::new(x, y, th))
+    }
+
+    fn required_point(
+        &self,
+        key: &str,
+        v: &Option<Spanned<[f64; 2]>>,
+        within: &Spanned<impl Sized>,
+    ) -> Result<Vector2<f64>, TaskError> {
+        self.point(key, self.require(key, v, within)?)
+    }
+
+    fn required_positive(
+        &self,
+        key: &str,
+        v: &Option<Spanned<f64>>,
+        within: &Spanned<impl Sized>,
+    ) -> Result<f64, TaskError> {
+        self.positive(key, self.require(key, v, within)?)
     }
 
     fn require<'v, T>(
@@ -483,14 +508,8 @@ fn shape_points(
     let kind = t.kind.get_ref().as_str();
     let pts = match kind {
         "line" => {
-            let a = r.point(
-                "task.reference.start",
-                r.require("task.reference.start", &t.start, within)?,
-            )?;
-            let b = r.point(
-                "task.reference.end",
-                r.require("task.reference.end", &t.end, within)?,
-            )?;
+            let a = r.required_point("task.reference.start", &t.start, within)?;
+            let b = r.required_point("task.reference.end", &t.end, within)?;
             if (b - a).norm() <= 0.0 {
                 return r.err(
                     "task.reference.end",
@@ -505,14 +524,8 @@ fn shape_points(
                 .collect()
         }
         "circle" => {
-            let c = r.point(
-                "task.reference.center",
-                r.require("task.reference.center", &t.center, within)?,
-            )?;
-            let radius = r.positive(
-                "task.reference.radius",
-                r.require("task.reference.radius", &t.radius, within)?,
-            )?;
+            let c = r.required_point("task.reference.center", &t.center, within)?;
+            let radius = r.required_positive("task.reference.radius", &t.radius, within)?;
             let phi0 = match &t.start_angle {
                 Some(a) => r.finite("task.reference.start_angle", a)?,
                 None => 0.0,
@@ -533,19 +546,9 @@ fn shape_points(
         }
         "lemniscate" => {
             // Lemniscate of Gerono: x = a sin s, y = b sin s cos s, through the centre twice a lap.
-            let c = r.point(
-                "task.reference.center",
-                r.require("task.reference.center", &t.center, within)?,
-            )?;
-            let a = 0.5
-                * r.positive(
-                    "task.reference.width",
-                    r.require("task.reference.width", &t.width, within)?,
-                )?;
-            let b = r.positive(
-                "task.reference.height",
-                r.require("task.reference.height", &t.height, within)?,
-            )?;
+            let c = r.required_point("task.reference.center", &t.center, within)?;
+            let a = 0.5 * r.required_positive("task.reference.width", &t.width, within)?;
+            let b = r.required_positive("task.reference.height", &t.height, within)?;
             let heading = match &t.heading {
                 Some(h) => r.finite("task.reference.heading", h)?,
                 None => 0.0,
@@ -561,20 +564,11 @@ fn shape_points(
                 .collect()
         }
         "rounded_rectangle" => {
-            let c = r.point(
-                "task.reference.center",
-                r.require("task.reference.center", &t.center, within)?,
-            )?;
-            let w = r.positive(
-                "task.reference.width",
-                r.require("task.reference.width", &t.width, within)?,
-            )?;
-            let h = r.positive(
-                "task.reference.height",
-                r.require("task.reference.height", &t.height, within)?,
-            )?;
+            let c = r.required_point("task.reference.center", &t.center, within)?;
+            let w = r.required_positive("task.reference.width", &t.width, within)?;
+            let h = r.required_positive("task.reference.height", &t.height, within)?;
             let rc_key = "task.reference.corner_radius";
-            let rc = r.positive(rc_key, r.require(rc_key, &t.corner_radius, within)?)?;
+            let rc = r.required_positive(rc_key, &t.corner_radius, within)?;
             if 2.0 * rc > w.min(h) {
                 return r.err(
                     rc_key,
@@ -647,7 +641,7 @@ fn reference_of(r: &Reader<'_>, within: &Spanned<ReferenceTable>) -> Result<RefS
     }
     let points = shape_points(r, t, within)?;
     let speed_key = "task.reference.speed";
-    let speed = r.positive(speed_key, r.require(speed_key, &t.speed, within)?)?;
+    let speed = r.required_positive(speed_key, &t.speed, within)?;
     let ms = retime(&points, speed)?;
     Ok(RefSpec {
         segment_times: ms.segment_times().to_vec(),
@@ -887,46 +881,38 @@ mod tests {
 
     #[test]
     fn bad_values_name_their_key_and_line() {
-        let e =
-            spec("[task.reference]\nkind = \"circle\"\ncenter = [0, 0]\nradius = -1\nspeed = 1")
-                .err()
-                .unwrap()
-                .to_string();
-        assert!(
-            e.contains("task.reference.radius") && e.contains("line 5"),
-            "{e}"
-        );
-        let e = spec("[task.reference]\nkind = \"spiral\"")
-            .err()
-            .unwrap()
-            .to_string();
-        assert!(
-            e.contains("task.reference.kind") && e.contains("spiral"),
-            "{e}"
-        );
-        let e = spec("[task.reference]\nkind = \"circle\"\nradius = 1\nspeed = 1")
-            .err()
-            .unwrap()
-            .to_string();
-        assert!(
-            e.contains("task.reference.center") && e.contains("required"),
-            "{e}"
-        );
-        let e = spec("[task.reference]\nkind = \"waypoints\"\npoints = [[0, 0], [1, 1]]\nsegment_times = [1, 2]")
-            .err()
-            .unwrap()
-            .to_string();
-        assert!(e.contains("segment_times") && e.contains("needs 1"), "{e}");
-        let e = spec("colour = \"red\"\n[task.reference]\nkind = \"line\"")
-            .err()
-            .unwrap()
-            .to_string();
-        assert!(
-            e.contains("colour") && e.contains("line"),
-            "unknown key named with its line: {e}"
-        );
-        let e = spec("[task.episode]\nhold = 1").err().unwrap().to_string();
-        assert!(e.contains("needs [task.reference] or [task.world]"), "{e}");
+        // A bad [task] and the words its error must contain.
+        let cases: [(&str, &[&str]); 6] = [
+            (
+                "[task.reference]\nkind = \"circle\"\ncenter = [0, 0]\nradius = -1\nspeed = 1",
+                &["task.reference.radius", "line 5"],
+            ),
+            (
+                "[task.reference]\nkind = \"spiral\"",
+                &["task.reference.kind", "spiral"],
+            ),
+            (
+                "[task.reference]\nkind = \"circle\"\nradius = 1\nspeed = 1",
+                &["task.reference.center", "required"],
+            ),
+            (
+                "[task.reference]\nkind = \"waypoints\"\npoints = [[0, 0], [1, 1]]\nsegment_times = [1, 2]",
+                &["segment_times", "needs 1"],
+            ),
+            // An unknown key is named with its line.
+            (
+                "colour = \"red\"\n[task.reference]\nkind = \"line\"",
+                &["colour", "line"],
+            ),
+            (
+                "[task.episode]\nhold = 1",
+                &["needs [task.reference] or [task.world]"],
+            ),
+        ];
+        for (task, words) in cases {
+            let e = spec(task).err().unwrap().to_string();
+            assert!(words.iter().all(|w| e.contains(w)), "{task:?}: {e}");
+        }
     }
 
     #[test]
@@ -937,25 +923,20 @@ mod tests {
         std::fs::write(dir.join("maps/free.txt"), grid).unwrap();
         let text = "[task.world]\nmap = \"maps/free.txt\"\nresolution = 1.0\n\
                     start = [6.0, 10.0, 0.0]\ngoal = [30.0, 10.0, 0.0]\n";
-        let p = parse(
-            text,
-            "w.toml",
-            &Source::Disk(&dir),
-            "w",
-            GainChoice::default(),
-        );
-        let s = p.unwrap().spec.unwrap();
+        let parse_w = |text: &str| {
+            parse(
+                text,
+                "w.toml",
+                &Source::Disk(&dir),
+                "w",
+                GainChoice::default(),
+            )
+        };
+        let s = parse_w(text).unwrap().spec.unwrap();
         let w = s.world.unwrap();
         assert_eq!((w.map.width(), w.map.height()), (40, 20));
         let missing = text.replace("free.txt", "nowhere.txt");
-        let e = parse(
-            &missing,
-            "w.toml",
-            &Source::Disk(&dir),
-            "w",
-            GainChoice::default(),
-        );
-        let e = e.err().unwrap().to_string();
+        let e = parse_w(&missing).err().unwrap().to_string();
         assert!(
             e.contains("task.world.map") && e.contains("nowhere.txt"),
             "{e}"
