@@ -244,33 +244,24 @@ mod tests {
 
     #[test]
     fn impossible_parameters_name_the_field() {
-        let mut c = PlantConfig::default();
-        c.payload.mass = -1.0;
-        assert!(c
-            .validate()
-            .unwrap_err()
-            .to_string()
-            .contains("payload.mass"));
-        let mut c = PlantConfig::default();
-        c.payload.cable_follower = 0.0;
-        assert!(c
-            .validate()
-            .unwrap_err()
-            .to_string()
-            .contains("payload.cable_follower"));
-        let mut c = PlantConfig::default();
-        c.leader.inertia = [0.0347, 0.0458, 0.0977];
-        assert!(c
-            .validate()
-            .unwrap_err()
-            .to_string()
-            .contains("leader.inertia"));
-        let mut c = PlantConfig::default();
-        c.follower.motor_constant = f64::NAN;
-        assert!(c
-            .validate()
-            .unwrap_err()
-            .to_string()
-            .contains("follower.motor_constant"));
+        type Spoil = fn(&mut PlantConfig);
+        let cases: [(Spoil, &str); 4] = [
+            (|c| c.payload.mass = -1.0, "payload.mass"),
+            (|c| c.payload.cable_follower = 0.0, "payload.cable_follower"),
+            (
+                |c| c.leader.inertia = [0.0347, 0.0458, 0.0977],
+                "leader.inertia",
+            ),
+            (
+                |c| c.follower.motor_constant = f64::NAN,
+                "follower.motor_constant",
+            ),
+        ];
+        for (spoil, field) in cases {
+            let mut c = PlantConfig::default();
+            spoil(&mut c);
+            let e = c.validate().unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
+        }
     }
 }

@@ -163,25 +163,16 @@ struct PlantFile {
 fn plant_from_file<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<PlantConfig, D::Error> {
     use serde::de::Error;
     let f = PlantFile::deserialize(d)?;
-    let mut c = PlantConfig::default();
-    if let Some(v) = f.dt {
-        c.dt = v;
-    }
-    if let Some(v) = f.solver_iterations {
-        c.solver_iterations = v;
-    }
-    if let Some(v) = f.gravity {
-        c.gravity = v;
-    }
-    if let Some(v) = f.ground {
-        c.ground = v;
-    }
-    if let Some(v) = f.leader {
-        c.leader = v;
-    }
-    if let Some(v) = f.follower {
-        c.follower = v;
-    }
+    let d = PlantConfig::default();
+    let mut c = PlantConfig {
+        dt: f.dt.unwrap_or(d.dt),
+        solver_iterations: f.solver_iterations.unwrap_or(d.solver_iterations),
+        gravity: f.gravity.unwrap_or(d.gravity),
+        ground: f.ground.unwrap_or(d.ground),
+        leader: f.leader.unwrap_or(d.leader),
+        follower: f.follower.unwrap_or(d.follower),
+        ..d
+    };
     c.payload = match (f.payload_preset, f.payload) {
         (Some(_), Some(_)) => {
             return Err(D::Error::custom(

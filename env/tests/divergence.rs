@@ -32,12 +32,17 @@ fn an_enormous_wind_through_drag_is_reported_on_the_first_step() {
     assert_eq!(p.truth().non_finite, Some(n));
 }
 
+/// The default plant after `input`, which it must accept, and one step.
+fn after_one_step(input: impl FnOnce(&mut Plant) -> tandemlift_env::Result<()>) -> Plant {
+    let mut p = Plant::new(PlantConfig::default(), InitialPose::default()).unwrap();
+    input(&mut p).unwrap();
+    p.step();
+    p
+}
+
 #[test]
 fn an_overflowing_impulse_is_applied_and_reported() {
-    let mut p = Plant::new(PlantConfig::default(), InitialPose::default()).unwrap();
-    p.try_apply_impulse(BodyId::Payload, Vector3::new(1e154, 0.0, 0.0))
-        .unwrap();
-    p.step();
+    let p = after_one_step(|p| p.try_apply_impulse(BodyId::Payload, Vector3::new(1e154, 0.0, 0.0)));
     let t = p.truth();
     // Rapier's 400 m/s cap used to scale the velocity by 400 / |v| = 0 and lose the impulse.
     assert!(t.payload.velocity.x > 1e150, "{}", t.payload.velocity);
@@ -48,10 +53,9 @@ fn an_overflowing_impulse_is_applied_and_reported() {
 
 #[test]
 fn a_force_whose_acceleration_overflows_names_the_payload() {
-    let mut p = Plant::new(PlantConfig::default(), InitialPose::default()).unwrap();
-    p.try_set_disturbance_force(BodyId::Payload, Vector3::new(1e300, 0.0, 0.0))
-        .unwrap();
-    p.step();
+    let p = after_one_step(|p| {
+        p.try_set_disturbance_force(BodyId::Payload, Vector3::new(1e300, 0.0, 0.0))
+    });
     let n = p.truth().non_finite.expect("reported on the first step");
     assert!(n.quantity.starts_with("payload."), "{n:?}");
 }
