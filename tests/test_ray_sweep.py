@@ -4,6 +4,7 @@ and finished without training the first trial again."""
 
 from __future__ import annotations
 
+import csv
 import importlib.util
 import json
 import queue
@@ -115,8 +116,6 @@ def _wait_for(q: queue.Queue, text: str, timeout: float) -> list[str]:
 
 def _summary(out: Path) -> dict[str, dict[str, str]]:
     """summary.csv's rows by their budget (the grid's one key)."""
-    import csv
-
     with open(out / "summary.csv") as f:
         return {row["ppo.total_timesteps"]: row for row in csv.DictReader(f)}
 
@@ -165,3 +164,26 @@ def test_a_two_trial_sweep_is_interrupted_resumes_and_finishes(ray_address, tmp_
     other = [*cmd[: cmd.index("--seeds") + 1], "3", *cmd[cmd.index("--seeds") + 2 :]]
     refused = subprocess.run(other, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert refused.returncode == 2 and "holds another sweep" in refused.stderr
+
+
+def test_the_team_trainer_sweeps_and_its_pair_is_evaluated_together(ray_address, tmp_path):
+    pytest.importorskip("skrl")
+    pytest.importorskip("pettingzoo")
+    envs = pytest.importorskip("tandemlift.envs")
+    if not hasattr(envs, "TeamVectorEnv"):
+        pytest.skip("no team env in this build")
+    out = tmp_path / "team"
+    cmd = [sys.executable, str(SWEEP), str(ROOT / "train/configs/team/team.toml")]
+    cmd += ["--trainer", "team", "--seeds", "1", "--set", "mappo.total_timesteps=256"]
+    cmd += ["--set", "env.n_envs=2", "--set", "mappo.rollouts=64", "--eval-scenarios", "S"]
+    cmd += ["--eval-seeds", "1", "--out", str(out), "--ray", ray_address]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    with open(out / "summary.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert row["status"] == "done" and float(row["eval_x_e"]) > 0
+    checkpoint = Path(row["checkpoint"])
+    for role in ("leader", "follower"):
+        assert (checkpoint / role / "policy.pth").is_file()
+        assert int(row[f"{role}/timesteps"]) >= 256
+    assert "| S | leader + follower | 1 |" in (checkpoint / "evaluation/summary.md").read_text()

@@ -35,8 +35,9 @@ evaluation of each trial and a summary table.
   retried up to twice. A different sweep in an existing folder is refused.
 * **Final evaluation.** Each trained policy flies ``--eval-scenarios`` (default
   ``noise1,noise2,noise3``) x ``--eval-seeds`` (default ``5``: 0-4) in its role, with the
-  baseline partner (``tandemlift.evaluate``); the trial reports the mean RMSEs and the failure
-  rate over those episodes, and the summary table has one row per trial.
+  baseline partner (``tandemlift.evaluate``); a team trainer's ``leader/`` and ``follower/``
+  fly together on the two-agent env (``tandemlift.pairing``). The trial reports the mean RMSEs
+  and the failure rate over those episodes, and the summary table has one row per trial.
 """
 
 from __future__ import annotations
@@ -219,6 +220,24 @@ def evaluate_folder(folder: Path, scenarios: list[str], seeds: list[int]) -> dic
     role = ROLES[record["config"]["env"]["id"]]
     policy = ev.load_trained(folder, role)
     episodes, _ = ev.evaluate(role, [policy], scenarios, seeds, out=folder / "evaluation")
+    return _means(episodes)
+
+
+def evaluate_pair(out: Path, scenarios: list[str], seeds: list[int]) -> dict[str, float]:
+    """A co-trained pair (``out/leader``, ``out/follower``) flown together on the two-agent env
+    (:mod:`tandemlift.pairing`): mean RMSEs and failure rate; tables in ``out/evaluation``."""
+    from tandemlift import evaluate as ev
+    from tandemlift import grid, pairing
+
+    leaders = pairing.load_players([str(out / "leader")], "leader")
+    followers = pairing.load_players([str(out / "follower")], "follower")
+    jobs = pairing.team_jobs(leaders, followers, scenarios, seeds)
+    episodes = ev.episodes_of(grid.run(jobs))
+    ev.write_outputs(episodes, out / "evaluation")
+    return _means(episodes)
+
+
+def _means(episodes: list) -> dict[str, float]:
     out = {m: float(sum(e.rmse[m] for e in episodes) / len(episodes)) for m in METRICS}
     out["failure_rate"] = sum(e.failure is not None for e in episodes) / len(episodes)
     return out
@@ -251,14 +270,19 @@ def train_trial(config: dict[str, Any], spec: dict[str, Any]) -> None:
         run_trainer(Path(spec["script"]), argv)
         metrics: dict[str, Any] = {"train_wall_s": time.perf_counter() - t0}
         folders = policy_folders(policy)
+        pair = [f.name for f in folders] == ["follower", "leader"]
         for folder in folders:
             record = json.loads((folder / "training.json").read_text())
             curve = record.get("curve") or [{}]
             prefix = "" if folder == policy else f"{folder.name}/"
             metrics[f"{prefix}timesteps"] = record.get("total_timesteps")
             metrics[f"{prefix}final_return"] = curve[-1].get("mean_return", math.nan)
-            evaluation = evaluate_folder(folder, spec["eval_scenarios"], spec["eval_seeds"])
-            metrics.update({f"{prefix}eval_{k}": v for k, v in evaluation.items()})
+            if not pair:
+                evaluation = evaluate_folder(folder, spec["eval_scenarios"], spec["eval_seeds"])
+                metrics.update({f"{prefix}eval_{k}": v for k, v in evaluation.items()})
+        if pair:  # the team trainer's two actors: flown together, as they were trained
+            evaluation = evaluate_pair(policy, spec["eval_scenarios"], spec["eval_seeds"])
+            metrics.update({f"eval_{k}": v for k, v in evaluation.items()})
         tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(policy)))
     finally:
         shutil.rmtree(work, ignore_errors=True)
