@@ -1,0 +1,88 @@
+"""An evaluation grid serially and through Ray, in one run: wall times, their ratio, and whether
+the two wrote the same files byte for byte.
+
+    .venv/bin/python benchmarks/ray_grid.py                       # 3 scenarios x 20 seeds x 2
+    .venv/bin/python benchmarks/ray_grid.py --seeds 2 --scenarios S   # a quick look
+
+The grid is ``tandemlift evaluate``'s (``evaluate.evaluate``, outputs and plots written): the
+baseline and a trained policy (default the shipped follower) on noise1-3. Serial runs first, in
+this process; then a private local Ray starts on all cores (timed on its own: ``ray.init``,
+which ``tandemlift evaluate --ray`` pays once per command and a running cluster not at all) and
+the same grid runs through it. Two ratios: serial / Ray grid (a Ray that is up), and serial /
+(start + grid + shutdown) (the whole ``--ray`` command). The machine's load average is printed
+before and after, since other work on a shared machine moves both times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+from tandemlift import evaluate as ev
+from tandemlift.cli import parse_seeds
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def same_files(a: Path, b: Path) -> tuple[bool, list[str]]:
+    names = sorted(p.name for p in a.iterdir())
+    differ = [
+        n for n in names if not (b / n).is_file() or (a / n).read_bytes() != (b / n).read_bytes()
+    ]
+    differ += sorted(set(p.name for p in b.iterdir()) - set(names))
+    return not differ, names
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--role", default="follower")
+    p.add_argument("--policy", default=str(ROOT / "train/policies/follower"))
+    p.add_argument("--scenarios", default="noise1,noise2,noise3")
+    p.add_argument("--seeds", type=parse_seeds, default=parse_seeds("20"))
+    args = p.parse_args(argv)
+    import ray
+
+    policies = [ev.baseline(args.role), ev.load_trained(Path(args.policy), args.role)]
+    scenarios = args.scenarios.split(",")
+    n = len(scenarios) * len(args.seeds) * len(policies)
+    print(
+        f"grid: {len(scenarios)} scenarios x {len(args.seeds)} seeds x {len(policies)} policies "
+        f"= {n} episodes; {os.cpu_count()} cores; torch threads here {torch.get_num_threads()}; "
+        f"ray {ray.__version__}"
+    )
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        t0 = time.perf_counter()
+        ev.evaluate(args.role, policies, scenarios, args.seeds, out=out / "serial")
+        serial = time.perf_counter() - t0
+        print(f"serial: {serial:.1f} s", flush=True)
+        t0 = time.perf_counter()
+        ray.init(address="local", include_dashboard=False, logging_level="warning")
+        start = time.perf_counter() - t0
+        try:
+            t0 = time.perf_counter()
+            ev.evaluate(args.role, policies, scenarios, args.seeds, out=out / "ray", ray="auto")
+            through_ray = time.perf_counter() - t0
+        finally:
+            t0 = time.perf_counter()
+            ray.shutdown()
+            stop = time.perf_counter() - t0
+        identical, names = same_files(out / "serial", out / "ray")
+    print(f"ray: start {start:.1f} s, grid {through_ray:.1f} s, shutdown {stop:.1f} s")
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"speed-up, Ray up: {serial / through_ray:.2f}x ({serial:.1f} s / {through_ray:.1f} s)")
+    whole = start + through_ray + stop
+    print(f"speed-up, whole --ray command: {serial / whole:.2f}x ({serial:.1f} s / {whole:.1f} s)")
+    print(f"identical files ({', '.join(names)}): {'yes' if identical else 'NO'}")
+    return 0 if identical else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
