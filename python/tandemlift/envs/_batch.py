@@ -84,8 +84,28 @@ def check_actions(actions: Any, shape: tuple[int, ...], n: int) -> tuple[np.ndar
     return np.ascontiguousarray(a.reshape(n, 2), dtype=np.float32), baseline
 
 
+class NativeHandle:
+    """What every TandemLift env class does with the object that holds its native batch
+    (``self._batch``, with a ``core``): hand it out while the env is open, raise the closed-env
+    error after ``close()`` (which sets it to None)."""
+
+    _batch: Any
+
+    def _open(self, what: str) -> Any:
+        """The batch, or the error of using ``what`` of a closed env."""
+        if self._batch is None or getattr(self, "closed", False) is True:
+            closed(self, what)
+        return self._batch
+
+    @property
+    def core(self) -> Any:
+        """The underlying ``_core.NativeVecEnv``."""
+        return self._open("core").core
+
+
 class Batch:
-    """The Rust batch with its preallocated result arrays."""
+    """The Rust batch with its preallocated result arrays; ``role="team"`` makes a batch of
+    two-agent envs (rewards (N, 2), the team info table)."""
 
     def __init__(
         self, num_envs: Any, role: str, autoreset: str, keywords: dict[str, Any], single: bool
@@ -97,13 +117,15 @@ class Batch:
         d = self.core.obs_dim
         n = self.core.num_envs
         self.n = n
+        team = role == "team"
         #: The shape ``step`` takes: (2,) for the single env, (N, 2) for a batch.
         self.action_shape: tuple[int, ...] = (self.core.action_dim,) if single else (n, 2)
         self.obs = np.zeros((n, d), np.float32)
-        self.rewards = np.zeros(n, np.float64)
+        self.rewards = np.zeros((n, 2) if team else n, np.float64)
         self.terminated = np.zeros(n, np.bool_)
         self.truncated = np.zeros(n, np.bool_)
-        self.info = np.zeros((n, len(INFO_KEYS)), np.float64)
+        keys = _core.NativeVecEnv.team_info_keys() if team else INFO_KEYS
+        self.info = np.zeros((n, len(keys)), np.float64)
         self.same_step = autoreset == "same_step"
         self.final_obs = np.zeros((n, d), np.float32) if self.same_step else None
         self.autoreset = np.zeros(n, np.bool_) if self.same_step else None
@@ -126,9 +148,13 @@ class Batch:
         self.core.reset(seeds, self.obs, self.info, m)
 
     def step(self, actions: Any) -> None:
-        a, baseline = check_actions(actions, self.action_shape, self.n)
+        self.native_step(*check_actions(actions, self.action_shape, self.n))
+
+    def native_step(self, actions: np.ndarray, baseline: bool | list[bool]) -> None:
+        """One batch step of checked (N, action_dim) float32 ``actions``; ``baseline`` for every
+        agent or one flag per agent."""
         self.ended = self.core.step(
-            a,
+            actions,
             baseline,
             self.obs,
             self.rewards,

@@ -15,13 +15,13 @@ from stable_baselines3.common.vec_env import VecEnv
 from tandemlift._core import TandemLiftError
 from tandemlift._seeds import seed_list
 from tandemlift.envs import _docs, _keywords
-from tandemlift.envs._batch import Batch, Renderer, check_render_mode, closed
+from tandemlift.envs._batch import Batch, NativeHandle, Renderer, check_render_mode
 
 _DEFAULTS = _keywords.DEFAULTS
 
 
 @_docs.document
-class TandemLiftSB3VecEnv(VecEnv):
+class TandemLiftSB3VecEnv(NativeHandle, VecEnv):
     """An SB3 ``VecEnv`` of TandemLift episodes on the native batch.
 
     ## Description
@@ -112,12 +112,6 @@ class TandemLiftSB3VecEnv(VecEnv):
     def obs_names(self) -> tuple[str, ...]:
         """The name of every component of a sub-env's observation, in order."""
         return self._obs_names
-
-    def _open(self, what: str) -> Batch:
-        """The batch, or the error of using ``what`` of a closed env."""
-        if self._batch is None:
-            closed(self, what)
-        return self._batch
 
     def seed(self, seed: int | None = None) -> list[int | None]:
         """Sub-env ``i`` gets ``seed + i`` at the next reset (``seed + n_envs - 1`` must be below

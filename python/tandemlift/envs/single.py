@@ -10,13 +10,19 @@ import numpy as np
 
 from tandemlift._seeds import check_seed
 from tandemlift.envs import _docs, _keywords
-from tandemlift.envs._batch import Batch, Renderer, check_options, check_render_mode, closed
+from tandemlift.envs._batch import (
+    Batch,
+    NativeHandle,
+    Renderer,
+    check_options,
+    check_render_mode,
+)
 
 _DEFAULTS = _keywords.DEFAULTS
 
 
 @_docs.document
-class TandemLiftEnv(gym.Env):
+class TandemLiftEnv(NativeHandle, gym.Env):
     """One TandemLift episode: the agent flies the leader or the follower UAV.
 
     ## Description
@@ -91,17 +97,6 @@ class TandemLiftEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
         self._obs_names = _keywords.obs_names(role, self.observation_space.shape[0])
         self._renderer = Renderer()
-
-    def _open(self, what: str) -> Batch:
-        """The batch, or the error of using ``what`` of a closed env."""
-        if self._batch is None:
-            closed(self, what)
-        return self._batch
-
-    @property
-    def core(self) -> Any:
-        """The underlying ``_core.NativeVecEnv`` (one sub-env, index 0)."""
-        return self._open("core").core
 
     @property
     def obs_names(self) -> tuple[str, ...]:

@@ -23,7 +23,6 @@ defaults (``_core.team_env_keywords()``).
 from __future__ import annotations
 
 import inspect
-import secrets
 from typing import Any
 
 import numpy as np
@@ -36,11 +35,12 @@ from tandemlift._seeds import check_seed, seed_list
 from tandemlift.envs import _keywords
 from tandemlift.envs._batch import (
     BaselineAction,
+    Batch,
+    NativeHandle,
     Renderer,
     check_actions,
     check_options,
     check_render_mode,
-    closed,
 )
 
 __all__ = ["AGENTS", "TeamParallelEnv", "TeamVectorEnv"]
@@ -78,38 +78,28 @@ def _keyword_table() -> str:
     )
 
 
-class _TeamBatch:
-    """The native team batch with its preallocated result arrays."""
+class _TeamBatch(Batch):
+    """The native team batch: a :class:`Batch` of role ``"team"`` with the actions, state and
+    infos split by agent."""
 
     def __init__(self, num_envs: Any, autoreset: str, keywords: dict[str, Any]):
-        # Rust checks num_envs, the keywords and their values (TypeError naming an unknown one).
-        self.core = _core.NativeVecEnv(
-            num_envs, "team", autoreset=autoreset, entropy=secrets.randbits(63), **keywords
-        )
-        n = self.n = self.core.num_envs
-        d = self.core.obs_dim
-        self.obs = np.zeros((n, d), np.float32)
-        self.rewards = np.zeros((n, 2), np.float64)
-        self.terminated = np.zeros(n, np.bool_)
-        self.truncated = np.zeros(n, np.bool_)
-        self.info = np.zeros((n, len(TEAM_INFO_KEYS)), np.float64)
-        self.state = np.zeros((n, self.core.state_dim), np.float32)
-        self.same_step = autoreset == "same_step"
-        self.final_obs = np.zeros((n, d), np.float32) if self.same_step else None
-        self.autoreset = np.zeros(n, np.bool_) if self.same_step else None
-        self.actions = np.zeros((n, 4), np.float32)
-        self.ended: list[tuple[int, str]] = []
+        super().__init__(num_envs, "team", autoreset, keywords, single=False)
+        self.state = np.zeros((self.n, self.core.state_dim), np.float32)
+        self.actions = np.zeros((self.n, self.core.action_dim), np.float32)
 
     def split(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         """Each agent's columns of a (N, obs_dim) array, as copies."""
         d = _DIMS["leader"]
         return {"leader": rows[:, :d].copy(), "follower": rows[:, d:].copy()}
 
-    def reset(self, seeds: list[int | None], mask: list[bool] | None = None) -> None:
+    def reset(self, seeds: list[int | None], mask: Any = None) -> None:
         self.ended = []
-        self.core.reset(seeds, self.obs, self.info, mask)
+        super().reset(seeds, mask)
 
-    def step(self, actions: Any, shape: tuple[int, ...], baseline: Any = None) -> None:
+    def step_agents(self, actions: Any, shape: tuple[int, ...], baseline: Any = None) -> None:
+        """One step of ``actions`` (a dict keyed by agent, each of ``shape``); an agent whose
+        action is a :class:`BaselineAction` or whose ``baseline`` flag is true flies the
+        baseline controller."""
         if not isinstance(actions, dict):
             raise TypeError(f"actions must be a dict keyed by agent, got {type(actions).__name__}")
         unknown = [k for k in actions if k not in AGENTS]
@@ -128,17 +118,7 @@ class _TeamBatch:
             a, _ = check_actions(actions[agent], shape, self.n)
             self.actions[:, 2 * j : 2 * j + 2] = a
             flags.append(False)
-        self.ended = self.core.step(
-            self.actions,
-            flags,
-            self.obs,
-            self.rewards,
-            self.terminated,
-            self.truncated,
-            self.info,
-            self.final_obs,
-            self.autoreset,
-        )
+        self.native_step(self.actions, flags)
 
     def write_state(self) -> np.ndarray:
         self.core.states(self.state)
@@ -162,7 +142,7 @@ def _spaces(limit: float) -> tuple[dict[str, spaces.Box], dict[str, spaces.Box],
     return obs, act, state
 
 
-class TeamVectorEnv:
+class TeamVectorEnv(NativeHandle):
     """`num_envs` two-agent TandemLift episodes stepped natively in one Rust call.
 
     For multi-agent trainers: ``reset(seed=None) -> (obs, infos)`` and
@@ -208,16 +188,6 @@ class TeamVectorEnv:
         )
         self._started = np.zeros(self.num_envs, np.bool_)
 
-    def _open(self, what: str) -> _TeamBatch:
-        if self._batch is None:
-            closed(self, what)
-        return self._batch
-
-    @property
-    def core(self) -> Any:
-        """The underlying ``_core.NativeVecEnv`` (role ``"team"``)."""
-        return self._open("core").core
-
     @property
     def step_seconds(self) -> float:
         """Simulated seconds per step."""
@@ -262,7 +232,7 @@ class TeamVectorEnv:
         if not self._started.all():
             never = np.flatnonzero(~self._started).tolist()
             raise TandemLiftError(f"step() before reset(): sub-env(s) {never} never reset")
-        b.step(actions, shape, baseline)
+        b.step_agents(actions, shape, baseline)
         rewards = {a: b.rewards[:, j].copy() for j, a in enumerate(AGENTS)}
         return b.split(b.obs), rewards, b.terminated.copy(), b.truncated.copy(), self._infos(b)
 
@@ -284,7 +254,7 @@ class TeamVectorEnv:
         self._batch = None
 
 
-class TeamParallelEnv(ParallelEnv):
+class TeamParallelEnv(NativeHandle, ParallelEnv):
     """One two-agent TandemLift episode as a PettingZoo ``ParallelEnv``.
 
     Agents ``"leader"`` and ``"follower"`` act at once; ``observation_space(agent)`` and
@@ -307,25 +277,15 @@ class TeamParallelEnv(ParallelEnv):
     )
     def __init__(self, render_mode: str | None = None, **keywords: Any):
         check_render_mode(render_mode)
-        self._vec: TeamVectorEnv | None = TeamVectorEnv(1, "disabled", **keywords)
+        self._batch: TeamVectorEnv | None = TeamVectorEnv(1, "disabled", **keywords)
         self.render_mode = render_mode
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
-        self.observation_spaces = self._vec.observation_spaces
-        self.action_spaces = self._vec.action_spaces
-        self.state_space = self._vec.state_space
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self._vec.step_seconds)}
+        self.observation_spaces = self._batch.observation_spaces
+        self.action_spaces = self._batch.action_spaces
+        self.state_space = self._batch.state_space
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self._batch.step_seconds)}
         self._renderer = Renderer()
-
-    def _open(self, what: str) -> TeamVectorEnv:
-        if self._vec is None:
-            closed(self, what)
-        return self._vec
-
-    @property
-    def core(self) -> Any:
-        """The underlying ``_core.NativeVecEnv`` (role ``"team"``, one sub-env)."""
-        return self._open("core").core
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self.observation_spaces[agent]
@@ -390,9 +350,9 @@ class TeamParallelEnv(ParallelEnv):
         return self._renderer.frame(vec.core, 0)
 
     def close(self) -> None:
-        if self._vec is not None:
-            self._vec.close()
-        self._vec = None
+        if self._batch is not None:
+            self._batch.close()
+        self._batch = None
 
 
 for _cls in (TeamVectorEnv, TeamParallelEnv):

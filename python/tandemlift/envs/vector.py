@@ -16,10 +16,10 @@ from tandemlift.envs import _docs, _keywords
 from tandemlift.envs._batch import (
     SCALAR_INFO,
     Batch,
+    NativeHandle,
     Renderer,
     check_options,
     check_render_mode,
-    closed,
 )
 
 _DEFAULTS = _keywords.DEFAULTS
@@ -28,7 +28,7 @@ _MASK = {k: "_" + k for k in (*SCALAR_INFO, "baseline_action")}
 
 
 @_docs.document
-class TandemLiftVectorEnv(VectorEnv):
+class TandemLiftVectorEnv(NativeHandle, VectorEnv):
     """A batch of TandemLift episodes stepped natively in Rust.
 
     ## Description
@@ -127,17 +127,6 @@ class TandemLiftVectorEnv(VectorEnv):
         self._needs_restart = np.zeros(n, np.bool_)
         # Which sub-envs have been reset at least once: step() needs all of them.
         self._started = np.zeros(n, np.bool_)
-
-    def _open(self, what: str) -> Batch:
-        """The batch, or the error of using ``what`` of a closed env."""
-        if self.closed or self._batch is None:
-            closed(self, what)
-        return self._batch
-
-    @property
-    def core(self) -> Any:
-        """The underlying ``_core.NativeVecEnv``."""
-        return self._open("core").core
 
     @property
     def obs_names(self) -> tuple[str, ...]:

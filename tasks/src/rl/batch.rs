@@ -571,6 +571,16 @@ fn non_finite_name(v: f32) -> &'static str {
     }
 }
 
+/// Runs `f` on a rayon pool of `threads` threads (the tests' thread-count checks).
+#[cfg(test)]
+pub(crate) fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -637,11 +647,7 @@ mod tests {
     #[test]
     fn sub_env_i_equals_a_single_env_with_its_seed_whatever_the_threads() {
         let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
+            on_threads(threads, || {
                 let mut b = Batch::new(3, &config(Role::Follower), Autoreset::NextStep, 0).unwrap();
                 let mut buf = Buffers::new(&b);
                 reset(&mut b, &mut buf, &[Some(4), Some(5), Some(6)]);

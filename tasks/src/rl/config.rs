@@ -231,6 +231,14 @@ pub enum KeywordValue {
     Bounds([f64; 4]),
 }
 
+/// The value of keyword `name` among `keywords` (its kind, on a default configuration).
+pub(crate) fn kind_of(keywords: Vec<Keyword>, name: &str) -> Option<KeywordValue> {
+    keywords
+        .into_iter()
+        .find(|k| k.name == name)
+        .map(|k| k.value)
+}
+
 /// One keyword of an environment: name, value and what it means.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Keyword {
@@ -327,11 +335,7 @@ impl EnvConfig {
 
     /// The kind of value keyword `name` takes (its default's), or None for an unknown keyword.
     pub fn keyword_kind(name: &str) -> Option<KeywordValue> {
-        EnvConfig::new(Role::Leader)
-            .keywords()
-            .into_iter()
-            .find(|k| k.name == name)
-            .map(|k| k.value)
+        kind_of(EnvConfig::new(Role::Leader).keywords(), name)
     }
 
     /// Sets keyword `name`; a value of the wrong kind or out of its set of names is an

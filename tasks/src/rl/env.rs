@@ -16,7 +16,7 @@ use super::random::RandomDraw;
 use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
 use crate::closed_loop::ClosedLoop;
 use crate::error::TaskError;
-use nalgebra::Vector2;
+
 use tandemlift_baselines::stack::ForceOverride;
 
 /// Names of the per-step numbers [`StepInfo::values`] holds, in order: the ground-truth errors,
@@ -191,17 +191,6 @@ impl TandemEnv {
         let c = self.config();
         self.core.observe(c.role, c.privileged, obs)
     }
-
-    /// See [`EpisodeCore::schedule_leader_reference`].
-    pub fn schedule_leader_reference(
-        &mut self,
-        at: Option<f64>,
-        waypoints: &[Vector2<f64>],
-        segment_times: &[f64],
-    ) -> Result<(), TaskError> {
-        self.core
-            .schedule_leader_reference(at, waypoints, segment_times)
-    }
 }
 
 /// The first [`SHARED_INFO_DIM`] numbers of an `info`: time, ground-truth errors, reward terms.
@@ -218,6 +207,7 @@ mod tests {
     use crate::rl::config::{ActionMode, DisturbanceChoice};
     use crate::rl::observation::OBS_LIMIT;
     use crate::scenarios;
+    use nalgebra::Vector2;
 
     fn env(role: Role, scenario: &str) -> TandemEnv {
         let mut c = EnvConfig::new(role);

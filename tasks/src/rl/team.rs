@@ -108,11 +108,7 @@ impl TeamConfig {
 
     /// The kind of value keyword `name` takes, or None for an unknown keyword.
     pub fn keyword_kind(name: &str) -> Option<KeywordValue> {
-        TeamConfig::default()
-            .keywords()
-            .into_iter()
-            .find(|k| k.name == name)
-            .map(|k| k.value)
+        super::config::kind_of(TeamConfig::default().keywords(), name)
     }
 
     /// Sets keyword `name` as [`EnvConfig::set_keyword`].
@@ -278,7 +274,7 @@ fn check_row(obs: &[f32]) -> Result<(), TaskError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rl::batch::{Autoreset, StepOutput, TeamBatch};
+    use crate::rl::batch::{on_threads, Autoreset, StepOutput, TeamBatch};
     use crate::rl::env::TandemEnv;
     use nalgebra::Vector2;
 
@@ -408,11 +404,7 @@ mod tests {
     fn a_team_batch_equals_single_team_envs_whatever_the_threads() {
         let n = 3;
         let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
+            on_threads(threads, || {
                 let mut b = TeamBatch::new(n, &config(0.2), Autoreset::NextStep, 0).unwrap();
                 let mut obs = vec![0.0; n * TEAM_OBS_DIM];
                 let mut info = vec![0.0; n * TEAM_INFO_DIM];
