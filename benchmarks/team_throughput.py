@@ -1,7 +1,8 @@
 """Env-steps per second of the team vector env against the single-agent vector env, same run.
 
 Both fly ``scenario="random"`` with random actions from Python at ``--envs`` sub-envs: the
-single-agent ``TandemLift/Leader-v0`` vector env (one learned UAV) and
+single-agent ``TandemLift/Leader-v0`` vector env (one learned UAV, measured as
+``env_throughput.py`` measures it) and
 :class:`tandemlift.envs.TeamVectorEnv` (both learned; one env-step moves both agents, so it is
 two agent-steps). The two are measured alternately, ``--trials`` times each, and the ratio of
 their medians is reported: on a shared machine the ratio is steadier than either rate.
@@ -15,10 +16,9 @@ import os
 import statistics
 import time
 
-import gymnasium as gym
+import env_throughput  # benchmarks/ is the script's folder, first on sys.path
 import numpy as np
 
-import tandemlift  # noqa: F401  (registers the ids)
 from tandemlift.envs import TeamVectorEnv
 
 
@@ -32,18 +32,7 @@ def _rate(step, num_envs: int, seconds: float) -> float:
 
 
 def single_rate(num_envs: int, repeat: int, seconds: float) -> float:
-    vec = gym.make_vec(
-        "TandemLift/Leader-v0",
-        num_envs=num_envs,
-        vectorization_mode="vector_entry_point",
-        scenario="random",
-        action_repeat=repeat,
-    )
-    vec.reset(seed=0)
-    acts = np.random.default_rng(0).uniform(-1, 1, (64, num_envs, 2)).astype(np.float32)
-    rate = _rate(lambda k: vec.step(acts[k]), num_envs, seconds)
-    vec.close()
-    return rate
+    return env_throughput.measure(num_envs, repeat, seconds)[0]
 
 
 def team_rate(num_envs: int, repeat: int, seconds: float) -> float:
