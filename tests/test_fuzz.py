@@ -467,6 +467,19 @@ def seed_is_valid(seed: Any, n: int | None) -> bool:
     return s is not None and 0 <= s and s + (n or 1) - 1 < U64
 
 
+def seeded(seed: Any, valid: bool, call):
+    """``call()``'s result if it takes ``seed``, which must then be valid; None if it refuses it,
+    which it must then be invalid, with a documented error."""
+    try:
+        out = call()
+    except Exception as exc:
+        assert not valid, f"a valid seed was refused: {exc!r}"
+        assert_documented(exc, ["seed"])
+        return None
+    assert valid, f"an invalid seed was taken: {seed!r}"
+    return out
+
+
 @pytest.mark.parametrize("kind", ["single", "vector", "sb3"])
 @given(seed=seeds_any, n=st.integers(1, 4))
 @settings(max_examples=examples(100))
@@ -478,13 +491,9 @@ def test_fuzz_seeds(kind, seed, n):
         # A first good reset: Gymnasium's PassiveEnvChecker (gym.make's default) breaks the
         # first step() after a first reset() that raised (docs/ROBUSTNESS.md).
         first_reset(env, kind, 0)
-        try:
-            obs = first_reset(env, kind, seed)
-        except Exception as exc:
-            assert not valid, f"a valid seed was refused: {exc!r}"
-            assert_documented(exc, ["seed"])
+        obs = seeded(seed, valid, lambda: first_reset(env, kind, seed))
+        if obs is None:
             return
-        assert valid, f"an invalid seed was taken: {seed!r}"
         assert np.isfinite(obs).all()
         out = step(env, kind, np.zeros(2 if kind == "single" else (n, 2), np.float32))
         assert_finite(out[0], out[1], out[3])
@@ -495,13 +504,9 @@ def test_fuzz_seeds(kind, seed, n):
 def test_fuzz_baseline_run_seeds(seed):
     valid = seed_is_valid(seed, None)
     with watchdog(f"test_fuzz_baseline_run_seeds seed={seed!r}"):
-        try:
-            run = _core.BaselineRun("S", seed=seed)
-        except Exception as exc:
-            assert valid is not True, f"a valid seed was refused: {exc!r}"
-            assert_documented(exc, ["seed"])
+        run = seeded(seed, valid, lambda: _core.BaselineRun("S", seed=seed))
+        if run is None:
             return
-        assert valid is not False, f"an invalid seed was taken: {seed!r}"
         run.advance(0.2)
         assert run.metrics()["seed"] == (0 if seed is None else operator.index(seed))
 
@@ -511,13 +516,10 @@ def test_fuzz_baseline_run_seeds(seed):
 def test_fuzz_run_baseline_seeds(seed):
     valid = seed_is_valid(seed, None)
     with watchdog(f"test_fuzz_run_baseline_seeds seed={seed!r}"):
-        try:
-            _, metrics = tandemlift.run_baseline("U", seed=seed)
-        except Exception as exc:
-            assert not valid, f"a valid seed was refused: {exc!r}"
-            assert_documented(exc, ["seed"])
+        out = seeded(seed, valid, lambda: tandemlift.run_baseline("U", seed=seed))
+        if out is None:
             return
-        assert valid, f"an invalid seed was taken: {seed!r}"
+        _, metrics = out
         assert metrics["failure"] is None or isinstance(metrics["failure"], str)
 
 
@@ -853,14 +855,22 @@ def check_cli_result(code: int, out: str, err: str, argv: list[str]) -> None:
         assert (folder / "trace.csv").exists()
 
 
-@given(data=st.data())
-@settings(max_examples=examples(40))
-def test_fuzz_cli_in_process(data):
+@contextlib.contextmanager
+def drawn_cli_argv(data):
+    """A temporary folder (holding ``a_file``, a path that is not a folder) and CLI arguments
+    drawn for it, ``None`` when they would fly too long a run."""
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         (root / "a_file").write_text("not a folder")
         argv = data.draw(cli_argv(root), label="argv")
-        if not _cheap(argv):
+        yield tmp, (argv if _cheap(argv) else None)
+
+
+@given(data=st.data())
+@settings(max_examples=examples(40))
+def test_fuzz_cli_in_process(data):
+    with drawn_cli_argv(data) as (_, argv):
+        if argv is None:
             return
         out, err = io.StringIO(), io.StringIO()
         with watchdog(f"test_fuzz_cli_in_process argv={argv!r}"):
@@ -872,11 +882,8 @@ def test_fuzz_cli_in_process(data):
 @given(data=st.data())
 @settings(max_examples=examples(4), deadline=timedelta(seconds=60))
 def test_fuzz_cli_subprocess(data):
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
-        (root / "a_file").write_text("not a folder")
-        argv = data.draw(cli_argv(root), label="argv")
-        if not _cheap(argv):
+    with drawn_cli_argv(data) as (tmp, argv):
+        if argv is None:
             return
         r = subprocess.run(
             [sys.executable, "-m", "tandemlift.cli", *argv],

@@ -378,6 +378,11 @@ def test_a_malformed_normalization_json(new_folder, tmp_path, capsys, case):
     refused(new_folder, ev.NORMALIZATION_FILE, match, capsys, tmp_path)
 
 
+def _config(section: str, **values):
+    """An edit of training.json that sets ``values`` in ``config.<section>``."""
+    return _norm(lambda d: d["config"][section].update(values))
+
+
 TRAINING_CASES = {
     "not_json": (lambda d: "oops", r"not valid JSON"),
     "no_net_arch": (
@@ -385,25 +390,16 @@ TRAINING_CASES = {
         r"no 'config\.ppo\.net_arch'",
     ),
     "bad_net_arch": (
-        lambda d: d["config"]["ppo"].update(net_arch=[64, 0]) or d,
+        _config("ppo", net_arch=[64, 0]),
         r"net_arch must be a list of positive integers",
     ),
-    "policy": (
-        lambda d: d["config"]["ppo"].update(policy="CnnPolicy") or d,
-        r"'CnnPolicy' is not supported",
-    ),
+    "policy": (_config("ppo", policy="CnnPolicy"), r"'CnnPolicy' is not supported"),
     "activation": (
-        lambda d: d["config"]["ppo"].update(activation_fn="gelu") or d,
+        _config("ppo", activation_fn="gelu"),
         r"activation_fn 'gelu' is not one of tanh, relu",
     ),
-    "env_id": (
-        lambda d: d["config"]["env"].update(id="CartPole-v1") or d,
-        r"config\.env\.id 'CartPole-v1' is not one of",
-    ),
-    "env_setting": (
-        lambda d: d["config"]["env"].update(action_mode="sideways") or d,
-        r"its env settings .* are refused",
-    ),
+    "env_id": (_config("env", id="CartPole-v1"), r"config\.env\.id 'CartPole-v1' is not one of"),
+    "env_setting": (_config("env", action_mode="sideways"), r"its env settings .* are refused"),
     "no_config": (lambda d: {"command": "x"}, r"no 'config\.env'"),
 }
 

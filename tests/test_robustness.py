@@ -276,19 +276,26 @@ def _lines(stream) -> queue.Queue:
     return q
 
 
+def _next_line(q: queue.Queue, timeout: float) -> str | None:
+    """The next line of ``q``, ``None`` at the end of the stream, ``""`` if none came within
+    ``timeout`` s (a line read from a stream is never empty)."""
+    try:
+        return q.get(timeout=timeout)
+    except queue.Empty:
+        return ""
+
+
 def _wait_for(q: queue.Queue, pattern: str, timeout: float) -> str:
     deadline = time.monotonic() + timeout
     seen = []
     while time.monotonic() < deadline:
-        try:
-            line = q.get(timeout=0.1)
-        except queue.Empty:
-            continue
+        line = _next_line(q, timeout=0.1)
         if line is None:
             break
-        seen.append(line)
-        if re.search(pattern, line):
-            return line
+        if line:
+            seen.append(line)
+            if re.search(pattern, line):
+                return line
     raise AssertionError(f"no line matching {pattern!r} within {timeout} s: {seen}")
 
 
@@ -316,13 +323,7 @@ def _interrupt(argv: list[str], ready: str, cwd: Path) -> tuple[int, float, str]
             proc.kill()
             proc.wait()
     rest = []
-    while True:
-        try:
-            line = q.get(timeout=2)
-        except queue.Empty:
-            break
-        if line is None:
-            break
+    while line := _next_line(q, timeout=2):
         rest.append(line)
     return code, elapsed, "".join(rest)
 

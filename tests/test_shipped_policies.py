@@ -15,6 +15,7 @@ import csv
 from pathlib import Path
 
 import pytest
+from policy_folder import TRAINED_FILES
 
 from tandemlift import evaluate as ev
 
@@ -32,16 +33,7 @@ def shipped(role: str) -> dict[tuple[str, str, int], dict[str, str]]:
 @pytest.mark.parametrize("role", ["leader", "follower"])
 def test_shipped_policy_files_exist(role):
     folder = ROOT / "train/policies" / role
-    for f in [
-        "model.zip",
-        "vecnormalize.pkl",
-        "policy.pth",
-        "normalization.json",
-        "training.json",
-        "curve.png",
-        "evaluation/episodes.csv",
-        "evaluation/summary.md",
-    ]:
+    for f in [*TRAINED_FILES, "evaluation/episodes.csv", "evaluation/summary.md"]:
         assert (folder / f).stat().st_size > 0, f
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from policy_folder import TRAINED_FILES
 
 from tandemlift import _core
 from tandemlift import evaluate as ev
@@ -69,14 +70,7 @@ def smoke_policy(tmp_path_factory):
 
 
 def test_short_training_leaves_a_loadable_checkpoint(smoke_policy):
-    for f in [
-        "model.zip",
-        "vecnormalize.pkl",
-        "policy.pth",
-        "normalization.json",
-        "training.json",
-        "curve.png",
-    ]:
+    for f in TRAINED_FILES:
         assert (smoke_policy / f).stat().st_size > 0, f
     record = json.loads((smoke_policy / "training.json").read_text())
     assert record["total_timesteps"] >= 2048 and record["seed"] == 0
