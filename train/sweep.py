@@ -43,6 +43,7 @@ evaluation of each trial and a summary table.
 from __future__ import annotations
 
 import argparse
+import copy
 import ctypes
 import itertools
 import json
@@ -113,7 +114,7 @@ def key_values(text: str, many: bool) -> tuple[str, Any]:
 
 def with_overrides(config: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
     """A deep copy of ``config`` (a TOML document) with every dotted key of ``overrides`` set."""
-    out = json.loads(json.dumps(config))
+    out = copy.deepcopy(config)
     for key, value in overrides.items():
         *tables, last = key.split(".")
         node = out
@@ -351,8 +352,10 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     keys = list(dict.fromkeys(k for r in rows for k in r if k != "checkpoint"))
 
     def cell(v: Any) -> str:
-        if isinstance(v, float):
-            return "-" if not math.isfinite(v) else f"{v:.3f}" if abs(v) < 1e4 else f"{v:.0f}"
+        if isinstance(v, float):  # 3 decimals, small values (learning rates) in 3 digits
+            if not math.isfinite(v):
+                return "-"
+            return f"{v:.0f}" if abs(v) >= 1e4 else f"{v:.3g}" if 0 < abs(v) < 0.01 else f"{v:.3f}"
         return "-" if v is None else str(v)
 
     lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
