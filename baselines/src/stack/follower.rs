@@ -76,11 +76,7 @@ impl FollowerStack {
         let own = self
             .ukf
             .step(dt, &UavCommand::thrust(thrust), &inputs.own)?;
-        self.telemetry.own = own;
-        let Some(own) = own else {
-            return Ok(&self.telemetry);
-        };
-        self.command(t, dt, &own, action)
+        self.command(t, dt, own, action)
     }
 
     /// Ablation only: the outer step on an estimate of its own UAV handed in by the caller
@@ -94,19 +90,22 @@ impl FollowerStack {
         action: ForceOverride,
     ) -> Result<&FollowerTelemetry, BaselineError> {
         self.fc.take_mean_thrust();
-        self.telemetry.own = Some(*own);
-        self.command(t, dt, own, action)
+        self.command(t, dt, Some(*own), action)
     }
 
-    /// The follower laws (eqs 45-51) on its estimate, then the thrust-vector command (eq 53).
+    /// Records the estimate of its own UAV and, once there is one, runs the follower laws
+    /// (eqs 45-51) on it, then the thrust-vector command (eq 53).
     fn command(
         &mut self,
         t: f64,
         dt: f64,
-        own: &UavForceEstimate,
+        own: Option<UavForceEstimate>,
         action: ForceOverride,
     ) -> Result<&FollowerTelemetry, BaselineError> {
-        let own = *own;
+        self.telemetry.own = own;
+        let Some(own) = own else {
+            return Ok(&self.telemetry);
+        };
         let ctrl = self.control.update(&FollowerControlInput {
             t,
             dt,
