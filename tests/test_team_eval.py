@@ -41,25 +41,11 @@ def test_a_pair_with_a_baseline_seat_equals_the_single_agent_evaluation():
 
 def test_evaluate_team_writes_the_tables_and_the_pairing_matrix(tmp_path):
     out = tmp_path / "pairs"
-    r = run_cli(
-        "evaluate",
-        "--team",
-        "--leader",
-        "baseline",
-        "--leader",
-        str(SHIPPED / "leader"),
-        "--follower",
-        "baseline",
-        "--follower",
-        str(SHIPPED / "follower"),
-        "--scenarios",
-        "S",
-        "--seeds",
-        "2",
-        "--out",
-        str(out),
-        "--quiet",
-    )
+    seats = ["baseline", SHIPPED / "leader", "baseline", SHIPPED / "follower"]
+    flags = ["--leader", "--leader", "--follower", "--follower"]
+    pairs = [str(a) for flag, seat in zip(flags, seats, strict=True) for a in (flag, seat)]
+    grid = ["--scenarios=S", "--seeds=2", f"--out={out}", "--quiet"]
+    r = run_cli("evaluate", "--team", *pairs, *grid)
     assert r.returncode == 0, r.stderr
     for f in ("episodes.csv", "summary.md", "pairing.csv", "pairing.md", "pairing.png"):
         assert (out / f).stat().st_size > 0, f
