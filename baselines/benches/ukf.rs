@@ -1,7 +1,14 @@
 //! One predict + update cycle of each estimator type, every sensor fresh (the worst case): the
-//! closed loop runs three of them at 100 Hz and must stay >= 100x real time.
+//! closed loop runs three of them at 100 Hz. The budget: UAV UKF <= 5 us, UKF 2 <= 2 us.
+//!
+//! Before the criterion groups, each filter runs 2000 cycles from the same inputs and prints a
+//! fingerprint of every estimate and covariance diagonal (FNV-1a over the bits): a change that
+//! keeps the arithmetic must keep the fingerprints. `TL_UKF_FINGERPRINT_ONLY=1` stops there (a
+//! fixed workload for callgrind).
+//!
+//! `cargo bench -p tandemlift-baselines --bench ukf`
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::Criterion;
 use nalgebra::{UnitQuaternion, Vector3};
 use std::hint::black_box;
 use tandemlift_baselines::estimators::payload::{PayloadUkf, PayloadUkfConfig};
@@ -18,9 +25,13 @@ fn sample<T>(value: T, seq: u64) -> Option<Sample<T>> {
     })
 }
 
+/// Small seq-dependent wiggles keep the filters from settling into a trivially fixed point.
+fn wiggle(seq: u64) -> f64 {
+    (seq as f64 * 0.37).sin()
+}
+
 fn uav_meas(seq: u64) -> UavMeasurements {
-    // Small seq-dependent wiggles keep the filter from settling into a trivially fixed point.
-    let s = (seq as f64 * 0.37).sin();
+    let s = wiggle(seq);
     UavMeasurements {
         position: sample(Vector3::new(0.01 * s, 0.0, 2.0), seq),
         velocity: sample(Vector3::new(0.0, 0.01 * s, 0.0), seq),
@@ -30,49 +41,125 @@ fn uav_meas(seq: u64) -> UavMeasurements {
     }
 }
 
-fn bench_uav_force(c: &mut Criterion) {
-    let cfg = UavForceConfig::default();
-    let thrust = cfg.mass * cfg.gravity + 2.45;
-    let mut ukf = UavForceUkf::new(cfg).expect("default config is valid");
-    let cmd = UavCommand::thrust(thrust);
-    let mut seq = 0u64;
-    ukf.step(0.01, &cmd, &uav_meas(seq)).expect("init");
-    c.bench_function("uav_force_ukf_cycle", |b| {
-        b.iter(|| {
-            seq += 1;
-            let est = ukf.step(0.01, black_box(&cmd), black_box(&uav_meas(seq)));
-            black_box(est.ok())
-        })
-    });
+fn imu(seq: u64) -> PayloadImuMeasurements {
+    let s = wiggle(seq);
+    PayloadImuMeasurements {
+        orientation: sample(UnitQuaternion::from_euler_angles(0.0, 0.0, 0.1 * s), seq),
+        gyro: sample(Vector3::new(0.0, 0.0, 0.1 * s), seq),
+        accel: sample(Vector3::new(0.1 * s, 0.0, 9.81), seq),
+    }
 }
 
-fn bench_payload(c: &mut Criterion) {
-    let mut ukf = PayloadUkf::new(PayloadUkfConfig::default()).expect("default config is valid");
-    let leader = UavForceEstimate {
+fn leader_estimate() -> UavForceEstimate {
+    UavForceEstimate {
         position: Vector3::new(0.0, 0.0, 2.0),
         velocity: Vector3::new(0.3, 0.0, 0.0),
         force: Vector3::new(0.5, 0.0, 2.45),
         attitude: UnitQuaternion::identity(),
         body_rates: Vector3::zeros(),
-    };
-    let imu = |seq: u64| {
-        let s = (seq as f64 * 0.37).sin();
-        PayloadImuMeasurements {
-            orientation: sample(UnitQuaternion::from_euler_angles(0.0, 0.0, 0.1 * s), seq),
-            gyro: sample(Vector3::new(0.0, 0.0, 0.1 * s), seq),
-            accel: sample(Vector3::new(0.1 * s, 0.0, 9.81), seq),
+    }
+}
+
+fn uav_filter() -> (UavForceUkf, UavCommand) {
+    let cfg = UavForceConfig::default();
+    let thrust = cfg.mass * cfg.gravity + 2.45;
+    let ukf = UavForceUkf::new(cfg).expect("default config is valid");
+    (ukf, UavCommand::thrust(thrust))
+}
+
+fn payload_filter() -> PayloadUkf {
+    PayloadUkf::new(PayloadUkfConfig::default()).expect("default config is valid")
+}
+
+/// FNV-1a over the bits of a stream of numbers.
+#[derive(Default)]
+struct Fingerprint(u64);
+
+impl Fingerprint {
+    fn add(&mut self, values: impl IntoIterator<Item = f64>) {
+        if self.0 == 0 {
+            self.0 = 0xcbf2_9ce4_8422_2325;
         }
-    };
+        for v in values {
+            for b in v.to_bits().to_le_bytes() {
+                self.0 = (self.0 ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    }
+}
+
+fn fingerprints() {
+    let (mut ukf, cmd) = uav_filter();
+    let mut fp = Fingerprint::default();
+    for seq in 0..2000 {
+        if let Ok(Some(e)) = ukf.step(0.01, &cmd, &uav_meas(seq)) {
+            fp.add(
+                e.position
+                    .iter()
+                    .chain(&e.velocity)
+                    .chain(&e.force)
+                    .copied(),
+            );
+            fp.add(e.attitude.coords.iter().chain(&e.body_rates).copied());
+        }
+        if let Some(d) = ukf.covariance_diagonal() {
+            fp.add(d.iter().copied());
+        }
+    }
+    println!("uav_force_ukf fingerprint {:016x}", fp.0);
+    let mut ukf = payload_filter();
+    let leader = leader_estimate();
+    let mut fp = Fingerprint::default();
+    for seq in 0..2000 {
+        if let Ok(Some(e)) = ukf.step(0.01, &leader, &imu(seq)) {
+            fp.add(e.p_c1.iter().chain(&e.v_c1).chain(&e.a_c1).copied());
+            fp.add(
+                e.follower_force
+                    .iter()
+                    .chain(&e.p_c2)
+                    .chain(&e.v_c2)
+                    .copied(),
+            );
+            fp.add([e.theta, e.omega, e.omega_dot, e.v]);
+        }
+        if let Some(d) = ukf.covariance_diagonal() {
+            fp.add(d.iter().copied());
+        }
+    }
+    println!("payload_ukf fingerprint {:016x}", fp.0);
+}
+
+/// Benchmarks `cycle(seq)` with a fresh sequence number per iteration (every sample fresh).
+fn bench_cycle<T>(c: &mut Criterion, name: &str, mut cycle: impl FnMut(u64) -> T) {
     let mut seq = 0u64;
-    ukf.step(0.01, &leader, &imu(seq)).expect("init");
-    c.bench_function("payload_ukf_cycle", |b| {
+    cycle(seq);
+    c.bench_function(name, |b| {
         b.iter(|| {
             seq += 1;
-            let est = ukf.step(0.01, black_box(&leader), black_box(&imu(seq)));
-            black_box(est.ok())
+            black_box(cycle(seq))
         })
     });
 }
 
-criterion_group!(benches, bench_uav_force, bench_payload);
-criterion_main!(benches);
+fn main() {
+    fingerprints();
+    // `TL_UKF_FINGERPRINT_ONLY=1`: a fixed amount of work (2000 cycles of each filter), for
+    // instruction counts under `valgrind --tool=callgrind`.
+    if std::env::var_os("TL_UKF_FINGERPRINT_ONLY").is_some() {
+        return;
+    }
+    let mut c = Criterion::default().configure_from_args();
+    let (mut uav, cmd) = uav_filter();
+    bench_cycle(&mut c, "uav_force_ukf_cycle", |seq| {
+        uav.step(0.01, black_box(&cmd), black_box(&uav_meas(seq)))
+            .ok()
+    });
+    let mut payload = payload_filter();
+    let leader = leader_estimate();
+    bench_cycle(&mut c, "payload_ukf_cycle", |seq| {
+        payload
+            .step(0.01, black_box(&leader), black_box(&imu(seq)))
+            .ok()
+    });
+    c.final_summary();
+}

@@ -162,8 +162,33 @@ impl<const N: usize> SigmaPoints<N> {
     }
 }
 
+/// The processor-specific path of the filter's two hot operations: on x86-64 processors with
+/// AVX2, [`Ukf::predict_sigma`] and [`Ukf::update_rows`] run a copy of the same code compiled
+/// with AVX2 enabled (four doubles per vector instruction instead of SSE2's two). The results are
+/// bit-identical to the portable path, which every other processor runs: Rust never contracts a
+/// multiply and an add into an FMA, nor reassociates sums, so the instruction set changes only
+/// how many entries one instruction processes, never an operation or its order
+/// (`simd_path_is_bit_identical` checks it). The shipped build stays generic (no
+/// `-C target-cpu=native`); the check is a cached CPUID read.
+pub mod simd {
+    /// Whether the AVX2 path runs on this processor.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    pub fn has_avx2() -> bool {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+
+    /// Whether the AVX2 path runs on this processor (never, off x86-64).
+    #[cfg(not(target_arch = "x86_64"))]
+    #[inline]
+    pub fn has_avx2() -> bool {
+        false
+    }
+}
+
 /// Cholesky factorisation of the symmetric part of `m`; when that fails, retries with growing
 /// diagonal jitter (relative to the mean diagonal) before giving up with a typed error.
+#[inline(always)]
 pub fn robust_cholesky<const D: usize>(
     m: &SMatrix<f64, D, D>,
     which: &'static str,
@@ -171,7 +196,7 @@ pub fn robust_cholesky<const D: usize>(
     if !all_finite(m.as_slice()) {
         return Err(UkfError::NonFinite(which));
     }
-    let sym = (m + m.transpose()) * 0.5;
+    let sym = symmetrised(m);
     if let Some(c) = Cholesky::new(sym) {
         return Ok(c);
     }
@@ -212,7 +237,7 @@ impl<const N: usize> Ukf<N> {
         if !all_finite(x0.as_slice()) {
             return Err(UkfError::NonFinite("initial state"));
         }
-        let p = (p0 + p0.transpose()) * 0.5;
+        let p = symmetrised(&p0);
         if Cholesky::new(p).is_none() {
             return Err(UkfError::NotPositiveDefinite {
                 which: "initial",
@@ -250,15 +275,16 @@ impl<const N: usize> Ukf<N> {
 
     /// The sigma points of the current mean and covariance.
     pub fn sigma_points(&self) -> Result<SigmaPoints<N>, UkfError> {
+        self.sigma_points_portable()
+    }
+
+    #[inline(always)]
+    fn sigma_points_portable(&self) -> Result<SigmaPoints<N>, UkfError> {
         let l = robust_cholesky(&self.p, "state")?.unpack() * self.w.gamma;
         let mut plus = l;
         let mut minus = -l;
-        for j in 0..N {
-            let mut cp = plus.column_mut(j);
-            cp += self.x;
-            let mut cm = minus.column_mut(j);
-            cm += self.x;
-        }
+        add_to_columns(&mut plus, &self.x);
+        add_to_columns(&mut minus, &self.x);
         Ok(SigmaPoints {
             center: self.x,
             plus,
@@ -282,10 +308,41 @@ impl<const N: usize> Ukf<N> {
     where
         F: FnOnce(&mut SigmaPoints<N>),
     {
+        #[cfg(target_arch = "x86_64")]
+        if simd::has_avx2() {
+            // SAFETY: the processor has AVX2.
+            return unsafe { self.predict_sigma_avx2(transform, q) };
+        }
+        self.predict_sigma_portable(transform, q)
+    }
+
+    /// [`Ukf::predict_sigma`] compiled for AVX2 (see [`simd`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn predict_sigma_avx2<F>(
+        &mut self,
+        transform: F,
+        q: &SMatrix<f64, N, N>,
+    ) -> Result<(), UkfError>
+    where
+        F: FnOnce(&mut SigmaPoints<N>),
+    {
+        self.predict_sigma_portable(transform, q)
+    }
+
+    #[inline(always)]
+    fn predict_sigma_portable<F>(
+        &mut self,
+        transform: F,
+        q: &SMatrix<f64, N, N>,
+    ) -> Result<(), UkfError>
+    where
+        F: FnOnce(&mut SigmaPoints<N>),
+    {
         if !all_finite(q.as_slice()) {
             return Err(UkfError::NonFinite("process noise"));
         }
-        let mut pts = self.sigma_points()?;
+        let mut pts = self.sigma_points_portable()?;
         transform(&mut pts);
         if !pts.is_finite() {
             return Err(UkfError::NonFinite("propagated sigma points"));
@@ -293,18 +350,10 @@ impl<const N: usize> Ukf<N> {
         let w = self.w;
         let mean = pts.center * w.wm0 + (pts.plus.column_sum() + pts.minus.column_sum()) * w.wi;
         let d0 = pts.center - mean;
-        let mut dp = pts.plus;
-        let mut dm = pts.minus;
-        for j in 0..N {
-            let mut c = dp.column_mut(j);
-            c -= mean;
-            let mut c = dm.column_mut(j);
-            c -= mean;
-        }
-        let mut p = d0 * d0.transpose() * w.wc0;
-        p += (dp * dp.transpose() + dm * dm.transpose()) * w.wi;
-        p += q;
-        let p = (p + p.transpose()) * 0.5;
+        // The deviations overwrite the points: the set is not needed any more.
+        subtract_from_columns(&mut pts.plus, &mean);
+        subtract_from_columns(&mut pts.minus, &mean);
+        let p = weighted_covariance(&d0, &pts.plus, &pts.minus, w, q);
         if !all_finite(p.as_slice()) {
             return Err(UkfError::NonFinite("predicted covariance"));
         }
@@ -344,18 +393,11 @@ impl<const N: usize> Ukf<N> {
         let z_hat = z0 * w.wm0 + (zp.column_sum() + zm.column_sum()) * w.wi;
         let dz0 = z0 - z_hat;
         let dx0 = pts.center - self.x;
-        let mut dxp = pts.plus;
-        let mut dxm = pts.minus;
-        for j in 0..N {
-            let mut c = zp.column_mut(j);
-            c -= z_hat;
-            let mut c = zm.column_mut(j);
-            c -= z_hat;
-            let mut c = dxp.column_mut(j);
-            c -= self.x;
-            let mut c = dxm.column_mut(j);
-            c -= self.x;
-        }
+        let (mut dxp, mut dxm) = (pts.plus, pts.minus);
+        subtract_from_columns(&mut zp, &z_hat);
+        subtract_from_columns(&mut zm, &z_hat);
+        subtract_from_columns(&mut dxp, &self.x);
+        subtract_from_columns(&mut dxm, &self.x);
         let mut s = dz0 * dz0.transpose() * w.wc0;
         s += (zp * zp.transpose() + zm * zm.transpose()) * w.wi;
         s += r;
@@ -366,14 +408,13 @@ impl<const N: usize> Ukf<N> {
         let kt = chol.solve(&pxz.transpose());
         let k = kt.transpose();
         let x = self.x + k * (z - z_hat);
-        let p = self.p - pxz * kt;
-        self.accept_update(x, p)
+        self.accept_update(x, downdated(&self.p, &pxz, &kt))
     }
 
-    /// Takes an updated state and covariance: re-symmetrises the covariance (rounding leaves it
-    /// slightly asymmetric), refuses non-finite results, and keeps them.
+    /// Takes an updated state and its covariance, already re-symmetrised by [`downdated`]
+    /// (rounding leaves `P - Pxz K^T` slightly asymmetric), refuses non-finite results, and
+    /// keeps them.
     fn accept_update(&mut self, x: SVector<f64, N>, p: SMatrix<f64, N, N>) -> Result<(), UkfError> {
-        let p = (p + p.transpose()) * 0.5;
         if !(all_finite(x.as_slice()) && all_finite(p.as_slice())) {
             return Err(UkfError::NonFinite("updated state"));
         }
@@ -404,8 +445,7 @@ impl<const N: usize> Ukf<N> {
         let chol = robust_cholesky(&s, "innovation")?;
         let kt = chol.solve(&pxz.transpose());
         let x = self.x + kt.transpose() * (z - h * self.x);
-        let p = self.p - pxz * kt;
-        self.accept_update(x, p)
+        self.accept_update(x, downdated(&self.p, &pxz, &kt))
     }
 
     /// [`Ukf::update_linear`] with `h = selection(offset)` (z measures state rows
@@ -413,6 +453,33 @@ impl<const N: usize> Ukf<N> {
     /// matrix are replaced by the entries they select (see [`selected_sum`]), which saves the
     /// N x N x M product P H^T. The rows must lie inside the state.
     pub fn update_rows<const M: usize>(
+        &mut self,
+        z: &SVector<f64, M>,
+        offset: usize,
+        r: &SMatrix<f64, M, M>,
+    ) -> Result<(), UkfError> {
+        #[cfg(target_arch = "x86_64")]
+        if simd::has_avx2() {
+            // SAFETY: the processor has AVX2.
+            return unsafe { self.update_rows_avx2(z, offset, r) };
+        }
+        self.update_rows_portable(z, offset, r)
+    }
+
+    /// [`Ukf::update_rows`] compiled for AVX2 (see [`simd`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn update_rows_avx2<const M: usize>(
+        &mut self,
+        z: &SVector<f64, M>,
+        offset: usize,
+        r: &SMatrix<f64, M, M>,
+    ) -> Result<(), UkfError> {
+        self.update_rows_portable(z, offset, r)
+    }
+
+    #[inline(always)]
+    fn update_rows_portable<const M: usize>(
         &mut self,
         z: &SVector<f64, M>,
         offset: usize,
@@ -438,10 +505,13 @@ impl<const N: usize> Ukf<N> {
         }
         // pxz = P H^T: column j is column offset + j of P.
         let mut pxz = SMatrix::<f64, N, M>::zeros();
-        for j in 0..M {
-            let col = self.p.column(offset + j);
-            for i in 0..N {
-                pxz[(i, j)] = selected_sum(col[i], self.p.row(i).iter().copied());
+        for (j, out) in pxz.data.0.iter_mut().enumerate() {
+            for (i, (o, &v)) in out.iter_mut().zip(&self.p.data.0[offset + j]).enumerate() {
+                *o = if v != 0.0 {
+                    v
+                } else {
+                    selected_sum(v, self.p.row(i).iter().copied())
+                };
             }
         }
         // s = H pxz + r: row a of H pxz is row offset + a of pxz.
@@ -459,8 +529,127 @@ impl<const N: usize> Ukf<N> {
             hx[a] = selected_sum(self.x[offset + a], self.x.iter().copied());
         }
         let x = self.x + kt.transpose() * (z - hx);
-        let p = self.p - pxz * kt;
-        self.accept_update(x, p)
+        self.accept_update(x, downdated(&self.p, &pxz, &kt))
+    }
+}
+
+// The helpers below reproduce nalgebra's arithmetic entry by entry, so that the filters' results
+// are bit-identical to the plain matrix expressions they replace (`ukf_arithmetic_is_nalgebras`
+// checks it). nalgebra's product of small static matrices (`gemm` through `gemv` and `axcpy`)
+// sums `c_ij = a_i0 b_0j + a_i1 b_1j + ...` in that order, starting from the first term; its
+// `(m + m^T) * 0.5` is `(m_ij + m_ji) * 0.5` per entry. Since IEEE addition and multiplication
+// commute, the (i, j) and (j, i) entries of a symmetric product or a symmetrised matrix are the
+// same numbers, so each is computed once, over the lower triangle. The loops run down the
+// columns (contiguous storage), which the compiler vectorises.
+
+/// `(m + m^T) * 0.5`.
+#[inline(always)]
+fn symmetrised<const D: usize>(m: &SMatrix<f64, D, D>) -> SMatrix<f64, D, D> {
+    let mut out = *m;
+    for j in 0..D {
+        for i in j..D {
+            let v = (m[(i, j)] + m[(j, i)]) * 0.5;
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+    out
+}
+
+/// `a a^T` (symmetric bit for bit: `c_ij` and `c_ji` sum the same products in the same order).
+/// Whole columns of fixed length: the compiler unrolls and vectorises them, which costs less
+/// than skipping the upper triangle with loops of varying length.
+#[inline(always)]
+fn gram<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> SMatrix<f64, R, R> {
+    let mut g = SMatrix::<f64, R, R>::zeros();
+    if C == 0 {
+        return g;
+    }
+    let cols = &a.data.0;
+    for (j, out) in g.data.0.iter_mut().enumerate() {
+        let ajk = cols[0][j];
+        for (o, x) in out.iter_mut().zip(&cols[0]) {
+            *o = x * ajk;
+        }
+        for col in &cols[1..] {
+            let ajk = col[j];
+            for (o, x) in out.iter_mut().zip(col) {
+                *o += x * ajk;
+            }
+        }
+    }
+    g
+}
+
+/// The predicted covariance from the centre deviation `d0` and the "+" and "-" deviations:
+/// `(P + P^T) / 2` of `P = W0c d0 d0^T + Wi (dp dp^T + dm dm^T) + q`.
+#[inline(always)]
+fn weighted_covariance<const N: usize>(
+    d0: &SVector<f64, N>,
+    dp: &SMatrix<f64, N, N>,
+    dm: &SMatrix<f64, N, N>,
+    w: Weights,
+    q: &SMatrix<f64, N, N>,
+) -> SMatrix<f64, N, N> {
+    let (gp, gm) = (gram(dp), gram(dm));
+    let mut p = SMatrix::<f64, N, N>::zeros();
+    for j in 0..N {
+        for i in j..N {
+            let b = d0[i] * d0[j] * w.wc0 + (gp[(i, j)] + gm[(i, j)]) * w.wi;
+            let v = ((b + q[(i, j)]) + (b + q[(j, i)])) * 0.5;
+            p[(i, j)] = v;
+            p[(j, i)] = v;
+        }
+    }
+    p
+}
+
+/// `(D + D^T) / 2` of `D = p - a b` (a Kalman downdate `P - Pxz K^T`).
+#[inline(always)]
+fn downdated<const N: usize, const M: usize>(
+    p: &SMatrix<f64, N, N>,
+    a: &SMatrix<f64, N, M>,
+    b: &SMatrix<f64, M, N>,
+) -> SMatrix<f64, N, N> {
+    let mut d = *p;
+    if M > 0 {
+        let acols = &a.data.0;
+        for (dcol, bj) in d.data.0.iter_mut().zip(&b.data.0) {
+            // Column j of a b: the columns of `a` weighted by b[k, j], summed in k's order.
+            let mut t = [0.0; N];
+            for (o, x) in t.iter_mut().zip(&acols[0]) {
+                *o = x * bj[0];
+            }
+            for k in 1..M {
+                let bkj = bj[k];
+                for (o, x) in t.iter_mut().zip(&acols[k]) {
+                    *o += x * bkj;
+                }
+            }
+            for (dv, tv) in dcol.iter_mut().zip(&t) {
+                *dv -= tv;
+            }
+        }
+    }
+    symmetrised(&d)
+}
+
+/// Adds `v` to every column of `m`.
+#[inline(always)]
+fn add_to_columns<const R: usize, const C: usize>(m: &mut SMatrix<f64, R, C>, v: &SVector<f64, R>) {
+    for mut c in m.column_iter_mut() {
+        c += v;
+    }
+}
+
+/// Subtracts `v` from every column of `m`.
+#[inline(always)]
+fn subtract_from_columns<const R: usize, const C: usize>(
+    m: &mut SMatrix<f64, R, C>,
+    v: &SVector<f64, R>,
+) {
+    for mut c in m.column_iter_mut() {
+        c -= v;
     }
 }
 
@@ -468,7 +657,11 @@ impl<const N: usize> Ukf<N> {
 /// compiles to a few vector compares; nalgebra's strided element iterator costs several times as
 /// many instructions, and these checks run on every matrix of every filter step.
 fn all_finite(values: &[f64]) -> bool {
-    values.iter().fold(true, |ok, v| ok & v.is_finite())
+    // Non-finite exactly when the exponent bits are all ones: integer tests, which vectorise.
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    !values
+        .iter()
+        .fold(false, |bad, v| bad | (v.to_bits() & EXPONENT == EXPONENT))
 }
 
 /// `sum_k h[a, k] v[k]` for the selection row h[a] = e_{sel}^T, as nalgebra's gemm rounds it:
@@ -697,6 +890,85 @@ mod tests {
             u.update_rows(&Vector2::new(f64::NAN, 0.0), 0, &Matrix2::identity()),
             Err(UkfError::NonFinite("measurement"))
         ));
+    }
+
+    /// The hand-written helpers give nalgebra's bits for the expressions they replace, signed
+    /// zeros included.
+    #[test]
+    fn ukf_arithmetic_is_nalgebras() {
+        let bits = |m: &[f64]| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let mut rng = Rng::new(11, 0);
+        for trial in 0..30 {
+            let mut draw = |zeros: bool| {
+                SMatrix::<f64, 7, 7>::from_fn(|i, j| {
+                    if zeros && (i + j) % 3 == 0 {
+                        if (i * j) % 2 == 0 {
+                            -0.0
+                        } else {
+                            0.0
+                        }
+                    } else {
+                        rng.normal() * 10f64.powi((i as i32 - 3) * 2)
+                    }
+                })
+            };
+            let zeros = trial % 2 == 0;
+            let (a, b, c, q) = (draw(zeros), draw(zeros), draw(zeros), draw(false));
+            let d0 = a.column(0).into_owned();
+            assert_eq!(
+                bits(symmetrised(&a).as_slice()),
+                bits(((a + a.transpose()) * 0.5).as_slice())
+            );
+            let w = UkfParams::default().weights(7).unwrap();
+            let mut p = d0 * d0.transpose() * w.wc0;
+            p += (b * b.transpose() + c * c.transpose()) * w.wi;
+            p += q;
+            let p = (p + p.transpose()) * 0.5;
+            assert_eq!(
+                bits(weighted_covariance(&d0, &b, &c, w, &q).as_slice()),
+                bits(p.as_slice())
+            );
+            let pxz = b.fixed_columns::<3>(0).into_owned();
+            let kt = c.fixed_rows::<3>(0).into_owned();
+            let d = a - pxz * kt;
+            assert_eq!(
+                bits(downdated(&a, &pxz, &kt).as_slice()),
+                bits(((d + d.transpose()) * 0.5).as_slice())
+            );
+        }
+    }
+
+    /// The AVX2 copy of the hot operations gives the portable path's bits.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn simd_path_is_bit_identical() {
+        if !simd::has_avx2() {
+            return;
+        }
+        let bits = |m: &[f64]| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let mut rng = Rng::new(5, 0);
+        let a = SMatrix::<f64, 9, 9>::from_fn(|_, _| rng.normal());
+        let x0 = SVector::<f64, 9>::from_fn(|_, _| rng.normal());
+        let q = SMatrix::<f64, 9, 9>::from_diagonal_element(1e-3);
+        let r = Matrix2::new(0.3, 0.05, 0.05, 0.2);
+        let mut u1 = Ukf::new(x0, a * a.transpose(), UkfParams::default()).unwrap();
+        let mut u2 = u1.clone();
+        let f = |x: &SVector<f64, 9>| x.map(|v| v.sin() * 1.1 + 0.01 * v * v);
+        for k in 0..50 {
+            let z = Vector2::new(rng.normal(), rng.normal());
+            u1.predict_sigma_portable(|p| p.for_each_mut(|x| *x = f(x)), &q)
+                .unwrap();
+            // SAFETY: AVX2 was detected above.
+            unsafe { u2.predict_sigma_avx2(|p| p.for_each_mut(|x| *x = f(x)), &q) }.unwrap();
+            u1.update_rows_portable(&z, k % 8, &r).unwrap();
+            // SAFETY: as above.
+            unsafe { u2.update_rows_avx2(&z, k % 8, &r) }.unwrap();
+            assert_eq!(bits(u1.state().as_slice()), bits(u2.state().as_slice()));
+            assert_eq!(
+                bits(u1.covariance().as_slice()),
+                bits(u2.covariance().as_slice())
+            );
+        }
     }
 
     #[test]

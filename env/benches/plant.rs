@@ -4,35 +4,27 @@
 //!     plant at hover (constant lifting forces stand in for the rotors), one `PhysicsPipeline::step`.
 //! (b) `plant_step`: one `Plant::step` at hover (motor model, wrenches, Rapier, ground truth).
 //!
+//! (c) `sim_control_period_10ms`: ten `Sim::step`s with the paper's noise and disturbances.
+//!
 //! After the criterion groups, an interleaved timing loop prints
 //! `plant_step/bare_rapier_step ratio: X` (median over repeats of 20k steps of each), so both are
-//! measured in the same run on the same machine state. The issue's budget: plant step <= 6 us.
+//! measured in the same run on the same machine state. With `TL_PLANT_BENCH_STEPS=N` only that
+//! loop runs (N steps a repeat) and prints one JSON line: `benchmarks/plant_vs_mujoco.py` puts it
+//! beside MuJoCo's step of the same system.
 
 use criterion::Criterion;
 use rapier3d_f64::prelude::*;
 use std::hint::black_box;
 use std::time::Instant;
 use tandemlift_env::disturbance::DisturbanceConfig;
-use tandemlift_env::plant::{InitialPose, Plant};
+use tandemlift_env::plant::{InitialPose, Plant, RapierWorld};
 use tandemlift_env::scenario::Scenario;
 use tandemlift_env::sim::Sim;
 use tandemlift_env::PlantConfig;
 
-/// The bare world: the same bodies, masses, ropes and integration parameters as the plant.
-struct BareWorld {
-    gravity: Vector,
-    params: IntegrationParameters,
-    pipeline: PhysicsPipeline,
-    islands: IslandManager,
-    broad_phase: DefaultBroadPhase,
-    narrow_phase: NarrowPhase,
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    impulse_joints: ImpulseJointSet,
-    multibody_joints: MultibodyJointSet,
-    soft_bodies: SoftBodySet,
-    ccd_solver: CCDSolver,
-}
+/// The bare world: the same bodies, masses, ropes and integration parameters as the plant, in the
+/// plant's own [`RapierWorld`].
+struct BareWorld(RapierWorld);
 
 impl BareWorld {
     fn new(cfg: &PlantConfig) -> Self {
@@ -81,32 +73,25 @@ impl BareWorld {
                 .contacts_enabled(false);
             impulse_joints.insert(uav, payload, rope, true);
         }
-        Self {
-            gravity: Vector::new(0.0, 0.0, -cfg.gravity),
-            params: IntegrationParameters {
-                dt: cfg.dt,
-                num_solver_iterations: cfg.solver_iterations,
-                ..IntegrationParameters::default()
-            },
-            pipeline: PhysicsPipeline::new(),
-            islands: IslandManager::new(),
-            broad_phase: DefaultBroadPhase::default(),
-            narrow_phase: NarrowPhase::new(),
+        let params = IntegrationParameters {
+            dt: cfg.dt,
+            num_solver_iterations: cfg.solver_iterations,
+            ..IntegrationParameters::default()
+        };
+        Self(RapierWorld::new(
+            Vector::new(0.0, 0.0, -cfg.gravity),
+            params,
             bodies,
-            colliders: ColliderSet::new(),
             impulse_joints,
-            multibody_joints: MultibodyJointSet::new(),
-            soft_bodies: SoftBodySet::new(),
-            ccd_solver: CCDSolver::new(),
-        }
+        ))
     }
 
     /// Rewrites the UAVs' (unchanged) forces through Rapier's mutable accessor, as any wrapper
     /// applying per-step rotor forces must; Rapier then rebuilds its joint assembly.
     fn touch_uavs(&mut self) {
-        let handles: Vec<RigidBodyHandle> = self.bodies.iter().map(|(h, _)| h).take(2).collect();
+        let handles: Vec<RigidBodyHandle> = self.0.bodies.iter().map(|(h, _)| h).take(2).collect();
         for h in handles {
-            let rb = &mut self.bodies[h];
+            let rb = &mut self.0.bodies[h];
             let f = rb.user_force();
             rb.reset_forces(false);
             rb.add_force(f, false);
@@ -114,21 +99,7 @@ impl BareWorld {
     }
 
     fn step(&mut self) {
-        self.pipeline.step(
-            self.gravity,
-            &self.params,
-            &mut self.islands,
-            &mut self.broad_phase,
-            &mut self.narrow_phase,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.impulse_joints,
-            &mut self.multibody_joints,
-            &mut self.soft_bodies,
-            &mut self.ccd_solver,
-            &(),
-            &(),
-        );
+        self.0.step();
     }
 }
 
@@ -160,26 +131,9 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-fn main() {
-    let cfg = PlantConfig::default();
-    let mut c = Criterion::default().configure_from_args();
-
-    let mut bare = BareWorld::new(&cfg);
-    c.bench_function("bare_rapier_step", |b| {
-        b.iter(|| {
-            bare.step();
-            black_box(&bare.bodies);
-        })
-    });
-    let mut plant = hover_plant(&cfg);
-    c.bench_function("plant_step", |b| {
-        b.iter(|| {
-            plant.step();
-            black_box(plant.truth());
-        })
-    });
-    // One 10 ms control period of the whole plant: 10 physics steps with the paper's sensor
-    // noise and disturbances (noise row 3), every sensor sampling at its rate.
+/// The 10 ms control period of the whole plant: 10 physics steps with the paper's sensor noise
+/// and disturbances (noise row 3), every sensor sampling at its rate.
+fn paper_sim() -> Sim {
     let disturbance = match DisturbanceConfig::paper_run(3) {
         Ok(d) => d,
         Err(e) => {
@@ -191,70 +145,112 @@ fn main() {
         disturbance,
         ..Default::default()
     };
-    let mut sim = match Sim::new(
-        &scenario,
-        InitialPose {
-            c2: nalgebra::Vector3::new(-0.5, 0.0, 2.0),
-            yaw: 0.0,
-        },
-        7,
-    ) {
+    let init = InitialPose {
+        c2: nalgebra::Vector3::new(-0.5, 0.0, 2.0),
+        yaw: 0.0,
+    };
+    match Sim::new(&scenario, init, 7) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("scenario rejected: {e}");
             std::process::exit(1);
         }
-    };
-    c.bench_function("sim_control_period_10ms", |b| {
-        b.iter(|| {
-            for _ in 0..10 {
-                sim.step();
-            }
-            black_box(sim.leader_inputs());
-            black_box(sim.follower_inputs());
-        })
-    });
-    c.final_summary();
+    }
+}
 
-    // Interleaved repeats so that both see the same machine state (frequency, cache, neighbours).
-    let n = 20_000;
-    let mut bare = BareWorld::new(&cfg);
-    let mut plant = hover_plant(&cfg);
-    let mut touched = BareWorld::new(&cfg);
-    let (mut tb, mut tp, mut tt, mut ratio) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+fn control_period(sim: &mut Sim) {
+    for _ in 0..10 {
+        sim.step();
+    }
+    black_box(sim.leader_inputs());
+    black_box(sim.follower_inputs());
+}
+
+/// Interleaved repeats of `n` steps of each, so that all see the same machine state (frequency,
+/// cache, neighbours): medians [s] of the bare step, the bare step with the UAV forces rewritten,
+/// the plant step and the sim's control period, and the median plant/bare ratio.
+fn interleaved(cfg: &PlantConfig, n: usize) -> [f64; 5] {
+    let mut bare = BareWorld::new(cfg);
+    let mut plant = hover_plant(cfg);
+    let mut touched = BareWorld::new(cfg);
+    let mut sim = paper_sim();
+    let mut t: [Vec<f64>; 5] = Default::default();
     for _ in 0..7 {
         let b = per_step(n, || {
             bare.step();
-            black_box(&bare.bodies);
+            black_box(&bare.0.bodies);
         });
-        let t = per_step(n, || {
+        t[1].push(per_step(n, || {
             touched.touch_uavs();
             touched.step();
-            black_box(&touched.bodies);
-        });
-        tt.push(t);
+            black_box(&touched.0.bodies);
+        }));
         let p = per_step(n, || {
             plant.step();
             black_box(plant.truth());
         });
-        tb.push(b);
-        tp.push(p);
-        ratio.push(p / b);
+        t[3].push(per_step(n / 10, || control_period(&mut sim)));
+        t[0].push(b);
+        t[2].push(p);
+        t[4].push(p / b);
     }
-    let (b, p, r) = (median(&mut tb), median(&mut tp), median(&mut ratio));
-    let t = median(&mut tt);
+    // The plant still hovers after all those steps: the benchmark measured the intended state.
+    let truth = plant.truth();
+    eprintln!(
+        "after {:.0} s simulated: leader tension {:.6} N, payload z {:.6} m",
+        truth.time, truth.leader_cable.tension, truth.payload.position.z
+    );
+    t.map(|mut v| median(&mut v))
+}
+
+fn main() {
+    let cfg = PlantConfig::default();
+    // Timing-only mode for benchmarks/plant_vs_mujoco.py: one JSON line, no criterion.
+    if let Some(n) = std::env::var("TL_PLANT_BENCH_STEPS")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    {
+        let [b, t, p, s, r] = interleaved(&cfg, n.max(10));
+        println!(
+            "{{\"bare_rapier_step_us\": {:.4}, \"bare_touched_step_us\": {:.4}, \
+             \"plant_step_us\": {:.4}, \"sim_period_us\": {:.4}, \"plant_over_bare\": {r:.4}}}",
+            b * 1e6,
+            t * 1e6,
+            p * 1e6,
+            s * 1e6
+        );
+        return;
+    }
+    let mut c = Criterion::default().configure_from_args();
+    let mut bare = BareWorld::new(&cfg);
+    c.bench_function("bare_rapier_step", |b| {
+        b.iter(|| {
+            bare.step();
+            black_box(&bare.0.bodies);
+        })
+    });
+    let mut plant = hover_plant(&cfg);
+    c.bench_function("plant_step", |b| {
+        b.iter(|| {
+            plant.step();
+            black_box(plant.truth());
+        })
+    });
+    let mut sim = paper_sim();
+    c.bench_function("sim_control_period_10ms", |b| {
+        b.iter(|| control_period(&mut sim))
+    });
+    c.final_summary();
+
+    let n = 20_000;
+    let [b, t, p, s, r] = interleaved(&cfg, n);
     println!(
         "bare_rapier_step: {:.3} us, bare step with UAV forces rewritten: {:.3} us, \
-         plant_step: {:.3} us (median of 7 x {n} steps)",
+         plant_step: {:.3} us, sim control period: {:.3} us (median of 7 x {n} steps)",
         b * 1e6,
         t * 1e6,
-        p * 1e6
+        p * 1e6,
+        s * 1e6
     );
     println!("plant_step/bare_rapier_step ratio: {r:.3}");
-    // The plant still hovers after all those steps: the benchmark measured the intended state.
-    let t = plant.truth();
-    println!(
-        "after {:.0} s simulated: leader tension {:.6} N, payload z {:.6} m",
-        t.time, t.leader_cable.tension, t.payload.position.z
-    );
 }

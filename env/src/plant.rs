@@ -122,21 +122,76 @@ fn has_non_finite(v: &Vector3<f64>) -> bool {
     !v.iter().all(|c| c.is_finite())
 }
 
+/// A Rapier world of rigid bodies and impulse joints without colliders, and its pipeline: what
+/// the plant steps, public so that the plant benchmark can time the bare world it wraps.
+pub struct RapierWorld {
+    pub gravity: Vector,
+    pub params: IntegrationParameters,
+    pub pipeline: PhysicsPipeline,
+    pub islands: IslandManager,
+    pub broad_phase: DefaultBroadPhase,
+    pub narrow_phase: NarrowPhase,
+    pub bodies: RigidBodySet,
+    pub colliders: ColliderSet,
+    pub impulse_joints: ImpulseJointSet,
+    pub multibody_joints: MultibodyJointSet,
+    pub soft_bodies: SoftBodySet,
+    pub ccd_solver: CCDSolver,
+}
+
+impl RapierWorld {
+    /// The world of `bodies` and `impulse_joints` under `gravity` [m/s^2, world], stepped with
+    /// `params`. CCD is switched off (`max_ccd_substeps = 0`): it sweeps colliders, which this
+    /// world has none of, so that only skips its bookkeeping.
+    pub fn new(
+        gravity: Vector,
+        params: IntegrationParameters,
+        bodies: RigidBodySet,
+        impulse_joints: ImpulseJointSet,
+    ) -> Self {
+        Self {
+            gravity,
+            params: IntegrationParameters {
+                max_ccd_substeps: 0,
+                ..params
+            },
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: DefaultBroadPhase::default(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders: ColliderSet::new(),
+            impulse_joints,
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd_solver: CCDSolver::new(),
+        }
+    }
+
+    /// One pipeline step of `params.dt`.
+    pub fn step(&mut self) {
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd_solver,
+            &(),
+            &(),
+        );
+    }
+}
+
 /// The physical system (see the module documentation).
 pub struct Plant {
     config: PlantConfig,
-    gravity: Vector,
-    params: IntegrationParameters,
-    pipeline: PhysicsPipeline,
-    islands: IslandManager,
-    broad_phase: DefaultBroadPhase,
-    narrow_phase: NarrowPhase,
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    impulse_joints: ImpulseJointSet,
-    multibody_joints: MultibodyJointSet,
-    soft_bodies: SoftBodySet,
-    ccd_solver: CCDSolver,
+    world: RapierWorld,
     /// Rigid bodies, indexed leader, follower, payload.
     handles: [RigidBodyHandle; 3],
     /// Cables, indexed by `UavId::index()`.
@@ -256,18 +311,7 @@ impl Plant {
         };
         let mut plant = Plant {
             config,
-            gravity,
-            params,
-            pipeline: PhysicsPipeline::new(),
-            islands: IslandManager::new(),
-            broad_phase: DefaultBroadPhase::default(),
-            narrow_phase: NarrowPhase::new(),
-            bodies,
-            colliders: ColliderSet::new(),
-            impulse_joints,
-            multibody_joints: MultibodyJointSet::new(),
-            soft_bodies: SoftBodySet::new(),
-            ccd_solver: CCDSolver::new(),
+            world: RapierWorld::new(gravity, params, bodies, impulse_joints),
             handles: [leader, follower, payload],
             cables: [leader_cable, follower_cable],
             motors,
@@ -396,7 +440,7 @@ impl Plant {
                 reason: format!("impulse {impulse_world:?} is not finite"),
             });
         }
-        let rb = &mut self.bodies[self.handles[body_index(body)]];
+        let rb = &mut self.world.bodies[self.handles[body_index(body)]];
         if rb.is_dynamic() {
             rb.apply_impulse(to_glam(&impulse_world), true);
         }
@@ -413,7 +457,7 @@ impl Plant {
             RigidBodyType::Dynamic
         };
         for &h in &self.handles[..2] {
-            let rb = &mut self.bodies[h];
+            let rb = &mut self.world.bodies[h];
             rb.set_body_type(kind, true);
             rb.set_vels(RigidBodyVelocity::zero(), true);
         }
@@ -451,7 +495,7 @@ impl Plant {
             let drag = self.quad(uav).linear_drag;
             let disturbance = self.disturbance[i];
             let wind = to_glam(&self.wind);
-            let rb = &mut self.bodies[self.handles[i]];
+            let rb = &mut self.world.bodies[self.handles[i]];
             let r = *rb.rotation();
             let mut force = r * Vector::new(0.0, 0.0, thrust) + to_glam(&disturbance);
             if drag > 0.0 {
@@ -475,7 +519,7 @@ impl Plant {
         // Any mutable access makes Rapier rebuild its joint assembly for the step, so the payload
         // is only touched when its (persistent) disturbance force changes.
         if self.disturbance[2] != self.payload_force_applied {
-            let pay = &mut self.bodies[self.handles[2]];
+            let pay = &mut self.world.bodies[self.handles[2]];
             pay.reset_forces(false);
             pay.add_force(to_glam(&self.disturbance[2]), false);
             self.payload_force_applied = self.disturbance[2];
@@ -491,12 +535,12 @@ impl Plant {
         ];
         // The UAVs' velocities as the solver starts from them: after any impulse applied since
         // the last step, which is then not counted as the cable's.
-        let v_start = [0, 1].map(|i| to_na(self.bodies[self.handles[i]].linvel()));
+        let v_start = [0, 1].map(|i| to_na(self.world.bodies[self.handles[i]].linvel()));
         self.rapier_step(dt);
         self.time += dt;
         let g = Vector3::new(0.0, 0.0, -self.config.gravity);
         let cables = [0, 1].map(|i| {
-            let rb = &self.bodies[self.handles[i]];
+            let rb = &self.world.bodies[self.handles[i]];
             if !rb.is_dynamic() {
                 return CableReading::Raw;
             }
@@ -521,22 +565,8 @@ impl Plant {
     }
 
     fn rapier_step(&mut self, dt: f64) {
-        self.params.dt = dt;
-        self.pipeline.step(
-            self.gravity,
-            &self.params,
-            &mut self.islands,
-            &mut self.broad_phase,
-            &mut self.narrow_phase,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.impulse_joints,
-            &mut self.multibody_joints,
-            &mut self.soft_bodies,
-            &mut self.ccd_solver,
-            &(),
-            &(),
-        );
+        self.world.params.dt = dt;
+        self.world.step();
     }
 
     fn body_state(rb: &RigidBody, before: Option<Vector3<f64>>, dt: f64) -> BodyState {
@@ -557,14 +587,16 @@ impl Plant {
     /// balance (see the module documentation); this readout serves only held UAVs. Zero when the
     /// joint or its limit is missing, which a plant built by `new` never has.
     pub fn raw_cable_tension(&self, uav: UavId) -> f64 {
-        if self.params.dt <= 0.0 {
+        let params = &self.world.params;
+        if params.dt <= 0.0 {
             return 0.0;
         }
-        self.impulse_joints
+        self.world
+            .impulse_joints
             .get(self.cables[uav.index()])
             .and_then(|j| j.data.limits(JointAxis::LinX))
             .map_or(0.0, |l| {
-                l.impulse * self.params.num_solver_iterations as f64 / self.params.dt
+                l.impulse * params.num_solver_iterations as f64 / params.dt
             })
     }
 
@@ -579,9 +611,9 @@ impl Plant {
     ) {
         let dt = self.config.dt;
         let [hl, hf, hp] = self.handles;
-        let leader = Self::body_state(&self.bodies[hl], before.map(|b| b[0]), dt);
-        let follower = Self::body_state(&self.bodies[hf], before.map(|b| b[1]), dt);
-        let payload = Self::body_state(&self.bodies[hp], before.map(|b| b[2]), dt);
+        let leader = Self::body_state(&self.world.bodies[hl], before.map(|b| b[0]), dt);
+        let follower = Self::body_state(&self.world.bodies[hf], before.map(|b| b[1]), dt);
+        let payload = Self::body_state(&self.world.bodies[hp], before.map(|b| b[2]), dt);
         let half = 0.5 * self.config.payload.length;
         let end = |x: f64| {
             let r = payload.orientation * Vector3::new(x, 0.0, 0.0);
@@ -592,7 +624,7 @@ impl Plant {
         };
         let (c1_position, c1_velocity) = end(half);
         let (c2_position, c2_velocity) = end(-half);
-        let cable = |uav: &BodyState, q: &QuadParams, c: Vector3<f64>, reading, raw: f64| {
+        let cable = |uav: &BodyState, q: &QuadParams, c: Vector3<f64>, reading, id: UavId| {
             let attach = uav.position + uav.orientation * Vector3::from(q.attach_offset);
             let d = attach - c;
             let span = d.norm();
@@ -611,6 +643,8 @@ impl Plant {
                     (force, force.norm(), slack)
                 }
                 CableReading::Raw => {
+                    // Read from Rapier only here: a dynamic UAV's cable never needs it.
+                    let raw = self.raw_cable_tension(id);
                     let slack = raw <= SLACK_TENSION || span <= 0.0;
                     (d * (raw / span), raw, slack)
                 }
@@ -636,14 +670,14 @@ impl Plant {
             &self.config.leader,
             c1_position,
             cables[0],
-            self.raw_cable_tension(UavId::Leader),
+            UavId::Leader,
         );
         let follower_cable = cable(
             &follower,
             &self.config.follower,
             c2_position,
             cables[1],
-            self.raw_cable_tension(UavId::Follower),
+            UavId::Follower,
         );
         let crashed = self.truth.crashed
             || (self.config.ground
