@@ -88,10 +88,19 @@ impl Fingerprint {
     }
 }
 
-fn fingerprints() {
-    let (mut ukf, cmd) = uav_filter();
+/// Prints the fingerprint of 2000 cycles of one filter: `cycle(seq, fp)` steps it and adds what
+/// it reports.
+fn fingerprint(name: &str, mut cycle: impl FnMut(u64, &mut Fingerprint)) {
     let mut fp = Fingerprint::default();
     for seq in 0..2000 {
+        cycle(seq, &mut fp);
+    }
+    println!("{name} fingerprint {:016x}", fp.0);
+}
+
+fn fingerprints() {
+    let (mut ukf, cmd) = uav_filter();
+    fingerprint("uav_force_ukf", |seq, fp| {
         if let Ok(Some(e)) = ukf.step(0.01, &cmd, &uav_meas(seq)) {
             fp.add(
                 e.position
@@ -102,15 +111,11 @@ fn fingerprints() {
             );
             fp.add(e.attitude.coords.iter().chain(&e.body_rates).copied());
         }
-        if let Some(d) = ukf.covariance_diagonal() {
-            fp.add(d.iter().copied());
-        }
-    }
-    println!("uav_force_ukf fingerprint {:016x}", fp.0);
+        fp.add(ukf.covariance_diagonal().iter().flatten().copied());
+    });
     let mut ukf = payload_filter();
     let leader = leader_estimate();
-    let mut fp = Fingerprint::default();
-    for seq in 0..2000 {
+    fingerprint("payload_ukf", |seq, fp| {
         if let Ok(Some(e)) = ukf.step(0.01, &leader, &imu(seq)) {
             fp.add(e.p_c1.iter().chain(&e.v_c1).chain(&e.a_c1).copied());
             fp.add(
@@ -122,11 +127,8 @@ fn fingerprints() {
             );
             fp.add([e.theta, e.omega, e.omega_dot, e.v]);
         }
-        if let Some(d) = ukf.covariance_diagonal() {
-            fp.add(d.iter().copied());
-        }
-    }
-    println!("payload_ukf fingerprint {:016x}", fp.0);
+        fp.add(ukf.covariance_diagonal().iter().flatten().copied());
+    });
 }
 
 /// Benchmarks `cycle(seq)` with a fresh sequence number per iteration (every sample fresh).

@@ -476,6 +476,11 @@ impl<T: Copy> Channel<T> {
         }
     }
 
+    /// The channel of one sensor `spec`, its noise from the next child stream of `rngs`.
+    fn of(spec: &SensorSpec, dt: f64, rngs: &mut SensorRngs, dropouts: Dropouts) -> Self {
+        Self::new(spec.rate_hz, spec.noise_std, dt, rngs.child(), dropouts)
+    }
+
     fn due(&self, step: u64, t: f64) -> bool {
         step.is_multiple_of(self.period) && !self.dropouts.contains(t)
     }
@@ -534,44 +539,16 @@ impl UavSensors {
         };
         let mut rngs = SensorRngs::new(seed, stream);
         let [d_pos, d_vel, d_att, d_gyro, d_acc] = dropouts;
+        // Struct fields are evaluated in the order written: the child streams go to position,
+        // velocity, attitude, gyro, accel, as `SensorRngs` documents.
         Self {
             uav,
             dt,
-            position: Channel::new(
-                cfg.position.rate_hz,
-                cfg.position.noise_std,
-                dt,
-                rngs.child(),
-                d_pos,
-            ),
-            velocity: Channel::new(
-                cfg.velocity.rate_hz,
-                cfg.velocity.noise_std,
-                dt,
-                rngs.child(),
-                d_vel,
-            ),
-            attitude: Channel::new(
-                cfg.attitude.rate_hz,
-                cfg.attitude.noise_std,
-                dt,
-                rngs.child(),
-                d_att,
-            ),
-            gyro: Channel::new(
-                cfg.gyro.rate_hz,
-                cfg.gyro.noise_std,
-                dt,
-                rngs.child(),
-                d_gyro,
-            ),
-            accel: Channel::new(
-                cfg.accel.rate_hz,
-                cfg.accel.noise_std,
-                dt,
-                rngs.child(),
-                d_acc,
-            ),
+            position: Channel::of(&cfg.position, dt, &mut rngs, d_pos),
+            velocity: Channel::of(&cfg.velocity, dt, &mut rngs, d_vel),
+            attitude: Channel::of(&cfg.attitude, dt, &mut rngs, d_att),
+            gyro: Channel::of(&cfg.gyro, dt, &mut rngs, d_gyro),
+            accel: Channel::of(&cfg.accel, dt, &mut rngs, d_acc),
         }
     }
 
@@ -753,6 +730,14 @@ pub(crate) mod tests {
         Default::default()
     }
 
+    /// What the noise-free sensors of `uav` report at step 0 of `truth`.
+    fn noiseless_sample(uav: UavId, seed: u64, truth: &GroundTruth) -> UavMeasurements {
+        let cfg = SensorConfig::none();
+        let mut s = UavSensors::new(uav, cfg.uav(uav), 1e-3, seed, no_dropouts());
+        s.sample(0, truth, 9.81);
+        s.measurements()
+    }
+
     fn std_per_axis(errs: &[Vector3<f64>]) -> Vector3<f64> {
         let n = errs.len() as f64;
         let mean = errs.iter().sum::<Vector3<f64>>() / n;
@@ -826,15 +811,10 @@ pub(crate) mod tests {
         truth.leader.acceleration = Vector3::zeros();
         truth.leader.orientation =
             UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
-        let mut s = UavSensors::new(
-            UavId::Leader,
-            &SensorConfig::none().leader,
-            1e-3,
-            1,
-            no_dropouts(),
-        );
-        s.sample(0, &truth, 9.81);
-        let f = s.measurements().accel.unwrap().value;
+        let f = noiseless_sample(UavId::Leader, 1, &truth)
+            .accel
+            .unwrap()
+            .value;
         assert!((f - Vector3::new(0.0, 9.81, 0.0)).norm() < 1e-12, "{f}");
     }
 
@@ -951,15 +931,7 @@ pub(crate) mod tests {
     #[test]
     fn preset_none_is_exact_and_rejects_bad_values() {
         let truth = synthetic_truth(0.0);
-        let mut s = UavSensors::new(
-            UavId::Follower,
-            &SensorConfig::none().follower,
-            1e-3,
-            9,
-            no_dropouts(),
-        );
-        s.sample(0, &truth, 9.81);
-        let m = s.measurements();
+        let m = noiseless_sample(UavId::Follower, 9, &truth);
         assert_eq!(m.position.unwrap().value, truth.follower.position);
         assert_eq!(m.attitude.unwrap().value, truth.follower.orientation);
         assert_eq!(m.gyro.unwrap().value, truth.follower.body_rates());

@@ -21,10 +21,11 @@
 //! - F_F's update is algebraic, so its additive process noise `follower_force_std` is a per-step
 //!   standard deviation (model error of eqs 33-34: the noise of F_L and w'), not a rate.
 
-use super::uav_force::{check_positive, finite3, EstimatorError, UavForceEstimate};
+use super::uav_force::{finite3, EstimatorError, UavForceEstimate};
+use super::{block_diagonal, check_all_positive, check_vector_sample, seg, set_seg};
 use crate::attitude::yaw_of_x_axis;
 use crate::ukf::{Ukf, UkfParams};
-use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, SVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use tandemlift_env::measurements::PayloadImuMeasurements;
 use tandemlift_env::params::PayloadParams;
@@ -100,21 +101,23 @@ impl PayloadUkfConfig {
 
     /// Every field finite and positive, UKF parameters valid.
     pub fn validate(&self) -> Result<(), EstimatorError> {
-        check_positive("payload_mass", self.payload_mass)?;
-        check_positive("length", self.length)?;
-        check_positive("leader_cable", self.leader_cable)?;
-        check_positive("gravity", self.gravity)?;
-        check_positive("position_process", self.position_process)?;
-        check_positive("velocity_process", self.velocity_process)?;
-        check_positive("accel_process", self.accel_process)?;
-        check_positive("follower_force_std", self.follower_force_std)?;
-        check_positive("p_c1_std", self.p_c1_std)?;
-        check_positive("accel_std", self.accel_std)?;
-        check_positive("rate_filter_tau", self.rate_filter_tau)?;
-        check_positive("rate_derivative_tau", self.rate_derivative_tau)?;
-        check_positive("min_leader_force", self.min_leader_force)?;
-        check_positive("initial_accel_std", self.initial_accel_std)?;
-        check_positive("initial_velocity_std", self.initial_velocity_std)?;
+        check_all_positive(&[
+            ("payload_mass", self.payload_mass),
+            ("length", self.length),
+            ("leader_cable", self.leader_cable),
+            ("gravity", self.gravity),
+            ("position_process", self.position_process),
+            ("velocity_process", self.velocity_process),
+            ("accel_process", self.accel_process),
+            ("follower_force_std", self.follower_force_std),
+            ("p_c1_std", self.p_c1_std),
+            ("accel_std", self.accel_std),
+            ("rate_filter_tau", self.rate_filter_tau),
+            ("rate_derivative_tau", self.rate_derivative_tau),
+            ("min_leader_force", self.min_leader_force),
+            ("initial_accel_std", self.initial_accel_std),
+            ("initial_velocity_std", self.initial_velocity_std),
+        ])?;
         self.ukf.validate(STATE)?;
         Ok(())
     }
@@ -152,16 +155,6 @@ const A: usize = 6;
 const FF: usize = 9;
 
 type X = SVector<f64, STATE>;
-
-fn seg(x: &X, i: usize) -> Vector3<f64> {
-    Vector3::new(x[i], x[i + 1], x[i + 2])
-}
-
-fn set_seg(x: &mut X, i: usize, v: &Vector3<f64>) {
-    x[i] = v.x;
-    x[i + 1] = v.y;
-    x[i + 2] = v.z;
-}
 
 /// Low-passed world-frame payload rate and its low-passed finite-difference derivative.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -356,26 +349,25 @@ impl PayloadUkf {
             set_seg(&mut x, A, &a0);
             set_seg(&mut x, FF, &self.follower_force_of(&a0, &f_l, &r, &w, &wd));
             let m = c.payload_mass;
-            let mut var = SVector::<f64, STATE>::zeros();
-            var.fixed_rows_mut::<3>(P).fill(c.p_c1_std.powi(2));
-            var.fixed_rows_mut::<3>(V)
-                .fill(c.initial_velocity_std.powi(2));
-            var.fixed_rows_mut::<3>(A).fill(c.initial_accel_std.powi(2));
-            var.fixed_rows_mut::<3>(FF)
-                .fill((m * c.initial_accel_std).powi(2) + c.follower_force_std.powi(2));
-            self.ukf = Some(Ukf::new(x, SMatrix::from_diagonal(&var), c.ukf)?);
+            let p0 = block_diagonal(&[
+                (P, c.p_c1_std.powi(2)),
+                (V, c.initial_velocity_std.powi(2)),
+                (A, c.initial_accel_std.powi(2)),
+                (
+                    FF,
+                    (m * c.initial_accel_std).powi(2) + c.follower_force_std.powi(2),
+                ),
+            ]);
+            self.ukf = Some(Ukf::new(x, p0, c.ukf)?);
             return Ok(self.estimate());
         };
 
-        let mut qd = SVector::<f64, STATE>::zeros();
-        qd.fixed_rows_mut::<3>(P)
-            .fill(c.position_process.powi(2) * dt);
-        qd.fixed_rows_mut::<3>(V)
-            .fill(c.velocity_process.powi(2) * dt);
-        qd.fixed_rows_mut::<3>(A).fill(c.accel_process.powi(2) * dt);
-        qd.fixed_rows_mut::<3>(FF)
-            .fill(c.follower_force_std.powi(2));
-        let qm = SMatrix::from_diagonal(&qd);
+        let qm = block_diagonal(&[
+            (P, c.position_process.powi(2) * dt),
+            (V, c.velocity_process.powi(2) * dt),
+            (A, c.accel_process.powi(2) * dt),
+            (FF, c.follower_force_std.powi(2)),
+        ]);
         let this = &*self;
         ukf.predict(
             |x| {
@@ -407,17 +399,11 @@ fn check_imu(imu: &PayloadImuMeasurements) -> Result<(), EstimatorError> {
             return Err(EstimatorError::InvalidInput("payload orientation sample"));
         }
     }
-    if let Some(s) = &imu.gyro {
-        if !(finite3(&s.value) && s.stamp.is_finite()) {
-            return Err(EstimatorError::InvalidInput("payload gyro sample"));
-        }
+    if imu.gyro.is_some_and(|s| !s.stamp.is_finite()) {
+        return Err(EstimatorError::InvalidInput("payload gyro sample"));
     }
-    if let Some(s) = &imu.accel {
-        if !finite3(&s.value) {
-            return Err(EstimatorError::InvalidInput("payload accel sample"));
-        }
-    }
-    Ok(())
+    check_vector_sample(&imu.gyro, "payload gyro sample")?;
+    check_vector_sample(&imu.accel, "payload accel sample")
 }
 
 #[cfg(test)]

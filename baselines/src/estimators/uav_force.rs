@@ -18,9 +18,10 @@
 //! Sample stamps are not used for timing: a sample is taken as valid at the time of the call that
 //! first sees it, which is off by at most one sensor period.
 
+use super::{block_diagonal, check_all_positive, check_vector_sample, seg, set_seg};
 use crate::attitude::{integrate_body_rate, Grp, UsqueAttitude};
 use crate::ukf::{Ukf, UkfError, UkfParams};
-use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, SVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use tandemlift_env::measurements::{Sample, UavMeasurements};
 use tandemlift_env::params::QuadParams;
@@ -118,21 +119,23 @@ impl UavForceConfig {
 
     /// Every field finite and positive, UKF parameters valid.
     pub fn validate(&self) -> Result<(), EstimatorError> {
-        check_positive("mass", self.mass)?;
-        check_positive("gravity", self.gravity)?;
-        check_positive("inertia[0]", self.inertia[0])?;
-        check_positive("inertia[1]", self.inertia[1])?;
-        check_positive("inertia[2]", self.inertia[2])?;
-        check_positive("position_process", self.position_process)?;
-        check_positive("velocity_process", self.velocity_process)?;
-        check_positive("force_process", self.force_process)?;
-        check_positive("attitude_process", self.attitude_process)?;
-        check_positive("rate_process", self.rate_process)?;
-        check_positive("position_std", self.position_std)?;
-        check_positive("velocity_std", self.velocity_std)?;
-        check_positive("attitude_std", self.attitude_std)?;
-        check_positive("gyro_std", self.gyro_std)?;
-        check_positive("initial_force_std", self.initial_force_std)?;
+        check_all_positive(&[
+            ("mass", self.mass),
+            ("gravity", self.gravity),
+            ("inertia[0]", self.inertia[0]),
+            ("inertia[1]", self.inertia[1]),
+            ("inertia[2]", self.inertia[2]),
+            ("position_process", self.position_process),
+            ("velocity_process", self.velocity_process),
+            ("force_process", self.force_process),
+            ("attitude_process", self.attitude_process),
+            ("rate_process", self.rate_process),
+            ("position_std", self.position_std),
+            ("velocity_std", self.velocity_std),
+            ("attitude_std", self.attitude_std),
+            ("gyro_std", self.gyro_std),
+            ("initial_force_std", self.initial_force_std),
+        ])?;
         self.ukf.validate(STATE)?;
         Ok(())
     }
@@ -180,16 +183,6 @@ const EPS: usize = 9;
 const W: usize = 12;
 
 type X = SVector<f64, STATE>;
-
-fn seg(x: &X, i: usize) -> Vector3<f64> {
-    Vector3::new(x[i], x[i + 1], x[i + 2])
-}
-
-fn set_seg(x: &mut X, i: usize, v: &Vector3<f64>) {
-    x[i] = v.x;
-    x[i + 1] = v.y;
-    x[i + 2] = v.z;
-}
 
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct LastSeq {
@@ -311,31 +304,28 @@ impl UavForceUkf {
         let c = &self.config;
         let mut x = X::zeros();
         set_seg(&mut x, P, &pos.value);
-        let mut var = SVector::<f64, STATE>::zeros();
-        var.fixed_rows_mut::<3>(P)
-            .fill((10.0 * c.position_std).powi(2));
-        match meas.velocity {
-            Some(v) => {
-                set_seg(&mut x, V, &v.value);
-                var.fixed_rows_mut::<3>(V)
-                    .fill((10.0 * c.velocity_std).powi(2));
-            }
-            None => var.fixed_rows_mut::<3>(V).fill(1.0),
+        let (v_var, w_var) = (
+            meas.velocity
+                .map_or(1.0, |_| (10.0 * c.velocity_std).powi(2)),
+            meas.gyro.map_or(1.0, |_| (10.0 * c.gyro_std).powi(2)),
+        );
+        if let Some(v) = meas.velocity {
+            set_seg(&mut x, V, &v.value);
         }
         let force = att.value * Vector3::new(0.0, 0.0, cmd.thrust)
             - Vector3::new(0.0, 0.0, c.mass * c.gravity);
         set_seg(&mut x, F, &force);
-        var.fixed_rows_mut::<3>(F).fill(c.initial_force_std.powi(2));
-        var.fixed_rows_mut::<3>(EPS)
-            .fill((10.0 * c.attitude_std).powi(2));
-        match meas.gyro {
-            Some(g) => {
-                set_seg(&mut x, W, &g.value);
-                var.fixed_rows_mut::<3>(W).fill((10.0 * c.gyro_std).powi(2));
-            }
-            None => var.fixed_rows_mut::<3>(W).fill(1.0),
+        if let Some(g) = meas.gyro {
+            set_seg(&mut x, W, &g.value);
         }
-        let ukf = Ukf::new(x, SMatrix::from_diagonal(&var), c.ukf)?;
+        let p0 = block_diagonal(&[
+            (P, (10.0 * c.position_std).powi(2)),
+            (V, v_var),
+            (F, c.initial_force_std.powi(2)),
+            (EPS, (10.0 * c.attitude_std).powi(2)),
+            (W, w_var),
+        ]);
+        let ukf = Ukf::new(x, p0, c.ukf)?;
         let att = UsqueAttitude::new(att.value, EPS, Grp::default())?;
         self.last = LastSeq {
             position: meas.position.map(|s| s.seq),
@@ -352,16 +342,13 @@ impl UavForceUkf {
         let Some(run) = self.running.as_mut() else {
             return Ok(());
         };
-        let mut qd = SVector::<f64, STATE>::zeros();
-        qd.fixed_rows_mut::<3>(P)
-            .fill(c.position_process.powi(2) * dt);
-        qd.fixed_rows_mut::<3>(V)
-            .fill(c.velocity_process.powi(2) * dt);
-        qd.fixed_rows_mut::<3>(F).fill(c.force_process.powi(2) * dt);
-        qd.fixed_rows_mut::<3>(EPS)
-            .fill(c.attitude_process.powi(2) * dt);
-        qd.fixed_rows_mut::<3>(W).fill(c.rate_process.powi(2) * dt);
-        let q = SMatrix::from_diagonal(&qd);
+        let q = block_diagonal(&[
+            (P, c.position_process.powi(2) * dt),
+            (V, c.velocity_process.powi(2) * dt),
+            (F, c.force_process.powi(2) * dt),
+            (EPS, c.attitude_process.powi(2) * dt),
+            (W, c.rate_process.powi(2) * dt),
+        ]);
         let (m, g, thrust) = (c.mass, c.gravity, cmd.thrust);
         let j = Matrix3::from_diagonal(&Vector3::from(c.inertia));
         let j_inv = Matrix3::from_diagonal(&Vector3::from(c.inertia).map(|v| 1.0 / v));
@@ -420,27 +407,14 @@ impl UavForceUkf {
 }
 
 fn check_measurements(m: &UavMeasurements) -> Result<(), EstimatorError> {
-    if let Some(s) = &m.position {
-        if !finite3(&s.value) {
-            return Err(EstimatorError::InvalidInput("position sample"));
-        }
-    }
-    if let Some(s) = &m.velocity {
-        if !finite3(&s.value) {
-            return Err(EstimatorError::InvalidInput("velocity sample"));
-        }
-    }
+    check_vector_sample(&m.position, "position sample")?;
+    check_vector_sample(&m.velocity, "velocity sample")?;
     if let Some(s) = &m.attitude {
         if !s.value.coords.iter().all(|c| c.is_finite()) {
             return Err(EstimatorError::InvalidInput("attitude sample"));
         }
     }
-    if let Some(s) = &m.gyro {
-        if !finite3(&s.value) {
-            return Err(EstimatorError::InvalidInput("gyro sample"));
-        }
-    }
-    Ok(())
+    check_vector_sample(&m.gyro, "gyro sample")
 }
 
 #[cfg(test)]
