@@ -10,7 +10,9 @@ this process; then a private local Ray starts on all cores (timed on its own: ``
 which ``tandemlift evaluate --ray`` pays once per command and a running cluster not at all) and
 the same grid runs through it. Two ratios: serial / Ray grid (a Ray that is up), and serial /
 (start + grid + shutdown) (the whole ``--ray`` command). The machine's load average is printed
-before and after, since other work on a shared machine moves both times.
+before and after, since other work on a shared machine moves both times. ``--torch-threads 1``
+gives the serial run the Ray workers' single PyTorch thread (the CLI's serial run has PyTorch's
+default, one per core), so that only the parallelism differs.
 """
 
 from __future__ import annotations
@@ -45,7 +47,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--policy", default=str(ROOT / "train/policies/follower"))
     p.add_argument("--scenarios", default="noise1,noise2,noise3")
     p.add_argument("--seeds", type=parse_seeds, default=parse_seeds("20"))
+    p.add_argument(
+        "--torch-threads",
+        type=int,
+        default=None,
+        help="PyTorch threads of the serial run (default: PyTorch's own, as the CLI has; a Ray "
+        "worker has one, OMP_NUM_THREADS=1)",
+    )
     args = p.parse_args(argv)
+    if args.torch_threads:
+        torch.set_num_threads(args.torch_threads)
     import ray
 
     policies = [ev.baseline(args.role), ev.load_trained(Path(args.policy), args.role)]

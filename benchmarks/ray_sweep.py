@@ -31,9 +31,11 @@ def run_sweep(args: argparse.Namespace, out: Path, cpus: int, concurrent: int) -
     t0 = time.perf_counter()
     subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, timeout=3600)
     wall = time.perf_counter() - t0
-    records = [
-        json.loads(p.read_text()) for p in sorted(out.glob("trial_*/checkpoint_*/**/training.json"))
-    ]
+    # one record per trial (a team trial's leader/ and follower/ share theirs)
+    records = []
+    for trial in sorted(out.glob("trial_*/checkpoint_*")):
+        first = sorted(trial.glob("**/training.json"))[0]
+        records.append(json.loads(first.read_text()))
     rates = [r["steps_per_second"] for r in records]
     steps = sum(r["total_timesteps"] for r in records)
     return {"wall": wall, "rates": rates, "steps": steps}
