@@ -17,8 +17,10 @@ stderr and exit code 2, before anything is written. A run that fails (a crash, a
 numerical error) still writes what it flew, with ``metrics.json``'s ``failure`` naming why, and
 exits 0; Ctrl-C (SIGINT) stops a run within a fraction of a second, writes what it has
 (``failure``: ``interrupted (SIGINT) at t = ... s``) and exits 130. ``metrics.json`` writes a
-NaN or infinite metric as ``null``; the printed table shows it as ``-``. See
-``docs/ROBUSTNESS.md``.
+NaN or infinite metric as ``null``; the printed table shows it as ``-``. An evaluation episode
+that could not run to its end (it raised, or its Ray worker kept dying) is a ``job failed`` row
+and is listed in ``summary.md``; the evaluation writes everything else and exits 1. See
+``docs/ROBUSTNESS.md`` and ``docs/RAY.md``.
 """
 
 from __future__ import annotations
