@@ -178,6 +178,17 @@ pub mod simd {
         std::arch::is_x86_feature_detected!("avx2")
     }
 
+    /// Runs `f` compiled with AVX2 enabled: `f` is called once, here, so the compiler inlines
+    /// it, and with it the `#[inline(always)]` bodies it calls.
+    ///
+    /// # Safety
+    /// The processor must have AVX2 ([`has_avx2`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub(crate) unsafe fn avx2<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
+
     /// Whether the AVX2 path runs on this processor (never, off x86-64).
     #[cfg(not(target_arch = "x86_64"))]
     #[inline]
@@ -311,22 +322,8 @@ impl<const N: usize> Ukf<N> {
         #[cfg(target_arch = "x86_64")]
         if simd::has_avx2() {
             // SAFETY: the processor has AVX2.
-            return unsafe { self.predict_sigma_avx2(transform, q) };
+            return unsafe { simd::avx2(|| self.predict_sigma_portable(transform, q)) };
         }
-        self.predict_sigma_portable(transform, q)
-    }
-
-    /// [`Ukf::predict_sigma`] compiled for AVX2 (see [`simd`]).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn predict_sigma_avx2<F>(
-        &mut self,
-        transform: F,
-        q: &SMatrix<f64, N, N>,
-    ) -> Result<(), UkfError>
-    where
-        F: FnOnce(&mut SigmaPoints<N>),
-    {
         self.predict_sigma_portable(transform, q)
     }
 
@@ -461,20 +458,8 @@ impl<const N: usize> Ukf<N> {
         #[cfg(target_arch = "x86_64")]
         if simd::has_avx2() {
             // SAFETY: the processor has AVX2.
-            return unsafe { self.update_rows_avx2(z, offset, r) };
+            return unsafe { simd::avx2(|| self.update_rows_portable(z, offset, r)) };
         }
-        self.update_rows_portable(z, offset, r)
-    }
-
-    /// [`Ukf::update_rows`] compiled for AVX2 (see [`simd`]).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn update_rows_avx2<const M: usize>(
-        &mut self,
-        z: &SVector<f64, M>,
-        offset: usize,
-        r: &SMatrix<f64, M, M>,
-    ) -> Result<(), UkfError> {
         self.update_rows_portable(z, offset, r)
     }
 
@@ -959,10 +944,13 @@ mod tests {
             u1.predict_sigma_portable(|p| p.for_each_mut(|x| *x = f(x)), &q)
                 .unwrap();
             // SAFETY: AVX2 was detected above.
-            unsafe { u2.predict_sigma_avx2(|p| p.for_each_mut(|x| *x = f(x)), &q) }.unwrap();
+            unsafe {
+                simd::avx2(|| u2.predict_sigma_portable(|p| p.for_each_mut(|x| *x = f(x)), &q))
+            }
+            .unwrap();
             u1.update_rows_portable(&z, k % 8, &r).unwrap();
             // SAFETY: as above.
-            unsafe { u2.update_rows_avx2(&z, k % 8, &r) }.unwrap();
+            unsafe { simd::avx2(|| u2.update_rows_portable(&z, k % 8, &r)) }.unwrap();
             assert_eq!(bits(u1.state().as_slice()), bits(u2.state().as_slice()));
             assert_eq!(
                 bits(u1.covariance().as_slice()),
