@@ -197,7 +197,63 @@ def test_warm_start_refuses_another_role():
     )
     env = T.TeamSkrlEnv(cfg)
     try:
-        with pytest.raises(ValueError, match=r"\[init\] follower: .* Leader-v0"):
+        with pytest.raises(ValueError, match=r"\[init\] follower: .*Leader-v0 residual policy"):
             T.warm_start(T.build_agent(cfg, env), cfg)
+    finally:
+        env.close()
+
+
+def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
+    """With the actors frozen for the whole (tiny) run, the exported leader still acts bit for
+    bit as the shipped single-agent leader it started from, though the critics trained."""
+    cfg_file = tmp_path / "warm.toml"
+    cfg_file.write_text(
+        SMOKE.replace("seed = 3", "seed = 3\ncritic_warmup = 1000")
+        + f'[init]\nleader = "{ROOT / "train/policies/leader"}"\n'
+    )
+    T = load("train_team")
+    args = T.argparse.Namespace(
+        config=str(cfg_file),
+        out=str(tmp_path / "out"),
+        tensorboard=None,
+        no_progress=True,
+        total_timesteps=None,
+        n_envs=None,
+        seed=None,
+    )
+    cfg = T.effective_config(args)
+    assert cfg.mappo.critic_warmup == 1000
+    out = T.train(args, cfg)
+    shipped = ev.load_trained(ROOT / "train/policies/leader", "leader").make_act(None)
+    team = ev.load_trained(out / "leader", "leader").make_act(None)
+    rng = np.random.default_rng(2)
+    for x in rng.normal(size=(16, 24)).astype(np.float32):
+        assert team(x).tobytes() == shipped(x).tobytes()
+    ckpt = torch.load(out / "checkpoints/agent_192.pt", weights_only=False)  # our own file
+    assert ckpt["leader"]["optimizer"]["state"], "the critic never stepped"
+
+
+def test_eta2_term_is_the_leaders_yaw_rate_error_from_the_state():
+    T = load("train_team")
+    cfg = TC.TeamConfig.from_dict(
+        {
+            "env": {"n_envs": 2},
+            "mappo": {"total_timesteps": 64, "rollouts": 32},
+            "reward": {"eta2_weight": 2.0, "eta2_width": 0.5},
+        }
+    )
+    env = T.TeamSkrlEnv(cfg)
+    try:
+        state = np.zeros((2, 39), np.float32)
+        i = {k: T.state_index(k) for k in ("w_hat", "w_r", "v_r", "y_e", "sin_theta_e")}
+        # row 0: w = w_d exactly (eta2 = 0); row 1: eta2 = 0.5 (one width)
+        state[:, i["v_r"]], state[:, i["y_e"]], state[:, i["sin_theta_e"]] = 0.5, 0.1, 0.2
+        w_d = 0.3 + 0.5 * 3.202 * 0.1 + 0.89 * 0.2
+        state[:, i["w_r"]] = 0.3
+        state[:, i["w_hat"]] = [w_d, w_d - 0.5]
+        env_r = {"leader": np.array([0.25, 0.25]), "follower": np.array([0.5, 0.5])}
+        got = env.shaped_rewards(env_r, state)
+        np.testing.assert_allclose(got["leader"], [0.25 + 2.0, 0.25 + 2.0 / np.e], rtol=1e-6)
+        np.testing.assert_allclose(got["follower"], [0.5 + 2.0, 0.5 + 2.0 / np.e], rtol=1e-6)
     finally:
         env.close()

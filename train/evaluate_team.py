@@ -24,6 +24,7 @@ no more failures; on the held-out scenarios no more failures than the baseline; 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import math
 import sys
@@ -83,13 +84,40 @@ def run_batch(pair: Pair, scenario: str, seeds: list[int], keep_first_trace: boo
     return episodes
 
 
+def read_episodes(path: Path) -> list[ev.Episode]:
+    """The episodes of an ``episodes.csv`` (without traces)."""
+    with open(path) as f:
+        return [
+            ev.Episode(
+                r["policy"],
+                r["scenario"],
+                int(r["seed"]),
+                {m: float(r[m]) for m in ev.METRICS},
+                r["failure"] or None,
+                float(r["duration"]),
+                r["gains"],
+            )
+            for r in csv.DictReader(f)
+        ]
+
+
 def evaluate_pairs(
-    pairs: list[Pair], scenarios: list[str], seeds: list[int], progress=None
+    pairs: list[Pair],
+    scenarios: list[str],
+    seeds: list[int],
+    progress=None,
+    reuse: list[ev.Episode] = (),
 ) -> list[ev.Episode]:
+    """Every pair on every scenario and seed; a (pair, scenario) whose every seed is in
+    ``reuse`` (same pair name) is taken from there instead of flown again."""
     out = []
     for sc in scenarios:
         for p in pairs:
             t0 = time.perf_counter()
+            old = {e.seed: e for e in reuse if e.policy == p.name and e.scenario == sc}
+            if all(s in old for s in seeds):
+                out.extend(old[s] for s in seeds)
+                continue
             eps = run_batch(p, sc, seeds, keep_first_trace=True)
             out.extend(eps)
             if progress:
@@ -204,9 +232,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--heldout", action="store_true", help="add tasks/scenarios/heldout/")
     parser.add_argument("--team", default=str(ROOT / "train/policies/team"))
     parser.add_argument(
+        "--reuse",
+        type=Path,
+        default=None,
+        help="an earlier episodes.csv: its (pair, scenario) batches are not flown again",
+    )
+    parser.add_argument(
         "--pair", action="append", type=parse_pair, default=None, metavar="NAME=LEADER,FOLLOWER"
     )
     args = parser.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)  # tiny networks: threads only add overhead (the env uses rayon)
     if args.pair is None:
         args.pair = [
             ("baseline", "baseline", "baseline"),
@@ -217,7 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     scenarios = [s for s in args.scenarios.split(",") if s] + (HELDOUT if args.heldout else [])
     seeds = list(range(args.seeds))
     t0 = time.perf_counter()
-    episodes = evaluate_pairs(pairs, scenarios, seeds, progress=lambda s: print(s, flush=True))
+    reuse = read_episodes(args.reuse) if args.reuse else []
+    episodes = evaluate_pairs(pairs, scenarios, seeds, lambda s: print(s, flush=True), reuse)
     ev.write_outputs(episodes, args.out)
     names = [p.name for p in pairs]
     if {"team", "baseline"} <= set(names):

@@ -125,6 +125,10 @@ class MAPPOConfig(_Table):
     """Standardise the critics' targets with running statistics (skrl's value preprocessor)."""
     time_limit_bootstrap: bool = True
     """Bootstrap the value at a truncation from the episode's final observation and state."""
+    critic_warmup: int = 0
+    """Timesteps at the start during which the actors are frozen and only the critics learn
+    (for warm-started actors, whose first updates would otherwise follow a fresh critic's
+    noise); 0: none."""
     torch_threads: int = 1
     """PyTorch CPU threads (the env batch uses the cores through rayon)."""
     seed: int = 0
@@ -145,6 +149,16 @@ class RewardConfig(_Table):
     ground-truth state (0: off)."""
     yaw_rate_width: float = 0.2
     """Width of the yaw-rate term (rad/s)."""
+    eta2_weight: float = 0.0
+    """Add ``weight * exp(-eta2^2 / width^2)`` to both agents' rewards, eta2 = w_d - w the
+    leader's yaw-rate error (eq 44: w_d = w_r + v_r k2 y_e + k3 sin theta_e) from the
+    ground-truth state and the gains below (0: off)."""
+    eta2_width: float = 0.3
+    """Width of the eta2 term (rad/s)."""
+    eta2_k2: float = 3.202
+    """k2 of eq 44 in the eta2 term (default: the ``tuned`` gains of the simulation payload)."""
+    eta2_k3: float = 0.89
+    """k3 of eq 44 in the eta2 term (default: the ``tuned`` gains of the simulation payload)."""
 
 
 @dataclass(frozen=True)

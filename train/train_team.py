@@ -41,6 +41,7 @@ import dataclasses
 import json
 import platform
 import shlex
+import signal
 import sys
 import time
 from pathlib import Path
@@ -95,6 +96,9 @@ class TeamSkrlEnv(MultiAgentEnvWrapper):
         self.seed = cfg.mappo.seed
         self._w = state_index("w_hat")
         self._w_r = state_index("w_r")
+        self._v_r = state_index("v_r")
+        self._y_e = state_index("y_e")
+        self._sin_th = state_index("sin_theta_e")
         self._state = None
 
     # spaces: the env's own dicts
@@ -141,6 +145,12 @@ class TeamSkrlEnv(MultiAgentEnvWrapper):
         if r.yaw_rate_weight:
             err = state[:, self._w].astype(np.float64) - state[:, self._w_r]
             bonus = r.yaw_rate_weight * np.exp(-(err**2) / r.yaw_rate_width**2)
+            out = {a: out[a] + bonus for a in ROLES}
+        if r.eta2_weight:
+            x = state.astype(np.float64)
+            w_d = x[:, self._w_r] + x[:, self._v_r] * r.eta2_k2 * x[:, self._y_e]
+            eta2 = w_d + r.eta2_k3 * x[:, self._sin_th] - x[:, self._w]
+            bonus = r.eta2_weight * np.exp(-(eta2**2) / r.eta2_width**2)
             out = {a: out[a] + bonus for a in ROLES}
         return out
 
@@ -251,10 +261,13 @@ class ObsNormalizer(RunningStandardScaler):
     ``normalization.json`` read by :mod:`tandemlift.evaluate` reproduces the trained actor bit
     for bit."""
 
+    frozen = False
+    """No statistics update while set (the actor's critic warm-up)."""
+
     def _compute(self, x, *, train=False, inverse=False):
         if inverse:  # pragma: no cover - observations are never scaled back
             return super()._compute(x, train=train, inverse=True)
-        if train:
+        if train and not self.frozen:
             super()._compute(x, train=True)
         z = (x.double() - self.running_mean) / torch.sqrt(self.running_variance + self.epsilon)
         return torch.clamp(z, -self.clip_threshold, self.clip_threshold).float()
@@ -552,15 +565,34 @@ class TeamTrainer(SequentialTrainer):
         agent, env, n_iter = self.agents, self.env, self.cfg.timesteps
         agent.enable_training_mode(True)
         n = env.num_envs
-        every = self.team_cfg.log.checkpoint_every
-        rollouts = self.team_cfg.mappo.rollouts
         obs, _ = env.reset()
         states = env.state()
+        self.last_obs = {a: obs[a].numpy() for a in ROLES}
+        self.iterations = 0
         t0 = time.perf_counter()
         bar = tqdm.tqdm(
             range(n_iter), disable=self.cfg.disable_progressbar, file=sys.stdout, unit_scale=n
         )
+        self.interrupted_at = None
+        try:
+            self._loop(bar, obs, states, t0, n_iter)
+        except KeyboardInterrupt:  # Ctrl-C (SIGINT): keep what was trained so far
+            self.interrupted_at = self.iterations * n
+            print(f"interrupted after {self.interrupted_at} team steps: saving", flush=True)
+        self.wall = time.perf_counter() - t0
+        self.save_checkpoint(self.iterations * n)
+
+    def _loop(self, bar, obs, states, t0: float, n_iter: int) -> None:
+        agent, env = self.agents, self.env
+        n = env.num_envs
+        every = self.team_cfg.log.checkpoint_every
+        rollouts = self.team_cfg.mappo.rollouts
+        warmup = self.team_cfg.mappo.critic_warmup
+        self.freeze_actors(warmup > 0)
         for it in bar:
+            if warmup > 0 and it * n >= warmup:
+                self.freeze_actors(False)
+                warmup = 0
             agent.pre_interaction(timestep=it, timesteps=n_iter)
             with torch.no_grad():
                 actions, _ = agent.act(obs, states, timestep=it, timesteps=n_iter)
@@ -584,6 +616,8 @@ class TeamTrainer(SequentialTrainer):
                 )
             agent.post_interaction(timestep=it, timesteps=n_iter)
             obs, states = next_obs, next_states
+            self.last_obs = {a: obs[a].numpy() for a in ROLES}
+            self.iterations = it + 1
             steps = (it + 1) * n
             if (it + 1) % rollouts == 0:
                 p = self.curve.point(steps, time.perf_counter() - t0)
@@ -601,9 +635,16 @@ class TeamTrainer(SequentialTrainer):
                                 )
             if every > 0 and steps // every > (steps - n) // every:
                 self.save_checkpoint(steps)
-        self.last_obs = {a: obs[a].numpy() for a in ROLES}
-        self.wall = time.perf_counter() - t0
-        self.save_checkpoint(n_iter * n)
+
+    def freeze_actors(self, frozen: bool) -> None:
+        """Stops (or restarts) the actors' learning: their parameters get no gradient, so
+        skrl's Adam steps leave them as they are, and their observation statistics stay as
+        they are, while the critics learn."""
+        for a in ROLES:
+            self.agents.policies[a].requires_grad_(not frozen)
+            pre = self.agents._observation_preprocessor[a]
+            if isinstance(pre, ObsNormalizer):
+                pre.frozen = frozen
 
     def save_checkpoint(self, steps: int) -> None:
         folder = self.out / "checkpoints"
@@ -649,6 +690,14 @@ def save_curve_png(curve: list[dict], path: Path, title: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def trainer_name(cfg: TeamConfig) -> str:
+    return f"skrl {skrl.__version__} {cfg.mappo.algorithm.upper()} (train/train_team.py)"
 
 
 def effective_config(args: argparse.Namespace) -> TeamConfig:
@@ -698,17 +747,21 @@ def train(args: argparse.Namespace, cfg: TeamConfig) -> Path:
     )
     trainer = TeamTrainer(env=env, agents=agent, cfg=trainer_cfg, team_cfg=cfg, out=out)
     warm = warm_start(agent, cfg)
+    signal.signal(signal.SIGTERM, _interrupt)  # `kill PID` stops and saves, as Ctrl-C does
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:  # a background job: make it count
+        signal.signal(signal.SIGINT, _interrupt)
     trainer.train()
     wall = trainer.wall
-    steps = n_iter * env.num_envs
+    steps = trainer.iterations * env.num_envs
     record = {
         "command": "python " + " ".join(shlex.quote(a) for a in sys.argv),
         "config_file": str(args.config),
-        "trainer": f"skrl {skrl.__version__} {m.algorithm.upper()} (train/train_team.py)",
+        "trainer": trainer_name(cfg),
         "team_config": cfg.to_dict(),
         "warm_start": warm,
         "seed": m.seed,
         "total_timesteps": steps,
+        "interrupted_at": trainer.interrupted_at,
         "wall_seconds": wall,
         "steps_per_second": steps / wall if wall > 0 else None,
         "curve": trainer.curve.points,
@@ -725,6 +778,36 @@ def train(args: argparse.Namespace, cfg: TeamConfig) -> Path:
     return out
 
 
+def export_checkpoint(args: argparse.Namespace, cfg: TeamConfig) -> Path:
+    """Writes the policy folders of a checkpoint of this config's run (``--export-checkpoint``):
+    skrl's ``agent.load`` (a torch pickle: only for checkpoints you trust, such as your own)."""
+    out = Path(args.out)
+    env = TeamSkrlEnv(cfg)
+    try:
+        agent = build_agent(cfg, env)
+        agent.init(trainer_cfg=SequentialTrainerCfg(timesteps=1))
+        agent.load(str(args.export_checkpoint))
+        steps = int(Path(args.export_checkpoint).stem.rsplit("_", 1)[-1])
+        record = {
+            "command": "python " + " ".join(shlex.quote(a) for a in sys.argv),
+            "config_file": str(args.config),
+            "trainer": trainer_name(cfg),
+            "team_config": cfg.to_dict(),
+            "checkpoint": str(args.export_checkpoint),
+            "seed": cfg.mappo.seed,
+            "total_timesteps": steps,
+            "versions": versions(),
+        }
+        obs, _ = env.reset()
+        for role in ROLES:
+            save_actor(agent, cfg, role, out / role, record)
+        check_saved(agent, out, {a: obs[a].numpy() for a in ROLES})
+    finally:
+        env.close()
+    print(f"exported {args.export_checkpoint} -> {out}")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("config", help="TOML config (train/configs/team/team.toml)")
@@ -734,11 +817,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=None, help="output folder")
     parser.add_argument("--tensorboard", default=None, help="TensorBoard root (default runs/)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--export-checkpoint",
+        type=Path,
+        default=None,
+        metavar="AGENT_PT",
+        help="do not train: write the policy folders of this run's checkpoint to --out",
+    )
     args = parser.parse_args(argv)
     try:
         cfg = effective_config(args)
     except (OSError, ValueError) as e:
         parser.error(str(e))
+    if args.export_checkpoint is not None:
+        if args.out is None:
+            parser.error("--export-checkpoint needs --out")
+        export_checkpoint(args, cfg)
+        return 0
     train(args, cfg)
     return 0
 

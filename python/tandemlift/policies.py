@@ -70,13 +70,13 @@ class Pair:
         return out
 
     def act(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Each learned agent's deterministic action for its own (N, dim) observations, row by
-        row: a row's action does not depend on the batch it came in (the single-agent
-        ``tandemlift evaluate`` acts on one observation at a time, and so do these)."""
-        return {
-            a: np.stack([np.asarray(f(row), np.float32) for row in np.asarray(obs[a])])
-            for a, f in self._acts.items()
-        }
+        """Each learned agent's deterministic action for its own (N, dim) observations (one
+        batched forward pass per agent)."""
+        out = {}
+        for a, f in self._acts.items():
+            x = np.asarray(obs[a], np.float32)
+            out[a] = np.asarray(f(x), np.float32).reshape(x.shape[0], 2)
+        return out
 
 
 def load_role(source: str | Path, role: str) -> evaluate.Policy | None:
