@@ -25,7 +25,7 @@ import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, TypeVar
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -217,22 +217,12 @@ class LogConfig(_Table):
     """Save a checkpoint every this many agent steps (timesteps); 0: none."""
 
 
-@dataclass(frozen=True)
-class TrainConfig:
-    """A whole training config: one field per TOML table."""
+class _Document:
+    """Shared by the whole-config dataclasses (one field per table, listed in ``TABLES``):
+    parsing a TOML document, type checking the tables, back to plain values."""
 
-    env: EnvConfig
-    """``[env]`` (required: it has ``id``)."""
-    ppo: PPOConfig
-    """``[ppo]`` (required: it has ``total_timesteps``)."""
-    log: LogConfig = field(default_factory=LogConfig)
-    """``[log]`` (optional)."""
-
-    TABLES: ClassVar[dict[str, type[_Table]]] = {
-        "env": EnvConfig,
-        "ppo": PPOConfig,
-        "log": LogConfig,
-    }
+    TABLES: ClassVar[dict[str, type[_Table]]]
+    """Table name -> its dataclass, in the order ``to_dict`` writes them."""
 
     def __post_init__(self) -> None:
         for name, cls in self.TABLES.items():
@@ -240,8 +230,8 @@ class TrainConfig:
                 raise ValueError(f"[{name}]: expected {cls.__name__}, got {getattr(self, name)!r}")
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> TrainConfig:
-        """From a parsed TOML document (or the ``config`` of a ``training.json``)."""
+    def from_dict(cls: type[_D], d: Mapping[str, Any]) -> _D:
+        """From a parsed TOML document (or the config recorded in a ``training.json``)."""
         if not isinstance(d, Mapping):
             raise ValueError(f"a config must be a table, got {type(d).__name__}")
         for name in d:
@@ -259,7 +249,7 @@ class TrainConfig:
         return cls(**tables)
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> TrainConfig:
+    def from_toml(cls: type[_D], path: str | Path) -> _D:
         """Reads a TOML config file; a ``ValueError`` (syntax or content) names the file."""
         with open(path, "rb") as f:
             try:
@@ -278,3 +268,24 @@ class TrainConfig:
                 v = getattr(table, f.name)
                 out[name][f.name] = list(v) if isinstance(v, tuple) else v
         return out
+
+
+_D = TypeVar("_D", bound=_Document)
+
+
+@dataclass(frozen=True)
+class TrainConfig(_Document):
+    """A whole training config: one field per TOML table."""
+
+    env: EnvConfig
+    """``[env]`` (required: it has ``id``)."""
+    ppo: PPOConfig
+    """``[ppo]`` (required: it has ``total_timesteps``)."""
+    log: LogConfig = field(default_factory=LogConfig)
+    """``[log]`` (optional)."""
+
+    TABLES: ClassVar[dict[str, type[_Table]]] = {
+        "env": EnvConfig,
+        "ppo": PPOConfig,
+        "log": LogConfig,
+    }

@@ -21,12 +21,11 @@ Needs only the standard library (and ``tomli`` on Python 3.10), not tandemlift o
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, ClassVar, Literal
 
-from config import _required, _Table, tomllib  # train/config.py (same folder, on sys.path)
+from config import _Document, _Table  # train/config.py (same folder, on sys.path)
+from config import tomllib as tomllib  # re-exported: the parser that reads team configs
 
 ROLES = ("leader", "follower")
 
@@ -188,7 +187,7 @@ class TeamLogConfig(_Table):
 
 
 @dataclass(frozen=True)
-class TeamConfig:
+class TeamConfig(_Document):
     """A whole team training config: one field per TOML table."""
 
     mappo: MAPPOConfig
@@ -207,9 +206,7 @@ class TeamConfig:
     }
 
     def __post_init__(self) -> None:
-        for name, cls in self.TABLES.items():
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"[{name}]: expected {cls.__name__}, got {getattr(self, name)!r}")
+        super().__post_init__()
         m = self.mappo
         for key in ("total_timesteps", "rollouts", "mini_batches", "learning_epochs"):
             if getattr(m, key) <= 0:
@@ -221,42 +218,3 @@ class TeamConfig:
                 f"[mappo] mini_batches: {m.mini_batches} does not divide a rollout of "
                 f"n_envs * rollouts = {self.env.n_envs * m.rollouts} samples"
             )
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> TeamConfig:
-        """From a parsed TOML document (or the ``team_config`` of a team ``training.json``)."""
-        if not isinstance(d, Mapping):
-            raise ValueError(f"a config must be a table, got {type(d).__name__}")
-        for name in d:
-            if name not in cls.TABLES:
-                known = ", ".join(f"[{t}]" for t in cls.TABLES)
-                raise ValueError(f"unknown table [{name}] (known tables: {known})")
-        tables = {}
-        for name, table_cls in cls.TABLES.items():
-            if name in d:
-                tables[name] = table_cls.from_table(d[name])
-            elif _required(table_cls):
-                raise ValueError(f"missing table [{name}]")
-            else:
-                tables[name] = table_cls()
-        return cls(**tables)
-
-    @classmethod
-    def from_toml(cls, path: str | Path) -> TeamConfig:
-        """Reads a TOML config file; a ``ValueError`` (syntax or content) names the file."""
-        with open(path, "rb") as f:
-            try:
-                return cls.from_dict(tomllib.load(f))
-            except ValueError as e:  # tomllib.TOMLDecodeError is a ValueError too
-                raise ValueError(f"{path}: {e}") from e
-
-    def to_dict(self) -> dict[str, dict[str, Any]]:
-        """Every table with every key (defaults included) as plain JSON values."""
-        out: dict[str, dict[str, Any]] = {}
-        for name in self.TABLES:
-            table = getattr(self, name)
-            out[name] = {}
-            for f in dataclasses.fields(table):
-                v = getattr(table, f.name)
-                out[name][f.name] = list(v) if isinstance(v, tuple) else v
-        return out
