@@ -30,6 +30,7 @@ import shlex
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -91,20 +92,55 @@ def tensorboard_dir(arg: str | None, name: str) -> str | None:
     return str(Path(arg or "runs") / name)
 
 
-def effective_config(args: argparse.Namespace) -> TrainConfig:
-    """The config file with the command line's overrides applied (type-checked again)."""
-    cfg = TrainConfig.from_toml(args.config)
-    ppo: dict[str, Any] = {}
+def run_parser(doc: str, config_help: str) -> argparse.ArgumentParser:
+    """The command line both trainers share (``doc``: the script's docstring): the config file
+    and the overrides that :func:`apply_overrides` applies, the output folder and the logging
+    switches."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("config", help=config_help)
+    parser.add_argument("--total-timesteps", type=int, default=None, help="override the budget")
+    parser.add_argument("--n-envs", type=int, default=None, help="override the number of envs")
+    parser.add_argument("--seed", type=int, default=None, help="override the seed")
+    parser.add_argument("--out", default=None, help="output folder")
+    parser.add_argument("--tensorboard", default=None, help="TensorBoard root (default runs/)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def apply_overrides(cfg: Any, args: argparse.Namespace, algorithm: str) -> Any:
+    """``cfg`` with the command line's overrides applied (type-checked again): ``--n-envs`` in
+    ``[env]``, ``--total-timesteps`` and ``--seed`` in the ``algorithm`` table (``ppo`` or
+    ``mappo``)."""
+    budget: dict[str, Any] = {}
     if args.total_timesteps is not None:
-        ppo["total_timesteps"] = args.total_timesteps
+        budget["total_timesteps"] = args.total_timesteps
     if args.seed is not None:
-        ppo["seed"] = args.seed
+        budget["seed"] = args.seed
     env = {} if args.n_envs is None else {"n_envs": args.n_envs}
     return dataclasses.replace(
         cfg,
         env=dataclasses.replace(cfg.env, **env),
-        ppo=dataclasses.replace(cfg.ppo, **ppo),
+        **{algorithm: dataclasses.replace(getattr(cfg, algorithm), **budget)},
     )
+
+
+def parse_run_arguments(
+    parser: argparse.ArgumentParser,
+    argv: list[str] | None,
+    load: Callable[[argparse.Namespace], Any],
+) -> tuple[argparse.Namespace, Any]:
+    """The parsed command line and its config (``load``: the trainer's ``effective_config``); a
+    bad config file or override is a usage error (exit 2) before any training starts."""
+    args = parser.parse_args(argv)
+    try:
+        return args, load(args)
+    except (OSError, ValueError) as e:
+        parser.error(str(e))
+
+
+def effective_config(args: argparse.Namespace) -> TrainConfig:
+    """The config file with the command line's overrides applied (type-checked again)."""
+    return apply_overrides(TrainConfig.from_toml(args.config), args, "ppo")
 
 
 def make_env(cfg: TrainConfig) -> VecNormalize:
@@ -273,19 +309,8 @@ def train(args: argparse.Namespace, cfg: TrainConfig, command: str | None = None
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("config", help="TOML config (train/configs/leader.toml, follower.toml)")
-    parser.add_argument("--total-timesteps", type=int, default=None, help="override the budget")
-    parser.add_argument("--n-envs", type=int, default=None, help="override the number of envs")
-    parser.add_argument("--seed", type=int, default=None, help="override the seed")
-    parser.add_argument("--out", default=None, help="output folder")
-    parser.add_argument("--tensorboard", default=None, help="TensorBoard root (default runs/)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    try:
-        cfg = effective_config(args)
-    except (OSError, ValueError) as e:
-        parser.error(str(e))
+    parser = run_parser(__doc__, "TOML config (train/configs/leader.toml, follower.toml)")
+    args, cfg = parse_run_arguments(parser, argv, effective_config)
     train(args, cfg, command_line(argv))
     return 0
 

@@ -37,7 +37,6 @@ loads it, acts bit for bit as the trained one.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import platform
 import shlex
@@ -61,7 +60,13 @@ from skrl.resources.preprocessors.torch import RunningStandardScaler
 from skrl.trainers.torch import SequentialTrainer, SequentialTrainerCfg
 from skrl.utils import set_seed
 from team_config import ROLES, TeamConfig  # train/team_config.py (this script's folder)
-from train_ppo import git_state, has_progress_bar
+from train_ppo import (
+    apply_overrides,
+    git_state,
+    has_progress_bar,
+    parse_run_arguments,
+    run_parser,
+)
 
 import tandemlift
 from tandemlift import evaluate
@@ -702,18 +707,7 @@ def trainer_name(cfg: TeamConfig) -> str:
 
 def effective_config(args: argparse.Namespace) -> TeamConfig:
     """The config file with the command line's overrides applied (type-checked again)."""
-    cfg = TeamConfig.from_toml(args.config)
-    mappo: dict[str, Any] = {}
-    if args.total_timesteps is not None:
-        mappo["total_timesteps"] = args.total_timesteps
-    if args.seed is not None:
-        mappo["seed"] = args.seed
-    env = {} if args.n_envs is None else {"n_envs": args.n_envs}
-    return dataclasses.replace(
-        cfg,
-        env=dataclasses.replace(cfg.env, **env),
-        mappo=dataclasses.replace(cfg.mappo, **mappo),
-    )
+    return apply_overrides(TeamConfig.from_toml(args.config), args, "mappo")
 
 
 def train(args: argparse.Namespace, cfg: TeamConfig) -> Path:
@@ -809,14 +803,7 @@ def export_checkpoint(args: argparse.Namespace, cfg: TeamConfig) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("config", help="TOML config (train/configs/team/team.toml)")
-    parser.add_argument("--total-timesteps", type=int, default=None, help="override the budget")
-    parser.add_argument("--n-envs", type=int, default=None, help="override the number of envs")
-    parser.add_argument("--seed", type=int, default=None, help="override the seed")
-    parser.add_argument("--out", default=None, help="output folder")
-    parser.add_argument("--tensorboard", default=None, help="TensorBoard root (default runs/)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser = run_parser(__doc__, "TOML config (train/configs/team/team.toml)")
     parser.add_argument(
         "--export-checkpoint",
         type=Path,
@@ -824,11 +811,7 @@ def main(argv: list[str] | None = None) -> int:
         metavar="AGENT_PT",
         help="do not train: write the policy folders of this run's checkpoint to --out",
     )
-    args = parser.parse_args(argv)
-    try:
-        cfg = effective_config(args)
-    except (OSError, ValueError) as e:
-        parser.error(str(e))
+    args, cfg = parse_run_arguments(parser, argv, effective_config)
     if args.export_checkpoint is not None:
         if args.out is None:
             parser.error("--export-checkpoint needs --out")
