@@ -11,11 +11,11 @@ import queue
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import pytest
+from line_pump import line_queue
 
 ray = pytest.importorskip("ray")
 
@@ -87,18 +87,6 @@ def ray_address():
         ray.shutdown()
 
 
-def _lines(stream) -> queue.Queue:
-    q: queue.Queue = queue.Queue()
-
-    def pump():
-        for line in stream:
-            q.put(line)
-        q.put(None)
-
-    threading.Thread(target=pump, daemon=True).start()
-    return q
-
-
 def _wait_for(q: queue.Queue, text: str, timeout: float) -> list[str]:
     seen, end = [], time.monotonic() + timeout
     while time.monotonic() < end:
@@ -131,7 +119,7 @@ def test_a_two_trial_sweep_is_interrupted_resumes_and_finishes(ray_address, tmp_
         cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
     try:
-        q = _lines(proc.stdout)
+        q = line_queue(proc.stdout)
         seen = _wait_for(q, "sweep: started trial_00001", timeout=300)
         time.sleep(2)
         proc.send_signal(signal.SIGINT)

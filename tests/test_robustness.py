@@ -11,13 +11,13 @@ import re
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from line_pump import line_queue
 
 import tandemlift
 from tandemlift import TandemLiftError, _core, cli, envs
@@ -264,18 +264,6 @@ def test_a_core_error_during_the_run_is_written_as_the_failure(tmp_path, monkeyp
 # 5. Ctrl-C.
 
 
-def _lines(stream) -> queue.Queue:
-    q: queue.Queue = queue.Queue()
-
-    def pump():
-        for line in stream:
-            q.put(line)
-        q.put(None)
-
-    threading.Thread(target=pump, daemon=True).start()
-    return q
-
-
 def _next_line(q: queue.Queue, timeout: float) -> str | None:
     """The next line of ``q``, ``None`` at the end of the stream, ``""`` if none came within
     ``timeout`` s (a line read from a stream is never empty)."""
@@ -312,7 +300,7 @@ def _interrupt(argv: list[str], ready: str, cwd: Path) -> tuple[int, float, str]
         text=True,
     )
     try:
-        q = _lines(proc.stderr)
+        q = line_queue(proc.stderr)
         _wait_for(q, ready, timeout=60)
         sent = time.monotonic()
         proc.send_signal(signal.SIGINT)

@@ -7,6 +7,7 @@ reload that must act bit for bit as the trained actors), not learning.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
 import subprocess
@@ -39,6 +40,23 @@ def load(name: str):
 
 
 TC = load("team_config")
+
+
+@contextlib.contextmanager
+def tiny_skrl_env(**tables):
+    """``(train_team, cfg, env)``: the skrl env of a two-sub-env config with ``tables`` added,
+    closed on the way out."""
+    T = load("train_team")
+    cfg = TC.TeamConfig.from_dict(
+        {"env": {"n_envs": 2}, "mappo": {"total_timesteps": 64, "rollouts": 32}, **tables}
+    )
+    env = T.TeamSkrlEnv(cfg)
+    try:
+        yield T, cfg, env
+    finally:
+        env.close()
+
+
 SMOKE = """
 [env]
 n_envs = 2
@@ -147,33 +165,17 @@ def test_smoke_run_writes_loadable_team_policies(tmp_path):
 
 
 def test_critics_see_the_state_and_actors_only_their_own_observation():
-    T = load("train_team")
-    cfg = TC.TeamConfig.from_dict(
-        {"env": {"n_envs": 2}, "mappo": {"total_timesteps": 64, "rollouts": 32}}
-    )
-    env = T.TeamSkrlEnv(cfg)
-    try:
+    with tiny_skrl_env() as (T, cfg, env):
         agent = T.build_agent(cfg, env)
         for role, dim in (("leader", 24), ("follower", 15)):
             assert agent.policies[role].policy_net[0].in_features == dim
             assert agent.values[role].value_net_body[0].in_features == 39
             assert agent.values[role].key == "states"
-    finally:
-        env.close()
 
 
 def test_warm_start_copies_a_single_agent_policy_exactly():
     """[init] leader = the shipped leader: the team actor then acts bit for bit as it."""
-    T = load("train_team")
-    cfg = TC.TeamConfig.from_dict(
-        {
-            "env": {"n_envs": 2},
-            "mappo": {"total_timesteps": 64, "rollouts": 32},
-            "init": {"leader": str(ROOT / "train/policies/leader")},
-        }
-    )
-    env = T.TeamSkrlEnv(cfg)
-    try:
+    with tiny_skrl_env(init={"leader": str(ROOT / "train/policies/leader")}) as (T, cfg, env):
         agent = T.build_agent(cfg, env)
         assert T.warm_start(agent, cfg) == {"leader": str(ROOT / "train/policies/leader")}
         shipped = ev.load_trained(ROOT / "train/policies/leader", "leader").make_act(None)
@@ -182,25 +184,12 @@ def test_warm_start_copies_a_single_agent_policy_exactly():
         rows = [obs["leader"][0].numpy(), *rng.normal(size=(8, 24)).astype(np.float32)]
         for x in rows:
             assert T.trained_action(agent, "leader", x).tobytes() == shipped(x).tobytes()
-    finally:
-        env.close()
 
 
 def test_warm_start_refuses_another_role():
-    T = load("train_team")
-    cfg = TC.TeamConfig.from_dict(
-        {
-            "env": {"n_envs": 2},
-            "mappo": {"total_timesteps": 64, "rollouts": 32},
-            "init": {"follower": str(ROOT / "train/policies/leader")},
-        }
-    )
-    env = T.TeamSkrlEnv(cfg)
-    try:
+    with tiny_skrl_env(init={"follower": str(ROOT / "train/policies/leader")}) as (T, cfg, env):
         with pytest.raises(ValueError, match=r"\[init\] follower: .*Leader-v0 residual policy"):
             T.warm_start(T.build_agent(cfg, env), cfg)
-    finally:
-        env.close()
 
 
 def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
@@ -234,16 +223,7 @@ def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
 
 
 def test_eta2_term_is_the_leaders_yaw_rate_error_from_the_state():
-    T = load("train_team")
-    cfg = TC.TeamConfig.from_dict(
-        {
-            "env": {"n_envs": 2},
-            "mappo": {"total_timesteps": 64, "rollouts": 32},
-            "reward": {"eta2_weight": 2.0, "eta2_width": 0.5},
-        }
-    )
-    env = T.TeamSkrlEnv(cfg)
-    try:
+    with tiny_skrl_env(reward={"eta2_weight": 2.0, "eta2_width": 0.5}) as (T, cfg, env):
         state = np.zeros((2, 39), np.float32)
         i = {k: T.state_index(k) for k in ("w_hat", "w_r", "v_r", "y_e", "sin_theta_e")}
         # row 0: w = w_d exactly (eta2 = 0); row 1: eta2 = 0.5 (one width)
@@ -255,5 +235,3 @@ def test_eta2_term_is_the_leaders_yaw_rate_error_from_the_state():
         got = env.shaped_rewards(env_r, state)
         np.testing.assert_allclose(got["leader"], [0.25 + 2.0, 0.25 + 2.0 / np.e], rtol=1e-6)
         np.testing.assert_allclose(got["follower"], [0.5 + 2.0, 0.5 + 2.0 / np.e], rtol=1e-6)
-    finally:
-        env.close()
