@@ -403,6 +403,30 @@ def _load_normalization(file: Path, obs_size: int) -> _Normalization:
     )
 
 
+def _acting(
+    predict: Callable[..., tuple[Any, Any]], norm: _Normalization | None
+) -> Callable[[gym.Env], Callable[[np.ndarray], np.ndarray]]:
+    """A ``Policy.make_act`` over SB3's ``predict``: the pickle-free loader and the pickled one
+    must act bit for bit alike, so both normalise through this one copy of
+    ``VecNormalize.normalize_obs``'s arithmetic (``None``: no normalisation)."""
+
+    def make_act(_env: gym.Env):
+        def act(obs: np.ndarray) -> np.ndarray:
+            x = np.asarray(obs, np.float32)
+            if norm is not None and norm.norm_obs:
+                x = np.clip(
+                    (x - norm.mean) / np.sqrt(norm.var + norm.epsilon),
+                    -norm.clip_obs,
+                    norm.clip_obs,
+                ).astype(np.float32)
+            action, _ = predict(x, deterministic=True)
+            return np.asarray(action, np.float32)
+
+        return act
+
+    return make_act
+
+
 def load_trained(path: Path, role: str, trust_pickle: bool = False) -> Policy:
     """A PPO policy folder written by ``train/train_ppo.py`` (or converted by
     ``train/convert_policy.py``), read without unpickling anything (module docstring). A folder
@@ -431,22 +455,7 @@ def load_trained(path: Path, role: str, trust_pickle: bool = False) -> Policy:
     norm = _load_normalization(folder / NORMALIZATION_FILE, policy.observation_space.shape[0])
     _load_weights(folder / WEIGHTS_FILE, policy)
 
-    def make_act(_env: gym.Env):
-        def act(obs: np.ndarray) -> np.ndarray:
-            # the very arithmetic of load_pickled (and of VecNormalize.normalize_obs)
-            x = np.asarray(obs, np.float32)
-            if norm.norm_obs:
-                x = np.clip(
-                    (x - norm.mean) / np.sqrt(norm.var + norm.epsilon),
-                    -norm.clip_obs,
-                    norm.clip_obs,
-                ).astype(np.float32)
-            action, _ = policy.predict(x, deterministic=True)
-            return np.asarray(action, np.float32)
-
-        return act
-
-    return Policy(folder.name or folder.resolve().name, kwargs, make_act)
+    return Policy(folder.name or folder.resolve().name, kwargs, _acting(policy.predict, norm))
 
 
 def load_pickled(path: Path, role: str) -> Policy:
@@ -479,21 +488,11 @@ def load_pickled(path: Path, role: str) -> Policy:
         if not isinstance(norm, VecNormalize):
             raise _fail(norm_file, f"holds a {type(norm).__name__}, not a VecNormalize")
 
-    def make_act(_env: gym.Env):
-        def act(obs: np.ndarray) -> np.ndarray:
-            x = np.asarray(obs, np.float32)
-            if norm is not None and norm.norm_obs:
-                x = np.clip(
-                    (x - norm.obs_rms.mean) / np.sqrt(norm.obs_rms.var + norm.epsilon),
-                    -norm.clip_obs,
-                    norm.clip_obs,
-                ).astype(np.float32)
-            action, _ = model.predict(x, deterministic=True)
-            return np.asarray(action, np.float32)
-
-        return act
-
-    return Policy(folder.name or folder.resolve().name, kwargs, make_act)
+    stats = None
+    if norm is not None:
+        rms = norm.obs_rms
+        stats = _Normalization(norm.norm_obs, rms.mean, rms.var, norm.epsilon, norm.clip_obs)
+    return Policy(folder.name or folder.resolve().name, kwargs, _acting(model.predict, stats))
 
 
 def normalization_record(vecnormalize: Any | None, obs_size: int) -> dict[str, Any]:
