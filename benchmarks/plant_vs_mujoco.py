@@ -36,8 +36,30 @@ M_BAR = 0.5
 L_CABLE = 0.18
 F_HOVER = (M_QUAD + M_BAR / 2) * G  # the upward force per quad that holds the system at rest
 
-# The peer model (shared/peers/mujoco_tandem.py), Euler only.
-MJCF = """
+
+def _quad(i: int, x: str) -> str:
+    """Quadrotor ``i`` at ``x`` along the bar: a free box with the site its cable hangs from."""
+    return f"""    <body name="quad{i}" pos="{x} 0 {{zq}}">
+      <freejoint name="quad{i}"/>
+      <inertial pos="0 0 0" mass="0.68" diaginertia="0.007 0.007 0.012"/>
+      <geom type="box" size="0.2 0.2 0.04"/>
+      <site name="q{i}" pos="0 0 0" size="0.01"/>
+    </body>
+"""
+
+
+def _cable(i: int) -> str:
+    """Cable ``i``: a one-sided tendon from quadrotor ``i``'s site to the bar's end ``c{i}``."""
+    return f"""    <spatial name="cable{i}" limited="true" range="0 0.18" width="0.003">
+      <site site="q{i}"/>
+      <site site="c{i}"/>
+    </spatial>
+"""
+
+
+# The peer model (shared/peers/mujoco_tandem.py), Euler only; {zq} and {zb} are filled per run.
+MJCF = (
+    """
 <mujoco model="tandem_bar">
   <compiler angle="radian"/>
   <option timestep="0.001" gravity="0 0 -9.81" integrator="Euler">
@@ -47,19 +69,10 @@ MJCF = """
     <geom contype="0" conaffinity="0"/>
   </default>
   <worldbody>
-    <body name="quad1" pos="-0.5 0 {zq}">
-      <freejoint name="quad1"/>
-      <inertial pos="0 0 0" mass="0.68" diaginertia="0.007 0.007 0.012"/>
-      <geom type="box" size="0.2 0.2 0.04"/>
-      <site name="q1" pos="0 0 0" size="0.01"/>
-    </body>
-    <body name="quad2" pos="0.5 0 {zq}">
-      <freejoint name="quad2"/>
-      <inertial pos="0 0 0" mass="0.68" diaginertia="0.007 0.007 0.012"/>
-      <geom type="box" size="0.2 0.2 0.04"/>
-      <site name="q2" pos="0 0 0" size="0.01"/>
-    </body>
-    <body name="bar" pos="0 0 {zb}">
+"""
+    + _quad(1, "-0.5")
+    + _quad(2, "0.5")
+    + """    <body name="bar" pos="0 0 {zb}">
       <freejoint name="bar"/>
       <inertial pos="0 0 0" mass="0.5" diaginertia="0.001 0.083 0.083"/>
       <geom type="capsule" fromto="-0.5 0 0 0.5 0 0" size="0.015"/>
@@ -68,17 +81,13 @@ MJCF = """
     </body>
   </worldbody>
   <tendon>
-    <spatial name="cable1" limited="true" range="0 0.18" width="0.003">
-      <site site="q1"/>
-      <site site="c1"/>
-    </spatial>
-    <spatial name="cable2" limited="true" range="0 0.18" width="0.003">
-      <site site="q2"/>
-      <site site="c2"/>
-    </spatial>
-  </tendon>
+"""
+    + _cable(1)
+    + _cable(2)
+    + """  </tendon>
 </mujoco>
 """
+)
 
 
 def log(*a):
@@ -88,7 +97,13 @@ def log(*a):
 def plant_binary() -> Path:
     """Builds the plant benchmark (release) and returns its executable."""
     cmd = [
-        "cargo", "bench", "-p", "tandemlift-env", "--bench", "plant", "--no-run",
+        "cargo",
+        "bench",
+        "-p",
+        "tandemlift-env",
+        "--bench",
+        "plant",
+        "--no-run",
         "--message-format=json",
     ]
     out = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout
@@ -97,8 +112,11 @@ def plant_binary() -> Path:
             msg = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and \
-                msg.get("target", {}).get("name") == "plant":
+        if (
+            msg.get("reason") == "compiler-artifact"
+            and msg.get("executable")
+            and msg.get("target", {}).get("name") == "plant"
+        ):
             return Path(msg["executable"])
     raise RuntimeError("cargo did not report the plant benchmark's executable")
 
@@ -130,7 +148,9 @@ def time_mujoco(mujoco, steps: int) -> float:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--steps", type=int, default=100_000, help="MuJoCo steps per round")
     ap.add_argument("--rust-steps", type=int, default=20_000, help="plant steps per repeat")
@@ -139,8 +159,10 @@ def main() -> int:
     try:
         import mujoco  # noqa: PLC0415 (benchmark-only dependency)
     except ImportError:
-        print("plant_vs_mujoco: mujoco is not installed; skipped "
-              "(install it by hand for this benchmark: pip install mujoco)")
+        print(
+            "plant_vs_mujoco: mujoco is not installed; skipped "
+            "(install it by hand for this benchmark: pip install mujoco)"
+        )
         return 0
     log("building the plant benchmark ...")
     binary = plant_binary()
@@ -157,13 +179,22 @@ def main() -> int:
         log(f"round {r}: " + ", ".join(f"{k} {v:.3f}" for k, v in row.items()))
         rounds.append(row)
     med = {k: statistics.median(row[k] for row in rounds) for k in rounds[0]}
-    out = {"bench": "plant_vs_mujoco", "mujoco_version": mujoco.__version__,
-           "rounds": args.rounds, "median": med, "per_round": rounds}
+    out = {
+        "bench": "plant_vs_mujoco",
+        "mujoco_version": mujoco.__version__,
+        "rounds": args.rounds,
+        "median": med,
+        "per_round": rounds,
+    }
     print(json.dumps(out))
-    print(f"plant step {med['plant_step_us']:.3f} us, bare Rapier {med['bare_rapier_step_us']:.3f} us, "
-          f"MuJoCo Euler {med['mujoco_euler_step_us']:.3f} us: plant/MuJoCo {med['plant_over_mujoco']:.3f}x, "
-          f"Rapier/MuJoCo {med['bare_rapier_over_mujoco']:.3f}x (medians of {args.rounds} rounds)",
-          file=sys.stderr)
+    print(
+        f"plant step {med['plant_step_us']:.3f} us, "
+        f"bare Rapier {med['bare_rapier_step_us']:.3f} us, "
+        f"MuJoCo Euler {med['mujoco_euler_step_us']:.3f} us: "
+        f"plant/MuJoCo {med['plant_over_mujoco']:.3f}x, "
+        f"Rapier/MuJoCo {med['bare_rapier_over_mujoco']:.3f}x (medians of {args.rounds} rounds)",
+        file=sys.stderr,
+    )
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0
