@@ -153,13 +153,14 @@ impl PayloadParams {
 
     /// A preset by name: `simulation` or `experiment`.
     pub fn preset(name: &str) -> Result<Self> {
-        match name {
-            "simulation" => Ok(Self::simulation()),
-            "experiment" => Ok(Self::experiment()),
-            other => Err(EnvError::Scenario(format!(
-                "unknown payload preset `{other}` (expected `simulation` or `experiment`)"
-            ))),
-        }
+        preset(
+            "payload",
+            name,
+            [
+                ("simulation", Self::simulation),
+                ("experiment", Self::experiment),
+            ],
+        )
     }
 
     /// Principal inertia of the bar [I_xx, I_yy, I_zz]: a bar has I_yy = I_zz.
@@ -225,6 +226,21 @@ impl PlantConfig {
         self.follower.validate("follower")?;
         self.payload.validate()?;
         Ok(())
+    }
+}
+
+/// A preset's name and the configuration it stands for.
+pub(crate) type Preset<'a, T> = (&'a str, fn() -> T);
+
+/// The preset `name` of one kind of configuration (`kind`: `"payload"`, `"sensor"`) among its
+/// two `presets`, or the error a scenario file's unknown preset name gets.
+pub(crate) fn preset<T>(kind: &str, name: &str, presets: [Preset<'_, T>; 2]) -> Result<T> {
+    match presets.iter().find(|(n, _)| *n == name) {
+        Some((_, make)) => Ok(make()),
+        None => Err(EnvError::Scenario(format!(
+            "unknown {kind} preset `{name}` (expected `{}` or `{}`)",
+            presets[0].0, presets[1].0
+        ))),
     }
 }
 

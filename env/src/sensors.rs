@@ -204,13 +204,11 @@ impl SensorConfig {
 
     /// A preset by name: `paper` or `none`.
     pub fn preset(name: &str) -> Result<Self> {
-        match name {
-            "paper" => Ok(Self::paper()),
-            "none" => Ok(Self::none()),
-            other => Err(EnvError::Scenario(format!(
-                "unknown sensor preset `{other}` (expected `paper` or `none`)"
-            ))),
-        }
+        crate::params::preset(
+            "sensor",
+            name,
+            [("paper", Self::paper), ("none", Self::none)],
+        )
     }
 
     /// The configuration of one UAV's sensors.
