@@ -338,29 +338,20 @@ mod tests {
         assert!(!e.needs_reset());
     }
 
+    /// The error of a leader env whose default config `edit` changed.
+    fn build_error(edit: impl FnOnce(&mut EnvConfig)) -> String {
+        let mut c = EnvConfig::new(Role::Leader);
+        edit(&mut c);
+        TandemEnv::new(c, 0).err().unwrap().to_string()
+    }
+
     #[test]
     fn bad_configurations_name_the_field() {
-        let mut c = EnvConfig::new(Role::Leader);
-        c.scenario = "figure9".into();
-        assert!(TandemEnv::new(c, 0)
-            .err()
-            .unwrap()
-            .to_string()
-            .contains("figure9"));
-        let mut c = EnvConfig::new(Role::Leader);
-        c.action_repeat = 0;
-        assert!(TandemEnv::new(c, 0)
-            .err()
-            .unwrap()
-            .to_string()
-            .contains("action_repeat"));
-        let mut c = EnvConfig::new(Role::Leader);
-        c.max_episode_seconds = Some(f64::NAN);
-        assert!(TandemEnv::new(c, 0)
-            .err()
-            .unwrap()
-            .to_string()
-            .contains("max_episode_seconds"));
+        assert!(build_error(|c| c.scenario = "figure9".into()).contains("figure9"));
+        assert!(build_error(|c| c.action_repeat = 0).contains("action_repeat"));
+        assert!(
+            build_error(|c| c.max_episode_seconds = Some(f64::NAN)).contains("max_episode_seconds")
+        );
         assert!(DisturbanceChoice::parse(Some("noise4")).is_err());
         assert!(Role::parse("pilot").is_err());
         assert!(ActionMode::parse("add").is_err());
