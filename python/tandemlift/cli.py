@@ -41,6 +41,7 @@ import numpy as np
 from tandemlift import _core
 from tandemlift._seeds import SEED_LIMIT, check_seed
 from tandemlift.envs import ROLES
+from tandemlift.grid import LineBar
 from tandemlift.paper import PAPER_RMSE, UNITS
 
 #: Simulated seconds per ``BaselineRun.advance`` call of ``tandemlift run``: a few ms of wall
@@ -81,16 +82,13 @@ class _Sigint:
             signal.signal(signal.SIGINT, self._previous)
 
 
-class _Progress:
+class _Progress(LineBar):
     """A one-line progress bar on stderr (no extra dependency)."""
 
     def __init__(self, label: str, stream=None):
+        super().__init__(stream)
         self.label = label
-        self.stream = sys.stderr if stream is None else stream
-        self.start = time.perf_counter()
-        self.interactive = self.stream.isatty()
         self.last_pct = -10
-        self.open_line = False
 
     def __call__(self, t: float, duration: float) -> None:
         pct = int(100 * min(t / duration, 1.0)) if duration > 0 else 100
@@ -105,15 +103,8 @@ class _Progress:
         elif pct >= self.last_pct + 10 or pct >= 100 and self.last_pct < 100:
             self.stream.write(msg + "\n")
             self.last_pct = pct
-        self.open_line = self.interactive and pct < 100
+        self._open = self.interactive and pct < 100
         self.stream.flush()
-
-    def stop(self) -> None:
-        """Ends an interactive bar's line when the run stopped before 100 %."""
-        if self.open_line:
-            self.stream.write("\n")
-            self.stream.flush()
-            self.open_line = False
 
 
 def write_trace_csv(trace: dict[str, np.ndarray], path: Path) -> None:
@@ -226,7 +217,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 error = f"error: {exc}"
                 break
             progress(run.time, run.duration)
-        progress.stop()
+        progress.close()
     interrupted = sigint.caught
     make_out_folder(out)
     trace = run.trace()

@@ -210,19 +210,34 @@ def _run_on_ray(
 # --- Progress -------------------------------------------------------------------------------------
 
 
-class ProgressBar:
+class LineBar:
+    """What the progress bars on stderr share: on a terminal a bar is redrawn in place, so its
+    line stays open (no newline yet) until the bar completes or :meth:`close` ends it."""
+
+    def __init__(self, stream=None) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        self.interactive = self.stream.isatty()
+        self.start = time.perf_counter()
+        self._open = False
+
+    def close(self) -> None:
+        """Ends the bar's line on a terminal when the work stopped before the bar completed."""
+        if self._open:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._open = False
+
+
+class ProgressBar(LineBar):
     """A one-line bar over a grid's jobs on stderr: on a terminal redrawn in place (job lines
     printed above it), elsewhere a line every 10 %."""
 
     def __init__(self, total: int, unit: str = "jobs", stream=None) -> None:
+        super().__init__(stream)
         self.total = total
         self.unit = unit
-        self.stream = sys.stderr if stream is None else stream
-        self.interactive = self.stream.isatty()
-        self.start = time.perf_counter()
         self.failed = 0
         self._last_decile = -1
-        self._open = False
 
     def text(self, done: int) -> str:
         frac = done / self.total if self.total else 1.0
@@ -248,10 +263,3 @@ class ProgressBar:
                 self.stream.write(self.text(done) + "\n")
                 self._last_decile = decile
         self.stream.flush()
-
-    def close(self) -> None:
-        """Ends the bar's line on a terminal when the grid stopped early."""
-        if self._open:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._open = False
