@@ -7,10 +7,9 @@
 //! number of threads or their scheduling.
 
 use super::action::ACTION_DIM;
-use super::config::EnvConfig;
-use super::env::{TandemEnv, INFO_DIM};
-use super::episode::{EpisodeCore, TEAM_OBS_DIM};
-use super::team::{TeamConfig, TeamEnv, TEAM_INFO_DIM};
+use super::env::{Agents, Env, RowOut, Single, INFO_DIM};
+use super::episode::TEAM_OBS_DIM;
+use super::team::{Team, TEAM_INFO_DIM};
 use crate::error::TaskError;
 use rayon::prelude::*;
 
@@ -51,157 +50,6 @@ const MAX_ROW_INFO: usize = if INFO_DIM > TEAM_INFO_DIM {
 /// The most agents of any environment kind.
 const MAX_AGENTS: usize = 2;
 
-/// What one row of a batch is: an environment with `agents()` agents, each acting by
-/// [`ACTION_DIM`] numbers, observing its part of a row and earning one reward.
-pub trait BatchEnv: Send + Sized {
-    type Config: Sync;
-    fn build(config: &Self::Config, entropy: u64) -> Result<Self, TaskError>;
-    fn core(&self) -> &EpisodeCore;
-    fn core_mut(&mut self) -> &mut EpisodeCore;
-    /// Agents per row: actions per row are `agents() * ACTION_DIM`, rewards `agents()`.
-    fn agents(&self) -> usize;
-    /// Observations per row.
-    fn obs_dim(&self) -> usize;
-    /// Info numbers per row.
-    fn info_dim(&self) -> usize;
-    /// Starts an episode; writes the row's observation and info.
-    fn reset_row(
-        &mut self,
-        seed: Option<u64>,
-        obs: &mut [f32],
-        info: &mut [f64],
-    ) -> Result<(), TaskError>;
-    /// One step with one action per agent (`None`: its baseline controller).
-    fn step_row(
-        &mut self,
-        actions: &[Option<[f32; 2]>],
-        row: RowOut<'_>,
-    ) -> Result<super::episode::Ending, TaskError>;
-    /// Each agent's baseline action as `info` reports it, `agents() * 2` numbers.
-    fn baseline_actions_row(&self) -> Vec<f64>;
-}
-
-/// Where one row's step results go.
-pub struct RowOut<'a> {
-    pub obs: &'a mut [f32],
-    pub rewards: &'a mut [f64],
-    pub info: &'a mut [f64],
-}
-
-impl BatchEnv for TandemEnv {
-    type Config = EnvConfig;
-
-    fn build(config: &EnvConfig, entropy: u64) -> Result<Self, TaskError> {
-        TandemEnv::new(config.clone(), entropy)
-    }
-
-    fn core(&self) -> &EpisodeCore {
-        TandemEnv::core(self)
-    }
-
-    fn core_mut(&mut self) -> &mut EpisodeCore {
-        TandemEnv::core_mut(self)
-    }
-
-    fn agents(&self) -> usize {
-        1
-    }
-
-    fn obs_dim(&self) -> usize {
-        TandemEnv::obs_dim(self)
-    }
-
-    fn info_dim(&self) -> usize {
-        INFO_DIM
-    }
-
-    fn reset_row(
-        &mut self,
-        seed: Option<u64>,
-        obs: &mut [f32],
-        info: &mut [f64],
-    ) -> Result<(), TaskError> {
-        info.copy_from_slice(&self.reset(seed, obs)?.values);
-        Ok(())
-    }
-
-    fn step_row(
-        &mut self,
-        actions: &[Option<[f32; 2]>],
-        row: RowOut<'_>,
-    ) -> Result<super::episode::Ending, TaskError> {
-        let r = self.step(actions[0], row.obs)?;
-        row.rewards[0] = r.reward;
-        row.info.copy_from_slice(&r.info.values);
-        Ok(super::episode::Ending {
-            terminated: r.terminated,
-            truncated: r.truncated,
-            reason: r.reason,
-        })
-    }
-
-    fn baseline_actions_row(&self) -> Vec<f64> {
-        self.baseline_action().to_vec()
-    }
-}
-
-impl BatchEnv for TeamEnv {
-    type Config = TeamConfig;
-
-    fn build(config: &TeamConfig, entropy: u64) -> Result<Self, TaskError> {
-        TeamEnv::new(config, entropy)
-    }
-
-    fn core(&self) -> &EpisodeCore {
-        TeamEnv::core(self)
-    }
-
-    fn core_mut(&mut self) -> &mut EpisodeCore {
-        TeamEnv::core_mut(self)
-    }
-
-    fn agents(&self) -> usize {
-        2
-    }
-
-    fn obs_dim(&self) -> usize {
-        TEAM_OBS_DIM
-    }
-
-    fn info_dim(&self) -> usize {
-        TEAM_INFO_DIM
-    }
-
-    fn reset_row(
-        &mut self,
-        seed: Option<u64>,
-        obs: &mut [f32],
-        info: &mut [f64],
-    ) -> Result<(), TaskError> {
-        info.copy_from_slice(&self.reset(seed, obs)?);
-        Ok(())
-    }
-
-    fn step_row(
-        &mut self,
-        actions: &[Option<[f32; 2]>],
-        row: RowOut<'_>,
-    ) -> Result<super::episode::Ending, TaskError> {
-        let r = self.step([actions[0], actions[1]], row.obs)?;
-        row.rewards.copy_from_slice(&r.rewards);
-        row.info.copy_from_slice(&r.info);
-        Ok(super::episode::Ending {
-            terminated: r.terminated,
-            truncated: r.truncated,
-            reason: r.reason,
-        })
-    }
-
-    fn baseline_actions_row(&self) -> Vec<f64> {
-        self.baseline_actions().to_vec()
-    }
-}
-
 /// Where a batch step writes its results: one row (or entry) per sub-environment.
 pub struct StepOutput<'a> {
     /// (N, obs_dim), row-major.
@@ -234,12 +82,12 @@ struct Outcome {
     reason: Option<String>,
 }
 
-fn step_one<E: BatchEnv>(
-    env: &mut E,
+fn step_one<A: Agents>(
+    env: &mut Env<A>,
     actions: &[Option<[f32; 2]>],
     mode: Autoreset,
 ) -> Result<Outcome, TaskError> {
-    let (dim, info_dim) = (env.obs_dim(), env.info_dim());
+    let (dim, info_dim) = (env.obs_dim(), A::INFO_DIM);
     let mut out = Outcome {
         obs: [0.0; MAX_ROW_OBS],
         rewards: [0.0; MAX_AGENTS],
@@ -257,7 +105,7 @@ fn step_one<E: BatchEnv>(
         actions,
         RowOut {
             obs: &mut out.obs[..dim],
-            rewards: &mut out.rewards[..env.agents()],
+            rewards: &mut out.rewards[..A::COUNT],
             info: &mut out.info[..info_dim],
         },
     )?;
@@ -298,13 +146,13 @@ fn in_sub_env(index: usize, e: TaskError) -> TaskError {
 }
 
 /// A batch of single-agent environments.
-pub type Batch = EnvBatch<TandemEnv>;
+pub type Batch = EnvBatch<Single>;
 /// A batch of team environments.
-pub type TeamBatch = EnvBatch<TeamEnv>;
+pub type TeamBatch = EnvBatch<Team>;
 
-/// A batch of environments of one configuration.
-pub struct EnvBatch<E: BatchEnv> {
-    envs: Vec<E>,
+/// A batch of environments of agents `A` and one configuration.
+pub struct EnvBatch<A: Agents> {
+    envs: Vec<Env<A>>,
     autoreset: Autoreset,
     obs_dim: usize,
     agents: usize,
@@ -312,12 +160,12 @@ pub struct EnvBatch<E: BatchEnv> {
     step_seconds: f64,
 }
 
-impl<E: BatchEnv> EnvBatch<E> {
+impl<A: Agents> EnvBatch<A> {
     /// `num_envs` environments of `config`; sub-env `i` draws its unseeded episode seeds from
     /// `entropy + i` until its first seeded reset.
     pub fn new(
         num_envs: usize,
-        config: &E::Config,
+        config: &A::Config,
         autoreset: Autoreset,
         entropy: u64,
     ) -> Result<Self, TaskError> {
@@ -325,10 +173,10 @@ impl<E: BatchEnv> EnvBatch<E> {
             return Err(TaskError::invalid("num_envs", "must be at least 1"));
         }
         let envs = (0..num_envs)
-            .map(|i| E::build(config, entropy.wrapping_add(i as u64)))
+            .map(|i| Env::build(config, entropy.wrapping_add(i as u64)))
             .collect::<Result<Vec<_>, _>>()?;
         let first = &envs[0];
-        let (obs_dim, agents, info_dim) = (first.obs_dim(), first.agents(), first.info_dim());
+        let (obs_dim, agents, info_dim) = (first.obs_dim(), A::COUNT, A::INFO_DIM);
         let step_seconds = first.core().step_seconds()?;
         Ok(Self {
             envs,
@@ -373,12 +221,12 @@ impl<E: BatchEnv> EnvBatch<E> {
     }
 
     /// Sub-environment `index`.
-    pub fn env(&self, index: usize) -> Result<&E, TaskError> {
+    pub fn env(&self, index: usize) -> Result<&Env<A>, TaskError> {
         self.envs.get(index).ok_or_else(|| self.out_of_range(index))
     }
 
     /// Sub-environment `index`, mutably.
-    pub fn env_mut(&mut self, index: usize) -> Result<&mut E, TaskError> {
+    pub fn env_mut(&mut self, index: usize) -> Result<&mut Env<A>, TaskError> {
         let e = self.out_of_range(index);
         self.envs.get_mut(index).ok_or(e)
     }
@@ -391,7 +239,7 @@ impl<E: BatchEnv> EnvBatch<E> {
     }
 
     /// Every sub-environment, in order.
-    pub fn envs(&self) -> &[E] {
+    pub fn envs(&self) -> &[Env<A>] {
         &self.envs
     }
 
@@ -538,7 +386,8 @@ impl<E: BatchEnv> EnvBatch<E> {
         Ok(ended)
     }
 
-    /// Writes every sub-env's global state ([`EpisodeCore::write_state`]), (N, state_dim).
+    /// Writes every sub-env's global state
+    /// ([`super::episode::EpisodeCore::write_state`]), (N, state_dim).
     pub fn states(&self, out: &mut [f32]) -> Result<(), TaskError> {
         check_len("state", out.len(), self.envs.len() * TEAM_OBS_DIM)?;
         // Sequential: a state is a copy of ground truth, far cheaper than a step.
@@ -584,7 +433,7 @@ pub(crate) fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rl::config::Role;
+    use crate::rl::config::{EnvConfig, Role};
     use crate::rl::env::TandemEnv;
 
     /// Episodes of 0.1 s: two steps of 50 ms.

@@ -11,7 +11,7 @@
 
 use super::action;
 use super::config::{EnvConfig, Role};
-use super::episode::{check_obs_len, EpisodeCore};
+use super::episode::{check_obs_len, Ending, EpisodeCore};
 use super::random::RandomDraw;
 use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
 use crate::closed_loop::ClosedLoop;
@@ -51,29 +51,67 @@ pub struct StepInfo {
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepResult {
     pub reward: f64,
-    pub terminated: bool,
-    pub truncated: bool,
-    /// Why the episode ended, if it did.
-    pub reason: Option<String>,
+    /// Whether and why the episode ended.
+    pub ending: Ending,
     pub info: StepInfo,
 }
 
-/// One environment: a [`ClosedLoop`] per episode with one UAV's force overridden by actions.
-pub struct TandemEnv {
-    core: EpisodeCore,
+/// What sets the single-agent environment ([`Single`]) and the team environment
+/// ([`super::team::Team`]) apart: who acts, who is rewarded, what a row holds. Reset and step
+/// themselves are [`Env`]'s, one path for both (and for the batches of either).
+pub trait Agents: Send + Sized {
+    /// What an environment is built from.
+    type Config: Sync;
+    /// Agents per row: actions per row are `COUNT * ACTION_DIM`, rewards `COUNT`.
+    const COUNT: usize;
+    /// Info numbers per row.
+    const INFO_DIM: usize;
+    /// The episode configuration of `config` and its agents.
+    fn split(config: &Self::Config) -> (EnvConfig, Self);
+    /// Observations per row.
+    fn obs_dim(&self, core: &EpisodeCore) -> usize;
+    /// An error unless `obs` is as long as a row of observations.
+    fn check_obs(&self, core: &EpisodeCore, obs: &[f32]) -> Result<(), TaskError>;
+    /// Writes the row's observations.
+    fn observe(&self, core: &EpisodeCore, obs: &mut [f32]) -> Result<(), TaskError>;
+    /// The leader's and the follower's force override for one action per agent (`None`: that
+    /// agent's baseline force).
+    fn overrides(
+        &self,
+        core: &EpisodeCore,
+        actions: &[Option<[f32; 2]>],
+    ) -> Result<(ForceOverride, ForceOverride), TaskError>;
+    /// Each agent's reward from the instant's reward terms.
+    fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]);
+    /// Each agent's baseline action of the last outer step, `COUNT * 2` numbers.
+    fn baseline_actions(&self, core: &EpisodeCore, out: &mut [f64]);
 }
 
-impl TandemEnv {
-    /// Validates `config`, reads its files once; `entropy` seeds the episode seeds of resets
-    /// without a seed until the first seeded reset.
-    pub fn new(config: EnvConfig, entropy: u64) -> Result<Self, TaskError> {
-        Ok(Self {
-            core: EpisodeCore::new(config, entropy)?,
-        })
-    }
+/// Where one row's step results go.
+pub struct RowOut<'a> {
+    pub obs: &'a mut [f32],
+    pub rewards: &'a mut [f64],
+    pub info: &'a mut [f64],
+}
 
-    pub fn config(&self) -> &EnvConfig {
-        self.core.config()
+/// An environment of agents `A`: a [`ClosedLoop`] per episode with the learned UAVs' forces
+/// set by actions ([`TandemEnv`], [`super::team::TeamEnv`]).
+pub struct Env<A> {
+    pub(super) core: EpisodeCore,
+    pub(super) agents: A,
+}
+
+/// One environment: a [`ClosedLoop`] per episode with one UAV's force overridden by actions.
+pub type TandemEnv = Env<Single>;
+
+impl<A: Agents> Env<A> {
+    /// Validates `config`, reads its files once; `entropy` as [`EpisodeCore::new`].
+    pub fn build(config: &A::Config, entropy: u64) -> Result<Self, TaskError> {
+        let (shared, agents) = A::split(config);
+        Ok(Self {
+            core: EpisodeCore::new(shared, entropy)?,
+            agents,
+        })
     }
 
     /// The episode lifecycle under this environment.
@@ -85,15 +123,149 @@ impl TandemEnv {
         &mut self.core
     }
 
+    /// Length of a row of observations.
+    pub fn obs_dim(&self) -> usize {
+        self.agents.obs_dim(&self.core)
+    }
+
+    /// Writes the current observations (a team row: the leader's, then the follower's, each
+    /// from its own stack only).
+    pub fn observe(&self, obs: &mut [f32]) -> Result<(), TaskError> {
+        self.agents.observe(&self.core, obs)
+    }
+
+    /// Starts an episode ([`EpisodeCore::reset`]); writes the first observations and info.
+    pub fn reset_row(
+        &mut self,
+        seed: Option<u64>,
+        obs: &mut [f32],
+        info: &mut [f64],
+    ) -> Result<(), TaskError> {
+        self.agents.check_obs(&self.core, obs)?;
+        self.core.reset(seed)?;
+        self.observe(obs)?;
+        self.info_row(info);
+        Ok(())
+    }
+
+    /// One step: `action_repeat` outer periods with one action per agent held (`None`: its
+    /// baseline's own force; all `None` is bit-identical to `ClosedLoop::advance`). Writes the
+    /// observations, rewards and info.
+    pub fn step_row(
+        &mut self,
+        actions: &[Option<[f32; 2]>],
+        row: RowOut<'_>,
+    ) -> Result<Ending, TaskError> {
+        self.agents.check_obs(&self.core, row.obs)?;
+        let (leader, follower) = self.agents.overrides(&self.core, actions)?;
+        let ending = self.core.advance(leader, follower)?;
+        // The errors and terms feed both the rewards and `info`: computed once per step.
+        let lp = self.core.closed_loop().expect("advanced");
+        let errors = TruthErrors::of(lp);
+        let terms = RewardTerms::of(&errors);
+        self.agents.rewards(&self.core, &terms, row.rewards);
+        self.info_of(&errors, &terms, row.info);
+        self.observe(row.obs)?;
+        Ok(ending)
+    }
+
+    /// Writes the instant's info: ground-truth tracking errors, the reward terms and each
+    /// agent's baseline action (all zero without an episode).
+    pub fn info_row(&self, info: &mut [f64]) {
+        let Some(lp) = self.core.closed_loop() else {
+            info.fill(0.0);
+            return;
+        };
+        let e = TruthErrors::of(lp);
+        self.info_of(&e, &RewardTerms::of(&e), info);
+    }
+
+    /// Each agent's baseline action of the last outer step, as `info` reports it.
+    pub fn baseline_actions_row(&self) -> Vec<f64> {
+        let mut out = vec![0.0; A::COUNT * 2];
+        self.agents.baseline_actions(&self.core, &mut out);
+        out
+    }
+
+    /// `info` from the current instant's errors and reward terms.
+    fn info_of(&self, e: &TruthErrors, terms: &RewardTerms, info: &mut [f64]) {
+        let t = self.core.closed_loop().map_or(0.0, |lp| lp.truth().time);
+        let r = terms.values();
+        info[..SHARED_INFO_DIM].copy_from_slice(&[
+            t, e.x_e, e.y_e, e.theta_e, e.f_fx, e.v_c2y, r[0], r[1], r[2], r[3],
+        ]);
+        self.agents
+            .baseline_actions(&self.core, &mut info[SHARED_INFO_DIM..]);
+    }
+}
+
+/// The agent of the single-agent environment: one UAV, of the configuration's role, learned;
+/// the other flown by its baseline.
+pub struct Single;
+
+impl Agents for Single {
+    type Config = EnvConfig;
+    const COUNT: usize = 1;
+    const INFO_DIM: usize = INFO_DIM;
+
+    fn split(config: &EnvConfig) -> (EnvConfig, Self) {
+        (config.clone(), Single)
+    }
+
+    fn obs_dim(&self, core: &EpisodeCore) -> usize {
+        core.config().role.obs_dim()
+    }
+
+    fn check_obs(&self, core: &EpisodeCore, obs: &[f32]) -> Result<(), TaskError> {
+        check_obs_len(core.config().role, obs)
+    }
+
+    fn observe(&self, core: &EpisodeCore, obs: &mut [f32]) -> Result<(), TaskError> {
+        let c = core.config();
+        core.observe(c.role, c.privileged, obs)
+    }
+
+    fn overrides(
+        &self,
+        core: &EpisodeCore,
+        actions: &[Option<[f32; 2]>],
+    ) -> Result<(ForceOverride, ForceOverride), TaskError> {
+        let ovr = action::force_override(core.config(), actions[0])?;
+        Ok(match core.config().role {
+            Role::Leader => (ovr, ForceOverride::None),
+            Role::Follower => (ForceOverride::None, ovr),
+        })
+    }
+
+    fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]) {
+        let c = core.config();
+        out[0] = terms.reward(c.role, c.team_reward);
+    }
+
+    fn baseline_actions(&self, core: &EpisodeCore, out: &mut [f64]) {
+        let c = core.config();
+        out.copy_from_slice(&action::baseline_action(c, core.baseline_force(c.role)));
+    }
+}
+
+impl TandemEnv {
+    /// Validates `config`, reads its files once; `entropy` seeds the episode seeds of resets
+    /// without a seed until the first seeded reset.
+    pub fn new(config: EnvConfig, entropy: u64) -> Result<Self, TaskError> {
+        Ok(Self {
+            core: EpisodeCore::new(config, entropy)?,
+            agents: Single,
+        })
+    }
+
+    pub fn config(&self) -> &EnvConfig {
+        self.core.config()
+    }
+
     /// Simulated time one step covers [s]: `action_repeat` outer periods of the scenario's
     /// timing (a step that ends the episode may be shorter).
     pub fn step_seconds(&self) -> Result<f64, TaskError> {
         self.core.step_seconds()
-    }
-
-    /// Length of the observation vector.
-    pub fn obs_dim(&self) -> usize {
-        self.config().role.obs_dim()
     }
 
     /// What the current episode's random scenario drew (None for a named or file scenario).
@@ -118,10 +290,9 @@ impl TandemEnv {
 
     /// Starts an episode ([`EpisodeCore::reset`]) and writes the first observation.
     pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<StepInfo, TaskError> {
-        check_obs_len(self.config().role, obs)?;
-        self.core.reset(seed)?;
-        self.observe(obs)?;
-        Ok(self.info())
+        let mut info = StepInfo::default();
+        self.reset_row(seed, obs, &mut info.values)?;
+        Ok(info)
     }
 
     /// The force override an action stands for (`None`: the baseline's own force).
@@ -132,8 +303,9 @@ impl TandemEnv {
     /// The baseline controller's force of the last outer step in action units
     /// ([`action::baseline_action`]).
     pub fn baseline_action(&self) -> [f64; 2] {
-        let c = self.config();
-        action::baseline_action(c, self.core.baseline_force(c.role))
+        let mut out = [0.0; 2];
+        self.agents.baseline_actions(&self.core, &mut out);
+        out
     }
 
     /// One environment step: `action_repeat` outer periods with the action held (`None`: the
@@ -143,26 +315,16 @@ impl TandemEnv {
         action: Option<[f32; 2]>,
         obs: &mut [f32],
     ) -> Result<StepResult, TaskError> {
-        let role = self.config().role;
-        check_obs_len(role, obs)?;
-        let ovr = self.action_override(action)?;
-        let (leader, follower) = match role {
-            Role::Leader => (ovr, ForceOverride::None),
-            Role::Follower => (ForceOverride::None, ovr),
+        let (mut reward, mut info) = ([0.0], StepInfo::default());
+        let row = RowOut {
+            obs,
+            rewards: &mut reward,
+            info: &mut info.values,
         };
-        let ending = self.core.advance(leader, follower)?;
-        // The errors and terms feed both the reward and `info`: computed once per step.
-        let lp = self.core.closed_loop().expect("advanced");
-        let errors = TruthErrors::of(lp);
-        let terms = RewardTerms::of(&errors);
-        let reward = terms.reward(role, self.config().team_reward);
-        let info = self.info_of(&errors, &terms);
-        self.observe(obs)?;
+        let ending = self.step_row(&[action], row)?;
         Ok(StepResult {
-            reward,
-            terminated: ending.terminated,
-            truncated: ending.truncated,
-            reason: ending.reason,
+            reward: reward[0],
+            ending,
             info,
         })
     }
@@ -170,35 +332,10 @@ impl TandemEnv {
     /// Ground-truth tracking errors, the reward terms and the baseline action at the current
     /// instant, in the order of [`INFO_KEYS`].
     pub fn info(&self) -> StepInfo {
-        let Some(lp) = self.core.closed_loop() else {
-            return StepInfo::default();
-        };
-        let e = TruthErrors::of(lp);
-        self.info_of(&e, &RewardTerms::of(&e))
+        let mut info = StepInfo::default();
+        self.info_row(&mut info.values);
+        info
     }
-
-    /// `info` from the current instant's errors and reward terms.
-    fn info_of(&self, e: &TruthErrors, terms: &RewardTerms) -> StepInfo {
-        let mut values = [0.0; INFO_DIM];
-        let t = self.core.closed_loop().map_or(0.0, |lp| lp.truth().time);
-        values[..SHARED_INFO_DIM].copy_from_slice(&shared_info(t, e, terms));
-        values[SHARED_INFO_DIM..].copy_from_slice(&self.baseline_action());
-        StepInfo { values }
-    }
-
-    /// Writes the current observation of the learned UAV into `obs`.
-    pub fn observe(&self, obs: &mut [f32]) -> Result<(), TaskError> {
-        let c = self.config();
-        self.core.observe(c.role, c.privileged, obs)
-    }
-}
-
-/// The first [`SHARED_INFO_DIM`] numbers of an `info`: time, ground-truth errors, reward terms.
-pub(crate) fn shared_info(t: f64, e: &TruthErrors, terms: &RewardTerms) -> [f64; SHARED_INFO_DIM] {
-    let r = terms.values();
-    [
-        t, e.x_e, e.y_e, e.theta_e, e.f_fx, e.v_c2y, r[0], r[1], r[2], r[3],
-    ]
 }
 
 #[cfg(test)]
@@ -225,7 +362,7 @@ mod tests {
         let mut obs = vec![0.0; e.obs_dim()];
         e.reset(Some(11), &mut obs).unwrap();
         let mut steps = 0;
-        while !e.step(None, &mut obs).unwrap().truncated {
+        while !e.step(None, &mut obs).unwrap().ending.truncated {
             steps += 1;
         }
         // 0.5 s of 10 ms periods, 5 per step: the tenth step truncates.
@@ -318,14 +455,14 @@ mod tests {
         let mut last = None;
         for _ in 0..100 {
             let r = e.step(Some([0.0, 0.0]), &mut obs).unwrap();
-            if r.terminated || r.truncated {
+            if r.ending.ended() {
                 last = Some(r);
                 break;
             }
         }
         let r = last.expect("a 1 s episode ends within 100 steps");
         assert!(
-            r.terminated || r.reason.as_deref() == Some("time limit"),
+            r.ending.terminated || r.ending.reason.as_deref() == Some("time limit"),
             "{r:?}"
         );
         assert!(e.needs_reset());

@@ -12,10 +12,11 @@
 
 use super::action;
 use super::config::{ActionMode, EnvConfig, Keyword, KeywordValue, Role};
-use super::env::{shared_info, SHARED_INFO_DIM};
-use super::episode::{EpisodeCore, TEAM_OBS_DIM};
-use super::reward::{RewardTerms, TruthErrors};
+use super::env::{Agents, Env, RowOut, SHARED_INFO_DIM};
+use super::episode::{Ending, EpisodeCore, TEAM_OBS_DIM};
+use super::reward::RewardTerms;
 use crate::error::TaskError;
+use tandemlift_baselines::stack::ForceOverride;
 
 /// The agents, in the order of rows, actions and rewards.
 pub const AGENTS: [Role; 2] = [Role::Leader, Role::Follower];
@@ -146,35 +147,76 @@ fn rename(e: TaskError, name: &str) -> TaskError {
 pub struct TeamStep {
     /// Per agent, in the order of [`AGENTS`].
     pub rewards: [f64; 2],
-    pub terminated: bool,
-    pub truncated: bool,
-    pub reason: Option<String>,
+    /// Whether and why the episode ended (for both agents).
+    pub ending: Ending,
     pub info: [f64; TEAM_INFO_DIM],
 }
 
-/// One team environment: a closed loop per episode with both UAVs' forces set by actions.
-pub struct TeamEnv {
-    core: EpisodeCore,
+/// The agents of the team environment: both UAVs learned, each with its own action
+/// configuration.
+pub struct Team {
     /// Each agent's action configuration, in the order of [`AGENTS`].
-    roles: [EnvConfig; 2],
+    pub(super) roles: [EnvConfig; 2],
 }
+
+impl Agents for Team {
+    type Config = TeamConfig;
+    const COUNT: usize = 2;
+    const INFO_DIM: usize = TEAM_INFO_DIM;
+
+    fn split(config: &TeamConfig) -> (EnvConfig, Self) {
+        let roles = AGENTS.map(|r| config.role_config(r));
+        (config.shared.clone(), Team { roles })
+    }
+
+    fn obs_dim(&self, _: &EpisodeCore) -> usize {
+        TEAM_OBS_DIM
+    }
+
+    fn check_obs(&self, _: &EpisodeCore, obs: &[f32]) -> Result<(), TaskError> {
+        check_row(obs)
+    }
+
+    fn observe(&self, core: &EpisodeCore, obs: &mut [f32]) -> Result<(), TaskError> {
+        check_row(obs)?;
+        let (leader, follower) = obs.split_at_mut(Role::Leader.obs_dim());
+        core.observe(Role::Leader, false, leader)?;
+        core.observe(Role::Follower, false, follower)
+    }
+
+    fn overrides(
+        &self,
+        _: &EpisodeCore,
+        actions: &[Option<[f32; 2]>],
+    ) -> Result<(ForceOverride, ForceOverride), TaskError> {
+        Ok((
+            action::force_override(&self.roles[0], actions[0])?,
+            action::force_override(&self.roles[1], actions[1])?,
+        ))
+    }
+
+    fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]) {
+        out.copy_from_slice(&if core.config().team_reward {
+            [terms.team(); 2]
+        } else {
+            AGENTS.map(|r| terms.reward(r, false))
+        });
+    }
+
+    fn baseline_actions(&self, core: &EpisodeCore, out: &mut [f64]) {
+        for (c, pair) in self.roles.iter().zip(out.chunks_exact_mut(2)) {
+            pair.copy_from_slice(&action::baseline_action(c, core.baseline_force(c.role)));
+        }
+    }
+}
+
+/// One team environment: a closed loop per episode with both UAVs' forces set by actions.
+pub type TeamEnv = Env<Team>;
 
 impl TeamEnv {
     /// Validates `config`, reads its files once; `entropy` as [`EpisodeCore::new`].
     pub fn new(config: &TeamConfig, entropy: u64) -> Result<Self, TaskError> {
-        Ok(Self {
-            core: EpisodeCore::new(config.shared.clone(), entropy)?,
-            roles: AGENTS.map(|r| config.role_config(r)),
-        })
-    }
-
-    /// The episode lifecycle under this environment.
-    pub fn core(&self) -> &EpisodeCore {
-        &self.core
-    }
-
-    pub fn core_mut(&mut self) -> &mut EpisodeCore {
-        &mut self.core
+        Self::build(config, entropy)
     }
 
     /// Starts an episode ([`EpisodeCore::reset`]); writes both observations (leader's first).
@@ -183,10 +225,9 @@ impl TeamEnv {
         seed: Option<u64>,
         obs: &mut [f32],
     ) -> Result<[f64; TEAM_INFO_DIM], TaskError> {
-        check_row(obs)?;
-        self.core.reset(seed)?;
-        self.observe(obs)?;
-        Ok(self.info())
+        let mut info = [0.0; TEAM_INFO_DIM];
+        self.reset_row(seed, obs, &mut info)?;
+        Ok(info)
     }
 
     /// One step with each agent's action (`None`: that UAV flies its baseline controller).
@@ -196,64 +237,32 @@ impl TeamEnv {
         actions: [Option<[f32; 2]>; 2],
         obs: &mut [f32],
     ) -> Result<TeamStep, TaskError> {
-        check_row(obs)?;
-        let leader = action::force_override(&self.roles[0], actions[0])?;
-        let follower = action::force_override(&self.roles[1], actions[1])?;
-        let ending = self.core.advance(leader, follower)?;
-        let lp = self.core.closed_loop().expect("advanced");
-        let errors = TruthErrors::of(lp);
-        let terms = RewardTerms::of(&errors);
-        let rewards = if self.core.config().team_reward {
-            [terms.team(); 2]
-        } else {
-            AGENTS.map(|r| terms.reward(r, false))
+        let (mut rewards, mut info) = ([0.0; 2], [0.0; TEAM_INFO_DIM]);
+        let row = RowOut {
+            obs,
+            rewards: &mut rewards,
+            info: &mut info,
         };
-        let info = self.info_of(&errors, &terms);
-        self.observe(obs)?;
+        let ending = self.step_row(&actions, row)?;
         Ok(TeamStep {
             rewards,
-            terminated: ending.terminated,
-            truncated: ending.truncated,
-            reason: ending.reason,
+            ending,
             info,
         })
     }
 
-    /// Writes the leader's observation, then the follower's, each from its own stack only.
-    pub fn observe(&self, obs: &mut [f32]) -> Result<(), TaskError> {
-        check_row(obs)?;
-        let (leader, follower) = obs.split_at_mut(Role::Leader.obs_dim());
-        self.core.observe(Role::Leader, false, leader)?;
-        self.core.observe(Role::Follower, false, follower)
-    }
-
     /// Each agent's baseline action of the last outer step, leader first.
     pub fn baseline_actions(&self) -> [f64; 4] {
-        let [lx, ly] = self.baseline_action(0);
-        let [fx, fy] = self.baseline_action(1);
-        [lx, ly, fx, fy]
-    }
-
-    fn baseline_action(&self, agent: usize) -> [f64; 2] {
-        let c = &self.roles[agent];
-        action::baseline_action(c, self.core.baseline_force(c.role))
+        let mut out = [0.0; 4];
+        self.agents.baseline_actions(&self.core, &mut out);
+        out
     }
 
     /// The instant's info, in the order of [`TEAM_INFO_KEYS`].
     pub fn info(&self) -> [f64; TEAM_INFO_DIM] {
-        let Some(lp) = self.core.closed_loop() else {
-            return [0.0; TEAM_INFO_DIM];
-        };
-        let e = TruthErrors::of(lp);
-        self.info_of(&e, &RewardTerms::of(&e))
-    }
-
-    fn info_of(&self, e: &TruthErrors, terms: &RewardTerms) -> [f64; TEAM_INFO_DIM] {
-        let mut values = [0.0; TEAM_INFO_DIM];
-        let t = self.core.closed_loop().map_or(0.0, |lp| lp.truth().time);
-        values[..SHARED_INFO_DIM].copy_from_slice(&shared_info(t, e, terms));
-        values[SHARED_INFO_DIM..].copy_from_slice(&self.baseline_actions());
-        values
+        let mut info = [0.0; TEAM_INFO_DIM];
+        self.info_row(&mut info);
+        info
     }
 }
 
@@ -297,7 +306,7 @@ mod tests {
         // bit, and the other way round.
         for (agent, role) in AGENTS.iter().enumerate() {
             let mut team = TeamEnv::new(&config(0.5), 0).unwrap();
-            let mut single = TandemEnv::new(team.roles[agent].clone(), 0).unwrap();
+            let mut single = TandemEnv::new(team.agents.roles[agent].clone(), 0).unwrap();
             let mut row = vec![0.0; TEAM_OBS_DIM];
             let mut obs = vec![0.0; role.obs_dim()];
             team.reset(Some(9), &mut row).unwrap();
@@ -329,7 +338,7 @@ mod tests {
         let mut row = vec![0.0; TEAM_OBS_DIM];
         team.reset(Some(4), &mut row).unwrap();
         let mut last = None;
-        while last.as_ref().is_none_or(|s: &TeamStep| !s.truncated) {
+        while last.as_ref().is_none_or(|s: &TeamStep| !s.ending.truncated) {
             last = Some(team.step([None, None], &mut row).unwrap());
         }
         let s = last.unwrap();
