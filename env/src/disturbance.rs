@@ -328,6 +328,7 @@ impl Disturbances {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::invalid_after;
 
     #[test]
     fn zero_order_hold_force_has_the_configured_variance() {
@@ -395,25 +396,33 @@ mod tests {
         let mut c = DisturbanceConfig::paper_run(2).unwrap();
         c.validate().unwrap();
         assert_eq!(c.leader_force.variance, 1.5);
-        c.follower_force.variance = -0.5;
-        let e = c.validate().unwrap_err().to_string();
+        let e = invalid_after(
+            c,
+            |c| c.follower_force.variance = -0.5,
+            DisturbanceConfig::validate,
+        );
         assert!(
             e.contains("disturbance.follower_force.variance") && e.contains("-0.5"),
             "{e}"
         );
 
-        let mut c = DisturbanceConfig::default();
-        c.dropouts.push(DropoutWindow {
-            sensor: SensorId::PayloadImu,
-            start: 2.0,
-            end: 1.0,
+        let invalid = |edit: fn(&mut DisturbanceConfig)| {
+            invalid_after(
+                DisturbanceConfig::default(),
+                edit,
+                DisturbanceConfig::validate,
+            )
+        };
+        let e = invalid(|c| {
+            c.dropouts.push(DropoutWindow {
+                sensor: SensorId::PayloadImu,
+                start: 2.0,
+                end: 1.0,
+            })
         });
-        let e = c.validate().unwrap_err().to_string();
         assert!(e.contains("disturbance.dropouts[0].end"), "{e}");
 
-        let mut c = DisturbanceConfig::default();
-        c.leader_force.hold = f64::NAN;
-        let e = c.validate().unwrap_err().to_string();
+        let e = invalid(|c| c.leader_force.hold = f64::NAN);
         assert!(e.contains("disturbance.leader_force.hold"), "{e}");
         assert!(DisturbanceConfig::paper_run(4).is_err());
     }

@@ -95,6 +95,18 @@ pub fn inertia(field: &str, ixx: f64, iyy: f64, izz: f64) -> Result<()> {
     Ok(())
 }
 
+/// The message of the error `validate` reports for `config` once `edit` broke it: the tests of
+/// every configuration's validation start from a valid one and break one field.
+#[cfg(test)]
+pub(crate) fn invalid_after<C>(
+    mut config: C,
+    edit: impl FnOnce(&mut C),
+    validate: impl FnOnce(&C) -> Result<()>,
+) -> String {
+    edit(&mut config);
+    validate(&config).unwrap_err().to_string()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -934,13 +934,12 @@ pub(crate) mod tests {
         assert_eq!(m.attitude.unwrap().value, truth.follower.orientation);
         assert_eq!(m.gyro.unwrap().value, truth.follower.body_rates());
 
-        let mut c = SensorConfig::paper();
-        c.follower.gyro.rate_hz = 0.0;
-        let e = c.validate().unwrap_err().to_string();
+        let invalid = |edit: fn(&mut SensorConfig)| {
+            crate::error::invalid_after(SensorConfig::paper(), edit, SensorConfig::validate)
+        };
+        let e = invalid(|c| c.follower.gyro.rate_hz = 0.0);
         assert!(e.contains("sensors.follower.gyro.rate_hz"), "{e}");
-        let mut c = SensorConfig::paper();
-        c.payload_imu.accel_std = -1.0;
-        let e = c.validate().unwrap_err().to_string();
+        let e = invalid(|c| c.payload_imu.accel_std = -1.0);
         assert!(
             e.contains("sensors.payload_imu.accel_std") && e.contains("-1"),
             "{e}"
