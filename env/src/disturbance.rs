@@ -393,7 +393,7 @@ mod tests {
 
     #[test]
     fn validation_names_the_field() {
-        let mut c = DisturbanceConfig::paper_run(2).unwrap();
+        let c = DisturbanceConfig::paper_run(2).unwrap();
         c.validate().unwrap();
         assert_eq!(c.leader_force.variance, 1.5);
         let e = invalid_after(
