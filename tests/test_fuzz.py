@@ -499,28 +499,37 @@ def test_fuzz_seeds(kind, seed, n):
         assert_finite(out[0], out[1], out[3])
 
 
+def fly_seeded(test: str, seed: Any, make, check) -> None:
+    """``make(seed)`` under the watchdog, accepted or refused as the seed oracle says; ``check``
+    on what a valid seed made."""
+    with watchdog(f"{test} seed={seed!r}"):
+        out = seeded(seed, seed_is_valid(seed, None), lambda: make(seed))
+        if out is not None:
+            check(out)
+
+
 @given(seed=seeds_any)
 @settings(max_examples=examples(80))
 def test_fuzz_baseline_run_seeds(seed):
-    valid = seed_is_valid(seed, None)
-    with watchdog(f"test_fuzz_baseline_run_seeds seed={seed!r}"):
-        run = seeded(seed, valid, lambda: _core.BaselineRun("S", seed=seed))
-        if run is None:
-            return
+    def check(run):
         run.advance(0.2)
         assert run.metrics()["seed"] == (0 if seed is None else operator.index(seed))
+
+    fly_seeded(
+        "test_fuzz_baseline_run_seeds", seed, lambda s: _core.BaselineRun("S", seed=s), check
+    )
 
 
 @given(seed=seeds_any)
 @settings(max_examples=examples(8))
 def test_fuzz_run_baseline_seeds(seed):
-    valid = seed_is_valid(seed, None)
-    with watchdog(f"test_fuzz_run_baseline_seeds seed={seed!r}"):
-        out = seeded(seed, valid, lambda: tandemlift.run_baseline("U", seed=seed))
-        if out is None:
-            return
+    def check(out):
         _, metrics = out
         assert metrics["failure"] is None or isinstance(metrics["failure"], str)
+
+    fly_seeded(
+        "test_fuzz_run_baseline_seeds", seed, lambda s: tandemlift.run_baseline("U", seed=s), check
+    )
 
 
 # -- scenario files -----------------------------------------------------------------------------
