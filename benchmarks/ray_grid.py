@@ -13,17 +13,26 @@ the same grid runs through it. Two ratios: serial / Ray grid (a Ray that is up),
 before and after, since other work on a shared machine moves both times. ``--torch-threads 1``
 gives the serial run the Ray workers' single PyTorch thread (the CLI's serial run has PyTorch's
 default, one per core), so that only the parallelism differs.
+
+The machine's own ceiling is measured in the same run too (``--no-pool`` skips it): the same
+jobs in a plain ``ProcessPoolExecutor`` of one single-threaded process per core, outputs
+written the same way. Two processes on two cores do not run at twice the speed of one on a
+shared or virtual machine (memory bandwidth, turbo, the host's other guests); serial / pool is
+what any scheduler could get here, and Ray / pool is how much of it Ray keeps.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import sys
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import cloudpickle
 import torch
 
 from tandemlift import evaluate as ev
@@ -41,6 +50,24 @@ def same_files(a: Path, b: Path) -> tuple[bool, list[str]]:
     return not differ, names
 
 
+def _single_threaded() -> None:
+    torch.set_num_threads(1)  # as a Ray worker (OMP_NUM_THREADS=1)
+
+
+def _run_job(blob: bytes) -> ev.Episode:
+    return cloudpickle.loads(blob).run()
+
+
+def run_pool(role: str, policies, scenarios, seeds, out: Path) -> None:
+    """The grid's jobs on one plain process per core (no Ray), outputs written as evaluate()
+    writes them."""
+    jobs = ev.episode_jobs(role, policies, scenarios, seeds, keep_traces=True)
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(os.cpu_count(), mp_context=ctx, initializer=_single_threaded) as pool:
+        episodes = list(pool.map(_run_job, [cloudpickle.dumps(j) for j in jobs]))
+    ev.write_outputs(episodes, out)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--role", default="follower")
@@ -54,6 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         help="PyTorch threads of the serial run (default: PyTorch's own, as the CLI has; a Ray "
         "worker has one, OMP_NUM_THREADS=1)",
     )
+    p.add_argument("--no-pool", action="store_true", help="skip the plain-process ceiling")
     args = p.parse_args(argv)
     if args.torch_threads:
         torch.set_num_threads(args.torch_threads)
@@ -74,6 +102,12 @@ def main(argv: list[str] | None = None) -> int:
         ev.evaluate(args.role, policies, scenarios, args.seeds, out=out / "serial")
         serial = time.perf_counter() - t0
         print(f"serial: {serial:.1f} s", flush=True)
+        pool = None
+        if not args.no_pool:
+            t0 = time.perf_counter()
+            run_pool(args.role, policies, scenarios, args.seeds, out / "pool")
+            pool = time.perf_counter() - t0
+            print(f"plain processes, one per core: {pool:.1f} s", flush=True)
         t0 = time.perf_counter()
         ray.init(address="local", include_dashboard=False, logging_level="warning")
         start = time.perf_counter() - t0
@@ -86,11 +120,18 @@ def main(argv: list[str] | None = None) -> int:
             ray.shutdown()
             stop = time.perf_counter() - t0
         identical, names = same_files(out / "serial", out / "ray")
+        if pool is not None:
+            identical = identical and same_files(out / "serial", out / "pool")[0]
     print(f"ray: start {start:.1f} s, grid {through_ray:.1f} s, shutdown {stop:.1f} s")
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"speed-up, Ray up: {serial / through_ray:.2f}x ({serial:.1f} s / {through_ray:.1f} s)")
     whole = start + through_ray + stop
     print(f"speed-up, whole --ray command: {serial / whole:.2f}x ({serial:.1f} s / {whole:.1f} s)")
+    if pool is not None:
+        print(
+            f"machine ceiling (serial / plain processes): {serial / pool:.2f}x; "
+            f"Ray keeps {pool / through_ray:.0%} of it"
+        )
     print(f"identical files ({', '.join(names)}): {'yes' if identical else 'NO'}")
     return 0 if identical else 1
 
