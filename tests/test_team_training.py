@@ -235,3 +235,23 @@ def test_eta2_term_is_the_leaders_yaw_rate_error_from_the_state():
         got = env.shaped_rewards(env_r, state)
         np.testing.assert_allclose(got["leader"], [0.25 + 2.0, 0.25 + 2.0 / np.e], rtol=1e-6)
         np.testing.assert_allclose(got["follower"], [0.5 + 2.0, 0.5 + 2.0 / np.e], rtol=1e-6)
+
+
+def test_export_checkpoint_writes_the_actors_the_run_ended_with(tmp_path):
+    """``--export-checkpoint`` on a run's last checkpoint writes the same policy folders the run
+    itself wrote: the same weights and the same normalisation, bit for bit."""
+    T = load("train_team")
+    cfg_file = tmp_path / "smoke.toml"
+    cfg_file.write_text(SMOKE)
+    out, exported = tmp_path / "out", tmp_path / "exported"
+    tb = ["--tensorboard", str(tmp_path / "tb"), "--no-progress"]
+    assert T.main([str(cfg_file), "--out", str(out), *tb]) == 0
+    last = max((out / "checkpoints").glob("agent_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    args = [str(cfg_file), "--export-checkpoint", str(last), "--out", str(exported)]
+    assert T.main(args) == 0
+    for role in ("leader", "follower"):
+        a = torch.load(out / role / "policy.pth", weights_only=True)
+        b = torch.load(exported / role / "policy.pth", weights_only=True)
+        assert sorted(a) == sorted(b) and all(torch.equal(a[k], b[k]) for k in a), role
+        norm = "normalization.json"
+        assert (out / role / norm).read_bytes() == (exported / role / norm).read_bytes(), role
