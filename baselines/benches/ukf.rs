@@ -86,6 +86,11 @@ impl Fingerprint {
             }
         }
     }
+
+    /// Adds the components of each vector in turn.
+    fn vectors<'a>(&mut self, vectors: impl IntoIterator<Item = &'a Vector3<f64>>) {
+        self.add(vectors.into_iter().flatten().copied());
+    }
 }
 
 /// Prints the fingerprint of 2000 cycles of one filter: `cycle(seq, fp)` steps it and adds what
@@ -102,13 +107,7 @@ fn fingerprints() {
     let (mut ukf, cmd) = uav_filter();
     fingerprint("uav_force_ukf", |seq, fp| {
         if let Ok(Some(e)) = ukf.step(0.01, &cmd, &uav_meas(seq)) {
-            fp.add(
-                e.position
-                    .iter()
-                    .chain(&e.velocity)
-                    .chain(&e.force)
-                    .copied(),
-            );
+            fp.vectors([&e.position, &e.velocity, &e.force]);
             fp.add(e.attitude.coords.iter().chain(&e.body_rates).copied());
         }
         fp.add(ukf.covariance_diagonal().iter().flatten().copied());
@@ -117,14 +116,14 @@ fn fingerprints() {
     let leader = leader_estimate();
     fingerprint("payload_ukf", |seq, fp| {
         if let Ok(Some(e)) = ukf.step(0.01, &leader, &imu(seq)) {
-            fp.add(e.p_c1.iter().chain(&e.v_c1).chain(&e.a_c1).copied());
-            fp.add(
-                e.follower_force
-                    .iter()
-                    .chain(&e.p_c2)
-                    .chain(&e.v_c2)
-                    .copied(),
-            );
+            fp.vectors([
+                &e.p_c1,
+                &e.v_c1,
+                &e.a_c1,
+                &e.follower_force,
+                &e.p_c2,
+                &e.v_c2,
+            ]);
             fp.add([e.theta, e.omega, e.omega_dot, e.v]);
         }
         fp.add(ukf.covariance_diagonal().iter().flatten().copied());
