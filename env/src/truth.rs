@@ -124,6 +124,15 @@ pub fn vector_is_finite(v: &Vector3<f64>) -> bool {
     v.norm_squared().is_finite()
 }
 
+/// `Some(path)` for the first listed field of `truth` that fails its check, `None` when all pass:
+/// `check => [path, ...]` groups, in order, each path a field of `truth` (`leader.position`). The
+/// name returned is the path as written, so a name cannot drift from the field it reports.
+macro_rules! first_failing {
+    ($truth:ident; $($check:ident => [$($($path:ident).+),+]),+ $(,)?) => {
+        None $($(.or_else(|| (!$check(&$truth.$($path).+)).then_some(stringify!($($path).+))))+)+
+    };
+}
+
 impl GroundTruth {
     pub fn uav(&self, id: UavId) -> &BodyState {
         match id {
@@ -145,104 +154,22 @@ impl GroundTruth {
     /// cheap enough for every step. The plant latches its first answer in
     /// [`GroundTruth::non_finite`].
     pub fn find_non_finite(&self) -> Option<&'static str> {
-        let bodies = [&self.leader, &self.follower, &self.payload];
-        let body = |names: [&'static str; 3], ok: fn(&BodyState) -> bool| {
-            names
-                .into_iter()
-                .zip(bodies)
-                .find(|(_, b)| !ok(b))
-                .map(|(n, _)| n)
-        };
-        let cables = [&self.leader_cable, &self.follower_cable];
-        let cable = |names: [&'static str; 2], ok: fn(&CableState) -> bool| {
-            names
-                .into_iter()
-                .zip(cables)
-                .find(|(_, c)| !ok(c))
-                .map(|(n, _)| n)
-        };
-        let points = |named: [(&'static str, &Vector3<f64>); 2]| {
-            named
-                .into_iter()
-                .find(|(_, v)| !vector_is_finite(v))
-                .map(|(n, _)| n)
-        };
-        body(
-            ["leader.position", "follower.position", "payload.position"],
-            |b| vector_is_finite(&b.position),
+        let vector = vector_is_finite;
+        let rotation = |q: &UnitQuaternion<f64>| q.coords.iter().all(|c| c.is_finite());
+        let scalar = |x: &f64| x.is_finite();
+        let rotors = |w: &[[f64; 4]; 2]| w.iter().flatten().all(|x| x.is_finite());
+        first_failing!(self;
+            vector => [leader.position, follower.position, payload.position, c1_position, c2_position],
+            vector => [leader.velocity, follower.velocity, payload.velocity, c1_velocity, c2_velocity],
+            rotation => [leader.orientation, follower.orientation, payload.orientation],
+            vector => [leader.angular_velocity, follower.angular_velocity, payload.angular_velocity],
+            vector => [leader_cable.force_on_payload, follower_cable.force_on_payload],
+            scalar => [leader_cable.tension, follower_cable.tension],
+            scalar => [leader_cable.span, follower_cable.span],
+            vector => [leader.acceleration, follower.acceleration, payload.acceleration],
+            rotors => [rotor_speeds],
+            scalar => [time],
         )
-        .or_else(|| {
-            points([
-                ("c1_position", &self.c1_position),
-                ("c2_position", &self.c2_position),
-            ])
-        })
-        .or_else(|| {
-            body(
-                ["leader.velocity", "follower.velocity", "payload.velocity"],
-                |b| vector_is_finite(&b.velocity),
-            )
-        })
-        .or_else(|| {
-            points([
-                ("c1_velocity", &self.c1_velocity),
-                ("c2_velocity", &self.c2_velocity),
-            ])
-        })
-        .or_else(|| {
-            body(
-                [
-                    "leader.orientation",
-                    "follower.orientation",
-                    "payload.orientation",
-                ],
-                |b| b.orientation.coords.iter().all(|c| c.is_finite()),
-            )
-        })
-        .or_else(|| {
-            body(
-                [
-                    "leader.angular_velocity",
-                    "follower.angular_velocity",
-                    "payload.angular_velocity",
-                ],
-                |b| vector_is_finite(&b.angular_velocity),
-            )
-        })
-        .or_else(|| {
-            cable(
-                [
-                    "leader_cable.force_on_payload",
-                    "follower_cable.force_on_payload",
-                ],
-                |c| vector_is_finite(&c.force_on_payload),
-            )
-        })
-        .or_else(|| {
-            cable(["leader_cable.tension", "follower_cable.tension"], |c| {
-                c.tension.is_finite()
-            })
-        })
-        .or_else(|| {
-            cable(["leader_cable.span", "follower_cable.span"], |c| {
-                c.span.is_finite()
-            })
-        })
-        .or_else(|| {
-            body(
-                [
-                    "leader.acceleration",
-                    "follower.acceleration",
-                    "payload.acceleration",
-                ],
-                |b| vector_is_finite(&b.acceleration),
-            )
-        })
-        .or_else(|| {
-            let mut rotors = self.rotor_speeds.iter().flatten();
-            rotors.any(|w| !w.is_finite()).then_some("rotor_speeds")
-        })
-        .or_else(|| (!self.time.is_finite()).then_some("time"))
     }
 
     /// Payload yaw theta: angle of x^B (from c2 to c1) from the world X axis (eq 3).
