@@ -1,4 +1,6 @@
-"""``train/train_team.py`` (skrl MAPPO co-training) and its typed config ``train/team_config.py``.
+"""``train/train_team.py`` (skrl MAPPO co-training; its env wrapper ``train/team_env.py``, models
+``train/team_agent.py`` and export ``train/team_export.py``) and its typed config
+``train/team_config.py``.
 
 The smoke run is tiny (two sub-envs, a few hundred team steps, one update): it checks the whole
 path (the skrl wrapper over the native team batch, MAPPO's update, the export, the pickle-free
@@ -40,19 +42,19 @@ def load(name: str):
 
 
 TC = load("team_config")
+TE, TA, TX = load("team_env"), load("team_agent"), load("team_export")
 
 
 @contextlib.contextmanager
 def tiny_skrl_env(**tables):
-    """``(train_team, cfg, env)``: the skrl env of a two-sub-env config with ``tables`` added,
-    closed on the way out."""
-    T = load("train_team")
+    """``(cfg, env)``: the skrl env of a two-sub-env config with ``tables`` added, closed on
+    the way out."""
     cfg = TC.TeamConfig.from_dict(
         {"env": {"n_envs": 2}, "mappo": {"total_timesteps": 64, "rollouts": 32}, **tables}
     )
-    env = T.TeamSkrlEnv(cfg)
+    env = TE.TeamSkrlEnv(cfg)
     try:
-        yield T, cfg, env
+        yield cfg, env
     finally:
         env.close()
 
@@ -165,8 +167,8 @@ def test_smoke_run_writes_loadable_team_policies(tmp_path):
 
 
 def test_critics_see_the_state_and_actors_only_their_own_observation():
-    with tiny_skrl_env() as (T, cfg, env):
-        agent = T.build_agent(cfg, env)
+    with tiny_skrl_env() as (cfg, env):
+        agent = TA.build_agent(cfg, env)
         for role, dim in (("leader", 24), ("follower", 15)):
             assert agent.policies[role].policy_net[0].in_features == dim
             assert agent.values[role].value_net_body[0].in_features == 39
@@ -175,21 +177,21 @@ def test_critics_see_the_state_and_actors_only_their_own_observation():
 
 def test_warm_start_copies_a_single_agent_policy_exactly():
     """[init] leader = the shipped leader: the team actor then acts bit for bit as it."""
-    with tiny_skrl_env(init={"leader": str(ROOT / "train/policies/leader")}) as (T, cfg, env):
-        agent = T.build_agent(cfg, env)
-        assert T.warm_start(agent, cfg) == {"leader": str(ROOT / "train/policies/leader")}
+    with tiny_skrl_env(init={"leader": str(ROOT / "train/policies/leader")}) as (cfg, env):
+        agent = TA.build_agent(cfg, env)
+        assert TA.warm_start(agent, cfg) == {"leader": str(ROOT / "train/policies/leader")}
         shipped = ev.load_trained(ROOT / "train/policies/leader", "leader").make_act(None)
         obs, _ = env.reset()
         rng = np.random.default_rng(1)
         rows = [obs["leader"][0].numpy(), *rng.normal(size=(8, 24)).astype(np.float32)]
         for x in rows:
-            assert T.trained_action(agent, "leader", x).tobytes() == shipped(x).tobytes()
+            assert TX.trained_action(agent, "leader", x).tobytes() == shipped(x).tobytes()
 
 
 def test_warm_start_refuses_another_role():
-    with tiny_skrl_env(init={"follower": str(ROOT / "train/policies/leader")}) as (T, cfg, env):
+    with tiny_skrl_env(init={"follower": str(ROOT / "train/policies/leader")}) as (cfg, env):
         with pytest.raises(ValueError, match=r"\[init\] follower: .*Leader-v0 residual policy"):
-            T.warm_start(T.build_agent(cfg, env), cfg)
+            TA.warm_start(TA.build_agent(cfg, env), cfg)
 
 
 def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
@@ -223,9 +225,9 @@ def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
 
 
 def test_eta2_term_is_the_leaders_yaw_rate_error_from_the_state():
-    with tiny_skrl_env(reward={"eta2_weight": 2.0, "eta2_width": 0.5}) as (T, cfg, env):
+    with tiny_skrl_env(reward={"eta2_weight": 2.0, "eta2_width": 0.5}) as (cfg, env):
         state = np.zeros((2, 39), np.float32)
-        i = {k: T.state_index(k) for k in ("w_hat", "w_r", "v_r", "y_e", "sin_theta_e")}
+        i = {k: TE.state_index(k) for k in ("w_hat", "w_r", "v_r", "y_e", "sin_theta_e")}
         # row 0: w = w_d exactly (eta2 = 0); row 1: eta2 = 0.5 (one width)
         state[:, i["v_r"]], state[:, i["y_e"]], state[:, i["sin_theta_e"]] = 0.5, 0.1, 0.2
         w_d = 0.3 + 0.5 * 3.202 * 0.1 + 0.89 * 0.2

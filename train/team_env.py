@@ -1,0 +1,143 @@
+"""skrl's multi-agent env over TandemLift's native team batch (for ``train/train_team.py``).
+
+:class:`TeamSkrlEnv` wraps a :class:`tandemlift.envs.TeamVectorEnv` (same-step autoreset) for
+skrl's MAPPO and IPPO: each agent gets its own observation and the ground-truth state of
+``TeamVectorEnv.state()`` (what a centralised critic reads), the rewards are the env's plus the
+terms of the config's ``[reward]``, and each ended episode's final observations and state come
+with the step, so the trainer can bootstrap a truncated episode from its own end.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+import torch
+from skrl.envs.wrappers.torch.base import MultiAgentEnvWrapper
+from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
+
+import tandemlift
+from tandemlift.envs import TeamVectorEnv
+
+ENV_IDS = {"leader": "TandemLift/Leader-v0", "follower": "TandemLift/Follower-v0"}
+
+
+def state_index(name: str) -> int:
+    """Index of a leader observation component in ``TeamVectorEnv.state()`` (the leader's
+    privileged observation comes first, in the layout of its observation)."""
+    layout = tandemlift._core.observation_layout("leader")
+    return [c["name"] for c in layout].index(name)
+
+
+class TeamSkrlEnv(MultiAgentEnvWrapper):
+    """skrl's multi-agent interface over a :class:`tandemlift.envs.TeamVectorEnv` (same-step
+    autoreset): torch tensors in and out, per-agent ``(N, 1)`` rewards and episode flags, the
+    ground-truth state for every agent, the reward of ``[reward]``, and each ended episode's
+    final observations and state in ``infos["final_observations"]`` / ``["final_states"]``
+    (``infos["final_mask"]``). Actions are float32 as sampled; the env clips them to [-1, 1]."""
+
+    def __init__(self, cfg: TeamConfig) -> None:
+        env = TeamVectorEnv(cfg.env.n_envs, autoreset_mode="same_step", **cfg.env.env_kwargs())
+        super().__init__(env)
+        self._device = torch.device("cpu")
+        self.cfg = cfg
+        self.seed = cfg.mappo.seed
+        self._w = state_index("w_hat")
+        self._w_r = state_index("w_r")
+        self._v_r = state_index("v_r")
+        self._y_e = state_index("y_e")
+        self._sin_th = state_index("sin_theta_e")
+        self._state = None
+
+    # spaces: the env's own dicts
+    @property
+    def possible_agents(self) -> list[str]:
+        return list(ROLES)
+
+    @property
+    def agents(self) -> list[str]:
+        return list(ROLES)
+
+    @property
+    def num_envs(self) -> int:
+        return self._env.num_envs
+
+    @property
+    def observation_spaces(self) -> dict[str, gymnasium.Space]:
+        return {a: self._env.observation_spaces[a] for a in ROLES}
+
+    @property
+    def action_spaces(self) -> dict[str, gymnasium.Space]:
+        return {a: self._env.action_spaces[a] for a in ROLES}
+
+    @property
+    def state_spaces(self) -> dict[str, gymnasium.Space]:
+        return {a: self._env.state_space for a in ROLES}
+
+    @staticmethod
+    def _t(x: Any) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(x, np.float32))
+
+    def reset(self) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+        obs, infos = self._env.reset(seed=self.seed)
+        self._state = self._t(self._env.state())
+        return {a: self._t(obs[a]) for a in ROLES}, infos
+
+    def state(self) -> dict[str, torch.Tensor]:
+        return {a: self._state for a in ROLES}
+
+    def shaped_rewards(self, rewards: dict[str, np.ndarray], state: np.ndarray) -> dict:
+        """The rewards of ``[reward]`` from the env's and the state at the step's end."""
+        r = self.cfg.reward
+        out = {a: np.asarray(rewards[a], np.float64) for a in ROLES}
+        if r.yaw_rate_weight:
+            err = state[:, self._w].astype(np.float64) - state[:, self._w_r]
+            bonus = r.yaw_rate_weight * np.exp(-(err**2) / r.yaw_rate_width**2)
+            out = {a: out[a] + bonus for a in ROLES}
+        if r.eta2_weight:
+            x = state.astype(np.float64)
+            w_d = x[:, self._w_r] + x[:, self._v_r] * r.eta2_k2 * x[:, self._y_e]
+            eta2 = w_d + r.eta2_k3 * x[:, self._sin_th] - x[:, self._w]
+            bonus = r.eta2_weight * np.exp(-(eta2**2) / r.eta2_width**2)
+            out = {a: out[a] + bonus for a in ROLES}
+        return out
+
+    def step(self, actions: dict[str, torch.Tensor]):
+        acts = {a: actions[a].detach().cpu().numpy().astype(np.float32) for a in ROLES}
+        obs, rewards, terminated, truncated, infos = self._env.step(acts)
+        state = np.asarray(self._env.state(), np.float32)
+        mask = np.asarray(infos["_final"], bool)
+        final_obs, final_state = obs, state
+        if mask.any():
+            final_obs = {a: np.array(obs[a], np.float32) for a in ROLES}
+            for a in ROLES:
+                final_obs[a][mask] = infos["final_obs"][a][mask]
+            final_state = state.copy()
+            if "final_state" in infos:
+                final_state[mask] = np.asarray(infos["final_state"], np.float32)[mask]
+            else:  # the env reports no final state: the state before the last step
+                final_state[mask] = self._state.numpy()[mask]
+        shaped = self.shaped_rewards(rewards, final_state)
+        self._state = self._t(state)
+        n = self.num_envs
+        term = torch.as_tensor(np.asarray(terminated, bool)).view(n, 1)
+        trunc = torch.as_tensor(np.asarray(truncated, bool)).view(n, 1)
+        infos = dict(infos)
+        infos["final_mask"] = mask
+        infos["final_observations"] = {a: self._t(final_obs[a]) for a in ROLES}
+        infos["final_states"] = {a: self._t(final_state) for a in ROLES}
+        infos["env_rewards"] = rewards
+        return (
+            {a: self._t(obs[a]) for a in ROLES},
+            {a: torch.as_tensor(shaped[a], dtype=torch.float32).view(n, 1) for a in ROLES},
+            {a: term for a in ROLES},
+            {a: trunc for a in ROLES},
+            infos,
+        )
+
+    def render(self, *args, **kwargs) -> Any:
+        return None
+
+    def close(self) -> None:
+        self._env.close()
