@@ -36,6 +36,7 @@ import cloudpickle
 import torch
 
 from tandemlift import evaluate as ev
+from tandemlift import policy_files as pf
 from tandemlift.cli import parse_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(args.torch_threads)
     import ray
 
-    policies = [ev.baseline(args.role), ev.load_trained(Path(args.policy), args.role)]
+    policies = [ev.baseline(args.role), pf.load_trained(Path(args.policy), args.role)]
     scenarios = args.scenarios.split(",")
     n = len(scenarios) * len(args.seeds) * len(policies)
     print(

@@ -1,4 +1,4 @@
-"""Loading policy folders (:mod:`tandemlift.evaluate`): the data-only format gives the very
+"""Loading policy folders (:mod:`tandemlift.policy_files`): the data-only format gives the very
 actions of SB3's pickled files, runs no pickle, and a corrupt or crafted folder is a one-line
 error naming the file (exit code 2 from the CLI), never code run or a traceback."""
 
@@ -19,13 +19,14 @@ import pytest
 import torch
 
 from tandemlift import evaluate as ev
+from tandemlift import policy_files as pf
 from tandemlift.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "train/policies"
 ROLES = ["leader", "follower"]
-NEW_FILES = [ev.TRAINING_FILE, ev.WEIGHTS_FILE, ev.NORMALIZATION_FILE]
-OLD_FILES = [ev.TRAINING_FILE, *ev.SB3_FILES]
+NEW_FILES = [pf.TRAINING_FILE, pf.WEIGHTS_FILE, pf.NORMALIZATION_FILE]
+OLD_FILES = [pf.TRAINING_FILE, *pf.SB3_FILES]
 
 
 class _Payload:
@@ -50,7 +51,7 @@ def copy_folder(dst: Path, role: str, files: list[str]) -> Path:
     return dst
 
 
-def observations(policy: ev.Policy, role: str, n: int, seed: int = 0) -> np.ndarray:
+def observations(policy: pf.Policy, role: str, n: int, seed: int = 0) -> np.ndarray:
     """``n`` observations: a closed-loop flight of ``policy`` on noise1, and as many drawn
     around the normalisation statistics with 1, 3 and 30 times their spread."""
     env = gym.make(ev.ENV_IDS[role], **{**policy.env_kwargs, "scenario": "noise1"})
@@ -63,14 +64,14 @@ def observations(policy: ev.Policy, role: str, n: int, seed: int = 0) -> np.ndar
         if terminated or truncated:
             obs, _ = env.reset(seed=seed + len(out))
     env.close()
-    stats = json.loads((SHIPPED / role / ev.NORMALIZATION_FILE).read_text())["obs_rms"]
+    stats = json.loads((SHIPPED / role / pf.NORMALIZATION_FILE).read_text())["obs_rms"]
     rng = np.random.default_rng(seed)
     spread = np.resize([1.0, 3.0, 30.0], n - len(out))[:, None] * np.sqrt(stats["var"])
     far = stats["mean"] + spread * rng.normal(size=(n - len(out), len(stats["mean"])))
     return np.concatenate([np.asarray(out), far.astype(np.float32)])
 
 
-def actions(policy: ev.Policy, obs: np.ndarray) -> np.ndarray:
+def actions(policy: pf.Policy, obs: np.ndarray) -> np.ndarray:
     act = policy.make_act(None)
     return np.stack([act(x) for x in obs])
 
@@ -96,8 +97,8 @@ def cli_error(capsys, folder: Path, tmp_path: Path, *extra: str) -> str:
 
 @pytest.mark.parametrize("role", ROLES)
 def test_new_loader_acts_bit_for_bit_as_the_pickled_one(role):
-    new = ev.load_trained(SHIPPED / role, role)
-    old = ev.load_pickled(SHIPPED / role, role)
+    new = pf.load_trained(SHIPPED / role, role)
+    old = pf.load_pickled(SHIPPED / role, role)
     assert new.name == old.name == role and new.env_kwargs == old.env_kwargs
     obs = observations(old, role, 400)
     a_new, a_old = actions(new, obs), actions(old, obs)
@@ -115,27 +116,27 @@ def test_new_loader_acts_bit_for_bit_as_the_pickled_one(role):
 def test_normalization_json_holds_the_pickled_statistics_exactly(role):
     with open(SHIPPED / role / "vecnormalize.pkl", "rb") as f:
         vecnorm = pickle.load(f)
-    data = json.loads((SHIPPED / role / ev.NORMALIZATION_FILE).read_text())
+    data = json.loads((SHIPPED / role / pf.NORMALIZATION_FILE).read_text())
     for key in ["mean", "var"]:
         stored = np.asarray(data["obs_rms"][key], np.float64)
         assert stored.tobytes() == np.asarray(getattr(vecnorm.obs_rms, key)).tobytes(), key
     assert data["ret_rms"]["var"] == float(vecnorm.ret_rms.var)
     for key in ["norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon"]:
         assert data[key] == getattr(vecnorm, key), key
-    assert data == ev.normalization_record(vecnorm, len(data["obs_rms"]["mean"]))
+    assert data == pf.normalization_record(vecnorm, len(data["obs_rms"]["mean"]))
 
 
 @pytest.mark.parametrize("role", ROLES)
 def test_weights_file_holds_the_model_zip_parameters(role):
     from stable_baselines3 import PPO
 
-    state = torch.load(SHIPPED / role / ev.WEIGHTS_FILE, weights_only=True)
+    state = torch.load(SHIPPED / role / pf.WEIGHTS_FILE, weights_only=True)
     model = PPO.load(SHIPPED / role / "model.zip", device="cpu")  # our own shipped file
     reference = model.policy.state_dict()
     assert list(state) == list(reference)
     for k, v in reference.items():
         assert state[k].dtype == v.dtype and torch.equal(state[k], v), k
-    built, _ = ev.network_from_training(SHIPPED / role, role)
+    built, _ = pf.network_from_training(SHIPPED / role, role)
     assert type(built) is type(model.policy)
     assert built.observation_space == model.observation_space
     assert built.action_space == model.action_space
@@ -147,8 +148,8 @@ def test_weights_file_holds_the_model_zip_parameters(role):
 def test_a_closed_loop_flight_is_identical_with_both_loaders():
     role = "leader"
     runs = []
-    for policy in [ev.load_trained(SHIPPED / role, role), ev.load_pickled(SHIPPED / role, role)]:
-        short = ev.Policy(
+    for policy in [pf.load_trained(SHIPPED / role, role), pf.load_pickled(SHIPPED / role, role)]:
+        short = pf.Policy(
             policy.name, {**policy.env_kwargs, "max_episode_seconds": 20.0}, policy.make_act
         )
         runs.append(ev.run_episode(short, role, "noise3", seed=5, keep_trace=True))
@@ -163,8 +164,8 @@ def test_the_config_activations_are_the_loaders():
     from test_train_config import load_config_module
 
     hints = typing.get_type_hints(load_config_module().PPOConfig)
-    assert set(typing.get_args(hints["activation_fn"])) == set(ev.ACTIVATIONS)
-    for name in ev.ACTIVATIONS.values():
+    assert set(typing.get_args(hints["activation_fn"])) == set(pf.ACTIVATIONS)
+    for name in pf.ACTIVATIONS.values():
         assert issubclass(getattr(torch.nn, name), torch.nn.Module)
 
 
@@ -173,22 +174,22 @@ def test_the_config_activations_are_the_loaders():
 
 def test_an_old_folder_is_refused_without_trust_and_loads_with_it(tmp_path, capsys):
     folder = copy_folder(tmp_path / "leader", "leader", OLD_FILES)
-    with pytest.raises(ev.PolicyLoadError, match=r"convert_policy\.py .*--trust-pickle"):
-        ev.load_trained(folder, "leader")
+    with pytest.raises(pf.PolicyLoadError, match=r"convert_policy\.py .*--trust-pickle"):
+        pf.load_trained(folder, "leader")
     line = cli_error(capsys, folder, tmp_path)
     assert str(folder) in line and "pickle" in line
-    trusted = ev.load_trained(folder, "leader", trust_pickle=True)
+    trusted = pf.load_trained(folder, "leader", trust_pickle=True)
     obs = observations(trusted, "leader", 60)
-    shipped = ev.load_trained(SHIPPED / "leader", "leader")
+    shipped = pf.load_trained(SHIPPED / "leader", "leader")
     assert actions(trusted, obs).tobytes() == actions(shipped, obs).tobytes()
 
 
 def test_a_crafted_vecnormalize_pkl_runs_only_behind_trust_pickle(tmp_path, capsys):
     marker = tmp_path / "pwned"
-    folder = copy_folder(tmp_path / "leader", "leader", [ev.TRAINING_FILE, "model.zip"])
+    folder = copy_folder(tmp_path / "leader", "leader", [pf.TRAINING_FILE, "model.zip"])
     (folder / "vecnormalize.pkl").write_bytes(crafted_pickle(marker))
-    with pytest.raises(ev.PolicyLoadError):
-        ev.load_trained(folder, "leader")
+    with pytest.raises(pf.PolicyLoadError):
+        pf.load_trained(folder, "leader")
     cli_error(capsys, folder, tmp_path)
     assert not marker.exists()
     # behind the flag the payload does run (so the test's pickle is live), then a clean error
@@ -200,12 +201,12 @@ def test_a_crafted_vecnormalize_pkl_runs_only_behind_trust_pickle(tmp_path, caps
 def test_a_new_folder_never_opens_its_pickles(tmp_path):
     marker = tmp_path / "pwned"
     folder = copy_folder(tmp_path / "leader", "leader", NEW_FILES)
-    for f in ev.SB3_FILES:
+    for f in pf.SB3_FILES:
         (folder / f).write_bytes(crafted_pickle(marker))
     for trust in [False, True]:
-        policy = ev.load_trained(folder, "leader", trust_pickle=trust)
+        policy = pf.load_trained(folder, "leader", trust_pickle=trust)
         obs = observations(policy, "leader", 20)
-        shipped = ev.load_trained(SHIPPED / "leader", "leader")
+        shipped = pf.load_trained(SHIPPED / "leader", "leader")
         assert actions(policy, obs).tobytes() == actions(shipped, obs).tobytes()
     assert not marker.exists()
 
@@ -226,7 +227,7 @@ def test_convert_policy_writes_the_shipped_files(tmp_path, capsys):
     folder = copy_folder(tmp_path / "follower", "follower", OLD_FILES)
     assert convert_policy().main([str(folder), "--observations", "100"]) == 0
     assert "100 observations give identical actions" in capsys.readouterr().out
-    for f in [ev.WEIGHTS_FILE, ev.NORMALIZATION_FILE]:
+    for f in [pf.WEIGHTS_FILE, pf.NORMALIZATION_FILE]:
         assert (folder / f).read_bytes() == (SHIPPED / "follower" / f).read_bytes(), f
     assert convert_policy().main([str(folder)]) == 2
     assert "already has policy.pth" in capsys.readouterr().err
@@ -234,14 +235,14 @@ def test_convert_policy_writes_the_shipped_files(tmp_path, capsys):
 
 def test_convert_policy_refuses_a_record_that_does_not_match_the_model(tmp_path, capsys):
     folder = copy_folder(tmp_path / "leader", "leader", OLD_FILES)
-    record = json.loads((folder / ev.TRAINING_FILE).read_text())
+    record = json.loads((folder / pf.TRAINING_FILE).read_text())
     record["config"]["ppo"]["activation_fn"] = "relu"
-    (folder / ev.TRAINING_FILE).write_text(json.dumps(record))
+    (folder / pf.TRAINING_FILE).write_text(json.dumps(record))
     assert convert_policy().main([str(folder)]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "activation_fn" in err
-    assert not (folder / ev.WEIGHTS_FILE).exists()
-    assert not (folder / ev.NORMALIZATION_FILE).exists()
+    assert not (folder / pf.WEIGHTS_FILE).exists()
+    assert not (folder / pf.NORMALIZATION_FILE).exists()
 
 
 # --- corrupt or crafted data files ---------------------------------------------------------------
@@ -254,8 +255,8 @@ def new_folder(tmp_path) -> Path:
 
 def refused(folder: Path, file: str, match: str, capsys, tmp_path) -> None:
     """Loading ``folder`` fails naming ``folder/file`` (API and CLI), with ``match``."""
-    with pytest.raises(ev.PolicyLoadError, match=match) as e:
-        ev.load_trained(folder, "leader")
+    with pytest.raises(pf.PolicyLoadError, match=match) as e:
+        pf.load_trained(folder, "leader")
     assert str(folder / file) in str(e.value) and "\n" not in str(e.value)
     line = cli_error(capsys, folder, tmp_path)
     assert str(folder / file) in line
@@ -264,21 +265,21 @@ def refused(folder: Path, file: str, match: str, capsys, tmp_path) -> None:
 @pytest.mark.parametrize("torch_format", [False, True], ids=["pickle", "torch_save"])
 def test_a_crafted_weights_file_runs_nothing(new_folder, tmp_path, capsys, torch_format):
     marker = tmp_path / "pwned"
-    file = new_folder / ev.WEIGHTS_FILE
+    file = new_folder / pf.WEIGHTS_FILE
     if torch_format:
         torch.save({"log_std": _Payload(f"open({str(marker)!r}, 'w').close()")}, file)
     else:
         file.write_bytes(crafted_pickle(marker))
-    refused(new_folder, ev.WEIGHTS_FILE, "not a readable weights file", capsys, tmp_path)
+    refused(new_folder, pf.WEIGHTS_FILE, "not a readable weights file", capsys, tmp_path)
     assert not marker.exists()
 
 
 @pytest.mark.parametrize("keep", [0, 100, 0.5], ids=["empty", "head", "half"])
 def test_a_truncated_weights_file(new_folder, tmp_path, capsys, keep):
-    file = new_folder / ev.WEIGHTS_FILE
+    file = new_folder / pf.WEIGHTS_FILE
     data = file.read_bytes()
     file.write_bytes(data[: int(keep * len(data)) if isinstance(keep, float) else keep])
-    refused(new_folder, ev.WEIGHTS_FILE, "not a readable weights file", capsys, tmp_path)
+    refused(new_folder, pf.WEIGHTS_FILE, "not a readable weights file", capsys, tmp_path)
 
 
 def _edit_weights(state: dict) -> None:
@@ -317,18 +318,18 @@ def _not_tensor(state: dict) -> None:
     ids=["missing_key", "wrong_shape", "nan", "wrong_dtype", "not_tensor", "extra_key"],
 )
 def test_weights_that_do_not_fit_the_network(new_folder, tmp_path, capsys, edit, match):
-    file = new_folder / ev.WEIGHTS_FILE
+    file = new_folder / pf.WEIGHTS_FILE
     state = torch.load(file, weights_only=True)
     edit(state)
     torch.save(state, file)
-    refused(new_folder, ev.WEIGHTS_FILE, match, capsys, tmp_path)
+    refused(new_folder, pf.WEIGHTS_FILE, match, capsys, tmp_path)
 
 
 def test_weights_of_another_architecture(new_folder, tmp_path, capsys):
-    record = json.loads((new_folder / ev.TRAINING_FILE).read_text())
+    record = json.loads((new_folder / pf.TRAINING_FILE).read_text())
     record["config"]["ppo"]["net_arch"] = [32, 32]
-    (new_folder / ev.TRAINING_FILE).write_text(json.dumps(record))
-    refused(new_folder, ev.WEIGHTS_FILE, r"needs torch\.float32 \(32, 24\)", capsys, tmp_path)
+    (new_folder / pf.TRAINING_FILE).write_text(json.dumps(record))
+    refused(new_folder, pf.WEIGHTS_FILE, r"needs torch\.float32 \(32, 24\)", capsys, tmp_path)
 
 
 def _norm(edit):
@@ -368,14 +369,14 @@ NORMALIZATION_CASES = {
 @pytest.mark.parametrize("case", list(NORMALIZATION_CASES))
 def test_a_malformed_normalization_json(new_folder, tmp_path, capsys, case):
     edit, match = NORMALIZATION_CASES[case]
-    file = new_folder / ev.NORMALIZATION_FILE
+    file = new_folder / pf.NORMALIZATION_FILE
     if isinstance(edit, str):
         file.write_text(edit)
     elif edit is None:
         file.write_text(file.read_text().replace("10.0", "NaN", 1))
     else:
         file.write_text(json.dumps(edit(json.loads(file.read_text()))))
-    refused(new_folder, ev.NORMALIZATION_FILE, match, capsys, tmp_path)
+    refused(new_folder, pf.NORMALIZATION_FILE, match, capsys, tmp_path)
 
 
 def _config(section: str, **values):
@@ -407,17 +408,17 @@ TRAINING_CASES = {
 @pytest.mark.parametrize("case", list(TRAINING_CASES))
 def test_a_malformed_training_json(new_folder, tmp_path, capsys, case):
     edit, match = TRAINING_CASES[case]
-    file = new_folder / ev.TRAINING_FILE
+    file = new_folder / pf.TRAINING_FILE
     out = edit(json.loads(file.read_text()))
     file.write_text(out if isinstance(out, str) else json.dumps(out))
-    refused(new_folder, ev.TRAINING_FILE, match, capsys, tmp_path)
+    refused(new_folder, pf.TRAINING_FILE, match, capsys, tmp_path)
 
 
 @pytest.mark.parametrize("missing", NEW_FILES)
 def test_a_missing_file(new_folder, tmp_path, capsys, missing):
     (new_folder / missing).unlink()
-    with pytest.raises(ev.PolicyFileNotFoundError, match="missing") as e:
-        ev.load_trained(new_folder, "leader")
+    with pytest.raises(pf.PolicyFileNotFoundError, match="missing") as e:
+        pf.load_trained(new_folder, "leader")
     assert isinstance(e.value, FileNotFoundError) and isinstance(e.value, ValueError)
     assert str(new_folder / missing) in str(e.value)
     assert str(new_folder / missing) in cli_error(capsys, new_folder, tmp_path)
@@ -425,24 +426,24 @@ def test_a_missing_file(new_folder, tmp_path, capsys, missing):
 
 def test_a_missing_or_empty_folder(tmp_path, capsys):
     with pytest.raises(FileNotFoundError, match="no PPO model"):
-        ev.load_trained(tmp_path / "nowhere", "leader")
+        pf.load_trained(tmp_path / "nowhere", "leader")
     (tmp_path / "empty").mkdir()
     assert "no PPO model" in cli_error(capsys, tmp_path / "empty", tmp_path)
 
 
 def test_the_wrong_role_is_refused(new_folder):
-    with pytest.raises(ev.PolicyLoadError, match="trained for TandemLift/Leader-v0, not the"):
-        ev.load_trained(new_folder, "follower")
+    with pytest.raises(pf.PolicyLoadError, match="trained for TandemLift/Leader-v0, not the"):
+        pf.load_trained(new_folder, "follower")
 
 
 def test_the_cli_process_exits_2_with_one_line_and_runs_nothing(tmp_path):
     marker = tmp_path / "pwned"
     folder = copy_folder(tmp_path / "leader", "leader", NEW_FILES)
-    (folder / ev.WEIGHTS_FILE).write_bytes(crafted_pickle(marker))
+    (folder / pf.WEIGHTS_FILE).write_bytes(crafted_pickle(marker))
     cmd = [sys.executable, "-m", "tandemlift.cli", "evaluate", "--role", "leader"]
     cmd += ["--policy", str(folder), "--out", str(tmp_path / "out"), "--quiet"]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr, done.stderr
-    assert f"{folder / ev.WEIGHTS_FILE}: not a readable weights file" in done.stderr
+    assert f"{folder / pf.WEIGHTS_FILE}: not a readable weights file" in done.stderr
     assert not marker.exists()

@@ -15,6 +15,7 @@ import pytest
 
 from tandemlift import evaluate as ev
 from tandemlift import grid
+from tandemlift import policy_files as pf
 
 ray = pytest.importorskip("ray")
 
@@ -182,7 +183,7 @@ def test_an_evaluation_through_ray_equals_the_serial_one_bit_for_bit(local_ray, 
         a, b = ((tmp_path / d / name).read_bytes() for d in ("serial", "ray"))
         assert a == b, name
 
-    policies = [ev.baseline("follower"), ev.load_trained(FOLLOWER, "follower")]
+    policies = [ev.baseline("follower"), pf.load_trained(FOLLOWER, "follower")]
     serial, _ = ev.evaluate("follower", policies, ["S"], [5], out=tmp_path / "s2")
     through_ray, _ = ev.evaluate("follower", policies, ["S"], [5], out=tmp_path / "r2", ray="auto")
     assert len(serial) == len(through_ray) == 2 and serial[0].trace

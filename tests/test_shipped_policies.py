@@ -18,6 +18,7 @@ import pytest
 from policy_folder import TRAINED_FILES
 
 from tandemlift import evaluate as ev
+from tandemlift import policy_files as pf
 
 ROOT = Path(__file__).resolve().parents[1]
 SEEDS = [0, 1]
@@ -40,7 +41,7 @@ def test_shipped_policy_files_exist(role):
 @pytest.mark.parametrize("role", ["leader", "follower"])
 def test_shipped_policy_reproduces_its_table(role):
     table = shipped(role)
-    policies = [ev.baseline(role), ev.load_trained(ROOT / "train/policies" / role, role)]
+    policies = [ev.baseline(role), pf.load_trained(ROOT / "train/policies" / role, role)]
     episodes, _ = ev.evaluate(role, policies, ["noise1"], SEEDS)
     for e in episodes:
         row = table[(e.policy, e.scenario, e.seed)]

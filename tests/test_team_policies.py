@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from tandemlift import evaluate as ev
+from tandemlift import policy_files as pf
 from tandemlift.policies import load_pair
 
 pytest.importorskip("pettingzoo")
@@ -70,7 +71,7 @@ def test_team_policy_files_exist():
 
 @pytest.mark.parametrize("role", ["leader", "follower"])
 def test_team_actor_loads_as_a_single_agent_policy(role):
-    policy = ev.load_trained(TEAM / role, role)
+    policy = pf.load_trained(TEAM / role, role)
     assert policy.env_kwargs["action_mode"] == "residual"
     dim = 24 if role == "leader" else 15
     act = policy.make_act(None)(np.zeros(dim, np.float32))

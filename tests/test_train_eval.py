@@ -13,6 +13,7 @@ from policy_folder import TRAINED_FILES
 
 from tandemlift import _core
 from tandemlift import evaluate as ev
+from tandemlift import policy_files as pf
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -75,7 +76,7 @@ def test_short_training_leaves_a_loadable_checkpoint(smoke_policy):
     record = json.loads((smoke_policy / "training.json").read_text())
     assert record["total_timesteps"] >= 2048 and record["seed"] == 0
     assert "train_ppo.py" in record["command"]
-    policy = ev.load_trained(smoke_policy, "leader")
+    policy = pf.load_trained(smoke_policy, "leader")
     episodes, rows = ev.evaluate("leader", [ev.baseline("leader"), policy], ["S"], [3])
     assert [e.policy for e in episodes] == ["baseline", "leader"]
     assert all(np.isfinite(e.rmse["x_e"]) for e in episodes)
@@ -86,8 +87,8 @@ def test_a_trained_policy_loads_without_pickle_and_acts_as_the_sb3_files(smoke_p
     pickled model.zip and vecnormalize.pkl (read by the trusted loader)."""
     record = json.loads((smoke_policy / "training.json").read_text())
     assert record["config"]["ppo"]["activation_fn"] == "tanh"
-    new = ev.load_trained(smoke_policy, "leader")
-    old = ev.load_pickled(smoke_policy, "leader")
+    new = pf.load_trained(smoke_policy, "leader")
+    old = pf.load_pickled(smoke_policy, "leader")
     env = ev.gym.make(ev.ENV_IDS["leader"], **new.env_kwargs)
     act_new, act_old = new.make_act(env), old.make_act(env)
     obs, _ = env.reset(seed=0)
@@ -123,7 +124,7 @@ def test_training_json_records_config_versions_and_git_commit(smoke_policy):
 
 def test_a_policy_for_the_other_role_is_refused(smoke_policy):
     with pytest.raises(ValueError, match="Leader-v0"):
-        ev.load_trained(smoke_policy, "follower")
+        pf.load_trained(smoke_policy, "follower")
 
 
 def test_evaluate_cli_writes_tables_and_plots(tmp_path, smoke_policy):
@@ -201,7 +202,7 @@ def test_evaluate_flies_every_env_with_the_chosen_gains(monkeypatch):
         return make(env_id, **kw)
 
     monkeypatch.setattr(ev.gym, "make", recording_make)
-    zero_residual = ev.Policy(
+    zero_residual = pf.Policy(
         "zero_residual",
         {"action_mode": "residual"},
         lambda _env: lambda _obs: np.zeros(2, np.float32),

@@ -7,10 +7,10 @@ evaluate``.
 ``vecnormalize.pkl`` (``pickle.load``) once, here, which is the step the new format removes from
 evaluation. It then writes next to them ``policy.pth`` (the network's state_dict, which
 ``torch.load(weights_only=True)`` reads) and ``normalization.json`` (the ``VecNormalize``
-statistics and settings), see :mod:`tandemlift.evaluate`. Before writing, it checks that the
-network :func:`tandemlift.evaluate.network_from_training` rebuilds from ``training.json`` and the
-env has the constructor parameters (spaces, ``net_arch``, activation, ...) of the pickled one;
-after writing, that the new files give bit for bit the pickled policy's actions on ``N``
+statistics and settings), see :mod:`tandemlift.policy_files`. Before writing, it checks that
+the network :func:`tandemlift.policy_files.network_from_training` rebuilds from ``training.json``
+and the env has the constructor parameters (spaces, ``net_arch``, activation, ...) of the pickled
+one; after writing, that the new files give bit for bit the pickled policy's actions on ``N``
 observations (a closed-loop flight, and random ones around the statistics, a third of them far
 out, clipped); if they do not, it removes them and fails. ``training.json``, ``model.zip`` and
 ``vecnormalize.pkl`` (SB3's checkpoint for resuming training) and ``evaluation/`` are left as
@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 from tandemlift import evaluate as ev
+from tandemlift import policy_files as pf
 from tandemlift.envs import ROLES
 
 
@@ -38,7 +39,7 @@ class ConversionError(Exception):
     pass
 
 
-def observations(policy: ev.Policy, role: str, n: int, stats: dict, seed: int = 0) -> np.ndarray:
+def observations(policy: pf.Policy, role: str, n: int, stats: dict, seed: int = 0) -> np.ndarray:
     """``n`` observations: half from a closed-loop flight of ``policy`` (scenario ``noise2``),
     half drawn around the normalisation statistics with 1, 3 and 30 times their spread (the last
     mostly clipped to ``clip_obs``, with saturated actions)."""
@@ -68,7 +69,7 @@ def check_network(folder: Path, role: str, model) -> None:
     """The network the new loader builds equals the pickled one in every constructor
     parameter (spaces, net_arch, activation, log_std_init, ...; the learning-rate schedule
     aside)."""
-    built, _ = ev.network_from_training(folder, role)
+    built, _ = pf.network_from_training(folder, role)
     if type(model.policy) is not type(built):
         raise ConversionError(
             f"the model's policy is a {type(model.policy).__name__}, not {type(built).__name__}"
@@ -80,7 +81,7 @@ def check_network(folder: Path, role: str, model) -> None:
             continue
         if old.get(key) != new.get(key):
             raise ConversionError(
-                f"{ev.TRAINING_FILE} and the env give {key}={new.get(key)!r}, the pickled "
+                f"{pf.TRAINING_FILE} and the env give {key}={new.get(key)!r}, the pickled "
                 f"model has {old.get(key)!r}"
             )
 
@@ -89,17 +90,17 @@ def convert(folder: Path, force: bool, n_obs: int) -> str:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    model_file, norm_file = (folder / f for f in ev.SB3_FILES)
-    targets = [folder / ev.WEIGHTS_FILE, folder / ev.NORMALIZATION_FILE]
+    model_file, norm_file = (folder / f for f in pf.SB3_FILES)
+    targets = [folder / pf.WEIGHTS_FILE, folder / pf.NORMALIZATION_FILE]
     if not model_file.is_file():
         raise ConversionError(f"{model_file}: missing")
     existing = [t.name for t in targets if t.exists()]
     if existing and not force:
         raise ConversionError(f"already has {', '.join(existing)} (--force to rewrite)")
-    training = json.loads((folder / ev.TRAINING_FILE).read_text())
+    training = json.loads((folder / pf.TRAINING_FILE).read_text())
     env_id = training["config"]["env"]["id"]
     if env_id not in ROLES:
-        raise ConversionError(f"{folder / ev.TRAINING_FILE}: unknown env id {env_id!r}")
+        raise ConversionError(f"{folder / pf.TRAINING_FILE}: unknown env id {env_id!r}")
     role = ROLES[env_id]
     model = PPO.load(model_file, device="cpu")
     norm = None
@@ -109,11 +110,11 @@ def convert(folder: Path, force: bool, n_obs: int) -> str:
         if not isinstance(norm, VecNormalize):
             raise ConversionError(f"{norm_file}: holds a {type(norm).__name__}")
     check_network(folder, role, model)
-    old = ev.load_pickled(folder, role)
-    written = ev.save_policy(folder, model.policy, norm)
+    old = pf.load_pickled(folder, role)
+    written = pf.save_policy(folder, model.policy, norm)
     try:
-        new = ev.load_trained(folder, role)
-        stats = json.loads((folder / ev.NORMALIZATION_FILE).read_text())
+        new = pf.load_trained(folder, role)
+        stats = json.loads((folder / pf.NORMALIZATION_FILE).read_text())
         obs = observations(old, role, n_obs, stats)
         act_old, act_new = old.make_act(None), new.make_act(None)
         for i, x in enumerate(obs):
@@ -143,12 +144,12 @@ def main(argv: list[str] | None = None) -> int:
             summary = convert(folder, args.force, args.observations)
         except Exception as exc:  # one line per folder, whatever went wrong
             msg = " ".join(f"{type(exc).__name__}: {exc}".split())
-            if isinstance(exc, (ConversionError, ev.PolicyLoadError)):
+            if isinstance(exc, (ConversionError, pf.PolicyLoadError)):
                 msg = " ".join(str(exc).split())
             print(f"convert_policy: error: {folder}: {msg}", file=sys.stderr)
             status = 2
             continue
-        print(f"converted {folder}: wrote {ev.WEIGHTS_FILE}, {ev.NORMALIZATION_FILE} ({summary})")
+        print(f"converted {folder}: wrote {pf.WEIGHTS_FILE}, {pf.NORMALIZATION_FILE} ({summary})")
     return status
 
 

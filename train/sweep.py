@@ -215,11 +215,12 @@ def evaluate_folder(folder: Path, scenarios: list[str], seeds: list[int]) -> dic
     """The policy in ``folder`` in its role against the baseline partner: mean RMSEs over the
     episodes and the failure rate; the tables and plots go to ``folder/evaluation``."""
     from tandemlift import evaluate as ev
+    from tandemlift import policy_files as pf
     from tandemlift.envs import ROLES
 
     record = json.loads((folder / "training.json").read_text())
     role = ROLES[record["config"]["env"]["id"]]
-    policy = ev.load_trained(folder, role)
+    policy = pf.load_trained(folder, role)
     episodes, _ = ev.evaluate(role, [policy], scenarios, seeds, out=folder / "evaluation")
     return _means(episodes)
 

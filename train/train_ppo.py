@@ -44,7 +44,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 import tandemlift
-from tandemlift import evaluate
+from tandemlift import policy_files
 from tandemlift.envs import ROLES, make_sb3_vec_env
 
 
@@ -212,7 +212,7 @@ def check_saved_policy(out: Path, cfg: TrainConfig, model: PPO, env: VecNormaliz
     """The policy as ``tandemlift evaluate`` loads it from ``out`` (no pickle) acts bit for bit as
     ``model`` on ``env``'s normalised observations: the last batch and random ones around the
     statistics (some far out, clipped)."""
-    loaded = evaluate.load_trained(out, ROLES[cfg.env.id]).make_act(None)
+    loaded = policy_files.load_trained(out, ROLES[cfg.env.id]).make_act(None)
     rng = np.random.default_rng(0)
     raw = np.asarray(env.get_original_obs(), np.float32).reshape(-1, env.observation_space.shape[0])
     if cfg.ppo.normalize_obs:
@@ -260,7 +260,7 @@ def train(args: argparse.Namespace, cfg: TrainConfig, command: str | None = None
         ent_coef=ppo.ent_coef,
         policy_kwargs={
             "net_arch": list(ppo.net_arch),
-            "activation_fn": getattr(torch.nn, evaluate.ACTIVATIONS[ppo.activation_fn]),
+            "activation_fn": getattr(torch.nn, policy_files.ACTIVATIONS[ppo.activation_fn]),
             "log_std_init": ppo.log_std_init,
         },
         tensorboard_log=tensorboard_dir(args.tensorboard, name),
@@ -300,7 +300,7 @@ def train(args: argparse.Namespace, cfg: TrainConfig, command: str | None = None
         "git_dirty": git_dirty,
     }
     (out / "training.json").write_text(json.dumps(record, indent=2) + "\n")
-    evaluate.save_policy(out, model.policy, env)
+    policy_files.save_policy(out, model.policy, env)
     check_saved_policy(out, cfg, model, env)
     save_curve_png(curve.curve, out / "curve.png", f"PPO {name}, seed {seed}")
     env.close()

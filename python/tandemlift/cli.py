@@ -305,6 +305,7 @@ def parse_seeds(text: str) -> list[int]:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from tandemlift import evaluate as ev
+    from tandemlift import policy_files as pf
 
     if args.team:
         return cmd_evaluate_team(args)
@@ -319,7 +320,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         else:
             try:
                 policies.append(
-                    ev.load_trained(Path(spec), args.role, trust_pickle=args.trust_pickle)
+                    pf.load_trained(Path(spec), args.role, trust_pickle=args.trust_pickle)
                 )
             except (FileNotFoundError, ValueError, KeyError) as exc:
                 print(f"tandemlift: error: policy {spec}: {exc}", file=sys.stderr)

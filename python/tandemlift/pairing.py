@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from tandemlift import evaluate as ev
+from tandemlift import policy_files as pf
 from tandemlift.envs.baseline import BaselineAction
 
 #: The team env keyword of each role's action mode.
@@ -36,7 +37,7 @@ class Player:
 
     name: str
     role: str
-    policy: ev.Policy | None = None
+    policy: pf.Policy | None = None
 
 
 def load_players(specs: list[str], role: str, trust_pickle: bool = False) -> list[Player]:
@@ -47,7 +48,7 @@ def load_players(specs: list[str], role: str, trust_pickle: bool = False) -> lis
         if spec == "baseline":
             players.append(Player("baseline", role))
             continue
-        policy = ev.load_trained(Path(spec), role, trust_pickle=trust_pickle)
+        policy = pf.load_trained(Path(spec), role, trust_pickle=trust_pickle)
         players.append(Player(policy.name, role, policy))
     names = [p.name for p in players]
     for p, spec in zip(players, specs, strict=True):

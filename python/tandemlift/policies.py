@@ -2,8 +2,8 @@
 
 A team policy folder (``train/policies/team/``, written by ``train/train_team.py``) holds one
 ordinary policy folder per role, ``leader/`` and ``follower/``, in the pickle-free format of
-:mod:`tandemlift.evaluate` (``training.json``, ``policy.pth``, ``normalization.json``): each
-actor loads exactly as a single-agent policy does (:func:`tandemlift.evaluate.load_trained`),
+:mod:`tandemlift.policy_files` (``training.json``, ``policy.pth``, ``normalization.json``): each
+actor loads exactly as a single-agent policy does (:func:`tandemlift.policy_files.load_trained`),
 so a co-trained actor can also fly with the baseline partner, and a separately trained
 single-agent policy can fly in the team env.
 
@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from tandemlift import evaluate
+from tandemlift import policy_files
 
 AGENTS = ("leader", "follower")
 BASELINE = "baseline"
@@ -33,10 +33,11 @@ BASELINE = "baseline"
 
 @dataclass
 class Pair:
-    """Who flies each UAV: ``None`` for the baseline, else the role's :class:`evaluate.Policy`."""
+    """Who flies each UAV: ``None`` for the baseline, else the role's
+    :class:`policy_files.Policy`."""
 
     name: str
-    policies: dict[str, evaluate.Policy | None]
+    policies: dict[str, policy_files.Policy | None]
     sources: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -79,11 +80,11 @@ class Pair:
         return out
 
 
-def load_role(source: str | Path, role: str) -> evaluate.Policy | None:
-    """``"baseline"`` (None) or a policy folder for ``role`` (:func:`evaluate.load_trained`)."""
+def load_role(source: str | Path, role: str) -> policy_files.Policy | None:
+    """``"baseline"`` (None) or a policy folder for ``role`` (:func:`policy_files.load_trained`)."""
     if str(source) == BASELINE:
         return None
-    return evaluate.load_trained(Path(source), role)
+    return policy_files.load_trained(Path(source), role)
 
 
 def load_pair(
