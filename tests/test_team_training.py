@@ -21,6 +21,7 @@ import pytest
 import torch
 
 from tandemlift import evaluate as ev
+from tandemlift import policy_files as pf
 
 pytest.importorskip("skrl")
 pytest.importorskip("pettingzoo")
@@ -152,7 +153,7 @@ def test_smoke_run_writes_loadable_team_policies(tmp_path):
         assert record["curve"] and record["curve"][-1]["timesteps"] == 192
         assert record["curve"][-1]["episodes"] >= 2  # 2 s episodes: 40 steps each
         # the pickle-free loader of tandemlift evaluate reads it as a single-agent folder
-        policy = ev.load_trained(folder, role)
+        policy = pf.load_trained(folder, role)
         assert policy.env_kwargs["action_mode"] == "residual"
         obs = np.zeros(24 if role == "leader" else 15, np.float32)
         assert policy.make_act(None)(obs).shape == (2,)
@@ -180,7 +181,7 @@ def test_warm_start_copies_a_single_agent_policy_exactly():
     with tiny_skrl_env(init={"leader": str(ROOT / "train/policies/leader")}) as (cfg, env):
         agent = TA.build_agent(cfg, env)
         assert TA.warm_start(agent, cfg) == {"leader": str(ROOT / "train/policies/leader")}
-        shipped = ev.load_trained(ROOT / "train/policies/leader", "leader").make_act(None)
+        shipped = pf.load_trained(ROOT / "train/policies/leader", "leader").make_act(None)
         obs, _ = env.reset()
         rng = np.random.default_rng(1)
         rows = [obs["leader"][0].numpy(), *rng.normal(size=(8, 24)).astype(np.float32)]
@@ -215,8 +216,8 @@ def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
     cfg = T.effective_config(args)
     assert cfg.mappo.critic_warmup == 1000
     out = T.train(args, cfg)
-    shipped = ev.load_trained(ROOT / "train/policies/leader", "leader").make_act(None)
-    team = ev.load_trained(out / "leader", "leader").make_act(None)
+    shipped = pf.load_trained(ROOT / "train/policies/leader", "leader").make_act(None)
+    team = pf.load_trained(out / "leader", "leader").make_act(None)
     rng = np.random.default_rng(2)
     for x in rng.normal(size=(16, 24)).astype(np.float32):
         assert team(x).tobytes() == shipped(x).tobytes()

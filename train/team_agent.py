@@ -26,7 +26,7 @@ from skrl.resources.preprocessors.torch import RunningStandardScaler
 from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
 from team_env import ENV_IDS, TeamSkrlEnv
 
-from tandemlift import evaluate
+from tandemlift import policy_files
 
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 
@@ -106,7 +106,7 @@ def sb3_init(body: torch.nn.Sequential, head: torch.nn.Linear, head_gain: float)
 class ObsNormalizer(RunningStandardScaler):
     """skrl's running observation statistics, applied with SB3 ``VecNormalize``'s arithmetic
     (float64 ``clip((x - mean) / sqrt(var + epsilon))``, then float32), so the saved
-    ``normalization.json`` read by :mod:`tandemlift.evaluate` reproduces the trained actor bit
+    ``normalization.json`` read by :mod:`tandemlift.policy_files` reproduces the trained actor bit
     for bit."""
 
     frozen = False
@@ -196,18 +196,18 @@ def warm_start(agent, cfg: TeamConfig) -> dict[str, str]:
         folder = getattr(cfg.init, a)
         if folder is None:
             continue
-        record = json.loads((Path(folder) / evaluate.TRAINING_FILE).read_text())
+        record = json.loads((Path(folder) / policy_files.TRAINING_FILE).read_text())
         env = record["config"]["env"]
         if env["id"] != ENV_IDS[a] or env.get("action_mode") != cfg.env.action_mode(a):
             raise ValueError(
                 f"[init] {a}: {folder} is a {env['id']} {env.get('action_mode')} policy, "
                 f"the team trains a {cfg.env.action_mode(a)} {a}"
             )
-        evaluate.load_trained(Path(folder), a)  # every check of the pickle-free loader
-        state = torch.load(Path(folder) / evaluate.WEIGHTS_FILE, weights_only=True)
+        policy_files.load_trained(Path(folder), a)  # every check of the pickle-free loader
+        state = torch.load(Path(folder) / policy_files.WEIGHTS_FILE, weights_only=True)
         actor = agent.policies[a]
         actor.load_state_dict({k: state[sb3] for k, sb3 in actor_keys(actor).items()}, strict=True)
-        norm = json.loads((Path(folder) / evaluate.NORMALIZATION_FILE).read_text())
+        norm = json.loads((Path(folder) / policy_files.NORMALIZATION_FILE).read_text())
         pre = agent._observation_preprocessor[a]
         if norm["norm_obs"] and isinstance(pre, ObsNormalizer):
             rms = norm["obs_rms"]

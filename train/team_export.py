@@ -1,7 +1,7 @@
 """The trained actors of ``train/train_team.py`` as single-agent policy folders, and their check.
 
 Each role's folder is one that ``tandemlift evaluate`` loads as it loads a single-agent one,
-without unpickling anything (:mod:`tandemlift.evaluate`, :mod:`tandemlift.policies`):
+without unpickling anything (:mod:`tandemlift.policy_files`, :mod:`tandemlift.policies`):
 ``policy.pth`` holds the actor's weights in the layout of SB3's ``MlpPolicy`` (the per-agent
 value head of that layout is zero, since the critic that trained the actor is centralised and
 lives in the checkpoint), ``normalization.json`` the actor's observation statistics and
@@ -22,7 +22,7 @@ from team_agent import Actor, ObsNormalizer, actor_keys
 from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
 from team_env import ENV_IDS
 
-from tandemlift import evaluate
+from tandemlift import policy_files
 
 
 def sb3_state_dict(actor: Actor, template: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -40,7 +40,7 @@ def sb3_state_dict(actor: Actor, template: dict[str, torch.Tensor]) -> dict[str,
 
 def role_config(cfg: TeamConfig, role: str) -> dict[str, Any]:
     """The role's view of the team config in ``train/config.py``'s schema (what
-    :func:`tandemlift.evaluate.load_trained` rebuilds the actor and its env settings from)."""
+    :func:`tandemlift.policy_files.load_trained` rebuilds the actor and its env settings from)."""
     e, m = cfg.env, cfg.mappo
     return {
         "env": {
@@ -76,17 +76,17 @@ def role_config(cfg: TeamConfig, role: str) -> dict[str, Any]:
 
 
 def normalization(pre: Any, obs_size: int, gamma: float, clip_obs: float) -> dict[str, Any]:
-    """``normalization.json`` (the format of :func:`tandemlift.evaluate.normalization_record`)
+    """``normalization.json`` (the format of :func:`tandemlift.policy_files.normalization_record`)
     of an actor's observation normaliser (none: identity)."""
     if not isinstance(pre, ObsNormalizer):
-        rec = evaluate.normalization_record(None, obs_size)
+        rec = policy_files.normalization_record(None, obs_size)
         return {**rec, "gamma": gamma}
 
     def floats(t: torch.Tensor) -> list[float]:
         return [float(x) for x in t.detach().cpu().double().numpy()]
 
     return {
-        "format": evaluate.NORMALIZATION_FORMAT,
+        "format": policy_files.NORMALIZATION_FORMAT,
         "norm_obs": True,
         "norm_reward": False,
         "clip_obs": float(pre.clip_threshold),
@@ -105,16 +105,16 @@ def normalization(pre: Any, obs_size: int, gamma: float, clip_obs: float) -> dic
 def save_actor(agent, cfg: TeamConfig, role: str, folder: Path, record: dict) -> None:
     """Writes ``folder/{training.json, policy.pth, normalization.json}`` for ``role``."""
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / evaluate.TRAINING_FILE).write_text(
+    (folder / policy_files.TRAINING_FILE).write_text(
         json.dumps({**record, "role": role, "config": role_config(cfg, role)}, indent=2) + "\n"
     )
-    template, _ = evaluate.network_from_training(folder, role)
+    template, _ = policy_files.network_from_training(folder, role)
     state = sb3_state_dict(agent.policies[role], template.state_dict())
-    torch.save(state, folder / evaluate.WEIGHTS_FILE)
+    torch.save(state, folder / policy_files.WEIGHTS_FILE)
     pre = agent._observation_preprocessor[role]
     size = agent.observation_spaces[role].shape[0]
     norm = normalization(pre, size, cfg.mappo.gamma, cfg.mappo.clip_obs)
-    (folder / evaluate.NORMALIZATION_FILE).write_text(
+    (folder / policy_files.NORMALIZATION_FILE).write_text(
         json.dumps(norm, indent=2, allow_nan=False) + "\n"
     )
 
@@ -134,9 +134,9 @@ def check_saved(agent, out: Path, observations: dict[str, np.ndarray]) -> None:
     statistics (some far out, clipped)."""
     rng = np.random.default_rng(0)
     for role in ROLES:
-        act = evaluate.load_trained(out / role, role).make_act(None)
+        act = policy_files.load_trained(out / role, role).make_act(None)
         raw = [np.asarray(observations[role], np.float32)]
-        norm = json.loads((out / role / evaluate.NORMALIZATION_FILE).read_text())["obs_rms"]
+        norm = json.loads((out / role / policy_files.NORMALIZATION_FILE).read_text())["obs_rms"]
         mean, var = np.asarray(norm["mean"]), np.asarray(norm["var"])
         spread = np.sqrt(var + 1e-8) * rng.choice([1.0, 30.0], (64, 1))
         raw.append((mean + spread * rng.normal(size=(64, mean.size))).astype(np.float32))
