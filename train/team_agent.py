@@ -24,21 +24,21 @@ from skrl.multi_agents.torch.ippo import IPPO, IPPO_CFG
 from skrl.multi_agents.torch.mappo import MAPPO, MAPPO_CFG
 from skrl.resources.preprocessors.torch import RunningStandardScaler
 from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
-from team_env import ENV_IDS, TeamSkrlEnv
+from team_env import TeamSkrlEnv
 
 from tandemlift import policy_files
-
-ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
-
+from tandemlift.evaluate import ENV_IDS
 
 # --- Networks --------------------------------------------------------------------------------
 
 
 def mlp(n_in: int, arch: tuple[int, ...], activation: str) -> torch.nn.Sequential:
     """Linear / activation pairs, as SB3's ``MlpExtractor`` builds each of its two nets."""
+    # The activation class a policy folder's network is rebuilt with (policy_files).
+    act = getattr(torch.nn, policy_files.ACTIVATIONS[activation])
     layers: list[torch.nn.Module] = []
     for width in arch:
-        layers += [torch.nn.Linear(n_in, width), ACTIVATIONS[activation]()]
+        layers += [torch.nn.Linear(n_in, width), act()]
         n_in = width
     return torch.nn.Sequential(*layers)
 

@@ -20,8 +20,6 @@ from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, 
 import tandemlift
 from tandemlift.envs import TeamVectorEnv
 
-ENV_IDS = {"leader": "TandemLift/Leader-v0", "follower": "TandemLift/Follower-v0"}
-
 
 def state_index(name: str) -> int:
     """Index of a leader observation component in ``TeamVectorEnv.state()`` (the leader's

@@ -20,9 +20,9 @@ import numpy as np
 import torch
 from team_agent import Actor, ObsNormalizer, actor_keys
 from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
-from team_env import ENV_IDS
 
 from tandemlift import policy_files
+from tandemlift.evaluate import ENV_IDS
 
 
 def sb3_state_dict(actor: Actor, template: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
