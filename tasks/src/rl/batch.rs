@@ -399,10 +399,12 @@ impl<A: Agents> EnvBatch<A> {
 
     /// Every agent's baseline action of every sub-env as `info` reports it, (N, agents * 2).
     pub fn baseline_actions(&self) -> Vec<f64> {
-        self.envs
-            .iter()
-            .flat_map(|e| e.baseline_actions_row())
-            .collect()
+        // One buffer for the batch: the baseline policy asks for this every step.
+        let mut out = vec![0.0; self.envs.len() * A::COUNT * 2];
+        for (row, env) in out.chunks_exact_mut(A::COUNT * 2).zip(&self.envs) {
+            env.write_baseline_actions(row);
+        }
+        out
     }
 }
 

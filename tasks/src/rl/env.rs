@@ -72,7 +72,7 @@ pub trait Agents: Send + Sized {
     fn obs_dim(&self, core: &EpisodeCore) -> usize;
     /// An error unless `obs` is as long as a row of observations.
     fn check_obs(&self, core: &EpisodeCore, obs: &[f32]) -> Result<(), TaskError>;
-    /// Writes the row's observations.
+    /// Writes the row's observations into `obs`, which [`Agents::check_obs`] accepted.
     fn observe(&self, core: &EpisodeCore, obs: &mut [f32]) -> Result<(), TaskError>;
     /// The leader's and the follower's force override for one action per agent (`None`: that
     /// agent's baseline force).
@@ -131,6 +131,7 @@ impl<A: Agents> Env<A> {
     /// Writes the current observations (a team row: the leader's, then the follower's, each
     /// from its own stack only).
     pub fn observe(&self, obs: &mut [f32]) -> Result<(), TaskError> {
+        self.agents.check_obs(&self.core, obs)?;
         self.agents.observe(&self.core, obs)
     }
 
@@ -143,7 +144,7 @@ impl<A: Agents> Env<A> {
     ) -> Result<(), TaskError> {
         self.agents.check_obs(&self.core, obs)?;
         self.core.reset(seed)?;
-        self.observe(obs)?;
+        self.agents.observe(&self.core, obs)?;
         self.info_row(info);
         Ok(())
     }
@@ -165,7 +166,7 @@ impl<A: Agents> Env<A> {
         let terms = RewardTerms::of(&errors);
         self.agents.rewards(&self.core, &terms, row.rewards);
         self.info_of(&errors, &terms, row.info);
-        self.observe(row.obs)?;
+        self.agents.observe(&self.core, row.obs)?;
         Ok(ending)
     }
 
@@ -180,11 +181,10 @@ impl<A: Agents> Env<A> {
         self.info_of(&e, &RewardTerms::of(&e), info);
     }
 
-    /// Each agent's baseline action of the last outer step, as `info` reports it.
-    pub fn baseline_actions_row(&self) -> Vec<f64> {
-        let mut out = vec![0.0; A::COUNT * 2];
-        self.agents.baseline_actions(&self.core, &mut out);
-        out
+    /// Writes each agent's baseline action of the last outer step, as `info` reports it
+    /// (`A::COUNT * 2` numbers).
+    pub fn write_baseline_actions(&self, out: &mut [f64]) {
+        self.agents.baseline_actions(&self.core, out);
     }
 
     /// `info` from the current instant's errors and reward terms.
@@ -304,7 +304,7 @@ impl TandemEnv {
     /// ([`action::baseline_action`]).
     pub fn baseline_action(&self) -> [f64; 2] {
         let mut out = [0.0; 2];
-        self.agents.baseline_actions(&self.core, &mut out);
+        self.write_baseline_actions(&mut out);
         out
     }
 

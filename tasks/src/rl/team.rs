@@ -178,7 +178,6 @@ impl Agents for Team {
     }
 
     fn observe(&self, core: &EpisodeCore, obs: &mut [f32]) -> Result<(), TaskError> {
-        check_row(obs)?;
         let (leader, follower) = obs.split_at_mut(Role::Leader.obs_dim());
         core.observe(Role::Leader, false, leader)?;
         core.observe(Role::Follower, false, follower)
@@ -254,7 +253,7 @@ impl TeamEnv {
     /// Each agent's baseline action of the last outer step, leader first.
     pub fn baseline_actions(&self) -> [f64; 4] {
         let mut out = [0.0; 4];
-        self.agents.baseline_actions(&self.core, &mut out);
+        self.write_baseline_actions(&mut out);
         out
     }
 
