@@ -82,11 +82,16 @@ impl BaselineRun {
 
     /// Every recorded signal, as a dict of 1-D float64 arrays.
     fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for (name, col) in self.inner.trace().columns() {
-            d.set_item(name, col.into_pyarray(py))?;
-        }
-        Ok(d)
+        trace_to_py(py, self.inner.trace())
+    }
+
+    /// The rows recorded since the last call (or the start), as `trace()` gives them, handed
+    /// over: the run keeps only what its metrics need, so that a long run written to disk as
+    /// it goes stays flat in memory. `trace()` then holds the rows not yet taken; `metrics()`
+    /// covers every row.
+    fn take_trace<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let taken = self.inner.take_trace();
+        trace_to_py(py, &taken)
     }
 
     /// The obstacle world of a planning scenario (`obstacles`, `popup`), None for the others: a
@@ -182,6 +187,18 @@ fn scenario_names() -> Vec<&'static str> {
 #[pyfunction]
 fn scenario_description(name: &str) -> PyResult<String> {
     guarded(|| scenarios::description(name))
+}
+
+/// A trace as a dict of column name -> float64 array.
+fn trace_to_py<'py>(
+    py: Python<'py>,
+    trace: &tandemlift_tasks::trace::Trace,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, col) in trace.columns() {
+        d.set_item(name, col.into_pyarray(py))?;
+    }
+    Ok(d)
 }
 
 /// A run's metrics as the dict `metrics.json` holds.

@@ -112,9 +112,17 @@ fn keyword_value(name: &str, kind: &KeywordValue, v: &Bound<'_, PyAny>) -> PyRes
 /// enough that a typo cannot exhaust memory.
 const MAX_ENVS: usize = 4096;
 
-/// A count: an int in 1..=MAX_ENVS (`TypeError` for a non-int or a bool, `InvalidArgumentError`
-/// outside).
-fn count(name: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
+/// The most points `reference_path` samples.
+const MAX_SAMPLES: usize = 1_000_000;
+
+/// Every index, count and size a method of the vector env takes passes here: an int (a numpy
+/// integer included) in `range` (`TypeError` for a non-int or a bool, `InvalidArgumentError`
+/// outside, negative numbers included).
+fn int_in(
+    name: &str,
+    v: &Bound<'_, PyAny>,
+    range: std::ops::RangeInclusive<usize>,
+) -> PyResult<usize> {
     if v.is_instance_of::<PyBool>() {
         return Err(type_error(name, "an int", v));
     }
@@ -123,13 +131,19 @@ fn count(name: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
         .map_err(|_| type_error(name, "an int", v))?;
     usize::try_from(i)
         .ok()
-        .filter(|n| (1..=MAX_ENVS).contains(n))
+        .filter(|n| range.contains(n))
         .ok_or_else(|| {
+            let (lo, hi) = (range.start(), range.end());
             to_py(TaskError::invalid(
                 name,
-                format!("must be in 1..={MAX_ENVS}, got {i}"),
+                format!("must be in {lo}..={hi}, got {i}"),
             ))
         })
+}
+
+/// A count of sub-envs: an int in 1..=MAX_ENVS.
+fn count(name: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
+    int_in(name, v, 1..=MAX_ENVS)
 }
 
 /// Applies `kwargs` through `set`, each converted to the kind `kind` gives its name (an unknown
@@ -249,7 +263,13 @@ pub struct NativeVecEnv {
 }
 
 impl NativeVecEnv {
-    fn closed_loop(&self, index: usize) -> PyResult<&ClosedLoop> {
+    /// Sub-env `index` checked: an int in 0..num_envs.
+    fn index(&self, index: &Bound<'_, PyAny>) -> PyResult<usize> {
+        int_in("index", index, 0..=self.len().saturating_sub(1))
+    }
+
+    fn closed_loop(&self, index: &Bound<'_, PyAny>) -> PyResult<&ClosedLoop> {
+        let index = self.index(index)?;
         guarded(|| self.batch.core(index))?
             .closed_loop()
             .ok_or_else(|| TandemLiftError::new_err("no episode: call reset() first"))
@@ -447,11 +467,12 @@ impl NativeVecEnv {
     #[pyo3(signature = (index, waypoints, segment_times, at = None))]
     fn schedule_leader_reference(
         &mut self,
-        index: usize,
+        index: &Bound<'_, PyAny>,
         waypoints: Vec<(f64, f64)>,
         segment_times: Vec<f64>,
         at: Option<f64>,
     ) -> PyResult<()> {
+        let index = self.index(index)?;
         let points: Vec<Vector2<f64>> =
             waypoints.iter().map(|&(x, y)| Vector2::new(x, y)).collect();
         let batch = &mut self.batch;
@@ -463,7 +484,11 @@ impl NativeVecEnv {
     }
 
     /// Positions for drawing sub-env `index`: bodies, cable ends, the reference now.
-    fn render_state<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+    fn render_state<'py>(
+        &self,
+        py: Python<'py>,
+        index: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let lp = self.closed_loop(index)?;
         let t = lp.truth();
         let d = PyDict::new(py);
@@ -485,11 +510,11 @@ impl NativeVecEnv {
     fn reference_path<'py>(
         &self,
         py: Python<'py>,
-        index: usize,
-        samples: usize,
+        index: &Bound<'py, PyAny>,
+        samples: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
         let lp = self.closed_loop(index)?;
-        let n = samples.max(2);
+        let n = int_in("samples", samples, 2..=MAX_SAMPLES)?;
         let end = lp.duration();
         let mut flat = Vec::with_capacity(2 * n);
         for k in 0..n {
@@ -502,8 +527,13 @@ impl NativeVecEnv {
     }
 
     /// Seed, scenario and drawn parameters of sub-env `index`'s episode.
-    fn episode_info<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
-        let env = guarded(|| self.batch.core(index))?;
+    fn episode_info<'py>(
+        &self,
+        py: Python<'py>,
+        index: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let i = self.index(index)?;
+        let env = guarded(|| self.batch.core(i))?;
         let lp = self.closed_loop(index)?;
         let p = &lp.sim().plant().config().payload;
         let d = PyDict::new(py);
@@ -526,13 +556,21 @@ impl NativeVecEnv {
     }
 
     /// Metrics of sub-env `index`'s episode so far (needs `record_trace=True`).
-    fn metrics<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyAny>> {
+    fn metrics<'py>(
+        &self,
+        py: Python<'py>,
+        index: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let lp = self.closed_loop(index)?;
         crate::metrics_to_py(py, &lp.metrics())
     }
 
     /// Trace of sub-env `index`'s episode so far (needs `record_trace=True`).
-    fn trace<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+    fn trace<'py>(
+        &self,
+        py: Python<'py>,
+        index: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let lp = self.closed_loop(index)?;
         let d = PyDict::new(py);
         for (name, col) in lp.trace().columns() {

@@ -850,7 +850,8 @@ def _cheap(argv: list[str]) -> bool:
 
 def check_cli_result(code: int, out: str, err: str, argv: list[str]) -> None:
     assert "Traceback" not in err, err
-    assert code in (0, 2), (code, err)
+    # 1 is `run`'s exit status for a flight that failed (what it flew is written).
+    assert code in ((0, 1, 2) if argv[0] == "run" else (0, 2)), (code, err)
     event(f"{argv[0]}: exit {code}")
     if code == 2:
         assert "error" in err, err
@@ -861,6 +862,7 @@ def check_cli_result(code: int, out: str, err: str, argv: list[str]) -> None:
         assert "NaN" not in text and "Infinity" not in text
         metrics = json.loads(text)
         assert metrics["failure"] is None or isinstance(metrics["failure"], str)
+        assert (code == 1) == bool(metrics["failure"]), (code, metrics["failure"])
         assert (folder / "trace.csv").exists()
 
 

@@ -195,7 +195,7 @@ def test_a_run_with_an_absurd_impulse_ends_cleanly_either_way(tmp_path, capsys):
         assert "impulse" in captured.err
         assert not out.exists()
     else:
-        assert code == 0
+        assert code in (0, 1)
         text = (out / "metrics.json").read_text()
         assert "NaN" not in text
         json.loads(text)
@@ -211,7 +211,8 @@ def test_a_failed_run_writes_trace_metrics_and_plots(tmp_path, capsys):
     f = tmp_path / "crash.toml"
     f.write_text(CRASH)
     out = tmp_path / "d"
-    assert main(["run", "S", "--scenario-file", str(f), "--out", str(out)]) == 0
+    # A flight that failed exits 1, as an evaluation with failed episodes does.
+    assert main(["run", "S", "--scenario-file", str(f), "--out", str(out)]) == 1
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["failure"] and metrics["duration"] < 16
     rows = (out / "trace.csv").read_text().splitlines()
@@ -255,7 +256,7 @@ def test_a_core_error_during_the_run_is_written_as_the_failure(tmp_path, monkeyp
 
     monkeypatch.setattr(cli._core, "BaselineRun", Failing)
     out = tmp_path / "d"
-    assert main(["run", "S", "--out", str(out), "--no-plots"]) == 0
+    assert main(["run", "S", "--out", str(out), "--no-plots"]) == 1
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["failure"].startswith("error: ") and "boom" in metrics["failure"]
     assert len((out / "trace.csv").read_text().splitlines()) > 10

@@ -38,12 +38,22 @@ const REST_SPEED_FRACTION: f64 = 1e-9;
 /// Samples per segment used by [`MinSnap::with_speed`] to find the peak speed.
 const PEAK_SAMPLES_PER_SEGMENT: usize = 256;
 
+/// Most pieces (segments between waypoints) of one trajectory. The KKT system of eq 74 is dense,
+/// about 16 rows a piece, and its full-pivot LU costs the cube of that: measured on this
+/// project's 2-core machines, 16 pieces solve in 0.02 s, 64 in about 2 s, 128 in about 30 s.
+/// Sixty-four keep every construction (a retimed reference solves twice) within seconds and
+/// the matrix within a megabyte; a longer flight is a sequence of references (a switch, a replan).
+pub const MAX_PIECES: usize = 64;
+
 /// Why a minimum-snap trajectory cannot be built.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum MinSnapError {
     /// A trajectory needs a start and an end.
     #[error("minimum snap needs at least 2 waypoints, got {0}")]
     TooFewWaypoints(usize),
+    /// More pieces than [`MAX_PIECES`]: the dense KKT system would take too long to solve.
+    #[error("{0} waypoints make {pieces} minimum-snap pieces, more than the bound of {MAX_PIECES} (the closed-form solve is a dense system of about (16 pieces)^2 entries)", pieces = .0 - 1)]
+    TooManyWaypoints(usize),
     /// One segment time per pair of consecutive waypoints.
     #[error("{waypoints} waypoints need {} segment times, got {times}", waypoints - 1)]
     LengthMismatch { waypoints: usize, times: usize },
@@ -98,6 +108,9 @@ fn snap_hessian() -> [[f64; NC]; NC] {
 fn check_waypoints(waypoints: &[Vector2<f64>]) -> Result<(), MinSnapError> {
     if waypoints.len() < 2 {
         return Err(MinSnapError::TooFewWaypoints(waypoints.len()));
+    }
+    if waypoints.len() > MAX_PIECES + 1 {
+        return Err(MinSnapError::TooManyWaypoints(waypoints.len()));
     }
     for (index, w) in waypoints.iter().enumerate() {
         if !(w.x.is_finite() && w.y.is_finite()) {
@@ -1008,6 +1021,15 @@ mod tests {
             MinSnap::with_speed(&w, 0.0),
             Err(MinSnapError::InvalidSpeed(_))
         ));
+        // One piece past the bound is refused before anything is allocated for it.
+        let many: Vec<_> = (0..=MAX_PIECES + 1)
+            .map(|k| Vector2::new(k as f64, 0.0))
+            .collect();
+        let e = MinSnap::new(&many, &vec![1.0; MAX_PIECES + 1]).unwrap_err();
+        assert_eq!(e, MinSnapError::TooManyWaypoints(MAX_PIECES + 2));
+        assert!(e
+            .to_string()
+            .contains("65 minimum-snap pieces, more than the bound of 64"));
         let dup = vec![w[0], w[1], w[1]];
         assert_eq!(
             MinSnap::with_speed(&dup, 1.0),

@@ -15,7 +15,7 @@ A bad argument (a seed outside [0, 2**64), an ``--out`` that is empty, a file or
 created, an unknown scenario, a bad scenario file) is one ``tandemlift: error: ...`` line on
 stderr and exit code 2, before anything is written. A run that fails (a crash, a divergence, a
 numerical error) still writes what it flew, with ``metrics.json``'s ``failure`` naming why, and
-exits 0; Ctrl-C (SIGINT) stops a run within a fraction of a second, writes what it has
+exits 1; Ctrl-C (SIGINT) stops a run within a fraction of a second, writes what it has
 (``failure``: ``interrupted (SIGINT) at t = ... s``) and exits 130. ``metrics.json`` writes a
 NaN or infinite metric as ``null``; the printed table shows it as ``-``. An evaluation episode
 that could not run to its end (it raised, or its Ray worker kept dying) is a ``job failed`` row
@@ -51,6 +51,9 @@ CHUNK_SECONDS = 0.1
 EXIT_SIGINT = 130
 #: The exit code of an evaluation some of whose episodes failed to run (the tables are written).
 EXIT_FAILED_JOBS = 1
+#: The exit code of a run whose flight failed (a crash, a divergence, a numerical error): what
+#: it flew is written, as for an evaluation's failed jobs.
+EXIT_FLIGHT_FAILED = 1
 #: The most seeds ``--seeds`` may list.
 MAX_SEEDS = 1_000_000
 
@@ -105,12 +108,6 @@ class _Progress(LineBar):
             self.last_pct = pct
         self._open = self.interactive and pct < 100
         self.stream.flush()
-
-
-def write_trace_csv(trace: dict[str, np.ndarray], path: Path) -> None:
-    names = list(trace.keys())
-    data = np.column_stack([np.asarray(trace[n], dtype=float) for n in names])
-    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
 
 
 def format_value(value: Any, spec: str = ".3f", unit: str = "") -> str:
@@ -201,6 +198,41 @@ def seed_arg(text: str) -> int:
         ) from None
 
 
+class _TraceWriter:
+    """``trace.csv`` written as the run goes: the rows the run hands over (``take_trace``) are
+    appended chunk by chunk, so that a long run's memory stays flat. A header of the column
+    names, then one line a row, each value ``%.9g`` (``nan`` for NaN): the same bytes whatever the
+    chunks."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._file = None
+
+    def append(self, trace: dict[str, np.ndarray]) -> None:
+        names = list(trace.keys())
+        if self._file is None:
+            self._file = open(self.path, "w")  # noqa: SIM115 (closed in close())
+            self._file.write(",".join(names) + "\n")
+        n = len(trace[names[0]]) if names else 0
+        if n:
+            data = np.column_stack([np.asarray(trace[k], dtype=float) for k in names])
+            np.savetxt(self._file, data, delimiter=",", fmt="%.9g")
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+
+
+def _read_trace_csv(path: Path) -> dict[str, np.ndarray]:
+    """A ``trace.csv`` read back as columns (for the plots of a run written as it went)."""
+    with open(path) as f:
+        names = f.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if data.size == 0:
+        data = np.zeros((0, len(names)))
+    return {n: data[:, k] for k, n in enumerate(names)}
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     out: Path = args.out
     # Everything is checked (scenario, scenario file, gains, seed) before the folder is made.
@@ -208,31 +240,39 @@ def cmd_run(args: argparse.Namespace) -> int:
         run = _core.BaselineRun(
             args.scenario, seed=args.seed, scenario_file=args.scenario_file, gains=args.gains
         )
+        make_out_folder(out)
+        writer = _TraceWriter(out / "trace.csv")
         progress = _Progress(f"{args.scenario} seed {args.seed}")
         error = None
-        while not run.done and not sigint.caught:
-            try:
-                run.advance(CHUNK_SECONDS)
-            except _core.TandemLiftError as exc:  # the core ends failed runs; just in case
-                error = f"error: {exc}"
-                break
-            progress(run.time, run.duration)
-        progress.close()
+        try:
+            writer.append(run.take_trace())
+            while not run.done and not sigint.caught:
+                try:
+                    run.advance(CHUNK_SECONDS)
+                except _core.TandemLiftError as exc:  # the core ends failed runs; just in case
+                    error = f"error: {exc}"
+                    break
+                writer.append(run.take_trace())
+                progress(run.time, run.duration)
+            writer.append(run.take_trace())
+        except OSError as exc:
+            raise CliError(f"cannot write {writer.path}: {exc}") from None
+        finally:
+            progress.close()
+            writer.close()
     interrupted = sigint.caught
-    make_out_folder(out)
-    trace = run.trace()
     metrics = run.metrics()
     metrics["gains"] = args.gains
     if interrupted:
         metrics["failure"] = f"interrupted (SIGINT) at t = {run.time:.2f} s"
     elif error is not None and not metrics.get("failure"):
         metrics["failure"] = error
-    write_trace_csv(trace, out / "trace.csv")
     write_metrics_json(metrics, out / "metrics.json")
     if not args.no_plots and not interrupted:
         try:
             from tandemlift.plots import plot_run, plot_world
 
+            trace = _read_trace_csv(out / "trace.csv")
             title = f"{args.scenario} (seed {args.seed}, {args.gains} gains)"
             for p in plot_run(trace, out, title=title):
                 print(f"wrote {p}")
@@ -251,11 +291,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"{metrics.get('replans', '-')} replan(s), "
             f"min clearance {format_value(metrics.get('min_clearance'), '.2f', 'm')})"
         )
-    if metrics.get("failure"):
-        print(f"\nrun ended early: {metrics['failure']}")
     if interrupted:
         print(f"tandemlift: {metrics['failure']}; wrote what was flown", file=sys.stderr)
         return EXIT_SIGINT
+    if metrics.get("failure"):
+        print(f"\nrun ended early: {metrics['failure']}")
+        return EXIT_FLIGHT_FAILED
     return 0
 
 

@@ -79,37 +79,82 @@ pub struct Metrics {
 impl Metrics {
     /// Metrics of a trace.
     pub fn from_trace(scenario: &str, seed: u64, trace: &Trace, failure: Option<String>) -> Self {
-        let rows = &trace.rows;
-        let rmse_map = RMSE_SIGNALS
-            .iter()
-            .map(|(name, f)| (name.to_string(), rmse(rows.iter().map(f))))
-            .collect();
-        let col = |f: Signal| rows.iter().map(f).collect::<Vec<_>>();
-        let mut std = BTreeMap::new();
-        std.insert("x_e".to_string(), std_dev(&col(|r| r.x_e)));
-        std.insert("y_e".to_string(), std_dev(&col(|r| r.y_e)));
-        let mut max_abs = BTreeMap::new();
-        for (name, f) in [
-            ("x_e", (|r: &TraceRow| r.x_e) as Signal),
-            ("y_e", |r| r.y_e),
-            ("theta_e", |r| r.theta_e),
-        ] {
-            let m = rows.iter().map(|r| f(r).abs()).fold(0.0, f64::max);
-            max_abs.insert(name.to_string(), m);
+        let mut acc = MetricsAccumulator::default();
+        acc.add(&trace.rows);
+        acc.metrics(scenario, seed, failure)
+    }
+}
+
+/// The metrics of a trace whose rows arrive in batches and need not be kept: what a run that
+/// streams its trace to disk computes its metrics with. Each sum, maximum and count is folded
+/// row by row in the order of the rows, so the result is bit for bit that of
+/// [`Metrics::from_trace`] on all the rows at once. Only x_e and y_e are kept per row (the
+/// standard deviations take their mean first): 16 bytes a row.
+#[derive(Debug, Clone, Default)]
+pub struct MetricsAccumulator {
+    squares: [f64; RMSE_SIGNALS.len()],
+    rows: usize,
+    x_e: Vec<f64>,
+    y_e: Vec<f64>,
+    max_abs: [f64; 3],
+    last_trigger: Option<f64>,
+    trigger_switches: usize,
+    last_t: Option<f64>,
+}
+
+impl MetricsAccumulator {
+    /// Folds in the next rows of the trace.
+    pub fn add(&mut self, rows: &[TraceRow]) {
+        for r in rows {
+            for (sum, (_, f)) in self.squares.iter_mut().zip(RMSE_SIGNALS) {
+                let v = f(r);
+                *sum += v * v;
+            }
+            self.rows += 1;
+            self.x_e.push(r.x_e);
+            self.y_e.push(r.y_e);
+            for (m, v) in self.max_abs.iter_mut().zip([r.x_e, r.y_e, r.theta_e]) {
+                *m = m.max(v.abs());
+            }
+            if self.last_trigger.is_some_and(|t| t != r.trigger) {
+                self.trigger_switches += 1;
+            }
+            self.last_trigger = Some(r.trigger);
+            self.last_t = Some(r.t);
         }
-        let trigger_switches = rows
-            .windows(2)
-            .filter(|w| w[0].trigger != w[1].trigger)
-            .count();
-        Self {
+    }
+
+    /// The metrics of every row folded in so far.
+    pub fn metrics(&self, scenario: &str, seed: u64, failure: Option<String>) -> Metrics {
+        let rmse = RMSE_SIGNALS
+            .iter()
+            .zip(self.squares)
+            .map(|((name, _), sum)| {
+                let v = if self.rows == 0 {
+                    0.0
+                } else {
+                    (sum / self.rows as f64).sqrt()
+                };
+                (name.to_string(), v)
+            })
+            .collect();
+        let mut std = BTreeMap::new();
+        std.insert("x_e".to_string(), std_dev(&self.x_e));
+        std.insert("y_e".to_string(), std_dev(&self.y_e));
+        let max_abs = ["x_e", "y_e", "theta_e"]
+            .iter()
+            .zip(self.max_abs)
+            .map(|(name, m)| (name.to_string(), m))
+            .collect();
+        Metrics {
             scenario: scenario.to_string(),
             seed,
-            duration: rows.last().map_or(0.0, |r| r.t),
-            rmse: rmse_map,
+            duration: self.last_t.unwrap_or(0.0),
+            rmse,
             std,
             max_abs,
             failure,
-            trigger_switches,
+            trigger_switches: self.trigger_switches,
             goal_reached: None,
             goal_distance: None,
             replans: None,

@@ -19,8 +19,8 @@ pub use world::{PopupRecord, WorldView};
 
 use crate::ablation;
 use crate::error::TaskError;
-use crate::metrics::Metrics;
-use crate::scenarios::{ScenarioSpec, Timing};
+use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::scenarios::{limits, ScenarioSpec, Timing};
 use crate::trace::Trace;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_baselines::minsnap::MinSnap;
@@ -30,6 +30,7 @@ use tandemlift_baselines::stack::leader::Replan;
 use tandemlift_baselines::stack::{
     FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack, LeaderTelemetry,
 };
+use tandemlift_env::limits::format_number;
 use tandemlift_env::plant::InitialPose;
 use tandemlift_env::sim::Sim;
 use tandemlift_env::{GroundTruth, UavId};
@@ -47,6 +48,8 @@ pub struct ClosedLoop {
     limits: FailureLimits,
     slack_since: [Option<f64>; 2],
     trace: Trace,
+    /// The rows [`ClosedLoop::take_trace`] handed out, folded into the run's metrics.
+    taken: MetricsAccumulator,
     record: bool,
     failure: Option<String>,
     world: Option<WorldState>,
@@ -56,10 +59,76 @@ pub struct ClosedLoop {
 }
 
 /// When a run whose reference ends at `reference_end` ends: `hold` later (plus a world's
-/// `settle`), at `max_duration` at the latest.
+/// `settle`), at `max_duration` at the latest, and without one at
+/// [`limits::DEFAULT_LENGTH_BOUND`] (a reference that an in-flight replan made longer is cut there).
 fn end_after(reference_end: f64, hold: f64, settle: f64, max_duration: Option<f64>) -> f64 {
     let end = reference_end + hold + settle;
-    max_duration.map_or(end, |d| end.min(d))
+    end.min(max_duration.unwrap_or(limits::DEFAULT_LENGTH_BOUND))
+}
+
+/// The episode's length is bounded and covers at least one control period: `Ok` or why not,
+/// naming the keys that set it.
+fn check_length(
+    reference_end: f64,
+    hold: f64,
+    settle: f64,
+    max_duration: Option<f64>,
+    period: f64,
+) -> Result<(), TaskError> {
+    let invalid = |field: &str, reason: String| TaskError::Invalid {
+        field: field.into(),
+        reason,
+    };
+    if let Some(d) = max_duration {
+        if !limits::DURATION.contains(d) {
+            let range = limits::DURATION.describe();
+            return Err(invalid(
+                "task.episode.duration",
+                format!("must be in {range}, got {d}"),
+            ));
+        }
+    }
+    if !(limits::EVENT_TIME.contains(hold) && limits::EVENT_TIME.contains(settle)) {
+        let range = limits::EVENT_TIME.describe();
+        return Err(invalid(
+            "task.episode.hold",
+            format!("hold ({hold} s) and settle time ({settle} s) must be in {range}"),
+        ));
+    }
+    if reference_end < period {
+        return Err(invalid(
+            "task.reference",
+            format!(
+                "lasts {} s, shorter than one control period ({period} s): nothing would be flown (a lower speed or a larger shape lengthens it)",
+                format_number(reference_end)
+            ),
+        ));
+    }
+    let whole = reference_end + hold + settle;
+    if max_duration.is_none() && whole > limits::DEFAULT_LENGTH_BOUND {
+        return Err(invalid(
+            "task.episode.duration",
+            format!(
+                "the episode would last {} s (reference {} s, hold {hold} s, settle {settle} s), \
+                 more than {} s, the most an episode lasts without task.episode.duration; set \
+                 it (at most {} s) to fly that long, or shorten the task",
+                format_number(whole),
+                format_number(reference_end),
+                limits::DEFAULT_LENGTH_BOUND,
+                limits::LENGTH_CAP
+            ),
+        ));
+    }
+    let end = end_after(reference_end, hold, settle, max_duration);
+    if end < period {
+        return Err(invalid(
+            "task.episode.duration",
+            format!(
+                "the episode would end at {end} s, before its first control step ends ({period} s)"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 impl ClosedLoop {
@@ -137,7 +206,10 @@ impl ClosedLoop {
             tuning,
         )?;
         let settle = world.as_ref().map_or(0.0, |w| w.spec.settle_time);
-        let end_time = end_after(leader.reference_end(), spec.hold, settle, spec.max_duration);
+        let period = sim.dt() * spec.timing.outer_steps as f64;
+        let reference_end = leader.reference_end();
+        check_length(reference_end, spec.hold, settle, spec.max_duration, period)?;
+        let end_time = end_after(reference_end, spec.hold, settle, spec.max_duration);
         Ok(Self {
             scenario: spec.name.clone(),
             seed,
@@ -151,6 +223,7 @@ impl ClosedLoop {
             max_duration: spec.max_duration,
             slack_since: [None, None],
             trace: Trace::default(),
+            taken: MetricsAccumulator::default(),
             record: true,
             failure: None,
             world,
@@ -210,10 +283,34 @@ impl ClosedLoop {
         self.follower.telemetry()
     }
 
-    /// Schedules a new leader reference from time `t` on (the follower is not told).
-    pub fn schedule_leader_reference(&mut self, t: f64, reference: Box<dyn Reference>) {
+    /// Schedules a new leader reference from time `t` on (the follower is not told). Refused
+    /// when it would end past the episode's bound (`task.episode.duration`, or
+    /// [`limits::DEFAULT_LENGTH_BOUND`] without one) or when `t` is not a time of the episode.
+    pub fn schedule_leader_reference(
+        &mut self,
+        t: f64,
+        reference: Box<dyn Reference>,
+    ) -> Result<(), TaskError> {
+        let bound = self.max_duration.unwrap_or(limits::DEFAULT_LENGTH_BOUND);
+        let end = t + reference.duration();
+        if !(t.is_finite() && t >= 0.0 && t <= bound) {
+            return Err(TaskError::Invalid {
+                field: "at".into(),
+                reason: format!("must be in [0, {bound}] s (the episode's bound), got {t}"),
+            });
+        }
+        if self.max_duration.is_none() && end > bound {
+            return Err(TaskError::Invalid {
+                field: "segment_times".into(),
+                reason: format!(
+                    "the new reference would end at {} s, past the episode's bound of {bound} s",
+                    format_number(end)
+                ),
+            });
+        }
         self.leader.schedule_reference(t, reference);
         self.end_time = self.end_time_now();
+        Ok(())
     }
 
     /// The end time for the leader's current reference schedule.
@@ -227,13 +324,24 @@ impl ClosedLoop {
         )
     }
 
+    /// The rows recorded since the last [`ClosedLoop::take_trace`] (all of them without one).
     pub fn trace(&self) -> &Trace {
         &self.trace
     }
 
+    /// Hands out the rows recorded so far and keeps only what the metrics need of them, so that
+    /// a run that writes its trace as it goes keeps its memory flat.
+    pub fn take_trace(&mut self) -> Trace {
+        let taken = std::mem::take(&mut self.trace);
+        self.taken.add(&taken.rows);
+        taken
+    }
+
+    /// The metrics of every row recorded, taken or not.
     pub fn metrics(&self) -> Metrics {
-        let mut m =
-            Metrics::from_trace(&self.scenario, self.seed, &self.trace, self.failure.clone());
+        let mut acc = self.taken.clone();
+        acc.add(&self.trace.rows);
+        let mut m = acc.metrics(&self.scenario, self.seed, self.failure.clone());
         if let Some(w) = &self.world {
             let c2 = self.sim.truth().c2_position.xy();
             let d = (c2 - Vector2::new(w.spec.goal.x, w.spec.goal.y)).norm();
@@ -379,5 +487,36 @@ impl ClosedLoop {
     /// are taken against.
     pub fn reference_at(&self, t: f64) -> RefSample {
         self.leader.reference_at(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_episode_is_at_least_one_period_and_at_most_its_bound() {
+        let period = 0.01;
+        let why = |r: f64, hold: f64, d: Option<f64>| {
+            check_length(r, hold, 0.0, d, period)
+                .err()
+                .map(|e| e.to_string())
+        };
+        assert_eq!(why(112.0, 5.0, None), None);
+        let short = why(0.005, 0.0, None).unwrap();
+        assert!(short.contains("shorter than one control period"), "{short}");
+        let long = why(4000.0, 0.0, None).unwrap();
+        assert!(long.contains("4000 s") && long.contains("3600"), "{long}");
+        // `duration` raises the bound up to the cap, and ends the episode there.
+        assert_eq!(why(4000.0, 0.0, Some(5000.0)), None);
+        assert_eq!(end_after(4000.0, 0.0, 0.0, Some(3000.0)), 3000.0);
+        assert!(why(4000.0, 0.0, Some(1e6)).unwrap().contains("86400"));
+        let early = why(10.0, 0.0, Some(0.005)).unwrap();
+        assert!(early.contains("0.01"), "{early}");
+        // Without a duration, a reference an in-flight replan lengthened is cut at the bound.
+        assert_eq!(
+            end_after(5000.0, 0.0, 0.0, None),
+            limits::DEFAULT_LENGTH_BOUND
+        );
     }
 }

@@ -317,8 +317,7 @@ impl EpisodeCore {
         let mut points = vec![now.p];
         points.extend_from_slice(waypoints);
         let reference = MinSnap::with_start(&points, segment_times, &StartState::of(&now))?;
-        ep.lp.schedule_leader_reference(t, Box::new(reference));
-        Ok(())
+        ep.lp.schedule_leader_reference(t, Box::new(reference))
     }
 }
 

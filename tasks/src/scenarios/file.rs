@@ -8,6 +8,7 @@
 //! naming the key (`task.reference.radius`) and the line it is on. Paths inside a file (a map)
 //! resolve against the file's folder.
 
+use super::limits::{self, Range, MAX_PIECES, MAX_POPUPS};
 use super::{ObstacleWorld, PopupObstacle, RefSpec, ScenarioSpec, SwitchSpec};
 use crate::closed_loop::FailureLimits;
 use crate::error::TaskError;
@@ -19,6 +20,7 @@ use std::sync::Arc;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 use tandemlift_baselines::planning::{retime, OccupancyMap, PlanError, PlanningSpec, Pose};
+use tandemlift_env::limits::format_number;
 use tandemlift_env::scenario::Scenario;
 use toml::Spanned;
 
@@ -137,29 +139,28 @@ struct WorldTable {
     settle_time: Option<Spanned<f64>>,
     goal_tolerance: Option<Spanned<f64>>,
     planning: Option<PlanningTable>,
-    #[serde(default)]
-    popups: Vec<PopupTable>,
+    popups: Option<Spanned<Vec<PopupTable>>>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PlanningTable {
-    v_max: Option<f64>,
-    waypoint_spacing: Option<f64>,
-    min_radius: Option<f64>,
-    margin: Option<f64>,
-    propeller_radius: Option<f64>,
-    bar_radius: Option<f64>,
+    v_max: Option<Spanned<f64>>,
+    waypoint_spacing: Option<Spanned<f64>>,
+    min_radius: Option<Spanned<f64>>,
+    margin: Option<Spanned<f64>>,
+    propeller_radius: Option<Spanned<f64>>,
+    bar_radius: Option<Spanned<f64>>,
     /// x_min, x_max, y_min, y_max [N].
-    bounds: Option<[f64; 4]>,
+    bounds: Option<Spanned<[f64; 4]>>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PopupTable {
-    time: f64,
-    min: [f64; 2],
-    max: [f64; 2],
+    time: Spanned<f64>,
+    min: Spanned<[f64; 2]>,
+    max: Spanned<[f64; 2]>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -229,61 +230,76 @@ impl Reader<'_> {
         ))
     }
 
-    fn finite(&self, key: &str, v: &Spanned<f64>) -> Result<f64, TaskError> {
+    /// A value of `range` (NaN and infinities never are).
+    fn ranged(&self, key: &str, v: &Spanned<f64>, range: Range) -> Result<f64, TaskError> {
         let x = *v.get_ref();
-        if !x.is_finite() {
-            return self.err(key, v.span(), format!("must be finite, got {x}"));
+        if !range.contains(x) {
+            return self.err(
+                key,
+                v.span(),
+                format!("must be in {}, got {}", range.describe(), format_number(x)),
+            );
         }
         Ok(x)
     }
 
-    /// A finite value for which `ok` holds; `rule` says what `ok` asks ("> 0").
-    fn checked(
+    /// Every coordinate of `xs` in `range`; `what` names them in the error.
+    fn all_in(
         &self,
         key: &str,
-        v: &Spanned<f64>,
-        ok: fn(f64) -> bool,
-        rule: &str,
-    ) -> Result<f64, TaskError> {
-        let x = self.finite(key, v)?;
-        if !ok(x) {
-            return self.err(key, v.span(), format!("must be {rule}, got {x}"));
+        span: std::ops::Range<usize>,
+        xs: impl IntoIterator<Item = f64>,
+        range: Range,
+        what: &str,
+    ) -> Result<(), TaskError> {
+        match xs.into_iter().find(|x| !range.contains(*x)) {
+            None => Ok(()),
+            Some(x) => self.err(
+                key,
+                span,
+                format!(
+                    "{what} must be in {}, got {}",
+                    range.describe(),
+                    format_number(x)
+                ),
+            ),
         }
-        Ok(x)
-    }
-
-    fn positive(&self, key: &str, v: &Spanned<f64>) -> Result<f64, TaskError> {
-        self.checked(key, v, |x| x > 0.0, "> 0")
-    }
-
-    fn non_negative(&self, key: &str, v: &Spanned<f64>) -> Result<f64, TaskError> {
-        self.checked(key, v, |x| x >= 0.0, ">= 0")
     }
 
     fn point(&self, key: &str, v: &Spanned<[f64; 2]>) -> Result<Vector2<f64>, TaskError> {
         let [x, y] = *v.get_ref();
-        if !(x.is_finite() && y.is_finite()) {
-            return self.err(key, v.span(), "must be finite");
-        }
+        self.all_in(key, v.span(), [x, y], limits::COORDINATE, "each coordinate")?;
         Ok(Vector2::new(x, y))
     }
 
+    /// At least `min` and at most `MAX_PIECES + 1` points, counted before any is converted.
     fn points(
         &self,
         key: &str,
         v: &Spanned<Vec<[f64; 2]>>,
+        min: usize,
     ) -> Result<Vec<Vector2<f64>>, TaskError> {
         let pts = v.get_ref();
-        if pts.len() < 2 {
+        if pts.len() < min {
             return self.err(
                 key,
                 v.span(),
-                format!("needs at least 2 points, got {}", pts.len()),
+                format!("needs at least {min} points, got {}", pts.len()),
             );
         }
-        if pts.iter().flatten().any(|c| !c.is_finite()) {
-            return self.err(key, v.span(), "must be finite");
+        if pts.len() > MAX_PIECES + 1 {
+            return self.err(
+                key,
+                v.span(),
+                format!(
+                    "has {} points, more than the bound of {} ({MAX_PIECES} minimum-snap pieces)",
+                    pts.len(),
+                    MAX_PIECES + 1
+                ),
+            );
         }
+        let coords = pts.iter().flatten().copied();
+        self.all_in(key, v.span(), coords, limits::COORDINATE, "each coordinate")?;
         Ok(pts.iter().map(|&[x, y]| Vector2::new(x, y)).collect())
     }
 
@@ -304,17 +320,21 @@ impl Reader<'_> {
                 ),
             );
         }
-        if t.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-            return self.err(key, v.span(), "every segment time must be finite and > 0");
-        }
+        let range = limits::SEGMENT_TIME;
+        self.all_in(
+            key,
+            v.span(),
+            t.iter().copied(),
+            range,
+            "every segment time",
+        )?;
         Ok(t.clone())
     }
 
     fn pose(&self, key: &str, v: &Spanned<[f64; 3]>) -> Result<Pose, TaskError> {
         let [x, y, th] = *v.get_ref();
-        if ![x, y, th].iter().all(|c| c.is_finite()) {
-            return self.err(key, v.span(), "must be finite");
-        }
+        self.all_in(key, v.span(), [x, y], limits::COORDINATE, "x and y")?;
+        self.all_in(key, v.span(), [th], limits::ANGLE, "theta")?;
         Ok(Pose::new(x, y, th))
     }
 
@@ -327,13 +347,49 @@ impl Reader<'_> {
         self.point(key, self.require(key, v, within)?)
     }
 
-    fn required_positive(
+    fn required(
         &self,
         key: &str,
         v: &Option<Spanned<f64>>,
+        range: Range,
         within: &Spanned<impl Sized>,
     ) -> Result<f64, TaskError> {
-        self.positive(key, self.require(key, v, within)?)
+        self.ranged(key, self.require(key, v, within)?, range)
+    }
+
+    /// `v` in `range` if given, else `default`.
+    fn optional(
+        &self,
+        key: &str,
+        v: &Option<Spanned<f64>>,
+        range: Range,
+        default: f64,
+    ) -> Result<f64, TaskError> {
+        v.as_ref()
+            .map_or(Ok(default), |v| self.ranged(key, v, range))
+    }
+
+    /// A size derived from `key` (pieces of a shape): at most `bound`, checked before anything
+    /// of that size exists.
+    fn bounded_size(
+        &self,
+        key: &str,
+        v: &Spanned<f64>,
+        size: f64,
+        what: &str,
+        bound: usize,
+    ) -> Result<usize, TaskError> {
+        if size > bound as f64 {
+            return self.err(
+                key,
+                v.span(),
+                format!(
+                    "{} gives {size} {what}, more than the bound of {bound}",
+                    format_number(*v.get_ref())
+                ),
+            );
+        }
+        Ok(size as usize)
     }
 
     fn require<'v, T>(
@@ -404,7 +460,7 @@ pub fn parse(
     let experiment = baseline == "experiment";
     let mut spec = super::catalogue::base_spec(name, experiment, world.clone(), placeholder, gains);
     if let Some(a) = &task.altitude {
-        spec.altitude = r.positive("task.altitude", a)?;
+        spec.altitude = r.ranged("task.altitude", a, limits::ALTITUDE)?;
     }
     match (&task.reference, &task.world) {
         (Some(reference), None) => spec.reference = reference_of(&r, reference)?,
@@ -440,22 +496,11 @@ pub fn parse(
             );
         }
         let s = sw.get_ref();
-        let points = r.points("task.switch.points", &s.points).or_else(|_| {
-            // One point after the switch point is enough: the switch starts where the first
-            // reference is at `time`.
-            let pts = s.points.get_ref();
-            if pts.len() == 1 && pts[0].iter().all(|c| c.is_finite()) {
-                Ok(vec![Vector2::new(pts[0][0], pts[0][1])])
-            } else {
-                r.err(
-                    "task.switch.points",
-                    s.points.span(),
-                    "needs at least 1 finite point",
-                )
-            }
-        })?;
+        // One point after the switch point is enough: the switch starts where the first
+        // reference is at `time`.
+        let points = r.points("task.switch.points", &s.points, 1)?;
         spec.switch = Some(SwitchSpec {
-            time: r.non_negative("task.switch.time", &s.time)?,
+            time: r.ranged("task.switch.time", &s.time, limits::EVENT_TIME)?,
             segment_times: r.times("task.switch.segment_times", &s.segment_times, points.len())?,
             waypoints: points,
         });
@@ -463,30 +508,25 @@ pub fn parse(
     if let Some(ep) = &task.episode {
         let e = ep.get_ref();
         if let Some(h) = &e.hold {
-            spec.hold = r.non_negative("task.episode.hold", h)?;
+            spec.hold = r.ranged("task.episode.hold", h, limits::EVENT_TIME)?;
         }
         if let Some(d) = &e.duration {
-            spec.max_duration = Some(r.positive("task.episode.duration", d)?);
+            spec.max_duration = Some(r.ranged("task.episode.duration", d, limits::DURATION)?);
         }
-        let mut limits = FailureLimits::default();
+        let mut fail = FailureLimits::default();
         if let Some(v) = &e.max_tracking_error {
-            limits.max_tracking_error = r.positive("task.episode.max_tracking_error", v)?;
+            let key = "task.episode.max_tracking_error";
+            fail.max_tracking_error = r.ranged(key, v, limits::LENGTH)?;
         }
         if let Some(v) = &e.max_slack_time {
-            limits.max_slack_time = r.positive("task.episode.max_slack_time", v)?;
+            let key = "task.episode.max_slack_time";
+            fail.max_slack_time = r.ranged(key, v, limits::SLACK_TIME)?;
         }
         if let Some(v) = &e.max_tilt_deg {
-            let deg = r.positive("task.episode.max_tilt_deg", v)?;
-            if deg > 180.0 {
-                return r.err(
-                    "task.episode.max_tilt_deg",
-                    v.span(),
-                    format!("must be <= 180, got {deg}"),
-                );
-            }
-            limits.max_tilt = deg.to_radians();
+            let deg = r.ranged("task.episode.max_tilt_deg", v, limits::TILT_DEG)?;
+            fail.max_tilt = deg.to_radians();
         }
-        spec.limits = limits;
+        spec.limits = fail;
     }
     Ok(ParsedFile {
         world,
@@ -501,9 +541,13 @@ fn shape_points(
     t: &ReferenceTable,
     within: &Spanned<ReferenceTable>,
 ) -> Result<Vec<Vector2<f64>>, TaskError> {
-    let laps = match &t.laps {
-        Some(l) => r.positive("task.reference.laps", l)?,
-        None => 1.0,
+    let laps_key = "task.reference.laps";
+    let laps = r.optional(laps_key, &t.laps, limits::LAPS, 1.0)?;
+    // The number of pieces a shape of `laps` laps makes, checked against the bound before its
+    // points are made.
+    let pieces = |n: f64| match &t.laps {
+        Some(l) => r.bounded_size(laps_key, l, n, "minimum-snap pieces", MAX_PIECES),
+        None => Ok(n as usize),
     };
     let kind = t.kind.get_ref().as_str();
     let pts = match kind {
@@ -518,25 +562,23 @@ fn shape_points(
                 );
             }
             // `laps` passes, there and back.
-            let passes = laps.round().max(1.0) as usize;
+            let passes = pieces(laps.round().max(1.0))?;
             (0..=passes)
                 .map(|k| if k % 2 == 0 { a } else { b })
                 .collect()
         }
         "circle" => {
             let c = r.required_point("task.reference.center", &t.center, within)?;
-            let radius = r.required_positive("task.reference.radius", &t.radius, within)?;
-            let phi0 = match &t.start_angle {
-                Some(a) => r.finite("task.reference.start_angle", a)?,
-                None => 0.0,
-            };
+            let radius = r.required("task.reference.radius", &t.radius, limits::LENGTH, within)?;
+            let angle_key = "task.reference.start_angle";
+            let phi0 = r.optional(angle_key, &t.start_angle, limits::ANGLE, 0.0)?;
             let dir = if t.clockwise.unwrap_or(false) {
                 -1.0
             } else {
                 1.0
             };
             // Twelve points a lap keep minimum snap within a few per cent of the radius.
-            let n = (12.0 * laps).ceil().max(4.0) as usize;
+            let n = pieces((12.0 * laps).ceil().max(4.0))?;
             (0..=n)
                 .map(|k| {
                     let phi = phi0 + dir * TAU * laps * k as f64 / n as f64;
@@ -547,14 +589,12 @@ fn shape_points(
         "lemniscate" => {
             // Lemniscate of Gerono: x = a sin s, y = b sin s cos s, through the centre twice a lap.
             let c = r.required_point("task.reference.center", &t.center, within)?;
-            let a = 0.5 * r.required_positive("task.reference.width", &t.width, within)?;
-            let b = r.required_positive("task.reference.height", &t.height, within)?;
-            let heading = match &t.heading {
-                Some(h) => r.finite("task.reference.heading", h)?,
-                None => 0.0,
-            };
+            let a = 0.5 * r.required("task.reference.width", &t.width, limits::LENGTH, within)?;
+            let b = r.required("task.reference.height", &t.height, limits::LENGTH, within)?;
+            let heading_key = "task.reference.heading";
+            let heading = r.optional(heading_key, &t.heading, limits::ANGLE, 0.0)?;
             let (ch, sh) = (heading.cos(), heading.sin());
-            let n = (16.0 * laps).ceil().max(8.0) as usize;
+            let n = pieces((16.0 * laps).ceil().max(8.0))?;
             (0..=n)
                 .map(|k| {
                     let s = TAU * laps * k as f64 / n as f64;
@@ -565,10 +605,10 @@ fn shape_points(
         }
         "rounded_rectangle" => {
             let c = r.required_point("task.reference.center", &t.center, within)?;
-            let w = r.required_positive("task.reference.width", &t.width, within)?;
-            let h = r.required_positive("task.reference.height", &t.height, within)?;
+            let w = r.required("task.reference.width", &t.width, limits::LENGTH, within)?;
+            let h = r.required("task.reference.height", &t.height, limits::LENGTH, within)?;
             let rc_key = "task.reference.corner_radius";
-            let rc = r.required_positive(rc_key, &t.corner_radius, within)?;
+            let rc = r.required(rc_key, &t.corner_radius, limits::LENGTH, within)?;
             if 2.0 * rc > w.min(h) {
                 return r.err(
                     rc_key,
@@ -592,7 +632,10 @@ fn shape_points(
                     lap.push(Vector2::new(cx + rc * a.cos(), cy + rc * a.sin()));
                 }
             }
-            let whole = laps.round().max(1.0) as usize;
+            // Thirteen points a lap.
+            let whole = laps.round().max(1.0);
+            pieces(13.0 * whole)?;
+            let whole = whole as usize;
             let mut pts = Vec::new();
             for _ in 0..whole {
                 pts.extend(lap.iter().map(|p| c + p));
@@ -619,11 +662,11 @@ fn reference_of(r: &Reader<'_>, within: &Spanned<ReferenceTable>) -> Result<RefS
     let t = within.get_ref();
     if t.kind.get_ref() == "waypoints" {
         let pts_field = r.require("task.reference.points", &t.points, within)?;
-        let points = r.points("task.reference.points", pts_field)?;
+        let points = r.points("task.reference.points", pts_field, 2)?;
         let segment_times = match (&t.segment_times, &t.speed) {
             (Some(st), None) => r.times("task.reference.segment_times", st, points.len() - 1)?,
             (None, Some(v)) => {
-                let v = r.positive("task.reference.speed", v)?;
+                let v = r.ranged("task.reference.speed", v, limits::SPEED)?;
                 retime(&points, v)?.segment_times().to_vec()
             }
             _ => {
@@ -641,7 +684,7 @@ fn reference_of(r: &Reader<'_>, within: &Spanned<ReferenceTable>) -> Result<RefS
     }
     let points = shape_points(r, t, within)?;
     let speed_key = "task.reference.speed";
-    let speed = r.required_positive(speed_key, &t.speed, within)?;
+    let speed = r.required(speed_key, &t.speed, limits::SPEED, within)?;
     let ms = retime(&points, speed)?;
     Ok(RefSpec {
         segment_times: ms.segment_times().to_vec(),
@@ -654,7 +697,7 @@ fn world_of(
     w: &WorldTable,
     source: &Source<'_>,
 ) -> Result<ObstacleWorld, TaskError> {
-    let resolution = r.positive("task.world.resolution", &w.resolution)?;
+    let resolution = r.ranged("task.world.resolution", &w.resolution, limits::RESOLUTION)?;
     let origin = match &w.origin {
         Some(o) => r.point("task.world.origin", o)?,
         None => Vector2::zeros(),
@@ -664,10 +707,12 @@ fn world_of(
         .read(rel)
         .or_else(|e| r.err("task.world.map", w.map.span(), e))?;
     let map = if path.extension().is_some_and(|e| e == "pgm") {
-        let threshold = match &w.threshold {
-            Some(t) => r.positive("task.world.threshold", t)?,
-            None => 0.65,
-        };
+        let threshold = r.optional(
+            "task.world.threshold",
+            &w.threshold,
+            limits::THRESHOLD,
+            0.65,
+        )?;
         OccupancyMap::from_pgm_bytes(&bytes, resolution, origin, threshold)
     } else {
         let text = String::from_utf8(bytes)
@@ -675,6 +720,19 @@ fn world_of(
         OccupancyMap::from_text_grid(&text, resolution, origin)
     }
     .map_err(PlanError::from)?;
+    let cells = map.width() * map.height();
+    if cells > limits::MAX_MAP_CELLS {
+        return r.err(
+            "task.world.map",
+            w.map.span(),
+            format!(
+                "{} x {} cells, more than the bound of {} cells",
+                map.width(),
+                map.height(),
+                limits::MAX_MAP_CELLS
+            ),
+        );
+    }
     let defaults = PlanningSpec {
         v_max: 1.0,
         waypoint_spacing: 1.5,
@@ -686,52 +744,117 @@ fn world_of(
     };
     let planning = match &w.planning {
         None => defaults,
-        Some(p) => PlanningSpec {
-            v_max: p.v_max.unwrap_or(defaults.v_max),
-            waypoint_spacing: p.waypoint_spacing.unwrap_or(defaults.waypoint_spacing),
-            bounds: p
-                .bounds
-                .map_or(defaults.bounds, |[x_min, x_max, y_min, y_max]| {
-                    ForceBounds {
-                        x_min,
-                        x_max,
-                        y_min,
-                        y_max,
-                    }
-                }),
-            min_radius: p.min_radius.unwrap_or(defaults.min_radius),
-            margin: p.margin.unwrap_or(defaults.margin),
-            propeller_radius: p.propeller_radius.unwrap_or(defaults.propeller_radius),
-            bar_radius: p.bar_radius.unwrap_or(defaults.bar_radius),
-        },
+        Some(p) => planning_of(r, p, defaults)?,
     };
+    let no_popups = Vec::new();
+    let popups = w.popups.as_ref().map_or(&no_popups, |p| p.get_ref());
+    if popups.len() > MAX_POPUPS {
+        return r.err(
+            "task.world.popups",
+            w.popups.as_ref().map_or(0..0, |p| p.span()),
+            format!(
+                "has {} popups, more than the bound of {MAX_POPUPS}",
+                popups.len()
+            ),
+        );
+    }
+    let popups = popups
+        .iter()
+        .map(|p| {
+            Ok(PopupObstacle {
+                time: r.ranged("task.world.popups.time", &p.time, limits::EVENT_TIME)?,
+                min: r.point("task.world.popups.min", &p.min)?,
+                max: r.point("task.world.popups.max", &p.max)?,
+            })
+        })
+        .collect::<Result<Vec<_>, TaskError>>()?;
     Ok(ObstacleWorld {
         map: Arc::new(map),
         start: r.pose("task.world.start", &w.start)?,
         goal: r.pose("task.world.goal", &w.goal)?,
-        popups: w
-            .popups
-            .iter()
-            .map(|p| PopupObstacle {
-                time: p.time,
-                min: Vector2::new(p.min[0], p.min[1]),
-                max: Vector2::new(p.max[0], p.max[1]),
-            })
-            .collect(),
+        popups,
         sensing_range: match &w.sensing_range {
-            Some(s) => Some(r.positive("task.world.sensing_range", s)?),
+            Some(s) => Some(r.ranged("task.world.sensing_range", s, limits::LENGTH)?),
             None => None,
         },
         replan: w.replan.unwrap_or(true),
-        settle_time: match &w.settle_time {
-            Some(s) => r.non_negative("task.world.settle_time", s)?,
-            None => 5.0,
-        },
-        goal_tolerance: match &w.goal_tolerance {
-            Some(s) => r.non_negative("task.world.goal_tolerance", s)?,
-            None => 1.0,
-        },
+        settle_time: r.optional(
+            "task.world.settle_time",
+            &w.settle_time,
+            limits::EVENT_TIME,
+            5.0,
+        )?,
+        goal_tolerance: r.optional(
+            "task.world.goal_tolerance",
+            &w.goal_tolerance,
+            limits::CLEARANCE,
+            1.0,
+        )?,
         planning,
+    })
+}
+
+/// `[task.world.planning]` over `defaults`, every given value in its range.
+fn planning_of(
+    r: &Reader<'_>,
+    p: &PlanningTable,
+    defaults: PlanningSpec,
+) -> Result<PlanningSpec, TaskError> {
+    let key = |k: &str| format!("task.world.planning.{k}");
+    let value = |k: &str, v: &Option<Spanned<f64>>, range: Range, default: f64| {
+        r.optional(&key(k), v, range, default)
+    };
+    let bounds = match &p.bounds {
+        None => defaults.bounds,
+        Some(b) => {
+            let [x_min, x_max, y_min, y_max] = *b.get_ref();
+            let k = key("bounds");
+            r.all_in(
+                &k,
+                b.span(),
+                *b.get_ref(),
+                limits::FORCE_BOUND,
+                "each bound",
+            )?;
+            if !(x_min < x_max && y_min < y_max) {
+                return r.err(&k, b.span(), "needs x_min < x_max and y_min < y_max");
+            }
+            ForceBounds {
+                x_min,
+                x_max,
+                y_min,
+                y_max,
+            }
+        }
+    };
+    Ok(PlanningSpec {
+        v_max: value("v_max", &p.v_max, limits::PLAN_SPEED, defaults.v_max)?,
+        waypoint_spacing: value(
+            "waypoint_spacing",
+            &p.waypoint_spacing,
+            limits::WAYPOINT_SPACING,
+            defaults.waypoint_spacing,
+        )?,
+        bounds,
+        min_radius: value(
+            "min_radius",
+            &p.min_radius,
+            limits::LENGTH,
+            defaults.min_radius,
+        )?,
+        margin: value("margin", &p.margin, limits::CLEARANCE, defaults.margin)?,
+        propeller_radius: value(
+            "propeller_radius",
+            &p.propeller_radius,
+            limits::CLEARANCE,
+            defaults.propeller_radius,
+        )?,
+        bar_radius: value(
+            "bar_radius",
+            &p.bar_radius,
+            limits::CLEARANCE,
+            defaults.bar_radius,
+        )?,
     })
 }
 
@@ -912,6 +1035,66 @@ mod tests {
         for (task, words) in cases {
             let e = spec(task).err().unwrap().to_string();
             assert!(words.iter().all(|w| e.contains(w)), "{task:?}: {e}");
+        }
+    }
+
+    /// Values the old "finite and > 0" rules accepted but that allocate without end, fly
+    /// nothing or run for years: each is one error naming the key, the value and the bound.
+    #[test]
+    fn hostile_values_name_the_key_the_value_and_the_bound() {
+        let circle = |extra: &str| {
+            format!("[task.reference]\nkind = \"circle\"\ncenter = [0, 0]\nradius = 6\n{extra}")
+        };
+        let line = "[task.reference]\nkind = \"line\"\nstart = [0, 0]\nend = [5, 0]\nspeed = 1\n";
+        let many: Vec<String> = (0..100_000).map(|k| format!("[{}, 0]", k % 7)).collect();
+        let cases: Vec<(String, &[&str])> = vec![
+            (
+                circle("speed = 0.6\nlaps = 1e9"),
+                &["task.reference.laps", "must be in [0.01, 1000]", "1e9", "line 7"],
+            ),
+            (
+                circle("speed = 0.6\nlaps = 10"),
+                &["task.reference.laps", "120 minimum-snap pieces", "bound of 64"],
+            ),
+            (
+                format!(
+                    "[task.reference]\nkind = \"waypoints\"\nspeed = 1\npoints = [{}]",
+                    many.join(", ")
+                ),
+                &["task.reference.points", "100000 points", "bound of 65"],
+            ),
+            (circle("speed = 1e6"), &["task.reference.speed", "[0.001, 100] m/s"]),
+            (circle("speed = 1e-12"), &["task.reference.speed", "1e-12"]),
+            (
+                circle("speed = 1").replace("radius = 6", "radius = 1e-9"),
+                &["task.reference.radius", "[0.001, 10000] m"],
+            ),
+            (
+                format!("{line}[task.episode]\nhold = 1e9"),
+                &["task.episode.hold", "[0, 86400] s", "1e9"],
+            ),
+            (
+                format!("{line}[task.switch]\ntime = 1e12\npoints = [[1, 1]]\nsegment_times = [2]"),
+                &["task.switch.time", "[0, 86400] s"],
+            ),
+            (
+                "[task.reference]\nkind = \"lemniscate\"\ncenter = [0, 0]\nwidth = 1e9\nheight = 5\nspeed = 1"
+                    .to_string(),
+                &["task.reference.width", "1e9"],
+            ),
+            (
+                "[task.reference]\nkind = \"waypoints\"\npoints = [[0, 0], [1, 0]]\nsegment_times = [1e-300]"
+                    .to_string(),
+                &["task.reference.segment_times", "[0.01, 86400] s"],
+            ),
+            (
+                format!("{line}[task.episode]\nduration = 1e7"),
+                &["task.episode.duration", "[0.01, 86400] s"],
+            ),
+        ];
+        for (task, words) in &cases {
+            let e = spec(task).err().unwrap().to_string();
+            assert!(words.iter().all(|w| e.contains(w)), "{task:.200}: {e}");
         }
     }
 

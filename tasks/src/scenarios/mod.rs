@@ -6,6 +6,7 @@
 
 mod catalogue;
 pub mod file;
+pub mod limits;
 pub mod named;
 
 pub use named::{by_name, by_name_with, description, from_file, is_path, NAMES};
