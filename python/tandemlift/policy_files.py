@@ -86,6 +86,16 @@ _NORM_KEYS = {
 _RMS_KEYS = {"mean", "var", "count"}
 
 
+#: Bounds of a network description, checked before anything is built: at most this many hidden
+#: layers, of at most this many units each, and this many parameters in all (actor and critic
+#: with their heads, float32: 128 MiB). The shipped policies have two layers of 64 or 256.
+MAX_LAYERS = 16
+MAX_UNITS = 4096
+MAX_PARAMETERS = 1 << 25
+#: ``log_std_init``'s range: a standard deviation from 2e-9 to 7.4 on actions in [-1, 1].
+LOG_STD_RANGE = (-20.0, 2.0)
+
+
 class PolicyLoadError(ValueError):
     """A policy folder that cannot be loaded; the message is one line and names the file."""
 
@@ -163,10 +173,22 @@ def _network_spec(record: Any, file: Path) -> dict[str, Any]:
     if not isinstance(net_arch, list) or not all(
         isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in net_arch
     ):
-        raise _fail(file, f"config.ppo.net_arch must be a list of positive integers: {net_arch!r}")
+        raise _fail(
+            file, f"config.ppo.net_arch must be a list of positive integers: {_one_line(net_arch)}"
+        )
+    if len(net_arch) > MAX_LAYERS:
+        raise _fail(file, f"config.ppo.net_arch has {len(net_arch)} layers, more than {MAX_LAYERS}")
+    widest = max(net_arch, default=0)
+    if widest > MAX_UNITS:
+        raise _fail(
+            file, f"config.ppo.net_arch asks for a layer of {widest} units, more than {MAX_UNITS}"
+        )
     log_std_init = _get(record, "config.ppo.log_std_init", file)
-    if not _is_number(log_std_init):
-        raise _fail(file, f"config.ppo.log_std_init must be a number: {log_std_init!r}")
+    lo, hi = LOG_STD_RANGE
+    if not (_is_number(log_std_init) and lo <= log_std_init <= hi):
+        raise _fail(
+            file, f"config.ppo.log_std_init must be a number in [{lo}, {hi}]: {log_std_init!r}"
+        )
     ppo = _get(record, "config.ppo", file)
     activation = ppo["activation_fn"] if "activation_fn" in ppo else _UNRECORDED_ACTIVATION
     if activation not in ACTIVATIONS:
@@ -191,6 +213,15 @@ def _spaces(env_id: str, kwargs: dict[str, Any], file: Path) -> tuple[gym.spaces
     return obs_space, act_space
 
 
+def parameter_count(net_arch: list[int], obs_size: int, action_size: int) -> int:
+    """The parameters of SB3's ``MlpPolicy`` for these sizes: separate actor and critic MLPs of
+    ``net_arch`` (weights and biases), the action head, the value head and ``log_std``."""
+    sizes = [obs_size, *net_arch]
+    trunk = sum(a * b + b for a, b in zip(sizes, sizes[1:], strict=False))
+    last = sizes[-1]
+    return 2 * trunk + (last * action_size + action_size) + (last + 1) + action_size
+
+
 def network_from_training(folder: Path, role: str) -> tuple[Any, dict[str, Any]]:
     """The untrained network ``folder/training.json`` describes, built as SB3's PPO builds its
     ``MlpPolicy`` (``PPO.policy_aliases["MlpPolicy"]``, ``ActorCriticPolicy``) for the spaces of
@@ -203,6 +234,13 @@ def network_from_training(folder: Path, role: str) -> tuple[Any, dict[str, Any]]
     env_id, kwargs = _env_settings(record, file, Path(folder), role)
     spec = _network_spec(record, file)
     obs_space, act_space = _spaces(env_id, kwargs, file)
+    n = parameter_count(spec["net_arch"], obs_space.shape[0], int(np.prod(act_space.shape)))
+    if n > MAX_PARAMETERS:
+        raise _fail(
+            file,
+            f"config.ppo.net_arch {spec['net_arch']} makes {n} parameters, more than "
+            f"{MAX_PARAMETERS}",
+        )
     policy = PPO.policy_aliases["MlpPolicy"](
         obs_space,
         act_space,
@@ -222,6 +260,14 @@ def _load_weights(file: Path, policy: Any) -> None:
 
     if not file.is_file():
         raise PolicyFileNotFoundError(f"{file}: missing")
+    # The file must hold this network's tensors, and torch.load reads all of it first.
+    expected_bytes = 4 * sum(t.numel() for t in policy.state_dict().values())
+    cap = 2 * expected_bytes + (1 << 20)
+    if file.stat().st_size > cap:
+        raise _fail(
+            file,
+            f"{file.stat().st_size} bytes, more than {cap} for the network of {TRAINING_FILE}",
+        )
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # e.g. on the pickle protocol of a foreign file

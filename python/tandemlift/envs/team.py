@@ -240,7 +240,7 @@ class TeamVectorEnv(NativeHandle):
         """Sub-env ``index``'s leader switches to a new reference (see
         ``TandemLiftEnv.schedule_leader_reference``); the follower is not told."""
         self.core.schedule_leader_reference(
-            int(index),
+            index,  # checked by the core: an int in [0, num_envs)
             [tuple(map(float, w)) for w in waypoints],
             [float(t) for t in segment_times],
             at,

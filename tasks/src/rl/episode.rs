@@ -313,6 +313,17 @@ impl EpisodeCore {
         if !(t.is_finite() && t >= 0.0) {
             return Err(invalid("at", format!("must be finite and >= 0, got {t}")));
         }
+        let most = tandemlift_baselines::minsnap::MAX_PIECES;
+        if waypoints.len() > most {
+            return Err(invalid(
+                "waypoints",
+                format!(
+                    "has {} points, more than the bound of {most} (a reference of at most {most} \
+                     minimum-snap pieces, from where the active one is at `at`)",
+                    waypoints.len()
+                ),
+            ));
+        }
         let now = ep.lp.reference_at(t);
         let mut points = vec![now.p];
         points.extend_from_slice(waypoints);
