@@ -14,6 +14,9 @@ cargo clippy --workspace --all-targets --release -- -D warnings
 echo "== ruff"
 ruff check python tests train benchmarks scripts
 ruff format --check python tests train benchmarks scripts
+echo "== docs: rustdoc without warnings, every cited path exists, no issue numbers or history"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
+python scripts/check_docs.py
 echo "== isolation: the paper's stacks cannot name ground truth"
 # Built alone, tandemlift-baselines gets tandemlift-env without its `world` feature: any use of
 # GroundTruth, Sim or Plant there fails to compile.

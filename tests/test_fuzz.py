@@ -390,8 +390,8 @@ def test_fuzz_env_keywords(kind, good, bad, seed, n):
 
 
 # Counts of any type. Valid ones stay at most 64 to keep examples fast; above the core's cap
-# (4096) a count is refused before anything is allocated (num_envs=10**7 used to abort the
-# process: "memory allocation of 6463422464 bytes failed").
+# (4096) a count is refused before anything is allocated (num_envs=10**7 would abort the
+# process otherwise: "memory allocation of 6463422464 bytes failed").
 counts = st.one_of(
     st.integers(-3, 4),
     st.integers(-(2**70), 64),

@@ -74,7 +74,7 @@ pub fn error_quaternion(
     q_ref.inverse() * q
 }
 
-/// Attitude after holding body rate `w` [rad/s] for `dt` [s]: q * exp(w dt / 2), exact for a
+/// Attitude after holding body rate `w` [rad/s] for `dt` \[s\]: q * exp(w dt / 2), exact for a
 /// constant rate (the paper's attitude kinematics, forward in time).
 pub fn integrate_body_rate(
     q: &UnitQuaternion<f64>,
@@ -84,7 +84,7 @@ pub fn integrate_body_rate(
     q * UnitQuaternion::from_scaled_axis(w * dt)
 }
 
-/// Heading of the body x axis in the world x-y plane [rad] (theta of the payload frame).
+/// Heading of the body x axis in the world x-y plane \[rad\] (theta of the payload frame).
 pub fn yaw_of_x_axis(q: &UnitQuaternion<f64>) -> f64 {
     let x = q * Vector3::x();
     x.y.atan2(x.x)

@@ -33,12 +33,12 @@ pub struct CurvatureConfig {
     pub window: usize,
     /// Polynomial degree, 2 or 3.
     pub degree: usize,
-    /// Samples closer in time than this to the previous kept one are skipped [s], so that a fast
+    /// Samples closer in time than this to the previous kept one are skipped \[s\], so that a fast
     /// control loop does not shrink the window's time span (which would amplify noise in x'').
     pub min_spacing: f64,
     /// Below this fitted speed the curvature is undefined and reported as 0 [m/s].
     pub min_speed: f64,
-    /// Cap on |rho| for straight paths [m].
+    /// Cap on |rho| for straight paths \[m\].
     pub rho_max: f64,
 }
 
@@ -75,7 +75,7 @@ pub struct CurvatureEstimate {
     /// Signed curvature [1/m], positive when the path turns left (centre on the +y side of the
     /// direction of travel); 0 when undefined (too few samples or too slow).
     pub kappa: f64,
-    /// Signed radius of curvature 1/kappa [m], |rho| capped at `rho_max` (a straight path gives
+    /// Signed radius of curvature 1/kappa \[m\], |rho| capped at `rho_max` (a straight path gives
     /// `rho_max`, with the sign of kappa, positive for exactly 0).
     pub rho: f64,
     /// Fitted velocity at the middle of the window [m/s].

@@ -66,11 +66,11 @@ pub struct FollowerGains {
     pub k_d: f64,
     /// Desired damping (eq 51) [N s/m].
     pub b_d: f64,
-    /// Desired inertia (eq 51) [kg].
+    /// Desired inertia (eq 51) \[kg\].
     pub m_d: f64,
-    /// Trigger enables when |F^_Fx| reaches this [N] (eqs 45-46).
+    /// Trigger enables when |F^_Fx| reaches this \[N\] (eqs 45-46).
     pub f_upper: f64,
-    /// Trigger disables when |F^_Fx| falls to this [N] (eq 45).
+    /// Trigger disables when |F^_Fx| falls to this \[N\] (eq 45).
     pub f_lower: f64,
 }
 
@@ -166,14 +166,14 @@ pub struct FollowerControlConfig {
     pub gains: FollowerGains,
     pub physical: FollowerPhysical,
     pub curvature: CurvatureConfig,
-    /// Initial estimate of x^B as a yaw angle from world +x [rad] (the payload's initial yaw,
+    /// Initial estimate of x^B as a yaw angle from world +x \[rad\] (the payload's initial yaw,
     /// known from the setup before take-off).
     pub initial_yaw: f64,
     /// Below this horizontal speed the axis estimate is held [m/s].
     pub axis_min_speed: f64,
-    /// Time constant of the axis low-pass [s] (0: follow the velocity direction directly).
+    /// Time constant of the axis low-pass \[s\] (0: follow the velocity direction directly).
     pub axis_tau: f64,
-    /// Time constant of the low-pass on the difference quotient of e [s] (0: raw).
+    /// Time constant of the low-pass on the difference quotient of e \[s\] (0: raw).
     pub e_dot_tau: f64,
 }
 
@@ -220,31 +220,31 @@ impl FollowerControlConfig {
 /// One update's inputs: the follower's own UKF estimates.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FollowerControlInput {
-    /// Time [s] (must increase between updates).
+    /// Time \[s\] (must increase between updates).
     pub t: f64,
-    /// Time since the previous update [s].
+    /// Time since the previous update \[s\].
     pub dt: f64,
-    /// Own position estimate, world [m].
+    /// Own position estimate, world \[m\].
     pub position: Vector3<f64>,
     /// Own velocity estimate, world [m/s].
     pub velocity: Vector3<f64>,
-    /// F^_F: the force its cable exerts on the payload, world [N].
+    /// F^_F: the force its cable exerts on the payload, world \[N\].
     pub force: Vector3<f64>,
 }
 
 /// One update's result.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FollowerControlOutput {
-    /// (F_Fx, F_Fy) of eqs 49 and 51 in the follower's x^B estimate frame [N]: the force command
+    /// (F_Fx, F_Fy) of eqs 49 and 51 in the follower's x^B estimate frame \[N\]: the force command
     /// for eq 53 (force on the payload convention).
     pub force: Vector2<f64>,
     /// The x^B estimate (unit, world horizontal).
     pub axis: Vector2<f64>,
-    /// `force` in world horizontal coordinates [N].
+    /// `force` in world horizontal coordinates \[N\].
     pub force_world_horizontal: Vector2<f64>,
     /// Whether the trigger is enabled (t in T^en, eq 47).
     pub triggered: bool,
-    /// F^_F projected on the axis estimate and on y^B [N].
+    /// F^_F projected on the axis estimate and on y^B \[N\].
     pub f_hat_x: f64,
     pub f_hat_y: f64,
     /// v^_Fx: own velocity along the axis estimate [m/s].
@@ -254,10 +254,10 @@ pub struct FollowerControlOutput {
     pub y_d: f64,
     pub e: f64,
     pub e_dot: f64,
-    /// Signed curvature of the own path [1/m] and radius (capped) [m].
+    /// Signed curvature of the own path [1/m] and radius (capped) \[m\].
     pub kappa: f64,
     pub rho: f64,
-    /// Normal acceleration a_n = v^2 kappa [m/s^2] and F_n = (m_p/2) a_n [N].
+    /// Normal acceleration a_n = v^2 kappa [m/s^2] and F_n = (m_p/2) a_n \[N\].
     pub a_n: f64,
     pub f_n: f64,
     /// Number of trigger switches so far.

@@ -68,13 +68,13 @@ pub struct GeometricGains {
     pub k_r: [f64; 3],
     /// Angular-rate gains k_W per body axis [N m s].
     pub k_omega: [f64; 3],
-    /// Largest angle between b3_d and e3 [rad]; default 35 deg. Larger tilts are rotated back onto
+    /// Largest angle between b3_d and e3 \[rad\]; default 35 deg. Larger tilts are rotated back onto
     /// the cone, keeping the horizontal direction of the thrust vector. Must be below 90 deg so the
     /// yaw construction of b1_d never degenerates.
     pub tilt_max: f64,
     /// Estimate W_d and W_d' from R_d between calls (true) or use zero (false). Default true.
     pub rate_feedforward: bool,
-    /// Time constant of the low-pass filters on W_d and W_d' [s]; default 0.04 s: 20 samples at
+    /// Time constant of the low-pass filters on W_d and W_d' \[s\]; default 0.04 s: 20 samples at
     /// 500 Hz to smooth the noise of the UKF force estimates, yet faster than the roll/pitch loop
     /// (1 / w_n = 0.1 s).
     pub feedforward_time_constant: f64,
@@ -134,7 +134,7 @@ impl GeometricGains {
 /// One step of the geometric controller (eqs 53-57).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeometricOutput {
-    /// Total thrust T along body z (eq 53), clamped at zero [N].
+    /// Total thrust T along body z (eq 53), clamped at zero \[N\].
     pub thrust: f64,
     /// Body-frame moment M (eq 54) [N m].
     pub moment: Vector3<f64>,
@@ -142,7 +142,7 @@ pub struct GeometricOutput {
     pub rotor_speeds: [f64; 4],
     /// Desired attitude R_d.
     pub r_d: Rotation3<f64>,
-    /// The thrust vector f = F + m g e3 + m v'_d (world) [N].
+    /// The thrust vector f = F + m g e3 + m v'_d (world) \[N\].
     pub force_cmd: Vector3<f64>,
     /// Whether the tilt limit moved b3_d away from f / |f|.
     pub tilt_limited: bool,
@@ -242,10 +242,10 @@ impl GeometricController {
 
     /// One control step (eqs 53-57).
     ///
-    /// `dt` is the time since the previous call [s] (used only by the W_d feed-forward),
+    /// `dt` is the time since the previous call \[s\] (used only by the W_d feed-forward),
     /// `attitude` the UAV's attitude R (body to world), `body_rates` W in the body frame [rad/s],
-    /// `force_on_payload` F, the force the UAV's cable must exert on the payload (world) [N],
-    /// `accel_ff` the feed-forward acceleration v'_d of the UAV (world) [m/s^2], `yaw_d` psi_d [rad].
+    /// `force_on_payload` F, the force the UAV's cable must exert on the payload (world) \[N\],
+    /// `accel_ff` the feed-forward acceleration v'_d of the UAV (world) [m/s^2], `yaw_d` psi_d \[rad\].
     #[allow(clippy::too_many_arguments)]
     pub fn update(
         &mut self,

@@ -74,7 +74,7 @@ impl LeaderGains {
     }
 }
 
-/// Per-component clipping bounds on F_L^B [N] (the experiment table "Upper and lower bounds of the
+/// Per-component clipping bounds on F_L^B \[N\] (the experiment table "Upper and lower bounds of the
 /// leader controller").
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ForceBounds {
@@ -128,8 +128,8 @@ impl ForceBounds {
     }
 }
 
-/// The payload quantities eqs 42-43 use: mass m_p [kg], yaw inertia I_zz about the centre [kg m^2],
-/// length L [m] (so r_{c2/p,x} = -L/2).
+/// The payload quantities eqs 42-43 use: mass m_p \[kg\], yaw inertia I_zz about the centre [kg m^2],
+/// length L \[m\] (so r_{c2/p,x} = -L/2).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LeaderPayloadModel {
     pub mass: f64,
@@ -214,28 +214,28 @@ impl LeaderControlConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LeaderControlInput {
     pub reference: RefSample,
-    /// Estimated position of c2 (eq 38), horizontal [m].
+    /// Estimated position of c2 (eq 38), horizontal \[m\].
     pub p_c2: Vector2<f64>,
-    /// Estimated payload yaw theta [rad].
+    /// Estimated payload yaw theta \[rad\].
     pub theta: f64,
     /// Estimated payload yaw rate omega [rad/s].
     pub omega: f64,
     /// Estimated longitudinal speed v of the payload (eq 39) [m/s].
     pub v: f64,
     /// The leader's estimate of F_Fy^B, the follower cable's transverse force on the payload in the
-    /// payload frame [N] (from UKF 2).
+    /// payload frame \[N\] (from UKF 2).
     pub f_follower_y: f64,
 }
 
 /// One update's result.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LeaderControlOutput {
-    /// (F_Lx^B, F_Ly^B) after clipping [N], payload frame: the force the leader's cable should exert
+    /// (F_Lx^B, F_Ly^B) after clipping \[N\], payload frame: the force the leader's cable should exert
     /// on the payload.
     pub force: Vector2<f64>,
-    /// (F_Lx^B, F_Ly^B) of eqs 42-43 before clipping [N].
+    /// (F_Lx^B, F_Ly^B) of eqs 42-43 before clipping \[N\].
     pub force_unclipped: Vector2<f64>,
-    /// The clipped force rotated into the world frame (horizontal) [N].
+    /// The clipped force rotated into the world frame (horizontal) \[N\].
     pub force_world: Vector2<f64>,
     /// Tracking errors of eqs 6-7: p_e = R^-1 (p_r - p_c2), th_e wrapped to (-pi, pi].
     pub x_e: f64,

@@ -282,7 +282,7 @@ impl MinSnap {
         self.cost
     }
 
-    /// The segment durations T_i [s].
+    /// The segment durations T_i \[s\].
     pub fn segment_times(&self) -> &[f64] {
         &self.times
     }
@@ -292,7 +292,7 @@ impl MinSnap {
         &self.waypoints
     }
 
-    /// The times at which the waypoints are reached, starting at 0 [s].
+    /// The times at which the waypoints are reached, starting at 0 \[s\].
     pub fn waypoint_times(&self) -> &[f64] {
         &self.knots
     }

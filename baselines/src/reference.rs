@@ -7,7 +7,7 @@ use nalgebra::Vector2;
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RefSample {
     pub t: f64,
-    /// Position p_r [m].
+    /// Position p_r \[m\].
     pub p: Vector2<f64>,
     /// Velocity [m/s].
     pub v: Vector2<f64>,
@@ -29,8 +29,8 @@ pub struct RefSample {
 
 /// Anything that gives c2's reference at a time.
 pub trait Reference: Send + Sync {
-    /// The sample at time `t` [s]; past the end it holds the final point at rest.
+    /// The sample at time `t` \[s\]; past the end it holds the final point at rest.
     fn sample(&self, t: f64) -> RefSample;
-    /// Time at which the reference ends [s].
+    /// Time at which the reference ends \[s\].
     fn duration(&self) -> f64;
 }

@@ -447,7 +447,7 @@ impl<const N: usize> Ukf<N> {
 
     /// [`Ukf::update_linear`] with `h = selection(offset)` (z measures state rows
     /// `offset..offset + M` directly), with bit-identical results: the products with the 0/1
-    /// matrix are replaced by the entries they select (see [`selected_sum`]), which saves the
+    /// matrix are replaced by the entries they select (see `selected_sum`), which saves the
     /// N x N x M product P H^T. The rows must lie inside the state.
     pub fn update_rows<const M: usize>(
         &mut self,

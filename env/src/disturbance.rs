@@ -68,7 +68,7 @@ impl From<AxisMask> for String {
 pub struct RandomForceConfig {
     /// The paper's sigma_i, read as the variance of each enabled axis [N^2]. Zero disables.
     pub variance: f64,
-    /// How long each draw is held [s]; rounded to whole physics steps (at least one).
+    /// How long each draw is held \[s\]; rounded to whole physics steps (at least one).
     pub hold: f64,
     /// Which world axes are disturbed.
     pub axes: AxisMask,
@@ -104,7 +104,7 @@ impl RandomForceConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImpulseConfig {
-    /// When [s]; applied at the start of the physics step nearest to it.
+    /// When \[s\]; applied at the start of the physics step nearest to it.
     pub time: f64,
     /// Impulse, world frame [N s].
     #[serde(deserialize_with = "crate::limits::de::impulse")]
@@ -223,7 +223,7 @@ impl RandomForce {
         }
     }
 
-    /// The force for physics step `step` (redrawn when a hold period starts), world frame [N].
+    /// The force for physics step `step` (redrawn when a hold period starts), world frame \[N\].
     pub fn update(&mut self, step: u64) -> Vector3<f64> {
         if self.std > 0.0 && step.is_multiple_of(self.hold_steps) {
             for i in 0..3 {
@@ -245,7 +245,7 @@ impl RandomForce {
 /// What the disturbances ask of the plant for one physics step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DisturbanceStep {
-    /// Random force on the leader and the follower (`UavId::index()`), world frame [N].
+    /// Random force on the leader and the follower (`UavId::index()`), world frame \[N\].
     pub uav_forces: [Vector3<f64>; 2],
     /// Air velocity, world frame [m/s].
     pub wind: Vector3<f64>,

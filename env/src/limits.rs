@@ -185,7 +185,7 @@ const UAV_SENSORS: &str = "[sensors.leader], [sensors.follower]";
 const FORCES: &str = "[disturbance.leader_force], [disturbance.follower_force]";
 
 /// Deserialisers of the scenario file's fixed-length arrays. serde's own `[f64; 3]` stops after
-/// three elements and toml does not complain about the rest, so `mean = [1, 0, 0, 0]` used to be
+/// three elements and toml does not complain about the rest, so `mean = [1, 0, 0, 0]` would be
 /// read as `[1, 0, 0]`; these read the whole array and refuse any length but 3, naming the key.
 pub(crate) mod de {
     use serde::de::Error;

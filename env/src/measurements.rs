@@ -10,7 +10,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample<T> {
     pub value: T,
-    /// Simulation time of the sample [s].
+    /// Simulation time of the sample \[s\].
     pub stamp: f64,
     /// Incremented at every new sample of this sensor.
     pub seq: u64,
@@ -19,7 +19,7 @@ pub struct Sample<T> {
 /// The sensors carried by one UAV.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct UavMeasurements {
-    /// Own position, world frame [m] (motion capture or GPS).
+    /// Own position, world frame \[m\] (motion capture or GPS).
     pub position: Option<Sample<Vector3<f64>>>,
     /// Own velocity, world frame [m/s].
     pub velocity: Option<Sample<Vector3<f64>>>,

@@ -19,26 +19,26 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct QuadParams {
-    /// Total mass [kg].
+    /// Total mass \[kg\].
     pub mass: f64,
     /// Principal moments of inertia about body x, y, z [kg m^2].
     #[serde(deserialize_with = "crate::limits::de::inertia")]
     pub inertia: [f64; 3],
-    /// Distance from the centre of mass to each rotor [m].
+    /// Distance from the centre of mass to each rotor \[m\].
     pub arm_length: f64,
     /// Thrust constant k in f = k w^2 [N s^2 / rad^2].
     pub motor_constant: f64,
-    /// Drag-torque to thrust ratio c in tau = c f [m].
+    /// Drag-torque to thrust ratio c in tau = c f \[m\].
     pub moment_constant: f64,
-    /// Motor time constant when speeding up [s].
+    /// Motor time constant when speeding up \[s\].
     pub time_constant_up: f64,
-    /// Motor time constant when slowing down [s].
+    /// Motor time constant when slowing down \[s\].
     pub time_constant_down: f64,
     /// Maximum rotor speed [rad/s]; commands and states saturate there.
     pub max_rotor_speed: f64,
     /// Linear body drag coefficient [N s/m]: F = -c (v - v_wind). Zero disables drag.
     pub linear_drag: f64,
-    /// Cable attachment point in the UAV body frame [m].
+    /// Cable attachment point in the UAV body frame \[m\].
     #[serde(deserialize_with = "crate::limits::de::attach_offset")]
     pub attach_offset: [f64; 3],
 }
@@ -66,7 +66,7 @@ impl QuadParams {
         }
     }
 
-    /// Maximum thrust of one rotor [N].
+    /// Maximum thrust of one rotor \[N\].
     pub fn max_rotor_thrust(&self) -> f64 {
         self.motor_constant * self.max_rotor_speed * self.max_rotor_speed
     }
@@ -106,17 +106,17 @@ impl QuadParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PayloadParams {
-    /// Payload mass m_p [kg].
+    /// Payload mass m_p \[kg\].
     pub mass: f64,
     /// Yaw inertia I_zz about the centre of mass [kg m^2] (used as the paper gives it).
     pub izz: f64,
     /// Roll inertia about the bar's own axis [kg m^2]; the paper is silent, a thin bar has little.
     pub ixx: f64,
-    /// Bar length L between c1 and c2 [m].
+    /// Bar length L between c1 and c2 \[m\].
     pub length: f64,
-    /// Leader cable length l1 [m].
+    /// Leader cable length l1 \[m\].
     pub cable_leader: f64,
-    /// Follower cable length l2 [m].
+    /// Follower cable length l2 \[m\].
     pub cable_follower: f64,
 }
 
@@ -187,7 +187,7 @@ impl PayloadParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
-    /// Physics step [s].
+    /// Physics step \[s\].
     pub dt: f64,
     /// Rapier solver iterations per step.
     pub solver_iterations: usize,

@@ -42,11 +42,11 @@ use rapier3d_f64::prelude::{
     RigidBodyType, RigidBodyVelocity, RopeJointBuilder, Rotation, SoftBodySet, Vector,
 };
 
-/// A body whose centre of mass comes closer than this to the ground plane z = 0 has crashed [m].
+/// A body whose centre of mass comes closer than this to the ground plane z = 0 has crashed \[m\].
 /// Bodies have no colliders; a small margin stands in for their size (rotor disc, bar radius).
 pub const CRASH_HEIGHT: f64 = 0.02;
 
-/// A cable whose tension is at most this is reported slack [N]. A slack cable's impulse is zero
+/// A cable whose tension is at most this is reported slack \[N\]. A slack cable's impulse is zero
 /// up to the rounding of the momentum balance; the threshold only absorbs round-off (see also
 /// [`CABLE_ROUND_OFF`]).
 pub const SLACK_TENSION: f64 = 1e-9;
@@ -75,9 +75,9 @@ enum CableReading {
 /// length with the same yaw, everything at rest, rotors at [`Plant::hover_rotor_speed`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InitialPose {
-    /// World position of the follower end c2 of the bar [m].
+    /// World position of the follower end c2 of the bar \[m\].
     pub c2: Vector3<f64>,
-    /// Heading theta of the bar's x^B axis [rad] (eq 3).
+    /// Heading theta of the bar's x^B axis \[rad\] (eq 3).
     pub yaw: f64,
 }
 
@@ -350,12 +350,12 @@ impl Plant {
         &self.config
     }
 
-    /// Simulated time since construction [s].
+    /// Simulated time since construction \[s\].
     pub fn time(&self) -> f64 {
         self.time
     }
 
-    /// Physics step [s].
+    /// Physics step \[s\].
     pub fn dt(&self) -> f64 {
         self.config.dt
     }
@@ -580,7 +580,7 @@ impl Plant {
         }
     }
 
-    /// Tension of one cable [N] straight from Rapier's rope-limit impulse: Rapier reports the
+    /// Tension of one cable \[N\] straight from Rapier's rope-limit impulse: Rapier reports the
     /// last substep's impulse only, so this is impulse * substeps / dt, right while the cable
     /// stays steadily taut but wrong on a step where it snaps taut (every substep then carries a
     /// different impulse). [`GroundTruth`]'s cables therefore come from the UAVs' momentum

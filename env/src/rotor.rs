@@ -65,7 +65,7 @@ pub fn allocation_inverse(p: &QuadParams) -> Matrix4<f64> {
     inv
 }
 
-/// Rotor speed commands [rad/s] realising a total thrust [N] and a body-frame moment [N m]:
+/// Rotor speed commands [rad/s] realising a total thrust \[N\] and a body-frame moment [N m]:
 /// the inverse allocation of eq 56, each rotor thrust clamped to [0, f_max], then w = sqrt(f / k)
 /// (eq 57). A NaN thrust or moment component yields zero thrust on the affected rotors, so the
 /// result is always a valid command.
@@ -174,7 +174,7 @@ impl Motors {
         }
     }
 
-    /// Advances the motors by `dt` [s] with the held speed command `cmd` [rad/s] (saturated to
+    /// Advances the motors by `dt` \[s\] with the held speed command `cmd` [rad/s] (saturated to
     /// [0, max]). Returns the rotor thrusts k w^2 (eq 57) averaged exactly over the step, which is
     /// the impulse-consistent force to apply during it.
     pub fn step(&mut self, dt: f64, cmd: [f64; 4]) -> [f64; 4] {
@@ -200,17 +200,17 @@ impl Motors {
         mean_thrust
     }
 
-    /// Thrusts of the rotors at their current speeds, f = k w^2 (eq 57) [N].
+    /// Thrusts of the rotors at their current speeds, f = k w^2 (eq 57) \[N\].
     pub fn rotor_thrusts(&self) -> [f64; 4] {
         self.speeds.map(|w| self.motor_constant * w * w)
     }
 
-    /// Total thrust [N] and body-frame moment [N m] at the current speeds (eq 56).
+    /// Total thrust \[N\] and body-frame moment [N m] at the current speeds (eq 56).
     pub fn thrust_and_moment(&self) -> (f64, Vector3<f64>) {
         self.wrench(self.rotor_thrusts())
     }
 
-    /// Total thrust [N] and body-frame moment [N m] of given rotor thrusts (eq 56).
+    /// Total thrust \[N\] and body-frame moment [N m] of given rotor thrusts (eq 56).
     pub fn wrench(&self, rotor_thrusts: [f64; 4]) -> (f64, Vector3<f64>) {
         let u = self.gamma * Vector4::from(rotor_thrusts);
         (u[0], Vector3::new(u[1], u[2], u[3]))

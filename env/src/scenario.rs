@@ -64,7 +64,7 @@ use crate::sensors::SensorConfig;
 use serde::{Deserialize, Deserializer, Serialize};
 use std::path::Path;
 
-/// Largest scenario document read [bytes]: 1 MiB, a thousand times the longest shipped file.
+/// Largest scenario document read \[bytes\]: 1 MiB, a thousand times the longest shipped file.
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
 /// What a non-regular path is, for the error message.

@@ -14,7 +14,7 @@
 //! # Noise
 //! Additive zero-mean Gaussian noise with the configured standard deviation per axis, each sensor
 //! drawing from its own stream (see [`SensorRngs`]). The attitude noise is a small random
-//! rotation in the body frame: `q_m = q exp(delta / 2)`, `delta ~ N(0, std^2 I_3)` [rad], which is
+//! rotation in the body frame: `q_m = q exp(delta / 2)`, `delta ~ N(0, std^2 I_3)` \[rad\], which is
 //! the error-quaternion convention of the paper's USQUE filters. A standard deviation of zero
 //! draws nothing and reports the truth bit-exactly.
 //!
@@ -42,7 +42,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSpec {
-    /// Sampling rate [Hz], rounded to a whole number of physics steps.
+    /// Sampling rate \[Hz\], rounded to a whole number of physics steps.
     pub rate_hz: f64,
     /// Standard deviation of the additive noise, per axis, in the sensor's unit.
     pub noise_std: f64,
@@ -62,11 +62,11 @@ impl SensorSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UavSensorConfig {
-    /// World position [m].
+    /// World position \[m\].
     pub position: SensorSpec,
     /// World velocity [m/s].
     pub velocity: SensorSpec,
-    /// Attitude; `noise_std` is the std of the small error rotation per axis [rad].
+    /// Attitude; `noise_std` is the std of the small error rotation per axis \[rad\].
     pub attitude: SensorSpec,
     /// Body rates [rad/s].
     pub gyro: SensorSpec,
@@ -105,9 +105,9 @@ impl UavSensorConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PayloadImuConfig {
-    /// Sampling rate [Hz] of all three outputs.
+    /// Sampling rate \[Hz\] of all three outputs.
     pub rate_hz: f64,
-    /// Std of the orientation's small error rotation per axis [rad].
+    /// Std of the orientation's small error rotation per axis \[rad\].
     pub orientation_std: f64,
     /// Std of the angular-rate noise [rad/s].
     pub gyro_std: f64,
@@ -146,7 +146,7 @@ impl Default for SensorConfig {
     }
 }
 
-/// Default rates [Hz], see the module documentation.
+/// Default rates \[Hz\], see the module documentation.
 pub const DEFAULT_MOCAP_RATE_HZ: f64 = 100.0;
 pub const DEFAULT_IMU_RATE_HZ: f64 = 500.0;
 pub const DEFAULT_PAYLOAD_IMU_RATE_HZ: f64 = 200.0;
@@ -407,7 +407,7 @@ pub fn period_steps(rate_hz: f64, dt: f64) -> u64 {
     }
 }
 
-/// The rate actually realised after rounding the period to whole steps [Hz].
+/// The rate actually realised after rounding the period to whole steps \[Hz\].
 pub fn effective_rate(rate_hz: f64, dt: f64) -> f64 {
     1.0 / (period_steps(rate_hz, dt) as f64 * dt)
 }

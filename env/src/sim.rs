@@ -112,13 +112,13 @@ impl Sim {
         self.plant.truth()
     }
 
-    /// Simulation time [s]: `steps * dt`, the clock of the sensor stamps (exact, where a summed
+    /// Simulation time \[s\]: `steps * dt`, the clock of the sensor stamps (exact, where a summed
     /// clock drifts by rounding).
     pub fn time(&self) -> f64 {
         self.steps as f64 * self.plant.dt()
     }
 
-    /// Physics step [s].
+    /// Physics step \[s\].
     pub fn dt(&self) -> f64 {
         self.plant.dt()
     }

@@ -71,13 +71,13 @@ impl BodyState {
 /// One cable: its pull on the payload and whether it is slack.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableState {
-    /// Force the cable exerts on the payload end, world frame [N] (F_L or F_F of the paper).
+    /// Force the cable exerts on the payload end, world frame \[N\] (F_L or F_F of the paper).
     pub force_on_payload: Vector3<f64>,
-    /// Tension magnitude [N], never negative.
+    /// Tension magnitude \[N\], never negative.
     pub tension: f64,
     /// The cable carries no tension (its ends are closer than its length).
     pub slack: bool,
-    /// Current distance between the cable's ends [m].
+    /// Current distance between the cable's ends \[m\].
     pub span: f64,
 }
 
@@ -113,7 +113,7 @@ pub struct NonFinite {
     /// Which quantity: `leader.position`, `payload.velocity`, `follower_cable.tension`,
     /// `leader.force`, ... (see [`GroundTruth::find_non_finite`]).
     pub quantity: &'static str,
-    /// Simulation time of the first ground truth that reported it [s].
+    /// Simulation time of the first ground truth that reported it \[s\].
     pub time: f64,
 }
 

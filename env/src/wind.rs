@@ -33,7 +33,7 @@ pub struct WindConfig {
     /// Turbulence intensities sigma_u, sigma_v, sigma_w [m/s]; zero turns a component off.
     #[serde(deserialize_with = "crate::limits::de::sigma")]
     pub sigma: [f64; 3],
-    /// Turbulence length scales L_u, L_v, L_w [m].
+    /// Turbulence length scales L_u, L_v, L_w \[m\].
     #[serde(deserialize_with = "crate::limits::de::length_scale")]
     pub length_scale: [f64; 3],
     /// Convection speed V of the frozen turbulence [m/s].

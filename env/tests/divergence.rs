@@ -1,7 +1,7 @@
 //! Extreme but accepted plant inputs: the plant must say on the step it happens which quantity
 //! went non-finite, instead of giving NaN tensions and frozen bodies (a wind of 1e300 m/s through
 //! drag) or silently losing the input (an impulse of 1e154 N s). Scenario files cannot ask for
-//! these any more (`tandemlift_env::limits`); the plant's own API still can.
+//! these (`tandemlift_env::limits` bounds them); the plant's own API can.
 
 use nalgebra::Vector3;
 use tandemlift_env::plant::{InitialPose, Plant};
@@ -44,7 +44,7 @@ fn after_one_step(input: impl FnOnce(&mut Plant) -> tandemlift_env::Result<()>) 
 fn an_overflowing_impulse_is_applied_and_reported() {
     let p = after_one_step(|p| p.try_apply_impulse(BodyId::Payload, Vector3::new(1e154, 0.0, 0.0)));
     let t = p.truth();
-    // Rapier's 400 m/s cap used to scale the velocity by 400 / |v| = 0 and lose the impulse.
+    // Rapier's 400 m/s cap would scale the velocity by 400 / |v| = 0 and lose the impulse.
     assert!(t.payload.velocity.x > 1e150, "{}", t.payload.velocity);
     let n = t.non_finite.expect("reported on the first step");
     assert_eq!(n.time, p.dt());

@@ -528,7 +528,7 @@ fn slack_cables_snapping_taut_report_the_steps_real_impulse() {
         let truth = m_p * (t.payload.velocity - v0) - m_p * Vector3::new(0.0, 0.0, -g) * dt;
         v0 = t.payload.velocity;
         let read = (t.leader_cable.force_on_payload + t.follower_cable.force_on_payload) * dt;
-        // What the tension used to be read from: Rapier's last-substep impulse times the
+        // The naive reading of the tension: Rapier's last-substep impulse times the
         // substep count, along the cable.
         let raw = |uav: UavId, end: Vector3<f64>| {
             let d = t.uav(uav).position - end;

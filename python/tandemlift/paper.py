@@ -1,4 +1,5 @@
-"""The numbers the paper reports, for side-by-side tables (see shared paper NOTES)."""
+"""The numbers the paper reports (Wu, Yang and Cheng: Simulation 1 and the noise table), for
+side-by-side tables."""
 
 from __future__ import annotations
 

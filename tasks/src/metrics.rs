@@ -48,7 +48,7 @@ pub const RMSE_SIGNALS: &[(&str, Signal)] = &[
 pub struct Metrics {
     pub scenario: String,
     pub seed: u64,
-    /// Simulated time actually flown [s].
+    /// Simulated time actually flown \[s\].
     pub duration: f64,
     /// RMSE over the whole run of each signal of [`RMSE_SIGNALS`], SI units.
     pub rmse: BTreeMap<String, f64>,
@@ -64,14 +64,14 @@ pub struct Metrics {
     /// the goal tolerance once the leader's reference had arrived at the goal.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_reached: Option<bool>,
-    /// Planning scenarios only: distance of c2 from the goal at the end [m].
+    /// Planning scenarios only: distance of c2 from the goal at the end \[m\].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_distance: Option<f64>,
     /// Planning scenarios only: how often the leader replanned in flight.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub replans: Option<usize>,
     /// Planning scenarios only: smallest clearance between the true system (rotor discs, bar
-    /// ends) and an obstacle over the run, a lower bound up to one cell [m].
+    /// ends) and an obstacle over the run, a lower bound up to one cell \[m\].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub min_clearance: Option<f64>,
 }

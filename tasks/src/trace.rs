@@ -24,11 +24,11 @@ macro_rules! trace_row {
 }
 
 trace_row! {
-    /// Simulation time [s].
+    /// Simulation time \[s\].
     t,
-    /// Reference of c2 [m].
+    /// Reference of c2 \[m\].
     ref_x, ref_y,
-    /// True position of c2 [m].
+    /// True position of c2 \[m\].
     c2_x, c2_y,
     /// Tracking errors in the payload frame (eqs 6-7) from ground truth [m, m, rad].
     x_e, y_e, theta_e,
@@ -38,25 +38,25 @@ trace_row! {
     v, v_hat, v_d,
     /// Payload yaw rate, true and estimated, and w_d [rad/s].
     w, w_hat, w_d,
-    /// Payload yaw and reference yaw [rad].
+    /// Payload yaw and reference yaw \[rad\].
     theta, theta_r,
-    /// Leader's desired force on the payload (after bounds) and the actual cable force [N].
+    /// Leader's desired force on the payload (after bounds) and the actual cable force \[N\].
     FL_x_des, FL_y_des, FL_x, FL_y,
-    /// True follower cable force on the payload [N].
+    /// True follower cable force on the payload \[N\].
     FF_x, FF_y,
-    /// Follower UKF's estimate of its cable force, in the true payload frame [N].
+    /// Follower UKF's estimate of its cable force, in the true payload frame \[N\].
     FF_x_hat, FF_y_hat,
-    /// Leader UKF 2's estimate of the follower's force, in the true payload frame [N].
+    /// Leader UKF 2's estimate of the follower's force, in the true payload frame \[N\].
     leader_FF_x_hat, leader_FF_y_hat,
-    /// Follower's commanded force in its own estimate of the payload frame [N].
+    /// Follower's commanded force in its own estimate of the payload frame \[N\].
     FF_x_cmd, FF_y_cmd,
     /// Follower trigger signal: 1 while the force-following mode is enabled (eqs 45-48).
     trigger,
     /// True transverse velocity of c2 in the payload frame [m/s].
     v_c2y,
-    /// Cable tensions [N].
+    /// Cable tensions \[N\].
     tension_L, tension_F,
-    /// Heights of the UAVs and of c2 [m].
+    /// Heights of the UAVs and of c2 \[m\].
     z_L, z_F, z_c2,
 }
 

@@ -34,11 +34,11 @@ use tandemlift_env::params::PayloadParams;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PayloadUkfConfig {
-    /// Payload mass m_p [kg].
+    /// Payload mass m_p \[kg\].
     pub payload_mass: f64,
-    /// Bar length L [m].
+    /// Bar length L \[m\].
     pub length: f64,
-    /// Leader cable length l1 [m] (eq 37).
+    /// Leader cable length l1 \[m\] (eq 37).
     pub leader_cable: f64,
     /// Gravity g [m/s^2] (acting along -z).
     pub gravity: f64,
@@ -48,18 +48,18 @@ pub struct PayloadUkfConfig {
     pub velocity_process: f64,
     /// Acceleration random walk [m/s^2/sqrt(s)].
     pub accel_process: f64,
-    /// Per-step standard deviation of the algebraic F_F model (eq 34) [N].
+    /// Per-step standard deviation of the algebraic F_F model (eq 34) \[N\].
     pub follower_force_std: f64,
-    /// Noise of p_c1^m (eq 37) [m]: the leader's position noise plus l1 times its force-direction
+    /// Noise of p_c1^m (eq 37) \[m\]: the leader's position noise plus l1 times its force-direction
     /// error.
     pub p_c1_std: f64,
     /// Payload accelerometer noise [m/s^2].
     pub accel_std: f64,
-    /// Low-pass time constant of the payload rate w [s].
+    /// Low-pass time constant of the payload rate w \[s\].
     pub rate_filter_tau: f64,
-    /// Low-pass time constant of the rate derivative w' [s].
+    /// Low-pass time constant of the rate derivative w' \[s\].
     pub rate_derivative_tau: f64,
-    /// Below this |F_L| [N] the cable direction is unusable and p_c1^m is skipped.
+    /// Below this |F_L| \[N\] the cable direction is unusable and p_c1^m is skipped.
     pub min_leader_force: f64,
     /// Initial uncertainty of a_c1 [m/s^2].
     pub initial_accel_std: f64,
@@ -126,21 +126,21 @@ impl PayloadUkfConfig {
 /// Output of [`PayloadUkf`], world frame unless stated.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PayloadEstimate {
-    /// p_c1 [m].
+    /// p_c1 \[m\].
     pub p_c1: Vector3<f64>,
     /// v_c1 [m/s].
     pub v_c1: Vector3<f64>,
     /// a_c1 [m/s^2].
     pub a_c1: Vector3<f64>,
-    /// F_F, the force the follower's cable exerts on the payload [N] (eq 34).
+    /// F_F, the force the follower's cable exerts on the payload \[N\] (eq 34).
     pub follower_force: Vector3<f64>,
-    /// theta, yaw of x^B [rad].
+    /// theta, yaw of x^B \[rad\].
     pub theta: f64,
     /// Yaw rate w [rad/s] (world z of the filtered payload rate).
     pub omega: f64,
     /// Yaw acceleration w' [rad/s^2].
     pub omega_dot: f64,
-    /// p_c2 = p_c1 + 2 R r_{p/c1} (eq 38) [m].
+    /// p_c2 = p_c1 + 2 R r_{p/c1} (eq 38) \[m\].
     pub p_c2: Vector3<f64>,
     /// v = x^B component of v_c1 (eq 39) [m/s].
     pub v: f64,

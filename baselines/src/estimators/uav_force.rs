@@ -59,7 +59,7 @@ pub(crate) fn finite3(v: &Vector3<f64>) -> bool {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct UavForceConfig {
-    /// UAV mass m [kg].
+    /// UAV mass m \[kg\].
     pub mass: f64,
     /// Gravity g [m/s^2] (acting along -z).
     pub gravity: f64,
@@ -75,15 +75,15 @@ pub struct UavForceConfig {
     pub attitude_process: f64,
     /// Body-rate random walk [rad/s/sqrt(s)].
     pub rate_process: f64,
-    /// Position sensor noise [m].
+    /// Position sensor noise \[m\].
     pub position_std: f64,
     /// Velocity sensor noise [m/s].
     pub velocity_std: f64,
-    /// Attitude sensor noise [rad] per axis.
+    /// Attitude sensor noise \[rad\] per axis.
     pub attitude_std: f64,
     /// Gyro noise [rad/s].
     pub gyro_std: f64,
-    /// Initial force uncertainty [N]. The other initial uncertainties are 10x the sensor noise.
+    /// Initial force uncertainty \[N\]. The other initial uncertainties are 10x the sensor noise.
     pub initial_force_std: f64,
     /// Unscented-transform parameters.
     pub ukf: UkfParams,
@@ -144,7 +144,7 @@ impl UavForceConfig {
 /// What the UAV knows about its own command during one filter step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UavCommand {
-    /// Commanded collective thrust T [N] along body z.
+    /// Commanded collective thrust T \[N\] along body z.
     pub thrust: f64,
     /// Commanded body moment [N m]; `None` makes the body rate a random walk.
     pub moment: Option<Vector3<f64>>,
@@ -163,11 +163,11 @@ impl UavCommand {
 /// Output of [`UavForceUkf`]; world frame except the body rates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UavForceEstimate {
-    /// p [m].
+    /// p \[m\].
     pub position: Vector3<f64>,
     /// v [m/s].
     pub velocity: Vector3<f64>,
-    /// F, the force the UAV's cable exerts on the payload [N] (the UAV feels -F).
+    /// F, the force the UAV's cable exerts on the payload \[N\] (the UAV feels -F).
     pub force: Vector3<f64>,
     /// Body-to-world attitude.
     pub attitude: UnitQuaternion<f64>,

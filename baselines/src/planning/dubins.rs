@@ -72,7 +72,7 @@ impl DubinsWord {
     }
 }
 
-/// A forward-only Dubins path: three segments of `lengths` [m] with turning radius `radius`.
+/// A forward-only Dubins path: three segments of `lengths` \[m\] with turning radius `radius`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DubinsPath {
     pub start: Pose,
@@ -82,7 +82,7 @@ pub struct DubinsPath {
 }
 
 impl DubinsPath {
-    /// Total length [m].
+    /// Total length \[m\].
     pub fn length(&self) -> f64 {
         self.lengths.iter().sum()
     }

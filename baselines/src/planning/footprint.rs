@@ -18,7 +18,7 @@ use crate::check::InvalidParameter;
 use crate::leader_control::ForceBounds;
 use tandemlift_env::params::{PayloadParams, QuadParams};
 
-/// The footprint's geometry [m].
+/// The footprint's geometry \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Footprint {
     /// L: distance c2 -> c1.
@@ -31,7 +31,7 @@ pub struct Footprint {
     pub margin: f64,
 }
 
-/// Horizontal offset [m] of a UAV from its cable's end when the cable of length `cable_length`
+/// Horizontal offset \[m\] of a UAV from its cable's end when the cable of length `cable_length`
 /// carries horizontal force `horizontal` and vertical force `vertical` (taut, straight cable).
 pub fn cable_lean(cable_length: f64, horizontal: f64, vertical: f64) -> f64 {
     let h = horizontal.abs();
@@ -114,7 +114,7 @@ impl Footprint {
         self.uav_radius + self.margin
     }
 
-    /// Smallest slack [m] over the footprint: min over sample points of (clearance - needed
+    /// Smallest slack \[m\] over the footprint: min over sample points of (clearance - needed
     /// radius). Positive means the pose is collision free by at least the margin. The bar is
     /// sampled at the map resolution; clearances are the lower bounds of
     /// [`DistanceField::clearance`], so a positive slack is a guarantee.
@@ -142,7 +142,7 @@ impl Footprint {
         self.is_clear_by(field, pose, 0.0)
     }
 
-    /// Whether the slack at `pose` exceeds `extra` [m] (clear by margin + extra).
+    /// Whether the slack at `pose` exceeds `extra` \[m\] (clear by margin + extra).
     pub fn is_clear_by(&self, field: &DistanceField, pose: &Pose, extra: f64) -> bool {
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
             return false;

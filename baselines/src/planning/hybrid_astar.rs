@@ -34,26 +34,26 @@ use std::f64::consts::TAU;
 /// Tuning of the search. [`PlannerConfig::for_radius`] gives workable defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlannerConfig {
-    /// Minimum turning radius of c2 [m] (see [`min_turning_radius`]).
+    /// Minimum turning radius of c2 \[m\] (see [`super::turning::min_turning_radius`]).
     pub r_min: f64,
-    /// Arc length of one motion primitive [m]; at least sqrt(2) `xy_cell` so successors leave
+    /// Arc length of one motion primitive \[m\]; at least sqrt(2) `xy_cell` so successors leave
     /// their parent's cell.
     pub step: f64,
     /// Curvatures per side: the primitives use kappa_max * k / n for k in -n..=n.
     pub curvature_steps: usize,
-    /// Closed-set cell size in x and y [m].
+    /// Closed-set cell size in x and y \[m\].
     pub xy_cell: f64,
     /// Closed-set heading bins over a full turn.
     pub heading_bins: usize,
-    /// A popped state within this distance of the goal position [m]...
+    /// A popped state within this distance of the goal position \[m\]...
     pub goal_tolerance: f64,
-    /// ...and within this heading error [rad] is accepted as the goal.
+    /// ...and within this heading error \[rad\] is accepted as the goal.
     pub heading_tolerance: f64,
     /// Expansions after which the search gives up with [`PlanError::NodeBudgetExhausted`].
     pub max_expansions: usize,
-    /// Cell size of the coarse grid of the holonomic heuristic [m] (at least the map's).
+    /// Cell size of the coarse grid of the holonomic heuristic \[m\] (at least the map's).
     pub heuristic_cell: f64,
-    /// Within this distance of the goal the Dubins expansion is tried at every expansion [m].
+    /// Within this distance of the goal the Dubins expansion is tried at every expansion \[m\].
     pub analytic_range: f64,
     /// Farther away it is tried every this many expansions.
     pub analytic_every: usize,
@@ -61,7 +61,7 @@ pub struct PlannerConfig {
     pub turn_penalty: f64,
     /// Extra cost per metre for changing curvature, times |kappa - kappa_parent| / kappa_max.
     pub switch_penalty: f64,
-    /// Extra clearance [m] the search demands beyond the footprint's margin, so that the
+    /// Extra clearance \[m\] the search demands beyond the footprint's margin, so that the
     /// minimum-snap smoothing, which cuts corners, keeps the margin. Reduced automatically when
     /// the start or goal is closer to an obstacle than that.
     pub smoothing_allowance: f64,
@@ -126,7 +126,7 @@ impl PlannerConfig {
     }
 }
 
-/// The holonomic-with-obstacles heuristic: Dijkstra distances [m] from the goal over a coarse grid.
+/// The holonomic-with-obstacles heuristic: Dijkstra distances \[m\] from the goal over a coarse grid.
 #[derive(Debug, Clone)]
 pub struct HeuristicGrid {
     width: usize,
@@ -185,7 +185,7 @@ struct Node {
 pub struct Path {
     /// Poses from start to goal, spaced by at most the map resolution / (1 + L kappa_max).
     pub poses: Vec<Pose>,
-    /// Arc length of c2 at each pose [m].
+    /// Arc length of c2 at each pose \[m\].
     pub arc_length: Vec<f64>,
     /// Nodes the search expanded.
     pub expanded: usize,
@@ -194,12 +194,12 @@ pub struct Path {
 }
 
 impl Path {
-    /// Total length [m].
+    /// Total length \[m\].
     pub fn length(&self) -> f64 {
         self.arc_length.last().copied().unwrap_or(0.0)
     }
 
-    /// Indices of poses about `spacing` [m] of arc length apart, first and last included; the one
+    /// Indices of poses about `spacing` \[m\] of arc length apart, first and last included; the one
     /// before the last is dropped if it would leave a final segment shorter than spacing / 2.
     pub fn waypoint_indices(&self, spacing: f64) -> Result<Vec<usize>, PlanError> {
         PlanError::positive(&[("spacing", spacing)])?;
@@ -223,7 +223,7 @@ impl Path {
         Ok(idx)
     }
 
-    /// Waypoints of c2 for [`MinSnap`], about `spacing` [m] apart along the path.
+    /// Waypoints of c2 for [`MinSnap`], about `spacing` \[m\] apart along the path.
     pub fn waypoints(&self, spacing: f64) -> Result<Vec<Vector2<f64>>, PlanError> {
         Ok(self
             .waypoint_indices(spacing)?
@@ -266,7 +266,7 @@ pub struct PlannedReference {
     pub waypoints: Vec<Vector2<f64>>,
     /// Rounds of waypoint insertion that were needed.
     pub refinements: usize,
-    /// Smallest footprint slack along the sampled reference [m] (> 0: clear by the margin).
+    /// Smallest footprint slack along the sampled reference \[m\] (> 0: clear by the margin).
     pub min_slack: f64,
 }
 
@@ -642,7 +642,7 @@ impl HybridAStar {
             .collect()
     }
 
-    /// The minimum-snap reference (sec. VII-B) through waypoints of `path` about `spacing` [m]
+    /// The minimum-snap reference (sec. VII-B) through waypoints of `path` about `spacing` \[m\]
     /// apart, at peak speed `v_max` [m/s], checked for clearance: minimum snap cuts corners, so
     /// the smoothed reference is sampled with the footprint at its reference heading, and while it
     /// collides a waypoint from the dense path is inserted in the middle of every colliding segment

@@ -395,7 +395,7 @@ impl OccupancyMap {
     pub fn resolution(&self) -> f64 {
         self.grid.resolution
     }
-    /// World position of cell (0, 0)'s lower-left corner [m].
+    /// World position of cell (0, 0)'s lower-left corner \[m\].
     pub fn origin(&self) -> Vector2<f64> {
         self.grid.origin
     }
@@ -410,7 +410,7 @@ impl OccupancyMap {
         Some((fx as usize, fy as usize))
     }
 
-    /// World position of the centre of cell (i, j) [m].
+    /// World position of the centre of cell (i, j) \[m\].
     pub fn cell_center(&self, i: usize, j: usize) -> Vector2<f64> {
         self.grid.origin + Vector2::new(i as f64 + 0.5, j as f64 + 0.5) * self.grid.resolution
     }
@@ -604,7 +604,7 @@ fn edt_1d(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     }
 }
 
-/// Euclidean distance [m] from each cell centre to the nearest occupied cell centre or to the
+/// Euclidean distance \[m\] from each cell centre to the nearest occupied cell centre or to the
 /// nearest cell centre outside the map (outside counts as occupied).
 ///
 /// Exact two-pass EDT (Felzenszwalb & Huttenlocher, "Distance transforms of sampled functions",
@@ -660,7 +660,7 @@ impl DistanceField {
         self.grid.resolution
     }
 
-    /// Centre-to-centre distance of cell (i, j) to the nearest obstacle cell [m] (0 if occupied).
+    /// Centre-to-centre distance of cell (i, j) to the nearest obstacle cell \[m\] (0 if occupied).
     pub fn cell_distance(&self, i: usize, j: usize) -> f64 {
         if i < self.grid.width && j < self.grid.height {
             self.dist[j * self.grid.width + i]
@@ -669,7 +669,7 @@ impl DistanceField {
         }
     }
 
-    /// A lower bound on the distance [m] from world point p to the occupied region (cells as
+    /// A lower bound on the distance \[m\] from world point p to the occupied region (cells as
     /// squares, outside the map occupied): d_centre(cell of p) - |p - centre| - res / sqrt(2),
     /// by the triangle inequality and the half-diagonal of an obstacle cell. Negative when p is
     /// in or next to an obstacle; `-resolution` outside the map.

@@ -30,7 +30,7 @@ use thiserror::Error;
 /// Gravity [m/s^2] (ARCHITECTURE.md conventions).
 pub(crate) const GRAVITY: f64 = 9.81;
 
-/// A planar pose of c2: position [m] and bar heading theta [rad] (yaw of x^B, c2 -> c1).
+/// A planar pose of c2: position \[m\] and bar heading theta \[rad\] (yaw of x^B, c2 -> c1).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Pose {
     pub x: f64,
@@ -94,7 +94,7 @@ pub struct PlanPlotData {
     pub waypoints: Vec<[f64; 2]>,
     /// The smoothed reference of c2 sampled in time: [t, x, y].
     pub reference: Vec<[f64; 3]>,
-    /// Footprint radii for drawing discs: UAV disc, bar half-width, margin [m].
+    /// Footprint radii for drawing discs: UAV disc, bar half-width, margin \[m\].
     pub uav_radius: f64,
     pub bar_radius: f64,
     pub margin: f64,

@@ -20,21 +20,21 @@ use tandemlift_env::{PayloadParams, QuadParams};
 pub struct PlanningSpec {
     /// Peak speed of the minimum-snap reference [m/s].
     pub v_max: f64,
-    /// Arc length between the waypoints handed to minimum snap [m].
+    /// Arc length between the waypoints handed to minimum snap \[m\].
     pub waypoint_spacing: f64,
     /// Force budget for the turning radius and the cable lean of the footprint: the leader
     /// controller's bounds if it has them, otherwise these (the simulation gains run unclipped).
     pub bounds: ForceBounds,
-    /// Floor on the turning radius [m], above [`min_turning_radius`] when that is smaller: the
+    /// Floor on the turning radius \[m\], above [`min_turning_radius`] when that is smaller: the
     /// follower's impedance law estimates the curvature from its own path, and wide turns keep
     /// the baseline's sideslip small.
     pub min_radius: f64,
-    /// Safety margin of the planning footprint beyond the rotor discs and the cable lean [m]: it
+    /// Safety margin of the planning footprint beyond the rotor discs and the cable lean \[m\]: it
     /// must cover the baseline's tracking error (sideslip of c2 of a few decimetres).
     pub margin: f64,
-    /// Propeller radius added to the arm length for a UAV's disc [m].
+    /// Propeller radius added to the arm length for a UAV's disc \[m\].
     pub propeller_radius: f64,
-    /// Half-width of the bar [m].
+    /// Half-width of the bar \[m\].
     pub bar_radius: f64,
 }
 
@@ -186,7 +186,7 @@ fn min_slack(planner: &HybridAStar, ms: &MinSnap) -> Option<f64> {
 /// One plan of the leader, for plots and reports.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlanRecord {
-    /// When the plan took effect [s].
+    /// When the plan took effect \[s\].
     pub t: f64,
     /// The pose of c2 it started from (the leader's estimate, or its reference).
     pub start: Pose,
@@ -198,7 +198,7 @@ pub struct PlanRecord {
     pub reference: Vec<[f64; 3]>,
     /// Nodes hybrid A* expanded.
     pub expanded: usize,
-    /// Wall-clock planning time (search and smoothing) [ms].
+    /// Wall-clock planning time (search and smoothing) \[ms\].
     pub planning_ms: f64,
 }
 

@@ -10,11 +10,11 @@ use tandemlift_env::params::PayloadParams;
 /// Fraction of each leader force bound budgeted for the steady turn's feed-forward force; the rest
 /// stays available to the feedback terms of eqs 42-43.
 pub const TURN_FORCE_BUDGET: f64 = 0.5;
-/// Largest angle between c1's velocity and the bar, delta = atan(L / R) [rad]: 60 deg keeps the
+/// Largest angle between c1's velocity and the bar, delta = atan(L / R) \[rad\]: 60 deg keeps the
 /// leader's speed v / cos(delta) within twice the planning speed.
 pub const MAX_LEADER_STEER: f64 = PI / 3.0;
 
-/// The minimum turning radius R_min [m] of c2 at planning speed `v_max` [m/s].
+/// The minimum turning radius R_min \[m\] of c2 at planning speed `v_max` [m/s].
 ///
 /// Steady turn of c2 at speed v on radius R (yaw rate w = v / R), the turn centre at R y^B from c2.
 /// The payload's centre of mass, at L/2 on x^B, then accelerates by w^2 (-L/2, R) in the payload

@@ -18,7 +18,7 @@ use tandemlift_env::{PayloadParams, QuadParams};
 pub struct FollowerTelemetry {
     pub own: Option<UavForceEstimate>,
     pub control: Option<FollowerControlOutput>,
-    /// The horizontal force it commanded, in its own estimate of the payload frame [N].
+    /// The horizontal force it commanded, in its own estimate of the payload frame \[N\].
     pub force_cmd: Vector2<f64>,
 }
 

@@ -25,9 +25,9 @@ const BLOCK_CHECK_DT: f64 = 0.1;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObstacleSighting {
     pub id: usize,
-    /// Lower-left corner [m].
+    /// Lower-left corner \[m\].
     pub min: Vector2<f64>,
-    /// Upper-right corner [m].
+    /// Upper-right corner \[m\].
     pub max: Vector2<f64>,
 }
 
@@ -72,7 +72,7 @@ pub struct LeaderTelemetry {
     pub control: Option<LeaderControlOutput>,
     pub own: Option<UavForceEstimate>,
     pub payload: Option<PayloadEstimate>,
-    /// The horizontal force the leader commanded, payload frame of its estimate [N].
+    /// The horizontal force the leader commanded, payload frame of its estimate \[N\].
     pub force_cmd: Vector2<f64>,
 }
 
@@ -140,7 +140,7 @@ impl LeaderStack {
         sample_at(&self.references, t)
     }
 
-    /// End time of the last scheduled reference [s].
+    /// End time of the last scheduled reference \[s\].
     pub fn reference_end(&self) -> f64 {
         self.references
             .iter()
@@ -177,7 +177,7 @@ impl LeaderStack {
         self.route.as_ref().map_or(&[], |r| &r.plans)
     }
 
-    /// When the leader detected obstacle `id` [s] (None: not yet).
+    /// When the leader detected obstacle `id` \[s\] (None: not yet).
     pub fn detected_at(&self, id: usize) -> Option<f64> {
         let r = self.route.as_ref()?;
         r.detected.iter().find(|(k, _)| *k == id).map(|(_, t)| *t)

@@ -33,9 +33,9 @@ use tandemlift_env::QuadParams;
 pub enum ForceOverride {
     /// Use the stack's own controller.
     None,
-    /// Replace the controller's horizontal force (payload frame of the stack's own estimate) [N].
+    /// Replace the controller's horizontal force (payload frame of the stack's own estimate) \[N\].
     Replace(Vector2<f64>),
-    /// Add to the controller's horizontal force [N].
+    /// Add to the controller's horizontal force \[N\].
     Residual(Vector2<f64>),
 }
 

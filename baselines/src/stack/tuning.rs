@@ -26,7 +26,7 @@ pub struct CableLoopGains {
     /// Altitude damping [1/s].
     pub altitude_kd: f64,
     /// Time constant of the follower's low-passed own velocity, its stand-in for the velocity of
-    /// c2 that it cannot sense [s].
+    /// c2 that it cannot sense \[s\].
     pub follower_velocity_tau: f64,
     /// Weight of the leader's model feed-forward a_c1_model, the acceleration of c1 that the
     /// desired force would give the rigid bar (eqs 28-29); 0 disables it. UKF 2's own a_c1 is not
@@ -42,7 +42,7 @@ pub struct CableLoopGains {
     pub track_ff: f64,
     /// Leader: gain on the error between the velocity c1 should have and the UAV's own [1/s].
     pub track_kv: f64,
-    /// Leader: low-pass time constant of UKF 2's F_Fy before the feed-forward of eq 43 [s].
+    /// Leader: low-pass time constant of UKF 2's F_Fy before the feed-forward of eq 43 \[s\].
     pub ff_follower_tau: f64,
 }
 
@@ -104,9 +104,9 @@ pub struct UkfTuning {
     pub p1_velocity_process: f64,
     /// UKF 2 acceleration random walk [m/s^2/sqrt(s)].
     pub p1_accel_process: f64,
-    /// UKF 2 low-pass time constant of the payload rate w [s].
+    /// UKF 2 low-pass time constant of the payload rate w \[s\].
     pub p1_rate_tau: f64,
-    /// UKF 2 low-pass time constant of w' [s].
+    /// UKF 2 low-pass time constant of w' \[s\].
     pub p1_rate_dot_tau: f64,
     /// Feed the UKFs (the process input T of eq 30) the thrust of the UAV's own model of its
     /// motors (`tandemlift_env::rotor::Motors`, driven by the rotor commands the stack itself

@@ -7,11 +7,11 @@ use tandemlift_env::UavId;
 /// Limits past which a run is ended as failed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FailureLimits {
-    /// Distance of c2 from its reference [m].
+    /// Distance of c2 from its reference \[m\].
     pub max_tracking_error: f64,
-    /// Time a cable may stay slack without interruption [s].
+    /// Time a cable may stay slack without interruption \[s\].
     pub max_slack_time: f64,
-    /// Tilt of a UAV's thrust axis from vertical [rad].
+    /// Tilt of a UAV's thrust axis from vertical \[rad\].
     pub max_tilt: f64,
 }
 

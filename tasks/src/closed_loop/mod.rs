@@ -159,7 +159,7 @@ impl ClosedLoop {
     }
 
     /// Ablation only: from the next period on, both stacks act on ground-truth estimates
-    /// ([`crate::estimators::truth`]) instead of their UKFs'. The follower still takes the
+    /// ([`crate::ablation`]) instead of their UKFs'. The follower still takes the
     /// payload axis from its own (now true) velocity. Off by default; the paper's method never
     /// has this information.
     pub fn use_true_estimates(&mut self, on: bool) {
@@ -175,12 +175,12 @@ impl ClosedLoop {
         self.sim.time()
     }
 
-    /// The scenario's end time [s].
+    /// The scenario's end time \[s\].
     pub fn duration(&self) -> f64 {
         self.end_time
     }
 
-    /// Length of one outer period [s].
+    /// Length of one outer period \[s\].
     pub fn period(&self) -> f64 {
         self.sim.dt() * self.timing.outer_steps as f64
     }

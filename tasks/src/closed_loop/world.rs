@@ -17,7 +17,7 @@ pub struct PopupRecord {
     pub time: f64,
     pub min: [f64; 2],
     pub max: [f64; 2],
-    /// When the leader detected it [s] (None: not yet, or it has not appeared).
+    /// When the leader detected it \[s\] (None: not yet, or it has not appeared).
     pub detected: Option<f64>,
 }
 
@@ -31,7 +31,7 @@ pub struct WorldView {
     pub goal_tolerance: f64,
     pub popups: Vec<PopupRecord>,
     pub plans: Vec<PlanRecord>,
-    /// Radius of the true rotor discs and half-width of the bar the collision check uses [m].
+    /// Radius of the true rotor discs and half-width of the bar the collision check uses \[m\].
     pub uav_radius: f64,
     pub bar_radius: f64,
 }

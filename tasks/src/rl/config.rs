@@ -136,18 +136,18 @@ pub struct EnvConfig {
     pub action_repeat: usize,
     pub privileged: bool,
     pub team_reward: bool,
-    /// Truncate after this much simulated time [s].
+    /// Truncate after this much simulated time \[s\].
     pub max_episode_seconds: Option<f64>,
     /// Record the closed loop's trace (needed for `metrics`).
     pub record_trace: bool,
     pub random: RandomScenarioConfig,
     /// The file `random` was read from (None: the default ranges).
     pub random_ranges: Option<PathBuf>,
-    /// The leader's `Replace` range [N].
+    /// The leader's `Replace` range \[N\].
     pub leader_bounds: ForceBounds,
-    /// The follower's `Replace` range, +- per component [N].
+    /// The follower's `Replace` range, +- per component \[N\].
     pub follower_bound: f64,
-    /// The `Residual` range, +- per component [N].
+    /// The `Residual` range, +- per component \[N\].
     pub residual_bound: f64,
     /// The gains of the baseline stack(s) in the episode (`tandemlift_baselines::gains`).
     pub gains: GainChoice,
@@ -227,7 +227,7 @@ pub enum KeywordValue {
     Bool(bool),
     Float(f64),
     OptFloat(Option<f64>),
-    /// x_min, x_max, y_min, y_max [N].
+    /// x_min, x_max, y_min, y_max \[N\].
     Bounds([f64; 4]),
 }
 

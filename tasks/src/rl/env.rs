@@ -262,7 +262,7 @@ impl TandemEnv {
         self.core.config()
     }
 
-    /// Simulated time one step covers [s]: `action_repeat` outer periods of the scenario's
+    /// Simulated time one step covers \[s\]: `action_repeat` outer periods of the scenario's
     /// timing (a step that ends the episode may be shorter).
     pub fn step_seconds(&self) -> Result<f64, TaskError> {
         self.core.step_seconds()

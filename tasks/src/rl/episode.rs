@@ -109,7 +109,7 @@ impl EpisodeCore {
         &self.config
     }
 
-    /// Simulated time one step covers [s]: `action_repeat` outer periods of the scenario's
+    /// Simulated time one step covers \[s\]: `action_repeat` outer periods of the scenario's
     /// timing (a step that ends the episode may be shorter).
     pub fn step_seconds(&self) -> Result<f64, TaskError> {
         let spec = match &self.named {

@@ -7,7 +7,7 @@
 //! - [`observation`]: each role's observation layout and builders;
 //! - [`action`]: what an action means;
 //! - [`reward`]: the rewards and their terms;
-//! - [`env`]: one environment's episode lifecycle ([`TandemEnv`]);
+//! - [`mod@env`]: one environment's episode lifecycle ([`TandemEnv`]);
 //! - [`batch`]: N environments stepped together, with autoreset and seeding.
 
 pub mod action;

@@ -27,9 +27,9 @@ pub const OBS_LIMIT: f32 = 10.0;
 pub enum Scale {
     /// A constant in the component's unit.
     By(f64),
-    /// The leader's cable length l1 [m].
+    /// The leader's cable length l1 \[m\].
     LeaderCable,
-    /// The follower's cable length l2 [m].
+    /// The follower's cable length l2 \[m\].
     FollowerCable,
 }
 

@@ -20,17 +20,17 @@ use tandemlift_env::rng::{stream, Rng};
 pub struct RandomScenarioConfig {
     /// Number of waypoints, inclusive range.
     pub waypoints: (usize, usize),
-    /// Waypoints lie in [-half_box, half_box]^2 [m].
+    /// Waypoints lie in [-half_box, half_box]^2 \[m\].
     pub half_box: f64,
-    /// Shortest distance between consecutive waypoints [m].
+    /// Shortest distance between consecutive waypoints \[m\].
     pub min_leg: f64,
     /// Peak reference speed range, `MinSnap::with_speed` [m/s].
     pub speed: (f64, f64),
-    /// Payload mass range [kg].
+    /// Payload mass range \[kg\].
     pub payload_mass: (f64, f64),
     /// Payload yaw inertia range [kg m^2]; absent: the simulation bar's.
     pub payload_izz: Option<(f64, f64)>,
-    /// Cable length range, drawn separately for each cable [m].
+    /// Cable length range, drawn separately for each cable \[m\].
     pub cable_length: (f64, f64),
     /// Rows of the paper's disturbance table drawn from, equally likely (0: none).
     pub disturbance_rows: Vec<u32>,

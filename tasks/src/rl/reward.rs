@@ -51,7 +51,7 @@ pub struct TruthErrors {
     pub x_e: f64,
     pub y_e: f64,
     pub theta_e: f64,
-    /// F_F along the true x^B [N].
+    /// F_F along the true x^B \[N\].
     pub f_fx: f64,
     /// Velocity of c2 along the true y^B [m/s].
     pub v_c2y: f64,

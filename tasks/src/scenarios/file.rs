@@ -30,7 +30,7 @@ pub enum Source<'a> {
     Embedded(&'a [(&'static str, &'static [u8])]),
 }
 
-/// Largest scenario file read [bytes].
+/// Largest scenario file read \[bytes\].
 pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 
 /// Largest map file read [bytes].

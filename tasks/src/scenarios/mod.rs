@@ -1,7 +1,7 @@
 //! What a scenario is: the world (plant, sensors, disturbances), the reference of c2 and its
 //! in-flight switch, the stacks' configurations and gains, the loop rates, how long a run lasts
 //! and what ends it, and for planning scenarios the obstacle world. Scenarios are TOML files
-//! ([`file`]); the named ones are compiled in ([`named`]); [`catalogue`] holds the paper's
+//! ([`mod@file`]); the named ones are compiled in ([`named`]); `catalogue` holds the paper's
 //! configurations of the baseline they start from.
 
 mod catalogue;
@@ -41,7 +41,7 @@ impl RefSpec {
 /// The leader switches to a second reference mid-flight (Simulation 2); the follower is not told.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SwitchSpec {
-    /// Time of the switch [s].
+    /// Time of the switch \[s\].
     pub time: f64,
     /// Waypoints of the second reference after the switch point; it starts at the first
     /// reference's position at `time`.
@@ -78,7 +78,7 @@ pub struct ScenarioSpec {
     pub switch: Option<SwitchSpec>,
     pub leader: LeaderControlConfig,
     pub follower: FollowerControlConfig,
-    /// Flight height of the bar, z_r [m].
+    /// Flight height of the bar, z_r \[m\].
     pub altitude: f64,
     pub timing: Timing,
     /// The stacks' tuning beyond the paper's gains (cable loop, attitude loop, UKFs).
@@ -88,10 +88,10 @@ pub struct ScenarioSpec {
     /// payload loaded from a scenario file is planned for), `reference` holds that plan for the
     /// default parameters, and `switch` is ignored.
     pub world: Option<ObstacleWorld>,
-    /// The run is flown this long past the reference's end [s] (with a world, on top of its
+    /// The run is flown this long past the reference's end \[s\] (with a world, on top of its
     /// `settle_time`).
     pub hold: f64,
-    /// The run ends at this time at the latest [s].
+    /// The run ends at this time at the latest \[s\].
     pub max_duration: Option<f64>,
     /// What ends a run as failed.
     pub limits: FailureLimits,
@@ -116,11 +116,11 @@ impl ScenarioSpec {
 /// in the true world. The leader learns of it when it is within its sensing range.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PopupObstacle {
-    /// When it appears [s].
+    /// When it appears \[s\].
     pub time: f64,
-    /// Lower-left corner [m].
+    /// Lower-left corner \[m\].
     pub min: Vector2<f64>,
-    /// Upper-right corner [m].
+    /// Upper-right corner \[m\].
     pub max: Vector2<f64>,
 }
 
@@ -136,16 +136,16 @@ pub struct ObstacleWorld {
     pub goal: Pose,
     pub popups: Vec<PopupObstacle>,
     /// The leader detects a popped-up obstacle once its estimate of c2 is within this distance
-    /// of the obstacle's box [m]; `None`: at once when it appears.
+    /// of the obstacle's box \[m\]; `None`: at once when it appears.
     pub sensing_range: Option<f64>,
     /// Whether the leader replans when a detected obstacle blocks its reference (off: a test of
     /// the collision check).
     pub replan: bool,
-    /// The run is flown this long past the reference's end so that c2 can reach the goal [s]; kept
+    /// The run is flown this long past the reference's end so that c2 can reach the goal \[s\]; kept
     /// short because the baseline does not hold a point at rest (`docs/PLANNING_SCENARIOS.md`).
     pub settle_time: f64,
     /// c2 within this distance of the goal at some instant after the leader's reference has
-    /// arrived counts as reaching it [m]. The baseline does not come to rest on a point: its
+    /// arrived counts as reaching it \[m\]. The baseline does not come to rest on a point: its
     /// follower keeps pushing and pulling, and c2 circles the goal by up to a metre.
     pub goal_tolerance: f64,
     pub planning: PlanningSpec,
