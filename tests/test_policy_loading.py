@@ -18,9 +18,11 @@ import numpy as np
 import pytest
 import torch
 
-from tandemlift import evaluate as ev
 from tandemlift import policy_files as pf
 from tandemlift.cli import main
+from tandemlift.episodes import run_episodes
+from tandemlift.roles import ENV_IDS
+from tandemlift.seats import Lineup, seat_of
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "train/policies"
@@ -54,7 +56,7 @@ def copy_folder(dst: Path, role: str, files: list[str]) -> Path:
 def observations(policy: pf.Policy, role: str, n: int, seed: int = 0) -> np.ndarray:
     """``n`` observations: a closed-loop flight of ``policy`` on noise1, and as many drawn
     around the normalisation statistics with 1, 3 and 30 times their spread."""
-    env = gym.make(ev.ENV_IDS[role], **{**policy.env_kwargs, "scenario": "noise1"})
+    env = gym.make(ENV_IDS[role], **{**policy.env_kwargs, "scenario": "noise1"})
     act = policy.make_act(env)
     out = []
     obs, _ = env.reset(seed=seed)
@@ -92,7 +94,7 @@ def cli_error(capsys, folder: Path, tmp_path: Path, *extra: str) -> str:
     return lines[0]
 
 
-# --- the new loader gives the old loader's actions ----------------------------------------------
+# --- the pickle-free loader gives the pickled loader's actions -----------------------------------
 
 
 @pytest.mark.parametrize("role", ROLES)
@@ -152,7 +154,8 @@ def test_a_closed_loop_flight_is_identical_with_both_loaders():
         short = pf.Policy(
             policy.name, {**policy.env_kwargs, "max_episode_seconds": 20.0}, policy.make_act
         )
-        runs.append(ev.run_episode(short, role, "noise3", seed=5, keep_trace=True))
+        lineup = Lineup.single(seat_of(short, role))
+        runs.extend(run_episodes(lineup, "noise3", [5], keep_first_trace=True))
     new, old = runs
     assert new.rmse == old.rmse and new.failure == old.failure and new.duration == old.duration
     assert new.trace.keys() == old.trace.keys()

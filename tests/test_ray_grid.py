@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tandemlift import episodes, grid
 from tandemlift import evaluate as ev
-from tandemlift import grid
 from tandemlift import policy_files as pf
 
 ray = pytest.importorskip("ray")
@@ -125,7 +125,7 @@ def test_serial_grid_stops_at_ctrl_c_with_the_jobs_that_finished():
 
 
 def test_a_failed_episode_job_is_a_failure_row_not_a_lost_episode():
-    job = ev.EpisodeJob(ev.baseline("leader"), "leader", "S", 3, keep_trace=False)
+    (job,) = ev.episode_jobs("leader", [ev.baseline("leader")], ["S"], [3], keep_traces=False)
     outcome = grid.Outcome([grid.JobResult(0, job, error="WorkerCrashedError: gone")], 1, False)
     (e,) = ev.episodes_of(outcome)
     assert (e.policy, e.scenario, e.seed) == ("baseline", "S", 3)
@@ -145,14 +145,14 @@ def test_a_worker_with_other_versions_refuses_to_run():
 def test_cli_reports_failed_episodes_writes_the_rest_and_exits_1(tmp_path, monkeypatch, capsys):
     from tandemlift.cli import EXIT_FAILED_JOBS, main
 
-    run_episode = ev.run_episode
+    run_episodes = episodes.run_episodes
 
-    def flaky(policy, role, scenario, seed, *args, **kwargs):
-        if seed == 1:
+    def flaky(lineup, scenario, seeds, *args, **kwargs):
+        if seeds == [1]:
             raise RuntimeError("the plant caught fire")
-        return run_episode(policy, role, scenario, seed, *args, **kwargs)
+        return run_episodes(lineup, scenario, seeds, *args, **kwargs)
 
-    monkeypatch.setattr(ev, "run_episode", flaky)
+    monkeypatch.setattr(episodes, "run_episodes", flaky)
     argv = ["evaluate", "--role", "leader", "--policy", "baseline", "--scenarios", "S"]
     code = main([*argv, "--seeds", "3", "--out", str(tmp_path)])
     assert code == EXIT_FAILED_JOBS == 1

@@ -1,4 +1,5 @@
-"""``tandemlift evaluate --team``: pairings of leader and follower policies (tandemlift.pairing)."""
+"""``tandemlift evaluate --team``: pairings of leader and follower policies (tandemlift.pairing,
+tandemlift.seats)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from tandemlift import evaluate as ev
-from tandemlift import pairing
+from tandemlift.episodes import run_episodes
+from tandemlift.seats import Lineup, Seat, load_seats
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "train" / "policies"
@@ -29,12 +30,11 @@ def rows(file: Path) -> list[dict[str, str]]:
 def test_a_pair_with_a_baseline_seat_equals_the_single_agent_evaluation():
     # The team env with one seat on the baseline is that policy's single-agent env: the same
     # episodes, bit for bit, as `evaluate --role`.
-    leader = pairing.load_players([str(SHIPPED / "leader")], "leader")
-    base = pairing.load_players(["baseline"], "follower")
-    for lp in (*leader, *pairing.load_players(["baseline"], "leader")):
-        team = pairing.run_team_episode(lp, base[0], "S", 1, False, ev.DEFAULT_GAINS)
-        policy = lp.policy or ev.baseline("leader")
-        single = ev.run_episode(policy, "leader", "S", 1, False)
+    leader = load_seats([str(SHIPPED / "leader")], "leader")
+    base = load_seats(["baseline"], "follower")
+    for lp in (*leader, *load_seats(["baseline"], "leader")):
+        (team,) = run_episodes(Lineup.pair(lp, base[0]), "S", [1])
+        (single,) = run_episodes(Lineup.single(lp), "S", [1])
         assert team.rmse == single.rmse, lp.name
         assert team.failure == single.failure and team.duration == single.duration
 
@@ -89,10 +89,10 @@ def test_team_arguments_are_checked(tmp_path):
 
 
 def test_players_that_cannot_share_an_env_are_refused():
-    leader = pairing.load_players([str(SHIPPED / "leader")], "leader")[0]
-    follower = pairing.load_players([str(SHIPPED / "follower")], "follower")[0]
+    leader = load_seats([str(SHIPPED / "leader")], "leader")[0]
+    follower = load_seats([str(SHIPPED / "follower")], "follower")[0]
     follower.policy.env_kwargs = {**follower.policy.env_kwargs, "action_repeat": 2}
     with pytest.raises(ValueError, match="disagree on action_repeat"):
-        pairing.team_env_kwargs(leader, follower, "S", "tuned")
-    kw = pairing.team_env_kwargs(leader, pairing.Player("baseline", "follower"), "S", "tuned")
+        Lineup.pair(leader, follower).env_kwargs("S", "tuned")
+    kw = Lineup.pair(leader, Seat("follower")).env_kwargs("S", "tuned")
     assert kw["leader_action_mode"] == "residual" and "action_mode" not in kw

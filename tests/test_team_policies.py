@@ -21,7 +21,7 @@ import pytest
 
 from tandemlift import evaluate as ev
 from tandemlift import policy_files as pf
-from tandemlift.policies import load_pair
+from tandemlift.seats import load_pair
 
 pytest.importorskip("pettingzoo")
 

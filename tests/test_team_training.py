@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 import torch
 
-from tandemlift import evaluate as ev
 from tandemlift import policy_files as pf
+from tandemlift.roles import ENV_IDS
 
 pytest.importorskip("skrl")
 pytest.importorskip("pettingzoo")
@@ -148,7 +148,7 @@ def test_smoke_run_writes_loadable_team_policies(tmp_path):
         assert "train_team.py" in record["command"]
         assert record["team_config"]["mappo"]["total_timesteps"] == 192
         assert record["team_config"]["reward"]["yaw_rate_weight"] == 0.1
-        assert record["config"]["env"]["id"] == ev.ENV_IDS[role]
+        assert record["config"]["env"]["id"] == ENV_IDS[role]
         assert {"skrl", "torch", "pettingzoo", "python"} <= set(record["versions"])
         assert record["curve"] and record["curve"][-1]["timesteps"] == 192
         assert record["curve"][-1]["episodes"] >= 2  # 2 s episodes: 40 steps each

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from policy_folder import TRAINED_FILES
@@ -14,6 +15,7 @@ from policy_folder import TRAINED_FILES
 from tandemlift import _core
 from tandemlift import evaluate as ev
 from tandemlift import policy_files as pf
+from tandemlift.roles import ENV_IDS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -89,7 +91,7 @@ def test_a_trained_policy_loads_without_pickle_and_acts_as_the_sb3_files(smoke_p
     assert record["config"]["ppo"]["activation_fn"] == "tanh"
     new = pf.load_trained(smoke_policy, "leader")
     old = pf.load_pickled(smoke_policy, "leader")
-    env = ev.gym.make(ev.ENV_IDS["leader"], **new.env_kwargs)
+    env = gym.make(ENV_IDS["leader"], **new.env_kwargs)
     act_new, act_old = new.make_act(env), old.make_act(env)
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -195,13 +197,13 @@ def test_evaluate_flies_every_env_with_the_chosen_gains(monkeypatch):
     then flies those gains (a zero residual flies exactly the baseline, so both rows must
     equal the baseline run with the paper's gains)."""
     made = []
-    make = ev.gym.make
+    make = gym.make
 
     def recording_make(env_id, **kw):
         made.append(kw)
         return make(env_id, **kw)
 
-    monkeypatch.setattr(ev.gym, "make", recording_make)
+    monkeypatch.setattr(gym, "make", recording_make)
     zero_residual = pf.Policy(
         "zero_residual",
         {"action_mode": "residual"},

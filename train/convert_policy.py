@@ -4,8 +4,8 @@ evaluate``.
     python train/convert_policy.py FOLDER [FOLDER ...] [--force] [--observations N]
 
 **Run it only on folders you trust**: it unpickles ``model.zip`` (``PPO.load``) and
-``vecnormalize.pkl`` (``pickle.load``) once, here, which is the step the new format removes from
-evaluation. It then writes next to them ``policy.pth`` (the network's state_dict, which
+``vecnormalize.pkl`` (``pickle.load``) once, here, the step the pickle-free format keeps out
+of evaluation. It then writes next to them ``policy.pth`` (the network's state_dict, which
 ``torch.load(weights_only=True)`` reads) and ``normalization.json`` (the ``VecNormalize``
 statistics and settings), see :mod:`tandemlift.policy_files`. Before writing, it checks that
 the network :func:`tandemlift.policy_files.network_from_training` rebuilds from ``training.json``
@@ -30,9 +30,8 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from tandemlift import evaluate as ev
 from tandemlift import policy_files as pf
-from tandemlift.envs import ROLES
+from tandemlift.roles import ENV_IDS, ROLE_OF_ENV_ID
 
 
 class ConversionError(Exception):
@@ -43,7 +42,7 @@ def observations(policy: pf.Policy, role: str, n: int, stats: dict, seed: int = 
     """``n`` observations: half from a closed-loop flight of ``policy`` (scenario ``noise2``),
     half drawn around the normalisation statistics with 1, 3 and 30 times their spread (the last
     mostly clipped to ``clip_obs``, with saturated actions)."""
-    env = gym.make(ev.ENV_IDS[role], **{**policy.env_kwargs, "scenario": "noise2"})
+    env = gym.make(ENV_IDS[role], **{**policy.env_kwargs, "scenario": "noise2"})
     act = policy.make_act(env)
     out = []
     try:
@@ -66,7 +65,7 @@ def observations(policy: pf.Policy, role: str, n: int, stats: dict, seed: int = 
 
 
 def check_network(folder: Path, role: str, model) -> None:
-    """The network the new loader builds equals the pickled one in every constructor
+    """The network the pickle-free loader builds equals the pickled one in every constructor
     parameter (spaces, net_arch, activation, log_std_init, ...; the learning-rate schedule
     aside)."""
     built, _ = pf.network_from_training(folder, role)
@@ -99,9 +98,9 @@ def convert(folder: Path, force: bool, n_obs: int) -> str:
         raise ConversionError(f"already has {', '.join(existing)} (--force to rewrite)")
     training = json.loads((folder / pf.TRAINING_FILE).read_text())
     env_id = training["config"]["env"]["id"]
-    if env_id not in ROLES:
+    if env_id not in ROLE_OF_ENV_ID:
         raise ConversionError(f"{folder / pf.TRAINING_FILE}: unknown env id {env_id!r}")
-    role = ROLES[env_id]
+    role = ROLE_OF_ENV_ID[env_id]
     model = PPO.load(model_file, device="cpu")
     norm = None
     if norm_file.exists():

@@ -5,16 +5,17 @@
 
 A pair names who flies each UAV: ``baseline`` or a policy folder (a single-agent one such as
 ``train/policies/leader``, or a co-trained actor ``train/policies/team/leader``; loaded without
-unpickling, :mod:`tandemlift.policies`). The default pairs are ``baseline`` (both baseline),
+unpickling, :func:`tandemlift.seats.load_pair`). The default pairs are ``baseline`` (both baseline),
 ``team`` (both co-trained actors of ``--team``) and ``mixed`` (the separately trained shipped
 leader and follower). Every pair flies the same (scenario, seed) list: sub-env ``i`` of a
 ``TeamVectorEnv`` batch is seeded with seed ``i`` of the list, which fixes the sensor noise and
-the disturbance streams, so every pair meets the same disturbances. ``--heldout`` adds the
-held-out scenarios (``tasks/scenarios/heldout/*.toml``).
+the disturbance streams, so every pair meets the same disturbances
+(:func:`tandemlift.episodes.run_episodes`, the runner of ``tandemlift evaluate`` too).
+``--heldout`` adds the held-out scenarios (``tasks/scenarios/heldout/*.toml``).
 
 Outputs in ``--out``: ``episodes.csv``, ``summary.csv``, ``summary.md`` and plots, as
 ``tandemlift evaluate`` writes them (:func:`tandemlift.evaluate.write_outputs`), and
-``targets.md`` / ``targets.json``: the targets of the co-training (issue 13) with their numbers:
+``targets.md`` / ``targets.json``: the targets of the co-training with their numbers:
 on each noise row, ``team`` against ``baseline``: eta2 at most 0.7x, x_e and y_e no worse (the
 team's mean at most the baseline's plus the 95 % half-width of the paired per-seed difference),
 no more failures; on the held-out scenarios no more failures than the baseline; and eta2 below
@@ -24,7 +25,6 @@ no more failures; on the held-out scenarios no more failures than the baseline; 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import sys
@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 
 from tandemlift import evaluate as ev
-from tandemlift.envs import TeamVectorEnv
-from tandemlift.policies import Pair, load_pair
+from tandemlift.episodes import Episode, read_episodes, run_episodes
+from tandemlift.seats import Lineup, load_pair
 
 ROOT = Path(__file__).resolve().parents[1]
 HELDOUT = sorted(
@@ -46,68 +46,20 @@ NOISE = ["noise1", "noise2", "noise3"]
 ETA2_RATIO = 0.7
 
 
-def run_batch(pair: Pair, scenario: str, seeds: list[int], keep_first_trace: bool) -> list:
-    """One episode per seed of ``pair`` on ``scenario``, all seeds in one native batch."""
-    env = TeamVectorEnv(
-        len(seeds),
-        autoreset_mode="next_step",
-        scenario=str(ROOT / scenario) if scenario.endswith(".toml") else scenario,
-        record_trace=True,
-        **pair.env_kwargs(),
-    )
-    flags = pair.baseline_flags()
-    episodes: list[ev.Episode | None] = [None] * len(seeds)
-    try:
-        obs, _ = env.reset(seed=list(seeds))
-        zero = np.zeros((len(seeds), 2), np.float32)
-        while any(e is None for e in episodes):
-            actions = {a: zero for a in flags if flags[a]}
-            actions.update(pair.act(obs))
-            obs, _, terminated, truncated, _ = env.step(actions, baseline=flags)
-            for i in np.flatnonzero(terminated | truncated):
-                if episodes[i] is not None:
-                    continue
-                m = env.core.metrics(int(i))
-                trace = env.core.trace(int(i)) if keep_first_trace and i == 0 else {}
-                episodes[i] = ev.Episode(
-                    pair.name,
-                    scenario,
-                    seeds[i],
-                    {k: float(m["rmse"][k]) for k in ev.METRICS},
-                    m.get("failure"),
-                    float(m["duration"]),
-                    ev.DEFAULT_GAINS,
-                    {k: np.asarray(v) for k, v in trace.items()},
-                )
-    finally:
-        env.close()
-    return episodes
-
-
-def read_episodes(path: Path) -> list[ev.Episode]:
-    """The episodes of an ``episodes.csv`` (without traces)."""
-    with open(path) as f:
-        return [
-            ev.Episode(
-                r["policy"],
-                r["scenario"],
-                int(r["seed"]),
-                {m: float(r[m]) for m in ev.METRICS},
-                r["failure"] or None,
-                float(r["duration"]),
-                r["gains"],
-            )
-            for r in csv.DictReader(f)
-        ]
+def run_batch(pair: Lineup, scenario: str, seeds: list[int]) -> list[Episode]:
+    """One episode per seed of ``pair`` on ``scenario``, all seeds in one native batch; a
+    scenario file is named relative to the repository."""
+    path = str(ROOT / scenario) if scenario.endswith(".toml") else scenario
+    return run_episodes(pair, scenario, seeds, keep_first_trace=True, env_scenario=path)
 
 
 def evaluate_pairs(
-    pairs: list[Pair],
+    pairs: list[Lineup],
     scenarios: list[str],
     seeds: list[int],
     progress=None,
-    reuse: list[ev.Episode] = (),
-) -> list[ev.Episode]:
+    reuse: list[Episode] = (),
+) -> list[Episode]:
     """Every pair on every scenario and seed; a (pair, scenario) whose every seed is in
     ``reuse`` (same pair name) is taken from there instead of flown again."""
     out = []
@@ -118,7 +70,7 @@ def evaluate_pairs(
             if all(s in old for s in seeds):
                 out.extend(old[s] for s in seeds)
                 continue
-            eps = run_batch(p, sc, seeds, keep_first_trace=True)
+            eps = run_batch(p, sc, seeds)
             out.extend(eps)
             if progress:
                 eta2 = np.mean([e.rmse["eta2"] for e in eps])
@@ -151,7 +103,7 @@ def _failures(episodes, policy: str, sc: str) -> int:
 
 
 def targets(
-    episodes: list[ev.Episode], team: str, baseline: str, mixed: str | None
+    episodes: list[Episode], team: str, baseline: str, mixed: str | None
 ) -> list[dict[str, Any]]:
     """One row per (scenario, target): the numbers and whether the target is met."""
     rows = []

@@ -216,10 +216,10 @@ def evaluate_folder(folder: Path, scenarios: list[str], seeds: list[int]) -> dic
     episodes and the failure rate; the tables and plots go to ``folder/evaluation``."""
     from tandemlift import evaluate as ev
     from tandemlift import policy_files as pf
-    from tandemlift.envs import ROLES
+    from tandemlift.roles import ROLE_OF_ENV_ID
 
     record = json.loads((folder / "training.json").read_text())
-    role = ROLES[record["config"]["env"]["id"]]
+    role = ROLE_OF_ENV_ID[record["config"]["env"]["id"]]
     policy = pf.load_trained(folder, role)
     episodes, _ = ev.evaluate(role, [policy], scenarios, seeds, out=folder / "evaluation")
     return _means(episodes)
@@ -230,9 +230,10 @@ def evaluate_pair(out: Path, scenarios: list[str], seeds: list[int]) -> dict[str
     (:mod:`tandemlift.pairing`): mean RMSEs and failure rate; tables in ``out/evaluation``."""
     from tandemlift import evaluate as ev
     from tandemlift import grid, pairing
+    from tandemlift.seats import load_seats
 
-    leaders = pairing.load_players([str(out / "leader")], "leader")
-    followers = pairing.load_players([str(out / "follower")], "follower")
+    leaders = load_seats([str(out / "leader")], "leader")
+    followers = load_seats([str(out / "follower")], "follower")
     jobs = pairing.team_jobs(leaders, followers, scenarios, seeds)
     episodes = ev.episodes_of(grid.run(jobs))
     ev.write_outputs(episodes, out / "evaluation")

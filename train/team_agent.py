@@ -27,7 +27,7 @@ from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, 
 from team_env import TeamSkrlEnv
 
 from tandemlift import policy_files
-from tandemlift.evaluate import ENV_IDS
+from tandemlift.roles import ENV_IDS
 
 # --- Networks --------------------------------------------------------------------------------
 

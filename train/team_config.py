@@ -27,7 +27,7 @@ from typing import Any, ClassVar, Literal
 from config import _Document, _Table  # train/config.py (same folder, on sys.path)
 from config import tomllib as tomllib  # re-exported: the parser that reads team configs
 
-ROLES = ("leader", "follower")
+from tandemlift.roles import ROLES as ROLES  # re-exported: the roles the team trains
 
 
 @dataclass(frozen=True)

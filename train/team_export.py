@@ -1,7 +1,7 @@
 """The trained actors of ``train/train_team.py`` as single-agent policy folders, and their check.
 
 Each role's folder is one that ``tandemlift evaluate`` loads as it loads a single-agent one,
-without unpickling anything (:mod:`tandemlift.policy_files`, :mod:`tandemlift.policies`):
+without unpickling anything (:mod:`tandemlift.policy_files`, :mod:`tandemlift.seats`):
 ``policy.pth`` holds the actor's weights in the layout of SB3's ``MlpPolicy`` (the per-agent
 value head of that layout is zero, since the critic that trained the actor is centralised and
 lives in the checkpoint), ``normalization.json`` the actor's observation statistics and
@@ -22,7 +22,7 @@ from team_agent import Actor, ObsNormalizer, actor_keys
 from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
 
 from tandemlift import policy_files
-from tandemlift.evaluate import ENV_IDS
+from tandemlift.roles import ENV_IDS
 
 
 def sb3_state_dict(actor: Actor, template: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:

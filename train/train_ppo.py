@@ -45,7 +45,8 @@ from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 import tandemlift
 from tandemlift import policy_files
-from tandemlift.envs import ROLES, make_sb3_vec_env
+from tandemlift.envs import make_sb3_vec_env
+from tandemlift.roles import ROLE_OF_ENV_ID
 
 
 class CurveCallback(BaseCallback):
@@ -212,7 +213,7 @@ def check_saved_policy(out: Path, cfg: TrainConfig, model: PPO, env: VecNormaliz
     """The policy as ``tandemlift evaluate`` loads it from ``out`` (no pickle) acts bit for bit as
     ``model`` on ``env``'s normalised observations: the last batch and random ones around the
     statistics (some far out, clipped)."""
-    loaded = policy_files.load_trained(out, ROLES[cfg.env.id]).make_act(None)
+    loaded = policy_files.load_trained(out, ROLE_OF_ENV_ID[cfg.env.id]).make_act(None)
     rng = np.random.default_rng(0)
     raw = np.asarray(env.get_original_obs(), np.float32).reshape(-1, env.observation_space.shape[0])
     if cfg.ppo.normalize_obs:

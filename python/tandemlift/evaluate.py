@@ -17,6 +17,9 @@ have a ``gains`` column and ``summary.md`` names the gain set. Plots:
 ``trajectories_<scenario>.png`` (a scenario file named by its stem; c2 paths of every policy on
 the first seed), ``errors_<scenario>.png`` (x_e, y_e against time on the first seed),
 ``spread.png`` (every seed's RMSE per policy and scenario).
+
+Each policy is a seat (:mod:`tandemlift.seats`) alone in its role's env; the episodes are flown
+by :func:`tandemlift.episodes.run_episodes`, the team evaluation's runner too.
 """
 
 from __future__ import annotations
@@ -24,23 +27,15 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from tandemlift import grid
-from tandemlift.envs import ROLES, baseline_policy
-from tandemlift.envs._keywords import DEFAULTS
+from tandemlift.episodes import CSV_COLUMNS, DEFAULT_GAINS, METRICS, Episode, EpisodeJob, grid_jobs
 from tandemlift.policy_files import Policy
-
-METRICS = ["x_e", "y_e", "theta_e", "eta1", "eta2"]
-ENV_IDS = {role: env_id for env_id, role in ROLES.items()}
-#: The baseline's gain set when none is given: the environments' default.
-DEFAULT_GAINS: str = DEFAULTS["gains"]
-
+from tandemlift.seats import Lineup, Seat, seat_of
 
 # Student's t 0.975 quantiles for 1..30 degrees of freedom (standard tables).
 _T975 = [
@@ -96,69 +91,24 @@ def t_quantile_975(dof: int) -> float:
     return z + g1 / dof + g2 / dof**2 + g3 / dof**3
 
 
-def baseline(role: str) -> Policy:
-    return Policy("baseline", {"action_mode": "replace"}, baseline_policy)
+def baseline(role: str) -> Seat:
+    """The paper's baseline controller in ``role``'s seat (named ``baseline`` in the tables)."""
+    return Seat(role)
 
 
-@dataclass
-class Episode:
-    policy: str
-    scenario: str
-    seed: int
-    rmse: dict[str, float]
-    failure: str | None
-    duration: float
-    gains: str
-    trace: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
-
-
-def env_kwargs(policy: Policy, scenario: str, gains: str) -> dict[str, Any]:
-    """The keywords of ``policy``'s env on ``scenario``: its own settings, the evaluation's
-    scenario and gain set, and the trace the metrics need."""
-    return {**policy.env_kwargs, "scenario": scenario, "gains": gains, "record_trace": True}
+def lineups(role: str, policies: list[Seat | Policy]) -> list[Lineup]:
+    """Each policy (or seat) alone in ``role``'s single-agent env."""
+    return [Lineup.single(seat_of(p, role)) for p in policies]
 
 
 def check_settings(
-    role: str, policies: list[Policy], scenarios: list[str], gains: str = DEFAULT_GAINS
+    role: str, policies: list[Seat | Policy], scenarios: list[str], gains: str = DEFAULT_GAINS
 ) -> None:
     """Builds (and closes) every env the evaluation will use, so that a bad scenario name or
     setting fails at once, with the Rust core's error, before the first episode runs."""
-    for p in policies:
+    for lineup in lineups(role, policies):
         for sc in scenarios:
-            gym.make(ENV_IDS[role], **env_kwargs(p, sc, gains)).close()
-
-
-def run_episode(
-    policy: Policy,
-    role: str,
-    scenario: str,
-    seed: int,
-    keep_trace: bool,
-    gains: str = DEFAULT_GAINS,
-) -> Episode:
-    env = gym.make(ENV_IDS[role], **env_kwargs(policy, scenario, gains))
-    try:
-        act = policy.make_act(env)
-        obs, _ = env.reset(seed=seed)
-        done = False
-        while not done:
-            obs, _, terminated, truncated, _ = env.step(act(obs))
-            done = terminated or truncated
-        core = env.unwrapped
-        m = core.metrics()
-        trace = core.trace() if keep_trace else {}
-    finally:
-        env.close()
-    return Episode(
-        policy.name,
-        scenario,
-        seed,
-        {k: float(m["rmse"][k]) for k in METRICS},
-        m.get("failure"),
-        float(m["duration"]),
-        gains,
-        trace,
-    )
+            lineup.make_env(1, sc, gains).close()
 
 
 def summarise(episodes: list[Episode]) -> list[dict[str, Any]]:
@@ -214,19 +164,8 @@ def write_outputs(episodes: list[Episode], out: Path) -> list[dict[str, Any]]:
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "episodes.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["policy", "scenario", "seed", *METRICS, "failure", "duration", "gains"])
-        for e in episodes:
-            w.writerow(
-                [
-                    e.policy,
-                    e.scenario,
-                    e.seed,
-                    *(f"{e.rmse[m]:.6f}" for m in METRICS),
-                    e.failure or "",
-                    f"{e.duration:.2f}",
-                    e.gains,
-                ]
-            )
+        w.writerow(CSV_COLUMNS)
+        w.writerows(e.csv_row() for e in episodes)
     rows = summarise(episodes)
     with open(out / "summary.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
@@ -288,45 +227,9 @@ def plot(episodes: list[Episode], out: Path) -> None:
     plt.close(fig)
 
 
-@dataclass
-class EpisodeJob:
-    """One episode of an evaluation grid, as a :mod:`tandemlift.grid` job: everything the episode
-    depends on (the seed fixes every random stream), so it flies the same wherever it runs."""
-
-    policy: Policy
-    role: str
-    scenario: str
-    seed: int
-    keep_trace: bool
-    gains: str = DEFAULT_GAINS
-
-    def run(self) -> Episode:
-        return run_episode(
-            self.policy, self.role, self.scenario, self.seed, self.keep_trace, self.gains
-        )
-
-    def label(self) -> str:
-        return f"{self.scenario} seed {self.seed} {self.policy.name}"
-
-    def failed(self, error: str) -> Episode:
-        """The row of an episode that did not run to its end (it raised, or its Ray worker kept
-        dying): NaN RMSEs and duration, ``failure`` = ``job failed: <error>``. It counts as a
-        failure in the tables, so a lost episode cannot pass unseen."""
-        rmse = {m: math.nan for m in METRICS}
-        return Episode(
-            self.policy.name,
-            self.scenario,
-            self.seed,
-            rmse,
-            f"job failed: {error}",
-            math.nan,
-            self.gains,
-        )
-
-
 def episode_jobs(
     role: str,
-    policies: list[Policy],
+    policies: list[Seat | Policy],
     scenarios: list[str],
     seeds: list[int],
     gains: str = DEFAULT_GAINS,
@@ -334,12 +237,7 @@ def episode_jobs(
 ) -> list[EpisodeJob]:
     """The evaluation's episodes in table order (scenario, then seed, then policy); the first
     seed of each scenario keeps its trace (for the plots) when ``keep_traces``."""
-    return [
-        EpisodeJob(p, role, sc, seed, keep_trace=keep_traces and i == 0, gains=gains)
-        for sc in scenarios
-        for i, seed in enumerate(seeds)
-        for p in policies
-    ]
+    return grid_jobs(lineups(role, policies), scenarios, seeds, gains, keep_traces)
 
 
 def episodes_of(outcome: grid.Outcome) -> list[Episode]:
@@ -357,7 +255,7 @@ def episode_line(e: Episode) -> str:
 
 def evaluate(
     role: str,
-    policies: list[Policy],
+    policies: list[Seat | Policy],
     scenarios: list[str],
     seeds: list[int],
     out: Path | None = None,

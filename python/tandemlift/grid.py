@@ -4,8 +4,8 @@ A study here is a grid (policies x scenarios x seeds). Each cell is a *job*: a p
 with ``run()`` (returns the cell's result) and ``label()`` (one line naming it, for progress and
 error lines). The job must fix everything its result depends on (the seed fixes every random
 stream of an episode), so where it runs cannot change what it returns: through Ray each result is
-bit for bit the serial one. :mod:`tandemlift.evaluate` defines the episode job; another kind (a
-team pairing, say) only needs the same two methods.
+bit for bit the serial one. :mod:`tandemlift.episodes` defines the episode job (of a
+single-agent or a team lineup); another kind only needs the same two methods.
 
     outcome = run(jobs)                      # serially, in this process
     outcome = run(jobs, ray="local")         # a private local Ray on all cores

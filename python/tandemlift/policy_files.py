@@ -8,7 +8,7 @@ Policy folders
 * ``training.json`` (JSON): the training record. ``config.env`` gives the env id (which must be
   the role's) and the settings carried into the evaluation (``action_mode``, ``action_repeat``,
   ``privileged``); ``config.ppo`` the network: ``policy`` (``MlpPolicy`` only), ``net_arch``,
-  ``log_std_init`` and ``activation_fn`` (``tanh``, SB3's default, when a record predates it).
+  ``log_std_init`` and ``activation_fn`` (``tanh``, SB3's default, when a record has none).
 * ``policy.pth``: the network's weights, a ``state_dict`` of float32 tensors, read with
   ``torch.load(weights_only=True)`` (PyTorch's restricted unpickler: tensors and plain containers
   only). They must fill exactly (every key, shape and dtype; finite values) the network
@@ -21,7 +21,7 @@ Policy folders
 
 A folder may also hold ``model.zip`` and ``vecnormalize.pkl``, SB3's checkpoint for resuming
 training, and ``curve.png``, ``checkpoints/``, ``evaluation/``: the loader ignores them. A folder
-with only the SB3 pickles (written before this format) is refused; ``python
+with only the SB3 pickles is refused; ``python
 train/convert_policy.py FOLDER`` converts it once (unpickling it there, so only for a trusted
 folder), or ``trust_pickle=True`` (``--trust-pickle``) loads it with :func:`load_pickled`
 (``PPO.load`` and ``pickle.load``: runs whatever code the files hold). A missing, truncated or
@@ -45,7 +45,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from tandemlift.envs import ROLES
+from tandemlift.roles import ROLE_OF_ENV_ID
 
 # Environment settings a trained policy carries over from its training config; the scenario,
 # episode length and batch size are the evaluation's own.
@@ -147,9 +147,9 @@ def _env_settings(record: Any, file: Path, folder: Path, role: str) -> tuple[str
     """The env id (checked against ``role``) and the settings carried into the evaluation."""
     env_cfg = _get(record, "config.env", file)
     env_id = _get(record, "config.env.id", file)
-    if env_id not in ROLES:
-        raise _fail(file, f"config.env.id {env_id!r} is not one of {', '.join(ROLES)}")
-    if ROLES[env_id] != role:
+    if env_id not in ROLE_OF_ENV_ID:
+        raise _fail(file, f"config.env.id {env_id!r} is not one of {', '.join(ROLE_OF_ENV_ID)}")
+    if ROLE_OF_ENV_ID[env_id] != role:
         raise PolicyLoadError(f"{folder} was trained for {env_id}, not the {role}")
     return env_id, {k: env_cfg[k] for k in _CARRIED if k in env_cfg}
 

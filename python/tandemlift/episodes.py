@@ -1,0 +1,186 @@
+"""Evaluation episodes: the record of one (:class:`Episode`), the one runner that flies a lineup
+over a list of seeds (:func:`run_episodes`), and an episode as a grid job (:class:`EpisodeJob`).
+
+Whether a lineup is one seat in a single-agent env or a leader and a follower in the team env
+(:mod:`tandemlift.seats`), its episodes are flown by the same loop and recorded by the same
+constructor (:meth:`Episode.from_metrics`, from the Rust core's metrics), so every table, plot and
+grid of :mod:`tandemlift.evaluate` and :mod:`tandemlift.pairing` reads the same record. The seed
+fixes the sensor noise and disturbance streams of the plant, so every lineup given the same
+(scenario, seed) meets the same disturbances.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tandemlift.envs._keywords import DEFAULTS
+from tandemlift.seats import Lineup
+
+#: The RMSEs an episode records, in table order.
+METRICS = ["x_e", "y_e", "theta_e", "eta1", "eta2"]
+#: The baseline's gain set when none is given: the environments' default.
+DEFAULT_GAINS: str = DEFAULTS["gains"]
+#: The columns of ``episodes.csv`` (:meth:`Episode.csv_row`, :meth:`Episode.from_csv_row`).
+CSV_COLUMNS = ["policy", "scenario", "seed", *METRICS, "failure", "duration", "gains"]
+
+
+@dataclass
+class Episode:
+    """One episode of a lineup (``policy`` is the lineup's name) on one (scenario, seed)."""
+
+    policy: str
+    scenario: str
+    seed: int
+    rmse: dict[str, float]
+    failure: str | None
+    duration: float
+    gains: str
+    trace: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def from_metrics(
+        cls,
+        policy: str,
+        scenario: str,
+        seed: int,
+        gains: str,
+        metrics: dict[str, Any],
+        trace: dict[str, Any] | None = None,
+    ) -> Episode:
+        """The record of a finished episode from the core's ``metrics`` (and its trace)."""
+        return cls(
+            policy,
+            scenario,
+            seed,
+            {k: float(metrics["rmse"][k]) for k in METRICS},
+            metrics.get("failure"),
+            float(metrics["duration"]),
+            gains,
+            {k: np.asarray(v) for k, v in (trace or {}).items()},
+        )
+
+    @classmethod
+    def failed(cls, policy: str, scenario: str, seed: int, gains: str, error: str) -> Episode:
+        """The row of an episode that did not run to its end (it raised, or its Ray worker kept
+        dying): NaN RMSEs and duration, ``failure`` = ``job failed: <error>``. It counts as a
+        failure in the tables, so a lost episode cannot pass unseen."""
+        rmse = {m: math.nan for m in METRICS}
+        return cls(policy, scenario, seed, rmse, f"job failed: {error}", math.nan, gains)
+
+    def csv_row(self) -> list[Any]:
+        """The episode's cells in ``episodes.csv`` (:data:`CSV_COLUMNS`)."""
+        return [
+            self.policy,
+            self.scenario,
+            self.seed,
+            *(f"{self.rmse[m]:.6f}" for m in METRICS),
+            self.failure or "",
+            f"{self.duration:.2f}",
+            self.gains,
+        ]
+
+    @classmethod
+    def from_csv_row(cls, row: dict[str, str]) -> Episode:
+        """An episode read back from a row of ``episodes.csv`` (without its trace)."""
+        return cls(
+            row["policy"],
+            row["scenario"],
+            int(row["seed"]),
+            {m: float(row[m]) for m in METRICS},
+            row["failure"] or None,
+            float(row["duration"]),
+            row["gains"],
+        )
+
+
+def read_episodes(path: Path) -> list[Episode]:
+    """The episodes of an ``episodes.csv`` (without traces)."""
+    with open(path) as f:
+        return [Episode.from_csv_row(r) for r in csv.DictReader(f)]
+
+
+def run_episodes(
+    lineup: Lineup,
+    scenario: str,
+    seeds: list[int],
+    gains: str = DEFAULT_GAINS,
+    keep_first_trace: bool = False,
+    env_scenario: str | None = None,
+) -> list[Episode]:
+    """One episode of ``lineup`` per seed on ``scenario``, in seed order: a single-agent lineup
+    one seed per env, a team lineup all seeds in one native batch (sub-env ``i`` seeded
+    ``seeds[i]``, which equals its own one-env batch bit for bit). ``keep_first_trace`` keeps the
+    first seed's trace (for the plots); ``env_scenario`` is the scenario as the env is given it
+    (a file's resolved path) when the tables name it otherwise."""
+    if not lineup.team and len(seeds) > 1:
+        return [
+            e
+            for i, s in enumerate(seeds)
+            for e in run_episodes(
+                lineup, scenario, [s], gains, keep_first_trace and i == 0, env_scenario
+            )
+        ]
+    flight = lineup.fly(len(seeds), env_scenario or scenario, gains)
+    episodes: list[Episode | None] = [None] * len(seeds)
+    try:
+        flight.reset(list(seeds))
+        while any(e is None for e in episodes):
+            for i in flight.step():
+                if episodes[i] is not None:
+                    continue
+                trace = flight.trace(i) if keep_first_trace and i == 0 else None
+                episodes[i] = Episode.from_metrics(
+                    lineup.name, scenario, seeds[i], gains, flight.metrics(i), trace
+                )
+    finally:
+        flight.close()
+    return episodes
+
+
+@dataclass
+class EpisodeJob:
+    """One episode of an evaluation grid, as a :mod:`tandemlift.grid` job: everything the episode
+    depends on (the seed fixes every random stream), so it flies the same wherever it runs."""
+
+    lineup: Lineup
+    scenario: str
+    seed: int
+    keep_trace: bool
+    gains: str = DEFAULT_GAINS
+
+    def run(self) -> Episode:
+        (episode,) = run_episodes(
+            self.lineup, self.scenario, [self.seed], self.gains, self.keep_trace
+        )
+        return episode
+
+    def label(self) -> str:
+        return f"{self.scenario} seed {self.seed} {self.lineup.name}"
+
+    def failed(self, error: str) -> Episode:
+        """The failure row of this job (:meth:`Episode.failed`)."""
+        return Episode.failed(self.lineup.name, self.scenario, self.seed, self.gains, error)
+
+
+def grid_jobs(
+    lineups: list[Lineup],
+    scenarios: list[str],
+    seeds: list[int],
+    gains: str = DEFAULT_GAINS,
+    keep_traces: bool = True,
+) -> list[EpisodeJob]:
+    """Every lineup on every (scenario, seed), in table order (scenario, then seed, then
+    lineup); the first seed of each scenario keeps its trace (for the plots) when
+    ``keep_traces``."""
+    return [
+        EpisodeJob(lineup, sc, seed, keep_trace=keep_traces and i == 0, gains=gains)
+        for sc in scenarios
+        for i, seed in enumerate(seeds)
+        for lineup in lineups
+    ]

@@ -1,0 +1,266 @@
+"""Who flies each UAV of an evaluation episode: seats, lineups and the env a lineup flies.
+
+A :class:`Seat` is one role played by the paper's baseline controller (``policy`` None) or by a
+policy (:class:`tandemlift.policy_files.Policy`). A policy folder, single-agent or a co-trained
+team actor, has exactly its role's spaces, so either kind takes either seat of its role. A
+:class:`Lineup` is the seats of one episode and its name in the tables:
+
+* one seat flies its role's single-agent env (``TandemLift/Leader-v0`` or
+  ``TandemLift/Follower-v0``; the other UAV flies the baseline), built with the policy's own
+  training settings;
+* two seats, a leader and a follower, fly the two-agent env
+  (:class:`tandemlift.envs.team.TeamVectorEnv`): each learned seat's action mode goes to its own
+  keyword, the other carried settings (``action_repeat``) are shared and must agree.
+
+:func:`tandemlift.episodes.run_episodes` flies a lineup. Nothing passes between the seats: each
+maps its own UAV's observation to its own action.
+
+    leader = load_seat("train/policies/leader", "leader")
+    Lineup.single(leader)                                  # evaluate --role leader
+    Lineup.pair(leader, Seat("follower"))                  # "leader + baseline", team env
+    load_pair("train/policies/team", name="team")          # both co-trained actors
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from tandemlift import policy_files as pf
+from tandemlift.envs import baseline_policy
+from tandemlift.roles import BASELINE, ENV_IDS, ROLES, check_role
+
+#: Single-agent settings a policy carries that the team env does not take (each agent observes
+#: through its own stack; the action mode goes to the agent's own keyword).
+_NOT_TEAM = ("action_mode", "privileged")
+#: The baseline's own settings in a single-agent env: it flies its force as is.
+_BASELINE_SETTINGS = {"action_mode": "replace"}
+
+
+@dataclass
+class Seat:
+    """One UAV's pilot: its role, its name in the tables, and ``policy`` (None: the paper's
+    baseline controller)."""
+
+    role: str
+    name: str = BASELINE
+    policy: pf.Policy | None = None
+
+    def __post_init__(self) -> None:
+        check_role(self.role)
+
+    @property
+    def is_baseline(self) -> bool:
+        return self.policy is None
+
+
+def load_seat(spec: str | Path, role: str, trust_pickle: bool = False) -> Seat:
+    """``"baseline"`` or a policy folder for ``role`` (:func:`policy_files.load_trained`), named
+    by its folder."""
+    if str(spec) == BASELINE:
+        return Seat(role)
+    policy = pf.load_trained(Path(spec), role, trust_pickle=trust_pickle)
+    return Seat(role, policy.name, policy)
+
+
+def load_seats(specs: list[str], role: str, trust_pickle: bool = False) -> list[Seat]:
+    """:func:`load_seat` of every spec; names are the folders' (with their parent's name where
+    two would clash, as ``leader`` and ``team/leader``) and must differ."""
+    seats = [load_seat(spec, role, trust_pickle) for spec in specs]
+    names = [s.name for s in seats]
+    for s, spec in zip(seats, specs, strict=True):
+        if not s.is_baseline and names.count(s.name) > 1:
+            path = Path(spec).resolve()
+            s.name = f"{path.parent.name}/{path.name}"
+    names = [s.name for s in seats]
+    if len(set(names)) != len(names):
+        raise ValueError(f"{role} names repeat: {names}")
+    return seats
+
+
+def seat_of(pilot: Seat | pf.Policy, role: str) -> Seat:
+    """A seat as is, or a policy in ``role``'s seat under its own name."""
+    if isinstance(pilot, Seat):
+        if pilot.role != role:
+            raise ValueError(f"{pilot.name} is a {pilot.role} seat, not a {role} one")
+        return pilot
+    return Seat(role, pilot.name, pilot)
+
+
+@dataclass
+class Lineup:
+    """The seats of one episode (one: a single-agent env; leader and follower: the team env)
+    and the name of its rows in the tables."""
+
+    seats: tuple[Seat, ...]
+    name: str
+
+    def __post_init__(self) -> None:
+        self.seats = tuple(self.seats)
+        roles = tuple(s.role for s in self.seats)
+        if len(roles) != 1 and roles != ROLES:
+            raise ValueError(f"{self.name}: a lineup is one seat or {ROLES}, got {roles}")
+
+    @classmethod
+    def single(cls, seat: Seat) -> Lineup:
+        """``seat`` in its role's single-agent env, named as the seat."""
+        return cls((seat,), seat.name)
+
+    @classmethod
+    def pair(cls, leader: Seat, follower: Seat, name: str | None = None) -> Lineup:
+        """Both UAVs in the team env; named ``"<leader> + <follower>"`` unless ``name``."""
+        return cls((leader, follower), name or f"{leader.name} + {follower.name}")
+
+    @property
+    def team(self) -> bool:
+        return len(self.seats) == 2
+
+    @property
+    def learned(self) -> list[str]:
+        """The roles flown by a policy (not the baseline)."""
+        return [s.role for s in self.seats if not s.is_baseline]
+
+    def env_kwargs(self, scenario: str, gains: str) -> dict[str, Any]:
+        """The env keywords of this lineup on ``scenario``: the policies' own settings, the
+        evaluation's scenario and gain set, and the trace the metrics need."""
+        if self.team:
+            own = self._team_settings()
+        else:
+            policy = self.seats[0].policy
+            own = _BASELINE_SETTINGS if policy is None else policy.env_kwargs
+        return {**own, "scenario": scenario, "gains": gains, "record_trace": True}
+
+    def _team_settings(self) -> dict[str, Any]:
+        """Each learned seat's action mode in its own keyword; the other carried settings shared,
+        which the two seats must then agree on."""
+        kwargs: dict[str, Any] = {}
+        owner: dict[str, str] = {}
+        leader, follower = self.seats
+        for s in self.seats:
+            if s.policy is None:
+                continue
+            for key, value in s.policy.env_kwargs.items():
+                if key == "action_mode":
+                    kwargs[f"{s.role}_action_mode"] = value
+                    continue
+                if key in _NOT_TEAM:
+                    if value:
+                        raise ValueError(f"{s.name}: {key}={value!r} has no team-env equivalent")
+                    continue
+                if key in kwargs and kwargs[key] != value:
+                    raise ValueError(
+                        f"{leader.name} and {follower.name} disagree on {key} ({owner[key]}: "
+                        f"{kwargs[key]!r}, {s.name}: {value!r}): they cannot share an env"
+                    )
+                kwargs[key], owner[key] = value, s.name
+        return kwargs
+
+    def make_env(self, num_envs: int, scenario: str, gains: str) -> Any:
+        """The env this lineup flies on ``scenario``: ``gym.make`` of the role's id for one seat
+        (one episode), a ``TeamVectorEnv`` of ``num_envs`` sub-envs for two."""
+        kwargs = self.env_kwargs(scenario, gains)
+        if self.team:
+            from tandemlift.envs import TeamVectorEnv
+
+            return TeamVectorEnv(num_envs, autoreset_mode="next_step", **kwargs)
+        if num_envs != 1:
+            raise ValueError(f"{self.name}: a single-agent lineup flies one episode per env")
+        return gym.make(ENV_IDS[self.seats[0].role], **kwargs)
+
+    def fly(self, num_envs: int, scenario: str, gains: str) -> Flight:
+        """This lineup in its env, ready to be reset and stepped (:class:`Flight`)."""
+        env = self.make_env(num_envs, scenario, gains)
+        try:
+            return _TeamFlight(self, env) if self.team else _SingleFlight(self, env)
+        except BaseException:
+            env.close()
+            raise
+
+
+def load_pair(
+    team: str | Path | None = None,
+    *,
+    leader: str | Path | None = None,
+    follower: str | Path | None = None,
+    name: str | None = None,
+    trust_pickle: bool = False,
+) -> Lineup:
+    """A two-seat lineup from a team folder (its ``leader/`` and ``follower/``, as
+    ``train/train_team.py`` writes them) and/or one spec per role (``"baseline"`` or a policy
+    folder); a role given neither way is the baseline."""
+    specs = {}
+    for role, given in (("leader", leader), ("follower", follower)):
+        if given is not None:
+            specs[role] = str(given)
+        elif team is not None:
+            specs[role] = str(Path(team) / role)
+        else:
+            specs[role] = BASELINE
+    lead, follow = (load_seat(specs[r], r, trust_pickle) for r in ROLES)
+    return Lineup.pair(lead, follow, name)
+
+
+class Flight:
+    """A lineup's env seen as a batch of episodes: ``reset(seeds)``, then ``step()`` (every seat
+    acts, the env steps) returns the sub-envs whose episode ended in that step, whose
+    ``metrics(i)`` and ``trace(i)`` are then read before anything else steps."""
+
+    def reset(self, seeds: list[int]) -> None:
+        raise NotImplementedError
+
+    def step(self) -> list[int]:
+        raise NotImplementedError
+
+    def metrics(self, i: int) -> dict[str, Any]:
+        return self.core.metrics(i)
+
+    def trace(self, i: int) -> dict[str, np.ndarray]:
+        return self.core.trace(i)
+
+    def close(self) -> None:
+        self.env.close()
+
+
+class _SingleFlight(Flight):
+    """One episode of a one-seat lineup in its single-agent env."""
+
+    def __init__(self, lineup: Lineup, env: gym.Env):
+        seat = lineup.seats[0]
+        self.env = env
+        self.core = env.unwrapped.core
+        self.act = baseline_policy(env) if seat.is_baseline else seat.policy.make_act(env)
+
+    def reset(self, seeds: list[int]) -> None:
+        (seed,) = seeds
+        self.obs, _ = self.env.reset(seed=seed)
+
+    def step(self) -> list[int]:
+        self.obs, _, terminated, truncated, _ = self.env.step(self.act(self.obs))
+        return [0] if terminated or truncated else []
+
+
+class _TeamFlight(Flight):
+    """``num_envs`` episodes of a two-seat lineup in one team batch: a learned seat acts on its
+    (N, dim) observations in one forward pass, a baseline seat's UAV flies the baseline."""
+
+    def __init__(self, lineup: Lineup, env: Any):
+        self.env = env
+        self.core = env.core
+        self.baseline = {s.role: s.is_baseline for s in lineup.seats}
+        self.acts = {s.role: s.policy.make_act(env) for s in lineup.seats if s.policy}
+        self.still = np.zeros((env.num_envs, 2), np.float32)
+
+    def reset(self, seeds: list[int]) -> None:
+        self.obs, _ = self.env.reset(seed=list(seeds))
+
+    def step(self) -> list[int]:
+        actions = {role: self.still for role, base in self.baseline.items() if base}
+        for role, act in self.acts.items():
+            x = np.asarray(self.obs[role], np.float32)
+            actions[role] = np.asarray(act(x), np.float32).reshape(x.shape[0], 2)
+        self.obs, _, terminated, truncated, _ = self.env.step(actions, baseline=self.baseline)
+        return np.flatnonzero(terminated | truncated).tolist()
