@@ -2,14 +2,15 @@
 
     python scripts/check_docs.py          # exit 1 and one line per finding, or exit 0
 
-1. **Paths.** Every repository path cited in ``README.md``, ``docs/**/*.md``,
-   ``tasks/scenarios/**/*.md`` and in the comments and docstrings of the Rust and Python
-   sources must exist. A citation is a backticked span (``x`` or ````x````) or a Markdown link
-   target that is one path-like token (letters, digits, ``_ . - / *``) and either holds a ``/``
-   whose first component is an entry of the repository root or of the citing file's folder, or
-   ends in a known file extension. It resolves against the repository root or the citing file's
-   folder; a ``*`` pattern must match something; a bare file name (no ``/``) may name a file
-   anywhere in the repository. Paths a command writes (:data:`OUTPUTS`) are not checked.
+1. **Paths.** Every repository path cited in a ``README.md`` (the top one and any folder's),
+   ``docs/**/*.md``, ``tasks/scenarios/**/*.md`` and in the comments and docstrings of the Rust
+   and Python sources must exist. A citation is a backticked span (``x`` or ````x````) or a
+   Markdown link target that is one path-like token (letters, digits, ``_ . - / *``) and
+   either holds a ``/`` whose first component is an entry of the repository root or of the
+   citing file's folder, or ends in a known file extension (:data:`EXTENSIONS`). It resolves
+   against the repository root or the citing file's folder; a ``*`` pattern must match
+   something; a bare file name (no ``/``) may name a file anywhere in the repository. What a
+   command writes (:data:`OUTPUTS`, :data:`OUTPUT_FILES`) is not checked.
 2. **History.** No tracked text file cites an issue number (``issue 12``, ``#7``), narrates a
    session (``first session``, ``a later session``) or cites what is outside the repository
    (``/work/...``, shared notes): :data:`HISTORY` and :data:`OUTSIDE` list the patterns, kept
@@ -149,7 +150,7 @@ def citing_text(path: Path) -> Iterator[tuple[int, str]]:
 def is_cited_doc(path: Path) -> bool:
     p = path.as_posix()
     if path.suffix == ".md":
-        return p == "README.md" or p.startswith(("docs/", "tasks/scenarios/"))
+        return path.name == "README.md" or p.startswith(("docs/", "tasks/scenarios/"))
     return path.suffix in (".rs", ".py")
 
 
