@@ -15,7 +15,8 @@ echo "== ruff"
 ruff check python tests train benchmarks scripts
 ruff format --check python tests train benchmarks scripts
 echo "== docs: rustdoc without warnings, every cited path exists, no issue numbers or history"
-RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
+# --release reuses the dependencies clippy just checked (the dev profile would check them again).
+RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --workspace --quiet
 python scripts/check_docs.py
 echo "== isolation: the paper's stacks cannot name ground truth"
 # Built alone, tandemlift-baselines gets tandemlift-env without its `world` feature: any use of
