@@ -54,10 +54,10 @@ pub const MAX_POPUPS: usize = 1024;
 /// distance transform, the coarse search grid), a few hundred megabytes at most.
 pub const MAX_MAP_CELLS: usize = 1 << 22;
 
-/// How long an episode may last when its task sets no `task.episode.duration` [s]: an hour,
+/// How long an episode may last when its task sets no `task.episode.duration` \[s\]: an hour,
 /// thirty figure-8s. A longer task is an error at construction that says how long it would be.
 pub const DEFAULT_LENGTH_BOUND: f64 = 3_600.0;
-/// The largest `task.episode.duration` [s]: a day of flight, 8.64 million physics steps.
+/// The largest `task.episode.duration` \[s\]: a day of flight, 8.64 million physics steps.
 pub const LENGTH_CAP: f64 = 86_400.0;
 
 const REFERENCE: &str = "[task.reference]";
