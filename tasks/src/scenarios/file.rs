@@ -183,6 +183,18 @@ struct TaskFile {
     _world: toml::Table,
 }
 
+/// The checks that read a file on its own, before it is merged with what it extends: TOML
+/// syntax, unknown keys and types of the world tables and of `[task]`, named with the file's
+/// own lines.
+pub fn check_keys(text: &str, origin: &str) -> Result<(), TaskError> {
+    toml::from_str::<Scenario>(text).map_err(|e| {
+        TaskError::Env(tandemlift_env::EnvError::Scenario(format!("{origin}: {e}")))
+    })?;
+    toml::from_str::<TaskFile>(text)
+        .map_err(|e| TaskError::invalid("task", format!("{origin}: {e}")))?;
+    Ok(())
+}
+
 /// `task.description` of a scenario file's text, without building the task ("" if absent or
 /// unreadable).
 pub fn description_of(text: &str) -> String {

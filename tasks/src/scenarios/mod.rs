@@ -5,6 +5,7 @@
 //! configurations of the baseline they start from.
 
 mod catalogue;
+pub mod extends;
 pub mod file;
 pub mod limits;
 pub mod named;

@@ -5,6 +5,7 @@
 //! trajectories with the experiment parameters, gains and leader force bounds), and two planning
 //! scenarios (sec. VII): `obstacles` and `popup`.
 
+use super::extends::{self, Home, Layer};
 use super::file::{self, Source};
 use super::ScenarioSpec;
 use crate::error::TaskError;
@@ -72,35 +73,143 @@ pub fn by_name_with(name: &str, gains: GainChoice) -> Result<ScenarioSpec, TaskE
     if is_path(name) {
         return from_file(Path::new(name), gains);
     }
-    let origin = format!("tasks/scenarios/{name}.toml");
-    let parsed = file::parse(
-        text_of(name)?,
-        &origin,
-        &Source::Embedded(REFERRED),
-        name,
-        gains,
-    )?;
-    parsed
-        .spec
-        .ok_or_else(|| TaskError::invalid("task", format!("{origin} has no [task]")))
+    load(named_layer(name)?, name, gains)
 }
 
 /// The scenario of a file on disk, named by its path; its relative paths resolve against its
 /// folder.
 pub fn from_file(path: &Path, gains: GainChoice) -> Result<ScenarioSpec, TaskError> {
     let shown = path.display().to_string();
+    load(file_layer(path)?, &shown, gains)
+}
+
+fn named_layer(name: &str) -> Result<Layer, TaskError> {
+    Ok(Layer {
+        origin: format!("tasks/scenarios/{name}.toml"),
+        text: text_of(name)?.to_string(),
+        home: Home::Embedded,
+        id: name.to_string(),
+    })
+}
+
+fn file_layer(path: &Path) -> Result<Layer, TaskError> {
+    let shown = path.display().to_string();
     let bytes = file::read_regular_file(path, file::MAX_SCENARIO_BYTES)
         .map_err(|e| TaskError::invalid("scenario", e))?;
     let text = String::from_utf8(bytes)
         .map_err(|_| TaskError::invalid("scenario", format!("{shown} is not UTF-8 text")))?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let parsed = file::parse(&text, &shown, &Source::Disk(dir), &shown, gains)?;
-    parsed.spec.ok_or_else(|| {
+    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let id = std::fs::canonicalize(path).map_or(shown.clone(), |p| p.display().to_string());
+    Ok(Layer {
+        origin: shown,
+        text,
+        home: Home::Disk(dir),
+        id,
+    })
+}
+
+/// The file an `extends` entry names, seen from the file that holds it: a named scenario, or a
+/// path relative to that file's folder (a compiled-in scenario extends only named ones).
+fn open(entry: &str, from: &Layer) -> Result<Layer, TaskError> {
+    if !is_path(entry) {
+        return named_layer(entry);
+    }
+    match &from.home {
+        Home::Disk(dir) => file_layer(&dir.join(entry)),
+        Home::Embedded => Err(TaskError::invalid(
+            "extends",
+            format!(
+                "{}: a compiled-in scenario extends only named ones",
+                from.origin
+            ),
+        )),
+    }
+}
+
+fn source_of(home: &Home) -> Source<'_> {
+    match home {
+        Home::Disk(dir) => Source::Disk(dir),
+        Home::Embedded => Source::Embedded(REFERRED),
+    }
+}
+
+/// The task `first` describes, with the files it extends under it (`super::extends`).
+fn load(first: Layer, name: &str, gains: GainChoice) -> Result<ScenarioSpec, TaskError> {
+    let layers = extends::chain(first, &open)?;
+    let (top, _) = layers.last().expect("a chain holds its first file");
+    let no_task = |origin: &str| {
         TaskError::invalid(
             "scenario",
-            format!("{shown} has no [task]: as a scenario it needs one (plant, sensors and disturbances alone go to scenario_file)"),
+            format!("{origin} has no [task]: as a scenario it needs one (plant, sensors and disturbances alone go to scenario_file)"),
         )
-    })
+    };
+    if layers.len() == 1 {
+        let parsed = file::parse(&top.text, &top.origin, &source_of(&top.home), name, gains)?;
+        return parsed.spec.ok_or_else(|| no_task(&top.origin));
+    }
+    for (layer, _) in &layers {
+        file::check_keys(&extends::without_extends(&layer.text), &layer.origin)?;
+    }
+    let (merged, from) = extends::merge(&layers)?;
+    let text = toml::to_string(&merged)
+        .map_err(|e| TaskError::invalid("extends", format!("{}: {e}", top.origin)))?;
+    let label = format!("{} with what it extends", top.origin);
+    // A map path resolves against the folder of the file that gave it.
+    let home = extends::setter("task.world.map", &from).map_or(&top.home, |i| &layers[i].0.home);
+    let parsed = file::parse(&text, &label, &source_of(home), name, gains)
+        .map_err(|e| relocate(e, &layers, &from, &label))?;
+    parsed.spec.ok_or_else(|| no_task(&top.origin))
+}
+
+/// An error about the merged document of a chain, told with the file and line that set the key.
+fn relocate(
+    e: TaskError,
+    layers: &[(Layer, toml::Table)],
+    from: &std::collections::BTreeMap<String, usize>,
+    label: &str,
+) -> TaskError {
+    // The world's validators name fields below their table (`payload.mass` for
+    // `plant.payload.mass`).
+    let place = |field: &str| {
+        ["", "plant.", "sensors.", "disturbance."]
+            .iter()
+            .map(|table| format!("{table}{field}"))
+            .find_map(|key| {
+                let i = extends::setter(&key, from)?;
+                let layer = &layers[i].0;
+                let line = extends::line_of_key(&extends::without_extends(&layer.text), &key)?;
+                Some(format!("line {line} of {}", layer.origin))
+            })
+    };
+    match e {
+        TaskError::Invalid { field, reason } => {
+            let reason = match reason.rfind(" (line ") {
+                Some(k) if reason.ends_with(&format!(" of {label})")) => reason[..k].to_string(),
+                _ => reason,
+            };
+            let reason = match place(&field) {
+                Some(p) => format!("{reason} ({p})"),
+                None => format!("{reason} (in {label})"),
+            };
+            TaskError::Invalid { field, reason }
+        }
+        TaskError::Env(tandemlift_env::EnvError::OutOfRange {
+            field,
+            value,
+            reason,
+        }) => {
+            let reason = match place(&field) {
+                Some(p) => format!("{reason} ({p})"),
+                None => reason,
+            };
+            TaskError::Env(tandemlift_env::EnvError::OutOfRange {
+                field,
+                value,
+                reason,
+            })
+        }
+        other => other,
+    }
 }
 
 /// The one-line description of a named scenario (its file's `task.description`).
@@ -185,4 +294,94 @@ mod tests {
     }
 
     const NAMES_FILE_FIGURE8: &str = include_str!("../../scenarios/figure8.toml");
+
+    fn temp_dir(tag: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("tl-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    /// Three lines that extend figure-8 with another payload mass are the same task as
+    /// figure-8's file written out with that mass.
+    #[test]
+    fn a_three_line_file_equals_the_task_written_out() {
+        let dir = temp_dir("extends");
+        let short = dir.join("light.toml");
+        std::fs::write(
+            &short,
+            "extends = \"figure8\"\n[plant.payload]\nmass = 0.3\n",
+        )
+        .unwrap();
+        let full = dir.join("light_full.toml");
+        let written = NAMES_FILE_FIGURE8.replace(
+            "payload_preset = \"simulation\"",
+            "[plant.payload]\nmass = 0.3\nizz = 0.083\nixx = 0.001\nlength = 1.0\n\
+             cable_leader = 0.18\ncable_follower = 0.18",
+        );
+        std::fs::write(&full, written).unwrap();
+        let mut a = from_file(&short, GainChoice::default()).unwrap();
+        let mut b = from_file(&full, GainChoice::default()).unwrap();
+        assert_eq!(a.env.plant.payload.mass, 0.3);
+        a.name.clear();
+        b.name.clear();
+        assert_eq!(a, b);
+        let mut f8 = by_name("figure8").unwrap();
+        f8.name.clear();
+        f8.env.plant.payload.mass = 0.3;
+        assert_eq!(a, f8, "only the mass differs from figure8");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A bad value in a file that extends another is named with the key, the file that set it
+    /// and its line there; a bad key with the file's own line.
+    #[test]
+    fn errors_in_a_chain_name_the_file_and_line_that_set_the_key() {
+        let dir = temp_dir("extends-errors");
+        let base = dir.join("base.toml");
+        std::fs::write(
+            &base,
+            "extends = \"figure8\"\n\n[task.episode]\nhold = 1e9\n",
+        )
+        .unwrap();
+        let child = dir.join("child.toml");
+        std::fs::write(
+            &child,
+            "extends = \"base.toml\"\n[plant.payload]\nmass = 0.3\n",
+        )
+        .unwrap();
+        let e = from_file(&child, GainChoice::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("task.episode.hold") && e.contains("line 4 of") && e.contains("base.toml"),
+            "{e}"
+        );
+        std::fs::write(
+            &child,
+            "extends = \"base.toml\"\n[plant.payload]\nmass = -3\n",
+        )
+        .unwrap();
+        let e = from_file(&child, GainChoice::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("payload.mass") && e.contains("line 3 of"), "{e}");
+        std::fs::write(
+            &child,
+            "extends = \"base.toml\"\n\n[plant.payload]\nmas = 0.3\n",
+        )
+        .unwrap();
+        let e = from_file(&child, GainChoice::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("mas") && e.contains("line 4") && e.contains("child.toml"),
+            "{e}"
+        );
+        std::fs::write(&child, "extends = \"nowhere.toml\"\n").unwrap();
+        let e = from_file(&child, GainChoice::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("nowhere.toml"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
