@@ -15,7 +15,7 @@ use tandemlift_tasks::closed_loop::ClosedLoop;
 use tandemlift_tasks::rl::config::{Keyword, KeywordValue, Role};
 use tandemlift_tasks::rl::observation::layout;
 use tandemlift_tasks::rl::team::TeamConfig;
-use tandemlift_tasks::rl::EnvConfig;
+use tandemlift_tasks::rl::{EnvConfig, END_REASONS};
 use tandemlift_tasks::scenarios;
 
 mod errors;
@@ -250,6 +250,22 @@ fn observation_layout<'py>(py: Python<'py>, role: &str) -> PyResult<Bound<'py, P
     Ok(out)
 }
 
+/// Why an episode ends, in code order: dicts with `code` (the `end_reason` info value), `name`,
+/// `outcome` (`running`, `truncated` or `terminated`) and `meaning`.
+#[pyfunction]
+fn end_reasons<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+    let out = PyList::empty(py);
+    for r in &END_REASONS {
+        let d = PyDict::new(py);
+        d.set_item("code", r.reason.code())?;
+        d.set_item("name", r.name)?;
+        d.set_item("outcome", r.outcome)?;
+        d.set_item("meaning", r.meaning)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -258,6 +274,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(team_env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(end_reasons, m)?)?;
 
     m.add_class::<BaselineRun>()?;
     m.add_class::<vec_env::NativeVecEnv>()?;

@@ -193,7 +193,9 @@ def test_next_step_autoreset():
         obs, rew, term, trunc, info = vec.step(zeros)
         if term.any() or trunc.any():
             ended_at = k
-            assert "reason" in info and info["_reason"][term | trunc].all()
+            ended, code = term | trunc, info["end_reason"]
+            assert (code[ended] != 0).all() and (code[~ended] == 0).all()
+            assert set(vec.end_messages) == set(np.flatnonzero(ended).tolist())
             break
     assert ended_at is not None
     done = term | trunc
@@ -225,7 +227,7 @@ def test_reset_after_reset_and_stepping_an_ended_episode():
     while not done:
         _, _, term, trunc, info = env.step(np.zeros(2, np.float32))
         done = term or trunc
-    assert isinstance(info["reason"], str)
+    assert info["end_reason"] != 0 and isinstance(env.unwrapped.end_message, str)
     with pytest.raises(TandemLiftError, match="reset"):
         env.step(np.zeros(2, np.float32))
     env.reset()

@@ -19,9 +19,9 @@ command line (``tandemlift.cli.main`` in-process, and a few subprocesses).
 
 The property: either a documented exception (``TypeError``, ``ValueError`` or
 ``TandemLiftError``) whose message names the argument, keyword or key at fault, or a run that
-goes on and, if it ends, ends with a reason; never another exception type, an "internal error"
-of the Rust core, a hang (every example has a watchdog), a NaN or inf in an observation, reward
-or info, or a crash. Episodes are short (``max_episode_seconds`` 0.2-1).
+goes on and, if it ends, ends with a reason (a code and a message); never another exception
+type, an "internal error" of the Rust core, a hang (every example has a watchdog), a NaN or inf
+in an observation, reward or info, or a crash. Episodes are short (``max_episode_seconds`` 0.2-1).
 """
 
 from __future__ import annotations
@@ -349,7 +349,7 @@ def _fmt(kw: dict[str, Any]) -> list[str]:
 
 def run_episode(env: Any, kind: str, n: int, seed: int, rng: np.random.Generator, steps: int):
     """Steps ``env`` with random actions until an episode ends (or ``steps``); checks every
-    output is finite and that an ended episode has a reason."""
+    output is finite and that an ended episode has a reason (a code and a message)."""
     obs = first_reset(env, kind, seed)
     assert np.isfinite(obs).all()
     event("accepted: episode run")
@@ -360,11 +360,11 @@ def run_episode(env: Any, kind: str, n: int, seed: int, rng: np.random.Generator
         if done:
             event("episode ended")
             if kind == "single":
-                assert isinstance(info.get("reason"), str) and info["reason"]
+                assert info["end_reason"] != 0 and env.unwrapped.end_message
             elif kind == "vector":
-                assert info["_reason"].any()
+                assert (info["end_reason"] != 0).any() and env.end_messages
             else:
-                assert any(i.get("reason") for i in info)
+                assert any(i.get("end_reason") for i in info) and env.end_messages
             return
 
 

@@ -8,7 +8,7 @@ import json
 import gymnasium as gym
 import numpy as np
 
-import tandemlift  # noqa: F401  (registers the environments)
+import tandemlift  # registers the environments
 from tandemlift import _core
 from tandemlift.cli import main
 
@@ -83,5 +83,7 @@ def test_gym_env_on_obstacles_runs_and_terminates_on_collision():
         if terminated or truncated:
             break
     assert terminated and not truncated
-    assert info["reason"].startswith("collision: "), info["reason"]
+    assert tandemlift.end_reason(info["end_reason"]) == "collision", info["end_reason"]
+    message = env.unwrapped.end_message
+    assert message.startswith("collision: "), message
     env.close()

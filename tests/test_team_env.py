@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
-from tandemlift import TandemLiftError, _core
+from tandemlift import TandemLiftError, _core, end_reason
 from tandemlift.envs import TeamParallelEnv, TeamVectorEnv, baseline_policy
 from tandemlift.envs.team import AGENTS
 
@@ -55,12 +55,13 @@ def test_signature_spells_out_the_team_keywords_with_the_rust_defaults():
         TeamParallelEnv(follower_action_mode="add")
 
 
+@pytest.mark.parametrize("mode", ["replace", "residual"])
 @pytest.mark.parametrize("learned", AGENTS)
-def test_a_learned_agent_with_a_baseline_partner_is_its_single_agent_env(learned):
+def test_a_learned_agent_with_a_baseline_partner_is_its_single_agent_env(learned, mode):
     # A policy trained alone pairs with the team env unchanged: the team with the other agent on
     # its baseline is that agent's single-agent env, bit for bit (observations and rewards).
-    team = TeamParallelEnv(**SHORT)
-    single = gym.make(IDS[learned], **SHORT)
+    team = TeamParallelEnv(**{f"{learned}_action_mode": mode}, **SHORT)
+    single = gym.make(IDS[learned], action_mode=mode, **SHORT)
     obs, _ = team.reset(seed=5)
     s_obs, _ = single.reset(seed=5)
     baseline = baseline_policy(team)
@@ -76,6 +77,34 @@ def test_a_learned_agent_with_a_baseline_partner_is_its_single_agent_env(learned
         if s_term or s_trunc:
             break
     assert team.agents == [], "both agents end together"
+
+
+def test_both_agents_default_to_residual_where_zero_actions_fly_the_baseline():
+    # What a newcomer trains first: zero (or small random) actions are the baseline's own
+    # forces, so the default team flies; the single-agent envs keep `replace`.
+    team = {k["name"]: k["default"] for k in _core.team_env_keywords()}
+    assert team["leader_action_mode"] == team["follower_action_mode"] == "residual"
+    assert {k["name"]: k["default"] for k in _core.env_keywords()}["action_mode"] == "replace"
+    zero, base = TeamParallelEnv(**SHORT), TeamParallelEnv(**SHORT)
+    oz, _ = zero.reset(seed=4)
+    ob, _ = base.reset(seed=4)
+    policy = baseline_policy(base)
+    while zero.agents:
+        oz, _, _, trunc, _ = zero.step({a: np.zeros(2, np.float32) for a in AGENTS})
+        ob, *_ = base.step(policy())
+        for a in AGENTS:
+            assert oz[a].tobytes() == ob[a].tobytes()
+    assert all(trunc.values()), "zero residuals fly the whole episode"
+
+
+def test_the_first_observation_is_zero_until_the_stacks_first_estimate():
+    # At reset no outer step has run and each UKF initialises at its first update: the honest
+    # observation is zeros with `valid` = 0; the first step's observation has estimates.
+    env = TeamParallelEnv(**SHORT)
+    obs, _ = env.reset(seed=0)
+    assert all((obs[a] == 0).all() for a in AGENTS)
+    obs, *_ = env.step({a: np.zeros(2, np.float32) for a in AGENTS})
+    assert all(obs[a][-1] == 1.0 for a in AGENTS), "valid after the first step"
 
 
 def test_both_on_their_baseline_reproduce_the_baseline_run():
@@ -185,7 +214,8 @@ def test_same_step_autoreset_keeps_the_last_observations():
     assert not info["_final"].any()
     obs, _, _, trunc, info = vec.step(z)
     assert trunc.all() and info["_final"].all()
-    assert list(info["reason"]) == ["time limit", "time limit"]
+    assert [end_reason(c) for c in info["end_reason"]] == ["time_limit", "time_limit"]
+    assert vec.end_messages == {0: "time limit", 1: "time limit"}
     assert all((info["final_obs"][a] != 0).any() for a in AGENTS)
     assert all((obs[a] == 0).all() for a in AGENTS), "new episodes, before any estimate"
 

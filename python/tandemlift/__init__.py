@@ -12,11 +12,20 @@ from tandemlift import _core
 from tandemlift._core import TandemLiftError, scenario_names
 from tandemlift._seeds import check_seed
 
-__all__ = ["TandemLiftError", "scenario_names", "run_baseline", "_core", "envs"]
+__all__ = [
+    "END_REASONS",
+    "TandemLiftError",
+    "end_reason",
+    "scenario_names",
+    "run_baseline",
+    "_core",
+    "envs",
+]
 __version__ = _core.__version__
 
 # Registers TandemLift/Leader-v0 and TandemLift/Follower-v0 with Gymnasium (see tandemlift.envs).
 from tandemlift import envs  # noqa: E402
+from tandemlift.envs.endings import END_REASONS, end_reason  # noqa: E402
 
 
 def run_baseline(

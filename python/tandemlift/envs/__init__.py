@@ -15,9 +15,13 @@ describe actions, observations, rewards, episode ends and keywords in Gymnasium'
 Modules: :mod:`~tandemlift.envs.single`, :mod:`~tandemlift.envs.vector` and
 :mod:`~tandemlift.envs.sb3` (the only one importing stable-baselines3, and so PyTorch; this
 package does not import it) hold the classes, :mod:`~tandemlift.envs.baseline` the baseline
-policy; ``_keywords`` (the keyword table and observation layout of the Rust core), ``_batch``
-(the native batch and the checks Rust cannot make), ``_docs`` (the generated docstrings) and
+policy, :mod:`~tandemlift.envs.endings` the codes of ``info["end_reason"]``; ``_keywords``
+(the keyword table and observation layout of the Rust core), ``_batch`` (the native batch, the
+checks Rust cannot make, pickling by arguments), ``_docs`` (the generated docstrings) and
 ``_registration`` (ids, registration, the SB3 factory) are shared by them.
+
+Every env info holds the same keys at every step, numbers only (``end_reason`` is a code of
+:data:`END_REASONS`), and every env pickles as the arguments it was built with.
 
 Both UAVs learned: :mod:`~tandemlift.envs.team` holds the two-agent envs, a PettingZoo
 ``ParallelEnv`` (:class:`~tandemlift.envs.team.TeamParallelEnv`) and a native vector env for
@@ -29,10 +33,12 @@ from __future__ import annotations
 
 from tandemlift.envs._registration import ROLES, make_sb3_vec_env, register_envs
 from tandemlift.envs.baseline import BaselineAction, baseline_policy
+from tandemlift.envs.endings import END_REASONS, end_reason
 from tandemlift.envs.single import TandemLiftEnv
 from tandemlift.envs.vector import TandemLiftVectorEnv
 
 __all__ = [
+    "END_REASONS",
     "ROLES",
     "BaselineAction",
     "TeamParallelEnv",
@@ -40,6 +46,7 @@ __all__ = [
     "TandemLiftEnv",
     "TandemLiftVectorEnv",
     "baseline_policy",
+    "end_reason",
     "make_sb3_vec_env",
     "register_envs",
 ]

@@ -22,6 +22,9 @@ INFO_KEYS: tuple[str, ...] = tuple(_core.NativeVecEnv.info_keys())
 _INDEX = {k: i for i, k in enumerate(INFO_KEYS)}
 #: The per-env scalars of ``info`` (every column but the baseline action).
 SCALAR_INFO: tuple[str, ...] = tuple(k for k in INFO_KEYS if not k.startswith("baseline_action"))
+#: The info key of why the episode ended: an int code of ``tandemlift.END_REASONS``, 0 while it
+#: runs; the only integer among the info's numbers (the rest are floats).
+END_REASON = "end_reason"
 
 
 def _columns(keys: list[str]) -> slice | list[int]:
@@ -145,6 +148,7 @@ class Batch:
 
     def reset(self, seeds: list[int | None], mask: np.ndarray | None = None) -> None:
         m = None if mask is None else [bool(v) for v in mask]
+        self.ended = []
         self.core.reset(seeds, self.obs, self.info, m)
 
     def step(self, actions: Any) -> None:
@@ -169,18 +173,26 @@ class Batch:
         """Sub-env ``i``'s value of info column ``key``."""
         return float(self.info[i, _INDEX[key]])
 
+    def end_messages(self) -> dict[int, str]:
+        """The Rust core's message of every episode that ended in the last step, by sub-env."""
+        return dict(self.ended)
+
     def info_row(self, i: int) -> dict[str, Any]:
-        """Sub-env ``i``'s info: every scalar column as a float, ``baseline_action`` (2,)."""
+        """Sub-env ``i``'s info: every scalar column as a float (``end_reason`` an int),
+        ``baseline_action`` (2,)."""
         row = self.info[i]
         out: dict[str, Any] = dict(zip(SCALAR_INFO, row[_SCALAR_COLS].tolist(), strict=True))
+        out[END_REASON] = int(out[END_REASON])
         out["baseline_action"] = row[_BASELINE_COLS].astype(np.float32)
         return out
 
     def info_columns(self) -> dict[str, np.ndarray]:
-        """Every scalar column as an (N,) array, ``baseline_action`` as (N, 2) float32."""
+        """Every scalar column as an (N,) array (float64; ``end_reason`` int64),
+        ``baseline_action`` as (N, 2) float32."""
         # One copy for every key: each value is a contiguous row of the (columns, N) table.
         cols = self.info[:, _SCALAR_COLS].T.copy()
         out: dict[str, np.ndarray] = dict(zip(SCALAR_INFO, cols, strict=True))
+        out[END_REASON] = as_codes(out[END_REASON])
         out["baseline_action"] = self.info[:, _BASELINE_COLS].astype(np.float32, order="C")
         return out
 
@@ -224,6 +236,30 @@ def check_options(options: Any, known: tuple[str, ...]) -> dict[str, Any]:
         allowed = ", ".join(repr(k) for k in known) if known else "none"
         raise ValueError(f"options: unknown key(s) {unknown!r} (known: {allowed})")
     return options
+
+
+def as_codes(values: np.ndarray) -> np.ndarray:
+    """The ``end_reason`` column of an info table (float64, exact small ints) as int64."""
+    return values.astype(np.int64)
+
+
+class FromArguments:
+    """Pickles an env as the arguments it was built with (``self._arguments``, set by
+    ``__init__``): unpickling builds a fresh env from them, as ``type(env)(**arguments)`` does.
+    Nothing of the native state travels (the episode, its random streams, the seeds drawn so
+    far, a ``close()``): the copy must be reset before it steps, and without ``seed`` its fresh
+    entropy draws other episodes than the original's. That is what cloudpickle-based cloners
+    (SuperSuit's ``concat_vec_envs_v1``), subprocess vector envs and Ray need: a way to build the
+    same env elsewhere."""
+
+    _arguments: dict[str, Any]
+
+    def __reduce__(self):
+        return (_rebuild, (type(self), dict(self._arguments)))
+
+
+def _rebuild(cls: type, arguments: dict[str, Any]) -> Any:
+    return cls(**arguments)
 
 
 def native_batch(env: Any) -> Batch:

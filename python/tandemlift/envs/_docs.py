@@ -17,6 +17,7 @@ from typing import Any, TypeVar
 
 from tandemlift.envs import _keywords
 from tandemlift.envs._batch import SCALAR_INFO
+from tandemlift.envs.endings import END_REASONS
 
 T = TypeVar("T", bound=type)
 
@@ -119,7 +120,15 @@ The observation space is a `Box(-L, L, ({dims["leader"]},), float32)` for the le
 `({dims["follower"]},)` for the follower (L is the core's `obs_limit`; entries are clipped into
 it), computed from that UAV's own stack only: the follower's never holds the reference, the
 payload IMU or leader data. Vectors are in the UAV's own estimate of the payload frame;
-non-finite entries become 0; the vector is all zeros until the estimators start.
+non-finite entries become 0.
+
+The vector is all zeros, `valid` included, until that UAV's estimators have their first
+estimate. That is the honest value of the first observation of every episode (`reset`, and the
+first observation after an autoreset): at t = 0 no outer step has run, and a UKF initialises
+from the first measurements it is given at its first update, so the stack holds no estimate of
+anything yet (not even of its own position); any other number would be invented, or taken from
+ground truth the UAV cannot see. The first step's observation is the first with estimates
+(`valid` = 1). `privileged=True` observations are ground truth and are never zero-filled.
 
 An entry is the quantity in *Unit* divided by *Scale* (l1, l2: the leader's and the follower's
 cable lengths). *Frame*: `B^` is UKF 2's payload frame (the leader's estimate), `A^` the
@@ -166,20 +175,43 @@ box through minimum snap at a peak speed of 0.3-0.8 m/s, a row of the paper's di
 or none, the payload mass of 0.4-0.6 kg and each cable's length of 0.15-0.22 m): the same seed
 gives the same episode, bit for bit. A seed is a u64, an int in [0, 2**64) (a bool, a float or
 an int outside the range raises `TypeError` or `ValueError` naming it). A reset without a seed
-draws the next seed of the env's own stream. The first observation is all zeros (no estimator
-has started)."""
+draws the next seed of the env's own stream.
+
+The first observation is all zeros, `valid` = 0: no stack has run its first estimator update
+at t = 0, so there is no estimate to report (see Observation Space); the first step's
+observation carries the stacks' first estimates. Privileged observations are ground truth from
+the start."""
+
+
+def end_reason_table() -> str:
+    """Code / Name / Outcome / Meaning of every end reason (``_core.end_reasons()``)."""
+    rows = [(str(r["code"]), f"`{r['name']}`", r["outcome"], r["meaning"]) for r in END_REASONS]
+    return table(["Code", "Name", "Outcome", "Meaning"], rows)
 
 
 def _episode_end() -> str:
-    return """\
+    return f"""\
 ### Termination
 The closed loop failed: a crash (a body reached the ground), a cable slack for more than 0.5 s,
 c2 more than 5 m off its reference, a UAV tilted by more than 60 deg, a collision (the planning
 scenarios `obstacles` and `popup`), a non-finite state, or a stack hit a numerical error.
-`info["reason"]` says which.
 
 ### Truncation
-The scenario's end, or `max_episode_seconds` of simulated time."""
+The scenario's end, or `max_episode_seconds` of simulated time.
+
+### Why: `info["end_reason"]`
+Every `info` (at every reset and step, in every TandemLift env) holds `end_reason`, an int: 0
+while the episode runs, else the code below of why it ended, so that a learning library can
+stack infos into tensors. `tandemlift.end_reason(code)` gives a code's name and
+`tandemlift.END_REASONS` the table (both from `_core.end_reasons()`). The closed loop's full
+message (with the time and the quantities, such as `"diverged: c2 is 5.01 m from its reference
+at t = 6.12 s"`) is text, so it is not in `info`: `env.end_message` (single and parallel envs)
+or `env.end_messages` (vector envs, `{{index: message}}`) give it for the last step. Code that
+read the text of `info["reason"]` (present only at an episode's end) reads
+`info["end_reason"] != 0` for "it ended", `tandemlift.end_reason(info["end_reason"])` for
+which, and `env.end_message` for the words.
+
+{end_reason_table()}"""
 
 
 def _arguments(cls: type) -> str:
@@ -206,7 +238,9 @@ def _version_history() -> str:
   rewards, so the ids stayed: the reward terms in `info`; `obs_names`; the keywords `gains`,
   `leader_bounds`, `follower_bound` and `residual_bound`; every keyword checked by the Rust core
   (a value of the wrong type, such as `privileged="no"`, is a `TypeError` instead of being
-  converted)."""
+  converted); `info["end_reason"]` (a code at every step) in place of the text
+  `info["reason"]` at an episode's end, whose words moved to `end_message`; envs that pickle
+  as their constructor's arguments."""
 
 
 _PLACEHOLDER = re.compile(r"^([ \t]*)\{(\w+)\}[ \t]*$", re.MULTILINE)

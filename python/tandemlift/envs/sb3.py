@@ -15,13 +15,20 @@ from stable_baselines3.common.vec_env import VecEnv
 from tandemlift._core import TandemLiftError
 from tandemlift._seeds import seed_list
 from tandemlift.envs import _docs, _keywords
-from tandemlift.envs._batch import Batch, NativeHandle, Renderer, check_render_mode
+from tandemlift.envs._batch import (
+    END_REASON,
+    Batch,
+    FromArguments,
+    NativeHandle,
+    Renderer,
+    check_render_mode,
+)
 
 _DEFAULTS = _keywords.DEFAULTS
 
 
 @_docs.document
-class TandemLiftSB3VecEnv(NativeHandle, VecEnv):
+class TandemLiftSB3VecEnv(FromArguments, NativeHandle, VecEnv):
     """An SB3 ``VecEnv`` of TandemLift episodes on the native batch.
 
     ## Description
@@ -34,7 +41,10 @@ class TandemLiftSB3VecEnv(NativeHandle, VecEnv):
     SB3's convention: an ending sub-env is reset in the same step (in Rust);
     `infos[i]["terminal_observation"]` holds its last observation and
     `infos[i]["TimeLimit.truncated"]` says whether it was truncated; `infos[i]` also holds the
-    episode's `reason`, `x_e` and `y_e`. The infos of the other sub-envs are empty. Rewards are
+    episode's `end_reason` (an int code, see Episode End), `x_e` and `y_e`, numbers only. The
+    infos of the other sub-envs are empty. `end_messages` maps the sub-envs whose episode ended
+    in the last step to the core's text of why. The env pickles as its constructor's arguments
+    (a fresh batch that must be reset; no episode state travels). Rewards are
     float32. `seed(s)` (or `seed=` here) seeds sub-env `i` with `s + i` at the next reset (seeds
     are u64: `s + n_envs - 1` must be below 2**64). `step` before `reset` raises
     `TandemLiftError`; after `close()` every call raises `RuntimeError`.
@@ -88,6 +98,13 @@ class TandemLiftSB3VecEnv(NativeHandle, VecEnv):
         gains: str = _DEFAULTS["gains"],
     ):
         keywords = _keywords.collect(locals())
+        self._arguments = {
+            "role": role,
+            "n_envs": n_envs,
+            "seed": seed,
+            "render_mode": render_mode,
+            **keywords,
+        }
         check_render_mode(render_mode)
         try:
             self._batch: Batch | None = Batch(n_envs, role, "same_step", keywords, single=False)
@@ -142,10 +159,10 @@ class TandemLiftSB3VecEnv(NativeHandle, VecEnv):
             raise TandemLiftError("step() before reset(): call reset() first")
         b.step(self._actions)
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        for i, reason in b.ended:
+        for i, _ in b.ended:
             infos[i]["terminal_observation"] = b.final_obs[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(b.truncated[i] and not b.terminated[i])
-            infos[i]["reason"] = reason
+            infos[i][END_REASON] = int(b.info_value(i, END_REASON))
             infos[i]["x_e"] = b.info_value(i, "x_e")
             infos[i]["y_e"] = b.info_value(i, "y_e")
         if self.render_mode is not None:
@@ -160,6 +177,12 @@ class TandemLiftSB3VecEnv(NativeHandle, VecEnv):
             b.terminated | b.truncated,
             infos,
         )
+
+    @property
+    def end_messages(self) -> dict[int, str]:
+        """The Rust core's message of why each episode that ended in the last step ended, by
+        sub-env index."""
+        return self._open("end_messages").end_messages()
 
     def close(self) -> None:
         """Frees the Rust envs; every later call but ``close`` raises ``RuntimeError``."""

@@ -12,6 +12,7 @@ from tandemlift._seeds import check_seed
 from tandemlift.envs import _docs, _keywords
 from tandemlift.envs._batch import (
     Batch,
+    FromArguments,
     NativeHandle,
     Renderer,
     check_options,
@@ -22,7 +23,7 @@ _DEFAULTS = _keywords.DEFAULTS
 
 
 @_docs.document
-class TandemLiftEnv(NativeHandle, gym.Env):
+class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
     """One TandemLift episode: the agent flies the leader or the follower UAV.
 
     ## Description
@@ -35,10 +36,14 @@ class TandemLiftEnv(NativeHandle, gym.Env):
     `gym.make(id, **keywords)` builds one. The physics, sensors, estimators and controllers run
     in Rust: the env is a one-env batch of the native core (`core`, a `_core.NativeVecEnv`).
 
-    `step` returns an `info` dict with every scalar of the core's info table as a float (see
-    Rewards), `baseline_action` (2,) and, at an episode's end, `reason`; `reset` returns the
-    same keys but `reason`. Stepping after `terminated` or `truncated` without `reset()` raises
-    `TandemLiftError`; after `close()` every call raises `RuntimeError`. `metrics()` and
+    `reset` and `step` return an `info` dict with the same keys every time, numbers only (so
+    any library can stack it into tensors): every scalar of the core's info table as a float
+    (see Rewards), `end_reason` as an int (0 while the episode runs, else why it ended: see
+    Episode End) and `baseline_action` (2,). `end_message` holds the core's text of why the
+    episode ended in the last step (None otherwise). Stepping after `terminated` or `truncated`
+    without `reset()` raises `TandemLiftError`; after `close()` every call raises
+    `RuntimeError`. The env pickles (`pickle`, cloudpickle) as its constructor's arguments: the
+    copy is a fresh env that must be reset, no episode state travels. `metrics()` and
     `trace()` give the episode's metrics and trace (with `record_trace=True`), `episode_info()`
     its seed and drawn parameters. Bad input (keywords, seeds, actions) raises the exceptions
     listed in `docs/ROBUSTNESS.md`.
@@ -88,6 +93,7 @@ class TandemLiftEnv(NativeHandle, gym.Env):
         gains: str = _DEFAULTS["gains"],
     ):
         keywords = _keywords.collect(locals())
+        self._arguments = {"role": role, "render_mode": render_mode, **keywords}
         check_render_mode(render_mode)
         self._batch: Batch | None = Batch(1, role, "disabled", keywords, single=True)
         self.role = role
@@ -117,8 +123,6 @@ class TandemLiftEnv(NativeHandle, gym.Env):
         b = self._open("step()")
         b.step(action)
         info = b.info_row(0)
-        for _, reason in b.ended:
-            info["reason"] = reason
         if self.render_mode is not None:
             self._renderer.record(self.core, 0)
         return (
@@ -128,6 +132,13 @@ class TandemLiftEnv(NativeHandle, gym.Env):
             bool(b.truncated[0]),
             info,
         )
+
+    @property
+    def end_message(self) -> str | None:
+        """The Rust core's message of why the episode ended in the last step (``"time limit"``,
+        ``"crash: a body reached the ground at t = 3.10 s"``, ...), None if it did not end
+        there; ``info["end_reason"]`` is its code."""
+        return self._open("end_message").end_messages().get(0)
 
     def render(self) -> np.ndarray | None:
         self._open("render()")

@@ -34,10 +34,13 @@ from tandemlift._core import TandemLiftError
 from tandemlift._seeds import check_seed, seed_list
 from tandemlift.envs import _keywords
 from tandemlift.envs._batch import (
+    END_REASON,
     BaselineAction,
     Batch,
+    FromArguments,
     NativeHandle,
     Renderer,
+    as_codes,
     check_actions,
     check_options,
     check_render_mode,
@@ -92,10 +95,6 @@ class _TeamBatch(Batch):
         d = _DIMS["leader"]
         return {"leader": rows[:, :d].copy(), "follower": rows[:, d:].copy()}
 
-    def reset(self, seeds: list[int | None], mask: Any = None) -> None:
-        self.ended = []
-        super().reset(seeds, mask)
-
     def step_agents(self, actions: Any, shape: tuple[int, ...], baseline: Any = None) -> None:
         """One step of ``actions`` (a dict keyed by agent, each of ``shape``); an agent whose
         action is a :class:`BaselineAction` or whose ``baseline`` flag is true flies the
@@ -125,9 +124,11 @@ class _TeamBatch(Batch):
         return self.state
 
     def scalar_infos(self) -> dict[str, np.ndarray]:
-        """Every scalar info column as an (N,) array."""
+        """Every scalar info column as an (N,) array (float64; ``end_reason`` int64)."""
         cols = self.info[:, :_N_SCALARS].T.copy()
-        return dict(zip(_SCALARS, cols, strict=True))
+        out = dict(zip(_SCALARS, cols, strict=True))
+        out[END_REASON] = as_codes(out[END_REASON])
+        return out
 
     def baseline_actions(self) -> dict[str, np.ndarray]:
         """Each agent's baseline action (N, 2) float32, as the info reports it."""
@@ -142,7 +143,7 @@ def _spaces(limit: float) -> tuple[dict[str, spaces.Box], dict[str, spaces.Box],
     return obs, act, state
 
 
-class TeamVectorEnv(NativeHandle):
+class TeamVectorEnv(FromArguments, NativeHandle):
     """`num_envs` two-agent TandemLift episodes stepped natively in one Rust call.
 
     For multi-agent trainers: ``reset(seed=None) -> (obs, infos)`` and
@@ -160,10 +161,15 @@ class TeamVectorEnv(NativeHandle):
     ``"disabled"``): ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i``, a list gives each its
     own, ``options={"reset_mask": mask}`` resets only some.
 
-    ``infos`` holds every scalar of the team info table as (N,) arrays (the time, the
-    ground-truth errors x_e, y_e, theta_e, F_Fx, v_c2y and the four reward terms),
-    ``baseline_action`` ({agent: (N, 2)}) and, in a step where episodes ended, ``reason``
-    (object array, '' for the others).
+    ``infos`` has the same keys at every reset and step, numbers only: every scalar of the
+    team info table as (N,) arrays (the time, the ground-truth errors x_e, y_e, theta_e, F_Fx,
+    v_c2y and the four reward terms as float64; ``end_reason`` as int64, 0 while a sub-env's
+    episode runs, else the code of why it ended, see ``tandemlift.END_REASONS``) and
+    ``baseline_action`` ({agent: (N, 2)}). ``end_messages`` maps the sub-envs whose episode
+    ended in the last step to the core's text of why.
+
+    The env pickles (``pickle``, cloudpickle) as its constructor's arguments: the copy is a
+    fresh batch that must be reset; no episode state travels.
 
     Keywords (besides ``num_envs`` and ``autoreset_mode``):
     {keywords}
@@ -178,6 +184,7 @@ class TeamVectorEnv(NativeHandle):
         ),
     )
     def __init__(self, num_envs: int = 1, autoreset_mode: str = "next_step", **keywords: Any):
+        self._arguments = {"num_envs": num_envs, "autoreset_mode": autoreset_mode, **keywords}
         if autoreset_mode not in _AUTORESET:
             raise ValueError(f"autoreset_mode={autoreset_mode!r}: expected one of {_AUTORESET}")
         self._batch: _TeamBatch | None = _TeamBatch(num_envs, autoreset_mode, keywords)
@@ -196,11 +203,6 @@ class TeamVectorEnv(NativeHandle):
     def _infos(self, b: _TeamBatch) -> dict[str, Any]:
         infos: dict[str, Any] = b.scalar_infos()
         infos["baseline_action"] = b.baseline_actions()
-        if b.ended:
-            reason = np.full(self.num_envs, "", dtype=object)
-            for i, r in b.ended:
-                reason[i] = r
-            infos["reason"] = reason
         if b.same_step:
             infos["final_obs"] = b.split(b.final_obs)
             infos["_final"] = b.autoreset.copy()
@@ -236,6 +238,12 @@ class TeamVectorEnv(NativeHandle):
         rewards = {a: b.rewards[:, j].copy() for j, a in enumerate(AGENTS)}
         return b.split(b.obs), rewards, b.terminated.copy(), b.truncated.copy(), self._infos(b)
 
+    @property
+    def end_messages(self) -> dict[int, str]:
+        """The Rust core's message of why each episode that ended in the last step ended, by
+        sub-env index (``infos["end_reason"]`` holds the codes)."""
+        return self._open("end_messages").end_messages()
+
     def schedule_leader_reference(self, index: int, waypoints, segment_times, at=None) -> None:
         """Sub-env ``index``'s leader switches to a new reference (see
         ``TandemLiftEnv.schedule_leader_reference``); the follower is not told."""
@@ -254,7 +262,7 @@ class TeamVectorEnv(NativeHandle):
         self._batch = None
 
 
-class TeamParallelEnv(NativeHandle, ParallelEnv):
+class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
     """One two-agent TandemLift episode as a PettingZoo ``ParallelEnv``.
 
     Agents ``"leader"`` and ``"follower"`` act at once; ``observation_space(agent)`` and
@@ -263,8 +271,17 @@ class TeamParallelEnv(NativeHandle, ParallelEnv):
     terms) or, with ``team_reward=True``, the shared team reward. Both agents terminate when the
     system fails (crash, slack cable, divergence, tilt, collision) and truncate at the
     scenario's end or ``max_episode_seconds``; then ``agents`` is empty until ``reset``.
-    ``infos[agent]`` holds the info table's scalars, that agent's ``baseline_action`` and, at
-    the end, ``reason``. ``state()`` is the global state for a centralised critic only.
+    ``infos[agent]`` has the same keys at every reset and step, numbers only: the info table's
+    scalars as floats, ``end_reason`` as an int (0 while the episode runs, else the code of why
+    it ended, see ``tandemlift.END_REASONS``) and that agent's ``baseline_action``;
+    ``end_message`` is the core's text of why the episode ended in the last step (None
+    otherwise). ``state()`` is the global state for a centralised critic only.
+
+    ``reset`` returns all-zero observations: at the first instant neither stack has run its
+    first estimator update (see the observation tables of ``TandemLiftEnv``, component
+    ``valid``). The env pickles (``pickle``, cloudpickle) as its constructor's arguments: the
+    copy is a fresh env that must be reset; no episode state travels. PettingZoo's
+    ``parallel_to_aec`` gives the AEC form, which pickles through it.
 
     Keywords (besides ``render_mode``):
     {keywords}
@@ -276,6 +293,7 @@ class TeamParallelEnv(NativeHandle, ParallelEnv):
         inspect.Parameter("render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None)
     )
     def __init__(self, render_mode: str | None = None, **keywords: Any):
+        self._arguments = {"render_mode": render_mode, **keywords}
         check_render_mode(render_mode)
         self._batch: TeamVectorEnv | None = TeamVectorEnv(1, "disabled", **keywords)
         self.render_mode = render_mode
@@ -294,9 +312,8 @@ class TeamParallelEnv(NativeHandle, ParallelEnv):
         return self.action_spaces[agent]
 
     def _agent_infos(self, infos: dict[str, Any]) -> dict[str, dict[str, Any]]:
-        shared = {k: float(infos[k][0]) for k in _SCALARS}
-        if "reason" in infos:
-            shared["reason"] = str(infos["reason"][0])
+        shared: dict[str, Any] = {k: float(infos[k][0]) for k in _SCALARS}
+        shared[END_REASON] = int(infos[END_REASON][0])
         return {a: {**shared, "baseline_action": infos["baseline_action"][a][0]} for a in AGENTS}
 
     def reset(self, seed: int | None = None, options: dict | None = None):
@@ -330,6 +347,12 @@ class TeamParallelEnv(NativeHandle, ParallelEnv):
             {a: bool(trunc[0]) for a in AGENTS},
             self._agent_infos(infos),
         )
+
+    @property
+    def end_message(self) -> str | None:
+        """The Rust core's message of why the episode ended in the last step, None if it did
+        not end there (``infos[agent]["end_reason"]`` is its code)."""
+        return self._open("end_message").end_messages.get(0)
 
     def schedule_leader_reference(self, waypoints, segment_times, at=None) -> None:
         """The leader switches to a new reference (see

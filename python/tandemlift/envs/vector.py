@@ -16,6 +16,7 @@ from tandemlift.envs import _docs, _keywords
 from tandemlift.envs._batch import (
     SCALAR_INFO,
     Batch,
+    FromArguments,
     NativeHandle,
     Renderer,
     check_options,
@@ -28,7 +29,7 @@ _MASK = {k: "_" + k for k in (*SCALAR_INFO, "baseline_action")}
 
 
 @_docs.document
-class TandemLiftVectorEnv(NativeHandle, VectorEnv):
+class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
     """A batch of TandemLift episodes stepped natively in Rust.
 
     ## Description
@@ -51,10 +52,13 @@ class TandemLiftVectorEnv(NativeHandle, VectorEnv):
     is true; `options` takes no other key. `step()` before every sub-env has been reset raises
     `TandemLiftError`; after `close()` every call raises `RuntimeError`.
 
-    `infos` maps every scalar of the core's info table (the time, the ground-truth errors and
-    the reward terms, see Rewards) to (N,) arrays, `baseline_action` to (N, 2), and, in a step
-    where episodes ended, `reason` to an object array ('' for the others); each key `k` has its
-    mask `_k`.
+    `infos` has the same keys at every reset and step, numbers only: every scalar of the core's
+    info table (the time, the ground-truth errors and the reward terms, see Rewards) as (N,)
+    float64 arrays, `end_reason` as (N,) int64 (0 while a sub-env's episode runs, else why it
+    ended: see Episode End) and `baseline_action` as (N, 2); each key `k` has its mask `_k`
+    (all true). `end_messages` maps the sub-envs whose episode ended in the last step to the
+    core's text of why. The env pickles as its constructor's arguments (a fresh batch that must
+    be reset; no episode state travels).
 
     ## Action Space
     A sub-env's, as below; the batch's (`action_space`) stacks N of them, shape (N, 2).
@@ -110,6 +114,12 @@ class TandemLiftVectorEnv(NativeHandle, VectorEnv):
         gains: str = _DEFAULTS["gains"],
     ):
         keywords = _keywords.collect(locals())
+        self._arguments = {
+            "num_envs": num_envs,
+            "role": role,
+            "render_mode": render_mode,
+            **keywords,
+        }
         check_render_mode(render_mode)
         self._batch: Batch | None = Batch(num_envs, role, "next_step", keywords, single=False)
         n = self._batch.n
@@ -139,15 +149,13 @@ class TandemLiftVectorEnv(NativeHandle, VectorEnv):
         for k, v in b.info_columns().items():
             infos[k] = v
             infos[_MASK[k]] = self._all
-        if b.ended:
-            reason = np.full(self.num_envs, "", dtype=object)
-            mask = np.zeros(self.num_envs, np.bool_)
-            for i, r in b.ended:
-                reason[i] = r
-                mask[i] = True
-            infos["reason"] = reason
-            infos["_reason"] = mask
         return infos
+
+    @property
+    def end_messages(self) -> dict[int, str]:
+        """The Rust core's message of why each episode that ended in the last step ended, by
+        sub-env index (``infos["end_reason"]`` holds the codes)."""
+        return self._open("end_messages").end_messages()
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         b = self._open("reset()")
@@ -162,7 +170,6 @@ class TandemLiftVectorEnv(NativeHandle, VectorEnv):
                     f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}"
                 )
         seeds = seed_list(seed, self.num_envs)
-        b.ended = []
         b.reset(seeds, mask)
         # Gymnasium's own generator (self.np_random): seeded with sub-env 0's seed, if it has one.
         super().reset(seed=seeds[0] if mask is None or mask[0] else None)

@@ -11,7 +11,8 @@
 
 use super::action;
 use super::config::{EnvConfig, Role};
-use super::episode::{check_obs_len, Ending, EpisodeCore};
+use super::ending::Ending;
+use super::episode::{check_obs_len, EpisodeCore};
 use super::random::RandomDraw;
 use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
 use crate::closed_loop::ClosedLoop;
@@ -20,7 +21,8 @@ use crate::error::TaskError;
 use tandemlift_baselines::stack::ForceOverride;
 
 /// Names of the per-step numbers [`StepInfo::values`] holds, in order: the ground-truth errors,
-/// the reward terms ([`TERM_KEYS`]) and the baseline action last.
+/// the reward terms ([`TERM_KEYS`]), why the episode ended ([`super::ending::EndReason`]'s code,
+/// 0 while it runs) and the baseline action last. The same keys at every step, numbers only.
 pub const INFO_KEYS: [&str; INFO_DIM] = [
     "t",
     "x_e",
@@ -32,14 +34,17 @@ pub const INFO_KEYS: [&str; INFO_DIM] = [
     TERM_KEYS[1],
     TERM_KEYS[2],
     TERM_KEYS[3],
+    "end_reason",
     "baseline_action_x",
     "baseline_action_y",
 ];
 /// Number of per-step info numbers.
-pub const INFO_DIM: usize = 12;
-/// How many of [`INFO_KEYS`] come before the baseline action: the instant's time, errors and
-/// reward terms, shared with the team environment's info.
-pub const SHARED_INFO_DIM: usize = 10;
+pub const INFO_DIM: usize = 13;
+/// How many of [`INFO_KEYS`] come before the baseline action: the instant's time, errors,
+/// reward terms and end reason, shared with the team environment's info.
+pub const SHARED_INFO_DIM: usize = 11;
+/// The column of [`INFO_KEYS`] holding the end reason's code.
+pub const END_REASON_COLUMN: usize = 10;
 
 /// The numbers of one step's `info` (see [`INFO_KEYS`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -166,12 +171,13 @@ impl<A: Agents> Env<A> {
         let terms = RewardTerms::of(&errors);
         self.agents.rewards(&self.core, &terms, row.rewards);
         self.info_of(&errors, &terms, row.info);
+        row.info[END_REASON_COLUMN] = f64::from(ending.code.code());
         self.agents.observe(&self.core, row.obs)?;
         Ok(ending)
     }
 
-    /// Writes the instant's info: ground-truth tracking errors, the reward terms and each
-    /// agent's baseline action (all zero without an episode).
+    /// Writes the instant's info: ground-truth tracking errors, the reward terms, end reason 0
+    /// (running) and each agent's baseline action (all zero without an episode).
     pub fn info_row(&self, info: &mut [f64]) {
         let Some(lp) = self.core.closed_loop() else {
             info.fill(0.0);
@@ -192,7 +198,7 @@ impl<A: Agents> Env<A> {
         let t = self.core.closed_loop().map_or(0.0, |lp| lp.truth().time);
         let r = terms.values();
         info[..SHARED_INFO_DIM].copy_from_slice(&[
-            t, e.x_e, e.y_e, e.theta_e, e.f_fx, e.v_c2y, r[0], r[1], r[2], r[3],
+            t, e.x_e, e.y_e, e.theta_e, e.f_fx, e.v_c2y, r[0], r[1], r[2], r[3], 0.0,
         ]);
         self.agents
             .baseline_actions(&self.core, &mut info[SHARED_INFO_DIM..]);

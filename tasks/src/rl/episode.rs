@@ -4,6 +4,7 @@
 //! [`super::team::TeamEnv`] (both learned) are the two faces of it.
 
 use super::config::{DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
+use super::ending::{EndReason, Ending};
 use super::observation::{self, EpisodeConsts, Source};
 use super::random::{random_spec, RandomDraw};
 use crate::closed_loop::ClosedLoop;
@@ -25,21 +26,6 @@ const EPISODE_SEED_STREAM: u64 = 40;
 
 fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
     TaskError::invalid(field, reason)
-}
-
-/// How an agent step ended.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Ending {
-    pub terminated: bool,
-    pub truncated: bool,
-    /// Why the episode ended, if it did.
-    pub reason: Option<String>,
-}
-
-impl Ending {
-    pub fn ended(&self) -> bool {
-        self.terminated || self.truncated
-    }
 }
 
 struct Episode {
@@ -221,29 +207,13 @@ impl EpisodeCore {
             }
         }
         let ending = if let Some(e) = error {
-            Ending {
-                terminated: true,
-                truncated: false,
-                reason: Some(format!("error: {e}")),
-            }
+            Ending::of(EndReason::StackError, format!("error: {e}"))
         } else if let Some(f) = ep.lp.failure() {
-            Ending {
-                terminated: true,
-                truncated: false,
-                reason: Some(f.to_string()),
-            }
+            Ending::of(EndReason::of_failure(f), f.to_string())
         } else if ep.lp.done() {
-            Ending {
-                terminated: false,
-                truncated: true,
-                reason: Some("end of scenario".to_string()),
-            }
+            Ending::of(EndReason::EndOfScenario, "end of scenario".to_string())
         } else if time_up(&ep.lp) {
-            Ending {
-                terminated: false,
-                truncated: true,
-                reason: Some("time limit".to_string()),
-            }
+            Ending::of(EndReason::TimeLimit, "time limit".to_string())
         } else {
             Ending::default()
         };

@@ -7,12 +7,14 @@
 //! - [`observation`]: each role's observation layout and builders;
 //! - [`action`]: what an action means;
 //! - [`reward`]: the rewards and their terms;
+//! - [`ending`]: why an episode ended, as a code ([`ending::EndReason`]) and its table;
 //! - [`env`]: one environment's episode lifecycle ([`TandemEnv`]);
 //! - [`batch`]: N environments stepped together, with autoreset and seeding.
 
 pub mod action;
 pub mod batch;
 pub mod config;
+pub mod ending;
 pub mod env;
 pub mod episode;
 pub mod observation;
@@ -22,6 +24,7 @@ pub mod team;
 
 pub use action::ACTION_DIM;
 pub use config::{ActionMode, DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
+pub use ending::{EndReason, END_REASONS};
 pub use env::{StepInfo, StepResult, TandemEnv, INFO_DIM, INFO_KEYS};
 pub use observation::OBS_LIMIT;
 pub use random::RandomScenarioConfig;

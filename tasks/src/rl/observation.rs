@@ -7,6 +7,10 @@
 //! A^, its axis estimate, y = e3 x x). Each component is its physical value divided by its scale;
 //! non-finite values become 0 and the whole vector is clipped to [-[`OBS_LIMIT`], [`OBS_LIMIT`]].
 //! Before the estimators have their first estimate the vector is all zeros (`valid` says which).
+//! That is the first observation of every episode: at reset no outer step has run, and each UKF
+//! initialises from the measurements of its first update, so a stack has no estimate of
+//! anything yet; zeros with `valid` = 0 say so, where any other value would be invented or
+//! taken from ground truth the UAV cannot see.
 //!
 //! `privileged` observations keep the layout but replace every estimated quantity by its ground
 //! truth (true payload frame, forces, velocities, positions); the follower's controller-internal
@@ -126,7 +130,7 @@ observation! {
         altitude_error: "m", Scale::By(0.1), "world z", "own altitude minus its set point z_r + l1";
         force_cmd_x: "N", Scale::By(5.0), "B^", "horizontal force commanded at the last outer step, x";
         force_cmd_y: "N", Scale::By(5.0), "B^", "horizontal force commanded at the last outer step, y";
-        valid: "-", Scale::By(1.0), "-", "1 once UKF 1 and UKF 2 have estimates";
+        valid: "-", Scale::By(1.0), "-", "1 once UKF 1 and UKF 2 have estimates; 0, with every component 0, before their first update (the reset's observation)";
     }
 }
 
@@ -148,7 +152,7 @@ observation! {
         triggered: "-", Scale::By(1.0), "-", "trigger enabled (eq 47), 0 or 1";
         force_cmd_x: "N", Scale::By(2.0), "A^", "horizontal force commanded at the last outer step, x";
         force_cmd_y: "N", Scale::By(2.0), "A^", "horizontal force commanded at the last outer step, y";
-        valid: "-", Scale::By(1.0), "-", "1 once its UKF has an estimate";
+        valid: "-", Scale::By(1.0), "-", "1 once its UKF has an estimate; 0, with every component 0, before its first update (the reset's observation)";
     }
 }
 

@@ -12,8 +12,9 @@
 
 use super::action;
 use super::config::{ActionMode, EnvConfig, Keyword, KeywordValue, Role};
+use super::ending::Ending;
 use super::env::{Agents, Env, RowOut, SHARED_INFO_DIM};
-use super::episode::{Ending, EpisodeCore, TEAM_OBS_DIM};
+use super::episode::{EpisodeCore, TEAM_OBS_DIM};
 use super::reward::RewardTerms;
 use crate::error::TaskError;
 use tandemlift_baselines::stack::ForceOverride;
@@ -35,6 +36,7 @@ pub const TEAM_INFO_KEYS: [&str; TEAM_INFO_DIM] = [
     super::env::INFO_KEYS[7],
     super::env::INFO_KEYS[8],
     super::env::INFO_KEYS[9],
+    super::env::INFO_KEYS[10],
     "baseline_action_leader_x",
     "baseline_action_leader_y",
     "baseline_action_follower_x",
@@ -53,11 +55,16 @@ pub struct TeamConfig {
 }
 
 impl Default for TeamConfig {
+    /// Both agents in `residual` mode: an action of zero is the baseline's own force, so a new
+    /// policy (or random actions) starts from a team that flies and learns corrections to it;
+    /// in `replace` mode zero or random forces lose the payload within seconds, a from-scratch
+    /// task. The single-agent environments keep `replace` as their default
+    /// ([`EnvConfig::new`]).
     fn default() -> Self {
         Self {
             shared: EnvConfig::new(Role::Leader),
-            leader_mode: ActionMode::Replace,
-            follower_mode: ActionMode::Replace,
+            leader_mode: ActionMode::Residual,
+            follower_mode: ActionMode::Residual,
         }
     }
 }
@@ -85,13 +92,13 @@ impl TeamConfig {
             Keyword {
                 name: "leader_action_mode",
                 value: KeywordValue::Str(self.leader_mode.name().into()),
-                doc: "the leader's action mode: `replace` (the action is the force) or \
-                      `residual` (added to its baseline's force)",
+                doc: "the leader's action mode: `residual` (added to its baseline's force, so \
+                      zero flies the baseline) or `replace` (the action is the whole force)",
             },
             Keyword {
                 name: "follower_action_mode",
                 value: KeywordValue::Str(self.follower_mode.name().into()),
-                doc: "the follower's action mode: `replace` or `residual`",
+                doc: "the follower's action mode: `residual` or `replace`",
             },
         ];
         for mut k in self.shared.keywords() {
@@ -283,15 +290,26 @@ fn check_row(obs: &[f32]) -> Result<(), TaskError> {
 mod tests {
     use super::*;
     use crate::rl::batch::{on_threads, Autoreset, StepOutput, TeamBatch};
+    use crate::rl::ending::EndReason;
     use crate::rl::env::TandemEnv;
     use nalgebra::Vector2;
 
     const LEADER_DIM: usize = 24;
 
+    /// Both agents in `replace` mode, where an action is the whole force: what these tests
+    /// compare is then the actions' effect alone.
     fn config(seconds: f64) -> TeamConfig {
-        let mut c = TeamConfig::default();
+        let mut c = replace_modes();
         c.shared.max_episode_seconds = Some(seconds);
         c
+    }
+
+    fn replace_modes() -> TeamConfig {
+        TeamConfig {
+            leader_mode: ActionMode::Replace,
+            follower_mode: ActionMode::Replace,
+            ..TeamConfig::default()
+        }
     }
 
     fn actions(k: usize) -> [[f32; 2]; 2] {
@@ -473,7 +491,7 @@ mod tests {
             .collect();
         assert!(names.contains(&"leader_action_mode") && names.contains(&"scenario"));
         assert!(!names.contains(&"action_mode") && !names.contains(&"privileged"));
-        let mut c = TeamConfig::default();
+        let mut c = replace_modes();
         let e = c
             .set_keyword("follower_action_mode", KeywordValue::Str("add".into()))
             .unwrap_err();
@@ -499,5 +517,51 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("39"));
+    }
+
+    #[test]
+    fn both_agents_default_to_residual_and_zero_actions_fly_the_baseline_force() {
+        let c = TeamConfig::default();
+        assert_eq!(
+            (c.leader_mode, c.follower_mode),
+            (ActionMode::Residual, ActionMode::Residual)
+        );
+        // Zero residuals are the baseline's own forces: the same observations as both agents
+        // flying their baseline controllers.
+        let mut c = c;
+        c.shared.max_episode_seconds = Some(0.5);
+        let (mut zero, mut base) = (TeamEnv::new(&c, 0).unwrap(), TeamEnv::new(&c, 0).unwrap());
+        let (mut a, mut b) = (vec![0.0; TEAM_OBS_DIM], vec![0.0; TEAM_OBS_DIM]);
+        zero.reset(Some(3), &mut a).unwrap();
+        base.reset(Some(3), &mut b).unwrap();
+        for k in 0..10 {
+            let s = zero.step([Some([0.0; 2]), Some([0.0; 2])], &mut a).unwrap();
+            base.step([None, None], &mut b).unwrap();
+            assert_eq!(a, b, "step {k}");
+            if s.ending.ended() {
+                break;
+            }
+        }
+    }
+
+    #[test]
+    fn the_end_reason_is_in_the_info_at_every_step() {
+        let mut e = TeamEnv::new(&config(0.2), 0).unwrap();
+        let mut row = vec![0.0; TEAM_OBS_DIM];
+        let col = super::super::env::END_REASON_COLUMN;
+        assert_eq!(TEAM_INFO_KEYS[col], "end_reason");
+        assert_eq!(e.reset(Some(1), &mut row).unwrap()[col], 0.0);
+        loop {
+            let s = e.step([None, None], &mut row).unwrap();
+            let want = if s.ending.ended() {
+                EndReason::TimeLimit
+            } else {
+                EndReason::Running
+            };
+            assert_eq!(s.info[col], f64::from(want.code()));
+            if s.ending.ended() {
+                break;
+            }
+        }
     }
 }
