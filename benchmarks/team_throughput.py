@@ -36,7 +36,14 @@ def single_rate(num_envs: int, repeat: int, seconds: float) -> float:
 
 
 def team_rate(num_envs: int, repeat: int, seconds: float) -> float:
-    vec = TeamVectorEnv(num_envs, scenario="random", action_repeat=repeat)
+    # `replace` for both, as the single-agent vector env's default: the same task per agent.
+    vec = TeamVectorEnv(
+        num_envs,
+        scenario="random",
+        action_repeat=repeat,
+        leader_action_mode="replace",
+        follower_action_mode="replace",
+    )
     vec.reset(seed=0)
     rng = np.random.default_rng(0)
     acts = [

@@ -642,3 +642,29 @@ IMPORT_CHECK = (
 )
 def test_import_tandemlift_imports_neither_sb3_nor_torch(code):
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+
+
+def test_end_reasons_come_from_the_core_and_name_their_codes():
+    assert tandemlift.END_REASONS == tuple(_core.end_reasons())
+    assert [r["code"] for r in tandemlift.END_REASONS] == list(range(len(tandemlift.END_REASONS)))
+    assert tandemlift.end_reason(0) == "running"
+    assert tandemlift.end_reason(np.int64(2)) == tandemlift.end_reason(2.0) == "time_limit"
+    for bad in (-1, len(tandemlift.END_REASONS), 1.5, "crash", None):
+        with pytest.raises(ValueError, match="end_reason"):
+            tandemlift.end_reason(bad)
+
+
+def test_a_failure_ends_with_its_code_and_the_cores_words():
+    # Zero forces in `replace` mode (the single-agent default) drag c2 off its reference.
+    env = gym.make(IDS[0], scenario="figure8")
+    _, info = env.reset(seed=0)
+    assert info["end_reason"] == 0 and env.unwrapped.end_message is None
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(2, np.float32))
+        if term or trunc:
+            break
+        assert info["end_reason"] == 0 and env.unwrapped.end_message is None
+    assert term and tandemlift.end_reason(info["end_reason"]) == "tracking_error"
+    assert env.unwrapped.end_message.startswith("diverged: c2 is ")
+    env.reset(seed=0)
+    assert env.unwrapped.end_message is None, "a reset clears the last step's message"

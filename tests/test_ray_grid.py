@@ -1,6 +1,8 @@
 """The grid runner (tandemlift.grid) serially and on a local Ray started here: an evaluation
 through Ray equals the serial one bit for bit (tables, plots, traces); a worker killed mid-grid
-is retried; a job that keeps failing is reported, not lost; Ctrl-C keeps what has finished."""
+is retried; a job that keeps failing is reported, not lost; Ctrl-C keeps what has finished. On
+the same Ray: env objects shipped to a task and to an actor arrive as fresh envs of their own
+arguments."""
 
 from __future__ import annotations
 
@@ -212,3 +214,47 @@ def test_jobs_that_keep_dying_or_raise_are_reported_and_the_rest_run(local_ray):
     died, raised = outcome.failed
     assert died.index == 1 and "Worker" in died.error and "\n" not in died.error
     assert raised.index == 2 and raised.error == "ValueError: job 2 refuses"
+
+
+@ray.remote
+def _fly_team(env, seed: int, steps: int) -> np.ndarray:
+    obs, _ = env.reset(seed=seed)
+    for _ in range(steps):
+        obs, *_ = env.step({a: np.full(2, 0.3, np.float32) for a in env.agents})
+    return obs["leader"]
+
+
+@ray.remote
+class _Flier:
+    """An actor holding a single-agent env it was given."""
+
+    def __init__(self, env):
+        self.env = env
+
+    def fly(self, seed: int, steps: int) -> np.ndarray:
+        obs, _ = self.env.reset(seed=seed)
+        for _ in range(steps):
+            obs, *_ = self.env.step(np.full(2, -0.2, np.float32))
+        return obs
+
+
+def test_envs_shipped_to_ray_tasks_and_actors_fly_their_own_episodes(local_ray):
+    import gymnasium as gym
+
+    from tandemlift.envs import TeamParallelEnv
+
+    team = TeamParallelEnv(scenario="figure8", max_episode_seconds=1.0, team_reward=True)
+    remote = ray.get(_fly_team.remote(team, 4, 5))
+    assert remote.tobytes() == ray.get(_fly_team.remote(team, 4, 5)).tobytes()
+    local, _ = team.reset(seed=4)
+    for _ in range(5):
+        local, *_ = team.step({a: np.full(2, 0.3, np.float32) for a in team.agents})
+    assert remote.tobytes() == local["leader"].tobytes()
+    single = gym.make("TandemLift/Follower-v0", scenario="S", max_episode_seconds=1.0)
+    flier = _Flier.remote(single)
+    remote = ray.get(flier.fly.remote(1, 4))
+    obs, _ = single.reset(seed=1)
+    for _ in range(4):
+        obs, *_ = single.step(np.full(2, -0.2, np.float32))
+    assert remote.tobytes() == obs.tobytes()
+    ray.kill(flier)
