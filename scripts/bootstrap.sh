@@ -26,6 +26,25 @@ if [ ! -f "$stamp" ] || [ requirements.txt -nt "$stamp" ]; then
     touch "$stamp"
 fi
 
+# The replay page's script (tandemlift view): three.js and web/src/ bundled by esbuild, both from
+# the npm packages pinned in web/package-lock.json, into the gitignored
+# python/tandemlift/view/assets/. Rebuilt only when the lock file or web/src/ changed.
+if command -v npm >/dev/null; then
+    if [ ! -f web/node_modules/.package-lock.json ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then
+        echo "bootstrap: installing the replay page's npm packages (npm ci in web/)"
+        # esbuild's install script only caches its binary; without it esbuild finds the binary
+        # of its platform package itself.
+        (cd web && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error)
+    fi
+    bundle=python/tandemlift/view/assets/viewer.js
+    if [ ! -f "$bundle" ] || [ -n "$(find web/src web/package-lock.json web/package.json -newer "$bundle" -print -quit)" ]; then
+        echo "bootstrap: bundling the replay page's script (esbuild)"
+        (cd web && npm run --silent build -- --log-level=warning)
+    fi
+else
+    echo "bootstrap: warning: npm not found, so \`tandemlift view\` cannot write replays (install node and npm, then rerun)" >&2
+fi
+
 # A target folder of its own: alternating cargo and maturin builds in one folder rebuilds pyo3.
 echo "bootstrap: building the Rust core into the venv (maturin develop --release)"
 CARGO_TARGET_DIR="$ROOT/target-py" maturin develop --release --quiet

@@ -102,62 +102,7 @@ impl BaselineRun {
         let Some(view) = self.inner.world_view() else {
             return Ok(None);
         };
-        let d = PyDict::new(py);
-        let m = &view.map;
-        let grid = PyArray1::from_vec(py, m.occupied.clone()).reshape([m.height, m.width])?;
-        d.set_item("occupancy", grid)?;
-        d.set_item("resolution", m.resolution)?;
-        d.set_item("origin", (m.origin[0], m.origin[1]))?;
-        d.set_item(
-            "extent",
-            (
-                m.origin[0],
-                m.origin[0] + m.width as f64 * m.resolution,
-                m.origin[1],
-                m.origin[1] + m.height as f64 * m.resolution,
-            ),
-        )?;
-        let pose = |p: &tandemlift_baselines::planning::Pose| (p.x, p.y, p.theta);
-        d.set_item("start", pose(&view.start))?;
-        d.set_item("goal", pose(&view.goal))?;
-        d.set_item("goal_tolerance", view.goal_tolerance)?;
-        d.set_item("uav_radius", view.uav_radius)?;
-        d.set_item("bar_radius", view.bar_radius)?;
-        let popups = PyList::empty(py);
-        for o in &view.popups {
-            let e = PyDict::new(py);
-            e.set_item("time", o.time)?;
-            e.set_item("min", (o.min[0], o.min[1]))?;
-            e.set_item("max", (o.max[0], o.max[1]))?;
-            e.set_item("detected", o.detected)?;
-            popups.append(e)?;
-        }
-        d.set_item("popups", popups)?;
-        let rows = |v: &[[f64; 3]]| v.iter().flatten().copied().collect::<Vec<f64>>();
-        let plans = PyList::empty(py);
-        for p in &view.plans {
-            let e = PyDict::new(py);
-            e.set_item("t", p.t)?;
-            e.set_item("start", pose(&p.start))?;
-            e.set_item(
-                "path",
-                PyArray1::from_vec(py, rows(&p.path)).reshape([p.path.len(), 3])?,
-            )?;
-            let wps: Vec<f64> = p.waypoints.iter().flatten().copied().collect();
-            e.set_item(
-                "waypoints",
-                PyArray1::from_vec(py, wps).reshape([p.waypoints.len(), 2])?,
-            )?;
-            e.set_item(
-                "reference",
-                PyArray1::from_vec(py, rows(&p.reference)).reshape([p.reference.len(), 3])?,
-            )?;
-            e.set_item("expanded", p.expanded)?;
-            e.set_item("planning_ms", p.planning_ms)?;
-            plans.append(e)?;
-        }
-        d.set_item("plans", plans)?;
-        Ok(Some(d))
+        world_to_py(py, &view).map(Some)
     }
 
     /// The run's metrics (the content of `metrics.json`).
@@ -182,6 +127,69 @@ fn scenario_names() -> Vec<&'static str> {
 #[pyfunction]
 fn scenario_description(name: &str) -> PyResult<String> {
     guarded(|| scenarios::description(name))
+}
+
+/// A planning scenario's world as the dict `BaselineRun.world` documents.
+pub(crate) fn world_to_py<'py>(
+    py: Python<'py>,
+    view: &tandemlift_tasks::closed_loop::WorldView,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let m = &view.map;
+    let grid = PyArray1::from_vec(py, m.occupied.clone()).reshape([m.height, m.width])?;
+    d.set_item("occupancy", grid)?;
+    d.set_item("resolution", m.resolution)?;
+    d.set_item("origin", (m.origin[0], m.origin[1]))?;
+    d.set_item(
+        "extent",
+        (
+            m.origin[0],
+            m.origin[0] + m.width as f64 * m.resolution,
+            m.origin[1],
+            m.origin[1] + m.height as f64 * m.resolution,
+        ),
+    )?;
+    let pose = |p: &tandemlift_baselines::planning::Pose| (p.x, p.y, p.theta);
+    d.set_item("start", pose(&view.start))?;
+    d.set_item("goal", pose(&view.goal))?;
+    d.set_item("goal_tolerance", view.goal_tolerance)?;
+    d.set_item("uav_radius", view.uav_radius)?;
+    d.set_item("bar_radius", view.bar_radius)?;
+    let popups = PyList::empty(py);
+    for o in &view.popups {
+        let e = PyDict::new(py);
+        e.set_item("time", o.time)?;
+        e.set_item("min", (o.min[0], o.min[1]))?;
+        e.set_item("max", (o.max[0], o.max[1]))?;
+        e.set_item("detected", o.detected)?;
+        popups.append(e)?;
+    }
+    d.set_item("popups", popups)?;
+    let rows = |v: &[[f64; 3]]| v.iter().flatten().copied().collect::<Vec<f64>>();
+    let plans = PyList::empty(py);
+    for p in &view.plans {
+        let e = PyDict::new(py);
+        e.set_item("t", p.t)?;
+        e.set_item("start", pose(&p.start))?;
+        e.set_item(
+            "path",
+            PyArray1::from_vec(py, rows(&p.path)).reshape([p.path.len(), 3])?,
+        )?;
+        let wps: Vec<f64> = p.waypoints.iter().flatten().copied().collect();
+        e.set_item(
+            "waypoints",
+            PyArray1::from_vec(py, wps).reshape([p.waypoints.len(), 2])?,
+        )?;
+        e.set_item(
+            "reference",
+            PyArray1::from_vec(py, rows(&p.reference)).reshape([p.reference.len(), 3])?,
+        )?;
+        e.set_item("expanded", p.expanded)?;
+        e.set_item("planning_ms", p.planning_ms)?;
+        plans.append(e)?;
+    }
+    d.set_item("plans", plans)?;
+    Ok(d)
 }
 
 /// A run's metrics as the dict `metrics.json` holds.

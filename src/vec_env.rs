@@ -462,7 +462,8 @@ impl NativeVecEnv {
         })
     }
 
-    /// Positions for drawing sub-env `index`: bodies, cable ends, the reference now.
+    /// Positions for drawing sub-env `index`: bodies, cable ends, the reference now, the UAVs'
+    /// attitudes (w, x, y, z) and the cable tensions.
     fn render_state<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
         let lp = self.closed_loop(index)?;
         let t = lp.truth();
@@ -475,6 +476,11 @@ impl NativeVecEnv {
         d.set_item("c2", v3(&t.c2_position))?;
         d.set_item("leader_slack", t.leader_cable.slack)?;
         d.set_item("follower_slack", t.follower_cable.slack)?;
+        let q4 = |q: &nalgebra::UnitQuaternion<f64>| (q.w, q.i, q.j, q.k);
+        d.set_item("leader_attitude", q4(&t.leader.orientation))?;
+        d.set_item("follower_attitude", q4(&t.follower.orientation))?;
+        d.set_item("leader_tension", t.leader_cable.tension)?;
+        d.set_item("follower_tension", t.follower_cable.tension)?;
         let r = lp.reference_at(t.time);
         d.set_item("reference", (r.p.x, r.p.y))?;
         d.set_item("reference_theta", r.theta)?;
@@ -529,6 +535,15 @@ impl NativeVecEnv {
     fn metrics<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyAny>> {
         let lp = self.closed_loop(index)?;
         crate::metrics_to_py(py, &lp.metrics())
+    }
+
+    /// The obstacle world of sub-env `index`'s planning scenario (the dict of
+    /// `BaselineRun.world`: map, popups, the leader's plans so far), None for the others.
+    fn world<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let lp = self.closed_loop(index)?;
+        lp.world_view()
+            .map(|view| crate::world_to_py(py, &view))
+            .transpose()
     }
 
     /// Trace of sub-env `index`'s episode so far (needs `record_trace=True`).

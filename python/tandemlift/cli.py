@@ -229,6 +229,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         metrics["failure"] = error
     write_trace_csv(trace, out / "trace.csv")
     write_metrics_json(metrics, out / "metrics.json")
+    world = run.world()
+    if world is not None:
+        from tandemlift.view.runs import write_world_json
+
+        write_world_json(world, out / "world.json")
     if not args.no_plots and not interrupted:
         try:
             from tandemlift.plots import plot_run, plot_world
@@ -236,7 +241,6 @@ def cmd_run(args: argparse.Namespace) -> int:
             title = f"{args.scenario} (seed {args.seed}, {args.gains} gains)"
             for p in plot_run(trace, out, title=title):
                 print(f"wrote {p}")
-            world = run.world()
             if world is not None:
                 print(f"wrote {plot_world(world, trace, out, title=title)}")
         except Exception as exc:  # the plots are a courtesy: trace and metrics are written
@@ -339,7 +343,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         ev.check_settings(args.role, policies, scenarios, args.gains)
 
     def jobs() -> list:
-        return ev.episode_jobs(args.role, policies, scenarios, args.seeds, args.gains)
+        return ev.episode_jobs(
+            args.role, policies, scenarios, args.seeds, args.gains, replay_seeds=args.replay
+        )
 
     n_jobs = len(scenarios) * len(args.seeds) * len(policies)
     return _evaluation(ev, args, check, jobs, n_jobs, lambda episodes: None)
@@ -374,7 +380,9 @@ def cmd_evaluate_team(args: argparse.Namespace) -> int:
             raise CliError(str(exc)) from None
 
     def jobs() -> list:
-        return pairing.team_jobs(leaders, followers, scenarios, args.seeds, args.gains)
+        return pairing.team_jobs(
+            leaders, followers, scenarios, args.seeds, args.gains, replay_seeds=args.replay
+        )
 
     n_jobs = len(scenarios) * len(args.seeds) * len(leaders) * len(followers)
 
@@ -407,6 +415,10 @@ def _evaluation(ev, args, check, jobs, n_jobs: int, extra) -> int:
         _report_failed_jobs(failed, total, out)
     print((out / "summary.md").read_text())
     extra(episodes)
+    if args.replay:
+        from tandemlift.view.command import write_replays
+
+        write_replays(episodes, out, args.replay)
     print(f"wrote {out}/episodes.csv, summary.csv, summary.md and plots ({args.gains} gains)")
     return EXIT_FAILED_JOBS if failed else 0
 
@@ -476,6 +488,8 @@ def _env_default(name: str):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from tandemlift.view import command as view_command
+
     parser = argparse.ArgumentParser(prog="tandemlift", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run the paper's baseline on a scenario")
@@ -574,7 +588,9 @@ def build_parser() -> argparse.ArgumentParser:
         "the results are the serial ones bit for bit (needs tandemlift[ray]; docs/RAY.md)",
     )
     ev.add_argument("--quiet", action="store_true", help="no progress bar, no per-episode lines")
+    view_command.add_replay_option(ev, parse_seeds)
     ev.set_defaults(func=cmd_evaluate)
+    view_command.add_view_parser(sub, lambda a: view_command.cmd_view(a, CliError))
     lst = sub.add_parser("list", help="list the named scenarios")
     lst.set_defaults(func=cmd_list)
     return parser

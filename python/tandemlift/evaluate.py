@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -110,6 +110,10 @@ class Episode:
     duration: float
     gains: str
     trace: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: With the trace: the whole metrics dict and, on a planning scenario, the world (map,
+    #: popups, plans) that a replay draws.
+    metrics: dict[str, Any] = field(default_factory=dict, repr=False)
+    world: dict[str, Any] | None = field(default=None, repr=False)
 
 
 def env_kwargs(policy: Policy, scenario: str, gains: str) -> dict[str, Any]:
@@ -147,6 +151,7 @@ def run_episode(
         core = env.unwrapped
         m = core.metrics()
         trace = core.trace() if keep_trace else {}
+        world = core.core.world(0) if keep_trace else None
     finally:
         env.close()
     return Episode(
@@ -158,6 +163,8 @@ def run_episode(
         float(m["duration"]),
         gains,
         trace,
+        m if keep_trace else {},
+        world,
     )
 
 
@@ -331,11 +338,16 @@ def episode_jobs(
     seeds: list[int],
     gains: str = DEFAULT_GAINS,
     keep_traces: bool = True,
+    replay_seeds: Iterable[int] = (),
 ) -> list[EpisodeJob]:
     """The evaluation's episodes in table order (scenario, then seed, then policy); the first
-    seed of each scenario keeps its trace (for the plots) when ``keep_traces``."""
+    seed of each scenario (for the plots) and every seed in ``replay_seeds`` (for the replay
+    pages) keep their traces when ``keep_traces``."""
+    replay = set(replay_seeds)
     return [
-        EpisodeJob(p, role, sc, seed, keep_trace=keep_traces and i == 0, gains=gains)
+        EpisodeJob(
+            p, role, sc, seed, keep_trace=keep_traces and (i == 0 or seed in replay), gains=gains
+        )
         for sc in scenarios
         for i, seed in enumerate(seeds)
         for p in policies

@@ -12,6 +12,7 @@ the pairing matrix (mean eta2, mean y_e and failure rate per pair).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -121,6 +122,7 @@ def run_team_episode(
             obs, *_ = env.step(actions)
         m = env.core.metrics(0)
         trace = env.core.trace(0) if keep_trace else {}
+        world = env.core.world(0) if keep_trace else None
     finally:
         env.close()
     return ev.Episode(
@@ -132,6 +134,8 @@ def run_team_episode(
         float(m["duration"]),
         gains,
         trace,
+        m if keep_trace else {},
+        world,
     )
 
 
@@ -174,11 +178,16 @@ def team_jobs(
     seeds: list[int],
     gains: str = ev.DEFAULT_GAINS,
     keep_traces: bool = True,
+    replay_seeds: Iterable[int] = (),
 ) -> list[TeamEpisodeJob]:
     """Every pair on every (scenario, seed), in table order (scenario, seed, leader, follower);
-    the first seed of each scenario keeps its trace when ``keep_traces``."""
+    the first seed of each scenario and every seed in ``replay_seeds`` keep their traces when
+    ``keep_traces``."""
+    replay = set(replay_seeds)
     return [
-        TeamEpisodeJob(lp, fp, sc, seed, keep_trace=keep_traces and i == 0, gains=gains)
+        TeamEpisodeJob(
+            lp, fp, sc, seed, keep_trace=keep_traces and (i == 0 or seed in replay), gains=gains
+        )
         for sc in scenarios
         for i, seed in enumerate(seeds)
         for lp in leaders

@@ -58,6 +58,14 @@ trace_row! {
     tension_L, tension_F,
     /// Heights of the UAVs and of c2 [m].
     z_L, z_F, z_c2,
+    /// Horizontal positions of the UAVs (their heights are z_L, z_F) [m].
+    x_L, y_L, x_F, y_F,
+    /// True position of c1 [m].
+    c1_x, c1_y, z_c1,
+    /// Attitudes of the UAVs, unit quaternions from body to world frame (w, x, y, z).
+    qw_L, qx_L, qy_L, qz_L, qw_F, qx_F, qy_F, qz_F,
+    /// Rotor speeds of the UAVs, rotors numbered as in env/src/rotor.rs [rad/s].
+    rotor0_L, rotor1_L, rotor2_L, rotor3_L, rotor0_F, rotor1_F, rotor2_F, rotor3_F,
 }
 
 /// A run's trace: rows in time order.

@@ -24,6 +24,8 @@ impl ClosedLoop {
         let fl = in_frame(&truth.leader_cable.force_on_payload);
         let ff = in_frame(&truth.follower_cable.force_on_payload);
         let ff_hat = ft.own.map_or(Vector2::zeros(), |o| in_frame(&o.force));
+        let (ql, qf) = (truth.leader.orientation, truth.follower.orientation);
+        let [wl, wf] = truth.rotor_speeds;
         let leader_ff_hat = lt
             .payload
             .map_or(Vector2::zeros(), |p| in_frame(&p.follower_force));
@@ -67,6 +69,29 @@ impl ClosedLoop {
             z_L: truth.leader.position.z,
             z_F: truth.follower.position.z,
             z_c2: truth.c2_position.z,
+            x_L: truth.leader.position.x,
+            y_L: truth.leader.position.y,
+            x_F: truth.follower.position.x,
+            y_F: truth.follower.position.y,
+            c1_x: truth.c1_position.x,
+            c1_y: truth.c1_position.y,
+            z_c1: truth.c1_position.z,
+            qw_L: ql.w,
+            qx_L: ql.i,
+            qy_L: ql.j,
+            qz_L: ql.k,
+            qw_F: qf.w,
+            qx_F: qf.i,
+            qy_F: qf.j,
+            qz_F: qf.k,
+            rotor0_L: wl[0],
+            rotor1_L: wl[1],
+            rotor2_L: wl[2],
+            rotor3_L: wl[3],
+            rotor0_F: wf[0],
+            rotor1_F: wf[1],
+            rotor2_F: wf[2],
+            rotor3_F: wf[3],
         }
     }
 }

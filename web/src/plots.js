@@ -1,0 +1,189 @@
+// Time-series plots beside the scene, from the full-rate trace. Each plot's curves are drawn
+// once per size into an offscreen canvas, as the min-max envelope of the samples in each pixel
+// column (so a 1 ms spike is never lost to decimation); a frame only copies that bitmap and
+// draws the cursor at the replay's time. Clicking or dragging on a plot seeks.
+
+/** The plots: title, unit and series (column, label, colour). */
+export const PLOTS = [
+  {
+    title: "tracking errors",
+    unit: "m, rad",
+    series: [
+      ["x_e", "x_e", "#1f77b4"],
+      ["y_e", "y_e", "#d62728"],
+      ["theta_e", "θ_e", "#7f7f7f"],
+    ],
+  },
+  {
+    title: "η (eta)",
+    unit: "m/s, rad/s",
+    series: [
+      ["eta1", "η1", "#2ca02c"],
+      ["eta2", "η2", "#9467bd"],
+    ],
+  },
+  {
+    title: "follower's force estimate",
+    unit: "N",
+    series: [
+      ["FF_x_hat", "F̂_Fx", "#1f77b4"],
+      ["FF_x", "F_Fx true", "#aec7e8"],
+      ["FF_y_hat", "F̂_Fy", "#d62728"],
+      ["FF_y", "F_Fy true", "#ff9896"],
+    ],
+  },
+  {
+    title: "trigger, cable tensions",
+    unit: "-, N",
+    series: [
+      ["trigger", "trigger", "#111111"],
+      ["tension_L", "T leader", "#f08c14"],
+      ["tension_F", "T follower", "#1ea03c"],
+    ],
+  },
+];
+
+/** Dash patterns of the compared runs (run 0 solid). */
+const DASHES = [[], [6, 3], [2, 2], [8, 3, 2, 3]];
+const PAD = { l: 44, r: 8, t: 16, b: 16 };
+
+export class Plot {
+  constructor(spec, runs, tMax, container, onSeek) {
+    this.spec = spec;
+    this.runs = runs;
+    this.tMax = tMax;
+    this.canvas = document.createElement("canvas");
+    this.canvas.className = "plot";
+    container.appendChild(this.canvas);
+    this.ctx = this.canvas.getContext("2d");
+    this.cache = document.createElement("canvas");
+    this.cursorX = -1;
+    const seek = (e) => {
+      const r = this.canvas.getBoundingClientRect();
+      const w = r.width - PAD.l - PAD.r;
+      onSeek(Math.min(Math.max((e.clientX - r.left - PAD.l) / w, 0), 1) * this.tMax);
+    };
+    this.canvas.addEventListener("pointerdown", (e) => {
+      this.canvas.setPointerCapture(e.pointerId);
+      seek(e);
+    });
+    this.canvas.addEventListener("pointermove", (e) => {
+      if (e.buttons & 1) seek(e);
+    });
+    this.range = this.valueRange();
+  }
+
+  valueRange() {
+    let lo = Infinity;
+    let hi = -Infinity;
+    for (const run of this.runs) {
+      for (const [name] of this.spec.series) {
+        const v = run.c[name];
+        if (!v) continue;
+        for (let i = 0; i < v.length; i++) {
+          const x = v[i];
+          if (x < lo) lo = x;
+          if (x > hi) hi = x;
+        }
+      }
+    }
+    if (!Number.isFinite(lo)) return [-1, 1];
+    if (hi - lo < 1e-9) return [lo - 1, hi + 1];
+    const m = 0.05 * (hi - lo);
+    return [lo - m, hi + m];
+  }
+
+  /** Redraws the cached curves at the canvas's current size. */
+  layout() {
+    const dpr = window.devicePixelRatio || 1;
+    const r = this.canvas.getBoundingClientRect();
+    const w = Math.max(1, Math.round(r.width * dpr));
+    const h = Math.max(1, Math.round(r.height * dpr));
+    this.canvas.width = this.cache.width = w;
+    this.canvas.height = this.cache.height = h;
+    this.dpr = dpr;
+    const g = this.cache.getContext("2d");
+    g.setTransform(dpr, 0, 0, dpr, 0, 0);
+    const W = r.width;
+    const H = r.height;
+    const pw = W - PAD.l - PAD.r;
+    const ph = H - PAD.t - PAD.b;
+    const [lo, hi] = this.range;
+    const yOf = (v) => PAD.t + ph * (1 - (v - lo) / (hi - lo));
+    g.fillStyle = "#fff";
+    g.fillRect(0, 0, W, H);
+    g.strokeStyle = "#ddd";
+    g.lineWidth = 1;
+    g.strokeRect(PAD.l, PAD.t, pw, ph);
+    g.fillStyle = "#333";
+    g.font = "11px sans-serif";
+    g.textBaseline = "top";
+    g.fillText(`${this.spec.title} [${this.spec.unit}]`, PAD.l, 2);
+    g.textBaseline = "middle";
+    g.textAlign = "right";
+    for (const v of [lo, (lo + hi) / 2, hi]) g.fillText(v.toPrecision(2), PAD.l - 3, yOf(v));
+    if (lo < 0 && hi > 0) {
+      g.strokeStyle = "#eee";
+      g.beginPath();
+      g.moveTo(PAD.l, yOf(0));
+      g.lineTo(PAD.l + pw, yOf(0));
+      g.stroke();
+    }
+    const cols = Math.max(1, Math.floor(pw * dpr));
+    const mins = new Float32Array(cols);
+    const maxs = new Float32Array(cols);
+    this.runs.forEach((run, k) => {
+      const t = run.c.t;
+      g.setLineDash(DASHES[k % DASHES.length]);
+      g.globalAlpha = k === 0 ? 1 : 0.75;
+      for (const [name, , colour] of this.spec.series) {
+        const v = run.c[name];
+        if (!v) continue;
+        mins.fill(Infinity);
+        maxs.fill(-Infinity);
+        for (let i = 0; i < v.length; i++) {
+          const px = Math.min(cols - 1, Math.floor((t[i] / this.tMax) * cols));
+          if (v[i] < mins[px]) mins[px] = v[i];
+          if (v[i] > maxs[px]) maxs[px] = v[i];
+        }
+        g.strokeStyle = colour;
+        g.lineWidth = 1;
+        g.beginPath();
+        let started = false;
+        for (let p = 0; p < cols; p++) {
+          if (mins[p] > maxs[p]) continue;
+          const x = PAD.l + p / dpr;
+          if (!started) g.moveTo(x, yOf(mins[p]));
+          else g.lineTo(x, yOf(mins[p]));
+          g.lineTo(x, yOf(maxs[p]));
+          started = true;
+        }
+        g.stroke();
+      }
+    });
+    g.setLineDash([]);
+    g.globalAlpha = 1;
+    this.W = W;
+    this.pw = pw;
+    this.cursorX = -1;
+  }
+
+  /** Draws the cursor at `time` (a bitmap copy and one line when it moved). */
+  draw(time) {
+    const x = Math.round((PAD.l + (time / this.tMax) * this.pw) * this.dpr);
+    if (x === this.cursorX) return;
+    this.cursorX = x;
+    const g = this.ctx;
+    g.setTransform(1, 0, 0, 1, 0, 0);
+    g.drawImage(this.cache, 0, 0);
+    g.fillStyle = "#e0245e";
+    g.fillRect(x, 0, Math.max(1, Math.round(this.dpr)), this.canvas.height);
+  }
+}
+
+/** The legend of a plot: its series' colours, and the compared runs' dash styles. */
+export function legendHtml(spec) {
+  return spec.series
+    .map(([, label, colour]) => `<span style="color:${colour}">━ ${label}</span>`)
+    .join(" ");
+}

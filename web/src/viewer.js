@@ -1,0 +1,327 @@
+// The replay page: the scene, the timeline, the plots and the runs' metrics, and a small hook
+// (`window.tandemlift`) through which tests set the time and read where the bodies are drawn.
+import * as THREE from "three";
+import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
+import { Cursor, loadRuns } from "./data.js";
+import { RunBodies } from "./bodies.js";
+import { PLOTS, Plot, legendHtml } from "./plots.js";
+import { WorldView, ground, pathLine, REF_PATH } from "./world.js";
+
+/** Trail colours of the runs, in order (run 0 is drawn solid, the others ghosted). */
+const TRAILS = [0x2858dc, 0xc03cc0, 0x12a4a4, 0x8a6d1e];
+const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 4, 8];
+
+const $ = (id) => document.getElementById(id);
+
+function fmt(v, digits = 3) {
+  return v === null || v === undefined ? "-" : typeof v === "number" ? v.toFixed(digits) : String(v);
+}
+
+function escapeHtml(s) {
+  return String(s).replace(/[&<>"]/g, (ch) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[ch]);
+}
+
+/** The runs' metrics and failure reasons, one block per run. */
+function infoHtml(runs) {
+  const keys = [...new Set(runs.flatMap((r) => Object.keys(r.metrics.rmse || {})))];
+  const head = `<tr><th>run</th>${keys.map((k) => `<th>${escapeHtml(k)}</th>`).join("")}<th>duration</th><th>ended</th></tr>`;
+  const rows = runs.map((r, k) => {
+    const m = r.metrics;
+    const swatch = `#${TRAILS[k % TRAILS.length].toString(16).padStart(6, "0")}`;
+    const fail = m.failure ? `<span class="fail">${escapeHtml(m.failure)}</span>` : "ok";
+    const cells = keys.map((key) => `<td>${fmt((m.rmse || {})[key])}</td>`).join("");
+    return (
+      `<tr><td><label><input type="checkbox" data-run="${k}" checked> ` +
+      `<span class="swatch" style="background:${swatch}"></span>${escapeHtml(r.label)}</label></td>` +
+      `${cells}<td>${fmt(m.duration, 1)} s</td><td>${fail}</td></tr>`
+    );
+  });
+  const extra = runs
+    .filter((r) => r.metrics.goal_reached !== undefined && r.metrics.goal_reached !== null)
+    .map(
+      (r) =>
+        `<div>${escapeHtml(r.label)}: goal ${r.metrics.goal_reached ? "reached" : "not reached"}, ` +
+        `final distance ${fmt(r.metrics.goal_distance, 2)} m, ${fmt(r.metrics.replans, 0)} replan(s), ` +
+        `min clearance ${fmt(r.metrics.min_clearance, 2)} m</div>`,
+    )
+    .join("");
+  return `<table><thead>${head}</thead><tbody>${rows.join("")}</tbody></table>${extra}`;
+}
+
+async function main(hook) {
+  const payload = JSON.parse($("tl-data").textContent);
+  const runs = await loadRuns(payload);
+  document.title = payload.title;
+  $("title").textContent = payload.title;
+  $("info").innerHTML = infoHtml(runs);
+  const tMax = Math.max(...runs.map((r) => r.c.t[r.n - 1]));
+  const dtSample = Math.min(...runs.map((r) => (r.n > 1 ? (r.c.t[r.n - 1] - r.c.t[0]) / (r.n - 1) : 0.01)));
+
+  // Scene.
+  const host = $("scene");
+  const renderer = new THREE.WebGLRenderer({ antialias: true });
+  renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+  renderer.setClearColor(0xf7f7f4);
+  host.appendChild(renderer.domElement);
+  const scene = new THREE.Scene();
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x9a9a9a, 2.2));
+  const sun = new THREE.DirectionalLight(0xffffff, 1.2);
+  sun.position.set(3, -4, 8);
+  scene.add(sun);
+
+  const bodies = runs.map((r, k) => new RunBodies(r, k > 0, TRAILS[k % TRAILS.length]));
+  const cursors = runs.map((r) => new Cursor(r.c.t));
+  const box = new THREE.Box3();
+  const v = new THREE.Vector3();
+  for (const r of runs) {
+    for (let i = 0; i < r.n; i += 10) {
+      box.expandByPoint(v.set(r.c.c2_x[i], r.c.c2_y[i], r.c.z_c2[i]));
+      box.expandByPoint(v.set(r.c.x_L[i], r.c.y_L[i], r.c.z_L[i]));
+      box.expandByPoint(v.set(r.c.ref_x[i], r.c.ref_y[i], r.c.z_c2[i]));
+    }
+  }
+  box.expandByPoint(v.set(box.min.x, box.min.y, 0));
+  const first = runs[0];
+  const worldRun = runs.find((r) => r.world);
+  if (worldRun) {
+    for (const [x0, y0, x1, y1] of worldRun.world.cells) {
+      box.expandByPoint(v.set(x0, y0, 0));
+      box.expandByPoint(v.set(x1, y1, 0));
+    }
+  }
+  scene.add(ground(box));
+  const world = new WorldView(worldRun ? worldRun.world : null, first.geometry.reference_height);
+  scene.add(world.group);
+  scene.add(pathLine(first.c.ref_x, first.c.ref_y, first.geometry.reference_height, REF_PATH, 4000, 0.9));
+  for (const b of bodies) scene.add(b.group);
+
+  const camera = new THREE.PerspectiveCamera(45, 1, 0.02, 500);
+  camera.up.set(0, 0, 1);
+  const controls = new OrbitControls(camera, renderer.domElement);
+  const centre = box.getCenter(new THREE.Vector3());
+  const span = Math.max(box.max.x - box.min.x, box.max.y - box.min.y, 2);
+  /** The opening view: the whole flight from the south, 35 degrees above the horizon. */
+  function overview() {
+    controls.target.copy(centre);
+    camera.position.set(centre.x, centre.y - 1.05 * span, centre.z + 0.75 * span);
+    controls.update();
+  }
+  overview();
+
+  // Plots.
+  const plotHost = $("plots");
+  const plots = PLOTS.map((spec) => {
+    const wrap = document.createElement("div");
+    wrap.className = "plotwrap";
+    plotHost.appendChild(wrap);
+    const p = new Plot(spec, runs, tMax, wrap, (t) => seek(t));
+    const legend = document.createElement("div");
+    legend.className = "legend";
+    legend.innerHTML = legendHtml(spec);
+    wrap.appendChild(legend);
+    return p;
+  });
+
+  // State.
+  let time = 0;
+  let playing = false;
+  let speed = 1;
+  let dirty = true;
+  let follow = false;
+  const lastCentre = new THREE.Vector3();
+  const nowCentre = new THREE.Vector3();
+  const scrub = $("scrub");
+  scrub.max = String(tMax);
+  scrub.step = String(dtSample);
+  const timeLabel = $("time");
+  let shownTime = "";
+
+  function seek(t) {
+    time = Math.min(Math.max(t, 0), tMax);
+    dirty = true;
+  }
+  function setPlaying(p) {
+    playing = p && time < tMax;
+    $("play").textContent = playing ? "❚❚ pause" : "▶ play";
+  }
+
+  function resize() {
+    const w = host.clientWidth;
+    const h = host.clientHeight;
+    renderer.setSize(w, h, false);
+    renderer.domElement.style.width = `${w}px`;
+    renderer.domElement.style.height = `${h}px`;
+    camera.aspect = w / Math.max(h, 1);
+    camera.updateProjectionMatrix();
+    for (const p of plots) p.layout();
+    dirty = true;
+  }
+
+  /** Everything at the current time: bodies, world, plot cursors, the time readout. */
+  function update() {
+    for (let k = 0; k < runs.length; k++) {
+      cursors[k].seek(time);
+      bodies[k].update(cursors[k], time);
+    }
+    world.update(time);
+    if (follow) {
+      bodies[0].centre(nowCentre);
+      camera.position.add(v.subVectors(nowCentre, lastCentre));
+      controls.target.add(v);
+      lastCentre.copy(nowCentre);
+      controls.update();
+    }
+    for (const p of plots) p.draw(time);
+    const label = `${time.toFixed(2)} / ${tMax.toFixed(2)} s`;
+    if (label !== shownTime) {
+      timeLabel.textContent = label;
+      shownTime = label;
+      scrub.value = String(time);
+    }
+  }
+
+  function render() {
+    update();
+    renderer.render(scene, camera);
+    dirty = false;
+    hook.frames += 1;
+  }
+
+  // Controls.
+  $("play").addEventListener("click", () => {
+    if (time >= tMax) seek(0);
+    setPlaying(!playing);
+  });
+  $("back").addEventListener("click", () => {
+    setPlaying(false);
+    seek(time - dtSample);
+  });
+  $("fwd").addEventListener("click", () => {
+    setPlaying(false);
+    seek(time + dtSample);
+  });
+  scrub.addEventListener("input", () => seek(Number(scrub.value)));
+  const speedBox = $("speed");
+  speedBox.innerHTML = SPEEDS.map((s) => `<option value="${s}"${s === 1 ? " selected" : ""}>${s}×</option>`).join("");
+  speedBox.addEventListener("change", () => {
+    speed = Number(speedBox.value);
+  });
+  $("follow").addEventListener("change", (e) => {
+    follow = e.target.checked;
+    bodies[0].centre(lastCentre);
+    if (follow) {
+      // Jump close to the payload, keeping the viewing direction.
+      v.subVectors(camera.position, controls.target).setLength(4);
+      controls.target.copy(lastCentre);
+      camera.position.copy(lastCentre).add(v);
+      controls.update();
+    }
+    dirty = true;
+  });
+  $("arrows").addEventListener("change", (e) => {
+    for (const b of bodies) b.arrows.visible = e.target.checked;
+    dirty = true;
+  });
+  $("reset").addEventListener("click", () => {
+    $("follow").checked = false;
+    follow = false;
+    overview();
+    dirty = true;
+  });
+  $("info").addEventListener("change", (e) => {
+    const k = e.target.dataset.run;
+    if (k !== undefined) {
+      bodies[Number(k)].group.visible = e.target.checked;
+      dirty = true;
+    }
+  });
+  window.addEventListener("keydown", (e) => {
+    if (e.target.tagName === "SELECT" || e.target.tagName === "INPUT" && e.target.type !== "range") return;
+    if (e.key === " ") {
+      e.preventDefault();
+      $("play").click();
+    } else if (e.key === "ArrowRight") $("fwd").click();
+    else if (e.key === "ArrowLeft") $("back").click();
+  });
+  controls.addEventListener("change", () => {
+    dirty = true;
+  });
+  window.addEventListener("resize", resize);
+  resize();
+
+  // A link may open the replay at a time, following the payload: FILE.html#t=40&follow=1.
+  const opening = new URLSearchParams(window.location.hash.slice(1));
+  if (opening.has("t")) seek(Number(opening.get("t")) || 0);
+  if (opening.get("follow") === "1") {
+    update();
+    $("follow").checked = true;
+    $("follow").dispatchEvent(new Event("change"));
+  }
+
+  let last = performance.now();
+  function loop(now) {
+    const dt = Math.min((now - last) / 1000, 0.1);
+    last = now;
+    if (playing) {
+      seek(time + dt * speed);
+      if (time >= tMax) setPlaying(false);
+    }
+    if (dirty) render();
+    requestAnimationFrame(loop);
+  }
+  requestAnimationFrame(loop);
+
+  // The test hook.
+  const p = new THREE.Vector3();
+  function screen(vec) {
+    p.copy(vec).project(camera);
+    const r = renderer.domElement.getBoundingClientRect();
+    return {
+      x: r.left + ((p.x + 1) / 2) * r.width,
+      y: r.top + ((1 - p.y) / 2) * r.height,
+      inView: Math.abs(p.x) <= 1 && Math.abs(p.y) <= 1 && p.z >= -1 && p.z <= 1,
+    };
+  }
+  hook.project = () =>
+    bodies.map((b) => ({
+      leader: screen(b.leader.group.position),
+      follower: screen(b.follower.group.position),
+      c1: screen(b.c1),
+      c2: screen(b.c2),
+      reference: screen(b.reference.position),
+    }));
+  /** Where world point (x, y, z) is drawn, in CSS pixels of the page. */
+  hook.toScreen = (x, y, z) => screen(v.set(x, y, z));
+  hook.setTime = (t) => {
+    setPlaying(false);
+    seek(t);
+    render();
+    return { time, bodies: hook.project() };
+  };
+  hook.play = (s = 1) => {
+    speed = s;
+    setPlaying(true);
+  };
+  hook.state = () => ({ time, playing, tMax, runs: runs.length, frames: hook.frames });
+  /** Milliseconds of script and draw calls per frame over `n` frames spread over the run. */
+  hook.timeFrames = (n = 200) => {
+    const t0 = performance.now();
+    for (let k = 0; k < n; k++) {
+      seek((k / n) * tMax);
+      render();
+    }
+    renderer.getContext().finish();
+    return (performance.now() - t0) / n;
+  };
+  hook.ready = true;
+  document.body.dataset.ready = "1";
+}
+
+const hook = { ready: false, error: null, frames: 0 };
+window.tandemlift = hook;
+main(hook).catch((e) => {
+  hook.error = String(e && e.stack ? e.stack : e);
+  const box = document.getElementById("title");
+  if (box) box.textContent = `replay failed: ${e}`;
+  throw e;
+});
