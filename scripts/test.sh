@@ -4,6 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/bootstrap.sh
+# The browser of the replay page's test.
+bash scripts/install_browser.sh
 # shellcheck disable=SC1091
 source .venv/bin/activate
 

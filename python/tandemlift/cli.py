@@ -397,7 +397,10 @@ def _evaluation(ev, args, check, jobs, n_jobs: int, extra) -> int:
     """Runs an evaluation's episodes (:func:`_run_evaluation`) and writes its outputs, with
     ``extra(episodes)`` for what a kind of evaluation adds; an interrupted run writes what it
     flew."""
+    from tandemlift.view.command import check_replay_seeds
+
     out: Path = args.out
+    check_replay_seeds(args.replay, args.seeds, CliError)
     episodes, total, interrupted, failed = _run_evaluation(args, check, jobs, n_jobs)
     if interrupted:
         done = f"interrupted (SIGINT) after {len(episodes)} of {total} episodes"

@@ -63,16 +63,34 @@ def cmd_view(args: argparse.Namespace, error: type[Exception]) -> int:
 
 
 def add_replay_option(parser: argparse.ArgumentParser, seed_list: Any) -> None:
-    """Registers ``evaluate --replay SEEDS``."""
+    """Registers ``evaluate --replay SEEDS``; ``seed_list`` parses ``LO-HI`` and ``S1,S2``."""
+
+    def seeds(text: str) -> list[int]:
+        # One number is that seed (in --seeds it would be a count).
+        return (
+            [seed_list(f"{text.strip()},{text.strip()}")[0]]
+            if text.strip().isdigit()
+            else (seed_list(text))
+        )
+
     parser.add_argument(
         "--replay",
-        type=seed_list,
+        type=seeds,
         default=[],
         metavar="SEEDS",
-        help="also write, for each scenario and each of these seeds (a seed list like --seeds), "
-        "every policy's run folder and one replay page of them all on one timeline: "
-        "OUT/replays/SCENARIO-seedN.html (see `tandemlift view`)",
+        help="also write, for each scenario and each of these seeds (S, S1,S2,... or LO-HI; "
+        "each among --seeds), every policy's run folder and one replay page of them all on one "
+        "timeline: OUT/replays/SCENARIO-seedN.html (see `tandemlift view`)",
     )
+
+
+def check_replay_seeds(replay: list[int], seeds: list[int], error: type[Exception]) -> None:
+    """Every ``--replay`` seed must be one the evaluation flies."""
+    extra = sorted(set(replay) - set(seeds))
+    if extra:
+        raise error(
+            f"--replay seed(s) {extra} are not among --seeds, so there is nothing to replay"
+        )
 
 
 def _slug(text: str) -> str:

@@ -92,31 +92,40 @@ def geometry(trace: dict[str, np.ndarray]) -> dict[str, float]:
 
 
 def _cells(occupancy: list[str], resolution: float, origin, popups: list[dict]) -> list:
-    """The map's occupied cells that are not a popup's, merged along each row into boxes
-    ``[x0, y0, x1, y1]`` (the popups are drawn on their own, from their time on)."""
+    """The map's occupied cells that are not a popup's (the popups are drawn on their own, from
+    their time on) as boxes ``[x0, y0, x1, y1]``: runs along each row, and a run continued by
+    the same run on the rows above as one box."""
     ox, oy = float(origin[0]), float(origin[1])
 
-    def in_popup(x: float, y: float) -> bool:
-        return any(
+    def occupied(r: int, c: int) -> bool:
+        x, y = ox + (c + 0.5) * resolution, oy + (r + 0.5) * resolution
+        in_popup = any(
             p["min"][0] <= x <= p["max"][0] and p["min"][1] <= y <= p["max"][1] for p in popups
         )
+        return occupancy[r][c] == "1" and not in_popup
 
-    boxes = []
+    open_boxes: dict[tuple[int, int], list[float]] = {}
+    boxes: list[list[float]] = []
     for r, row in enumerate(occupancy):
-        y0 = oy + r * resolution
+        runs = []
         c = 0
         while c < len(row):
-            if row[c] != "1" or in_popup(ox + (c + 0.5) * resolution, y0 + 0.5 * resolution):
+            if not occupied(r, c):
                 c += 1
                 continue
             start = c
-            while (
-                c < len(row)
-                and row[c] == "1"
-                and not in_popup(ox + (c + 0.5) * resolution, y0 + 0.5 * resolution)
-            ):
+            while c < len(row) and occupied(r, c):
                 c += 1
-            boxes.append([ox + start * resolution, y0, ox + c * resolution, y0 + resolution])
+            runs.append((start, c))
+        still_open = {}
+        for run in runs:
+            box = open_boxes.get(run)
+            if box is None:
+                box = [ox + run[0] * resolution, oy + r * resolution, ox + run[1] * resolution, 0.0]
+                boxes.append(box)
+            box[3] = oy + (r + 1) * resolution
+            still_open[run] = box
+        open_boxes = still_open
     return boxes
 
 

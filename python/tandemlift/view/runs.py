@@ -164,6 +164,14 @@ def load_run(folder: Path | str) -> Run:
     trace = _read_trace(trace_path)
     metrics_path = folder / "metrics.json"
     metrics = _read_json(metrics_path) if metrics_path.is_file() else {}
+    duration = metrics.get("duration")
+    end = float(trace["t"][-1])
+    # The last row is one outer period before the end; a trace cut at a line break ends early.
+    if isinstance(duration, (int, float)) and end < duration - 0.5:
+        raise RunFolderError(
+            f"{trace_path}: ends at t = {end:.2f} s, but metrics.json says the run lasted "
+            f"{duration:.2f} s (truncated file?)"
+        )
     world = None
     if (folder / "world.json").is_file():
         world = _read_json(folder / "world.json")

@@ -1,0 +1,216 @@
+"""``tandemlift view``: the replay page in a real browser (headless Chromium from ``file://``,
+no network), the side-by-side page of ``evaluate --replay``, and bad run folders."""
+
+from __future__ import annotations
+
+import colorsys
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tandemlift.cli import main
+from tandemlift.view import browser
+
+#: Hues (degrees) of the leader's and the follower's bodies (web/src/bodies.js: LEADER, FOLLOWER).
+LEADER_HUE = 33
+FOLLOWER_HUE = 136
+
+
+def hue_of(pixel: np.ndarray) -> tuple[float, float, float]:
+    """(hue in degrees, saturation, value) of an RGB pixel."""
+    h, s, v = colorsys.rgb_to_hsv(*(float(c) / 255 for c in pixel))
+    return 360 * h, s, v
+
+
+def is_colour(img: np.ndarray, x: float, y: float, hue: float, radius: int = 1) -> bool:
+    """Whether a UAV of ``hue`` is drawn at (x, y): the pixel there is of that hue (within 25
+    degrees) and saturated (its body), and so are most pixels around it (body and rotor discs,
+    paler, in the same hue), however they are lit."""
+
+    def match(p: np.ndarray, saturation: float) -> bool:
+        h, s, v = hue_of(p)
+        return s > saturation and v > 0.25 and min(abs(h - hue), 360 - abs(h - hue)) < 25
+
+    r, c = int(round(y)), int(round(x))
+    patch = img[r - radius : r + radius + 1, c - radius : c + radius + 1].reshape(-1, 3)
+    near = sum(match(p, 0.25) for p in patch)
+    return match(img[r, c], 0.4) and near >= len(patch) // 2 + 1
+
+
+@pytest.fixture(scope="module")
+def figure8(tmp_path_factory) -> Path:
+    """The 112 s figure-8 flown by the baseline, seed 0."""
+    out = tmp_path_factory.mktemp("view") / "figure8"
+    assert main(["run", "figure8", "--out", str(out), "--seed", "0", "--no-plots"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    why = browser.missing()
+    if why is not None:
+        if os.environ.get("CI"):
+            pytest.fail(f"CI needs the browser: {why}")
+        pytest.skip(why)
+    with browser.Browser() as b:
+        yield b
+
+
+def trace_rows(folder: Path) -> dict[str, np.ndarray]:
+    text = (folder / "trace.csv").read_text().splitlines()
+    names = text[0].split(",")
+    data = np.loadtxt(text[1:], delimiter=",", ndmin=2)
+    return {n: data[:, i] for i, n in enumerate(names)}
+
+
+def assert_no_console_errors(chromium) -> None:
+    severe = [e for e in chromium.console() if e.get("level") == "SEVERE"]
+    assert not severe, severe
+
+
+def test_replay_page_draws_the_trace_in_chromium(figure8, chromium, tmp_path, capsys):
+    page = tmp_path / "figure8.html"
+    assert main(["view", str(figure8), "--out", str(page)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    size = page.stat().st_size
+    # The full-rate 112 s replay stays small enough to mail.
+    assert size < 4e6, size
+    chromium.open(page)
+    assert_no_console_errors(chromium)
+    # Nothing was fetched: the page is the file.
+    assert chromium.js("return performance.getEntriesByType('resource').length;") == 0
+    trace = trace_rows(figure8)
+    dpr = chromium.device_pixel_ratio()
+    shots = []
+    for t in (20.0, 62.0):
+        i = int(np.argmin(np.abs(trace["t"] - t)))
+        drawn = chromium.js("return window.tandemlift.setTime(arguments[0]);", float(trace["t"][i]))
+        img = chromium.screenshot()
+        for uav, hue in (("L", LEADER_HUE), ("F", FOLLOWER_HUE)):
+            at = chromium.js(
+                "return window.tandemlift.toScreen(arguments[0], arguments[1], arguments[2]);",
+                float(trace[f"x_{uav}"][i]),
+                float(trace[f"y_{uav}"][i]),
+                float(trace[f"z_{uav}"][i]),
+            )
+            assert at["inView"], (t, uav, at)
+            # The page put the body where the trace has it...
+            own = drawn["bodies"][0]["leader" if uav == "L" else "follower"]
+            assert abs(own["x"] - at["x"]) < 1 and abs(own["y"] - at["y"]) < 1, (own, at)
+            # ...and it is drawn there.
+            assert is_colour(img, at["x"] * dpr, at["y"] * dpr, hue), (t, uav, at)
+        shots.append((img, drawn))
+    (img1, d1), (img2, d2) = shots
+    # The scene changed (not only the plots' cursors): bodies, trail.
+    box = chromium.js("return document.querySelector('#scene canvas').getBoundingClientRect();")
+    rows = slice(int(box["top"] * dpr), int(box["bottom"] * dpr))
+    cols = slice(int(box["left"] * dpr), int(box["right"] * dpr))
+    changed = int(np.any(img1[rows, cols] != img2[rows, cols], axis=2).sum())
+    assert changed > 500, changed
+    # The leader moved across the screen, and where it was at 20 s is no longer its colour.
+    p1, p2 = d1["bodies"][0]["leader"], d2["bodies"][0]["leader"]
+    assert np.hypot(p1["x"] - p2["x"], p1["y"] - p2["y"]) > 30
+    assert not is_colour(img2, p1["x"] * dpr, p1["y"] * dpr, LEADER_HUE)
+    # Following the payload brings it close: the bar (dark) between its ends.
+    chromium.js("document.getElementById('follow').click();")
+    drawn = chromium.js("return window.tandemlift.setTime(arguments[0]);", 62.0)
+    img = chromium.screenshot()
+    b = drawn["bodies"][0]
+    mid_x, mid_y = (b["c1"]["x"] + b["c2"]["x"]) / 2, (b["c1"]["y"] + b["c2"]["y"]) / 2
+    assert np.hypot(b["c1"]["x"] - b["c2"]["x"], b["c1"]["y"] - b["c2"]["y"]) > 100
+    # Between the bar's ends: a quarter of the way from c2, clear of the reference marker.
+    qx, qy = (3 * b["c2"]["x"] + b["c1"]["x"]) / 4, (3 * b["c2"]["y"] + b["c1"]["y"]) / 4
+    assert img[int(qy * dpr), int(qx * dpr)].max() < 90, img[int(qy * dpr), int(qx * dpr)]
+    assert is_colour(img, b["leader"]["x"] * dpr, b["leader"]["y"] * dpr, LEADER_HUE, radius=3)
+    assert mid_x > 0 and mid_y > 0
+    # Playing advances the time.
+    chromium.js("window.tandemlift.setTime(1.0); window.tandemlift.play(4);")
+    chromium.js("return new Promise(r => setTimeout(r, 1500));")
+    state = chromium.js("return window.tandemlift.state();")
+    assert state["time"] > 1.0 and state["playing"]
+    assert_no_console_errors(chromium)
+
+
+def test_evaluate_replay_pages_compare_policies(chromium, tmp_path, capsys):
+    """``evaluate --replay`` writes each policy's run folder and one page of both runs."""
+    out = tmp_path / "eval"
+    args = ["evaluate", "--role", "follower", "--policy", "baseline", "--scenarios", "popup"]
+    args += ["--seeds", "1", "--replay", "0", "--out", str(out), "--quiet"]
+    assert main(args) == 0
+    page = out / "replays" / "popup-seed0.html"
+    assert page.is_file(), capsys.readouterr().out
+    run = out / "replays" / "popup-seed0" / "baseline"
+    assert {"trace.csv", "metrics.json", "world.json"} <= {p.name for p in run.iterdir()}
+    # Two runs on one timeline: the episode and a tandemlift run of the same seed.
+    flown = tmp_path / "run"
+    assert main(["run", "popup", "--out", str(flown), "--seed", "0", "--no-plots"]) == 0
+    both = tmp_path / "both.html"
+    assert main(["view", str(run), str(flown), "--out", str(both)]) == 0
+    chromium.open(both)
+    assert_no_console_errors(chromium)
+    state = chromium.js("return window.tandemlift.state();")
+    assert state["runs"] == 2
+    drawn = chromium.js("return window.tandemlift.setTime(30.0);")
+    assert all(b["leader"]["inView"] for b in drawn["bodies"])
+    shown = chromium.screenshot()
+    # Hiding the ghosted second run changes the picture: it is drawn.
+    chromium.js("document.querySelector('input[data-run=\"1\"]').click();")
+    chromium.js("window.tandemlift.setTime(30.0);")
+    assert np.any(shown != chromium.screenshot())
+    # The popup appears at its time.
+    world = json.loads((run / "world.json").read_text())
+    assert world["popups"] and world["plans"]
+    assert_no_console_errors(chromium)
+
+
+def _view(*args: str) -> subprocess.CompletedProcess:
+    exe = Path(sys.executable).with_name("tandemlift")
+    return subprocess.run([str(exe), "view", *args], capture_output=True, text=True, timeout=60)
+
+
+def test_bad_run_folders_get_one_clear_line(figure8, tmp_path):
+    truncated = tmp_path / "truncated"
+    truncated.mkdir()
+    text = (figure8 / "trace.csv").read_text()
+    lines = text.splitlines()
+    (truncated / "trace.csv").write_text(text[: len(text) // 2])
+    header_only = tmp_path / "header_only"
+    header_only.mkdir()
+    (header_only / "trace.csv").write_text(text.splitlines()[0] + "\n")
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "trace.csv").write_text(
+        "\n".join(",".join(ln.split(",")[:37]) for ln in lines[:50]) + "\n"
+    )
+    cut = tmp_path / "cut_at_a_line_break"
+    cut.mkdir()
+    (cut / "trace.csv").write_text("\n".join(lines[: len(lines) // 2]) + "\n")
+    (cut / "metrics.json").write_text((figure8 / "metrics.json").read_text())
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    garbage = tmp_path / "garbage"
+    garbage.mkdir()
+    (garbage / "trace.csv").write_text(lines[0] + "\n" + ",".join(["x"] * 60) + "\n")
+    cases = {
+        tmp_path / "nowhere": "no such folder",
+        empty: "no trace.csv",
+        truncated: "truncated",
+        cut: "truncated",
+        header_only: "no rows",
+        old: "older tandemlift",
+        garbage: "not a number",
+        figure8 / "trace.csv": "not a folder",
+    }
+    for folder, why in cases.items():
+        r = _view(str(folder), "--out", str(tmp_path / "x.html"))
+        assert r.returncode == 2, (folder, r)
+        err = r.stderr.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("tandemlift: error:"), (folder, r.stderr)
+        assert why in err[0], (folder, err)
+        assert "Traceback" not in r.stderr
+        assert not (tmp_path / "x.html").exists()
