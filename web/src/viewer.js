@@ -303,15 +303,24 @@ async function main(hook) {
     setPlaying(true);
   };
   hook.state = () => ({ time, playing, tMax, runs: runs.length, frames: hook.frames });
-  /** Milliseconds of script and draw calls per frame over `n` frames spread over the run. */
+  /**
+   * Milliseconds per frame over `n` frames spread over the run: `scriptMs` the page's own work
+   * (interpolation, transforms, plot cursors, issuing the draw calls), `ms` with the rasterising
+   * too (a final readPixels waits for it); and one frame's draw calls and triangles.
+   */
   hook.timeFrames = (n = 200) => {
+    const gl = renderer.getContext();
+    const pixel = new Uint8Array(4);
     const t0 = performance.now();
     for (let k = 0; k < n; k++) {
       seek((k / n) * tMax);
       render();
     }
-    renderer.getContext().finish();
-    return (performance.now() - t0) / n;
+    const scriptMs = (performance.now() - t0) / n;
+    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
+    const ms = (performance.now() - t0) / n;
+    const info = renderer.info.render;
+    return { ms, scriptMs, calls: info.calls, triangles: info.triangles };
   };
   hook.ready = true;
   document.body.dataset.ready = "1";

@@ -54,6 +54,15 @@ def check_render_mode(render_mode: str | None) -> None:
         raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
 
 
+#: The views of ``render_mode="rgb_array"``: top-down (numpy) or perspective (mplot3d).
+RENDER_VIEWS = ("top", "3d")
+
+
+def check_render_view(render_view: Any) -> None:
+    if not isinstance(render_view, str) or render_view not in RENDER_VIEWS:
+        raise ValueError(f"render_view={render_view!r}: expected one of {RENDER_VIEWS}")
+
+
 def check_actions(actions: Any, shape: tuple[int, ...], n: int) -> tuple[np.ndarray, bool]:
     """``actions`` of ``shape`` ((2,) for the single env, (n, 2) for a batch) as (n, 2) float32,
     and whether they stand for the baseline. Dtype and shape are checked here; finite values are
@@ -186,15 +195,20 @@ class Batch:
 
 
 class Renderer:
-    """Reference path and c2 trail of one sub-env, drawn by :mod:`tandemlift.render`."""
+    """Reference path and c2 trail of one sub-env, drawn top-down by :mod:`tandemlift.render`
+    (``view="top"``) or in perspective by :mod:`tandemlift.render3d` (``view="3d"``)."""
 
-    def __init__(self) -> None:
+    def __init__(self, view: str = "top") -> None:
+        check_render_view(view)
+        self.view = view
         self.path: np.ndarray | None = None
         self.trail: list[tuple[float, float]] = []
+        self._scene: Any = None
 
     def restart(self, core: Any, i: int) -> None:
         self.path = core.reference_path(i, 400)
         self.trail = []
+        self._scene = None
         self.record(core, i)
 
     def record(self, core: Any, i: int) -> None:
@@ -202,6 +216,12 @@ class Renderer:
         self.trail.append((c2[0], c2[1]))
 
     def frame(self, core: Any, i: int) -> np.ndarray:
+        if self.view == "3d":
+            if self._scene is None:
+                from tandemlift.render3d import Scene3D
+
+                self._scene = Scene3D(_RENDER_SIZE)
+            return self._scene.draw(core.render_state(i), self.path, np.asarray(self.trail))
         return render.draw(
             core.render_state(i), self.path, np.asarray(self.trail), size=_RENDER_SIZE
         )

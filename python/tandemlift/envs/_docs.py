@@ -47,7 +47,9 @@ PYTHON_PARAMETERS = {
     "num_envs": "sub-environments in the batch (an int, at least 1)",
     "n_envs": "sub-environments in the batch (an int, at least 1)",
     "role": "the UAV the agent flies, `'leader'` or `'follower'` (the registered id sets it)",
-    "render_mode": "`None` or `'rgb_array'` (a 400x400 top-down image per sub-env)",
+    "render_mode": "`None` or `'rgb_array'` (a 400x400 image per sub-env)",
+    "render_view": "the `rgb_array` view: `'top'` (top-down, drawn with numpy) or `'3d'` "
+    "(perspective, to scale, with attitudes and cable tensions: matplotlib's mplot3d)",
     "seed": "sub-env `i` is seeded `seed + i` at the first reset (seeds are u64: `seed + n_envs "
     "- 1` must be below 2**64); `None`: fresh entropy",
 }

@@ -16,6 +16,7 @@ from tandemlift.envs._batch import (
     Renderer,
     check_options,
     check_render_mode,
+    check_render_view,
 )
 
 _DEFAULTS = _keywords.DEFAULTS
@@ -71,6 +72,7 @@ class TandemLiftEnv(NativeHandle, gym.Env):
         self,
         role: str = "leader",
         render_mode: str | None = None,
+        render_view: str = "top",
         *,
         scenario: str = _DEFAULTS["scenario"],
         disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
@@ -89,6 +91,7 @@ class TandemLiftEnv(NativeHandle, gym.Env):
     ):
         keywords = _keywords.collect(locals())
         check_render_mode(render_mode)
+        check_render_view(render_view)
         self._batch: Batch | None = Batch(1, role, "disabled", keywords, single=True)
         self.role = role
         self.render_mode = render_mode
@@ -96,7 +99,7 @@ class TandemLiftEnv(NativeHandle, gym.Env):
         self.action_space = self._batch.action_space()
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
         self._obs_names = _keywords.obs_names(role, self.observation_space.shape[0])
-        self._renderer = Renderer()
+        self._renderer = Renderer(render_view)
 
     @property
     def obs_names(self) -> tuple[str, ...]:

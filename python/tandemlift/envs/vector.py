@@ -20,6 +20,7 @@ from tandemlift.envs._batch import (
     Renderer,
     check_options,
     check_render_mode,
+    check_render_view,
 )
 
 _DEFAULTS = _keywords.DEFAULTS
@@ -93,6 +94,7 @@ class TandemLiftVectorEnv(NativeHandle, VectorEnv):
         num_envs: int = 1,
         role: str = "leader",
         render_mode: str | None = None,
+        render_view: str = "top",
         *,
         scenario: str = _DEFAULTS["scenario"],
         disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
@@ -111,6 +113,7 @@ class TandemLiftVectorEnv(NativeHandle, VectorEnv):
     ):
         keywords = _keywords.collect(locals())
         check_render_mode(render_mode)
+        check_render_view(render_view)
         self._batch: Batch | None = Batch(num_envs, role, "next_step", keywords, single=False)
         n = self._batch.n
         self.role = role
@@ -123,7 +126,7 @@ class TandemLiftVectorEnv(NativeHandle, VectorEnv):
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
         self._obs_names = _keywords.obs_names(role, self.single_observation_space.shape[0])
         self._all = np.ones(n, np.bool_)
-        self._renderers = [Renderer() for _ in range(n)]
+        self._renderers = [Renderer(render_view) for _ in range(n)]
         self._needs_restart = np.zeros(n, np.bool_)
         # Which sub-envs have been reset at least once: step() needs all of them.
         self._started = np.zeros(n, np.bool_)
