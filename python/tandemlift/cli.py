@@ -9,7 +9,10 @@ with the baseline under identical disturbances (:mod:`tandemlift.evaluate`), ser
 evaluate --team --leader L [...] --follower F [...] --out DIR`` flies every (leader, follower)
 pair on the two-agent env and adds the pairing matrix (:mod:`tandemlift.pairing`). Both take
 ``--gains
-tuned|paper``, the baseline's gain set. ``tandemlift list`` lists the named scenarios.
+tuned|paper``, the baseline's gain set; ``evaluate --replay SEEDS`` also writes replay pages of
+those seeds' episodes. ``tandemlift view RUN_DIR [...] --out FILE.html`` writes a 3-D replay page
+(:mod:`tandemlift.view`); ``run`` writes a planning scenario's ``world.json`` for it. ``tandemlift
+list`` lists the named scenarios.
 
 A bad argument (a seed outside [0, 2**64), an ``--out`` that is empty, a file or cannot be
 created, an unknown scenario, a bad scenario file) is one ``tandemlift: error: ...`` line on

@@ -23,8 +23,9 @@ export const PLOTS = [
     ],
   },
   {
-    title: "follower's force estimate",
+    title: "follower's force estimate; shaded: trigger on",
     unit: "N",
+    band: "trigger",
     series: [
       ["FF_x_hat", "F̂_Fx", "#1f77b4"],
       ["FF_x", "F_Fx true", "#aec7e8"],
@@ -33,15 +34,25 @@ export const PLOTS = [
     ],
   },
   {
-    title: "trigger, cable tensions",
-    unit: "-, N",
+    title: "cable tensions",
+    unit: "N",
     series: [
-      ["trigger", "trigger", "#111111"],
       ["tension_L", "T leader", "#f08c14"],
       ["tension_F", "T follower", "#1ea03c"],
     ],
   },
 ];
+
+/** Tick values: multiples of 1, 2 or 5 x 10^k, about four over [lo, hi], and their decimals. */
+function ticks(lo, hi) {
+  const raw = (hi - lo) / 4;
+  const mag = 10 ** Math.floor(Math.log10(raw));
+  const step = [1, 2, 5, 10].map((m) => m * mag).find((s) => s >= raw) || 10 * mag;
+  const decimals = Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
+  const out = [];
+  for (let v = Math.ceil(lo / step) * step; v <= hi + 1e-9 * step; v += step) out.push(v);
+  return { values: out, decimals };
+}
 
 /** Dash patterns of the compared runs (run 0 solid). */
 const DASHES = [[], [6, 3], [2, 2], [8, 3, 2, 3]];
@@ -121,7 +132,31 @@ export class Plot {
     g.fillText(`${this.spec.title} [${this.spec.unit}]`, PAD.l, 2);
     g.textBaseline = "middle";
     g.textAlign = "right";
-    for (const v of [lo, (lo + hi) / 2, hi]) g.fillText(v.toPrecision(2), PAD.l - 3, yOf(v));
+    const tk = ticks(lo, hi);
+    for (const v of tk.values) {
+      g.fillText((Math.abs(v) < 1e-12 ? 0 : v).toFixed(tk.decimals), PAD.l - 3, yOf(v));
+      g.fillStyle = "#f2f2f2";
+      g.fillRect(PAD.l, Math.round(yOf(v)), pw, 1);
+      g.fillStyle = "#333";
+    }
+    // The first run's band (the trigger), drawn under the curves.
+    const band = this.spec.band && this.runs[0].c[this.spec.band];
+    if (band) {
+      const t = this.runs[0].c.t;
+      g.fillStyle = "rgba(255, 200, 0, 0.22)";
+      let start = -1;
+      for (let i = 0; i <= band.length; i++) {
+        const on = i < band.length && band[i] > 0.5;
+        if (on && start < 0) start = i;
+        if (!on && start >= 0) {
+          const x0 = PAD.l + (t[start] / this.tMax) * pw;
+          const x1 = PAD.l + (t[i - 1] / this.tMax) * pw;
+          g.fillRect(x0, PAD.t, Math.max(x1 - x0, 1), ph);
+          start = -1;
+        }
+      }
+      g.fillStyle = "#333";
+    }
     if (lo < 0 && hi > 0) {
       g.strokeStyle = "#eee";
       g.beginPath();
@@ -132,10 +167,12 @@ export class Plot {
     const cols = Math.max(1, Math.floor(pw * dpr));
     const mins = new Float32Array(cols);
     const maxs = new Float32Array(cols);
-    this.runs.forEach((run, k) => {
+    // The compared runs first, the first run on top of them.
+    for (let k = this.runs.length - 1; k >= 0; k--) {
+      const run = this.runs[k];
       const t = run.c.t;
       g.setLineDash(DASHES[k % DASHES.length]);
-      g.globalAlpha = k === 0 ? 1 : 0.75;
+      g.globalAlpha = k === 0 ? 1 : 0.6;
       for (const [name, , colour] of this.spec.series) {
         const v = run.c[name];
         if (!v) continue;
@@ -160,7 +197,7 @@ export class Plot {
         }
         g.stroke();
       }
-    });
+    }
     g.setLineDash([]);
     g.globalAlpha = 1;
     this.W = W;
@@ -181,7 +218,10 @@ export class Plot {
   }
 }
 
-/** The legend of a plot: its series' colours, and the compared runs' dash styles. */
+/** How the runs' curves are drawn: run 0 solid, the others dashed, dotted, dash-dotted. */
+export const RUN_STYLES = ["━━ solid", "╍╍ dashed", "┈┈ dotted", "━┈ dash-dot"];
+
+/** The legend of a plot: its series' colours. */
 export function legendHtml(spec) {
   return spec.series
     .map(([, label, colour]) => `<span style="color:${colour}">━ ${label}</span>`)

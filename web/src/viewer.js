@@ -4,7 +4,7 @@ import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { Cursor, loadRuns } from "./data.js";
 import { RunBodies } from "./bodies.js";
-import { PLOTS, Plot, legendHtml } from "./plots.js";
+import { PLOTS, Plot, RUN_STYLES, legendHtml } from "./plots.js";
 import { WorldView, ground, pathLine, REF_PATH } from "./world.js";
 
 /** Trail colours of the runs, in order (run 0 is drawn solid, the others ghosted). */
@@ -110,6 +110,12 @@ async function main(hook) {
 
   // Plots.
   const plotHost = $("plots");
+  if (runs.length > 1) {
+    const styles = document.createElement("div");
+    styles.className = "legend";
+    styles.textContent = runs.map((r, k) => `${RUN_STYLES[k % RUN_STYLES.length]}: ${r.label}`).join(" · ");
+    plotHost.appendChild(styles);
+  }
   const plots = PLOTS.map((spec) => {
     const wrap = document.createElement("div");
     wrap.className = "plotwrap";
