@@ -155,7 +155,6 @@ export class RunBodies {
     this.colsF = this.uavColumns("F");
     this.c1 = new THREE.Vector3();
     this.c2 = new THREE.Vector3();
-    this.ended = false;
   }
 
   /** c2's flown path, decimated to at most `trail_points` vertices; drawn up to the cursor. */
@@ -253,10 +252,10 @@ export class RunBodies {
     arrow.setLength(len, Math.min(0.06, 0.4 * len), Math.min(0.04, 0.3 * len));
   }
 
-  /** Moves everything to cursor `cur` (already seeked to the replay time). */
-  update(cur, time) {
+  /** Moves everything to cursor `cur` (already seeked to the replay time; past a run's end it
+   * holds the last sample). */
+  update(cur) {
     const c = this.c;
-    this.ended = time > c.t[this.run.n - 1] + 1e-9;
     this.placeUav(this.leader, cur, this.colsL);
     this.placeUav(this.follower, cur, this.colsF);
     const c1 = this.c1.set(cur.value(c.c1_x), cur.value(c.c1_y), cur.value(c.z_c1));

@@ -73,11 +73,16 @@ async function main(hook) {
   const cursors = runs.map((r) => new Cursor(r.c.t));
   const box = new THREE.Box3();
   const v = new THREE.Vector3();
+  const grow = (x, y, z) => {
+    // A diverged run's last samples may not be finite: they must not poison the view.
+    if (Number.isFinite(x) && Number.isFinite(y) && Number.isFinite(z)) box.expandByPoint(v.set(x, y, z));
+  };
   for (const r of runs) {
+    const c = r.c;
     for (let i = 0; i < r.n; i += 10) {
-      box.expandByPoint(v.set(r.c.c2_x[i], r.c.c2_y[i], r.c.z_c2[i]));
-      box.expandByPoint(v.set(r.c.x_L[i], r.c.y_L[i], r.c.z_L[i]));
-      box.expandByPoint(v.set(r.c.ref_x[i], r.c.ref_y[i], r.c.z_c2[i]));
+      grow(c.c2_x[i], c.c2_y[i], c.z_c2[i]);
+      grow(c.x_L[i], c.y_L[i], c.z_L[i]);
+      grow(c.ref_x[i], c.ref_y[i], c.z_c2[i]);
     }
   }
   box.expandByPoint(v.set(box.min.x, box.min.y, 0));
@@ -140,7 +145,8 @@ async function main(hook) {
   scrub.max = String(tMax);
   scrub.step = String(dtSample);
   const timeLabel = $("time");
-  let shownTime = "";
+  const tMaxText = tMax.toFixed(2);
+  let shownCentis = -1;
 
   function seek(t) {
     time = Math.min(Math.max(t, 0), tMax);
@@ -167,7 +173,7 @@ async function main(hook) {
   function update() {
     for (let k = 0; k < runs.length; k++) {
       cursors[k].seek(time);
-      bodies[k].update(cursors[k], time);
+      bodies[k].update(cursors[k]);
     }
     world.update(time);
     if (follow) {
@@ -178,10 +184,11 @@ async function main(hook) {
       controls.update();
     }
     for (const p of plots) p.draw(time);
-    const label = `${time.toFixed(2)} / ${tMax.toFixed(2)} s`;
-    if (label !== shownTime) {
-      timeLabel.textContent = label;
-      shownTime = label;
+    // The readout changes at most once per hundredth of a second of replay time.
+    const centis = Math.round(time * 100);
+    if (centis !== shownCentis) {
+      shownCentis = centis;
+      timeLabel.textContent = `${(centis / 100).toFixed(2)} / ${tMaxText} s`;
       scrub.value = String(time);
     }
   }
