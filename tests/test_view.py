@@ -128,6 +128,15 @@ def test_replay_page_draws_the_trace_in_chromium(figure8, chromium, tmp_path, ca
     assert img[int(qy * dpr), int(qx * dpr)].max() < 90, img[int(qy * dpr), int(qx * dpr)]
     assert is_colour(img, b["leader"]["x"] * dpr, b["leader"]["y"] * dpr, LEADER_HUE, radius=3)
     assert mid_x > 0 and mid_y > 0
+    # The buttons: a sample on, two back, the arrows off, the overview again.
+    chromium.js("window.tandemlift.setTime(10.0);")
+    for button in ("fwd", "fwd", "back", "arrows", "reset"):
+        chromium.js(f"document.getElementById('{button}').click();")
+    chromium.js("return new Promise(r => requestAnimationFrame(() => r()));")
+    dt = float(trace["t"][1] - trace["t"][0])
+    assert chromium.js("return window.tandemlift.state().time;") == pytest.approx(
+        10.0 + dt, abs=1e-4
+    )
     # Playing advances the time.
     chromium.js("window.tandemlift.setTime(1.0); window.tandemlift.play(4);")
     chromium.js("return new Promise(r => setTimeout(r, 1500));")
