@@ -67,7 +67,7 @@ def test_record_video_writes_the_3d_view(tmp_path):
         scenario="S",
         max_episode_seconds=1.0,
     )
-    env = gym.wrappers.RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True)
+    env = gym.wrappers.RecordVideo(env, str(tmp_path / "video"), episode_trigger=lambda e: True)
     obs, _ = env.reset(seed=0)
     act = baseline_policy(env)
     done = False
@@ -75,5 +75,5 @@ def test_record_video_writes_the_3d_view(tmp_path):
         obs, _, terminated, truncated, _ = env.step(act(obs))
         done = terminated or truncated
     env.close()
-    videos = list(tmp_path.glob("*.mp4"))
+    videos = list((tmp_path / "video").glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 1000

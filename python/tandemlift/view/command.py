@@ -66,12 +66,9 @@ def add_replay_option(parser: argparse.ArgumentParser, seed_list: Any) -> None:
     """Registers ``evaluate --replay SEEDS``; ``seed_list`` parses ``LO-HI`` and ``S1,S2``."""
 
     def seeds(text: str) -> list[int]:
-        # One number is that seed (in --seeds it would be a count).
-        return (
-            [seed_list(f"{text.strip()},{text.strip()}")[0]]
-            if text.strip().isdigit()
-            else (seed_list(text))
-        )
+        # One number is that seed (in --seeds it would be a count): read as the list "S,S".
+        s = text.strip()
+        return seed_list(f"{s},{s}")[:1] if s.isdigit() else seed_list(text)
 
     parser.add_argument(
         "--replay",
