@@ -9,7 +9,10 @@ with the baseline under identical disturbances (:mod:`tandemlift.evaluate`), ser
 evaluate --team --leader L [...] --follower F [...] --out DIR`` flies every (leader, follower)
 pair on the two-agent env and adds the pairing matrix (:mod:`tandemlift.pairing`). Both take
 ``--gains
-tuned|paper``, the baseline's gain set. ``tandemlift list`` lists the named scenarios.
+tuned|paper``, the baseline's gain set; ``evaluate --replay SEEDS`` also writes replay pages of
+those seeds' episodes. ``tandemlift view RUN_DIR [...] --out FILE.html`` writes a 3-D replay page
+(:mod:`tandemlift.view`); ``run`` writes a planning scenario's ``world.json`` for it. ``tandemlift
+list`` lists the named scenarios.
 
 A bad argument (a seed outside [0, 2**64), an ``--out`` that is empty, a file or cannot be
 created, an unknown scenario, a bad scenario file) is one ``tandemlift: error: ...`` line on
@@ -223,6 +226,15 @@ class _TraceWriter:
             self._file.close()
 
 
+def write_trace_csv(trace: dict[str, np.ndarray], path: Path) -> None:
+    """A whole trace as ``trace.csv`` (the bytes :class:`_TraceWriter` writes in chunks)."""
+    writer = _TraceWriter(path)
+    try:
+        writer.append(trace)
+    finally:
+        writer.close()
+
+
 def _read_trace_csv(path: Path) -> dict[str, np.ndarray]:
     """A ``trace.csv`` read back as columns (for the plots of a run written as it went)."""
     with open(path) as f:
@@ -268,6 +280,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     elif error is not None and not metrics.get("failure"):
         metrics["failure"] = error
     write_metrics_json(metrics, out / "metrics.json")
+    world = run.world()
+    if world is not None:
+        from tandemlift.view.runs import write_world_json
+
+        write_world_json(world, out / "world.json")
     if not args.no_plots and not interrupted:
         try:
             from tandemlift.plots import plot_run, plot_world
@@ -276,7 +293,6 @@ def cmd_run(args: argparse.Namespace) -> int:
             title = f"{args.scenario} (seed {args.seed}, {args.gains} gains)"
             for p in plot_run(trace, out, title=title):
                 print(f"wrote {p}")
-            world = run.world()
             if world is not None:
                 print(f"wrote {plot_world(world, trace, out, title=title)}")
         except Exception as exc:  # the plots are a courtesy: trace and metrics are written
@@ -380,7 +396,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         ev.check_settings(args.role, policies, scenarios, args.gains)
 
     def jobs() -> list:
-        return ev.episode_jobs(args.role, policies, scenarios, args.seeds, args.gains)
+        return ev.episode_jobs(
+            args.role, policies, scenarios, args.seeds, args.gains, replay_seeds=args.replay
+        )
 
     n_jobs = len(scenarios) * len(args.seeds) * len(policies)
     return _evaluation(ev, args, check, jobs, n_jobs, lambda episodes: None)
@@ -415,7 +433,9 @@ def cmd_evaluate_team(args: argparse.Namespace) -> int:
             raise CliError(str(exc)) from None
 
     def jobs() -> list:
-        return pairing.team_jobs(leaders, followers, scenarios, args.seeds, args.gains)
+        return pairing.team_jobs(
+            leaders, followers, scenarios, args.seeds, args.gains, replay_seeds=args.replay
+        )
 
     n_jobs = len(scenarios) * len(args.seeds) * len(leaders) * len(followers)
 
@@ -430,7 +450,10 @@ def _evaluation(ev, args, check, jobs, n_jobs: int, extra) -> int:
     """Runs an evaluation's episodes (:func:`_run_evaluation`) and writes its outputs, with
     ``extra(episodes)`` for what a kind of evaluation adds; an interrupted run writes what it
     flew."""
+    from tandemlift.view.command import check_replay_seeds
+
     out: Path = args.out
+    check_replay_seeds(args.replay, args.seeds, CliError)
     episodes, total, interrupted, failed = _run_evaluation(args, check, jobs, n_jobs)
     if interrupted:
         done = f"interrupted (SIGINT) after {len(episodes)} of {total} episodes"
@@ -448,6 +471,10 @@ def _evaluation(ev, args, check, jobs, n_jobs: int, extra) -> int:
         _report_failed_jobs(failed, total, out)
     print((out / "summary.md").read_text())
     extra(episodes)
+    if args.replay:
+        from tandemlift.view.command import write_replays
+
+        write_replays(episodes, out, args.replay)
     print(f"wrote {out}/episodes.csv, summary.csv, summary.md and plots ({args.gains} gains)")
     return EXIT_FAILED_JOBS if failed else 0
 
@@ -517,6 +544,8 @@ def _env_default(name: str):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from tandemlift.view import command as view_command
+
     parser = argparse.ArgumentParser(prog="tandemlift", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run the paper's baseline on a scenario")
@@ -615,7 +644,9 @@ def build_parser() -> argparse.ArgumentParser:
         "the results are the serial ones bit for bit (needs tandemlift[ray]; docs/RAY.md)",
     )
     ev.add_argument("--quiet", action="store_true", help="no progress bar, no per-episode lines")
+    view_command.add_replay_option(ev, parse_seeds)
     ev.set_defaults(func=cmd_evaluate)
+    view_command.add_view_parser(sub, lambda a: view_command.cmd_view(a, CliError))
     lst = sub.add_parser("list", help="list the named scenarios")
     lst.set_defaults(func=cmd_list)
     return parser

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,10 @@ class Episode:
     duration: float
     gains: str
     trace: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: With the trace: the whole metrics dict and, on a planning scenario, the world (map,
+    #: popups, plans) that a replay draws.
+    metrics: dict[str, Any] = field(default_factory=dict, repr=False)
+    world: dict[str, Any] | None = field(default=None, repr=False)
 
     @classmethod
     def from_metrics(
@@ -52,8 +57,10 @@ class Episode:
         gains: str,
         metrics: dict[str, Any],
         trace: dict[str, Any] | None = None,
+        world: dict[str, Any] | None = None,
     ) -> Episode:
-        """The record of a finished episode from the core's ``metrics`` (and its trace)."""
+        """The record of a finished episode from the core's ``metrics`` (with a trace, the whole
+        metrics and the world are kept too)."""
         return cls(
             policy,
             scenario,
@@ -63,6 +70,8 @@ class Episode:
             float(metrics["duration"]),
             gains,
             {k: np.asarray(v) for k, v in (trace or {}).items()},
+            dict(metrics) if trace else {},
+            world if trace else None,
         )
 
     @classmethod
@@ -112,18 +121,26 @@ def run_episodes(
     gains: str = DEFAULT_GAINS,
     keep_first_trace: bool = False,
     env_scenario: str | None = None,
+    keep_seeds: Iterable[int] = (),
 ) -> list[Episode]:
     """One episode of ``lineup`` per seed on ``scenario``, in seed order: a single-agent lineup
     one seed per env, a team lineup all seeds in one native batch (sub-env ``i`` seeded
     ``seeds[i]``, which equals its own one-env batch bit for bit). ``keep_first_trace`` keeps the
-    first seed's trace (for the plots); ``env_scenario`` is the scenario as the env is given it
-    (a file's resolved path) when the tables name it otherwise."""
+    first seed's trace (for the plots), ``keep_seeds`` those of these seeds (for the replay pages);
+    ``env_scenario`` is the scenario as the env is given it (a file's resolved path) when the
+    tables name it otherwise."""
+    keep_seeds = set(keep_seeds)
     if not lineup.team and len(seeds) > 1:
         return [
             e
             for i, s in enumerate(seeds)
             for e in run_episodes(
-                lineup, scenario, [s], gains, keep_first_trace and i == 0, env_scenario
+                lineup,
+                scenario,
+                [s],
+                gains,
+                (keep_first_trace and i == 0) or s in keep_seeds,
+                env_scenario,
             )
         ]
     flight = lineup.fly(len(seeds), env_scenario or scenario, gains)
@@ -134,9 +151,11 @@ def run_episodes(
             for i in flight.step():
                 if episodes[i] is not None:
                     continue
-                trace = flight.trace(i) if keep_first_trace and i == 0 else None
+                keep = (keep_first_trace and i == 0) or seeds[i] in keep_seeds
+                trace = flight.trace(i) if keep else None
+                world = flight.world(i) if keep else None
                 episodes[i] = Episode.from_metrics(
-                    lineup.name, scenario, seeds[i], gains, flight.metrics(i), trace
+                    lineup.name, scenario, seeds[i], gains, flight.metrics(i), trace, world
                 )
     finally:
         flight.close()
@@ -174,12 +193,16 @@ def grid_jobs(
     seeds: list[int],
     gains: str = DEFAULT_GAINS,
     keep_traces: bool = True,
+    replay_seeds: Iterable[int] = (),
 ) -> list[EpisodeJob]:
     """Every lineup on every (scenario, seed), in table order (scenario, then seed, then
-    lineup); the first seed of each scenario keeps its trace (for the plots) when
-    ``keep_traces``."""
+    lineup); the first seed of each scenario (for the plots) and every seed of
+    ``replay_seeds`` (for the replay pages) keep their traces when ``keep_traces``."""
+    replay = set(replay_seeds)
     return [
-        EpisodeJob(lineup, sc, seed, keep_trace=keep_traces and i == 0, gains=gains)
+        EpisodeJob(
+            lineup, sc, seed, keep_trace=keep_traces and (i == 0 or seed in replay), gains=gains
+        )
         for sc in scenarios
         for i, seed in enumerate(seeds)
         for lineup in lineups

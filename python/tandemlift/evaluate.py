@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -234,10 +234,12 @@ def episode_jobs(
     seeds: list[int],
     gains: str = DEFAULT_GAINS,
     keep_traces: bool = True,
+    replay_seeds: Iterable[int] = (),
 ) -> list[EpisodeJob]:
     """The evaluation's episodes in table order (scenario, then seed, then policy); the first
-    seed of each scenario keeps its trace (for the plots) when ``keep_traces``."""
-    return grid_jobs(lineups(role, policies), scenarios, seeds, gains, keep_traces)
+    seed of each scenario (for the plots) and every seed of ``replay_seeds`` (for the replay
+    pages) keep their traces when ``keep_traces``."""
+    return grid_jobs(lineups(role, policies), scenarios, seeds, gains, keep_traces, replay_seeds)
 
 
 def episodes_of(outcome: grid.Outcome) -> list[Episode]:

@@ -13,6 +13,7 @@ and failure rate per pair).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -54,10 +55,12 @@ def team_jobs(
     seeds: list[int],
     gains: str = DEFAULT_GAINS,
     keep_traces: bool = True,
+    replay_seeds: Iterable[int] = (),
 ) -> list[EpisodeJob]:
     """Every pair on every (scenario, seed), in table order (scenario, seed, leader, follower);
-    the first seed of each scenario keeps its trace when ``keep_traces``."""
-    return grid_jobs(pairs(leaders, followers), scenarios, seeds, gains, keep_traces)
+    the first seed of each scenario and every seed of ``replay_seeds`` keep their traces when
+    ``keep_traces``."""
+    return grid_jobs(pairs(leaders, followers), scenarios, seeds, gains, keep_traces, replay_seeds)
 
 
 def pairing_rows(

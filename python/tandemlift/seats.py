@@ -221,6 +221,10 @@ class Flight:
     def trace(self, i: int) -> dict[str, np.ndarray]:
         return self.core.trace(i)
 
+    def world(self, i: int) -> dict[str, Any] | None:
+        """Sub-env ``i``'s obstacle world (planning scenarios), None for the others."""
+        return self.core.world(i)
+
     def close(self) -> None:
         self.env.close()
 

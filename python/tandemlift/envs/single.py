@@ -17,6 +17,7 @@ from tandemlift.envs._batch import (
     Renderer,
     check_options,
     check_render_mode,
+    check_render_view,
 )
 
 _DEFAULTS = _keywords.DEFAULTS
@@ -76,6 +77,7 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         self,
         role: str = "leader",
         render_mode: str | None = None,
+        render_view: str = "top",
         *,
         scenario: str = _DEFAULTS["scenario"],
         disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
@@ -95,6 +97,7 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         keywords = _keywords.collect(locals())
         self._arguments = {"role": role, "render_mode": render_mode, **keywords}
         check_render_mode(render_mode)
+        check_render_view(render_view)
         self._batch: Batch | None = Batch(1, role, "disabled", keywords, single=True)
         self.role = role
         self.render_mode = render_mode
@@ -102,7 +105,7 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         self.action_space = self._batch.action_space()
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
         self._obs_names = _keywords.obs_names(role, self.observation_space.shape[0])
-        self._renderer = Renderer()
+        self._renderer = Renderer(render_view)
 
     @property
     def obs_names(self) -> tuple[str, ...]:
