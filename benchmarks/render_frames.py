@@ -26,7 +26,7 @@ from pathlib import Path
 import gymnasium as gym
 
 from tandemlift.envs import baseline_policy
-from tandemlift.evaluate import ENV_IDS
+from tandemlift.roles import ENV_IDS
 
 
 def frame_seconds(view: str, frames: int, steps_between: int = 10) -> float:

@@ -87,11 +87,12 @@ OUTPUT_FILES = {
     "result.json",
     "progress.csv",
     "sweep.json",
+    "world.json",
 }
 #: Citations of an issue number or narrations of how the code got here (case-insensitive).
 HISTORY = (
     r"\bissues? #?\d+\b",
-    r"(?<![\w/&#])#\d+\b(?![\w-])",
+    r"(?<![\w/&#\"'])#\d+\b(?![\w-])",  # a quoted "#141414" is a colour
     r"\b(?:first|second|third|fourth|later|earlier|previous|last|this|next|an? (?:earlier|later)) "
     r"session\b",
     r"\b(?:was|were) added (?:later|since|in (?:a|the) (?:later|previous|earlier))\b",

@@ -291,6 +291,45 @@ fn end_reasons<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
     Ok(out)
 }
 
+/// The reward terms, in `info` order: dicts with `key` (the `info` key), `weight`, `width`
+/// (the bell's width, in `unit`), `error` (the squared error it weighs, as the docs write it)
+/// and `unit`. Each term is `weight * exp(-error / width^2)`.
+#[pyfunction]
+fn reward_terms<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+    let out = PyList::empty(py);
+    for (key, term, error, unit) in tandemlift_tasks::rl::reward::TERMS {
+        let d = PyDict::new(py);
+        d.set_item("key", key)?;
+        d.set_item("weight", term.weight)?;
+        d.set_item("width", term.width_sq.sqrt())?;
+        d.set_item("error", error)?;
+        d.set_item("unit", unit)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
+/// The `random` scenario's default ranges (`RandomScenarioConfig::default`, as
+/// `tasks/scenarios/ranges/default.toml` writes them): a dict of `[min, max]` lists and values.
+#[pyfunction]
+fn random_ranges<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+    let cfg = tandemlift_tasks::rl::random::RandomScenarioConfig::default();
+    let s = serde_json::to_string(&cfg).map_err(|e| TandemLiftError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (s,))
+}
+
+/// The failure limits a task has unless its `[task.episode]` sets them: `max_tracking_error`
+/// \[m\], `max_slack_time` \[s\], `max_tilt_deg`.
+#[pyfunction]
+fn failure_limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let l = tandemlift_tasks::scenarios::FailureLimits::default();
+    let d = PyDict::new(py);
+    d.set_item("max_tracking_error", l.max_tracking_error)?;
+    d.set_item("max_slack_time", l.max_slack_time)?;
+    d.set_item("max_tilt_deg", l.max_tilt.to_degrees())?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -300,6 +339,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(team_env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
     m.add_function(wrap_pyfunction!(end_reasons, m)?)?;
+    m.add_function(wrap_pyfunction!(reward_terms, m)?)?;
+    m.add_function(wrap_pyfunction!(random_ranges, m)?)?;
+    m.add_function(wrap_pyfunction!(failure_limits, m)?)?;
 
     m.add_class::<BaselineRun>()?;
     m.add_class::<vec_env::NativeVecEnv>()?;

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tandemlift.envs import TandemLiftVectorEnv, baseline_policy
-from tandemlift.evaluate import ENV_IDS
+from tandemlift.roles import ENV_IDS
 
 
 def _share_of_hue(img: np.ndarray, hue: float) -> float:

@@ -1,29 +1,9 @@
-//! When a run has failed: the limits, and the check of the true system against them.
+//! When a run has failed: the check of the true system against the task's
+//! [`FailureLimits`](crate::scenarios::FailureLimits).
 
 use super::ClosedLoop;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_env::UavId;
-
-/// Limits past which a run is ended as failed.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FailureLimits {
-    /// Distance of c2 from its reference \[m\].
-    pub max_tracking_error: f64,
-    /// Time a cable may stay slack without interruption \[s\].
-    pub max_slack_time: f64,
-    /// Tilt of a UAV's thrust axis from vertical \[rad\].
-    pub max_tilt: f64,
-}
-
-impl Default for FailureLimits {
-    fn default() -> Self {
-        Self {
-            max_tracking_error: 5.0,
-            max_slack_time: 0.5,
-            max_tilt: 60f64.to_radians(),
-        }
-    }
-}
 
 impl ClosedLoop {
     /// The run's failure at the current instant, if any: a crash, non-finite state, a collision,

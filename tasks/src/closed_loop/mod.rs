@@ -14,13 +14,12 @@ mod failure;
 mod row;
 mod world;
 
-pub use failure::FailureLimits;
 pub use world::{PopupRecord, WorldView};
 
 use crate::ablation;
 use crate::error::TaskError;
 use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::scenarios::{limits, ScenarioSpec, Timing};
+use crate::scenarios::{limits, FailureLimits, ScenarioSpec, Timing};
 use crate::trace::Trace;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_baselines::minsnap::MinSnap;

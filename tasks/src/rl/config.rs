@@ -2,7 +2,6 @@
 //! defaults and checks. The Python environments take exactly these keywords
 //! ([`EnvConfig::keywords`]); nothing is validated or defaulted a second time there.
 
-use super::observation;
 use super::random::RandomScenarioConfig;
 use crate::error::TaskError;
 use crate::scenarios;
@@ -10,44 +9,11 @@ use std::path::PathBuf;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 
-/// The scenario name that draws a random training scenario from each reset's seed.
-pub const RANDOM_SCENARIO: &str = "random";
+pub use super::random::RANDOM_SCENARIO;
+pub use super::role::Role;
 
 fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
     TaskError::invalid(field, reason)
-}
-
-/// Which UAV the agent flies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Role {
-    Leader,
-    Follower,
-}
-
-impl Role {
-    /// `"leader"` or `"follower"`.
-    pub fn parse(s: &str) -> Result<Self, TaskError> {
-        match s {
-            "leader" => Ok(Role::Leader),
-            "follower" => Ok(Role::Follower),
-            other => Err(invalid(
-                "role",
-                format!("`{other}`: expected `leader` or `follower`"),
-            )),
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Role::Leader => "leader",
-            Role::Follower => "follower",
-        }
-    }
-
-    /// Length of this role's observation vector.
-    pub fn obs_dim(self) -> usize {
-        observation::layout(self).len()
-    }
 }
 
 /// How an action enters the learned UAV's payload-level force.

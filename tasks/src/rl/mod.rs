@@ -20,6 +20,7 @@ pub mod episode;
 pub mod observation;
 pub mod random;
 pub mod reward;
+pub mod role;
 pub mod team;
 
 pub use action::ACTION_DIM;

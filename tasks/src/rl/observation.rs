@@ -16,7 +16,7 @@
 //! truth (true payload frame, forces, velocities, positions); the follower's controller-internal
 //! quantities and both commands stay as computed; `valid` is 1.
 
-use super::config::Role;
+use super::role::Role;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_baselines::leader_control::tracking_errors;
 use tandemlift_baselines::reference::RefSample;
@@ -379,6 +379,13 @@ pub(crate) fn write(source: Source<'_>, k: &EpisodeConsts, obs: &mut [f32]) {
         } else {
             0.0
         };
+    }
+}
+
+impl Role {
+    /// Length of this role's observation vector.
+    pub fn obs_dim(self) -> usize {
+        layout(self).len()
     }
 }
 

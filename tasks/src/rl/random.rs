@@ -1,6 +1,5 @@
 //! The random training scenario: references, payloads and disturbance rows drawn from a seed.
 
-use super::config::RANDOM_SCENARIO;
 use crate::error::TaskError;
 use crate::scenarios::file::{read_regular_file, MAX_SCENARIO_BYTES};
 use crate::scenarios::{self, RefSpec, ScenarioSpec};
@@ -12,10 +11,13 @@ use tandemlift_baselines::minsnap::MinSnap;
 use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::rng::{stream, Rng};
 
+/// The scenario name that draws a random training scenario from each reset's seed.
+pub const RANDOM_SCENARIO: &str = "random";
+
 /// Ranges of the random training scenario: the `[random]` table of a ranges file (the shipped
 /// default is `tasks/scenarios/ranges/default.toml`, equal to [`RandomScenarioConfig::default`]).
 /// Ranges are `[min, max]`, drawn uniformly.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RandomScenarioConfig {
     /// Number of waypoints, inclusive range.

@@ -45,6 +45,15 @@ pub const FOLLOWER_FORCE: Term = Term::new(0.5, 0.25);
 /// Follower: c2's sideslip velocity, width 0.2 m/s.
 pub const SIDESLIP: Term = Term::new(0.5, 0.04);
 
+/// Every term with its `info` key, the error it weighs (as the docs write it) and that error's
+/// unit: what the Python docstrings' reward section is generated from (`_core.reward_terms()`).
+pub const TERMS: [(&str, Term, &str, &str); 4] = [
+    ("reward_position", POSITION, "x_e^2 + y_e^2", "m"),
+    ("reward_heading", HEADING, "theta_e^2", "rad"),
+    ("reward_force", FOLLOWER_FORCE, "F_Fx^2", "N"),
+    ("reward_sideslip", SIDESLIP, "v_c2y^2", "m/s"),
+];
+
 /// Ground-truth errors the rewards and `info` use.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TruthErrors {
@@ -147,6 +156,19 @@ fn finite_or_zero(r: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_term_table_is_the_terms_in_info_order() {
+        for ((key, term, _, _), (name, value)) in
+            TERMS.iter().zip(
+                TERM_KEYS
+                    .iter()
+                    .zip([POSITION, HEADING, FOLLOWER_FORCE, SIDESLIP]),
+            )
+        {
+            assert_eq!((key, term), (name, &value));
+        }
+    }
 
     #[test]
     fn perfect_tracking_earns_one_and_terms_halve_at_their_width() {

@@ -2,8 +2,8 @@
 //! simulations, sec. VIII for the flights), and the hand-over of an obstacle world to the
 //! leader's planner.
 
+use super::FailureLimits;
 use super::{ObstacleWorld, RefSpec, ScenarioSpec, Timing};
-use crate::closed_loop::FailureLimits;
 use crate::error::TaskError;
 use tandemlift_baselines::follower_control::FollowerControlConfig;
 use tandemlift_baselines::gains::{GainChoice, GainSet};

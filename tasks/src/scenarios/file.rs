@@ -9,8 +9,8 @@
 //! resolve against the file's folder.
 
 use super::limits::{self, Range, MAX_PIECES, MAX_POPUPS};
+use super::FailureLimits;
 use super::{ObstacleWorld, PopupObstacle, RefSpec, ScenarioSpec, SwitchSpec};
-use crate::closed_loop::FailureLimits;
 use crate::error::TaskError;
 use nalgebra::Vector2;
 use serde::Deserialize;

@@ -12,7 +12,6 @@ pub mod named;
 
 pub use named::{by_name, by_name_with, description, from_file, is_path, NAMES};
 
-use crate::closed_loop::FailureLimits;
 use crate::error::TaskError;
 use nalgebra::Vector2;
 use std::sync::Arc;
@@ -111,6 +110,28 @@ impl ScenarioSpec {
     pub fn load_env_file(&mut self, path: &std::path::Path) -> Result<(), TaskError> {
         self.env = Scenario::from_file(path)?;
         Ok(())
+    }
+}
+
+/// Limits past which a run is ended as failed: task data (`[task.episode]`), checked by the
+/// closed loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FailureLimits {
+    /// Distance of c2 from its reference \[m\].
+    pub max_tracking_error: f64,
+    /// Time a cable may stay slack without interruption \[s\].
+    pub max_slack_time: f64,
+    /// Tilt of a UAV's thrust axis from vertical \[rad\].
+    pub max_tilt: f64,
+}
+
+impl Default for FailureLimits {
+    fn default() -> Self {
+        Self {
+            max_tracking_error: 5.0,
+            max_slack_time: 0.5,
+            max_tilt: 60f64.to_radians(),
+        }
     }
 }
 

@@ -1,0 +1,32 @@
+//! Which UAV a learned agent flies. Its observation length is
+//! [`Role::obs_dim`](super::observation), declared with the observation layout.
+
+use crate::error::TaskError;
+
+/// Which UAV the agent flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    Leader,
+    Follower,
+}
+
+impl Role {
+    /// `"leader"` or `"follower"`.
+    pub fn parse(s: &str) -> Result<Self, TaskError> {
+        match s {
+            "leader" => Ok(Role::Leader),
+            "follower" => Ok(Role::Follower),
+            other => Err(TaskError::invalid(
+                "role",
+                format!("`{other}`: expected `leader` or `follower`"),
+            )),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Leader => "leader",
+            Role::Follower => "follower",
+        }
+    }
+}
