@@ -29,7 +29,6 @@ and is listed in ``summary.md``; the evaluation writes everything else and exits
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import signal
@@ -46,6 +45,11 @@ from tandemlift._seeds import SEED_LIMIT, check_seed
 from tandemlift.envs import ROLES
 from tandemlift.grid import LineBar
 from tandemlift.paper import PAPER_RMSE, UNITS
+from tandemlift.run_files import (
+    TraceWriter,
+    read_trace_csv,
+    write_metrics_json,
+)
 
 #: Simulated seconds per ``BaselineRun.advance`` call of ``tandemlift run``: a few ms of wall
 #: time, so that Ctrl-C is noticed within a fraction of a second.
@@ -138,30 +142,6 @@ def format_table(scenario: str, metrics: dict) -> str:
     return "\n".join(rows)
 
 
-def json_safe(value: Any) -> Any:
-    """``value`` with every NaN or infinite float replaced by None (JSON ``null``), numpy
-    scalars and arrays as Python numbers and lists: what ``metrics.json`` holds."""
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return [json_safe(v) for v in value.tolist()]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
-
-
-def write_metrics_json(metrics: dict, path: Path) -> None:
-    """``metrics`` as JSON, NaN and inf written as ``null`` (strict JSON, never ``NaN``)."""
-    text = json.dumps(json_safe(metrics), indent=2, sort_keys=True, allow_nan=False)
-    path.write_text(text + "\n")
-
-
 def out_folder(text: str) -> Path:
     """``--out``: checked at once (argparse type), created only once the run's settings are
     known to be good (:func:`make_out_folder`). Refuses an empty name, an existing file, and a
@@ -201,50 +181,6 @@ def seed_arg(text: str) -> int:
         ) from None
 
 
-class _TraceWriter:
-    """``trace.csv`` written as the run goes: the rows the run hands over (``take_trace``) are
-    appended chunk by chunk, so that a long run's memory stays flat. A header of the column
-    names, then one line a row, each value ``%.9g`` (``nan`` for NaN): the same bytes whatever the
-    chunks."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self._file = None
-
-    def append(self, trace: dict[str, np.ndarray]) -> None:
-        names = list(trace.keys())
-        if self._file is None:
-            self._file = open(self.path, "w")  # noqa: SIM115 (closed in close())
-            self._file.write(",".join(names) + "\n")
-        n = len(trace[names[0]]) if names else 0
-        if n:
-            data = np.column_stack([np.asarray(trace[k], dtype=float) for k in names])
-            np.savetxt(self._file, data, delimiter=",", fmt="%.9g")
-
-    def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-
-
-def write_trace_csv(trace: dict[str, np.ndarray], path: Path) -> None:
-    """A whole trace as ``trace.csv`` (the bytes :class:`_TraceWriter` writes in chunks)."""
-    writer = _TraceWriter(path)
-    try:
-        writer.append(trace)
-    finally:
-        writer.close()
-
-
-def _read_trace_csv(path: Path) -> dict[str, np.ndarray]:
-    """A ``trace.csv`` read back as columns (for the plots of a run written as it went)."""
-    with open(path) as f:
-        names = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    if data.size == 0:
-        data = np.zeros((0, len(names)))
-    return {n: data[:, k] for k, n in enumerate(names)}
-
-
 def cmd_run(args: argparse.Namespace) -> int:
     out: Path = args.out
     # Everything is checked (scenario, scenario file, gains, seed) before the folder is made.
@@ -253,7 +189,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             args.scenario, seed=args.seed, scenario_file=args.scenario_file, gains=args.gains
         )
         make_out_folder(out)
-        writer = _TraceWriter(out / "trace.csv")
+        writer = TraceWriter(out / "trace.csv")
         progress = _Progress(f"{args.scenario} seed {args.seed}")
         error = None
         try:
@@ -289,7 +225,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         try:
             from tandemlift.plots import plot_run, plot_world
 
-            trace = _read_trace_csv(out / "trace.csv")
+            trace = read_trace_csv(out / "trace.csv")
             title = f"{args.scenario} (seed {args.seed}, {args.gains} gains)"
             for p in plot_run(trace, out, title=title):
                 print(f"wrote {p}")

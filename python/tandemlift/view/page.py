@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from tandemlift.cli import json_safe
+from tandemlift.run_files import json_safe
 from tandemlift.view.runs import REQUIRED, Run
 
 #: The hummingbird's arm [m] (env/src/params.rs); the trace does not carry the plant's geometry,

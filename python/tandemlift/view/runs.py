@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from tandemlift.cli import json_safe, write_metrics_json, write_trace_csv
+from tandemlift.run_files import json_safe, write_metrics_json, write_trace_csv
 
 #: Columns a replay needs: bodies (positions, attitudes, rotor speeds), the bar's ends, cables,
 #: reference, force commands and the plotted signals. The pose columns are the last of the Rust
