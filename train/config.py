@@ -134,8 +134,8 @@ class EnvConfig(_Table):
     Every field but ``id`` and ``n_envs`` is passed as a keyword to
     ``tandemlift.envs.make_sb3_vec_env`` (see :meth:`env_kwargs`); their defaults are the
     environment's own, from the Rust core's ``tandemlift._core.env_keywords()``
-    (``tests/test_train_config.py`` checks that they agree), so leaving a key out behaves as not
-    passing it.
+    (``tests/test_train_config.py`` checks that they agree, and that each keyword's docstring
+    here is the core's own text), so leaving a key out behaves as not passing it.
     """
 
     TABLE: ClassVar[str] = "env"
@@ -145,17 +145,19 @@ class EnvConfig(_Table):
     n_envs: int = 8
     """Parallel sub-environments in the native batch (count)."""
     scenario: str = "figure8"
-    """Scenario name (``"random"`` for training; see ``tandemlift.envs``)."""
+    """a named scenario (`tandemlift list`), a .toml scenario file with a [task], or
+    `random` (training: random waypoints, payload and disturbance row drawn from each
+    reset's seed)"""
     action_mode: Literal["replace", "residual"] = "replace"
-    """``"replace"`` the baseline's force of the learned UAV, or add a ``"residual"`` to it."""
+    """`replace` (the action is the force) or `residual` (added to the baseline's force)"""
     action_repeat: int = 5
-    """Outer control periods (10 ms each) per agent step (count; 5 = 50 ms, 20 Hz)."""
+    """outer periods (10 ms each) per step, 1..=10000"""
     max_episode_seconds: float | None = None
-    """Truncate an episode after this much simulated time (s); unset: the scenario's end."""
+    """truncate after this much simulated time [s]; None: the scenario's end"""
     team_reward: bool = False
-    """Follower only: add the leader's tracking term to the follower's reward."""
+    """follower: average its reward with the leader's tracking terms"""
     privileged: bool = False
-    """Ground-truth observations instead of the estimates (ablations only)."""
+    """ground-truth observations in the same layout (ablations only)"""
 
     def env_kwargs(self) -> dict[str, Any]:
         """The environment keywords: every field except ``id`` and ``n_envs``."""

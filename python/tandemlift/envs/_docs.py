@@ -15,6 +15,7 @@ import textwrap
 from collections.abc import Sequence
 from typing import Any, TypeVar
 
+from tandemlift import _core
 from tandemlift.envs import _keywords
 from tandemlift.envs._batch import SCALAR_INFO
 from tandemlift.envs.endings import END_REASONS
@@ -145,6 +146,25 @@ column is the env's `obs_names`. Both tables come from `_core.observation_layout
 {observation_table("follower")}"""
 
 
+#: What each reward term weighs, in words (its numbers come from ``_core.reward_terms()``).
+REWARD_MEANINGS = {
+    "reward_position": "c2's tracking error (eq 6)",
+    "reward_heading": "the bar's heading error",
+    "reward_force": "the follower's cable force along the bar",
+    "reward_sideslip": "c2's velocity across the bar",
+}
+
+
+def number(x: float) -> str:
+    """A number as the docs write it: at most 9 significant digits, no trailing zeros."""
+    return f"{float(x):.9g}"
+
+
+def span(r: Sequence[float]) -> str:
+    """A ``[lo, hi]`` range as ``lo-hi``."""
+    return f"{number(r[0])}-{number(r[1])}"
+
+
 def _rewards() -> str:
     keys = ", ".join(f"`{k}`" for k in SCALAR_INFO)
     keys = textwrap.fill(
@@ -152,15 +172,22 @@ def _rewards() -> str:
         f"learns, beside the time and the ground-truth errors: {keys} and `baseline_action`.",
         width=96,
     )
+    terms = "\n".join(
+        textwrap.fill(
+            f"- *{t['key']}* `= {number(t['weight'])} exp(-({t['error']}) / "
+            f"{number(t['width'] ** 2)})`: {REWARD_MEANINGS[t['key']]}, "
+            f"w = {number(t['width'])} {t['unit']};",
+            width=96,
+            subsequent_indent="  ",
+        )
+        for t in _core.reward_terms()
+    )
     return f"""\
 Per step, in [0, 1], from ground truth at the step's end. Each term is a bell
-`0.5 exp(-e^2 / w^2)` of one error of the task:
+`weight exp(-e^2 / w^2)` of one error of the task (the weights and widths are
+`tasks/src/rl/reward.rs`'s):
 
-- *reward_position* `= 0.5 exp(-(x_e^2 + y_e^2) / 0.25)`: c2's tracking error (eq 6), w = 0.5 m;
-- *reward_heading* `= 0.5 exp(-theta_e^2 / 0.25)`: the bar's heading error, w = 0.5 rad;
-- *reward_force* `= 0.5 exp(-F_Fx^2 / 0.25)`: the follower's cable force along the bar,
-  w = 0.5 N;
-- *reward_sideslip* `= 0.5 exp(-v_c2y^2 / 0.04)`: c2's velocity across the bar, w = 0.2 m/s.
+{terms}
 
 The leader's reward is `reward_position + reward_heading`; the follower's is
 `reward_force + reward_sideslip`, with `team_reward=True` the mean of that and the leader's.
@@ -168,13 +195,15 @@ The leader's reward is `reward_position + reward_heading`; the follower's is
 
 
 def _starting_state() -> str:
-    return """\
+    r = _core.random_ranges()
+    return f"""\
 `reset(seed=s)` starts a new episode: the bar level at the scenario's altitude, c2 at the start
 of the leader's reference and the bar along its heading, each UAV straight above its cable end,
 everything at rest with the rotors at hover speed. The seed fixes every random stream of the
-episode (sensor noise, disturbances and, for `scenario='random'`, the 3-6 waypoints in a 10 m
-box through minimum snap at a peak speed of 0.3-0.8 m/s, a row of the paper's disturbance table
-or none, the payload mass of 0.4-0.6 kg and each cable's length of 0.15-0.22 m): the same seed
+episode (sensor noise, disturbances and, for `scenario='random'`, the {span(r["waypoints"])}
+waypoints in a {number(2 * r["half_box"])} m box through minimum snap at a peak speed of
+{span(r["speed"])} m/s, a row of the paper's disturbance table or none, the payload mass of
+{span(r["payload_mass"])} kg and each cable's length of {span(r["cable_length"])} m): the same seed
 gives the same episode, bit for bit. A seed is a u64, an int in [0, 2**64) (a bool, a float or
 an int outside the range raises `TypeError` or `ValueError` naming it). A reset without a seed
 draws the next seed of the env's own stream.
@@ -192,11 +221,14 @@ def end_reason_table() -> str:
 
 
 def _episode_end() -> str:
+    lim = _core.failure_limits()
     return f"""\
 ### Termination
-The closed loop failed: a crash (a body reached the ground), a cable slack for more than 0.5 s,
-c2 more than 5 m off its reference, a UAV tilted by more than 60 deg, a collision (the planning
-scenarios `obstacles` and `popup`), a non-finite state, or a stack hit a numerical error.
+The closed loop failed: a crash (a body reached the ground), a cable slack for more than
+{number(lim["max_slack_time"])} s, c2 more than {number(lim["max_tracking_error"])} m off its
+reference, a UAV tilted by more than {number(lim["max_tilt_deg"])} deg (the defaults; a task's
+`[task.episode]` may set them), a collision (the planning scenarios `obstacles` and `popup`), a
+non-finite state, or a stack hit a numerical error.
 
 ### Truncation
 The scenario's end, or `max_episode_seconds` of simulated time.
