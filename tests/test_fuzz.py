@@ -291,7 +291,7 @@ GOOD_TEXT = [
     *_core.gain_set_names(),
     "rgb_array",
     "/nonexistent/file.toml",
-    "scenarios/clean.toml",
+    "scenarios/worlds/clean.toml",
 ]
 any_value = st.one_of(
     st.none(),
@@ -313,8 +313,12 @@ any_value = st.one_of(
 #: A plausible value of every keyword (and render_mode), so that many examples fly.
 GOOD_VALUES = {
     "scenario": st.sampled_from([*_core.scenario_names(), "random"]),
-    "disturbance": st.sampled_from([None, "none", "noise1", "noise2", "scenarios/gusty.toml"]),
-    "scenario_file": st.sampled_from([None, "scenarios/clean.toml", Path("scenarios/noise3.toml")]),
+    "disturbance": st.sampled_from(
+        [None, "none", "noise1", "noise2", "scenarios/worlds/gusty.toml"]
+    ),
+    "scenario_file": st.sampled_from(
+        [None, "scenarios/worlds/clean.toml", Path("scenarios/noise3.toml")]
+    ),
     "random_ranges": st.sampled_from([None, "scenarios/ranges/default.toml"]),
     "action_mode": st.sampled_from(["replace", "residual"]),
     "action_repeat": st.integers(1, 10),

@@ -35,7 +35,8 @@ def run_baseline(
     progress=None,
     gains: str = envs._keywords.DEFAULTS["gains"],
 ):
-    """Run the paper's baseline on a named scenario; returns ``(trace, metrics)``.
+    """Run the paper's baseline on a named scenario or a task file; returns ``(trace, metrics)``.
+    ``scenario_file`` (a world overlay) is deprecated: a task file with ``extends`` says it.
 
     ``trace`` maps signal names to numpy arrays (one row per recorded instant), ``metrics`` is
     the dictionary written to ``metrics.json``. ``progress``, if given, is called with the
@@ -47,6 +48,7 @@ def run_baseline(
     """
     if isinstance(scenario_file, os.PathLike):
         scenario_file = os.fspath(scenario_file)
+    envs._keywords.warn_deprecated({"scenario_file": scenario_file}, stacklevel=2)
     seed = None if seed is None else check_seed(seed)
     run = _core.BaselineRun(scenario, seed=seed, scenario_file=scenario_file, gains=gains)
     while not run.done:

@@ -184,6 +184,12 @@ def seed_arg(text: str) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     out: Path = args.out
     # Everything is checked (scenario, scenario file, gains, seed) before the folder is made.
+    if args.scenario_file is not None:
+        print(
+            "tandemlift: warning: --scenario-file is deprecated: write a task file whose first "
+            f'line is `extends = ["{args.scenario}", "{args.scenario_file}"]` and run that file',
+            file=sys.stderr,
+        )
     with _Sigint() as sigint:
         run = _core.BaselineRun(
             args.scenario, seed=args.seed, scenario_file=args.scenario_file, gains=args.gains
@@ -498,7 +504,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--scenario-file",
         default=None,
-        help="TOML file overriding the scenario's plant, sensors and disturbances",
+        help="deprecated: a TOML world overlay (plant, sensors, disturbances); write a task file "
+        "with `extends = [SCENARIO, FILE]` instead",
     )
     run.add_argument(
         "--gains",

@@ -9,6 +9,7 @@ out in their signatures with the defaults taken from :data:`DEFAULTS` and pass t
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -29,9 +30,35 @@ TEAM_KEYWORDS: tuple[dict[str, Any], ...] = tuple(_core.team_env_keywords())
 TEAM_DEFAULTS: dict[str, Any] = {k["name"]: k["default"] for k in TEAM_KEYWORDS}
 
 
+#: Keywords that still work in this version, and the one spelling that replaces them: a task file
+#: that extends the scenario (``tasks/scenarios/README.md``) passed as ``scenario=``.
+DEPRECATED = {
+    "scenario_file": (
+        "scenario_file= is deprecated: write a task file whose first line is "
+        '`extends = ["SCENARIO", "{value}"]` (the scenario, then the world overlay) and '
+        'pass it as scenario="that_file.toml"'
+    ),
+    "disturbance": (
+        'disturbance= is deprecated: write a task file `extends = "SCENARIO"` with the '
+        "[disturbance] table you want (the paper's rows are in tasks/scenarios/noise1.toml to "
+        'noise3.toml) and pass it as scenario="that_file.toml"'
+    ),
+}
+
+
+def warn_deprecated(values: Mapping[str, Any], stacklevel: int = 3) -> None:
+    """A ``DeprecationWarning`` for each deprecated keyword of ``values`` that is set, showing
+    the new spelling."""
+    for name, message in DEPRECATED.items():
+        value = values.get(name)
+        if value is not None:
+            warnings.warn(message.format(value=value), DeprecationWarning, stacklevel=stacklevel)
+
+
 def collect(values: Mapping[str, Any]) -> dict[str, Any]:
     """The env keywords out of ``values`` (an ``__init__``'s ``locals()``), for
-    ``_core.NativeVecEnv``, which checks them."""
+    ``_core.NativeVecEnv``, which checks them; a deprecated one set warns."""
+    warn_deprecated(values, stacklevel=4)
     return {name: values[name] for name in NAMES}
 
 

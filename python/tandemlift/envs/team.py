@@ -86,6 +86,7 @@ class _TeamBatch(Batch):
     infos split by agent."""
 
     def __init__(self, num_envs: Any, autoreset: str, keywords: dict[str, Any]):
+        _keywords.warn_deprecated(keywords, stacklevel=4)
         super().__init__(num_envs, "team", autoreset, keywords, single=False)
         self.state = np.zeros((self.n, self.core.state_dim), np.float32)
         self.actions = np.zeros((self.n, self.core.action_dim), np.float32)

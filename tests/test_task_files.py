@@ -1,0 +1,110 @@
+"""Task files that extend others (``tasks/scenarios/README.md``, "extends"): three lines that
+fly figure-8 with another payload are the same task as the file written out in full, bit for
+bit, through ``tandemlift run``, ``gym.make`` and the team env; the deprecated keywords still
+work, warn, and name their new spelling, which flies the same episode."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from tandemlift.cli import main
+from tandemlift.envs import TeamParallelEnv
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "tasks" / "scenarios"
+LIGHT = SCENARIOS / "examples" / "figure8_light.toml"
+
+
+@pytest.fixture(scope="module")
+def written_out(tmp_path_factory) -> Path:
+    """figure8.toml with the 0.3 kg payload written out as a full table."""
+    text = (SCENARIOS / "figure8.toml").read_text()
+    full = text.replace(
+        'payload_preset = "simulation"',
+        "[plant.payload]\nmass = 0.3\nizz = 0.083\nixx = 0.001\nlength = 1.0\n"
+        "cable_leader = 0.18\ncable_follower = 0.18",
+    )
+    assert full != text
+    path = tmp_path_factory.mktemp("full") / "figure8_light_full.toml"
+    path.write_text(full)
+    return path
+
+
+def test_the_example_is_three_lines():
+    lines = [ln for ln in LIGHT.read_text().splitlines() if ln.strip()]
+    assert lines == ['extends = "figure8"', "[plant.payload]", "mass = 0.3"]
+
+
+def test_tandemlift_run_flies_the_same_task(written_out, tmp_path):
+    for name, path in [("short", LIGHT), ("full", written_out)]:
+        argv = ["run", str(path), "--out", str(tmp_path / name), "--seed", "3", "--no-plots"]
+        assert main(argv) == 0
+    a = (tmp_path / "short" / "trace.csv").read_bytes()
+    b = (tmp_path / "full" / "trace.csv").read_bytes()
+    assert a == b
+    assert len(a.splitlines()) > 11_000, "the whole 112 s figure-8 was flown"
+
+
+def rollout(env, steps: int = 60) -> list[np.ndarray]:
+    obs, _ = env.reset(seed=5)
+    out = [obs]
+    for k in range(steps):
+        obs, reward, *_ = env.step(np.full(env.action_space.shape, 0.1 * np.sin(k), np.float32))
+        out += [obs, np.float64(reward)]
+    env.close()
+    return out
+
+
+def test_gym_make_flies_the_same_episodes(written_out):
+    a = rollout(gym.make("TandemLift/Follower-v0", scenario=str(LIGHT), action_mode="residual"))
+    b = rollout(
+        gym.make("TandemLift/Follower-v0", scenario=str(written_out), action_mode="residual")
+    )
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    env = gym.make("TandemLift/Follower-v0", scenario=str(LIGHT))
+    env.reset(seed=0)
+    assert env.unwrapped.episode_info()["payload_mass"] == 0.3
+    env.close()
+
+
+def team_rollout(scenario: str) -> list[np.ndarray]:
+    env = TeamParallelEnv(scenario=scenario)
+    obs, _ = env.reset(seed=7)
+    out = [obs["leader"], obs["follower"]]
+    for _ in range(40):
+        obs, rewards, *_ = env.step({a: np.zeros(2, np.float32) for a in env.agents})
+        out += [obs["leader"], obs["follower"], np.array(list(rewards.values()))]
+    env.close()
+    return out
+
+
+def test_the_team_env_flies_the_same_episodes(written_out):
+    a, b = team_rollout(str(LIGHT)), team_rollout(str(written_out))
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_the_deprecated_overlay_keyword_warns_and_equals_its_new_spelling(tmp_path):
+    new = SCENARIOS / "examples" / "figure8_gusty.toml"
+    with pytest.warns(DeprecationWarning, match=r'extends = \["SCENARIO", ".*gusty.toml"\]'):
+        old = gym.make(
+            "TandemLift/Follower-v0", scenario_file=str(SCENARIOS / "worlds" / "gusty.toml")
+        )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        a = rollout(gym.make("TandemLift/Follower-v0", scenario=str(new)))
+    b = rollout(old)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    with pytest.warns(DeprecationWarning, match="disturbance= is deprecated"):
+        gym.make("TandemLift/Follower-v0", disturbance="noise1").close()
+
+
+def test_the_cli_names_the_new_spelling_of_scenario_file(tmp_path, capsys):
+    gusty = SCENARIOS / "worlds" / "gusty.toml"
+    argv = ["run", "S", "--scenario-file", str(gusty), "--out", str(tmp_path / "o"), "--no-plots"]
+    main(argv)
+    assert f'extends = ["S", "{gusty}"]' in capsys.readouterr().err
