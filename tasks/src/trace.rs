@@ -34,9 +34,9 @@ trace_row! {
     x_e, y_e, theta_e,
     /// eta1 = v_d - v [m/s], eta2 = w_d - w [rad/s], with v and w true.
     eta1, eta2,
-    /// Longitudinal payload speed v (eq 39), true and the leader UKF 2's estimate, and v_d [m/s].
+    /// Longitudinal payload speed v (eq 39), true and the leader UKF 2's estimate, and v_d \[m/s\].
     v, v_hat, v_d,
-    /// Payload yaw rate, true and estimated, and w_d [rad/s].
+    /// Payload yaw rate, true and estimated, and w_d \[rad/s\].
     w, w_hat, w_d,
     /// Payload yaw and reference yaw \[rad\].
     theta, theta_r,
@@ -52,19 +52,19 @@ trace_row! {
     FF_x_cmd, FF_y_cmd,
     /// Follower trigger signal: 1 while the force-following mode is enabled (eqs 45-48).
     trigger,
-    /// True transverse velocity of c2 in the payload frame [m/s].
+    /// True transverse velocity of c2 in the payload frame \[m/s\].
     v_c2y,
     /// Cable tensions \[N\].
     tension_L, tension_F,
     /// Heights of the UAVs and of c2 \[m\].
     z_L, z_F, z_c2,
-    /// Horizontal positions of the UAVs (their heights are z_L, z_F) [m].
+    /// Horizontal positions of the UAVs (their heights are z_L, z_F) \[m\].
     x_L, y_L, x_F, y_F,
-    /// True position of c1 [m].
+    /// True position of c1 \[m\].
     c1_x, c1_y, z_c1,
     /// Attitudes of the UAVs, unit quaternions from body to world frame (w, x, y, z).
     qw_L, qx_L, qy_L, qz_L, qw_F, qx_F, qy_F, qz_F,
-    /// Rotor speeds of the UAVs, rotors numbered as in env/src/rotor.rs [rad/s].
+    /// Rotor speeds of the UAVs, rotors numbered as in env/src/rotor.rs \[rad/s\].
     rotor0_L, rotor1_L, rotor2_L, rotor3_L, rotor0_F, rotor1_F, rotor2_F, rotor3_F,
 }
 

@@ -144,7 +144,13 @@ fn load(first: Layer, name: &str, gains: GainChoice) -> Result<ScenarioSpec, Tas
         )
     };
     if layers.len() == 1 {
-        let parsed = file::parse(&top.text, &top.origin, &source_of(&top.home), name, gains)?;
+        // One validator's answer for every layer: a world value out of range is named with its
+        // line too, as the task's are.
+        let parsed = file::parse(&top.text, &top.origin, &source_of(&top.home), name, gains)
+            .map_err(|e| match extends::merge(&layers) {
+                Ok((_, from)) => relocate(e, &layers, &from, &top.origin),
+                Err(_) => e,
+            })?;
         return parsed.spec.ok_or_else(|| no_task(&top.origin));
     }
     for (layer, _) in &layers {
