@@ -31,10 +31,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import sys
-import threading
-import time
 from pathlib import Path
 from typing import Any
 
@@ -42,8 +39,8 @@ import numpy as np
 
 from tandemlift import _core
 from tandemlift._seeds import SEED_LIMIT, check_seed
+from tandemlift.console import ProgressBar, RunProgress, Sigint
 from tandemlift.envs import ROLES
-from tandemlift.grid import LineBar
 from tandemlift.paper import PAPER_RMSE, UNITS
 from tandemlift.run_files import (
     TraceWriter,
@@ -67,54 +64,6 @@ MAX_SEEDS = 1_000_000
 
 class CliError(Exception):
     """A bad argument or an output that cannot be written: ``tandemlift: error: ...``, exit 2."""
-
-
-class _Sigint:
-    """While active (``with``), the first SIGINT only sets :attr:`caught` (the loop polls it and
-    stops cleanly); a second one raises ``KeyboardInterrupt`` as usual. Outside the main thread,
-    where signal handlers cannot be set, it does nothing."""
-
-    def __init__(self) -> None:
-        self.caught = False
-        self._previous: Any = None
-
-    def _handle(self, signum, frame) -> None:
-        self.caught = True
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-
-    def __enter__(self) -> _Sigint:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-
-
-class _Progress(LineBar):
-    """A one-line progress bar on stderr (no extra dependency)."""
-
-    def __init__(self, label: str, stream=None):
-        super().__init__(stream)
-        self.label = label
-        self.last_pct = -10
-
-    def __call__(self, t: float, duration: float) -> None:
-        pct = int(100 * min(t / duration, 1.0)) if duration > 0 else 100
-        wall = time.perf_counter() - self.start
-        rtf = t / wall if wall > 0 else float("inf")
-        bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
-        msg = f"{self.label} [{bar}] {pct:3d}%  t={t:6.1f}/{duration:.1f} s  {rtf:5.0f}x real time"
-        if self.interactive:
-            self.stream.write("\r" + msg)
-            if pct >= 100:
-                self.stream.write("\n")
-        elif pct >= self.last_pct + 10 or pct >= 100 and self.last_pct < 100:
-            self.stream.write(msg + "\n")
-            self.last_pct = pct
-        self._open = self.interactive and pct < 100
-        self.stream.flush()
 
 
 def format_value(value: Any, spec: str = ".3f", unit: str = "") -> str:
@@ -190,13 +139,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             f'line is `extends = ["{args.scenario}", "{args.scenario_file}"]` and run that file',
             file=sys.stderr,
         )
-    with _Sigint() as sigint:
+    with Sigint() as sigint:
         run = _core.BaselineRun(
             args.scenario, seed=args.seed, scenario_file=args.scenario_file, gains=args.gains
         )
         make_out_folder(out)
         writer = TraceWriter(out / "trace.csv")
-        progress = _Progress(f"{args.scenario} seed {args.seed}")
+        progress = RunProgress(f"{args.scenario} seed {args.seed}")
         error = None
         try:
             writer.append(run.take_trace())
@@ -436,7 +385,7 @@ def _run_evaluation(args, check, make_jobs, n_jobs: int) -> tuple[list, int, boo
     except KeyboardInterrupt:
         return [], n_jobs, True, []
     jobs = make_jobs()
-    bar = None if args.quiet else grid.ProgressBar(len(jobs), "episodes")
+    bar = None if args.quiet else ProgressBar(len(jobs), "episodes")
 
     def report(result, done: int) -> None:
         e = result.value if result.ok else result.job.failed(result.error)

@@ -26,9 +26,7 @@ private instance, never someone else's on a shared machine) and shuts it down ag
 
 from __future__ import annotations
 
-import math
 import sys
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -208,58 +206,3 @@ def _run_on_ray(
 
 
 # --- Progress -------------------------------------------------------------------------------------
-
-
-class LineBar:
-    """What the progress bars on stderr share: on a terminal a bar is redrawn in place, so its
-    line stays open (no newline yet) until the bar completes or :meth:`close` ends it."""
-
-    def __init__(self, stream=None) -> None:
-        self.stream = sys.stderr if stream is None else stream
-        self.interactive = self.stream.isatty()
-        self.start = time.perf_counter()
-        self._open = False
-
-    def close(self) -> None:
-        """Ends the bar's line on a terminal when the work stopped before the bar completed."""
-        if self._open:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._open = False
-
-
-class ProgressBar(LineBar):
-    """A one-line bar over a grid's jobs on stderr: on a terminal redrawn in place (job lines
-    printed above it), elsewhere a line every 10 %."""
-
-    def __init__(self, total: int, unit: str = "jobs", stream=None) -> None:
-        super().__init__(stream)
-        self.total = total
-        self.unit = unit
-        self.failed = 0
-        self._last_decile = -1
-
-    def text(self, done: int) -> str:
-        frac = done / self.total if self.total else 1.0
-        bar = "#" * int(25 * frac) + "-" * (25 - int(25 * frac))
-        wall = time.perf_counter() - self.start
-        left = wall / done * (self.total - done) if done else math.nan
-        eta = f", ~{left:.0f} s left" if done and done < self.total else ""
-        failed = f", {self.failed} failed" if self.failed else ""
-        return f"{self.unit} [{bar}] {done}/{self.total}{failed}  {wall:.0f} s{eta}"
-
-    def update(self, done: int, ok: bool = True, line: str | None = None) -> None:
-        self.failed += not ok
-        if self.interactive:
-            self.stream.write("\r\033[K" + (line + "\n" if line else "") + self.text(done))
-            self._open = done < self.total
-            if not self._open:
-                self.stream.write("\n")
-        else:
-            if line:
-                self.stream.write(line + "\n")
-            decile = 10 * done // self.total if self.total else 10
-            if decile > self._last_decile:
-                self.stream.write(self.text(done) + "\n")
-                self._last_decile = decile
-        self.stream.flush()
