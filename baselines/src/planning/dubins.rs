@@ -196,3 +196,68 @@ pub fn dubins_shortest(start: &Pose, goal: &Pose, radius: f64) -> Option<DubinsP
         .filter(|p| p.length().is_finite())
         .min_by(|a, b| a.length().total_cmp(&b.length()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dubins_known_lengths() {
+        let r = 1.5;
+        let o = Pose::new(0.0, 0.0, 0.0);
+        let straight = dubins_shortest(&o, &Pose::new(5.0, 0.0, 0.0), r).unwrap();
+        assert!((straight.length() - 5.0).abs() < 1e-9);
+        let u_left = dubins_shortest(&o, &Pose::new(0.0, 2.0 * r, PI), r).unwrap();
+        assert!((u_left.length() - PI * r).abs() < 1e-9);
+        let u_right = dubins_shortest(&o, &Pose::new(0.0, -2.0 * r, PI), r).unwrap();
+        assert!((u_right.length() - PI * r).abs() < 1e-9);
+        let quarter = dubins_shortest(&o, &Pose::new(r, r, PI / 2.0), r).unwrap();
+        assert!((quarter.length() - PI * r / 2.0).abs() < 1e-9);
+        // Straight then a left U-turn: D + pi R.
+        let su = dubins_shortest(&o, &Pose::new(4.0, 2.0 * r, PI), r).unwrap();
+        assert!(
+            (su.length() - (4.0 + PI * r)).abs() < 1e-9,
+            "{}",
+            su.length()
+        );
+        // A sideways shift by 2R needs at least two quarter circles' worth of turning.
+        let side = dubins_shortest(&o, &Pose::new(0.0, 4.0 * r, 0.0), r).unwrap();
+        assert!(side.length() >= 4.0 * r);
+        assert!(dubins_shortest(&o, &o, 0.0).is_none());
+    }
+
+    #[test]
+    fn every_dubins_word_ends_at_the_goal() {
+        let mut s = 7u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut words = [0usize; 6];
+        for _ in 0..500 {
+            let a = Pose::new(10.0 * rnd() - 5.0, 10.0 * rnd() - 5.0, TAU * rnd());
+            let b = Pose::new(10.0 * rnd() - 5.0, 10.0 * rnd() - 5.0, TAU * rnd());
+            let r = 0.3 + 2.0 * rnd();
+            let all = dubins_all(&a, &b, r);
+            assert!(!all.is_empty());
+            for p in &all {
+                let e = p.sample(p.length());
+                assert!(
+                    (e.x - b.x).hypot(e.y - b.y) < 1e-7
+                        && angle_diff(e.theta, b.theta).abs() < 1e-7,
+                    "{:?} misses the goal: {e:?} vs {b:?}",
+                    p.word
+                );
+                words[DubinsWord::ALL.iter().position(|w| *w == p.word).unwrap()] += 1;
+            }
+            let best = dubins_shortest(&a, &b, r).unwrap();
+            assert!(best.length() >= (a.x - b.x).hypot(a.y - b.y) - 1e-9);
+        }
+        assert!(
+            words.iter().all(|&n| n > 0),
+            "some word never occurred: {words:?}"
+        );
+    }
+}

@@ -81,22 +81,3 @@ pub enum PlanError {
         attempts: usize,
     },
 }
-
-/// Everything a Python plot of a planning result needs, as plain data (serde-serialisable).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PlanPlotData {
-    pub map: map::MapPlotData,
-    /// Dense path of c2: [x, y, theta] per sample.
-    pub path: Vec<[f64; 3]>,
-    /// c1 along the dense path (where the leader's cable ends).
-    pub path_c1: Vec<[f64; 2]>,
-    /// Waypoints handed to the minimum-snap generator.
-    pub waypoints: Vec<[f64; 2]>,
-    /// The smoothed reference of c2 sampled in time: [t, x, y].
-    pub reference: Vec<[f64; 3]>,
-    /// Footprint radii for drawing discs: UAV disc, bar half-width, margin \[m\].
-    pub uav_radius: f64,
-    pub bar_radius: f64,
-    pub margin: f64,
-    pub min_turning_radius: f64,
-}

@@ -55,3 +55,47 @@ pub fn min_turning_radius(
     let r_kinematic = payload.length / MAX_LEADER_STEER.tan();
     Ok(r_lateral.max(r_longitudinal).max(r_kinematic))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    #[test]
+    fn turning_radius_meets_the_force_budget_in_a_steady_turn() {
+        let p = PayloadParams::simulation();
+        let b = ForceBounds::experiment();
+        // Slow: kinematic limit L / tan 60 deg.
+        let r1 = min_turning_radius(&p, &b, 1.0).unwrap();
+        assert!((r1 - 1.0 / 3f64.sqrt()).abs() < 1e-12);
+        for v in [1.0, 3.0, 6.0] {
+            let r = min_turning_radius(&p, &b, v).unwrap();
+            // Steady turn about (0, R) in the payload frame: the centre of mass at (L/2, 0)
+            // accelerates by w^2 (centre - com); yaw balance splits F_y evenly (eq 29).
+            let w = v / r;
+            let acc = Vector2::new(-p.length / 2.0, r) * w * w;
+            let f_total = acc * p.mass;
+            let f_ly = f_total.y / 2.0;
+            let f_lx = f_total.x;
+            assert!(f_ly <= 0.5 * 7.0 + 1e-9, "v {v}: F_Ly {f_ly}");
+            assert!(f_lx.abs() <= 0.5 * 2.6 + 1e-9, "v {v}: F_Lx {f_lx}");
+            let steer = (p.length / r).atan();
+            assert!(steer <= PI / 3.0 + 1e-12);
+            // R_min is tight: one of the three limits is active.
+            let active = (f_ly - 3.5).abs() < 1e-9
+                || (f_lx.abs() - 1.3).abs() < 1e-9
+                || (steer - PI / 3.0).abs() < 1e-9;
+            assert!(active, "v {v}: no limit active at R = {r}");
+        }
+        assert!(min_turning_radius(&p, &b, 0.0).is_err());
+        assert!(min_turning_radius(&p, &b, f64::NAN).is_err());
+        let one_sided = ForceBounds {
+            y_min: 1.0,
+            ..ForceBounds::experiment()
+        };
+        assert!(matches!(
+            min_turning_radius(&p, &one_sided, 1.0),
+            Err(PlanError::InvalidBounds(_))
+        ));
+    }
+}

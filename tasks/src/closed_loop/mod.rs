@@ -15,7 +15,7 @@ mod row;
 mod world;
 
 pub use failure::FailureLimits;
-pub use world::{PopupRecord, WorldView};
+pub use world::{MapPlotData, PopupRecord, WorldView};
 
 use crate::ablation;
 use crate::error::TaskError;
@@ -361,7 +361,7 @@ impl ClosedLoop {
     pub fn world_view(&self) -> Option<WorldView> {
         let w = self.world.as_ref()?;
         Some(WorldView {
-            map: w.truth_map.plot_data(),
+            map: MapPlotData::of(&w.truth_map),
             start: w.spec.start,
             goal: w.spec.goal,
             goal_tolerance: w.spec.goal_tolerance,

@@ -6,7 +6,6 @@ use crate::error::TaskError;
 use crate::scenarios::ObstacleWorld;
 use nalgebra::Vector2;
 use serde::Serialize;
-use tandemlift_baselines::planning::map::MapPlotData;
 use tandemlift_baselines::planning::{DistanceField, OccupancyMap, PlanError, PlanRecord, Pose};
 use tandemlift_baselines::stack::leader::ObstacleSighting;
 use tandemlift_env::GroundTruth;
@@ -19,6 +18,32 @@ pub struct PopupRecord {
     pub max: [f64; 2],
     /// When the leader detected it \[s\] (None: not yet, or it has not appeared).
     pub detected: Option<f64>,
+}
+
+/// What a Python plot of a map needs: an image of `height` rows of `width` cells, row 0 at
+/// y = origin.y (draw with `origin='lower'`), cell size `resolution`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MapPlotData {
+    pub width: usize,
+    pub height: usize,
+    pub resolution: f64,
+    pub origin: [f64; 2],
+    /// Row-major, 1 = occupied.
+    pub occupied: Vec<u8>,
+}
+
+impl MapPlotData {
+    /// The plot data of `map`.
+    pub fn of(map: &OccupancyMap) -> Self {
+        let origin = map.origin();
+        Self {
+            width: map.width(),
+            height: map.height(),
+            resolution: map.resolution(),
+            origin: [origin.x, origin.y],
+            occupied: map.occupancy().iter().map(|&o| o as u8).collect(),
+        }
+    }
 }
 
 /// The obstacle world of a run as plain data: the true occupancy (static map plus the popped-up
