@@ -1,8 +1,9 @@
 //! Range checks on configuration numbers, shared by the parameter errors of the controllers, the
 //! curvature fit and the planners.
 
-/// An error with an `InvalidParameter { name, value, reason }` variant. The checks name the first
-/// `(name, value)` pair that fails, with the reason the messages have always given.
+/// An error with an `InvalidParameter { name, value, reason }` variant, implemented beside each
+/// such error type. The checks name the first `(name, value)` pair that fails, with the reason
+/// the messages have always given.
 pub(crate) trait InvalidParameter: Sized {
     /// The `InvalidParameter` variant.
     fn invalid(name: &'static str, value: f64, reason: &'static str) -> Self;
@@ -37,21 +38,3 @@ fn first_failing<E: InvalidParameter>(
         None => Ok(()),
     }
 }
-
-/// The errors that take the checks, each with its `InvalidParameter` variant.
-macro_rules! invalid_parameter_errors {
-    ($($error:ty),+ $(,)?) => {$(
-        impl InvalidParameter for $error {
-            fn invalid(name: &'static str, value: f64, reason: &'static str) -> Self {
-                Self::InvalidParameter { name, value, reason }
-            }
-        }
-    )+};
-}
-
-invalid_parameter_errors!(
-    crate::curvature::CurvatureError,
-    crate::follower_control::FollowerControlError,
-    crate::leader_control::LeaderControlError,
-    crate::planning::PlanError,
-);

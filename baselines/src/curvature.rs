@@ -26,6 +26,16 @@ pub enum CurvatureError {
     NonFinite(&'static str),
 }
 
+impl InvalidParameter for CurvatureError {
+    fn invalid(name: &'static str, value: f64, reason: &'static str) -> Self {
+        Self::InvalidParameter {
+            name,
+            value,
+            reason,
+        }
+    }
+}
+
 /// Settings of [`CurvatureEstimator`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CurvatureConfig {

@@ -18,7 +18,19 @@ pub enum BaselineError {
     #[error("minimum-snap trajectory: {0}")]
     MinSnap(#[from] crate::minsnap::MinSnapError),
     #[error("planning: {0}")]
-    Plan(#[from] crate::planning::PlanError),
+    Plan(crate::planning::PlanError),
     #[error("invalid argument `{field}`: {reason}")]
     Invalid { field: String, reason: String },
+}
+
+/// A planning error, except that a bad planning field is an invalid argument like any other.
+impl From<crate::planning::PlanError> for BaselineError {
+    fn from(e: crate::planning::PlanError) -> Self {
+        match e {
+            crate::planning::PlanError::InvalidSpec { field, reason } => {
+                Self::Invalid { field, reason }
+            }
+            other => Self::Plan(other),
+        }
+    }
 }

@@ -55,6 +55,16 @@ pub enum FollowerControlError {
     Curvature(#[from] CurvatureError),
 }
 
+impl InvalidParameter for FollowerControlError {
+    fn invalid(name: &'static str, value: f64, reason: &'static str) -> Self {
+        Self::InvalidParameter {
+            name,
+            value,
+            reason,
+        }
+    }
+}
+
 /// Gains and thresholds of eqs 45-51.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FollowerGains {

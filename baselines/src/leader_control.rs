@@ -35,6 +35,16 @@ pub enum LeaderControlError {
     NonFinite(&'static str),
 }
 
+impl InvalidParameter for LeaderControlError {
+    fn invalid(name: &'static str, value: f64, reason: &'static str) -> Self {
+        Self::InvalidParameter {
+            name,
+            value,
+            reason,
+        }
+    }
+}
+
 /// Gains of eqs 42-44 (k1, k2, k3 of the kinematic controller, k_v, k_w of the dynamic one).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LeaderGains {

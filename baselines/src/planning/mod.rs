@@ -24,6 +24,7 @@ pub use map::{DistanceField, MapError, OccupancyMap};
 pub use route::{retime, Plan, PlanRecord, PlanningSpec, RoutePlanner};
 pub use turning::min_turning_radius;
 
+use crate::check::InvalidParameter;
 use serde::Serialize;
 use thiserror::Error;
 
@@ -55,6 +56,10 @@ pub enum PlanError {
         value: f64,
         reason: &'static str,
     },
+    /// A field of the planning problem out of range: an invalid argument, which the crate's
+    /// `BaselineError` reports as its `Invalid`.
+    #[error("invalid argument `{field}`: {reason}")]
+    InvalidSpec { field: String, reason: String },
     #[error("force bounds: {0}")]
     InvalidBounds(String),
     #[error("start pose ({x}, {y}, {theta}) is in collision (or off the map)")]
@@ -80,4 +85,14 @@ pub enum PlanError {
         y: f64,
         attempts: usize,
     },
+}
+
+impl InvalidParameter for PlanError {
+    fn invalid(name: &'static str, value: f64, reason: &'static str) -> Self {
+        Self::InvalidParameter {
+            name,
+            value,
+            reason,
+        }
+    }
 }

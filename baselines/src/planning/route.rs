@@ -7,7 +7,6 @@ use super::{
     min_turning_radius, Footprint, HybridAStar, OccupancyMap, Path, PlanError, PlannedReference,
     PlannerConfig, Pose,
 };
-use crate::error::BaselineError;
 use crate::leader_control::ForceBounds;
 use crate::minsnap::{MinSnap, MinSnapError};
 use crate::reference::Reference;
@@ -40,14 +39,14 @@ pub struct PlanningSpec {
 
 impl PlanningSpec {
     /// Every field finite and positive; errors name `world.planning.<field>`.
-    pub fn validate(&self) -> Result<(), BaselineError> {
+    pub fn validate(&self) -> Result<(), PlanError> {
         for (name, v) in [
             ("v_max", self.v_max),
             ("waypoint_spacing", self.waypoint_spacing),
             ("min_radius", self.min_radius),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(BaselineError::Invalid {
+                return Err(PlanError::InvalidSpec {
                     field: format!("world.planning.{name}"),
                     reason: format!("must be finite and > 0, got {v}"),
                 });
@@ -84,7 +83,7 @@ impl RoutePlanner {
         payload: &PayloadParams,
         leader: &QuadParams,
         bounds: Option<ForceBounds>,
-    ) -> Result<Self, BaselineError> {
+    ) -> Result<Self, PlanError> {
         planning.validate()?;
         let p = &planning;
         let bounds = bounds.unwrap_or(p.bounds);
