@@ -39,7 +39,8 @@ pub mod wind;
 
 pub use error::{EnvError, Result};
 pub use measurements::{
-    FollowerInputs, LeaderInputs, PayloadImuMeasurements, Sample, UavMeasurements,
+    FollowerInputs, LeaderInputs, ObstacleBox, ObstacleMeasurements, PayloadImuMeasurements,
+    Sample, UavMeasurements,
 };
 pub use params::{PayloadParams, PlantConfig, QuadParams};
 #[cfg(feature = "world")]

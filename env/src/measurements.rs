@@ -4,7 +4,7 @@
 //! measurement update only when the number changed. `None` until the first sample, and a sensor
 //! in a dropout window produces no new sample (the number stays).
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector2, Vector3};
 
 /// A sample with the time it was taken and a counter that increases with every new sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,4 +53,22 @@ pub struct LeaderInputs {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FollowerInputs {
     pub own: UavMeasurements,
+}
+
+/// An obstacle as the leader's obstacle sensor reports it: an axis-aligned box [min, max] in the
+/// horizontal plane, with the id the sensor keeps for it from one scan to the next.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObstacleBox {
+    pub id: usize,
+    /// Lower-left corner, world frame \[m\].
+    pub min: Vector2<f64>,
+    /// Upper-right corner, world frame \[m\].
+    pub max: Vector2<f64>,
+}
+
+/// What the leader's obstacle sensor reports: its latest scan, every obstacle it saw then, in a
+/// fixed order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ObstacleMeasurements {
+    pub scan: Option<Sample<Vec<ObstacleBox>>>,
 }

@@ -12,6 +12,7 @@ pub mod stream {
     pub const SENSOR_LEADER: u64 = 10;
     pub const SENSOR_FOLLOWER: u64 = 11;
     pub const SENSOR_PAYLOAD_IMU: u64 = 12;
+    pub const SENSOR_OBSTACLES: u64 = 13;
     pub const SCENARIO: u64 = 20;
     pub const DOMAIN_RANDOMISATION: u64 = 21;
 }

@@ -147,3 +147,83 @@ impl FollowerStack {
         self.fc.step(dt, &inputs.own)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_support::{hover_speed, uav_at_rest, G};
+    use super::*;
+    use crate::follower_control::FollowerControlConfig;
+
+    const ALTITUDE: f64 = 1.0;
+
+    fn stack() -> (FollowerStack, QuadParams, PayloadParams) {
+        let (quad, payload) = (
+            QuadParams::rotors_hummingbird(),
+            PayloadParams::simulation(),
+        );
+        let s = FollowerStack::new(
+            &quad,
+            &payload,
+            G,
+            FollowerControlConfig::simulation(),
+            ALTITUDE,
+            StackTuning::default(),
+        )
+        .unwrap();
+        (s, quad, payload)
+    }
+
+    /// One second of outer (100 Hz) and inner (500 Hz) steps on `inputs(seq)`; the rotor
+    /// commands of every inner step.
+    fn fly(s: &mut FollowerStack, inputs: impl Fn(u64) -> FollowerInputs) -> Vec<[f64; 4]> {
+        let mut commands = Vec::new();
+        for k in 0..100u64 {
+            let t = k as f64 * 0.01;
+            s.outer(t, 0.01, &inputs(k + 1), ForceOverride::None)
+                .unwrap();
+            for _ in 0..5 {
+                commands.push(s.inner(0.002, &inputs(k + 1)).unwrap());
+            }
+        }
+        commands
+    }
+
+    #[test]
+    fn at_rest_under_its_cable_it_commands_hover() {
+        let (mut s, quad, payload) = stack();
+        let z = ALTITUDE + payload.cable_follower;
+        let rest = |seq| FollowerInputs {
+            own: uav_at_rest(Vector3::new(-1.0, 0.0, z), 0.0, seq, 0.01),
+        };
+        let commands = fly(&mut s, rest);
+        let hover = hover_speed(quad.mass, payload.mass, quad.motor_constant);
+        for w in commands.last().unwrap() {
+            assert!((w / hover - 1.0).abs() < 0.02, "{w} vs hover {hover}");
+        }
+        let t = s.telemetry();
+        assert!(t.own.is_some() && t.control.is_some());
+        assert!(t.force_cmd.norm() < 0.5, "{}", t.force_cmd);
+    }
+
+    #[test]
+    fn its_own_inputs_alone_drive_it() {
+        let (mut a, _, payload) = stack();
+        let (mut b, _, _) = stack();
+        let z = ALTITUDE + payload.cable_follower;
+        let here = |seq| FollowerInputs {
+            own: uav_at_rest(Vector3::new(-1.0, 0.0, z), 0.0, seq, 0.01),
+        };
+        // The same inputs give the same commands, bit for bit: nothing else reaches the stack.
+        let ca = fly(&mut a, here);
+        assert_eq!(ca, fly(&mut b, here));
+        assert_eq!(a.telemetry(), b.telemetry());
+        // Inputs that place it 0.3 m too low change what it commands: more thrust.
+        let (mut c, _, _) = stack();
+        let low = |seq| FollowerInputs {
+            own: uav_at_rest(Vector3::new(-1.0, 0.0, z - 0.3), 0.0, seq, 0.01),
+        };
+        let cc = fly(&mut c, low);
+        let sum = |w: &[f64; 4]| w.iter().sum::<f64>();
+        assert!(sum(cc.last().unwrap()) > sum(ca.last().unwrap()));
+    }
+}

@@ -15,21 +15,11 @@ use crate::planning::route::{PlanRecord, RoutePlanner};
 use crate::planning::Pose;
 use crate::reference::{RefSample, Reference};
 use nalgebra::{Vector2, Vector3};
-use tandemlift_env::measurements::LeaderInputs;
+use tandemlift_env::measurements::{LeaderInputs, ObstacleMeasurements};
 use tandemlift_env::{PayloadParams, QuadParams};
 
 /// Spacing of the samples of a reference checked against a newly detected obstacle [s].
 const BLOCK_CHECK_DT: f64 = 0.1;
-
-/// An obstacle present in the world: an axis-aligned box [min, max] with a stable id.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ObstacleSighting {
-    pub id: usize,
-    /// Lower-left corner \[m\].
-    pub min: Vector2<f64>,
-    /// Upper-right corner \[m\].
-    pub max: Vector2<f64>,
-}
 
 /// What [`LeaderStack::sense_obstacles`] decided.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,6 +40,8 @@ struct Replanning {
     replan: bool,
     /// (obstacle id, time detected), in the order of detection.
     detected: Vec<(usize, f64)>,
+    /// Sequence number of the last obstacle scan looked at.
+    last_scan: u64,
     plans: Vec<PlanRecord>,
 }
 
@@ -168,6 +160,7 @@ impl LeaderStack {
             sensing_range,
             replan,
             detected: Vec::new(),
+            last_scan: 0,
             plans: vec![first],
         });
     }
@@ -183,16 +176,17 @@ impl LeaderStack {
         r.detected.iter().find(|(k, _)| *k == id).map(|(_, t)| *t)
     }
 
-    /// The leader's obstacle sensing and replanning decision at time `t` (sec. VII). `present`
-    /// lists the obstacles that exist now, in a fixed order; those within the sensing range of
-    /// its own estimate of c2 (its payload UKF once it runs, else its reference) join its map.
+    /// The leader's obstacle sensing and replanning decision at time `t` (sec. VII), on a new
+    /// scan of its obstacle sensor (a scan already looked at changes nothing): the obstacles it
+    /// reports within the sensing range of the leader's own estimate of c2 (its payload UKF
+    /// once it runs, else its reference) join its map.
     /// If a newly detected one blocks the rest of its reference, it replans from its estimate of
     /// c2 (heading included) to the goal and follows the new reference from now on.
     /// `Ok(Replan::Failed(reason))` when replanning failed: the flight cannot go on.
     pub fn sense_obstacles(
         &mut self,
         t: f64,
-        present: &[ObstacleSighting],
+        obstacles: &ObstacleMeasurements,
     ) -> Result<Replan, BaselineError> {
         let estimate = self.telemetry.payload;
         let reference_now = self.reference_at(t);
@@ -200,9 +194,13 @@ impl LeaderStack {
         let Some(route) = self.route.as_mut() else {
             return Ok(Replan::Kept);
         };
+        let Some(scan) = obstacles.scan.as_ref().filter(|s| s.seq != route.last_scan) else {
+            return Ok(Replan::Kept);
+        };
+        route.last_scan = scan.seq;
         let c2_hat = estimate.map_or(reference_now.p, |e| e.p_c2.xy());
         let mut newly = false;
-        for o in present {
+        for o in &scan.value {
             if route.detected.iter().any(|(k, _)| *k == o.id) {
                 continue;
             }
@@ -373,5 +371,158 @@ impl LeaderStack {
     /// Inner step: rotor speed commands from the flight controller.
     pub fn inner(&mut self, dt: f64, inputs: &LeaderInputs) -> Result<[f64; 4], BaselineError> {
         self.fc.step(dt, &inputs.own)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_support::{hover_speed, payload_at_rest, uav_at_rest, G};
+    use super::*;
+    use crate::leader_control::ForceBounds;
+    use crate::planning::route::PlanningSpec;
+    use crate::planning::OccupancyMap;
+    use tandemlift_env::measurements::{ObstacleBox, Sample};
+
+    const ALTITUDE: f64 = 1.0;
+
+    /// c2 held at rest at a point, bar heading 0.
+    struct Hold(Vector2<f64>);
+
+    impl Reference for Hold {
+        fn sample(&self, t: f64) -> RefSample {
+            RefSample {
+                t,
+                p: self.0,
+                ..RefSample::default()
+            }
+        }
+        fn duration(&self) -> f64 {
+            10.0
+        }
+    }
+
+    fn stack(reference: Box<dyn Reference>) -> LeaderStack {
+        LeaderStack::new(
+            &QuadParams::rotors_hummingbird(),
+            &PayloadParams::simulation(),
+            G,
+            LeaderControlConfig::simulation(),
+            reference,
+            ALTITUDE,
+            StackTuning::default(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn at_rest_on_its_reference_it_commands_hover() {
+        let (quad, payload) = (
+            QuadParams::rotors_hummingbird(),
+            PayloadParams::simulation(),
+        );
+        let mut s = stack(Box::new(Hold(Vector2::zeros())));
+        // c2 at the origin, the bar along +x: c1 and the leader above it at x = L.
+        let at = Vector3::new(payload.length, 0.0, ALTITUDE + payload.cable_leader);
+        let inputs = |seq| LeaderInputs {
+            own: uav_at_rest(at, 0.0, seq, 0.01),
+            payload_imu: payload_at_rest(0.0, seq, 0.01),
+        };
+        let mut last = [0.0; 4];
+        for k in 0..100u64 {
+            s.outer(k as f64 * 0.01, 0.01, &inputs(k + 1), ForceOverride::None)
+                .unwrap();
+            for _ in 0..5 {
+                last = s.inner(0.002, &inputs(k + 1)).unwrap();
+            }
+        }
+        let hover = hover_speed(quad.mass, payload.mass, quad.motor_constant);
+        for w in last {
+            assert!((w / hover - 1.0).abs() < 0.02, "{w} vs hover {hover}");
+        }
+        let t = s.telemetry();
+        let pe = t.payload.expect("UKF 2 runs on the payload IMU");
+        assert!(pe.p_c2.xy().norm() < 0.05, "{}", pe.p_c2);
+        assert!(t.force_cmd.norm() < 0.5, "{}", t.force_cmd);
+    }
+
+    fn scan(seq: u64, t: f64, boxes: &[(usize, [f64; 4])]) -> ObstacleMeasurements {
+        ObstacleMeasurements {
+            scan: Some(Sample {
+                value: boxes
+                    .iter()
+                    .map(|&(id, [x0, y0, x1, y1])| ObstacleBox {
+                        id,
+                        min: Vector2::new(x0, y0),
+                        max: Vector2::new(x1, y1),
+                    })
+                    .collect(),
+                stamp: t,
+                seq,
+            }),
+        }
+    }
+
+    #[test]
+    fn a_detected_obstacle_on_its_route_makes_it_replan() {
+        let (quad, payload) = (
+            QuadParams::rotors_hummingbird(),
+            PayloadParams::simulation(),
+        );
+        let map = OccupancyMap::free(200, 100, 0.2, Vector2::zeros()).unwrap();
+        let spec = PlanningSpec {
+            v_max: 1.0,
+            waypoint_spacing: 1.5,
+            bounds: ForceBounds::experiment(),
+            min_radius: 3.0,
+            margin: 1.0,
+            propeller_radius: 0.1,
+            bar_radius: 0.02,
+        };
+        let (start, goal) = (Pose::new(2.5, 10.0, 0.0), Pose::new(33.0, 10.0, 0.0));
+        let planner = RoutePlanner::new(map, goal, spec, &payload, &quad, None).unwrap();
+        let plan = planner.plan(start).unwrap();
+        let first = PlanRecord::new(0.0, start, &plan, 0.0);
+        let mut s = stack(Box::new(plan.reference.minsnap.clone()));
+        // Without a scan, or before the planner, nothing happens.
+        assert_eq!(
+            s.sense_obstacles(0.5, &ObstacleMeasurements::default())
+                .unwrap(),
+            Replan::Kept
+        );
+        s.enable_replanning(planner, first, Some(15.0), true);
+
+        let off_route = (1, [5.0, 17.0, 6.0, 18.0]);
+        let far = (2, [36.0, 2.0, 37.0, 3.0]);
+        let across = (0, [14.0, 8.5, 15.0, 11.5]);
+        // Within range but clear of the route: it joins the map, the reference stays.
+        let seen = scan(1, 1.0, &[off_route, far]);
+        assert_eq!(s.sense_obstacles(1.0, &seen).unwrap(), Replan::Kept);
+        assert_eq!(s.detected_at(1), Some(1.0));
+        assert_eq!(s.detected_at(2), None, "out of its sensing range");
+        assert_eq!(s.plans().len(), 1);
+        // Across the route: a new reference from now on, around it.
+        let seen = scan(2, 2.0, &[off_route, far, across]);
+        assert_eq!(s.sense_obstacles(2.0, &seen).unwrap(), Replan::Replanned);
+        assert_eq!(s.detected_at(0), Some(2.0));
+        assert_eq!(s.plans().len(), 2);
+        let end = s.reference_end();
+        let n = ((end - 2.0) / 0.05) as usize;
+        for k in 0..=n {
+            let p = s.reference_at(2.0 + k as f64 * 0.05).p;
+            assert!(
+                !(p.x >= 13.0 && p.x <= 16.0 && p.y >= 7.5 && p.y <= 12.5),
+                "the new reference passes the obstacle at {p}"
+            );
+        }
+        let arrival = s.reference_at(end).p;
+        assert!(
+            (arrival - Vector2::new(goal.x, goal.y)).norm() < 0.5,
+            "{arrival}"
+        );
+        // A scan already looked at is not news, whatever it holds.
+        let stale = scan(2, 2.5, &[across, (3, [4.0, 12.0, 5.0, 13.0])]);
+        assert_eq!(s.sense_obstacles(2.5, &stale).unwrap(), Replan::Kept);
+        assert_eq!(s.detected_at(3), None);
+        assert_eq!(s.plans().len(), 2);
     }
 }

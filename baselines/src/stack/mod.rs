@@ -73,3 +73,50 @@ pub(crate) fn unit_or(v: &Vector3<f64>, fallback: Vector3<f64>) -> Vector3<f64> 
 pub(crate) fn horizontal(v: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(v.x, v.y, 0.0)
 }
+
+/// Synthetic sensor inputs the stack tests share.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use nalgebra::{UnitQuaternion, Vector3};
+    use tandemlift_env::measurements::{PayloadImuMeasurements, Sample, UavMeasurements};
+
+    pub(crate) const G: f64 = 9.81;
+
+    fn sample<T>(value: T, seq: u64, dt: f64) -> Option<Sample<T>> {
+        Some(Sample {
+            value,
+            stamp: seq as f64 * dt,
+            seq,
+        })
+    }
+
+    /// A UAV at rest at `position`, level and facing `yaw`: the samples of sequence `seq`.
+    pub(crate) fn uav_at_rest(
+        position: Vector3<f64>,
+        yaw: f64,
+        seq: u64,
+        dt: f64,
+    ) -> UavMeasurements {
+        UavMeasurements {
+            position: sample(position, seq, dt),
+            velocity: sample(Vector3::zeros(), seq, dt),
+            attitude: sample(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw), seq, dt),
+            gyro: sample(Vector3::zeros(), seq, dt),
+            accel: sample(Vector3::new(0.0, 0.0, G), seq, dt),
+        }
+    }
+
+    /// The payload IMU of a bar at rest with heading `yaw`.
+    pub(crate) fn payload_at_rest(yaw: f64, seq: u64, dt: f64) -> PayloadImuMeasurements {
+        PayloadImuMeasurements {
+            orientation: sample(UnitQuaternion::from_euler_angles(0.0, 0.0, yaw), seq, dt),
+            gyro: sample(Vector3::zeros(), seq, dt),
+            accel: sample(Vector3::new(0.0, 0.0, G), seq, dt),
+        }
+    }
+
+    /// The rotor speed that holds a UAV of `mass` plus half a payload of `payload_mass`.
+    pub(crate) fn hover_speed(mass: f64, payload_mass: f64, motor_constant: f64) -> f64 {
+        ((mass + 0.5 * payload_mass) * G / 4.0 / motor_constant).sqrt()
+    }
+}

@@ -34,11 +34,13 @@
 //! - [`config`]: the settings of every sensor and the presets; [`raw`]: their file form;
 //! - [`ids`]: sensor names (dropout windows);
 //! - [`channel`]: sampling schedules, noise streams and dropout windows, shared by every sensor;
-//! - [`uav`]: the five sensors of one UAV; [`payload_imu`]: the payload IMU at c1.
+//! - [`uav`]: the five sensors of one UAV; [`payload_imu`]: the payload IMU at c1;
+//! - [`obstacles`]: the leader's obstacle sensor.
 
 pub mod channel;
 pub mod config;
 pub mod ids;
+pub mod obstacles;
 pub mod payload_imu;
 pub mod raw;
 pub mod uav;
@@ -49,6 +51,7 @@ pub use config::{
     DEFAULT_MOCAP_RATE_HZ, DEFAULT_PAYLOAD_IMU_RATE_HZ,
 };
 pub use ids::{SensorId, UavSensorKind};
+pub use obstacles::{ObstacleSensor, ObstacleSensorConfig};
 pub use payload_imu::PayloadImu;
 pub use uav::UavSensors;
 

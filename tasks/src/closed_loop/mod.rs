@@ -187,7 +187,14 @@ impl ClosedLoop {
         let world = match (&spec.world, route) {
             (Some(w), Some((planner, record))) => {
                 leader.enable_replanning(planner, record, w.sensing_range, w.replan);
-                Some(WorldState::new(w, plant.leader.arm_length))
+                let period = sim.dt() * spec.timing.outer_steps as f64;
+                Some(WorldState::new(
+                    w,
+                    plant.leader.arm_length,
+                    period,
+                    sim.dt(),
+                    seed,
+                )?)
             }
             _ => None,
         };
@@ -383,16 +390,17 @@ impl ClosedLoop {
         })
     }
 
-    /// The world's events at time `t`: popups whose time has come appear, and the leader senses
-    /// the obstacles present and decides whether to replan (its own decision, in its stack).
+    /// The world's events at time `t`: popups whose time has come appear, the leader's obstacle
+    /// sensor looks at the obstacles present, and the leader decides on its scan whether to
+    /// replan (its own decision, in its stack).
     /// Ok(Some(reason)) when replanning failed: the run ends there.
     fn update_world(&mut self, t: f64) -> Result<Option<String>, TaskError> {
         let half_dt = 0.5 * self.sim.dt();
         let Some(w) = self.world.as_mut() else {
             return Ok(None);
         };
-        let present = w.appear(t, half_dt)?;
-        match self.leader.sense_obstacles(t, &present)? {
+        let seen = w.sense(t, half_dt, self.sim.steps(), self.sim.truth())?;
+        match self.leader.sense_obstacles(t, &seen)? {
             Replan::Kept => Ok(None),
             Replan::Replanned => {
                 self.end_time = self.end_time_now();

@@ -1,14 +1,15 @@
 //! The true obstacle world of a planning scenario (paper sec. VII): the static map plus the
-//! obstacles that have popped up, the collision check of the true system against it, and the plain
-//! data the plots read. The leader's own map, detections and plans live in its stack.
+//! obstacles that have popped up, the leader's obstacle sensor that looks at them, the collision
+//! check of the true system against it, and the plain data the plots read. The leader's own map,
+//! detections and plans live in its stack.
 
 use crate::error::TaskError;
 use crate::scenarios::ObstacleWorld;
 use nalgebra::Vector2;
 use serde::Serialize;
 use tandemlift_baselines::planning::{DistanceField, OccupancyMap, PlanError, PlanRecord, Pose};
-use tandemlift_baselines::stack::leader::ObstacleSighting;
-use tandemlift_env::GroundTruth;
+use tandemlift_env::sensors::{ObstacleSensor, ObstacleSensorConfig};
+use tandemlift_env::{GroundTruth, ObstacleBox, ObstacleMeasurements};
 
 /// A popped-up obstacle and when the leader detected it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -75,6 +76,10 @@ pub(crate) struct WorldState {
     pub(crate) min_clearance: f64,
     /// Closest c2 came to the goal once the leader's reference had arrived there [m].
     pub(crate) closest_after_arrival: f64,
+    /// The leader's obstacle sensor: it samples at every outer period of the stacks, without
+    /// a range limit or noise, so the leader sees each obstacle present (its stack then applies
+    /// the world's `sensing_range` to its own estimate of c2).
+    sensor: ObstacleSensor,
 }
 
 /// Exact test of a disc against the occupied cells (as squares) of `map`; outside the map counts
@@ -108,10 +113,19 @@ fn disc_hits(map: &OccupancyMap, field: &DistanceField, c: Vector2<f64>, r: f64)
 }
 
 impl WorldState {
-    pub(crate) fn new(spec: &ObstacleWorld, quad_arm: f64) -> Self {
+    /// The world of `spec` for UAVs of arm length `quad_arm`, its obstacle sensor sampling every
+    /// outer `period` of physics step `dt`, its noise stream from `seed`.
+    pub(crate) fn new(
+        spec: &ObstacleWorld,
+        quad_arm: f64,
+        period: f64,
+        dt: f64,
+        seed: u64,
+    ) -> Result<Self, TaskError> {
         let truth_map = (*spec.map).clone();
         let truth_field = truth_map.distance_field();
-        Self {
+        let sensor = ObstacleSensor::new(&ObstacleSensorConfig::every_period(period), dt, seed)?;
+        Ok(Self {
             truth_field,
             truth_map,
             appeared: vec![false; spec.popups.len()],
@@ -120,7 +134,8 @@ impl WorldState {
             min_clearance: f64::INFINITY,
             closest_after_arrival: f64::INFINITY,
             spec: spec.clone(),
-        }
+            sensor,
+        })
     }
 
     /// The true system against the true world: the bar c2 -> c1 as a capsule and a rotor disc
@@ -163,13 +178,16 @@ impl WorldState {
         None
     }
 
-    /// Popups whose time has come join the true world (within half a physics step `half_dt`);
-    /// returns the obstacles present now, in the scenario's order, for the leader's sensing.
-    pub(crate) fn appear(
+    /// Popups whose time has come join the true world (within half a physics step `half_dt`),
+    /// then the obstacle sensor looks at the obstacles present, in the scenario's order, from
+    /// the leader of `truth` at physics step `step`. Returns what it reports.
+    pub(crate) fn sense(
         &mut self,
         t: f64,
         half_dt: f64,
-    ) -> Result<Vec<ObstacleSighting>, TaskError> {
+        step: u64,
+        truth: &GroundTruth,
+    ) -> Result<ObstacleMeasurements, TaskError> {
         let mut changed = false;
         for (k, o) in self.spec.popups.iter().enumerate() {
             if !self.appeared[k] && t >= o.time - half_dt {
@@ -183,17 +201,19 @@ impl WorldState {
         if changed {
             self.truth_field = self.truth_map.distance_field();
         }
-        Ok(self
+        let present: Vec<ObstacleBox> = self
             .spec
             .popups
             .iter()
             .enumerate()
             .filter(|(k, _)| self.appeared[*k])
-            .map(|(id, o)| ObstacleSighting {
+            .map(|(id, o)| ObstacleBox {
                 id,
                 min: o.min,
                 max: o.max,
             })
-            .collect())
+            .collect();
+        self.sensor.sample(step, truth, &present);
+        Ok(self.sensor.measurements())
     }
 }
