@@ -24,6 +24,7 @@ pub use map::{DistanceField, MapError, OccupancyMap};
 pub use route::{retime, Plan, PlanRecord, PlanningSpec, RoutePlanner};
 pub use turning::min_turning_radius;
 
+use crate::check::InvalidParameter;
 use serde::Serialize;
 use thiserror::Error;
 
@@ -55,6 +56,10 @@ pub enum PlanError {
         value: f64,
         reason: &'static str,
     },
+    /// A field of the planning problem out of range: an invalid argument, which the crate's
+    /// `BaselineError` reports as its `Invalid`.
+    #[error("invalid argument `{field}`: {reason}")]
+    InvalidSpec { field: String, reason: String },
     #[error("force bounds: {0}")]
     InvalidBounds(String),
     #[error("start pose ({x}, {y}, {theta}) is in collision (or off the map)")]
@@ -82,21 +87,12 @@ pub enum PlanError {
     },
 }
 
-/// Everything a Python plot of a planning result needs, as plain data (serde-serialisable).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PlanPlotData {
-    pub map: map::MapPlotData,
-    /// Dense path of c2: [x, y, theta] per sample.
-    pub path: Vec<[f64; 3]>,
-    /// c1 along the dense path (where the leader's cable ends).
-    pub path_c1: Vec<[f64; 2]>,
-    /// Waypoints handed to the minimum-snap generator.
-    pub waypoints: Vec<[f64; 2]>,
-    /// The smoothed reference of c2 sampled in time: [t, x, y].
-    pub reference: Vec<[f64; 3]>,
-    /// Footprint radii for drawing discs: UAV disc, bar half-width, margin \[m\].
-    pub uav_radius: f64,
-    pub bar_radius: f64,
-    pub margin: f64,
-    pub min_turning_radius: f64,
+impl InvalidParameter for PlanError {
+    fn invalid(name: &'static str, value: f64, reason: &'static str) -> Self {
+        Self::InvalidParameter {
+            name,
+            value,
+            reason,
+        }
+    }
 }
