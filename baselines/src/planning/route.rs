@@ -37,6 +37,24 @@ pub struct PlanningSpec {
     pub bar_radius: f64,
 }
 
+impl Default for PlanningSpec {
+    /// The planning of the paper's obstacle experiments (sec. VII) as this plant flies it: 1 m/s
+    /// cruise, a waypoint every 1.5 m, the experiment's force bounds, turns of 3 m radius or
+    /// wider, a 1 m margin, 0.1 m propellers, a 2 cm bar; what a task file's
+    /// `[task.world.planning]` leaves out.
+    fn default() -> Self {
+        Self {
+            v_max: 1.0,
+            waypoint_spacing: 1.5,
+            bounds: ForceBounds::experiment(),
+            min_radius: 3.0,
+            margin: 1.0,
+            propeller_radius: 0.1,
+            bar_radius: 0.02,
+        }
+    }
+}
+
 impl PlanningSpec {
     /// Every field finite and positive; errors name `world.planning.<field>`.
     pub fn validate(&self) -> Result<(), PlanError> {

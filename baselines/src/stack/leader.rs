@@ -378,7 +378,6 @@ impl LeaderStack {
 mod tests {
     use super::super::test_support::{hover_speed, payload_at_rest, uav_at_rest, G};
     use super::*;
-    use crate::leader_control::ForceBounds;
     use crate::planning::route::PlanningSpec;
     use crate::planning::OccupancyMap;
     use tandemlift_env::measurements::{ObstacleBox, Sample};
@@ -469,15 +468,7 @@ mod tests {
             PayloadParams::simulation(),
         );
         let map = OccupancyMap::free(200, 100, 0.2, Vector2::zeros()).unwrap();
-        let spec = PlanningSpec {
-            v_max: 1.0,
-            waypoint_spacing: 1.5,
-            bounds: ForceBounds::experiment(),
-            min_radius: 3.0,
-            margin: 1.0,
-            propeller_radius: 0.1,
-            bar_radius: 0.02,
-        };
+        let spec = PlanningSpec::default();
         let (start, goal) = (Pose::new(2.5, 10.0, 0.0), Pose::new(33.0, 10.0, 0.0));
         let planner = RoutePlanner::new(map, goal, spec, &payload, &quad, None).unwrap();
         let plan = planner.plan(start).unwrap();

@@ -5,14 +5,53 @@ use super::ClosedLoop;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_env::UavId;
 
+/// What kind of failure ended a run: what the RL layer turns into its end code
+/// (`crate::rl::ending`), whatever the message's words.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FailureKind {
+    /// A body reached the ground.
+    Crash,
+    /// A quantity of the true state went NaN or infinite.
+    NonFinite,
+    /// c2 went farther from its reference than `max_tracking_error`.
+    TrackingError,
+    /// A thrust axis tilted past `max_tilt`.
+    Tilt,
+    /// A cable stayed slack longer than `max_slack_time`.
+    SlackCable,
+    /// The true footprint touched an obstacle.
+    Collision,
+    /// The leader could not replan around an obstacle that blocks its reference.
+    ReplanFailed,
+    /// A stack's estimator or controller hit a numerical error.
+    StackError,
+}
+
+/// Why a run failed: its kind, and the message with the instant's numbers that `metrics.json`
+/// and the envs' end messages carry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    pub kind: FailureKind,
+    pub message: String,
+}
+
+impl Failure {
+    pub fn new(kind: FailureKind, message: String) -> Self {
+        Self { kind, message }
+    }
+}
+
 impl ClosedLoop {
     /// The run's failure at the current instant, if any: a crash, non-finite state, a collision,
     /// c2 too far from its reference, excessive tilt or a cable slack too long.
-    pub(super) fn check_failure(&mut self) -> Option<String> {
+    pub(super) fn check_failure(&mut self) -> Option<Failure> {
         let truth = *self.sim.truth();
         let t = truth.time;
         if truth.crashed {
-            return Some(format!("crash: a body reached the ground at t = {t:.2} s"));
+            return Some(Failure::new(
+                FailureKind::Crash,
+                format!("crash: a body reached the ground at t = {t:.2} s"),
+            ));
         }
         // The plant latches the first quantity that went non-finite (positions, velocities,
         // orientations, cable forces and tensions, accelerations, the forces it applied) on the
@@ -25,13 +64,19 @@ impl ClosedLoop {
             .or_else(|| truth.find_non_finite().map(|q| (q, t)))
         {
             let (quantity, since) = what;
-            return Some(format!(
-                "diverged: non-finite state ({quantity}, first at t = {since:.3} s) at t = {t:.2} s"
+            return Some(Failure::new(
+                FailureKind::NonFinite,
+                format!(
+                    "diverged: non-finite state ({quantity}, first at t = {since:.3} s) at t = {t:.2} s"
+                ),
             ));
         }
         if let Some(w) = self.world.as_mut() {
             if let Some(what) = w.collision(&truth) {
-                return Some(format!("collision: {what} at t = {t:.2} s"));
+                return Some(Failure::new(
+                    FailureKind::Collision,
+                    format!("collision: {what} at t = {t:.2} s"),
+                ));
             }
             if t >= self.leader.reference_end() {
                 let goal = Vector2::new(w.spec.goal.x, w.spec.goal.y);
@@ -42,8 +87,9 @@ impl ClosedLoop {
         let r = self.leader.reference_at(t);
         let err = (r.p - truth.c2_position.xy()).norm();
         if err > self.limits.max_tracking_error {
-            return Some(format!(
-                "diverged: c2 is {err:.2} m from its reference at t = {t:.2} s"
+            return Some(Failure::new(
+                FailureKind::TrackingError,
+                format!("diverged: c2 is {err:.2} m from its reference at t = {t:.2} s"),
             ));
         }
         for (i, id) in UavId::BOTH.iter().enumerate() {
@@ -52,19 +98,25 @@ impl ClosedLoop {
                 .clamp(-1.0, 1.0)
                 .acos();
             if tilt > self.limits.max_tilt {
-                return Some(format!(
-                    "excessive tilt: {} at {:.0} deg at t = {t:.2} s",
-                    id.name(),
-                    tilt.to_degrees()
+                return Some(Failure::new(
+                    FailureKind::Tilt,
+                    format!(
+                        "excessive tilt: {} at {:.0} deg at t = {t:.2} s",
+                        id.name(),
+                        tilt.to_degrees()
+                    ),
                 ));
             }
             if truth.cable(*id).slack {
                 let since = *self.slack_since[i].get_or_insert(t);
                 if t - since > self.limits.max_slack_time {
-                    return Some(format!(
-                        "{} cable slack for more than {} s at t = {t:.2} s",
-                        id.name(),
-                        self.limits.max_slack_time
+                    return Some(Failure::new(
+                        FailureKind::SlackCable,
+                        format!(
+                            "{} cable slack for more than {} s at t = {t:.2} s",
+                            id.name(),
+                            self.limits.max_slack_time
+                        ),
                     ));
                 }
             } else {
@@ -78,6 +130,7 @@ impl ClosedLoop {
 #[cfg(test)]
 mod tests {
     use super::super::ClosedLoop;
+    use super::FailureKind;
     use crate::scenarios;
     use nalgebra::Vector3;
     use tandemlift_baselines::stack::ForceOverride;
@@ -102,6 +155,8 @@ mod tests {
         let period = run.step_period(ForceOverride::None, ForceOverride::None);
         let why = run.failure.clone().or_else(|| run.check_failure());
         let why = why.expect("the run must have failed");
+        assert_eq!(why.kind, FailureKind::NonFinite);
+        let why = why.message;
         println!("step_period: {period:?}; failure: {why}");
         assert!(
             why.starts_with("diverged: non-finite state (payload."),

@@ -11,6 +11,8 @@
 //! period; touching an obstacle ends the run with `collision: ...`.
 
 mod failure;
+
+pub use failure::{Failure, FailureKind};
 mod row;
 mod world;
 
@@ -50,7 +52,7 @@ pub struct ClosedLoop {
     /// The rows [`ClosedLoop::take_trace`] handed out, folded into the run's metrics.
     taken: MetricsAccumulator,
     record: bool,
-    failure: Option<String>,
+    failure: Option<Failure>,
     world: Option<WorldState>,
     true_estimates: bool,
     hold: f64,
@@ -269,8 +271,14 @@ impl ClosedLoop {
         self.failure.is_some() || self.time() >= self.end_time - 0.5 * self.sim.dt()
     }
 
+    /// Why the run failed, in words with the instant's numbers (None while it has not).
     pub fn failure(&self) -> Option<&str> {
-        self.failure.as_deref()
+        self.failure.as_ref().map(|f| f.message.as_str())
+    }
+
+    /// What kind of failure ended the run (None while it has not failed).
+    pub fn failure_kind(&self) -> Option<FailureKind> {
+        self.failure.as_ref().map(|f| f.kind)
     }
 
     pub fn truth(&self) -> &GroundTruth {
@@ -347,7 +355,8 @@ impl ClosedLoop {
     pub fn metrics(&self) -> Metrics {
         let mut acc = self.taken.clone();
         acc.add(&self.trace.rows);
-        let mut m = acc.metrics(&self.scenario, self.seed, self.failure.clone());
+        let message = self.failure.as_ref().map(|f| f.message.clone());
+        let mut m = acc.metrics(&self.scenario, self.seed, message);
         if let Some(w) = &self.world {
             let c2 = self.sim.truth().c2_position.xy();
             let d = (c2 - Vector2::new(w.spec.goal.x, w.spec.goal.y)).norm();
@@ -433,7 +442,7 @@ impl ClosedLoop {
             return Ok(());
         }
         if let Err(e) = self.try_step_period(leader_action, follower_action) {
-            self.failure = Some(format!("error: {e}"));
+            self.failure = Some(Failure::new(FailureKind::StackError, format!("error: {e}")));
         }
         Ok(())
     }
@@ -445,7 +454,7 @@ impl ClosedLoop {
     ) -> Result<(), TaskError> {
         let t = self.sim.time();
         if let Some(why) = self.update_world(t)? {
-            self.failure = Some(why);
+            self.failure = Some(Failure::new(FailureKind::ReplanFailed, why));
             return Ok(());
         }
         let period = self.period();

@@ -4,6 +4,8 @@
 //! `end_reason` holds the code at every step (0 while the episode runs), and the closed loop's
 //! own message (with the time and the quantities) stays available beside it as text.
 
+use crate::closed_loop::FailureKind;
+
 /// Why an episode ended; `Running` while it goes on. The discriminant is the code in `info`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[repr(u8)]
@@ -31,8 +33,6 @@ pub enum EndReason {
     ReplanFailed = 9,
     /// Terminated: a stack's estimator or controller hit a numerical error.
     StackError = 10,
-    /// Terminated: a failure the closed loop reported that none of the codes above names.
-    OtherFailure = 11,
 }
 
 /// One row of [`END_REASONS`].
@@ -48,7 +48,7 @@ pub struct EndReasonInfo {
 }
 
 /// Every end reason in code order: `END_REASONS[code].reason as u8 == code`.
-pub const END_REASONS: [EndReasonInfo; 12] = {
+pub const END_REASONS: [EndReasonInfo; 11] = {
     use EndReason as R;
     const fn row(
         reason: EndReason,
@@ -120,12 +120,6 @@ pub const END_REASONS: [EndReasonInfo; 12] = {
             "terminated",
             "a stack's estimator or controller hit a numerical error",
         ),
-        row(
-            R::OtherFailure,
-            "other_failure",
-            "terminated",
-            "a failure of the closed loop that no other code names",
-        ),
     ]
 };
 
@@ -140,28 +134,18 @@ impl EndReason {
         &END_REASONS[self as usize]
     }
 
-    /// The reason of a failure message of the closed loop (`ClosedLoop::failure`), read from
-    /// the message's fixed opening; a message none of them opens is [`EndReason::OtherFailure`].
-    pub fn of_failure(message: &str) -> Self {
-        // The openings the closed loop's failure checks write (`closed_loop::failure`,
-        // `closed_loop::world`, the leader's replanning, a stack error caught per period).
-        const OPENINGS: [(&str, EndReason); 8] = [
-            ("crash:", EndReason::Crash),
-            ("diverged: non-finite", EndReason::NonFinite),
-            ("diverged: c2", EndReason::TrackingError),
-            ("excessive tilt:", EndReason::Tilt),
-            ("leader cable slack", EndReason::SlackCable),
-            ("follower cable slack", EndReason::SlackCable),
-            ("collision:", EndReason::Collision),
-            ("replanning failed", EndReason::ReplanFailed),
-        ];
-        if message.starts_with("error:") {
-            return EndReason::StackError;
+    /// The code of a failure of the closed loop, by its kind: each kind has its own code.
+    pub fn of_failure(kind: FailureKind) -> Self {
+        match kind {
+            FailureKind::Crash => EndReason::Crash,
+            FailureKind::NonFinite => EndReason::NonFinite,
+            FailureKind::TrackingError => EndReason::TrackingError,
+            FailureKind::Tilt => EndReason::Tilt,
+            FailureKind::SlackCable => EndReason::SlackCable,
+            FailureKind::Collision => EndReason::Collision,
+            FailureKind::ReplanFailed => EndReason::ReplanFailed,
+            FailureKind::StackError => EndReason::StackError,
         }
-        OPENINGS
-            .iter()
-            .find(|(opening, _)| message.starts_with(opening))
-            .map_or(EndReason::OtherFailure, |(_, r)| *r)
     }
 }
 
@@ -211,50 +195,28 @@ mod tests {
     }
 
     #[test]
-    fn failure_messages_map_onto_their_codes() {
-        // One message of each kind, as the closed loop writes them.
-        let cases = [
-            (
-                "crash: a body reached the ground at t = 3.10 s",
-                EndReason::Crash,
-            ),
-            (
-                "diverged: non-finite state (payload.velocity, first at t = 0.020 s) at t = 0.02 s",
-                EndReason::NonFinite,
-            ),
-            (
-                "diverged: c2 is 5.01 m from its reference at t = 6.12 s",
-                EndReason::TrackingError,
-            ),
-            (
-                "excessive tilt: leader at 61 deg at t = 2.00 s",
-                EndReason::Tilt,
-            ),
-            (
-                "follower cable slack for more than 0.5 s at t = 4.00 s",
-                EndReason::SlackCable,
-            ),
-            (
-                "leader cable slack for more than 0.5 s at t = 4.00 s",
-                EndReason::SlackCable,
-            ),
-            (
-                "collision: the leader UAV hit an obstacle (or left the map) at (1.00, 2.00)",
-                EndReason::Collision,
-            ),
-            (
-                "replanning failed at t = 3.00 s: no path",
-                EndReason::ReplanFailed,
-            ),
-            (
-                "error: UKF failure: not positive definite",
-                EndReason::StackError,
-            ),
-            ("something new", EndReason::OtherFailure),
+    fn every_failure_kind_has_its_own_terminating_code() {
+        use FailureKind as K;
+        let kinds = [
+            K::Crash,
+            K::NonFinite,
+            K::TrackingError,
+            K::Tilt,
+            K::SlackCable,
+            K::Collision,
+            K::ReplanFailed,
+            K::StackError,
         ];
-        for (message, reason) in cases {
-            assert_eq!(EndReason::of_failure(message), reason, "{message}");
+        let mut codes: Vec<u8> = kinds
+            .iter()
+            .map(|k| EndReason::of_failure(*k).code())
+            .collect();
+        for code in &codes {
+            assert_eq!(END_REASONS[*code as usize].outcome, "terminated");
         }
+        codes.sort();
+        codes.dedup();
+        assert_eq!(codes.len(), kinds.len());
     }
 
     #[test]

@@ -208,8 +208,8 @@ impl EpisodeCore {
         }
         let ending = if let Some(e) = error {
             Ending::of(EndReason::StackError, format!("error: {e}"))
-        } else if let Some(f) = ep.lp.failure() {
-            Ending::of(EndReason::of_failure(f), f.to_string())
+        } else if let (Some(kind), Some(f)) = (ep.lp.failure_kind(), ep.lp.failure()) {
+            Ending::of(EndReason::of_failure(kind), f.to_string())
         } else if ep.lp.done() {
             Ending::of(EndReason::EndOfScenario, "end of scenario".to_string())
         } else if time_up(&ep.lp) {

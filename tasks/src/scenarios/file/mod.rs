@@ -239,15 +239,7 @@ fn world_of(
             ),
         );
     }
-    let defaults = PlanningSpec {
-        v_max: 1.0,
-        waypoint_spacing: 1.5,
-        bounds: ForceBounds::experiment(),
-        min_radius: 3.0,
-        margin: 1.0,
-        propeller_radius: 0.1,
-        bar_radius: 0.02,
-    };
+    let defaults = PlanningSpec::default();
     let planning = match &w.planning {
         None => defaults,
         Some(p) => planning_of(r, p, defaults)?,
