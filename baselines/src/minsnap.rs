@@ -40,9 +40,11 @@ const PEAK_SAMPLES_PER_SEGMENT: usize = 256;
 
 /// Most pieces (segments between waypoints) of one trajectory. The KKT system of eq 74 is dense,
 /// about 16 rows a piece, and its full-pivot LU costs the cube of that: measured on this
-/// project's 2-core machines, 16 pieces solve in 0.02 s, 64 in about 2 s, 128 in about 30 s.
-/// Sixty-four keep every construction (a retimed reference solves twice) within seconds and
-/// the matrix within a megabyte; a longer flight is a sequence of references (a switch, a replan).
+/// project's 2-core machines (`cargo run --release -p tandemlift-baselines --example
+/// minsnap_pieces`), 16 pieces solve in about 5 ms and 64 in about 0.3 s (0.3-1.7 s as the
+/// machine is loaded); twice the pieces cost about eight times as long. Sixty-four keep every
+/// construction (a retimed reference solves twice, an episode's reset once more) within seconds and
+/// the matrix at about 8 MB; a longer flight is a sequence of references (a switch, a replan).
 pub const MAX_PIECES: usize = 64;
 
 /// Why a minimum-snap trajectory cannot be built.
