@@ -87,3 +87,18 @@ def test_gym_env_on_obstacles_runs_and_terminates_on_collision():
     message = env.unwrapped.end_message
     assert message.startswith("collision: "), message
     env.close()
+
+
+def test_the_obstacle_sensor_is_set_from_the_world_file(tmp_path, capsys):
+    """``[sensors.obstacles]`` reaches the leader's sensor: with a range of a millimetre it never
+    sees the popup in time, does not replan and hits it; a bad value names its key and line."""
+    blind = tmp_path / "blind.toml"
+    blind.write_text('extends = "popup"\n[sensors.obstacles]\nrange = 0.001\n')
+    assert main(["run", str(blind), "--out", str(tmp_path / "b"), "--no-plots"]) == 1
+    metrics = json.loads((tmp_path / "b" / "metrics.json").read_text())
+    assert metrics["replans"] == 0 and metrics["failure"].startswith("collision")
+    capsys.readouterr()
+    blind.write_text('extends = "popup"\n[sensors.obstacles]\nnoise_std = 1e6\n')
+    assert main(["run", str(blind), "--out", str(tmp_path / "c"), "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert "sensors.obstacles.noise_std" in err and "line 3 of" in err, err

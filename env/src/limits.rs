@@ -109,6 +109,8 @@ pub const PAYLOAD_LENGTH: Range = Range::new(0.01, 20.0, "m");
 /// rate (dt = 0.1 ms), where a sensor samples every step anyway.
 pub const RATE_HZ: Range = Range::new(0.1, 1e4, "Hz");
 pub const NOISE_POSITION: Range = Range::new(0.0, 10.0, "m");
+/// The obstacle sensor's range: a millimetre to ten kilometres, the tasks' coordinates.
+pub const OBSTACLE_RANGE: Range = Range::new(1e-3, 1e4, "m");
 pub const NOISE_VELOCITY: Range = Range::new(0.0, 10.0, "m/s");
 /// Attitude and payload orientation: the std of a small error rotation, so at most 1 rad.
 pub const NOISE_ATTITUDE: Range = Range::new(0.0, 1.0, "rad");
@@ -165,6 +167,9 @@ pub const TABLE: &[(&str, &str, Range)] = &[
     (UAV_SENSORS, "attitude.noise_std", NOISE_ATTITUDE),
     (UAV_SENSORS, "gyro.noise_std", NOISE_GYRO),
     (UAV_SENSORS, "accel.noise_std", NOISE_ACCEL),
+    ("[sensors.obstacles]", "rate_hz", RATE_HZ),
+    ("[sensors.obstacles]", "range", OBSTACLE_RANGE),
+    ("[sensors.obstacles]", "noise_std", NOISE_POSITION),
     ("[sensors.payload_imu]", "rate_hz", RATE_HZ),
     ("[sensors.payload_imu]", "orientation_std", NOISE_ATTITUDE),
     ("[sensors.payload_imu]", "gyro_std", NOISE_GYRO),

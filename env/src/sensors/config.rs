@@ -1,6 +1,7 @@
 //! The settings of every sensor: rate and noise, the `paper` and `none` presets, and their checks
 //! against [`crate::limits`]. The file form (a preset plus overrides) is [`super::raw`].
 
+use super::obstacles::ObstacleSensorSettings;
 use crate::error::Result;
 use crate::limits::{self, Range};
 use crate::truth::UavId;
@@ -105,6 +106,8 @@ pub struct SensorConfig {
     pub leader: UavSensorConfig,
     pub follower: UavSensorConfig,
     pub payload_imu: PayloadImuConfig,
+    /// The leader's obstacle sensor (planning tasks).
+    pub obstacles: ObstacleSensorSettings,
 }
 
 impl Default for SensorConfig {
@@ -152,6 +155,7 @@ impl SensorConfig {
                 gyro_std: 0.0081_f64.sqrt(),
                 accel_std: 1.0,
             },
+            obstacles: ObstacleSensorSettings::default(),
         }
     }
 
@@ -190,7 +194,8 @@ impl SensorConfig {
     pub fn validate(&self) -> Result<()> {
         self.leader.validate("leader")?;
         self.follower.validate("follower")?;
-        self.payload_imu.validate()
+        self.payload_imu.validate()?;
+        self.obstacles.validate()
     }
 }
 

@@ -51,7 +51,7 @@ pub use config::{
     DEFAULT_MOCAP_RATE_HZ, DEFAULT_PAYLOAD_IMU_RATE_HZ,
 };
 pub use ids::{SensorId, UavSensorKind};
-pub use obstacles::{ObstacleSensor, ObstacleSensorConfig};
+pub use obstacles::{ObstacleSensor, ObstacleSensorConfig, ObstacleSensorSettings};
 pub use payload_imu::PayloadImu;
 pub use uav::UavSensors;
 

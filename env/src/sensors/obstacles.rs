@@ -10,14 +10,11 @@
 
 use super::channel::period_steps;
 use crate::error::Result;
-use crate::limits::{self, Range};
+use crate::limits;
 use crate::measurements::{ObstacleBox, ObstacleMeasurements, Sample};
 use crate::rng::{self, Rng};
 use crate::truth::GroundTruth;
 use nalgebra::Vector2;
-
-/// The admissible sensing range \[m\].
-const RANGE: Range = Range::new(1e-3, 1e4, "m");
 
 /// Rate, range and noise of the obstacle sensor.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,10 +43,51 @@ impl ObstacleSensorConfig {
     pub fn validate(&self) -> Result<()> {
         limits::RATE_HZ.check("sensors.obstacles.rate_hz", self.rate_hz)?;
         if let Some(r) = self.range {
-            RANGE.check("sensors.obstacles.range", r)?;
+            limits::OBSTACLE_RANGE.check("sensors.obstacles.range", r)?;
         }
         limits::NOISE_POSITION.check("sensors.obstacles.noise_std", self.noise_std)?;
         Ok(())
+    }
+}
+
+/// The obstacle sensor as a world file sets it (`[sensors.obstacles]`): its rate (None: once
+/// every outer period of the leader's stack, when the stack reads it), its range and its noise.
+/// The default, every outer period with no range and no noise, reports exactly the obstacles
+/// present.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct ObstacleSensorSettings {
+    /// Sampling rate \[Hz\]; None: the leader's outer rate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate_hz: Option<f64>,
+    /// Largest horizontal distance \[m\] from the leader UAV to a box it sees; None: any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub range: Option<f64>,
+    /// Std of the noise on each corner coordinate \[m\].
+    pub noise_std: f64,
+}
+
+impl ObstacleSensorSettings {
+    /// The sensor's configuration for a leader whose outer period is `period` \[s\].
+    pub fn config(&self, period: f64) -> ObstacleSensorConfig {
+        ObstacleSensorConfig {
+            rate_hz: self.rate_hz.unwrap_or(1.0 / period),
+            range: self.range,
+            noise_std: self.noise_std,
+        }
+    }
+
+    /// Checks what is given; errors name `sensors.obstacles.<field>`.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(r) = self.rate_hz {
+            limits::RATE_HZ.check("sensors.obstacles.rate_hz", r)?;
+        }
+        // The outer rate stands in for an absent rate (it is valid whatever the period).
+        ObstacleSensorConfig {
+            rate_hz: self.rate_hz.unwrap_or(100.0),
+            range: self.range,
+            noise_std: self.noise_std,
+        }
+        .validate()
     }
 }
 

@@ -33,11 +33,20 @@ struct RawImu {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
+struct RawObstacles {
+    rate_hz: Option<f64>,
+    range: Option<f64>,
+    noise_std: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawSensorConfig {
     preset: Option<String>,
     leader: Option<RawUav>,
     follower: Option<RawUav>,
     payload_imu: Option<RawImu>,
+    obstacles: Option<RawObstacles>,
 }
 
 fn apply_spec(spec: &mut SensorSpec, raw: Option<RawSpec>) {
@@ -79,6 +88,12 @@ impl TryFrom<RawSensorConfig> for SensorConfig {
             p.orientation_std = r.orientation_std.unwrap_or(p.orientation_std);
             p.gyro_std = r.gyro_std.unwrap_or(p.gyro_std);
             p.accel_std = r.accel_std.unwrap_or(p.accel_std);
+        }
+        if let Some(r) = raw.obstacles {
+            let o = &mut cfg.obstacles;
+            o.rate_hz = r.rate_hz.or(o.rate_hz);
+            o.range = r.range.or(o.range);
+            o.noise_std = r.noise_std.unwrap_or(o.noise_std);
         }
         Ok(cfg)
     }

@@ -192,6 +192,7 @@ impl ClosedLoop {
                 Some(WorldState::new(
                     w,
                     plant.leader.arm_length,
+                    &spec.env.sensors.obstacles,
                     period,
                     sim.dt(),
                     seed,

@@ -8,7 +8,7 @@ use crate::scenarios::ObstacleWorld;
 use nalgebra::Vector2;
 use serde::Serialize;
 use tandemlift_baselines::planning::{DistanceField, OccupancyMap, PlanError, PlanRecord, Pose};
-use tandemlift_env::sensors::{ObstacleSensor, ObstacleSensorConfig};
+use tandemlift_env::sensors::{ObstacleSensor, ObstacleSensorSettings};
 use tandemlift_env::{GroundTruth, ObstacleBox, ObstacleMeasurements};
 
 /// A popped-up obstacle and when the leader detected it.
@@ -113,18 +113,20 @@ fn disc_hits(map: &OccupancyMap, field: &DistanceField, c: Vector2<f64>, r: f64)
 }
 
 impl WorldState {
-    /// The world of `spec` for UAVs of arm length `quad_arm`, its obstacle sensor sampling every
-    /// outer `period` of physics step `dt`, its noise stream from `seed`.
+    /// The world of `spec` for UAVs of arm length `quad_arm`, its obstacle sensor set by
+    /// `sensor` (by default sampling every outer `period`) at physics step `dt`, its noise stream
+    /// from `seed`.
     pub(crate) fn new(
         spec: &ObstacleWorld,
         quad_arm: f64,
+        sensor: &ObstacleSensorSettings,
         period: f64,
         dt: f64,
         seed: u64,
     ) -> Result<Self, TaskError> {
         let truth_map = (*spec.map).clone();
         let truth_field = truth_map.distance_field();
-        let sensor = ObstacleSensor::new(&ObstacleSensorConfig::every_period(period), dt, seed)?;
+        let sensor = ObstacleSensor::new(&sensor.config(period), dt, seed)?;
         Ok(Self {
             truth_field,
             truth_map,
