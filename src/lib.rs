@@ -54,8 +54,9 @@ impl BaselineRun {
     /// Simulate `seconds` more of flight (or up to the scenario's end).
     fn advance(&mut self, py: Python<'_>, seconds: f64) -> PyResult<()> {
         if !(seconds.is_finite() && seconds > 0.0) {
-            return Err(TandemLiftError::new_err(format!(
-                "advance(seconds): seconds must be finite and > 0, got {seconds}"
+            return Err(errors::to_py(tandemlift_tasks::TaskError::invalid(
+                "seconds",
+                format!("advance(seconds): must be finite and > 0, got {seconds}"),
             )));
         }
         let inner = &mut self.inner;

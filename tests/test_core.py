@@ -139,3 +139,9 @@ def test_run_baseline_defaults_to_the_environments_gains():
     with pytest.raises(ValueError, match="gains") as e:
         tandemlift.run_baseline("S", gains="fast")
     assert isinstance(e.value, TandemLiftError)
+
+
+def test_a_bad_duration_is_an_invalid_argument():
+    run = _core.BaselineRun("figure8")
+    with pytest.raises(_core.InvalidArgumentError, match="invalid argument `seconds`"):
+        run.advance(-1.0)

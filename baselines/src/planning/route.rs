@@ -56,21 +56,34 @@ impl Default for PlanningSpec {
 }
 
 impl PlanningSpec {
-    /// Every field finite and positive; errors name `world.planning.<field>`.
+    /// Every field finite, the speeds, spacing and radius > 0, the clearances >= 0 and the bounds
+    /// an interval; errors name `world.planning.<field>`.
     pub fn validate(&self) -> Result<(), PlanError> {
+        let bad = |name: &str, reason: String| PlanError::InvalidSpec {
+            field: format!("world.planning.{name}"),
+            reason,
+        };
         for (name, v) in [
             ("v_max", self.v_max),
             ("waypoint_spacing", self.waypoint_spacing),
             ("min_radius", self.min_radius),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(PlanError::InvalidSpec {
-                    field: format!("world.planning.{name}"),
-                    reason: format!("must be finite and > 0, got {v}"),
-                });
+                return Err(bad(name, format!("must be finite and > 0, got {v}")));
             }
         }
-        Ok(())
+        for (name, v) in [
+            ("margin", self.margin),
+            ("propeller_radius", self.propeller_radius),
+            ("bar_radius", self.bar_radius),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(name, format!("must be finite and >= 0, got {v}")));
+            }
+        }
+        self.bounds
+            .validate()
+            .map_err(|e| bad("bounds", e.to_string()))
     }
 }
 
