@@ -72,7 +72,7 @@ impl QuadParams {
     }
 
     /// Checks every field against its range in [`crate::limits`]; `name` prefixes the field
-    /// names in errors (e.g. "leader").
+    /// names in errors (e.g. "plant.leader": a field is named by its key path in a scenario file).
     pub fn validate(&self, name: &str) -> Result<()> {
         limits::QUAD_MASS.check(&format!("{name}.mass"), self.mass)?;
         for (i, v) in self.inertia.iter().enumerate() {
@@ -171,14 +171,14 @@ impl PayloadParams {
     /// Checks every field against its range in [`crate::limits`], and that the bar's principal
     /// moments (ixx, izz, izz) are those of a rigid body (ixx <= 2 izz).
     pub fn validate(&self) -> Result<()> {
-        limits::PAYLOAD_MASS.check("payload.mass", self.mass)?;
-        limits::PAYLOAD_INERTIA.check("payload.izz", self.izz)?;
-        limits::PAYLOAD_INERTIA.check("payload.ixx", self.ixx)?;
+        limits::PAYLOAD_MASS.check("plant.payload.mass", self.mass)?;
+        limits::PAYLOAD_INERTIA.check("plant.payload.izz", self.izz)?;
+        limits::PAYLOAD_INERTIA.check("plant.payload.ixx", self.ixx)?;
         let [a, b, c] = self.principal_inertia();
-        error::inertia("payload.inertia (ixx, izz, izz)", a, b, c)?;
-        limits::PAYLOAD_LENGTH.check("payload.length", self.length)?;
-        limits::PAYLOAD_LENGTH.check("payload.cable_leader", self.cable_leader)?;
-        limits::PAYLOAD_LENGTH.check("payload.cable_follower", self.cable_follower)?;
+        error::inertia("plant.payload.inertia (ixx, izz, izz)", a, b, c)?;
+        limits::PAYLOAD_LENGTH.check("plant.payload.length", self.length)?;
+        limits::PAYLOAD_LENGTH.check("plant.payload.cable_leader", self.cable_leader)?;
+        limits::PAYLOAD_LENGTH.check("plant.payload.cable_follower", self.cable_follower)?;
         Ok(())
     }
 }
@@ -222,8 +222,8 @@ impl PlantConfig {
         limits::SOLVER_ITERATIONS
             .check("plant.solver_iterations", self.solver_iterations as f64)?;
         limits::GRAVITY.check("plant.gravity", self.gravity)?;
-        self.leader.validate("leader")?;
-        self.follower.validate("follower")?;
+        self.leader.validate("plant.leader")?;
+        self.follower.validate("plant.follower")?;
         self.payload.validate()?;
         Ok(())
     }

@@ -23,6 +23,7 @@ maps its own UAV's observation to its own action.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -204,16 +205,19 @@ def load_pair(
     return Lineup.pair(lead, follow, name)
 
 
-class Flight:
+class Flight(ABC):
     """A lineup's env seen as a batch of episodes: ``reset(seeds)``, then ``step()`` (every seat
     acts, the env steps) returns the sub-envs whose episode ended in that step, whose
-    ``metrics(i)`` and ``trace(i)`` are then read before anything else steps."""
+    ``metrics(i)`` and ``trace(i)`` are then read before anything else steps. One kind for a
+    single-agent lineup, one for a team: :meth:`Lineup.fly` picks it."""
 
+    @abstractmethod
     def reset(self, seeds: list[int]) -> None:
-        raise NotImplementedError
+        """Starts one episode per sub-env, sub-env ``i`` seeded ``seeds[i]``."""
 
+    @abstractmethod
     def step(self) -> list[int]:
-        raise NotImplementedError
+        """Every seat acts and the env steps; the sub-envs whose episode ended in it."""
 
     def metrics(self, i: int) -> dict[str, Any]:
         return self.core.metrics(i)

@@ -174,18 +174,11 @@ fn relocate(
     from: &std::collections::BTreeMap<String, usize>,
     label: &str,
 ) -> TaskError {
-    // The world's validators name fields below their table (`payload.mass` for
-    // `plant.payload.mass`).
+    // Every validator names a field by its key path in the file (`plant.payload.mass`).
     let place = |field: &str| {
-        ["", "plant.", "sensors.", "disturbance."]
-            .iter()
-            .map(|table| format!("{table}{field}"))
-            .find_map(|key| {
-                let i = extends::setter(&key, from)?;
-                let layer = &layers[i].0;
-                let line = extends::line_of_key(&extends::without_extends(&layer.text), &key)?;
-                Some(format!("line {line} of {}", layer.origin))
-            })
+        let layer = &layers[extends::setter(field, from)?].0;
+        let line = extends::line_of_key(&extends::without_extends(&layer.text), field)?;
+        Some(format!("line {line} of {}", layer.origin))
     };
     match e {
         TaskError::Invalid { field, reason } => {
