@@ -44,7 +44,7 @@ impl BaselineRun {
             let choice = GainChoice::parse(gains).map_err(tandemlift_tasks::TaskError::from)?;
             let mut spec = scenarios::by_name_with(scenario, choice)?;
             if let Some(path) = scenario_file {
-                spec.load_env_file(std::path::Path::new(path))?;
+                spec.load_world_file(std::path::Path::new(path))?;
             }
             ClosedLoop::new(&spec, seed)
         })?;

@@ -332,7 +332,7 @@ impl NativeVecEnv {
     #[getter]
     fn agent_names(&self) -> Vec<&'static str> {
         match &self.batch {
-            AnyBatch::Single(b) => vec![b.envs()[0].config().role.name()],
+            AnyBatch::Single(b) => vec![b.envs()[0].config().agent.role.name()],
             AnyBatch::Team(_) => AGENTS.iter().map(|r| r.name()).collect(),
         }
     }

@@ -18,8 +18,8 @@ use std::hint::black_box;
 use std::time::Instant;
 use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::plant::{InitialPose, Plant, RapierWorld};
-use tandemlift_env::scenario::Scenario;
 use tandemlift_env::sim::Sim;
+use tandemlift_env::world::World;
 use tandemlift_env::PlantConfig;
 
 /// The bare world: the same bodies, masses, ropes and integration parameters as the plant, in the
@@ -141,7 +141,7 @@ fn paper_sim() -> Sim {
             std::process::exit(1);
         }
     };
-    let scenario = Scenario {
+    let scenario = World {
         disturbance,
         ..Default::default()
     };

@@ -29,9 +29,9 @@ pub enum EnvError {
         iyy: f64,
         izz: f64,
     },
-    /// A scenario file that cannot be parsed or fails validation.
+    /// A world file (the world tables of a task file) that cannot be parsed or fails validation.
     #[error("malformed scenario: {0}")]
-    Scenario(String),
+    WorldFile(String),
     /// A command (rotor speeds, forces) containing NaN or infinity.
     #[error("invalid command `{field}`: {reason}")]
     Command { field: String, reason: String },

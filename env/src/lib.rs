@@ -8,7 +8,7 @@
 //! - [`truth`]: ground truth, for tests, rewards and metrics only.
 //! - [`measurements`]: what sensors report, the only input of the onboard stacks.
 //! - [`sensors`], [`disturbance`], [`wind`]: sensor models, disturbances, Dryden wind.
-//! - [`scenario`]: the TOML scenario file (plant, sensors, disturbances).
+//! - [`world`]: the World of a task (plant, sensors, disturbances) and its TOML tables.
 //! - [`sim`]: plant + disturbances + sensors, one object stepped by the closed loop.
 //!
 //! Everything that simulates the world, ground truth included, is behind the default feature
@@ -27,8 +27,6 @@ pub mod plant;
 pub mod rng;
 pub mod rotor;
 #[cfg(feature = "world")]
-pub mod scenario;
-#[cfg(feature = "world")]
 pub mod sensors;
 #[cfg(feature = "world")]
 pub mod sim;
@@ -36,6 +34,8 @@ pub mod sim;
 pub mod truth;
 #[cfg(feature = "world")]
 pub mod wind;
+#[cfg(feature = "world")]
+pub mod world;
 
 pub use error::{EnvError, Result};
 pub use measurements::{

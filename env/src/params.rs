@@ -237,7 +237,7 @@ pub(crate) type Preset<'a, T> = (&'a str, fn() -> T);
 pub(crate) fn preset<T>(kind: &str, name: &str, presets: [Preset<'_, T>; 2]) -> Result<T> {
     match presets.iter().find(|(n, _)| *n == name) {
         Some((_, make)) => Ok(make()),
-        None => Err(EnvError::Scenario(format!(
+        None => Err(EnvError::WorldFile(format!(
             "unknown {kind} preset `{name}` (expected `{}` or `{}`)",
             presets[0].0, presets[1].0
         ))),

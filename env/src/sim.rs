@@ -11,9 +11,9 @@ use crate::disturbance::{DisturbanceStep, Disturbances};
 use crate::error::Result;
 use crate::measurements::{FollowerInputs, LeaderInputs};
 use crate::plant::{InitialPose, Plant};
-use crate::scenario::Scenario;
 use crate::sensors::{Dropouts, PayloadImu, SensorId, UavSensorKind, UavSensors};
 use crate::truth::{BodyId, GroundTruth, UavId};
+use crate::world::World;
 use nalgebra::Vector3;
 
 /// Plant, disturbance generators and sensor models of one run.
@@ -30,23 +30,23 @@ pub struct Sim {
 }
 
 impl Sim {
-    /// Validates `scenario`, builds the plant in `init` and takes every sensor's first sample
+    /// Validates `world`, builds the plant in `init` and takes every sensor's first sample
     /// (time 0), so the inputs are populated before the first step.
-    pub fn new(scenario: &Scenario, init: InitialPose, seed: u64) -> Result<Sim> {
-        scenario.validate()?;
-        let plant = Plant::new(scenario.plant.clone(), init)?;
+    pub fn new(world: &World, init: InitialPose, seed: u64) -> Result<Sim> {
+        world.validate()?;
+        let plant = Plant::new(world.plant.clone(), init)?;
         let dt = plant.dt();
-        let dist = &scenario.disturbance;
+        let dist = &world.disturbance;
         let uav = |id: UavId| {
             let dropouts: [Dropouts; 5] =
                 UavSensorKind::ALL.map(|k| dist.dropouts_of(SensorId::of_uav(id, k)));
-            UavSensors::new(id, scenario.sensors.uav(id), dt, seed, dropouts)
+            UavSensors::new(id, world.sensors.uav(id), dt, seed, dropouts)
         };
         let mut sim = Sim {
             disturbances: Disturbances::new(dist, dt, seed)?,
             uav_sensors: [uav(UavId::Leader), uav(UavId::Follower)],
             payload_imu: PayloadImu::new(
-                &scenario.sensors.payload_imu,
+                &world.sensors.payload_imu,
                 dt,
                 seed,
                 dist.dropouts_of(SensorId::PayloadImu),

@@ -14,7 +14,7 @@
 //! 1. Parser: a TOML document built from the scenario file's real tables and keys, each value
 //!    drawn valid (inside its documented range, `tandemlift_env::limits`) or not (NaN, inf,
 //!    huge, negative, out of range, a wrong type, an array of the wrong length), plus unknown
-//!    keys and tables and missing required keys. `Scenario::from_toml_str` must never panic; it
+//!    keys and tables and missing required keys. `World::from_toml_str` must never panic; it
 //!    returns `Ok` with a scenario that validates and round-trips, or an `Err` whose message
 //!    names one of the keys the generator made invalid; with nothing invalid it must be `Ok`,
 //!    and with a value that no range or type admits (NaN, 1e300, an array of 4) an `Err`.
@@ -30,7 +30,7 @@ use proptest::test_runner::{Config, FileFailurePersistence, TestCaseError, TestR
 use std::sync::atomic::{AtomicU64, Ordering};
 use tandemlift_env::limits::{self, Range};
 use tandemlift_env::plant::{InitialPose, Plant};
-use tandemlift_env::scenario::Scenario;
+use tandemlift_env::world::World;
 use tandemlift_env::{BodyId, PlantConfig, UavId};
 
 /// Cases per property in the fast profile.
@@ -646,7 +646,7 @@ fn parser_never_panics_and_errors_name_the_key() {
     let (accepted, refused) = (AtomicU64::new(0), AtomicU64::new(0));
     run("scenario parser", doc_plan(), |plan| {
         let (text, suspects, surely) = document(&plan);
-        match Scenario::from_toml_str(&text) {
+        match World::from_toml_str(&text) {
             Ok(s) => {
                 accepted.fetch_add(1, Ordering::Relaxed);
                 prop_assert!(
@@ -659,7 +659,7 @@ fn parser_never_panics_and_errors_name_the_key() {
                     s.validate().is_ok(),
                     "accepted an invalid scenario:\n{text}"
                 );
-                let back = Scenario::from_toml_str(&s.to_toml_string().unwrap());
+                let back = World::from_toml_str(&s.to_toml_string().unwrap());
                 prop_assert_eq!(back.as_ref().ok(), Some(&s), "round trip of\n{}", text);
             }
             Err(e) => {

@@ -1,11 +1,11 @@
 //! Reading scenario files: only regular files of at most `MAX_FILE_BYTES` are read. A FIFO used
-//! to block `Scenario::from_file` forever and `/dev/zero` to exhaust memory.
+//! to block `World::from_file` forever and `/dev/zero` to exhaust memory.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::mpsc;
 use std::time::Duration;
-use tandemlift_env::scenario::{Scenario, MAX_FILE_BYTES};
+use tandemlift_env::world::{World, MAX_FILE_BYTES};
 use tandemlift_env::EnvError;
 
 /// A fresh directory under the system's temp dir, removed on drop.
@@ -30,20 +30,20 @@ impl Drop for TempDir {
     }
 }
 
-/// `Scenario::from_file(path)` on another thread, failing the test instead of hanging it.
-fn read_with_timeout(path: &Path) -> tandemlift_env::Result<Scenario> {
+/// `World::from_file(path)` on another thread, failing the test instead of hanging it.
+fn read_with_timeout(path: &Path) -> tandemlift_env::Result<World> {
     let (tx, rx) = mpsc::channel();
     let p = path.to_path_buf();
     std::thread::spawn(move || {
-        let _ = tx.send(Scenario::from_file(&p));
+        let _ = tx.send(World::from_file(&p));
     });
     rx.recv_timeout(Duration::from_secs(10))
-        .unwrap_or_else(|_| panic!("Scenario::from_file({}) blocked", path.display()))
+        .unwrap_or_else(|_| panic!("World::from_file({}) blocked", path.display()))
 }
 
-fn scenario_message(r: tandemlift_env::Result<Scenario>) -> String {
+fn scenario_message(r: tandemlift_env::Result<World>) -> String {
     match r {
-        Err(EnvError::Scenario(m)) => m,
+        Err(EnvError::WorldFile(m)) => m,
         other => panic!("expected a scenario error, got {other:?}"),
     }
 }

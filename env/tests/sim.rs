@@ -4,17 +4,17 @@
 use nalgebra::Vector3;
 use tandemlift_env::disturbance::{DisturbanceConfig, DropoutWindow, ImpulseConfig};
 use tandemlift_env::plant::InitialPose;
-use tandemlift_env::scenario::Scenario;
 use tandemlift_env::sensors::{SensorConfig, SensorId};
 use tandemlift_env::sim::Sim;
+use tandemlift_env::world::World;
 use tandemlift_env::{FollowerInputs, GroundTruth, LeaderInputs, UavId};
 
 /// The paper's run 3 noise and disturbances plus turbulent wind, drag and a push.
-fn noisy_scenario() -> Scenario {
-    let mut s = Scenario {
+fn noisy_scenario() -> World {
+    let mut s = World {
         sensors: SensorConfig::paper(),
         disturbance: DisturbanceConfig::paper_run(3).unwrap(),
-        ..Scenario::default()
+        ..World::default()
     };
     s.disturbance.wind.mean = [1.0, 0.5, 0.0];
     s.disturbance.wind.sigma = [0.3, 0.3, 0.1];
@@ -36,7 +36,7 @@ fn hover(sim: &mut Sim) {
 
 type Record = (GroundTruth, LeaderInputs, FollowerInputs);
 
-fn run(scenario: &Scenario, seed: u64, seconds: f64) -> Vec<Record> {
+fn run(scenario: &World, seed: u64, seconds: f64) -> Vec<Record> {
     let mut sim = Sim::new(scenario, InitialPose::default(), seed).unwrap();
     hover(&mut sim);
     let n = (seconds / sim.dt()).round() as usize;
@@ -82,10 +82,10 @@ fn one_seed_fixes_everything_and_seeds_differ() {
 #[test]
 fn preset_none_reports_the_truth_exactly() {
     // Random forces and a push make everything move and rotate; the sensors stay exact.
-    let mut s = Scenario {
+    let mut s = World {
         sensors: SensorConfig::none(),
         disturbance: DisturbanceConfig::paper_run(3).unwrap(),
-        ..Scenario::default()
+        ..World::default()
     };
     s.disturbance.impulses.push(ImpulseConfig {
         time: 0.05,
@@ -149,9 +149,9 @@ fn preset_none_reports_the_truth_exactly() {
 
 #[test]
 fn payload_imu_at_rest_reads_plus_g_in_its_own_frame() {
-    let s = Scenario {
+    let s = World {
         sensors: SensorConfig::none(),
-        ..Scenario::default()
+        ..World::default()
     };
     let init = InitialPose {
         c2: Vector3::new(0.0, 0.0, 1.5),
@@ -184,9 +184,9 @@ fn payload_imu_at_rest_reads_plus_g_in_its_own_frame() {
 
 #[test]
 fn scenario_dropout_and_impulse_reach_the_plant() {
-    let mut s = Scenario {
+    let mut s = World {
         sensors: SensorConfig::none(),
-        ..Scenario::default()
+        ..World::default()
     };
     s.disturbance.dropouts.push(DropoutWindow {
         sensor: SensorId::FollowerVelocity,

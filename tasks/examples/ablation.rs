@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for mode in ["UKFs", "UKFs, noiseless sensors", "ground truth"] {
                 let mut spec = scenarios::by_name_with(name, gains)?;
                 if mode == "UKFs, noiseless sensors" {
-                    spec.env.sensors = SensorConfig::preset("none")?;
+                    spec.world.sensors = SensorConfig::preset("none")?;
                 }
                 let truth = mode == "ground truth";
                 let mut sums = [0.0; METRICS.len()];

@@ -77,7 +77,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         spec.timing.outer_steps = o.parse()?;
     }
     if let Ok(p) = std::env::var("TL_SENSORS") {
-        spec.env.sensors = tandemlift_env::sensors::SensorConfig::preset(&p)?;
+        spec.world.sensors = tandemlift_env::sensors::SensorConfig::preset(&p)?;
     }
     let mut run = ClosedLoop::new(&spec, seed)?;
     run.use_true_estimates(std::env::var("TL_TRUE_ESTIMATES").is_ok());

@@ -6,9 +6,9 @@
 use tandemlift_baselines::planning::Pose;
 use tandemlift_baselines::reference::Reference;
 use tandemlift_tasks::closed_loop::ClosedLoop;
-use tandemlift_tasks::scenarios::{self, ScenarioSpec};
+use tandemlift_tasks::scenarios::{self, Task};
 
-fn fly(spec: &ScenarioSpec, seed: u64) -> ClosedLoop {
+fn fly(spec: &Task, seed: u64) -> ClosedLoop {
     let mut run = ClosedLoop::new(spec, seed).expect("the scenario builds");
     run.advance(f64::INFINITY).expect("the run completes");
     run
@@ -33,7 +33,7 @@ fn obstacles_reaches_the_goal_without_collision() {
 #[test]
 fn popup_is_avoided_by_replanning() {
     let spec = scenarios::by_name("popup").unwrap();
-    let popup = spec.world.as_ref().unwrap().popups[0];
+    let popup = spec.obstacles.as_ref().unwrap().popups[0];
     for seed in [0, 1] {
         let run = fly(&spec, seed);
         assert_reached(&run, 1);
@@ -44,7 +44,7 @@ fn popup_is_avoided_by_replanning() {
         assert!(detected >= popup.time);
         let replan = &view.plans[1];
         assert!((replan.t - detected).abs() < 1e-9);
-        let sensing = spec.world.as_ref().unwrap().sensing_range.unwrap();
+        let sensing = spec.obstacles.as_ref().unwrap().sensing_range.unwrap();
         let (sx, sy) = (replan.start.x, replan.start.y);
         let dx = (popup.min.x - sx).max(sx - popup.max.x).max(0.0);
         let dy = (popup.min.y - sy).max(sy - popup.max.y).max(0.0);
@@ -76,7 +76,7 @@ fn popup_is_avoided_by_replanning() {
 #[test]
 fn popup_without_replanning_collides() {
     let mut spec = scenarios::by_name("popup").unwrap();
-    spec.world.as_mut().unwrap().replan = false;
+    spec.obstacles.as_mut().unwrap().replan = false;
     let run = fly(&spec, 0);
     let m = run.metrics();
     let why = m.failure.expect("the run must end early");
@@ -84,13 +84,13 @@ fn popup_without_replanning_collides() {
     assert_eq!(m.goal_reached, Some(false));
     assert_eq!(m.replans, Some(0));
     // It hit the popup, not a wall: the run got past its appearance.
-    assert!(m.duration > spec.world.as_ref().unwrap().popups[0].time);
+    assert!(m.duration > spec.obstacles.as_ref().unwrap().popups[0].time);
 }
 
 #[test]
 fn a_popup_off_the_path_causes_no_replan() {
     let mut spec = scenarios::by_name("popup").unwrap();
-    let w = spec.world.as_mut().unwrap();
+    let w = spec.obstacles.as_mut().unwrap();
     w.popups[0].min.y = 17.5;
     w.popups[0].max.y = 19.0;
     w.popups[0].min.x = 30.0;
@@ -104,7 +104,7 @@ fn a_popup_off_the_path_causes_no_replan() {
 #[test]
 fn the_first_reference_is_the_plan_and_starts_at_the_world_start() {
     let spec = scenarios::by_name("obstacles").unwrap();
-    let w = spec.world.as_ref().unwrap();
+    let w = spec.obstacles.as_ref().unwrap();
     let ms = spec.reference.build().unwrap();
     let s0 = ms.sample(0.0);
     assert!((s0.p.x - w.start.x).abs() < 1e-9 && (s0.p.y - w.start.y).abs() < 1e-9);
@@ -112,7 +112,7 @@ fn the_first_reference_is_the_plan_and_starts_at_the_world_start() {
     assert!((end.p.x - w.goal.x).abs() < 1e-6 && (end.p.y - w.goal.y).abs() < 1e-6);
     // The planner's footprint is clear all along the reference on the static map.
     let planner = w
-        .route_planner(&spec.env.plant.payload, &spec.env.plant.leader, None)
+        .route_planner(&spec.world.plant.payload, &spec.world.plant.leader, None)
         .unwrap();
     let n = (ms.duration() / 0.05) as usize;
     for k in 0..=n {
@@ -131,10 +131,10 @@ fn the_first_reference_is_the_plan_and_starts_at_the_world_start() {
 #[test]
 fn a_world_with_the_goal_in_a_wall_is_an_error() {
     let mut spec = scenarios::by_name("obstacles").unwrap();
-    spec.world.as_mut().unwrap().goal = Pose::new(13.0, 10.0, 0.0);
+    spec.obstacles.as_mut().unwrap().goal = Pose::new(13.0, 10.0, 0.0);
     let err = ClosedLoop::new(&spec, 0).err().expect("must fail");
     assert!(err.to_string().contains("goal pose"), "{err}");
-    spec.world.as_mut().unwrap().goal = Pose::new(f64::NAN, 10.0, 0.0);
+    spec.obstacles.as_mut().unwrap().goal = Pose::new(f64::NAN, 10.0, 0.0);
     let err = ClosedLoop::new(&spec, 0).err().expect("must fail");
     assert!(err.to_string().contains("world.goal"), "{err}");
 }

@@ -76,7 +76,7 @@ impl TryFrom<RawSensorConfig> for SensorConfig {
     fn try_from(raw: RawSensorConfig) -> std::result::Result<Self, String> {
         let mut cfg = SensorConfig::preset(raw.preset.as_deref().unwrap_or("paper")).map_err(
             |e| match e {
-                EnvError::Scenario(m) => format!("sensors.preset: {m}"),
+                EnvError::WorldFile(m) => format!("sensors.preset: {m}"),
                 other => format!("sensors.preset: {other}"),
             },
         )?;

@@ -3,7 +3,7 @@
 //! unit of progress; inside it the physics runs at its own step and the flight controllers at
 //! theirs.
 //!
-//! Planning scenarios (a [`ScenarioSpec::world`], paper sec. VII): the leader plans its first
+//! Planning scenarios (a [`Task::world`], paper sec. VII): the leader plans its first
 //! reference with hybrid A* and minimum snap on its map; obstacles that pop up appear in the true
 //! world at their time and in the leader's map once it detects them; when one blocks the rest of
 //! its reference the leader replans from its own estimate of c2 and switches reference (the
@@ -21,7 +21,7 @@ pub use world::{MapPlotData, PopupRecord, WorldView};
 use crate::ablation;
 use crate::error::TaskError;
 use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::scenarios::{limits, FailureLimits, ScenarioSpec, Timing};
+use crate::scenarios::{limits, FailureLimits, Task, Timing};
 use crate::trace::Trace;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_baselines::minsnap::MinSnap;
@@ -135,16 +135,16 @@ fn check_length(
 impl ClosedLoop {
     /// Builds the plant at the reference's start and both stacks; `seed` fixes every random
     /// stream (sensor noise, disturbances).
-    pub fn new(spec: &ScenarioSpec, seed: u64) -> Result<Self, TaskError> {
-        spec.env.validate()?;
+    pub fn new(spec: &Task, seed: u64) -> Result<Self, TaskError> {
+        spec.world.validate()?;
         if spec.timing.outer_steps == 0 || spec.timing.inner_steps == 0 {
             return Err(TaskError::Invalid {
                 field: "timing".into(),
                 reason: "outer_steps and inner_steps must be at least 1".into(),
             });
         }
-        let plant = &spec.env.plant;
-        let (first, route) = match &spec.world {
+        let plant = &spec.world.plant;
+        let (first, route) = match &spec.obstacles {
             Some(w) => {
                 w.validate()?;
                 let planner = w.route_planner(&plant.payload, &plant.leader, spec.leader.bounds)?;
@@ -162,7 +162,7 @@ impl ClosedLoop {
             c2: Vector3::new(start.p.x, start.p.y, spec.altitude),
             yaw: start.theta,
         };
-        let sim = Sim::new(&spec.env, init, seed)?;
+        let sim = Sim::new(&spec.world, init, seed)?;
         let tuning = spec.tuning;
         // The stacks' models carry the scenario's nominal parameters. The follower's initial
         // estimate of the payload axis is the heading it was set down with before take-off.
@@ -185,14 +185,14 @@ impl ClosedLoop {
             spec.altitude,
             tuning,
         )?;
-        let world = match (&spec.world, route) {
+        let world = match (&spec.obstacles, route) {
             (Some(w), Some((planner, record))) => {
                 leader.enable_replanning(planner, record, w.sensing_range, w.replan);
                 let period = sim.dt() * spec.timing.outer_steps as f64;
                 Some(WorldState::new(
                     w,
                     plant.leader.arm_length,
-                    &spec.env.sensors.obstacles,
+                    &spec.world.sensors.obstacles,
                     period,
                     sim.dt(),
                     seed,

@@ -33,8 +33,8 @@ pub fn force_override(
         f64::from(a[0]).clamp(-1.0, 1.0),
         f64::from(a[1]).clamp(-1.0, 1.0),
     );
-    Ok(match config.action_mode {
-        ActionMode::Residual => ForceOverride::Residual(a * config.residual_bound),
+    Ok(match config.agent.action_mode {
+        ActionMode::Residual => ForceOverride::Residual(a * config.agent.residual_bound),
         ActionMode::Replace => {
             // Interpolating between the corners hits both bounds exactly at a = +-1.
             let (lo, hi) = replace_range(config);
@@ -48,17 +48,17 @@ pub fn force_override(
 
 /// Lower and upper corners of the `replace` force range [N].
 fn replace_range(config: &EnvConfig) -> (Vector2<f64>, Vector2<f64>) {
-    match config.role {
+    match config.agent.role {
         Role::Leader => {
-            let b = &config.leader_bounds;
+            let b = &config.agent.leader_bounds;
             (
                 Vector2::new(b.x_min, b.y_min),
                 Vector2::new(b.x_max, b.y_max),
             )
         }
         Role::Follower => (
-            Vector2::repeat(-config.follower_bound),
-            Vector2::repeat(config.follower_bound),
+            Vector2::repeat(-config.agent.follower_bound),
+            Vector2::repeat(config.agent.follower_bound),
         ),
     }
 }
@@ -68,7 +68,7 @@ fn replace_range(config: &EnvConfig) -> (Vector2<f64>, Vector2<f64>) {
 /// Informational: the force the baseline will compute at the next outer step is not known before
 /// it runs, so exact baseline steps take `action = None`.
 pub fn baseline_action(config: &EnvConfig, own: Option<Vector2<f64>>) -> [f64; 2] {
-    if config.action_mode == ActionMode::Residual {
+    if config.agent.action_mode == ActionMode::Residual {
         return [0.0; 2];
     }
     let Some(f) = own else {

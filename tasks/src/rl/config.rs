@@ -9,41 +9,12 @@ use std::path::PathBuf;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 
+pub use super::agent::{ActionMode, Agent};
 pub use super::random::RANDOM_SCENARIO;
 pub use super::role::Role;
 
 fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
     TaskError::invalid(field, reason)
-}
-
-/// How an action enters the learned UAV's payload-level force.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ActionMode {
-    /// The action is the force (`ForceOverride::Replace`).
-    Replace,
-    /// The action is added to the baseline controller's force (`ForceOverride::Residual`).
-    Residual,
-}
-
-impl ActionMode {
-    /// `"replace"` or `"residual"`.
-    pub fn parse(s: &str) -> Result<Self, TaskError> {
-        match s {
-            "replace" => Ok(ActionMode::Replace),
-            "residual" => Ok(ActionMode::Residual),
-            other => Err(invalid(
-                "action_mode",
-                format!("`{other}`: expected `replace` or `residual`"),
-            )),
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            ActionMode::Replace => "replace",
-            ActionMode::Residual => "residual",
-        }
-    }
 }
 
 /// The disturbance an episode flies with.
@@ -87,21 +58,18 @@ impl DisturbanceChoice {
     }
 }
 
-/// Everything that fixes an environment.
+/// Everything that fixes an environment: the Task it flies (a scenario, its World's overrides,
+/// the `random` ranges, the baseline's gains) and the [`Agent`] that learns in it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvConfig {
-    pub role: Role,
-    /// A name of [`scenarios::NAMES`] or [`RANDOM_SCENARIO`].
+    /// The learned UAV: role, action, reward and observation options.
+    pub agent: Agent,
+    /// A name of [`scenarios::NAMES`], a task file's path, or [`RANDOM_SCENARIO`].
     pub scenario: String,
     pub disturbance: DisturbanceChoice,
-    /// Replaces plant, sensors and disturbance by those of a TOML file (applied before
+    /// Replaces plant, sensors and disturbance by those of a world file (applied before
     /// `disturbance`).
     pub scenario_file: Option<PathBuf>,
-    pub action_mode: ActionMode,
-    /// Outer periods per environment step.
-    pub action_repeat: usize,
-    pub privileged: bool,
-    pub team_reward: bool,
     /// Truncate after this much simulated time \[s\].
     pub max_episode_seconds: Option<f64>,
     /// Record the closed loop's trace (needed for `metrics`).
@@ -109,35 +77,22 @@ pub struct EnvConfig {
     pub random: RandomScenarioConfig,
     /// The file `random` was read from (None: the default ranges).
     pub random_ranges: Option<PathBuf>,
-    /// The leader's `Replace` range \[N\].
-    pub leader_bounds: ForceBounds,
-    /// The follower's `Replace` range, +- per component \[N\].
-    pub follower_bound: f64,
-    /// The `Residual` range, +- per component \[N\].
-    pub residual_bound: f64,
     /// The gains of the baseline stack(s) in the episode (`tandemlift_baselines::gains`).
     pub gains: GainChoice,
 }
 
 impl EnvConfig {
-    /// Defaults for a role: figure-8, scenario disturbance, `Replace`, 5 periods per step.
+    /// Defaults for a role: figure-8, scenario disturbance, the [`Agent::new`] defaults.
     pub fn new(role: Role) -> Self {
         Self {
-            role,
+            agent: Agent::new(role),
             scenario: "figure8".into(),
             disturbance: DisturbanceChoice::ScenarioDefault,
             scenario_file: None,
-            action_mode: ActionMode::Replace,
-            action_repeat: 5,
-            privileged: false,
-            team_reward: false,
             max_episode_seconds: None,
             record_trace: false,
             random: RandomScenarioConfig::default(),
             random_ranges: None,
-            leader_bounds: ForceBounds::experiment(),
-            follower_bound: 2.0,
-            residual_bound: 1.0,
             gains: GainChoice::default(),
         }
     }
@@ -154,29 +109,13 @@ impl EnvConfig {
                 scenarios::NAMES.join(", ")
             )));
         }
-        if !(1..=10_000).contains(&self.action_repeat) {
-            return Err(invalid(
-                "action_repeat",
-                format!("must be in 1..=10000, got {}", self.action_repeat),
-            ));
-        }
+        self.agent.validate()?;
         if let Some(s) = self.max_episode_seconds {
             if !(s.is_finite() && s > 0.0) {
                 return Err(invalid(
                     "max_episode_seconds",
                     format!("must be finite and > 0, got {s}"),
                 ));
-            }
-        }
-        self.leader_bounds
-            .validate()
-            .map_err(|e| invalid("leader_bounds", e.to_string()))?;
-        for (name, v) in [
-            ("follower_bound", self.follower_bound),
-            ("residual_bound", self.residual_bound),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(name, format!("must be finite and > 0, got {v}")));
             }
         }
         self.random.validate()?;
@@ -219,7 +158,7 @@ impl EnvConfig {
     /// signatures and docs from this list and set values through [`EnvConfig::set_keyword`].
     pub fn keywords(&self) -> Vec<Keyword> {
         use KeywordValue as V;
-        let b = &self.leader_bounds;
+        let b = &self.agent.leader_bounds;
         vec![
             Keyword {
                 name: "scenario",
@@ -247,23 +186,23 @@ impl EnvConfig {
             },
             Keyword {
                 name: "action_mode",
-                value: V::Str(self.action_mode.name().into()),
+                value: V::Str(self.agent.action_mode.name().into()),
                 doc: "`replace` (the action is the force) or `residual` (added to the \
                       baseline's force)",
             },
             Keyword {
                 name: "action_repeat",
-                value: V::Int(self.action_repeat as u64),
+                value: V::Int(self.agent.action_repeat as u64),
                 doc: "outer periods (10 ms each) per step, 1..=10000",
             },
             Keyword {
                 name: "privileged",
-                value: V::Bool(self.privileged),
+                value: V::Bool(self.agent.privileged),
                 doc: "ground-truth observations in the same layout (ablations only)",
             },
             Keyword {
                 name: "team_reward",
-                value: V::Bool(self.team_reward),
+                value: V::Bool(self.agent.team_reward),
                 doc: "follower: average its reward with the leader's tracking terms",
             },
             Keyword {
@@ -283,12 +222,12 @@ impl EnvConfig {
             },
             Keyword {
                 name: "follower_bound",
-                value: V::Float(self.follower_bound),
+                value: V::Float(self.agent.follower_bound),
                 doc: "the follower's `replace` force range, +- per component [N]",
             },
             Keyword {
                 name: "residual_bound",
-                value: V::Float(self.residual_bound),
+                value: V::Float(self.agent.residual_bound),
                 doc: "the `residual` range, +- per component [N]",
             },
             Keyword {
@@ -322,24 +261,24 @@ impl EnvConfig {
                 };
                 self.random_ranges = path;
             }
-            ("action_mode", V::Str(s)) => self.action_mode = ActionMode::parse(&s)?,
+            ("action_mode", V::Str(s)) => self.agent.action_mode = ActionMode::parse(&s)?,
             ("action_repeat", V::Int(n)) => {
-                self.action_repeat = usize::try_from(n).unwrap_or(usize::MAX)
+                self.agent.action_repeat = usize::try_from(n).unwrap_or(usize::MAX)
             }
-            ("privileged", V::Bool(b)) => self.privileged = b,
-            ("team_reward", V::Bool(b)) => self.team_reward = b,
+            ("privileged", V::Bool(b)) => self.agent.privileged = b,
+            ("team_reward", V::Bool(b)) => self.agent.team_reward = b,
             ("max_episode_seconds", V::OptFloat(s)) => self.max_episode_seconds = s,
             ("record_trace", V::Bool(b)) => self.record_trace = b,
             ("leader_bounds", V::Bounds([x_min, x_max, y_min, y_max])) => {
-                self.leader_bounds = ForceBounds {
+                self.agent.leader_bounds = ForceBounds {
                     x_min,
                     x_max,
                     y_min,
                     y_max,
                 }
             }
-            ("follower_bound", V::Float(v)) => self.follower_bound = v,
-            ("residual_bound", V::Float(v)) => self.residual_bound = v,
+            ("follower_bound", V::Float(v)) => self.agent.follower_bound = v,
+            ("residual_bound", V::Float(v)) => self.agent.residual_bound = v,
             ("gains", V::Str(s)) => self.gains = GainChoice::parse(&s)?,
             (name, value) => {
                 return Err(match Self::keyword_kind(name) {

@@ -219,16 +219,16 @@ impl Agents for Single {
     }
 
     fn obs_dim(&self, core: &EpisodeCore) -> usize {
-        core.config().role.obs_dim()
+        core.config().agent.role.obs_dim()
     }
 
     fn check_obs(&self, core: &EpisodeCore, obs: &[f32]) -> Result<(), TaskError> {
-        check_obs_len(core.config().role, obs)
+        check_obs_len(core.config().agent.role, obs)
     }
 
     fn observe(&self, core: &EpisodeCore, obs: &mut [f32]) -> Result<(), TaskError> {
         let c = core.config();
-        core.observe(c.role, c.privileged, obs)
+        core.observe(c.agent.role, c.agent.privileged, obs)
     }
 
     fn overrides(
@@ -237,7 +237,7 @@ impl Agents for Single {
         actions: &[Option<[f32; 2]>],
     ) -> Result<(ForceOverride, ForceOverride), TaskError> {
         let ovr = action::force_override(core.config(), actions[0])?;
-        Ok(match core.config().role {
+        Ok(match core.config().agent.role {
             Role::Leader => (ovr, ForceOverride::None),
             Role::Follower => (ForceOverride::None, ovr),
         })
@@ -245,12 +245,15 @@ impl Agents for Single {
 
     fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]) {
         let c = core.config();
-        out[0] = terms.reward(c.role, c.team_reward);
+        out[0] = terms.reward(c.agent.role, c.agent.team_reward);
     }
 
     fn baseline_actions(&self, core: &EpisodeCore, out: &mut [f64]) {
         let c = core.config();
-        out.copy_from_slice(&action::baseline_action(c, core.baseline_force(c.role)));
+        out.copy_from_slice(&action::baseline_action(
+            c,
+            core.baseline_force(c.agent.role),
+        ));
     }
 }
 
@@ -491,7 +494,7 @@ mod tests {
     #[test]
     fn bad_configurations_name_the_field() {
         assert!(build_error(|c| c.scenario = "figure9".into()).contains("figure9"));
-        assert!(build_error(|c| c.action_repeat = 0).contains("action_repeat"));
+        assert!(build_error(|c| c.agent.action_repeat = 0).contains("action_repeat"));
         assert!(
             build_error(|c| c.max_episode_seconds = Some(f64::NAN)).contains("max_episode_seconds")
         );

@@ -9,13 +9,13 @@ use super::observation::{self, EpisodeConsts, Source};
 use super::random::{random_spec, RandomDraw};
 use crate::closed_loop::ClosedLoop;
 use crate::error::TaskError;
-use crate::scenarios::{self, ScenarioSpec};
+use crate::scenarios::{self, Task};
 use nalgebra::Vector2;
 use tandemlift_baselines::minsnap::{MinSnap, StartState};
 use tandemlift_baselines::stack::ForceOverride;
 use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::rng::Rng;
-use tandemlift_env::scenario::Scenario;
+use tandemlift_env::world::World;
 
 /// Both roles' observations side by side (leader's first): a team row, and the global state.
 pub const TEAM_OBS_DIM: usize =
@@ -38,8 +38,8 @@ struct Episode {
 pub struct EpisodeCore {
     config: EnvConfig,
     /// The named scenario's spec with `scenario_file` and `disturbance` applied (None for random).
-    named: Option<ScenarioSpec>,
-    file_env: Option<Scenario>,
+    named: Option<Task>,
+    file_env: Option<World>,
     disturbance: Option<DisturbanceConfig>,
     seeds: Rng,
     episode: Option<Episode>,
@@ -54,14 +54,14 @@ impl EpisodeCore {
     pub fn new(config: EnvConfig, entropy: u64) -> Result<Self, TaskError> {
         config.validate()?;
         let file_env = match &config.scenario_file {
-            Some(p) => Some(Scenario::from_file(p)?),
+            Some(p) => Some(World::from_file(p)?),
             None => None,
         };
         let disturbance = match &config.disturbance {
             DisturbanceChoice::ScenarioDefault => None,
             DisturbanceChoice::Off => Some(DisturbanceConfig::default()),
             DisturbanceChoice::Paper(row) => Some(DisturbanceConfig::paper_run(*row)?),
-            DisturbanceChoice::File(p) => Some(Scenario::from_file(p)?.disturbance),
+            DisturbanceChoice::File(p) => Some(World::from_file(p)?.disturbance),
         };
         let mut core = Self {
             config,
@@ -76,18 +76,18 @@ impl EpisodeCore {
         if core.config.scenario != RANDOM_SCENARIO {
             let mut spec = scenarios::by_name_with(&core.config.scenario, core.config.gains)?;
             core.customise(&mut spec);
-            spec.env.validate()?;
+            spec.world.validate()?;
             core.named = Some(spec);
         }
         Ok(core)
     }
 
-    fn customise(&self, spec: &mut ScenarioSpec) {
+    fn customise(&self, spec: &mut Task) {
         if let Some(file) = &self.file_env {
-            spec.env = file.clone();
+            spec.world = file.clone();
         }
         if let Some(d) = &self.disturbance {
-            spec.env.disturbance = d.clone();
+            spec.world.disturbance = d.clone();
         }
     }
 
@@ -106,7 +106,10 @@ impl EpisodeCore {
                 s
             }
         };
-        Ok(spec.env.plant.dt * (spec.timing.outer_steps * self.config.action_repeat) as f64)
+        Ok(
+            spec.world.plant.dt
+                * (spec.timing.outer_steps * self.config.agent.action_repeat) as f64,
+        )
     }
 
     /// What the current episode's random scenario drew (None for a named or file scenario).
@@ -154,9 +157,9 @@ impl EpisodeCore {
         };
         let mut lp = ClosedLoop::new(&spec, seed)?;
         lp.set_recording(self.config.record_trace);
-        let p = &spec.env.plant.payload;
+        let p = &spec.world.plant.payload;
         let consts = EpisodeConsts {
-            half_weight: 0.5 * p.mass * spec.env.plant.gravity,
+            half_weight: 0.5 * p.mass * spec.world.plant.gravity,
             cable_leader: p.cable_leader,
             cable_follower: p.cable_follower,
             z_leader: spec.altitude + p.cable_leader,
@@ -186,7 +189,10 @@ impl EpisodeCore {
         leader: ForceOverride,
         follower: ForceOverride,
     ) -> Result<Ending, TaskError> {
-        let (repeat, limit) = (self.config.action_repeat, self.config.max_episode_seconds);
+        let (repeat, limit) = (
+            self.config.agent.action_repeat,
+            self.config.max_episode_seconds,
+        );
         let ep = self
             .episode
             .as_mut()

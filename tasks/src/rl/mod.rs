@@ -2,7 +2,9 @@
 //! the paper's baseline stack. The Python module `tandemlift._core` exposes [`batch::Batch`] and
 //! `tandemlift.envs` wraps it as Gymnasium and SB3 environments.
 //!
-//! - [`config`]: the keywords that fix an environment, their defaults and checks;
+//! - [`agent`]: the Agent layer, the learned UAV's settings ([`Agent`]);
+//! - [`config`]: the keywords that fix an environment (its Task and its Agent), their defaults
+//!   and checks;
 //! - [`random`]: the random training scenario;
 //! - [`observation`]: each role's observation layout and builders;
 //! - [`action`]: what an action means;
@@ -12,6 +14,7 @@
 //! - [`batch`]: N environments stepped together, with autoreset and seeding.
 
 pub mod action;
+pub mod agent;
 pub mod batch;
 pub mod config;
 pub mod ending;
@@ -24,6 +27,7 @@ pub mod role;
 pub mod team;
 
 pub use action::ACTION_DIM;
+pub use agent::Agent;
 pub use config::{ActionMode, DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
 pub use ending::{EndReason, END_REASONS};
 pub use env::{StepInfo, StepResult, TandemEnv, INFO_DIM, INFO_KEYS};

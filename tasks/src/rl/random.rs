@@ -2,7 +2,7 @@
 
 use crate::error::TaskError;
 use crate::scenarios::file::{read_regular_file, MAX_SCENARIO_BYTES};
-use crate::scenarios::{self, RefSpec, ScenarioSpec};
+use crate::scenarios::{self, RefSpec, Task};
 use nalgebra::Vector2;
 use serde::Deserialize;
 use std::path::Path;
@@ -159,7 +159,7 @@ pub fn random_spec(
     cfg: &RandomScenarioConfig,
     gains: GainChoice,
     seed: u64,
-) -> Result<(ScenarioSpec, RandomDraw), TaskError> {
+) -> Result<(Task, RandomDraw), TaskError> {
     let mut spec = scenarios::by_name_with("figure8", gains)?;
     spec.name = RANDOM_SCENARIO.into();
     let mut rng = Rng::new(seed, stream::SCENARIO);
@@ -189,13 +189,13 @@ pub fn random_spec(
     };
     let rows = &cfg.disturbance_rows;
     let row = rows[(rng.next_u64() % rows.len() as u64) as usize];
-    spec.env.disturbance = if row == 0 {
+    spec.world.disturbance = if row == 0 {
         DisturbanceConfig::default()
     } else {
         DisturbanceConfig::paper_run(row)?
     };
     let mut dr = Rng::new(seed, stream::DOMAIN_RANDOMISATION);
-    let payload = &mut spec.env.plant.payload;
+    let payload = &mut spec.world.plant.payload;
     payload.mass = dr.uniform_in(cfg.payload_mass.0, cfg.payload_mass.1);
     payload.cable_leader = dr.uniform_in(cfg.cable_length.0, cfg.cable_length.1);
     payload.cable_follower = dr.uniform_in(cfg.cable_length.0, cfg.cable_length.1);
@@ -208,14 +208,14 @@ pub fn random_spec(
             wd.uniform_in(lo, hi),
             wd.uniform_in(0.0, std::f64::consts::TAU),
         );
-        spec.env.disturbance.wind.mean = [v * dir.cos(), v * dir.sin(), 0.0];
+        spec.world.disturbance.wind.mean = [v * dir.cos(), v * dir.sin(), 0.0];
     }
     if let Some((lo, hi)) = cfg.linear_drag {
         let c = wd.uniform_in(lo, hi);
-        spec.env.plant.leader.linear_drag = c;
-        spec.env.plant.follower.linear_drag = c;
+        spec.world.plant.leader.linear_drag = c;
+        spec.world.plant.follower.linear_drag = c;
     }
-    let p = &spec.env.plant.payload;
+    let p = &spec.world.plant.payload;
     let draw = RandomDraw {
         waypoints: n,
         speed,
@@ -224,10 +224,10 @@ pub fn random_spec(
         payload_izz: p.izz,
         cable_leader: p.cable_leader,
         cable_follower: p.cable_follower,
-        wind: spec.env.disturbance.wind.mean,
-        linear_drag: spec.env.plant.leader.linear_drag,
+        wind: spec.world.disturbance.wind.mean,
+        linear_drag: spec.world.plant.leader.linear_drag,
     };
-    spec.env.validate()?;
+    spec.world.validate()?;
     Ok((spec, draw))
 }
 
@@ -251,7 +251,7 @@ mod tests {
                 .waypoints
                 .iter()
                 .all(|p| p.x.abs() <= 5.0 && p.y.abs() <= 5.0));
-            let p = &s.env.plant.payload;
+            let p = &s.world.plant.payload;
             assert!((0.4..=0.6).contains(&p.mass));
             assert!((0.15..=0.22).contains(&p.cable_leader));
             assert!((0.15..=0.22).contains(&p.cable_follower));
@@ -290,14 +290,14 @@ mod tests {
         };
         let (spec, d) = random_spec(&cfg, GainChoice::default(), 9).unwrap();
         assert!((0.05..=0.12).contains(&d.payload_izz));
-        assert_eq!(spec.env.plant.payload.izz, d.payload_izz);
+        assert_eq!(spec.world.plant.payload.izz, d.payload_izz);
         let w = (d.wind[0].powi(2) + d.wind[1].powi(2)).sqrt();
         assert!((1.0..=3.0).contains(&w), "{w}");
         assert_eq!(d.disturbance_row, 2);
-        assert_eq!(spec.env.plant.follower.linear_drag, d.linear_drag);
+        assert_eq!(spec.world.plant.follower.linear_drag, d.linear_drag);
         // The default ranges draw what they always drew: the new draws use their own stream.
         let a = random_spec(&RandomScenarioConfig::default(), GainChoice::default(), 9).unwrap();
         assert_eq!(a.0.reference, spec.reference);
-        assert_eq!(a.0.env.plant.payload.mass, spec.env.plant.payload.mass);
+        assert_eq!(a.0.world.plant.payload.mass, spec.world.plant.payload.mass);
     }
 }

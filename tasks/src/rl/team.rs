@@ -47,7 +47,7 @@ pub const TEAM_INFO_KEYS: [&str; TEAM_INFO_DIM] = [
 /// environments and one action mode per agent.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TeamConfig {
-    /// Scenario, disturbance, timing, bounds, gains... (`role`, `action_mode` and `privileged`
+    /// World, disturbance, timing, bounds, gains... (`role`, `action_mode` and `privileged`
     /// are not used: each agent has its own mode and observes through its own stack).
     pub shared: EnvConfig,
     pub leader_mode: ActionMode,
@@ -76,12 +76,12 @@ impl TeamConfig {
     /// The single-agent configuration `role`'s agent acts by.
     pub fn role_config(&self, role: Role) -> EnvConfig {
         let mut c = self.shared.clone();
-        c.role = role;
-        c.action_mode = match role {
+        c.agent.role = role;
+        c.agent.action_mode = match role {
             Role::Leader => self.leader_mode,
             Role::Follower => self.follower_mode,
         };
-        c.privileged = false;
+        c.agent.privileged = false;
         c
     }
 
@@ -202,7 +202,7 @@ impl Agents for Team {
     }
 
     fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]) {
-        out.copy_from_slice(&if core.config().team_reward {
+        out.copy_from_slice(&if core.config().agent.team_reward {
             [terms.team(); 2]
         } else {
             AGENTS.map(|r| terms.reward(r, false))
@@ -211,7 +211,10 @@ impl Agents for Team {
 
     fn baseline_actions(&self, core: &EpisodeCore, out: &mut [f64]) {
         for (c, pair) in self.roles.iter().zip(out.chunks_exact_mut(2)) {
-            pair.copy_from_slice(&action::baseline_action(c, core.baseline_force(c.role)));
+            pair.copy_from_slice(&action::baseline_action(
+                c,
+                core.baseline_force(c.agent.role),
+            ));
         }
     }
 }
@@ -350,7 +353,7 @@ mod tests {
     fn both_baselines_reproduce_the_closed_loop_and_the_team_reward_is_shared() {
         let mut c = config(0.3);
         c.shared.record_trace = true;
-        c.shared.team_reward = true;
+        c.shared.agent.team_reward = true;
         let mut team = TeamEnv::new(&c, 0).unwrap();
         let mut row = vec![0.0; TEAM_OBS_DIM];
         team.reset(Some(4), &mut row).unwrap();
@@ -404,7 +407,7 @@ mod tests {
         // comes from measurements taken before the leader's new force acted, so it is unchanged;
         // the step after, the cables have carried the change to it.
         let mut c = config(2.0);
-        c.shared.action_repeat = 1;
+        c.shared.agent.action_repeat = 1;
         let at = 20;
         let [(l0, f0), (l1, f1)] = follower_view(&c, at, Some([-0.9, 0.8]));
         assert_eq!(
@@ -503,11 +506,11 @@ mod tests {
         c.set_keyword("leader_action_mode", KeywordValue::Str("residual".into()))
             .unwrap();
         assert_eq!(
-            c.role_config(Role::Leader).action_mode,
+            c.role_config(Role::Leader).agent.action_mode,
             ActionMode::Residual
         );
         assert_eq!(
-            c.role_config(Role::Follower).action_mode,
+            c.role_config(Role::Follower).agent.action_mode,
             ActionMode::Replace
         );
         let mut row = vec![0.0; 5];

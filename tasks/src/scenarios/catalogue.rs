@@ -3,45 +3,42 @@
 //! leader's planner.
 
 use super::FailureLimits;
-use super::{ObstacleWorld, RefSpec, ScenarioSpec, Timing};
+use super::{ObstacleWorld, RefSpec, Task, Timing};
 use crate::error::TaskError;
 use tandemlift_baselines::follower_control::FollowerControlConfig;
 use tandemlift_baselines::gains::{GainChoice, GainSet};
 use tandemlift_baselines::leader_control::LeaderControlConfig;
 use tandemlift_baselines::stack::StackTuning;
-use tandemlift_env::scenario::Scenario;
+use tandemlift_env::world::World;
 
-/// `spec` flown in `world`: the leader plans its first reference there (the plan for the spec's
+/// `spec` flown among `obstacles`: the leader plans its first reference there (the plan for the spec's
 /// own plant is stored as its `reference`, the closed loop replans for the plant it flies).
-pub(super) fn with_world(
-    mut spec: ScenarioSpec,
-    world: ObstacleWorld,
-) -> Result<ScenarioSpec, TaskError> {
-    world.validate()?;
-    let planner = world.route_planner(
-        &spec.env.plant.payload,
-        &spec.env.plant.leader,
+pub(super) fn with_obstacles(mut spec: Task, obstacles: ObstacleWorld) -> Result<Task, TaskError> {
+    obstacles.validate()?;
+    let planner = obstacles.route_planner(
+        &spec.world.plant.payload,
+        &spec.world.plant.leader,
         spec.leader.bounds,
     )?;
-    let plan = planner.plan(world.start)?;
+    let plan = planner.plan(obstacles.start)?;
     spec.reference = RefSpec {
         waypoints: plan.reference.minsnap.waypoints().to_vec(),
         segment_times: plan.reference.minsnap.segment_times().to_vec(),
     };
-    spec.world = Some(world);
+    spec.obstacles = Some(obstacles);
     Ok(spec)
 }
 
-/// The paper's configuration of the baseline in the world `env`: the simulation's (gains,
+/// The paper's configuration of the baseline in the World `world`: the simulation's (gains,
 /// unbounded leader) or, with `experiment`, the flights' (gains, the leader's force bounds),
 /// flying `reference`.
 pub(super) fn base_spec(
     name: &str,
     experiment: bool,
-    env: Scenario,
+    world: World,
     reference: RefSpec,
     gains: GainChoice,
-) -> ScenarioSpec {
+) -> Task {
     let (leader, follower, set) = if experiment {
         (
             LeaderControlConfig::experiment(),
@@ -55,9 +52,9 @@ pub(super) fn base_spec(
             GainSet::simulation(gains),
         )
     };
-    ScenarioSpec {
+    Task {
         name: name.to_string(),
-        env,
+        world,
         reference,
         switch: None,
         leader,
@@ -65,7 +62,7 @@ pub(super) fn base_spec(
         altitude: 1.0,
         timing: Timing::default(),
         tuning: StackTuning::default(),
-        world: None,
+        obstacles: None,
         hold: 0.0,
         max_duration: None,
         limits: FailureLimits::default(),

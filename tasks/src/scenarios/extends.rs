@@ -184,7 +184,7 @@ fn resolve_payload_preset(merged: &mut Table, own: &Table) -> Result<(), TaskErr
         if let Some(Value::String(name)) = m.remove("payload_preset") {
             let preset = tandemlift_env::PayloadParams::preset(&name)?;
             let table = Value::try_from(preset)
-                .map_err(|e| EnvError::Scenario(format!("payload preset `{name}`: {e}")))?;
+                .map_err(|e| EnvError::WorldFile(format!("payload preset `{name}`: {e}")))?;
             m.insert("payload".into(), table);
         }
     }

@@ -48,6 +48,19 @@ pub const CLEARANCE: Range = Range::new(0.0, 1e3, "m");
 /// The leader's force bounds the planner plans for.
 pub const FORCE_BOUND: Range = Range::new(-1e4, 1e4, "N");
 
+/// Why `x` is outside `range`, as every task error says it (None if it is inside): the one
+/// wording of a range error, for a value read from a file (which adds its line) and for one set
+/// in code.
+pub fn outside(range: Range, x: f64) -> Option<String> {
+    (!range.contains(x)).then(|| {
+        format!(
+            "must be in {}, got {}",
+            range.describe(),
+            tandemlift_env::limits::format_number(x)
+        )
+    })
+}
+
 /// Most popups of one world.
 pub const MAX_POPUPS: usize = 1024;
 /// Most cells of a world's map (2048 x 2048): the planner keeps a few numbers a cell (the

@@ -22,7 +22,7 @@ use tandemlift_baselines::minsnap::MinSnap;
 use tandemlift_baselines::planning::OccupancyMap;
 use tandemlift_baselines::planning::{PlanningSpec, Pose, RoutePlanner};
 use tandemlift_baselines::stack::StackTuning;
-use tandemlift_env::scenario::Scenario;
+use tandemlift_env::world::World;
 use tandemlift_env::{PayloadParams, QuadParams};
 
 /// A reference for c2: waypoints and the duration of each segment, smoothed by minimum snap.
@@ -69,12 +69,13 @@ impl Default for Timing {
     }
 }
 
-/// Everything a baseline run needs.
+/// The Task layer: what is flown in a [`World`] and how it is scored (the `[task]` table of a
+/// task file, read by [`file`]); everything a baseline run needs.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ScenarioSpec {
+pub struct Task {
     pub name: String,
-    /// Plant, sensors and disturbances (overridable from a TOML file).
-    pub env: Scenario,
+    /// The World it is flown in: plant, sensors and disturbances (the world tables of its file).
+    pub world: World,
     pub reference: RefSpec,
     pub switch: Option<SwitchSpec>,
     pub leader: LeaderControlConfig,
@@ -84,12 +85,13 @@ pub struct ScenarioSpec {
     pub timing: Timing,
     /// The stacks' tuning beyond the paper's gains (cable loop, attitude loop, UKFs).
     pub tuning: StackTuning,
-    /// Obstacles, start and goal of a planning scenario (sec. VII). With a world, the closed loop
-    /// plans the leader's first reference itself from `world.start` to `world.goal` (so that a
-    /// payload loaded from a scenario file is planned for), `reference` holds that plan for the
-    /// default parameters, and `switch` is ignored.
-    pub world: Option<ObstacleWorld>,
-    /// The run is flown this long past the reference's end \[s\] (with a world, on top of its
+    /// Obstacles, start and goal of a planning scenario (sec. VII; the file's `[task.world]`).
+    /// With obstacles, the closed loop plans the leader's first reference itself from
+    /// `obstacles.start` to `obstacles.goal` (so that a payload loaded from a world file is
+    /// planned for), `reference` holds that plan for the default parameters, and `switch` is
+    /// ignored.
+    pub obstacles: Option<ObstacleWorld>,
+    /// The run is flown this long past the reference's end \[s\] (with obstacles, on top of their
     /// `settle_time`).
     pub hold: f64,
     /// The run ends at this time at the latest \[s\].
@@ -98,7 +100,7 @@ pub struct ScenarioSpec {
     pub limits: FailureLimits,
 }
 
-impl ScenarioSpec {
+impl Task {
     pub(crate) fn with_gains(mut self, set: GainSet) -> Self {
         self.leader.gains = set.leader;
         self.follower.gains = set.follower;
@@ -106,9 +108,9 @@ impl ScenarioSpec {
         self
     }
 
-    /// Replaces the plant, sensors and disturbances by those of a TOML scenario file.
-    pub fn load_env_file(&mut self, path: &std::path::Path) -> Result<(), TaskError> {
-        self.env = Scenario::from_file(path)?;
+    /// Replaces the World by that of a world file (plant, sensors and disturbances).
+    pub fn load_world_file(&mut self, path: &std::path::Path) -> Result<(), TaskError> {
+        self.world = World::from_file(path)?;
         Ok(())
     }
 }
@@ -175,51 +177,53 @@ pub struct ObstacleWorld {
 }
 
 impl ObstacleWorld {
-    /// Every field finite and in range, start and goal inside the map.
+    /// Every field in the range the task-file reader holds it to (`limits`, keys named as in a
+    /// file), start and goal inside the map, each popup's `min <= max`: a world built in code
+    /// meets the same bounds as one read from a file.
     pub fn validate(&self) -> Result<(), TaskError> {
         self.planning.validate()?;
+        let check = |key: &str, range: limits::Range, v: f64| match limits::outside(range, v) {
+            Some(why) => Err(invalid(&format!("task.world.{key}"), why)),
+            None => Ok(()),
+        };
         for (name, p) in [("start", self.start), ("goal", self.goal)] {
-            if !(p.x.is_finite() && p.y.is_finite() && p.theta.is_finite()) {
-                return Err(invalid(&format!("world.{name}"), "must be finite".into()));
-            }
+            check(name, limits::COORDINATE, p.x)?;
+            check(name, limits::COORDINATE, p.y)?;
+            check(name, limits::ANGLE, p.theta)?;
             if self.map.cell_of(p.x, p.y).is_none() {
                 return Err(invalid(
-                    &format!("world.{name}"),
+                    &format!("task.world.{name}"),
                     format!("({}, {}) is outside the map", p.x, p.y),
                 ));
             }
         }
+        if self.popups.len() > limits::MAX_POPUPS {
+            return Err(invalid(
+                "task.world.popups",
+                format!(
+                    "has {} popups, more than the bound of {}",
+                    self.popups.len(),
+                    limits::MAX_POPUPS
+                ),
+            ));
+        }
         for (k, o) in self.popups.iter().enumerate() {
-            let finite = [o.time, o.min.x, o.min.y, o.max.x, o.max.y]
-                .iter()
-                .all(|v| v.is_finite());
-            if !finite || o.time < 0.0 || o.max.x < o.min.x || o.max.y < o.min.y {
+            check(&format!("popups[{k}].time"), limits::EVENT_TIME, o.time)?;
+            for v in [o.min.x, o.min.y, o.max.x, o.max.y] {
+                check(&format!("popups[{k}]"), limits::COORDINATE, v)?;
+            }
+            if o.max.x < o.min.x || o.max.y < o.min.y {
                 return Err(invalid(
-                    &format!("world.popups[{k}]"),
-                    "needs a finite time >= 0 and min <= max".into(),
+                    &format!("task.world.popups[{k}]"),
+                    "needs min <= max".into(),
                 ));
             }
         }
         if let Some(r) = self.sensing_range {
-            if !(r.is_finite() && r > 0.0) {
-                return Err(invalid(
-                    "world.sensing_range",
-                    format!("must be finite and > 0, got {r}"),
-                ));
-            }
+            check("sensing_range", limits::LENGTH, r)?;
         }
-        for (name, v) in [
-            ("settle_time", self.settle_time),
-            ("goal_tolerance", self.goal_tolerance),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(invalid(
-                    &format!("world.{name}"),
-                    format!("must be finite and >= 0, got {v}"),
-                ));
-            }
-        }
-        Ok(())
+        check("settle_time", limits::EVENT_TIME, self.settle_time)?;
+        check("goal_tolerance", limits::CLEARANCE, self.goal_tolerance)
     }
 
     /// The leader's route planner on this world's static map (the map it is given before

@@ -7,7 +7,7 @@
 
 use super::extends::{self, Home, Layer};
 use super::file::{self, Source};
-use super::ScenarioSpec;
+use super::Task;
 use crate::error::TaskError;
 use std::path::Path;
 use tandemlift_baselines::gains::GainChoice;
@@ -63,13 +63,13 @@ pub fn is_path(scenario: &str) -> bool {
 }
 
 /// A named scenario, flown with the default ([`GainChoice::Tuned`]) gains.
-pub fn by_name(name: &str) -> Result<ScenarioSpec, TaskError> {
+pub fn by_name(name: &str) -> Result<Task, TaskError> {
     by_name_with(name, GainChoice::default())
 }
 
 /// A named scenario or a scenario file (a path ending in `.toml`, which needs a `[task]`) flown
 /// with the gain set `gains`.
-pub fn by_name_with(name: &str, gains: GainChoice) -> Result<ScenarioSpec, TaskError> {
+pub fn by_name_with(name: &str, gains: GainChoice) -> Result<Task, TaskError> {
     if is_path(name) {
         return from_file(Path::new(name), gains);
     }
@@ -78,7 +78,7 @@ pub fn by_name_with(name: &str, gains: GainChoice) -> Result<ScenarioSpec, TaskE
 
 /// The scenario of a file on disk, named by its path; its relative paths resolve against its
 /// folder.
-pub fn from_file(path: &Path, gains: GainChoice) -> Result<ScenarioSpec, TaskError> {
+pub fn from_file(path: &Path, gains: GainChoice) -> Result<Task, TaskError> {
     let shown = path.display().to_string();
     load(file_layer(path)?, &shown, gains)
 }
@@ -134,7 +134,7 @@ fn source_of(home: &Home) -> Source<'_> {
 }
 
 /// The task `first` describes, with the files it extends under it (`super::extends`).
-fn load(first: Layer, name: &str, gains: GainChoice) -> Result<ScenarioSpec, TaskError> {
+fn load(first: Layer, name: &str, gains: GainChoice) -> Result<Task, TaskError> {
     let layers = extends::chain(first, &open)?;
     let (top, _) = layers.last().expect("a chain holds its first file");
     let no_task = |origin: &str| {
@@ -225,7 +225,7 @@ mod tests {
     fn every_name_builds() {
         for name in NAMES {
             let s = by_name(name).unwrap();
-            s.env.validate().unwrap();
+            s.world.validate().unwrap();
             s.reference.build().unwrap();
         }
         assert!(by_name("figure9")
@@ -237,11 +237,11 @@ mod tests {
     #[test]
     fn planning_worlds_validate() {
         let mut s = by_name("popup").unwrap();
-        let w = s.world.as_mut().unwrap();
+        let w = s.obstacles.as_mut().unwrap();
         assert_eq!(w.popups.len(), 1);
         w.popups[0].max.x = w.popups[0].min.x - 1.0;
         assert!(w.validate().unwrap_err().to_string().contains("popups[0]"));
-        let mut w = by_name("obstacles").unwrap().world.unwrap();
+        let mut w = by_name("obstacles").unwrap().obstacles.unwrap();
         w.start = Pose::new(-5.0, 1.0, 0.0);
         assert!(w
             .validate()
@@ -253,8 +253,8 @@ mod tests {
     #[test]
     fn noise_rows_carry_the_papers_variances() {
         let s = by_name("noise2").unwrap();
-        assert_eq!(s.env.disturbance.leader_force.variance, 1.5);
-        assert_eq!(s.env.disturbance.follower_force.variance, 0.5);
+        assert_eq!(s.world.disturbance.leader_force.variance, 1.5);
+        assert_eq!(s.world.disturbance.follower_force.variance, 0.5);
     }
 
     #[test]
@@ -320,13 +320,13 @@ mod tests {
         std::fs::write(&full, written).unwrap();
         let mut a = from_file(&short, GainChoice::default()).unwrap();
         let mut b = from_file(&full, GainChoice::default()).unwrap();
-        assert_eq!(a.env.plant.payload.mass, 0.3);
+        assert_eq!(a.world.plant.payload.mass, 0.3);
         a.name.clear();
         b.name.clear();
         assert_eq!(a, b);
         let mut f8 = by_name("figure8").unwrap();
         f8.name.clear();
-        f8.env.plant.payload.mass = 0.3;
+        f8.world.plant.payload.mass = 0.3;
         assert_eq!(a, f8, "only the mass differs from figure8");
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -1,5 +1,5 @@
 //! A task in one TOML file. `[plant]`, `[sensors]` and `[disturbance]` are the world's
-//! (`tandemlift_env::scenario::Scenario`, which ignores `[task]`); `[task]` is read here: what the
+//! (`tandemlift_env::world::World`, which ignores `[task]`); `[task]` is read here: what the
 //! baseline is configured for, the reference of c2 (waypoints through minimum snap, or a generated
 //! shape), an in-flight reference switch, an obstacle world, and how long the episode lasts and
 //! what ends it. `scenarios/README.md` documents every key.
@@ -22,7 +22,7 @@ pub use schema::{check_keys, description_of};
 
 use super::limits::{self, Range, MAX_POPUPS};
 use super::FailureLimits;
-use super::{ObstacleWorld, PopupObstacle, RefSpec, ScenarioSpec, SwitchSpec};
+use super::{ObstacleWorld, PopupObstacle, RefSpec, SwitchSpec, Task};
 use crate::error::TaskError;
 use nalgebra::Vector2;
 use reader::{line_of, Reader};
@@ -31,14 +31,14 @@ use std::sync::Arc;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 use tandemlift_baselines::planning::{retime, OccupancyMap, PlanError, PlanningSpec};
-use tandemlift_env::scenario::Scenario;
+use tandemlift_env::world::World;
 use toml::Spanned;
 
 /// What a scenario file holds: its world and, if it has a `[task]`, everything else.
 pub struct ParsedFile {
-    pub world: Scenario,
+    pub world: World,
     pub description: String,
-    pub spec: Option<ScenarioSpec>,
+    pub spec: Option<Task>,
 }
 
 /// Parses a scenario file's text. `origin` names it in errors; `source` resolves its relative
@@ -50,10 +50,10 @@ pub fn parse(
     name: &str,
     gains: GainChoice,
 ) -> Result<ParsedFile, TaskError> {
-    let world = Scenario::from_toml_str(text).map_err(|e| match e {
-        tandemlift_env::EnvError::Scenario(m) => {
-            TaskError::Env(tandemlift_env::EnvError::Scenario(format!("{origin}: {m}")))
-        }
+    let world = World::from_toml_str(text).map_err(|e| match e {
+        tandemlift_env::EnvError::WorldFile(m) => TaskError::Env(
+            tandemlift_env::EnvError::WorldFile(format!("{origin}: {m}")),
+        ),
         other => TaskError::Env(other),
     })?;
     let file: TaskFile =
@@ -96,7 +96,7 @@ pub fn parse(
         (None, Some(w)) => {
             let w_span = w.span();
             let world = world_of(&r, w.get_ref(), source)?;
-            spec = super::catalogue::with_world(spec, world).map_err(|e| match e {
+            spec = super::catalogue::with_obstacles(spec, world).map_err(|e| match e {
                 TaskError::Invalid { field, reason } => TaskError::Invalid {
                     field: format!("task.{field}"),
                     reason: format!(
@@ -117,7 +117,7 @@ pub fn parse(
         (None, None) => return r.err("task", task_span, "needs [task.reference] or [task.world]"),
     }
     if let Some(sw) = &task.switch {
-        if spec.world.is_some() {
+        if spec.obstacles.is_some() {
             return r.err(
                 "task.switch",
                 sw.span(),
@@ -362,7 +362,7 @@ mod tests {
     use tandemlift_baselines::minsnap::MinSnap;
     use tandemlift_baselines::reference::Reference;
 
-    fn spec(task: &str) -> Result<ScenarioSpec, TaskError> {
+    fn spec(task: &str) -> Result<Task, TaskError> {
         let text = format!("[task]\n{task}");
         let p = parse(
             &text,
@@ -614,7 +614,7 @@ mod tests {
             )
         };
         let s = parse_w(text).unwrap().spec.unwrap();
-        let w = s.world.unwrap();
+        let w = s.obstacles.unwrap();
         assert_eq!((w.map.width(), w.map.height()), (40, 20));
         let missing = text.replace("free.txt", "nowhere.txt");
         let e = parse_w(&missing).err().unwrap().to_string();

@@ -46,14 +46,10 @@ impl Reader<'_> {
         range: Range,
     ) -> Result<f64, TaskError> {
         let x = *v.get_ref();
-        if !range.contains(x) {
-            return self.err(
-                key,
-                v.span(),
-                format!("must be in {}, got {}", range.describe(), format_number(x)),
-            );
+        match limits::outside(range, x) {
+            Some(why) => self.err(key, v.span(), why),
+            None => Ok(x),
         }
-        Ok(x)
     }
 
     /// Every coordinate of `xs` in `range`; `what` names them in the error.

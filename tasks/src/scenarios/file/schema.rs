@@ -3,7 +3,7 @@
 
 use crate::error::TaskError;
 use serde::Deserialize;
-use tandemlift_env::scenario::Scenario;
+use tandemlift_env::world::World;
 use toml::Spanned;
 
 /// The `[task]` table.
@@ -120,8 +120,10 @@ pub(super) struct TaskFile {
 /// syntax, unknown keys and types of the world tables and of `[task]`, named with the file's
 /// own lines.
 pub fn check_keys(text: &str, origin: &str) -> Result<(), TaskError> {
-    toml::from_str::<Scenario>(text).map_err(|e| {
-        TaskError::Env(tandemlift_env::EnvError::Scenario(format!("{origin}: {e}")))
+    toml::from_str::<World>(text).map_err(|e| {
+        TaskError::Env(tandemlift_env::EnvError::WorldFile(format!(
+            "{origin}: {e}"
+        )))
     })?;
     toml::from_str::<TaskFile>(text)
         .map_err(|e| TaskError::invalid("task", format!("{origin}: {e}")))?;

@@ -1,4 +1,5 @@
-//! The TOML scenario file: plant, sensors and disturbances of one run.
+//! The World layer of a task: the plant, sensors and disturbances one run flies in, and their
+//! TOML tables (`[plant]`, `[sensors]`, `[disturbance]`) of a task file.
 //!
 //! Every table rejects unknown keys, so a misspelt key is an error that names it (toml's message
 //! also gives the line). Every section and key is optional; an empty file is the default
@@ -50,7 +51,7 @@
 //! ```
 //!
 //! Every numeric value has a documented range (`crate::limits`, `scenarios/README.md`), every
-//! fixed-length array must have exactly its length, and [`Scenario::from_file`] reads only
+//! fixed-length array must have exactly its length, and [`World::from_file`] reads only
 //! regular files of at most [`MAX_FILE_BYTES`].
 //!
 //! `[plant]` is read through a mirror of `PlantConfig` so that it can take `payload_preset`;
@@ -93,9 +94,9 @@ fn file_kind(t: std::fs::FileType) -> &'static str {
 }
 
 /// The text of the regular file `path`, at most [`MAX_FILE_BYTES`] long (see
-/// [`Scenario::from_file`]).
+/// [`World::from_file`]).
 fn read_bounded(path: &Path) -> Result<String> {
-    let fail = |why: String| EnvError::Scenario(format!("cannot read {}: {why}", path.display()));
+    let fail = |why: String| EnvError::WorldFile(format!("cannot read {}: {why}", path.display()));
     let not_regular = |t: std::fs::FileType| {
         fail(format!(
             "{} is {}; a scenario must be a regular file",
@@ -119,7 +120,7 @@ fn read_bounded(path: &Path) -> Result<String> {
 /// (a file that keeps growing), no more is ever read or held.
 fn read_capped(source: impl std::io::Read, path: &Path) -> Result<String> {
     use std::io::Read;
-    let fail = |why: String| EnvError::Scenario(format!("cannot read {}: {why}", path.display()));
+    let fail = |why: String| EnvError::WorldFile(format!("cannot read {}: {why}", path.display()));
     let mut bytes = Vec::new();
     source
         .take(MAX_FILE_BYTES + 1)
@@ -133,10 +134,11 @@ fn read_capped(source: impl std::io::Read, path: &Path) -> Result<String> {
     String::from_utf8(bytes).map_err(|e| fail(format!("not UTF-8 text: {e}")))
 }
 
-/// One run's plant, sensors and disturbances.
+/// The World of a task: one run's plant, sensors and disturbances (the world tables of a task
+/// file; `[task]` is the Task layer's, in `tandemlift-tasks`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Scenario {
+pub struct World {
     #[serde(deserialize_with = "plant_from_file")]
     pub plant: PlantConfig,
     pub sensors: SensorConfig,
@@ -181,7 +183,7 @@ fn plant_from_file<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Plant
         }
         (Some(name), None) => PayloadParams::preset(&name).map_err(|e| {
             let msg = match e {
-                EnvError::Scenario(m) => m,
+                EnvError::WorldFile(m) => m,
                 other => other.to_string(),
             };
             D::Error::custom(format!("plant.payload_preset: {msg}"))
@@ -192,18 +194,18 @@ fn plant_from_file<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Plant
     Ok(c)
 }
 
-impl Scenario {
+impl World {
     /// Parses and validates a scenario. Syntax errors, unknown keys and wrong types give
-    /// `EnvError::Scenario` with toml's message (key and line); bad values give the typed error
-    /// of [`Scenario::validate`].
-    pub fn from_toml_str(s: &str) -> Result<Scenario> {
+    /// `EnvError::WorldFile` with toml's message (key and line); bad values give the typed error
+    /// of [`World::validate`].
+    pub fn from_toml_str(s: &str) -> Result<World> {
         if s.len() as u64 > MAX_FILE_BYTES {
-            return Err(EnvError::Scenario(format!(
+            return Err(EnvError::WorldFile(format!(
                 "the document is {} bytes long, more than the limit of {MAX_FILE_BYTES} (1 MiB)",
                 s.len()
             )));
         }
-        let sc: Scenario = toml::from_str(s).map_err(|e| EnvError::Scenario(e.to_string()))?;
+        let sc: World = toml::from_str(s).map_err(|e| EnvError::WorldFile(e.to_string()))?;
         sc.validate()?;
         Ok(sc)
     }
@@ -215,17 +217,17 @@ impl Scenario {
     /// checked before opening (opening a FIFO for reading already blocks until a writer
     /// appears) and again on the opened file, and the read itself stops one byte past the
     /// limit, so a file that grows while it is read is still refused rather than read whole.
-    pub fn from_file(path: &Path) -> Result<Scenario> {
+    pub fn from_file(path: &Path) -> Result<World> {
         let text = read_bounded(path)?;
         Self::from_toml_str(&text).map_err(|e| match e {
-            EnvError::Scenario(m) => EnvError::Scenario(format!("{}: {m}", path.display())),
+            EnvError::WorldFile(m) => EnvError::WorldFile(format!("{}: {m}", path.display())),
             other => other,
         })
     }
 
-    /// The scenario as TOML; [`Scenario::from_toml_str`] reads it back to an equal value.
+    /// The scenario as TOML; [`World::from_toml_str`] reads it back to an equal value.
     pub fn to_toml_string(&self) -> Result<String> {
-        toml::to_string(self).map_err(|e| EnvError::Scenario(format!("cannot serialise: {e}")))
+        toml::to_string(self).map_err(|e| EnvError::WorldFile(format!("cannot serialise: {e}")))
     }
 
     /// Checks the plant (`PlantConfig::validate`), the sensors and the disturbances.
@@ -245,17 +247,17 @@ mod tests {
 
     #[test]
     fn empty_file_is_the_default_scenario() {
-        let s = Scenario::from_toml_str("").unwrap();
-        assert_eq!(s, Scenario::default());
+        let s = World::from_toml_str("").unwrap();
+        assert_eq!(s, World::default());
         assert_eq!(s.sensors, SensorConfig::paper());
     }
 
     #[test]
     fn round_trip_keeps_every_value() {
-        let mut s = Scenario {
+        let mut s = World {
             sensors: SensorConfig::none(),
             disturbance: DisturbanceConfig::paper_run(3).unwrap(),
-            ..Scenario::default()
+            ..World::default()
         };
         s.plant.payload = PayloadParams::experiment();
         s.plant.leader.linear_drag = 0.1;
@@ -272,13 +274,13 @@ mod tests {
             end: 1.25,
         });
         let text = s.to_toml_string().unwrap();
-        let back = Scenario::from_toml_str(&text).unwrap();
+        let back = World::from_toml_str(&text).unwrap();
         assert_eq!(back, s, "{text}");
     }
 
     #[test]
     fn presets_and_overrides() {
-        let s = Scenario::from_toml_str(
+        let s = World::from_toml_str(
             r#"
             [plant]
             payload_preset = "experiment"
@@ -294,14 +296,14 @@ mod tests {
         assert_eq!(s.sensors.leader.accel.rate_hz, 500.0);
         assert_eq!(s.sensors.follower.accel.noise_std, 0.0);
         // A partial [plant.payload] fills in from the simulation payload.
-        let s = Scenario::from_toml_str("[plant.payload]\nmass = 0.8\n").unwrap();
+        let s = World::from_toml_str("[plant.payload]\nmass = 0.8\n").unwrap();
         assert_eq!(s.plant.payload.mass, 0.8);
         assert_eq!(s.plant.payload.length, 1.0);
     }
 
     fn scenario_error(text: &str) -> String {
-        match Scenario::from_toml_str(text) {
-            Err(EnvError::Scenario(m)) => m,
+        match World::from_toml_str(text) {
+            Err(EnvError::WorldFile(m)) => m,
             other => panic!("expected a scenario error, got {other:?}"),
         }
     }
@@ -365,8 +367,8 @@ mod tests {
                 "disturbance.wind.airspeed",
             ),
         ] {
-            let e = Scenario::from_toml_str(text).unwrap_err();
-            assert!(!matches!(e, EnvError::Scenario(_)), "{field}: untyped {e}");
+            let e = World::from_toml_str(text).unwrap_err();
+            assert!(!matches!(e, EnvError::WorldFile(_)), "{field}: untyped {e}");
             assert!(e.to_string().contains(field), "{field}: {e}");
         }
     }
@@ -396,7 +398,7 @@ mod tests {
             "{m}"
         );
         // Exactly three still parse.
-        let s = Scenario::from_toml_str("[disturbance.wind]\nmean = [1, 0, 0]\n").unwrap();
+        let s = World::from_toml_str("[disturbance.wind]\nmean = [1, 0, 0]\n").unwrap();
         assert_eq!(s.disturbance.wind.mean, [1.0, 0.0, 0.0]);
     }
 
@@ -466,13 +468,13 @@ mod tests {
                 "disturbance.dropouts[0].end",
             ),
         ] {
-            let e = Scenario::from_toml_str(text).unwrap_err();
-            assert!(!matches!(e, EnvError::Scenario(_)), "{field}: untyped {e}");
+            let e = World::from_toml_str(text).unwrap_err();
+            assert!(!matches!(e, EnvError::WorldFile(_)), "{field}: untyped {e}");
             let m = e.to_string();
             assert!(m.contains(field), "{field}: {m}");
         }
         // The message gives the value and the documented range with its unit.
-        let m = Scenario::from_toml_str("[plant]\ndt = 1e-9\n")
+        let m = World::from_toml_str("[plant]\ndt = 1e-9\n")
             .unwrap_err()
             .to_string();
         assert!(
@@ -480,7 +482,7 @@ mod tests {
             "{m}"
         );
         // A sensor that never comes back is still allowed.
-        Scenario::from_toml_str(
+        World::from_toml_str(
             "[[disturbance.dropouts]]\nsensor = \"payload_imu\"\nstart = 1.0\nend = inf\n",
         )
         .unwrap();
@@ -538,7 +540,7 @@ mod tests {
         for entry in std::fs::read_dir(&dir).unwrap() {
             let p = entry.unwrap().path();
             if p.extension().is_some_and(|e| e == "toml") {
-                Scenario::from_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                World::from_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
                 n += 1;
             }
         }
@@ -547,7 +549,7 @@ mod tests {
             "expected the shipped scenarios in {}",
             dir.display()
         );
-        let s = Scenario::from_file(&dir.join("noise2.toml")).unwrap();
+        let s = World::from_file(&dir.join("noise2.toml")).unwrap();
         assert_eq!(s.disturbance, DisturbanceConfig::paper_run(2).unwrap());
         assert_eq!(s.sensors, SensorConfig::paper());
     }
