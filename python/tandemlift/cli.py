@@ -271,12 +271,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                     pf.load_trained(Path(spec), args.role, trust_pickle=args.trust_pickle)
                 )
             except (FileNotFoundError, ValueError, KeyError) as exc:
-                print(f"tandemlift: error: policy {spec}: {exc}", file=sys.stderr)
-                return 2
+                raise CliError(f"policy {spec}: {exc}") from exc
     names = [p.name for p in policies]
     if len(set(names)) != len(names):
-        print(f"tandemlift: error: policy names repeat: {names}", file=sys.stderr)
-        return 2
+        raise CliError(f"policy names repeat: {names}")
     # Scenario names (and every other setting) are checked by the Rust core before the first
     # episode (evaluate.check_settings); main() reports its error.
     scenarios = [s for s in args.scenarios.split(",") if s]
@@ -310,8 +308,7 @@ def cmd_evaluate_team(args: argparse.Namespace) -> int:
         try:
             seats[role] = pairing.load_players(specs, role, trust_pickle=args.trust_pickle)
         except (FileNotFoundError, ValueError, KeyError) as exc:
-            print(f"tandemlift: error: {role} policies: {exc}", file=sys.stderr)
-            return 2
+            raise CliError(f"{role} policies: {exc}") from exc
     leaders, followers = seats["leader"], seats["follower"]
     scenarios = [s for s in args.scenarios.split(",") if s]
     if not scenarios:
@@ -554,10 +551,9 @@ def main(argv: list[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
     try:
         return args.func(args)
-    except (_core.TandemLiftError, CliError) as exc:
-        print(f"tandemlift: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # writing an output (disk full, permissions changed meanwhile)
+    # The one error path after parsing: a bad setting (the Rust core's, or the CLI's own) or an
+    # output that cannot be written (disk full, permissions changed meanwhile).
+    except (_core.TandemLiftError, CliError, OSError) as exc:
         print(f"tandemlift: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -207,6 +207,29 @@ fn relocate(
                 reason,
             })
         }
+        // A cross-field check of the world (the triangle inequality of an inertia) names the
+        // key that holds the three moments; the error keeps its words and gains the line.
+        TaskError::Env(tandemlift_env::EnvError::Inertia {
+            field,
+            ixx,
+            iyy,
+            izz,
+        }) => {
+            let place = place(&field);
+            let e = tandemlift_env::EnvError::Inertia {
+                field: field.clone(),
+                ixx,
+                iyy,
+                izz,
+            };
+            match place {
+                Some(p) => TaskError::Invalid {
+                    field,
+                    reason: format!("{e} ({p})"),
+                },
+                None => TaskError::Env(e),
+            }
+        }
         other => other,
     }
 }
@@ -374,6 +397,18 @@ mod tests {
             .to_string();
         assert!(
             e.contains("mas") && e.contains("line 4") && e.contains("child.toml"),
+            "{e}"
+        );
+        std::fs::write(
+            &child,
+            "extends = \"figure8\"\n\n[plant.leader]\ninertia = [0.001, 0.001, 0.1]\n",
+        )
+        .unwrap();
+        let e = from_file(&child, GainChoice::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("plant.leader.inertia") && e.contains("triangle") && e.contains("line 4"),
             "{e}"
         );
         std::fs::write(&child, "extends = \"nowhere.toml\"\n").unwrap();
