@@ -4,7 +4,13 @@
 
 use super::role::Role;
 use crate::error::TaskError;
+use crate::scenarios::limits::{outside, Range};
 use tandemlift_baselines::leader_control::ForceBounds;
+
+/// Outer periods an environment step may last: one period to a hundred seconds at 100 Hz.
+pub const ACTION_REPEAT: std::ops::RangeInclusive<usize> = 1..=10_000;
+/// A `replace` or `residual` force bound: a millinewton to ten kilonewtons.
+pub const FORCE_BOUND: Range = Range::new(1e-3, 1e4, "N");
 
 fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
     TaskError::invalid(field, reason)
@@ -74,12 +80,18 @@ impl Agent {
         }
     }
 
-    /// Checks every field's range.
+    /// Checks every field against its range ([`ACTION_REPEAT`], [`FORCE_BOUND`]; the leader's
+    /// box by `ForceBounds::validate`), in the wording of the task layer's range errors.
     pub fn validate(&self) -> Result<(), TaskError> {
-        if !(1..=10_000).contains(&self.action_repeat) {
+        if !ACTION_REPEAT.contains(&self.action_repeat) {
             return Err(invalid(
                 "action_repeat",
-                format!("must be in 1..=10000, got {}", self.action_repeat),
+                format!(
+                    "must be in {}..={}, got {}",
+                    ACTION_REPEAT.start(),
+                    ACTION_REPEAT.end(),
+                    self.action_repeat
+                ),
             ));
         }
         self.leader_bounds
@@ -89,8 +101,8 @@ impl Agent {
             ("follower_bound", self.follower_bound),
             ("residual_bound", self.residual_bound),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(name, format!("must be finite and > 0, got {v}")));
+            if let Some(why) = outside(FORCE_BOUND, v) {
+                return Err(invalid(name, why));
             }
         }
         Ok(())
