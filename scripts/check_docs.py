@@ -64,6 +64,7 @@ OUTPUTS = (
 #: File names an evaluation, a run or a training writes into its output folder; cited bare.
 OUTPUT_FILES = {
     "trace.csv",
+    "link.csv",
     "metrics.json",
     "episodes.csv",
     "summary.csv",

@@ -111,6 +111,35 @@ impl BaselineRun {
         world_to_py(py, &view).map(Some)
     }
 
+    /// The link between the UAVs if the World has one (`[link]`), None otherwise: a dict of
+    /// 1-D arrays, one entry per message sent: `from` (0 leader, 1 follower), `sent_period`
+    /// and `delivered_period` (-1: dropped, or in flight), outer periods from the start; and
+    /// `period` [s].
+    fn link<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(link) = self.inner.link() else {
+            return Ok(None);
+        };
+        let log = link.log();
+        let from: Vec<i64> = log
+            .iter()
+            .map(|r| match r.from {
+                tandemlift_env::UavId::Leader => 0,
+                tandemlift_env::UavId::Follower => 1,
+            })
+            .collect();
+        let sent: Vec<i64> = log.iter().map(|r| r.sent_period as i64).collect();
+        let delivered: Vec<i64> = log
+            .iter()
+            .map(|r| r.delivered_period.map_or(-1, |d| d as i64))
+            .collect();
+        let d = PyDict::new(py);
+        d.set_item("from", PyArray1::from_vec(py, from))?;
+        d.set_item("sent_period", PyArray1::from_vec(py, sent))?;
+        d.set_item("delivered_period", PyArray1::from_vec(py, delivered))?;
+        d.set_item("period", self.inner.period())?;
+        Ok(Some(d))
+    }
+
     /// The run's metrics (the content of `metrics.json`).
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         metrics_to_py(py, &self.inner.metrics())

@@ -108,3 +108,29 @@ def test_the_cli_names_the_new_spelling_of_scenario_file(tmp_path, capsys):
     argv = ["run", "S", "--scenario-file", str(gusty), "--out", str(tmp_path / "o"), "--no-plots"]
     main(argv)
     assert f'extends = ["S", "{gusty}"]' in capsys.readouterr().err
+
+
+def test_a_world_with_a_link_logs_every_message_it_carried_or_lost(tmp_path):
+    # The World's [link] (env/src/link.rs): 50 ms late, a tenth of the messages lost.
+    task = tmp_path / "talking.toml"
+    task.write_text(
+        'extends = "figure8"\n\n[link]\nenabled = true\nlatency = 0.05\ndrop_probability = 0.1\n\n'
+        "[task.episode]\nduration = 3.0\n"
+    )
+    out = tmp_path / "run"
+    assert main(["run", str(task), "--seed", "1", "--out", str(out), "--no-plots"]) == 0
+    rows = (out / "link.csv").read_text().splitlines()
+    assert rows[0] == "from,sent_t,delivered_t,sent_period,delivered_period"
+    cells = [r.split(",") for r in rows[1:]]
+    delivered = [c for c in cells if c[4]]
+    assert {c[0] for c in cells} == {"leader", "follower"}
+    # Each delivered message arrived exactly five outer periods after it was sent.
+    assert all(int(c[4]) - int(c[3]) == 5 for c in delivered)
+    lost = len(cells) - len(delivered)
+    assert 0.03 < lost / len(cells) < 0.2, (lost, len(cells))
+    # Without [link] there is no link file: the paper's pair has no radio.
+    short = tmp_path / "short.toml"
+    short.write_text('extends = "figure8"\n\n[task.episode]\nduration = 1.0\n')
+    plain = tmp_path / "plain"
+    assert main(["run", str(short), "--seed", "1", "--out", str(plain), "--no-plots"]) == 0
+    assert not (plain / "link.csv").exists()

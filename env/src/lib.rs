@@ -8,6 +8,7 @@
 //! - [`truth`]: ground truth, for tests, rewards and metrics only.
 //! - [`measurements`]: what sensors report, the only input of the onboard stacks.
 //! - [`sensors`], [`disturbance`], [`wind`]: sensor models, disturbances, Dryden wind.
+//! - [`link`]: the radio between the UAVs (`[link]`, off by default: the paper's pair has none).
 //! - [`world`]: the World of a task (plant, sensors, disturbances) and its TOML tables.
 //! - [`sim`]: plant + disturbances + sensors, one object stepped by the closed loop.
 //!
@@ -20,6 +21,8 @@
 pub mod disturbance;
 pub mod error;
 pub mod limits;
+#[cfg(feature = "world")]
+pub mod link;
 pub mod measurements;
 pub mod params;
 #[cfg(feature = "world")]

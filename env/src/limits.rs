@@ -2,7 +2,7 @@
 //!
 //! Validation (`PlantConfig::validate`, `SensorConfig::validate`, `DisturbanceConfig::validate`)
 //! checks each value against the constant here, and `scenarios/README.md` documents the same
-//! numbers in one table per TOML table (a unit test of `crate::scenario` checks that every row
+//! numbers in one table per TOML table (a unit test of `crate::world` checks that every row
 //! of [`TABLE`] appears there, so the two cannot drift apart).
 //!
 //! Why ranges and not just "finite and positive": values that are finite and positive can still
@@ -136,6 +136,13 @@ pub const EVENT_TIME: Range = Range::new(0.0, 1e6, "s");
 /// Each component; 100 N s moves even the heaviest payload (1000 kg) by 0.1 m/s.
 pub const IMPULSE: Range = Range::new(-100.0, 100.0, "N s");
 
+// [link]
+/// From one message in ten seconds to one every physics step of the finest dt.
+pub const LINK_RATE: Range = Range::new(0.1, 1e4, "Hz");
+/// Up to ten seconds late: far beyond any radio the pair could carry.
+pub const LINK_LATENCY: Range = Range::new(0.0, 10.0, "s");
+pub const PROBABILITY: Range = Range::new(0.0, 1.0, "");
+
 /// Every range by scenario-file table (as `scenarios/README.md` heads its section) and key
 /// (relative to that table, as the README's rows write it), in the README's order.
 /// Array keys (`inertia`, `attach_offset`, `mean`, `sigma`, `length_scale`, `impulse`) apply
@@ -183,6 +190,9 @@ pub const TABLE: &[(&str, &str, Range)] = &[
     ("[[disturbance.impulses]]", "time", EVENT_TIME),
     ("[[disturbance.impulses]]", "impulse", IMPULSE),
     ("[[disturbance.dropouts]]", "start", EVENT_TIME),
+    ("[link]", "rate_hz", LINK_RATE),
+    ("[link]", "latency", LINK_LATENCY),
+    ("[link]", "drop_probability", PROBABILITY),
 ];
 
 const QUAD: &str = "[plant.leader], [plant.follower]";

@@ -15,6 +15,8 @@ pub mod stream {
     pub const SENSOR_OBSTACLES: u64 = 13;
     pub const SCENARIO: u64 = 20;
     pub const DOMAIN_RANDOMISATION: u64 = 21;
+    pub const LINK_LEADER: u64 = 30;
+    pub const LINK_FOLLOWER: u64 = 31;
 }
 
 fn splitmix64(state: &mut u64) -> u64 {

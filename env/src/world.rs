@@ -60,6 +60,7 @@
 
 use crate::disturbance::DisturbanceConfig;
 use crate::error::{EnvError, Result};
+use crate::link::LinkConfig;
 use crate::params::{PayloadParams, PlantConfig, QuadParams};
 use crate::sensors::SensorConfig;
 use serde::{Deserialize, Deserializer, Serialize};
@@ -143,6 +144,8 @@ pub struct World {
     pub plant: PlantConfig,
     pub sensors: SensorConfig,
     pub disturbance: DisturbanceConfig,
+    /// `[link]`: the radio between the UAVs, off by default.
+    pub link: LinkConfig,
     /// `[task]`, what is flown in this world: read by `tandemlift-tasks`, passed over here.
     #[serde(default, skip_serializing)]
     pub task: serde::de::IgnoredAny,
@@ -235,6 +238,7 @@ impl World {
         self.plant.validate()?;
         self.sensors.validate()?;
         self.disturbance.validate()?;
+        self.link.validate()?;
         Ok(())
     }
 }

@@ -2,7 +2,8 @@
 
 ``tandemlift run SCENARIO --out DIR [--seed N] [--scenario-file F]`` runs the paper's baseline on a
 named scenario, writes ``DIR/trace.csv``, ``DIR/metrics.json`` and PNG plots (for the planning
-scenarios ``obstacles`` and ``popup`` also ``DIR/map.png``), and prints our RMSEs beside the
+scenarios ``obstacles`` and ``popup`` also ``DIR/map.png``; for a World with a ``[link]``
+``DIR/link.csv``, every message and its fate), and prints our RMSEs beside the
 paper's. ``tandemlift evaluate --role R --policy P [--policy P2 ...] --out DIR`` compares policies
 with the baseline under identical disturbances (:mod:`tandemlift.evaluate`), serially or, with
 ``--ray [ADDRESS]``, as Ray tasks (:mod:`tandemlift.grid`, ``docs/RAY.md``); ``tandemlift
@@ -45,6 +46,7 @@ from tandemlift.paper import PAPER_RMSE, UNITS
 from tandemlift.run_files import (
     TraceWriter,
     read_trace_csv,
+    write_link_csv,
     write_metrics_json,
 )
 
@@ -171,6 +173,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     elif error is not None and not metrics.get("failure"):
         metrics["failure"] = error
     write_metrics_json(metrics, out / "metrics.json")
+    link = run.link()
+    if link is not None:
+        write_link_csv(link, out / "link.csv")
     world = run.world()
     if world is not None:
         from tandemlift.view.runs import write_world_json

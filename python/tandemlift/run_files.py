@@ -1,6 +1,6 @@
 """The files of a run folder as ``tandemlift run`` writes them: ``trace.csv`` (written as the
-run goes, or whole) and ``metrics.json`` (strict JSON). :mod:`tandemlift.cli` and
-:mod:`tandemlift.view` both write and read them through here."""
+run goes, or whole), ``metrics.json`` (strict JSON) and, for a World with a link, ``link.csv``.
+:mod:`tandemlift.cli` and :mod:`tandemlift.view` both write and read them through here."""
 
 from __future__ import annotations
 
@@ -78,3 +78,22 @@ def read_trace_csv(path: Path) -> dict[str, np.ndarray]:
     if data.size == 0:
         data = np.zeros((0, len(names)))
     return {n: data[:, k] for k, n in enumerate(names)}
+
+
+def write_link_csv(link: dict[str, Any], path: Path) -> None:
+    """``link.csv``: one row per message the link carried or lost (``BaselineRun.link()``), with
+    the sender, the times it was sent and delivered [s] (empty: dropped, or still in flight when
+    the run ended) and the same in outer periods."""
+    period = float(link["period"])
+    names = ("leader", "follower")
+    with path.open("w", encoding="utf-8") as f:
+        f.write("from,sent_t,delivered_t,sent_period,delivered_period\n")
+        for who, sent, got in zip(
+            link["from"].tolist(),
+            link["sent_period"].tolist(),
+            link["delivered_period"].tolist(),
+            strict=True,
+        ):
+            got_t = "" if got < 0 else f"{got * period:.6f}"
+            got_k = "" if got < 0 else str(got)
+            f.write(f"{names[who]},{sent * period:.6f},{got_t},{sent},{got_k}\n")

@@ -11,6 +11,7 @@
 //! period; touching an obstacle ends the run with `collision: ...`.
 
 mod failure;
+pub mod link;
 
 pub use failure::{Failure, FailureKind};
 mod row;
@@ -23,6 +24,7 @@ use crate::error::TaskError;
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::scenarios::{limits, FailureLimits, Task, Timing};
 use crate::trace::Trace;
+use link::LinkState;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_baselines::minsnap::MinSnap;
 use tandemlift_baselines::planning::PlanRecord;
@@ -32,6 +34,7 @@ use tandemlift_baselines::stack::{
     FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack, LeaderTelemetry,
 };
 use tandemlift_env::limits::format_number;
+use tandemlift_env::link::Link;
 use tandemlift_env::plant::InitialPose;
 use tandemlift_env::sim::Sim;
 use tandemlift_env::{GroundTruth, UavId};
@@ -57,6 +60,10 @@ pub struct ClosedLoop {
     true_estimates: bool,
     hold: f64,
     max_duration: Option<f64>,
+    /// The World's link between the UAVs (None: off, the paper's case).
+    link: Option<LinkState>,
+    /// Outer periods flown so far: the link's clock.
+    periods: u64,
 }
 
 /// When a run whose reference ends at `reference_end` ends: `hold` later (plus a world's
@@ -219,6 +226,7 @@ impl ClosedLoop {
         let reference_end = leader.reference_end();
         check_length(reference_end, spec.hold, settle, spec.max_duration, period)?;
         let end_time = end_after(reference_end, spec.hold, settle, spec.max_duration);
+        let link = Link::new(&spec.world.link, period, seed)?.map(LinkState::new);
         Ok(Self {
             scenario: spec.name.clone(),
             seed,
@@ -237,7 +245,15 @@ impl ClosedLoop {
             failure: None,
             world,
             true_estimates: false,
+            link,
+            periods: 0,
         })
+    }
+
+    /// The link between the UAVs, if the World has one: what each side last received and
+    /// every message sent ([`link`]).
+    pub fn link(&self) -> Option<&LinkState> {
+        self.link.as_ref()
     }
 
     /// Ablation only: from the next period on, both stacks act on ground-truth estimates
@@ -471,13 +487,27 @@ impl ClosedLoop {
             self.follower
                 .outer_with_estimate(t, period, &own_f, follower_action)?;
         } else {
+            let k = self.periods;
+            if let Some(l) = &mut self.link {
+                l.receive(UavId::Leader, k);
+            }
             let leader_inputs = self.sim.leader_inputs();
-            self.leader
+            let lt = self
+                .leader
                 .outer(t, period, &leader_inputs, leader_action)?;
+            if let Some(l) = &mut self.link {
+                l.send(UavId::Leader, k, link::leader_message(lt));
+                l.receive(UavId::Follower, k);
+            }
             let follower_inputs = self.sim.follower_inputs();
-            self.follower
+            let ft = self
+                .follower
                 .outer(t, period, &follower_inputs, follower_action)?;
+            if let Some(l) = &mut self.link {
+                l.send(UavId::Follower, k, link::follower_message(ft));
+            }
         }
+        self.periods += 1;
         if self.record {
             let row = self.row();
             self.trace.rows.push(row);

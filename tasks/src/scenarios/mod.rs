@@ -70,7 +70,7 @@ impl Default for Timing {
 }
 
 /// The Task layer: what is flown in a [`World`] and how it is scored (the `[task]` table of a
-/// task file, read by [`file`]); everything a baseline run needs.
+/// task file, read by [`mod@file`]); everything a baseline run needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Task {
     pub name: String,

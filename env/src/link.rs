@@ -1,0 +1,283 @@
+//! The radio link between the two UAVs, a setting of the World (`[link]`). Off by default: the
+//! paper's pair flies without one, and with the link off nothing is built, drawn or sent.
+//!
+//! On, each side may send one message every `every` outer periods; a message sent in period `k`
+//! is delivered in period `k + delay` exactly, unless it is dropped, which it is with
+//! probability `drop_probability`, drawn from the sender's own stream
+//! (`rng::stream::LINK_LEADER`, `LINK_FOLLOWER`) once per message sent, so the same seed loses
+//! the same messages. Latency and rate are rounded to whole outer periods: the stacks read their
+//! inputs once a period, so a finer time would not be seen. Every message sent is in the link's
+//! log with the period it was delivered in, or none if it was dropped.
+
+use crate::error::Result;
+use crate::limits;
+use crate::rng::{self, Rng};
+use crate::truth::UavId;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// `[link]`: whether the UAVs have a radio, how often each side sends, how late and how
+/// reliably its messages arrive.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinkConfig {
+    /// Whether the link exists (default false: the paper's silent pair).
+    pub enabled: bool,
+    /// Messages per second each side sends \[Hz\], rounded to one every whole number of outer
+    /// periods (at least one period).
+    pub rate_hz: f64,
+    /// From a send to its delivery \[s\], rounded to a whole number of outer periods (0: in the
+    /// period it was sent, to a stack that runs after the sender's).
+    pub latency: f64,
+    /// Probability that a message is lost.
+    pub drop_probability: f64,
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            rate_hz: 100.0,
+            latency: 0.0,
+            drop_probability: 0.0,
+        }
+    }
+}
+
+impl LinkConfig {
+    /// Checks every value against its range; errors name `link.<field>`.
+    pub fn validate(&self) -> Result<()> {
+        limits::LINK_RATE.check("link.rate_hz", self.rate_hz)?;
+        limits::LINK_LATENCY.check("link.latency", self.latency)?;
+        limits::PROBABILITY.check("link.drop_probability", self.drop_probability)?;
+        Ok(())
+    }
+}
+
+/// One message on the link: who sent it, in which outer period, and its numbers (their layout
+/// is the sender's, documented where the message is built).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkMessage {
+    pub from: UavId,
+    pub sent_period: u64,
+    pub values: Vec<f64>,
+}
+
+/// What became of one message: sent in `sent_period`, delivered in `delivered_period` (None:
+/// dropped).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinkRecord {
+    pub from: UavId,
+    pub sent_period: u64,
+    pub delivered_period: Option<u64>,
+}
+
+/// One direction of the link: its loss stream and the messages in flight (with their log index).
+#[derive(Debug, Clone)]
+struct Lane {
+    rng: Rng,
+    in_flight: VecDeque<(u64, usize, LinkMessage)>,
+}
+
+/// The link in flight: both lanes and the log.
+#[derive(Debug, Clone)]
+pub struct Link {
+    every: u64,
+    delay: u64,
+    drop_probability: f64,
+    lanes: [Lane; 2],
+    log: Vec<LinkRecord>,
+}
+
+fn lane_of(uav: UavId) -> usize {
+    match uav {
+        UavId::Leader => 0,
+        UavId::Follower => 1,
+    }
+}
+
+impl Link {
+    /// The link of `config` for stacks whose outer period is `period` \[s\], seeded by `seed`;
+    /// None when the config has no link.
+    pub fn new(config: &LinkConfig, period: f64, seed: u64) -> Result<Option<Link>> {
+        config.validate()?;
+        if !config.enabled {
+            return Ok(None);
+        }
+        let periods = |seconds: f64| (seconds / period).round() as u64;
+        let lane = |stream| Lane {
+            rng: Rng::new(seed, stream),
+            in_flight: VecDeque::new(),
+        };
+        Ok(Some(Link {
+            every: periods(1.0 / config.rate_hz).max(1),
+            delay: periods(config.latency),
+            drop_probability: config.drop_probability,
+            lanes: [
+                lane(rng::stream::LINK_LEADER),
+                lane(rng::stream::LINK_FOLLOWER),
+            ],
+            log: Vec::new(),
+        }))
+    }
+
+    /// Outer periods between two sends of one side.
+    pub fn every(&self) -> u64 {
+        self.every
+    }
+
+    /// Outer periods from a send to its delivery.
+    pub fn delay(&self) -> u64 {
+        self.delay
+    }
+
+    /// Whether a side may send in period `period`.
+    pub fn sends_in(&self, period: u64) -> bool {
+        period.is_multiple_of(self.every)
+    }
+
+    /// `from` sends `values` in period `period`, if it is one of its sending periods (returns
+    /// whether it was sent); the message is logged and, unless dropped, delivered `delay`
+    /// periods later.
+    pub fn send(&mut self, from: UavId, period: u64, values: Vec<f64>) -> bool {
+        if !self.sends_in(period) {
+            return false;
+        }
+        let lane = &mut self.lanes[lane_of(from)];
+        let dropped = lane.rng.uniform() < self.drop_probability;
+        let index = self.log.len();
+        self.log.push(LinkRecord {
+            from,
+            sent_period: period,
+            delivered_period: None,
+        });
+        if !dropped {
+            let message = LinkMessage {
+                from,
+                sent_period: period,
+                values,
+            };
+            lane.in_flight
+                .push_back((period + self.delay, index, message));
+        }
+        true
+    }
+
+    /// The newest message for `to` due by period `period` (None: nothing arrived); every message
+    /// due is marked delivered in the log, older ones are superseded.
+    pub fn deliver(&mut self, to: UavId, period: u64) -> Option<LinkMessage> {
+        let from = match to {
+            UavId::Leader => UavId::Follower,
+            UavId::Follower => UavId::Leader,
+        };
+        let lane = &mut self.lanes[lane_of(from)];
+        let mut newest = None;
+        while lane
+            .in_flight
+            .front()
+            .is_some_and(|(due, _, _)| *due <= period)
+        {
+            if let Some((_, index, message)) = lane.in_flight.pop_front() {
+                self.log[index].delivered_period = Some(period);
+                newest = Some(message);
+            }
+        }
+        newest
+    }
+
+    /// Every message sent so far, in the order sent.
+    pub fn log(&self) -> &[LinkRecord] {
+        &self.log
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn link(latency: f64, drop_probability: f64, rate_hz: f64) -> Link {
+        let config = LinkConfig {
+            enabled: true,
+            rate_hz,
+            latency,
+            drop_probability,
+        };
+        Link::new(&config, 0.01, 7).unwrap().unwrap()
+    }
+
+    #[test]
+    fn off_there_is_no_link() {
+        assert!(Link::new(&LinkConfig::default(), 0.01, 0)
+            .unwrap()
+            .is_none());
+    }
+
+    #[test]
+    fn a_message_arrives_exactly_latency_periods_later() {
+        let mut l = link(0.05, 0.0, 100.0);
+        assert_eq!(l.delay(), 5);
+        for k in 0..20u64 {
+            l.send(UavId::Leader, k, vec![k as f64]);
+            let got = l.deliver(UavId::Follower, k);
+            if k < 5 {
+                assert_eq!(got, None, "period {k}");
+            } else {
+                assert_eq!(got.unwrap().values, vec![(k - 5) as f64], "period {k}");
+            }
+            // Nothing the leader sends reaches the leader.
+            assert_eq!(l.deliver(UavId::Leader, k), None);
+        }
+        assert!(l.log().iter().all(|r| r
+            .delivered_period
+            .map_or(r.sent_period + 5 >= 20, |d| d == r.sent_period + 5)));
+    }
+
+    #[test]
+    fn zero_latency_delivers_in_the_period_sent_and_the_rate_sets_the_sends() {
+        let mut l = link(0.0, 0.0, 25.0);
+        assert_eq!(l.every(), 4);
+        let sent: Vec<u64> = (0..12)
+            .filter(|&k| l.send(UavId::Follower, k, vec![1.0]))
+            .collect();
+        assert_eq!(sent, vec![0, 4, 8]);
+        let mut l = link(0.0, 0.0, 100.0);
+        l.send(UavId::Follower, 3, vec![2.0]);
+        assert_eq!(l.deliver(UavId::Leader, 3).unwrap().values, vec![2.0]);
+    }
+
+    #[test]
+    fn drops_have_the_configured_frequency_and_repeat_per_seed() {
+        let run = || {
+            let mut l = link(0.0, 0.1, 100.0);
+            for k in 0..20_000 {
+                l.send(UavId::Leader, k, vec![]);
+                l.deliver(UavId::Follower, k);
+            }
+            l.log().to_vec()
+        };
+        let log = run();
+        let lost = log.iter().filter(|r| r.delivered_period.is_none()).count();
+        // Binomial(20000, 0.1): std 42; 5 std either way.
+        assert!((1790..=2210).contains(&lost), "{lost} of 20000 dropped");
+        assert_eq!(log, run());
+        let mut none = link(0.0, 0.0, 100.0);
+        let mut all = link(0.0, 1.0, 100.0);
+        for k in 0..100 {
+            none.send(UavId::Leader, k, vec![]);
+            all.send(UavId::Leader, k, vec![]);
+            assert!(none.deliver(UavId::Follower, k).is_some());
+            assert!(all.deliver(UavId::Follower, k).is_none());
+        }
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let bad = LinkConfig {
+            enabled: true,
+            drop_probability: 1.5,
+            ..LinkConfig::default()
+        };
+        let e = Link::new(&bad, 0.01, 0).unwrap_err().to_string();
+        assert!(e.contains("link.drop_probability"), "{e}");
+    }
+}
