@@ -134,3 +134,19 @@ def test_a_world_with_a_link_logs_every_message_it_carried_or_lost(tmp_path):
     plain = tmp_path / "plain"
     assert main(["run", str(short), "--seed", "1", "--out", str(plain), "--no-plots"]) == 0
     assert not (plain / "link.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("follower", "says"),
+    [
+        ('law = "chatty"', "expected `paper` or `formation`"),
+        ("k_p = 2.0", 'need `law = "formation"`'),
+        ('law = "formation"\nk_v = -1.0', "task.follower.k_v"),
+    ],
+)
+def test_a_bad_follower_law_is_named_with_its_line(tmp_path, capsys, follower, says):
+    task = tmp_path / "bad.toml"
+    task.write_text(f'extends = "figure8"\n\n[task.follower]\n{follower}\n')
+    assert main(["run", str(task), "--out", str(tmp_path / "out"), "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert says in err and "line" in err, err

@@ -36,6 +36,7 @@
 
 use crate::check::{fields, InvalidParameter};
 use crate::curvature::{CurvatureConfig, CurvatureError, CurvatureEstimate, CurvatureEstimator};
+use crate::formation_control::{FormationError, FormationGains};
 use nalgebra::{Vector2, Vector3};
 
 /// Errors of the follower controller.
@@ -53,6 +54,8 @@ pub enum FollowerControlError {
     NonPositiveDt(f64),
     #[error(transparent)]
     Curvature(#[from] CurvatureError),
+    #[error(transparent)]
+    Formation(#[from] FormationError),
 }
 
 impl InvalidParameter for FollowerControlError {
@@ -185,6 +188,10 @@ pub struct FollowerControlConfig {
     pub axis_tau: f64,
     /// Time constant of the low-pass on the difference quotient of e \[s\] (0: raw).
     pub e_dot_tau: f64,
+    /// The formation term of a communicating follower ([`crate::formation_control`]), used
+    /// when a link brings it the leader's broadcast; None (the paper's follower): never.
+    #[serde(default)]
+    pub formation: Option<FormationGains>,
 }
 
 impl FollowerControlConfig {
@@ -198,6 +205,7 @@ impl FollowerControlConfig {
             axis_min_speed: 0.05,
             axis_tau: 0.1,
             e_dot_tau: 0.05,
+            formation: None,
         }
     }
 
@@ -223,7 +231,11 @@ impl FollowerControlConfig {
             });
         }
         FollowerControlError::positive(fields!(self, axis_min_speed))?;
-        FollowerControlError::non_negative(fields!(self, axis_tau, e_dot_tau))
+        FollowerControlError::non_negative(fields!(self, axis_tau, e_dot_tau))?;
+        if let Some(f) = &self.formation {
+            f.validate()?;
+        }
+        Ok(())
     }
 }
 

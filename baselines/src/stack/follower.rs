@@ -2,6 +2,7 @@
 //! impedance laws (eqs 45-51) and its flight controller.
 
 use super::flight::FlightController;
+use super::messages::LeaderBroadcast;
 use super::tuning::{CableLoopGains, StackTuning};
 use super::{horizontal, uav_ukf_config, unit_or, ForceOverride};
 use crate::error::BaselineError;
@@ -9,6 +10,7 @@ use crate::estimators::uav_force::{UavCommand, UavForceEstimate, UavForceUkf};
 use crate::follower_control::{
     FollowerControlConfig, FollowerControlInput, FollowerControlOutput, FollowerController,
 };
+use crate::formation_control::FormationGains;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_env::measurements::FollowerInputs;
 use tandemlift_env::{PayloadParams, QuadParams};
@@ -20,6 +22,9 @@ pub struct FollowerTelemetry {
     pub control: Option<FollowerControlOutput>,
     /// The horizontal force it commanded, in its own estimate of the payload frame \[N\].
     pub force_cmd: Vector2<f64>,
+    /// Of which the formation term of a communicating follower, payload frame \[N\] (zero
+    /// without a link, or with a message too old).
+    pub formation: Vector2<f64>,
 }
 
 /// The follower's onboard computer: its UKF, the triggered switching and impedance laws, its
@@ -34,6 +39,9 @@ pub struct FollowerStack {
     gravity: f64,
     z_uav: f64,
     slow_velocity: Option<Vector3<f64>>,
+    formation: Option<FormationGains>,
+    /// The newest leader broadcast the link brought, and when it was sent \[s\].
+    broadcast: Option<(f64, LeaderBroadcast)>,
     telemetry: FollowerTelemetry,
 }
 
@@ -56,12 +64,20 @@ impl FollowerStack {
             gravity,
             z_uav: altitude + payload.cable_follower,
             slow_velocity: None,
+            formation: control.formation,
+            broadcast: None,
             telemetry: FollowerTelemetry::default(),
         })
     }
 
     pub fn telemetry(&self) -> &FollowerTelemetry {
         &self.telemetry
+    }
+
+    /// What a link brought of the leader: its broadcast sent at `sent_at` \[s\]. Only a
+    /// communicating follower (`FollowerControlConfig::formation`) acts on it.
+    pub fn receive(&mut self, sent_at: f64, broadcast: LeaderBroadcast) {
+        self.broadcast = Some((sent_at, broadcast));
     }
 
     /// Outer step at time `t`: its UKF, the follower laws, and the thrust-vector command.
@@ -113,11 +129,29 @@ impl FollowerStack {
             velocity: own.velocity,
             force: own.force,
         })?;
-        let f_xy = action.apply(ctrl.force);
-        self.telemetry.control = Some(ctrl);
-        self.telemetry.force_cmd = f_xy;
         let x_b = Vector3::new(ctrl.axis.x, ctrl.axis.y, 0.0);
         let y_b = Vector3::new(-ctrl.axis.y, ctrl.axis.x, 0.0);
+        // Without a fresh broadcast the paper's force is used as it is (not plus a zero, which
+        // would turn a -0.0 into +0.0).
+        let formation = match (&self.formation, &self.broadcast) {
+            (Some(g), Some((sent_at, b))) => g
+                .force(
+                    t,
+                    *sent_at,
+                    b,
+                    &own.position,
+                    &own.velocity,
+                    &own.force,
+                    self.cable,
+                    self.payload_mass,
+                )
+                .map(|f| Vector2::new(f.dot(&x_b.xy()), f.dot(&y_b.xy()))),
+            _ => None,
+        };
+        let f_xy = action.apply(formation.map_or(ctrl.force, |f| ctrl.force + f));
+        self.telemetry.control = Some(ctrl);
+        self.telemetry.force_cmd = f_xy;
+        self.telemetry.formation = formation.unwrap_or_default();
         let force = x_b * f_xy.x
             + y_b * f_xy.y
             + Vector3::new(0.0, 0.0, 0.5 * self.payload_mass * self.gravity);

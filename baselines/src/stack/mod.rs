@@ -4,7 +4,8 @@
 //! stacks except through the physics: the follower stack's methods cannot be handed the reference,
 //! the payload IMU or anything of the leader's, because their signatures do not take them, and
 //! this crate cannot name the simulator's ground truth at all (`tandemlift-env` without its
-//! `world` feature).
+//! `world` feature). The one exception is a World with a link (`[link]`, off by default): then
+//! the closed loop hands the follower what arrived of the leader's [`messages`], and only that.
 //!
 //! Each stack has two rates: `outer` (estimators and the payload-level controller, sec. IV-V) and
 //! `inner` (the geometric attitude controller, eqs 53-57, on the flight controller's attitude and
@@ -13,11 +14,13 @@
 //! - [`leader`]: [`LeaderStack`], UKF 1 and 2, backstepping, and its own route replanning;
 //! - [`follower`]: [`FollowerStack`], its UKF and the triggered switching and impedance laws;
 //! - [`flight`]: the flight controller both share;
+//! - [`messages`]: what each stack says over a link, when the World has one;
 //! - [`tuning`]: the numbers the paper leaves open (cable loop, attitude loop, UKFs).
 
 pub mod flight;
 pub mod follower;
 pub mod leader;
+pub mod messages;
 pub mod tuning;
 
 pub use follower::{FollowerStack, FollowerTelemetry};

@@ -6,58 +6,13 @@
 //! very period), its outer step, its message. A message of the follower with zero latency
 //! reaches the leader in the next period, the first in which the leader runs after it.
 //!
-//! With the link off (the paper's case) nothing here is built and no stack is told anything.
+//! The messages are the stacks' own (`tandemlift_baselines::stack::messages`): the leader's
+//! broadcast, which a communicating follower acts on, and the follower's report, which no stack
+//! of the paper's reads. With the link off (the paper's case) nothing here is built and no stack
+//! is told anything.
 
-use tandemlift_baselines::stack::{FollowerTelemetry, LeaderTelemetry};
 use tandemlift_env::link::{Link, LinkMessage, LinkRecord};
 use tandemlift_env::UavId;
-
-/// The numbers of the leader's message, in order: its reference for c2 at the period (position,
-/// velocity, acceleration, heading) and its payload estimate (c1's position and velocity, the
-/// bar's yaw and yaw rate), world frame, SI units.
-pub const LEADER_MESSAGE: [&str; 15] = [
-    "ref_x",
-    "ref_y",
-    "ref_vx",
-    "ref_vy",
-    "ref_ax",
-    "ref_ay",
-    "ref_theta",
-    "c1_x",
-    "c1_y",
-    "c1_z",
-    "c1_vx",
-    "c1_vy",
-    "c1_vz",
-    "theta",
-    "omega",
-];
-
-/// The numbers of the follower's message, in order: its estimate of its own UAV (position,
-/// velocity, and the force its cable pulls it with), world frame, SI units.
-pub const FOLLOWER_MESSAGE: [&str; 9] = [
-    "x", "y", "z", "vx", "vy", "vz", "force_x", "force_y", "force_z",
-];
-
-/// The leader's message of this period, once it has a payload estimate (None before).
-pub fn leader_message(t: &LeaderTelemetry) -> Option<Vec<f64>> {
-    let pe = t.payload.as_ref()?;
-    let r = &t.reference;
-    Some(vec![
-        r.p.x, r.p.y, r.v.x, r.v.y, r.a.x, r.a.y, r.theta, pe.p_c1.x, pe.p_c1.y, pe.p_c1.z,
-        pe.v_c1.x, pe.v_c1.y, pe.v_c1.z, pe.theta, pe.omega,
-    ])
-}
-
-/// The follower's message of this period, once it has an estimate of its UAV (None before).
-pub fn follower_message(t: &FollowerTelemetry) -> Option<Vec<f64>> {
-    let own = t.own.as_ref()?;
-    let mut v = Vec::with_capacity(FOLLOWER_MESSAGE.len());
-    for w in [own.position, own.velocity, own.force] {
-        v.extend_from_slice(w.as_slice());
-    }
-    Some(v)
-}
 
 /// The link of a run and the newest message each side has received.
 #[derive(Debug, Clone)]
@@ -81,11 +36,13 @@ impl LinkState {
         }
     }
 
-    /// `uav` reads what reached it by period `period`; it keeps the newest message it has had.
-    pub fn receive(&mut self, uav: UavId, period: u64) {
-        if let Some(m) = self.link.deliver(uav, period) {
-            self.inbox[slot(uav)] = Some(m);
-        }
+    /// `uav` reads what reached it by period `period`: the newest message, if one arrived (it
+    /// is kept as the inbox).
+    pub fn receive(&mut self, uav: UavId, period: u64) -> Option<&LinkMessage> {
+        let m = self.link.deliver(uav, period)?;
+        let inbox = &mut self.inbox[slot(uav)];
+        *inbox = Some(m);
+        inbox.as_ref()
     }
 
     /// `uav` sends `values` in period `period` (if it is a sending period and it has any).
@@ -111,6 +68,7 @@ mod tests {
     use super::*;
     use crate::closed_loop::ClosedLoop;
     use crate::scenarios::by_name;
+    use tandemlift_baselines::stack::messages::{LeaderBroadcast, FOLLOWER_REPORT};
     use tandemlift_baselines::stack::ForceOverride;
     use tandemlift_env::link::LinkConfig;
 
@@ -154,13 +112,16 @@ mod tests {
             (to_follower.from, to_follower.sent_period),
             (UavId::Leader, last - 5)
         );
-        assert_eq!(to_follower.values.len(), LEADER_MESSAGE.len());
+        // What arrived is what the leader knew five periods ago: its reference then.
+        let b = LeaderBroadcast::from_values(&to_follower.values).unwrap();
+        let then = run.reference_at((last - 5) as f64 * run.period());
+        assert!((b.reference_p - then.p).norm() < 1e-9, "{b:?} vs {then:?}");
         let to_leader = link.inbox(UavId::Leader).unwrap();
         assert_eq!(
             (to_leader.from, to_leader.sent_period),
             (UavId::Follower, last - 5)
         );
-        assert_eq!(to_leader.values.len(), FOLLOWER_MESSAGE.len());
+        assert_eq!(to_leader.values.len(), FOLLOWER_REPORT.len());
         for r in link.log() {
             if let Some(d) = r.delivered_period {
                 assert_eq!(d, r.sent_period + 5, "{r:?}");

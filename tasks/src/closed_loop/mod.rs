@@ -30,6 +30,7 @@ use tandemlift_baselines::minsnap::MinSnap;
 use tandemlift_baselines::planning::PlanRecord;
 use tandemlift_baselines::reference::{RefSample, Reference};
 use tandemlift_baselines::stack::leader::Replan;
+use tandemlift_baselines::stack::messages::{self, LeaderBroadcast};
 use tandemlift_baselines::stack::{
     FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack, LeaderTelemetry,
 };
@@ -496,15 +497,23 @@ impl ClosedLoop {
                 .leader
                 .outer(t, period, &leader_inputs, leader_action)?;
             if let Some(l) = &mut self.link {
-                l.send(UavId::Leader, k, link::leader_message(lt));
-                l.receive(UavId::Follower, k);
+                l.send(
+                    UavId::Leader,
+                    k,
+                    LeaderBroadcast::of(lt).map(|b| b.to_values()),
+                );
+                if let Some(m) = l.receive(UavId::Follower, k) {
+                    if let Some(b) = LeaderBroadcast::from_values(&m.values) {
+                        self.follower.receive(m.sent_period as f64 * period, b);
+                    }
+                }
             }
             let follower_inputs = self.sim.follower_inputs();
             let ft = self
                 .follower
                 .outer(t, period, &follower_inputs, follower_action)?;
             if let Some(l) = &mut self.link {
-                l.send(UavId::Follower, k, link::follower_message(ft));
+                l.send(UavId::Follower, k, messages::follower_report(ft));
             }
         }
         self.periods += 1;

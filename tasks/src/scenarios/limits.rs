@@ -61,6 +61,15 @@ pub fn outside(range: Range, x: f64) -> Option<String> {
     })
 }
 
+/// The communicating follower's stiffness on its bar end's error.
+pub const FORMATION_STIFFNESS: Range = Range::new(0.0, 1e3, "N/m");
+/// Its damping on the bar end's velocity error.
+pub const FORMATION_DAMPING: Range = Range::new(0.0, 1e3, "N s/m");
+/// The share of m_p a_r it feeds forward.
+pub const FORMATION_SHARE: Range = Range::new(0.0, 2.0, "");
+/// The oldest broadcast it acts on.
+pub const MESSAGE_AGE: Range = Range::new(0.01, 10.0, "s");
+
 /// Most popups of one world.
 pub const MAX_POPUPS: usize = 1024;
 /// Most cells of a world's map (2048 x 2048): the planner keeps a few numbers a cell (the
@@ -120,6 +129,10 @@ pub const TABLE: &[(&str, &str, Range)] = &[
     (EPISODE, "max_tracking_error", LENGTH),
     (EPISODE, "max_slack_time", SLACK_TIME),
     (EPISODE, "max_tilt_deg", TILT_DEG),
+    ("[task.follower]", "k_p", FORMATION_STIFFNESS),
+    ("[task.follower]", "k_v", FORMATION_DAMPING),
+    ("[task.follower]", "k_a", FORMATION_SHARE),
+    ("[task.follower]", "max_age", MESSAGE_AGE),
 ];
 
 #[cfg(test)]

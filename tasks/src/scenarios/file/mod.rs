@@ -28,6 +28,7 @@ use nalgebra::Vector2;
 use reader::{line_of, Reader};
 use schema::{PlanningTable, ReferenceTable, TaskFile, WorldTable};
 use std::sync::Arc;
+use tandemlift_baselines::formation_control::FormationGains;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 use tandemlift_baselines::planning::{retime, OccupancyMap, PlanError, PlanningSpec};
@@ -156,6 +157,9 @@ pub fn parse(
             fail.max_tilt = deg.to_radians();
         }
         spec.limits = fail;
+    }
+    if let Some(f) = &task.follower {
+        spec.follower.formation = formation_of(&r, f)?;
     }
     Ok(ParsedFile {
         world,
@@ -290,6 +294,48 @@ fn world_of(
         )?,
         planning,
     })
+}
+
+/// `[task.follower]`: the formation gains of a communicating follower (the defaults of
+/// `FormationGains` for what is not given), or None for the paper's follower.
+fn formation_of(
+    r: &Reader<'_>,
+    f: &Spanned<schema::FollowerTable>,
+) -> Result<Option<FormationGains>, TaskError> {
+    let t = f.get_ref();
+    let formation = match t.law.as_ref() {
+        None => false,
+        Some(l) => match l.get_ref().as_str() {
+            "paper" => false,
+            "formation" => true,
+            other => {
+                return r.err(
+                    "task.follower.law",
+                    l.span(),
+                    format!("`{other}`: expected `paper` or `formation`"),
+                )
+            }
+        },
+    };
+    let gains = [&t.k_p, &t.k_v, &t.k_a, &t.max_age];
+    if !formation {
+        if gains.iter().any(|g| g.is_some()) {
+            return r.err(
+                "task.follower",
+                f.span(),
+                "formation gains need `law = \"formation\"`",
+            );
+        }
+        return Ok(None);
+    }
+    let d = FormationGains::default();
+    let key = |k: &str| format!("task.follower.{k}");
+    Ok(Some(FormationGains {
+        k_p: r.optional(&key("k_p"), &t.k_p, limits::FORMATION_STIFFNESS, d.k_p)?,
+        k_v: r.optional(&key("k_v"), &t.k_v, limits::FORMATION_DAMPING, d.k_v)?,
+        k_a: r.optional(&key("k_a"), &t.k_a, limits::FORMATION_SHARE, d.k_a)?,
+        max_age: r.optional(&key("max_age"), &t.max_age, limits::MESSAGE_AGE, d.max_age)?,
+    }))
 }
 
 /// `[task.world.planning]` over `defaults`, every given value in its range.

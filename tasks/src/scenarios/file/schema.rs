@@ -24,6 +24,19 @@ pub(super) struct TaskTable {
     pub(super) switch: Option<Spanned<SwitchTable>>,
     pub(super) world: Option<Spanned<WorldTable>>,
     pub(super) episode: Option<Spanned<EpisodeTable>>,
+    pub(super) follower: Option<Spanned<FollowerTable>>,
+}
+
+/// `[task.follower]`: the follower's law. `paper` (the default) or `formation`, the
+/// communicating follower that acts on the leader's broadcast when the World has a link.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct FollowerTable {
+    pub(super) law: Option<Spanned<String>>,
+    pub(super) k_p: Option<Spanned<f64>>,
+    pub(super) k_v: Option<Spanned<f64>>,
+    pub(super) k_a: Option<Spanned<f64>>,
+    pub(super) max_age: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
