@@ -65,15 +65,19 @@ def fly(job: tuple[str, str, int, Path | str]) -> dict:
     return row
 
 
-def jobs(folder: Path, seeds: list[int]) -> list[tuple[str, str, int, Path | str]]:
+def jobs(
+    folder: Path, seeds: list[int], table: tuple[str, ...], sweep: str
+) -> list[tuple[str, str, int, Path | str]]:
+    """Every episode to fly: the silent and the perfectly linked pair on the ``table``
+    scenarios, the communicating pair over every other link on ``sweep``."""
     out = []
-    for scenario in MAIN_SCENARIOS:
+    for scenario in table:
         for seed in seeds:
             out.append(("silent", scenario, seed, scenario))
     for latency in LATENCIES_MS:
         for drop in DROPS:
             pair = f"link {latency} ms, {drop:.0%} lost"
-            scenarios = MAIN_SCENARIOS if (latency, drop) == (0, 0.0) else (SWEEP_SCENARIO,)
+            scenarios = table if (latency, drop) == (0, 0.0) else (sweep,)
             for scenario in scenarios:
                 path = folder / f"{Path(scenario).stem}_{latency}ms_{int(drop * 100)}pc.toml"
                 path.write_text(task_text(scenario, latency, drop))
@@ -119,13 +123,13 @@ def markdown(lines: list[dict]) -> str:
     return "\n".join([head, rule, *body]) + "\n"
 
 
-def plot(lines: list[dict], path: Path) -> None:
+def plot(lines: list[dict], path: Path, sweep: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    silent = next(s for s in lines if s["pair"] == "silent" and s["scenario"] == SWEEP_SCENARIO)
+    silent = next(s for s in lines if s["pair"] == "silent" and s["scenario"] == Path(sweep).stem)
     fig, axes = plt.subplots(1, len(METRICS), figsize=(4 * len(METRICS), 3.4))
     for ax, k in zip(axes, METRICS, strict=True):
         for drop in DROPS:
@@ -134,7 +138,7 @@ def plot(lines: list[dict], path: Path) -> None:
                     s
                     for s in lines
                     if s["pair"] == f"link {lat} ms, {drop:.0%} lost"
-                    and s["scenario"] == SWEEP_SCENARIO
+                    and s["scenario"] == Path(sweep).stem
                 )[k]
                 for lat in LATENCIES_MS
             ]
@@ -148,7 +152,7 @@ def plot(lines: list[dict], path: Path) -> None:
             )
         ax.axhline(silent[k][0], color="k", linestyle="--", label="silent (the paper's)")
         ax.set_xlabel("latency [ms]")
-        ax.set_title(f"{k} RMSE, {SWEEP_SCENARIO}")
+        ax.set_title(f"{k} RMSE, {Path(sweep).stem}")
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -160,17 +164,28 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 of every scenario")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("runs/price_of_silence"))
+    ap.add_argument(
+        "--sweep",
+        default=SWEEP_SCENARIO,
+        help="the scenario of the latency and loss sweep (default noise3)",
+    )
+    ap.add_argument(
+        "--scenarios",
+        help="comma-separated scenarios of the main table (default noise1-3 and the held-out set)",
+    )
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(fly, jobs(Path(tmp), list(range(args.seeds)))))
+        table = tuple(args.scenarios.split(",")) if args.scenarios else MAIN_SCENARIOS
+        todo = jobs(Path(tmp), list(range(args.seeds)), table, args.sweep)
+        rows = list(pool.map(fly, todo))
     with (args.out / "episodes.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
     lines = summary(rows)
     (args.out / "summary.md").write_text(markdown(lines))
-    plot(lines, args.out / "latency.png")
+    plot(lines, args.out / "latency.png", args.sweep)
     print(markdown(lines))
     print(f"wrote {args.out}/episodes.csv, summary.md and latency.png")
 
