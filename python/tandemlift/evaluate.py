@@ -37,40 +37,6 @@ from tandemlift.episodes import CSV_COLUMNS, DEFAULT_GAINS, METRICS, Episode, Ep
 from tandemlift.policy_files import Policy
 from tandemlift.seats import Lineup, Seat, seat_of
 
-# Student's t 0.975 quantiles for 1..30 degrees of freedom (standard tables).
-_T975 = [
-    12.706,
-    4.303,
-    3.182,
-    2.776,
-    2.571,
-    2.447,
-    2.365,
-    2.306,
-    2.262,
-    2.228,
-    2.201,
-    2.179,
-    2.160,
-    2.145,
-    2.131,
-    2.120,
-    2.110,
-    2.101,
-    2.093,
-    2.086,
-    2.080,
-    2.074,
-    2.069,
-    2.064,
-    2.060,
-    2.056,
-    2.052,
-    2.048,
-    2.045,
-    2.042,
-]
-
 
 def scenario_label(scenario: str) -> str:
     """A name for files and plot labels: a named scenario as is, a scenario file by its stem."""
@@ -78,17 +44,14 @@ def scenario_label(scenario: str) -> str:
 
 
 def t_quantile_975(dof: int) -> float:
-    """0.975 quantile of Student's t: the table up to 30 degrees of freedom, beyond it the
-    Cornish-Fisher expansion (under 1e-4 off there)."""
+    """0.975 quantile of Student's t with ``dof`` degrees of freedom (``scipy.stats.t``), the
+    factor of a 95 % confidence half-width; NaN below one degree of freedom."""
     if dof <= 0:
         return float("nan")
-    if dof <= len(_T975):
-        return _T975[dof - 1]
-    z = 1.959964
-    g1 = (z**3 + z) / 4
-    g2 = (5 * z**5 + 16 * z**3 + 3 * z) / 96
-    g3 = (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384
-    return z + g1 / dof + g2 / dof**2 + g3 / dof**3
+    # Imported here: scipy.stats takes about a second to import, and only the tables need it.
+    from scipy import stats
+
+    return float(stats.t.ppf(0.975, dof))
 
 
 def baseline(role: str) -> Seat:
