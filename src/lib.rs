@@ -117,7 +117,7 @@ impl BaselineRun {
     }
 }
 
-/// Names of the baseline's gain sets (`tuned`, the default, then `paper`).
+/// Names of the baseline's gain sets (`tuned`, the default, then `tuned_fixed` and `paper`).
 #[pyfunction]
 fn gain_set_names() -> Vec<&'static str> {
     GainChoice::NAMES.to_vec()

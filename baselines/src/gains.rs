@@ -14,8 +14,11 @@
 //! `noise1`, seeds 0-2, and every kept candidate was checked on held-out seeds 3-7 of every
 //! scenario.
 //!
-//! `Tuned` is the default. [`GainChoice::Paper`] keeps the published numbers for comparison
-//! (`tandemlift run figure8 --gains paper`).
+//! `Tuned` is the default; the gain rule ([`crate::gain_rule`]) carries its numbers from the
+//! payload they were searched for to the one flown, and at that payload they are these numbers
+//! exactly. [`GainChoice::TunedFixed`] flies the same numbers whatever the payload, and
+//! [`GainChoice::Paper`] the published ones (`tandemlift run figure8 --gains paper`), both for
+//! comparison.
 //!
 //! What the search found:
 //! - a slightly slower yaw-rate loop (k_w 9.2 against 11) and a much stiffer speed loop (k_v 19
@@ -34,24 +37,32 @@ use crate::stack::{AttitudeGains, CableLoopGains, StackTuning, UkfTuning};
 /// Which numbers the baseline flies with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum GainChoice {
-    /// The paper's gains re-tuned for this plant (the default).
+    /// The paper's gains re-tuned for this plant, carried by the gain rule
+    /// ([`crate::gain_rule`]) to the payload and vehicles flown (the default).
     #[default]
     Tuned,
-    /// The paper's published gains, with the cable loop hand-tuned for them.
+    /// The same tuned numbers whatever the payload: the baseline before the gain rule, kept for
+    /// comparison.
+    TunedFixed,
+    /// The paper's published gains, with the cable loop hand-tuned for them; fixed, as published.
     Paper,
 }
 
 impl GainChoice {
     /// Every name [`GainChoice::parse`] accepts.
-    pub const NAMES: [&'static str; 2] = ["tuned", "paper"];
+    pub const NAMES: [&'static str; 3] = ["tuned", "tuned_fixed", "paper"];
 
     pub fn parse(name: &str) -> Result<Self, BaselineError> {
         match name {
             "tuned" => Ok(Self::Tuned),
+            "tuned_fixed" => Ok(Self::TunedFixed),
             "paper" => Ok(Self::Paper),
             other => Err(BaselineError::Invalid {
                 field: "gains".into(),
-                reason: format!("unknown gain set `{other}` (known: tuned, paper)"),
+                reason: format!(
+                    "unknown gain set `{other}` (known: {})",
+                    Self::NAMES.join(", ")
+                ),
             }),
         }
     }
@@ -59,8 +70,14 @@ impl GainChoice {
     pub fn name(self) -> &'static str {
         match self {
             Self::Tuned => "tuned",
+            Self::TunedFixed => "tuned_fixed",
             Self::Paper => "paper",
         }
+    }
+
+    /// Whether the set follows the flown system by the gain rule (only `tuned` does).
+    pub fn follows_system(self) -> bool {
+        self == Self::Tuned
     }
 }
 
@@ -84,7 +101,7 @@ impl GainSet {
         };
         match choice {
             GainChoice::Paper => paper,
-            GainChoice::Tuned => Self {
+            GainChoice::Tuned | GainChoice::TunedFixed => Self {
                 leader: LeaderGains {
                     k1: 0.514,
                     k2: 3.202,
@@ -136,7 +153,7 @@ impl GainSet {
         };
         match choice {
             GainChoice::Paper => paper,
-            GainChoice::Tuned => Self {
+            GainChoice::Tuned | GainChoice::TunedFixed => Self {
                 leader: LeaderGains {
                     k1: 0.80,
                     k2: 0.364,

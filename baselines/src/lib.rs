@@ -13,6 +13,7 @@ pub mod curvature;
 pub mod error;
 pub mod estimators;
 pub mod follower_control;
+pub mod gain_rule;
 pub mod gains;
 pub mod geometric;
 pub mod leader_control;

@@ -41,10 +41,12 @@ def run_baseline(
     ``trace`` maps signal names to numpy arrays (one row per recorded instant), ``metrics`` is
     the dictionary written to ``metrics.json``. ``progress``, if given, is called with the
     simulated time after every simulated second. ``gains`` picks the baseline's gain set (one of
-    ``_core.gain_set_names()``: ``"tuned"``, re-tuned for this plant, or ``"paper"``, the
-    paper's published numbers), as the environments' keyword of the same name does. ``seed`` is
-    a u64 (an int in [0, 2**64)). A run that fails (a crash, a divergence, a numerical error)
-    ends early: ``metrics["failure"]`` names why and the trace holds what was flown.
+    ``_core.gain_set_names()``: ``"tuned"``, re-tuned for this plant and carried to the payload
+    flown by the gain rule, ``"tuned_fixed"``, the same numbers whatever the payload, or
+    ``"paper"``, the paper's published numbers), as the environments' keyword of the same name
+    does. ``seed`` is a u64 (an int in [0, 2**64)). A run that fails (a crash, a divergence, a
+    numerical error) ends early: ``metrics["failure"]`` names why and the trace holds what was
+    flown.
     """
     if isinstance(scenario_file, os.PathLike):
         scenario_file = os.fspath(scenario_file)

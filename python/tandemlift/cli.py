@@ -8,11 +8,10 @@ with the baseline under identical disturbances (:mod:`tandemlift.evaluate`), ser
 ``--ray [ADDRESS]``, as Ray tasks (:mod:`tandemlift.grid`, ``docs/RAY.md``); ``tandemlift
 evaluate --team --leader L [...] --follower F [...] --out DIR`` flies every (leader, follower)
 pair on the two-agent env and adds the pairing matrix (:mod:`tandemlift.pairing`). Both take
-``--gains
-tuned|paper``, the baseline's gain set; ``evaluate --replay SEEDS`` also writes replay pages of
-those seeds' episodes. ``tandemlift view RUN_DIR [...] --out FILE.html`` writes a 3-D replay page
-(:mod:`tandemlift.view`); ``run`` writes a planning scenario's ``world.json`` for it. ``tandemlift
-list`` lists the named scenarios.
+``--gains tuned|tuned_fixed|paper``, the baseline's gain set; ``evaluate --replay SEEDS`` also
+writes replay pages of those seeds' episodes. ``tandemlift view RUN_DIR [...] --out FILE.html``
+writes a 3-D replay page (:mod:`tandemlift.view`); ``run`` writes a planning scenario's
+``world.json`` for it. ``tandemlift list`` lists the named scenarios.
 
 A bad argument (a seed outside [0, 2**64), an ``--out`` that is empty, a file or cannot be
 created, an unknown scenario, a bad scenario file) is one ``tandemlift: error: ...`` line on
@@ -460,7 +459,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--gains",
         choices=_core.gain_set_names(),
         default=_env_default("gains"),
-        help="the baseline's gains: tuned for this plant (default) or the paper's published ones",
+        help="the baseline's gains: tuned for this plant and following the payload (default), "
+        "tuned_fixed (the same numbers whatever the payload) or paper (the published ones)",
     )
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.set_defaults(func=cmd_run)
@@ -522,7 +522,8 @@ def build_parser() -> argparse.ArgumentParser:
         choices=_core.gain_set_names(),
         default=_env_default("gains"),
         help="the baseline's gains in every environment (the baseline's UAVs and a learned "
-        "policy's partner): tuned for this plant (default) or the paper's published ones",
+        "policy's partner): tuned for this plant and following the payload (default), tuned_fixed "
+        "(the same numbers whatever the payload) or paper (the published ones)",
     )
     ev.add_argument("--out", required=True, type=out_folder, help="output folder")
     ev.add_argument(

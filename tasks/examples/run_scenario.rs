@@ -4,7 +4,8 @@
 //! Diagnostics: `TL_GAINS="name=value,..."` sets [`StackTuning`] numbers by name (the cable
 //! loop's field names, `attitude_wn`/`attitude_zeta`/`attitude_rate_ff` and the UKF tuning's),
 //! `TL_LEADER="k1,k2,k3,k_v,k_w"`, `TL_FOLLOWER="k_F1,k_F2,k_d,b_d,M_d"` (both over the default
-//! `tuned` gain set), `TL_SENSORS=none|paper`, `TL_ZERO=leader|follower` (that stack commands
+//! `tuned` gain set, so given for the simulation payload: the gain rule carries them to a task
+//! file's payload), `TL_SENSORS=none|paper`, `TL_ZERO=leader|follower` (that stack commands
 //! zero horizontal force while the other flies), `TL_SQUARE="who,fx,fy,period"` (a square
 //! wave of force on stack `who`, 0 leader / 1 follower, from t = 1 s to 6 s: the force loop in
 //! isolation) and `TL_DIAG=file.csv` (t, true F_L xy, UKF 1's F_L xy, UKF 2's p_c1, v_c1, a_c1

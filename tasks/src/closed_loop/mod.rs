@@ -24,6 +24,8 @@ use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::scenarios::{limits, FailureLimits, ScenarioSpec, Timing};
 use crate::trace::Trace;
 use nalgebra::{Vector2, Vector3};
+use tandemlift_baselines::gain_rule::{self, KnownSystem};
+use tandemlift_baselines::gains::GainSet;
 use tandemlift_baselines::minsnap::MinSnap;
 use tandemlift_baselines::planning::PlanRecord;
 use tandemlift_baselines::reference::{RefSample, Reference};
@@ -163,14 +165,26 @@ impl ClosedLoop {
             yaw: start.theta,
         };
         let sim = Sim::new(&spec.env, init, seed)?;
-        let tuning = spec.tuning;
-        // The stacks' models carry the scenario's nominal parameters. The follower's initial
-        // estimate of the payload axis is the heading it was set down with before take-off.
+        // The stacks' models carry the scenario's nominal parameters, and gains tuned for
+        // another system follow this one by the gain rule. The follower's initial estimate of
+        // the payload axis is the heading it was set down with before take-off.
+        let set = GainSet {
+            leader: spec.leader.gains,
+            follower: spec.follower.gains,
+            tuning: spec.tuning,
+        };
+        let set = match &spec.gains_tuned_for {
+            Some(tuned_for) => gain_rule::follow(&set, tuned_for, &KnownSystem::of_plant(plant)),
+            None => set,
+        };
+        let tuning = set.tuning;
         let mut leader_cfg = spec.leader;
+        leader_cfg.gains = set.leader;
         leader_cfg.payload.mass = plant.payload.mass;
         leader_cfg.payload.i_zz = plant.payload.izz;
         leader_cfg.payload.length = plant.payload.length;
         let mut follower_cfg = spec.follower;
+        follower_cfg.gains = set.follower;
         follower_cfg.physical.m_f = plant.follower.mass;
         follower_cfg.physical.m_p = plant.payload.mass;
         follower_cfg.physical.l2 = plant.payload.cable_follower;

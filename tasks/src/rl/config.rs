@@ -294,7 +294,7 @@ impl EnvConfig {
             Keyword {
                 name: "gains",
                 value: V::Str(self.gains.name().into()),
-                doc: "the baseline's gain set: `tuned` (re-tuned for this plant) or `paper`",
+                doc: "the baseline's gain set: `tuned` (re-tuned for this plant, following the payload by the gain rule), `tuned_fixed` (the same numbers whatever the payload) or `paper`",
             },
         ]
     }

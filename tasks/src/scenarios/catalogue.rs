@@ -6,6 +6,7 @@ use super::FailureLimits;
 use super::{ObstacleWorld, RefSpec, ScenarioSpec, Timing};
 use crate::error::TaskError;
 use tandemlift_baselines::follower_control::FollowerControlConfig;
+use tandemlift_baselines::gain_rule::KnownSystem;
 use tandemlift_baselines::gains::{GainChoice, GainSet};
 use tandemlift_baselines::leader_control::LeaderControlConfig;
 use tandemlift_baselines::stack::StackTuning;
@@ -34,7 +35,8 @@ pub(super) fn with_world(
 
 /// The paper's configuration of the baseline in the world `env`: the simulation's (gains,
 /// unbounded leader) or, with `experiment`, the flights' (gains, the leader's force bounds),
-/// flying `reference`.
+/// flying `reference`. With `tuned` gains the spec records the payload they were tuned for, so
+/// that the closed loop carries them to the payload it flies.
 pub(super) fn base_spec(
     name: &str,
     experiment: bool,
@@ -42,17 +44,19 @@ pub(super) fn base_spec(
     reference: RefSpec,
     gains: GainChoice,
 ) -> ScenarioSpec {
-    let (leader, follower, set) = if experiment {
+    let (leader, follower, set, tuned_for) = if experiment {
         (
             LeaderControlConfig::experiment(),
             FollowerControlConfig::experiment(),
             GainSet::experiment(gains),
+            KnownSystem::experiment(),
         )
     } else {
         (
             LeaderControlConfig::simulation(),
             FollowerControlConfig::simulation(),
             GainSet::simulation(gains),
+            KnownSystem::simulation(),
         )
     };
     ScenarioSpec {
@@ -65,6 +69,7 @@ pub(super) fn base_spec(
         altitude: 1.0,
         timing: Timing::default(),
         tuning: StackTuning::default(),
+        gains_tuned_for: gains.follows_system().then_some(tuned_for),
         world: None,
         hold: 0.0,
         max_duration: None,

@@ -16,6 +16,7 @@ use crate::error::TaskError;
 use nalgebra::Vector2;
 use std::sync::Arc;
 use tandemlift_baselines::follower_control::FollowerControlConfig;
+use tandemlift_baselines::gain_rule::KnownSystem;
 use tandemlift_baselines::gains::GainSet;
 use tandemlift_baselines::leader_control::{ForceBounds, LeaderControlConfig};
 use tandemlift_baselines::minsnap::MinSnap;
@@ -84,6 +85,10 @@ pub struct ScenarioSpec {
     pub timing: Timing,
     /// The stacks' tuning beyond the paper's gains (cable loop, attitude loop, UKFs).
     pub tuning: StackTuning,
+    /// The known system the gains above were tuned for. When set, the closed loop carries
+    /// them to the plant it flies by the gain rule (`tandemlift_baselines::gain_rule`), as it
+    /// gives the stacks' models that plant's parameters; `None` flies them as they are.
+    pub gains_tuned_for: Option<KnownSystem>,
     /// Obstacles, start and goal of a planning scenario (sec. VII). With a world, the closed loop
     /// plans the leader's first reference itself from `world.start` to `world.goal` (so that a
     /// payload loaded from a scenario file is planned for), `reference` holds that plan for the
