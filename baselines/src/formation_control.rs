@@ -19,7 +19,9 @@
 //! - k_a m_p a_r: the follower's share of the force the reference's acceleration needs (k_a = 1/2:
 //!   half the bar's mass, the share the paper's statics gives each cable).
 //!
-//! A message older than `max_age` is not used: the follower flies the paper's laws alone.
+//! A message older than `max_age` is not used: the follower flies the paper's laws alone. With
+//! the tuned gains, k_p and k_v follow the payload's mass as k_F1 and k_F2 do
+//! ([`crate::gain_rule`]; the closed loop applies it), and k_a m_p follows it by itself.
 
 use crate::check::{fields, InvalidParameter};
 use crate::stack::messages::LeaderBroadcast;

@@ -14,6 +14,7 @@ pub mod error;
 pub mod estimators;
 pub mod follower_control;
 pub mod formation_control;
+pub mod gain_rule;
 pub mod gains;
 pub mod geometric;
 pub mod leader_control;

@@ -6,6 +6,7 @@ use super::FailureLimits;
 use super::{ObstacleWorld, RefSpec, Task, Timing};
 use crate::error::TaskError;
 use tandemlift_baselines::follower_control::FollowerControlConfig;
+use tandemlift_baselines::gain_rule::KnownSystem;
 use tandemlift_baselines::gains::{GainChoice, GainSet};
 use tandemlift_baselines::leader_control::LeaderControlConfig;
 use tandemlift_baselines::stack::StackTuning;
@@ -31,7 +32,8 @@ pub(super) fn with_obstacles(mut spec: Task, obstacles: ObstacleWorld) -> Result
 
 /// The paper's configuration of the baseline in the World `world`: the simulation's (gains,
 /// unbounded leader) or, with `experiment`, the flights' (gains, the leader's force bounds),
-/// flying `reference`.
+/// flying `reference`. With `tuned` gains the spec records the payload they were tuned for, so
+/// that the closed loop carries them to the payload it flies.
 pub(super) fn base_spec(
     name: &str,
     experiment: bool,
@@ -39,17 +41,19 @@ pub(super) fn base_spec(
     reference: RefSpec,
     gains: GainChoice,
 ) -> Task {
-    let (leader, follower, set) = if experiment {
+    let (leader, follower, set, tuned_for) = if experiment {
         (
             LeaderControlConfig::experiment(),
             FollowerControlConfig::experiment(),
             GainSet::experiment(gains),
+            KnownSystem::experiment(),
         )
     } else {
         (
             LeaderControlConfig::simulation(),
             FollowerControlConfig::simulation(),
             GainSet::simulation(gains),
+            KnownSystem::simulation(),
         )
     };
     Task {
@@ -62,6 +66,7 @@ pub(super) fn base_spec(
         altitude: 1.0,
         timing: Timing::default(),
         tuning: StackTuning::default(),
+        gains_tuned_for: gains.follows_system().then_some(tuned_for),
         obstacles: None,
         hold: 0.0,
         max_duration: None,
