@@ -10,6 +10,7 @@
 //! - [`sensors`], [`disturbance`], [`wind`]: sensor models, disturbances, Dryden wind.
 //! - [`scenario`]: the TOML scenario file (plant, sensors, disturbances).
 //! - [`sim`]: plant + disturbances + sensors, one object stepped by the closed loop.
+//! - [`shared_world`]: one Rapier world stepped once for many plants (the batches' worlds).
 //!
 //! Everything that simulates the world, ground truth included, is behind the default feature
 //! `world`. Without it the crate holds only what an onboard computer may know (parameters,
@@ -30,6 +31,8 @@ pub mod rotor;
 pub mod scenario;
 #[cfg(feature = "world")]
 pub mod sensors;
+#[cfg(feature = "world")]
+pub mod shared_world;
 #[cfg(feature = "world")]
 pub mod sim;
 #[cfg(feature = "world")]

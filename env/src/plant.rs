@@ -26,11 +26,24 @@
 //! they hid a divergence instead of reporting it (the linear cap rescales by `400 / |v|`, which is
 //! zero once `|v|^2` overflows: an impulse of 1e154 N s vanished, a huge drag froze the bodies).
 //!
-//! Rapier's glam types stay inside this file; the public API speaks nalgebra.
+//! # Own world or shared world
+//! A plant built by [`Plant::new`] owns its Rapier world and [`Plant::step`] steps it. A batch of
+//! plants can instead move each into a slot of one [`SharedWorld`] ([`Plant::move_into`]), which
+//! pays Rapier's fixed cost of a step once for all of them; each step is then split around the one
+//! engine step: [`Plant::begin_step`] (rotor wrenches, drag, disturbances written onto its
+//! bodies), [`SharedWorld::step`], [`Plant::finish_step`] (ground truth). The bodies carry no
+//! colliders, so systems at the same coordinates never touch; only their own two joints couple
+//! them. A system moved into a slot starts from the exact state (pose, velocities, forces, mass
+//! properties, joint impulses) of the world it was built in, so it steps to the same bits as it
+//! would have alone; the tests of the shared world and of the batches check that.
+//!
+//! Rapier's glam types stay inside this file and `shared_world.rs`; the public API speaks
+//! nalgebra.
 
 use crate::error::{self, EnvError, Result};
 use crate::params::{PlantConfig, QuadParams};
 use crate::rotor::Motors;
+use crate::shared_world::{SharedWorld, Slot, WorldKey};
 use crate::truth::{
     vector_is_finite, BodyId, BodyState, CableState, GroundTruth, NonFinite, UavId,
 };
@@ -188,10 +201,39 @@ impl RapierWorld {
     }
 }
 
+/// Where a plant's bodies live.
+enum Home {
+    /// In a world of its own.
+    Own(Box<RapierWorld>),
+    /// In a slot of a [`SharedWorld`], stepped by its owner. What needs the world between steps
+    /// waits here for the next [`Plant::begin_step`].
+    Shared {
+        /// Impulses applied since the last step, in order: (body index, impulse).
+        impulses: Vec<(usize, Vector3<f64>)>,
+        /// A change of [`Plant::hold_uavs`] since the last step.
+        hold: Option<bool>,
+        /// [`Plant::raw_cable_tension`] at the end of the last step.
+        raw_tension: [f64; 2],
+    },
+    /// Only while a step borrows the own world (never seen outside a method).
+    Lent,
+}
+
+/// What [`Plant::begin_step`] computed for [`Plant::finish_step`].
+#[derive(Debug, Clone, Copy)]
+struct StepStart {
+    forces: [Vector3<f64>; 2],
+    non_finite: Option<&'static str>,
+    before: [Vector3<f64>; 3],
+    v_start: [Vector3<f64>; 2],
+}
+
 /// The physical system (see the module documentation).
 pub struct Plant {
     config: PlantConfig,
-    world: RapierWorld,
+    home: Home,
+    /// Set between [`Plant::begin_step`] and [`Plant::finish_step`].
+    started: Option<StepStart>,
     /// Rigid bodies, indexed leader, follower, payload.
     handles: [RigidBodyHandle; 3],
     /// Cables, indexed by `UavId::index()`.
@@ -311,7 +353,13 @@ impl Plant {
         };
         let mut plant = Plant {
             config,
-            world: RapierWorld::new(gravity, params, bodies, impulse_joints),
+            home: Home::Own(Box::new(RapierWorld::new(
+                gravity,
+                params,
+                bodies,
+                impulse_joints,
+            ))),
+            started: None,
             handles: [leader, follower, payload],
             cables: [leader_cable, follower_cable],
             motors,
@@ -340,8 +388,11 @@ impl Plant {
         };
         // A zero-length step only registers the bodies and joints (mass properties, world centres
         // of mass), so impulses applied before the first step see the right masses.
-        plant.rapier_step(0.0);
-        plant.refresh_truth(None, [CableReading::Raw; 2], None);
+        if let Home::Own(w) = &mut plant.home {
+            w.params.dt = 0.0;
+            w.step();
+        }
+        plant.with_own(|p, w| p.refresh_truth(w, None, [CableReading::Raw; 2], None));
         Ok(plant)
     }
 
@@ -440,24 +491,41 @@ impl Plant {
                 reason: format!("impulse {impulse_world:?} is not finite"),
             });
         }
-        let rb = &mut self.world.bodies[self.handles[body_index(body)]];
-        if rb.is_dynamic() {
-            rb.apply_impulse(to_glam(&impulse_world), true);
+        let i = body_index(body);
+        match &mut self.home {
+            Home::Own(w) => Self::impulse_in(w, self.handles[i], &impulse_world),
+            Home::Shared { impulses, .. } => impulses.push((i, impulse_world)),
+            Home::Lent => {}
         }
         Ok(())
+    }
+
+    fn impulse_in(w: &mut RapierWorld, h: RigidBodyHandle, impulse_world: &Vector3<f64>) {
+        let rb = &mut w.bodies[h];
+        if rb.is_dynamic() {
+            rb.apply_impulse(to_glam(impulse_world), true);
+        }
     }
 
     /// Holds both UAVs fixed in place (kinematic, zero velocity) or releases them (dynamic, at
     /// rest). Rotor states keep integrating their commands either way.
     pub fn hold_uavs(&mut self, held: bool) {
         self.held = held;
+        match &mut self.home {
+            Home::Own(w) => Self::hold_in(w, &self.handles, held),
+            Home::Shared { hold, .. } => *hold = Some(held),
+            Home::Lent => {}
+        }
+    }
+
+    fn hold_in(w: &mut RapierWorld, handles: &[RigidBodyHandle; 3], held: bool) {
         let kind = if held {
             RigidBodyType::KinematicVelocityBased
         } else {
             RigidBodyType::Dynamic
         };
-        for &h in &self.handles[..2] {
-            let rb = &mut self.world.bodies[h];
+        for &h in &handles[..2] {
+            let rb = &mut w.bodies[h];
             rb.set_body_type(kind, true);
             rb.set_vels(RigidBodyVelocity::zero(), true);
         }
@@ -480,8 +548,86 @@ impl Plant {
         &self.truth
     }
 
-    /// Advances the plant by one physics step of dt.
+    /// Advances the plant by one physics step of dt in its own world. A plant moved into a
+    /// [`SharedWorld`] is stepped by its owner instead ([`Plant::begin_step`],
+    /// [`SharedWorld::step`], [`Plant::finish_step`]); there this does nothing.
     pub fn step(&mut self) {
+        debug_assert!(!self.shares_world(), "a shared plant steps with its world");
+        self.begin_step(None);
+        self.finish_step(None);
+    }
+
+    /// Whether the plant lives in a [`SharedWorld`] ([`Plant::move_into`]).
+    pub fn shares_world(&self) -> bool {
+        matches!(self.home, Home::Shared { .. })
+    }
+
+    /// The first half of a step: the rotor wrenches, drag and disturbances of this step written
+    /// onto the plant's bodies. A plant in `shared` (the world it was moved into) then waits for
+    /// [`SharedWorld::step`]; a plant with its own world ignores `shared`. Call
+    /// [`Plant::finish_step`] after it, with the same world.
+    pub fn begin_step(&mut self, shared: Option<&mut SharedWorld>) {
+        match (&mut self.home, shared) {
+            (Home::Own(_), _) => {
+                self.with_own(|p, w| p.begin_step_in(w));
+            }
+            (Home::Shared { impulses, hold, .. }, Some(world)) => {
+                let (impulses, hold) = (std::mem::take(impulses), hold.take());
+                let w = world.rapier_mut();
+                for (i, j) in &impulses {
+                    Self::impulse_in(w, self.handles[*i], j);
+                }
+                if let Some(held) = hold {
+                    Self::hold_in(w, &self.handles, held);
+                }
+                self.begin_step_in(w);
+            }
+            (Home::Shared { .. }, None) | (Home::Lent, _) => {}
+        }
+    }
+
+    /// The second half of a step, after [`SharedWorld::step`] for a shared plant (a plant with
+    /// its own world steps it here): the clock and the ground truth.
+    pub fn finish_step(&mut self, shared: Option<&SharedWorld>) {
+        if self.started.is_none() {
+            return;
+        }
+        match (&self.home, shared) {
+            (Home::Own(_), _) => {
+                self.with_own(|p, w| {
+                    w.params.dt = p.config.dt;
+                    w.step();
+                    p.finish_step_in(w);
+                });
+            }
+            (Home::Shared { .. }, Some(world)) => {
+                let w = world.rapier();
+                self.finish_step_in(w);
+                let raw = [UavId::Leader, UavId::Follower].map(|u| self.raw_tension_in(w, u));
+                if let Home::Shared { raw_tension, .. } = &mut self.home {
+                    *raw_tension = raw;
+                }
+            }
+            (Home::Shared { .. }, None) | (Home::Lent, _) => {}
+        }
+    }
+
+    /// Runs `f` on the plant and its own world (nothing for a shared plant).
+    fn with_own<R>(&mut self, f: impl FnOnce(&mut Self, &mut RapierWorld) -> R) -> Option<R> {
+        match std::mem::replace(&mut self.home, Home::Lent) {
+            Home::Own(mut w) => {
+                let r = f(self, &mut w);
+                self.home = Home::Own(w);
+                Some(r)
+            }
+            other => {
+                self.home = other;
+                None
+            }
+        }
+    }
+
+    fn begin_step_in(&mut self, w: &mut RapierWorld) {
         const FORCE: [&str; 2] = ["leader.force", "follower.force"];
         const TORQUE: [&str; 2] = ["leader.torque", "follower.torque"];
         let dt = self.config.dt;
@@ -495,7 +641,7 @@ impl Plant {
             let drag = self.quad(uav).linear_drag;
             let disturbance = self.disturbance[i];
             let wind = to_glam(&self.wind);
-            let rb = &mut self.world.bodies[self.handles[i]];
+            let rb = &mut w.bodies[self.handles[i]];
             let r = *rb.rotation();
             let mut force = r * Vector::new(0.0, 0.0, thrust) + to_glam(&disturbance);
             if drag > 0.0 {
@@ -519,7 +665,7 @@ impl Plant {
         // Any mutable access makes Rapier rebuild its joint assembly for the step, so the payload
         // is only touched when its (persistent) disturbance force changes.
         if self.disturbance[2] != self.payload_force_applied {
-            let pay = &mut self.world.bodies[self.handles[2]];
+            let pay = &mut w.bodies[self.handles[2]];
             pay.reset_forces(false);
             pay.add_force(to_glam(&self.disturbance[2]), false);
             self.payload_force_applied = self.disturbance[2];
@@ -535,12 +681,30 @@ impl Plant {
         ];
         // The UAVs' velocities as the solver starts from them: after any impulse applied since
         // the last step, which is then not counted as the cable's.
-        let v_start = [0, 1].map(|i| to_na(self.world.bodies[self.handles[i]].linvel()));
-        self.rapier_step(dt);
+        let v_start = [0, 1].map(|i| to_na(w.bodies[self.handles[i]].linvel()));
+        self.started = Some(StepStart {
+            forces,
+            non_finite,
+            before,
+            v_start,
+        });
+    }
+
+    fn finish_step_in(&mut self, w: &RapierWorld) {
+        let Some(StepStart {
+            forces,
+            non_finite,
+            before,
+            v_start,
+        }) = self.started.take()
+        else {
+            return;
+        };
+        let dt = self.config.dt;
         self.time += dt;
         let g = Vector3::new(0.0, 0.0, -self.config.gravity);
         let cables = [0, 1].map(|i| {
-            let rb = &self.world.bodies[self.handles[i]];
+            let rb = &w.bodies[self.handles[i]];
             if !rb.is_dynamic() {
                 return CableReading::Raw;
             }
@@ -554,7 +718,34 @@ impl Plant {
                     * (m * (v_start[i].norm() + v_end.norm()) + external.norm() * dt),
             }
         });
-        self.refresh_truth(Some(before), cables, non_finite);
+        self.refresh_truth(w, Some(before), cables, non_finite);
+    }
+
+    /// Moves the plant's bodies and cables into `slot` of `world`, in the exact state they have
+    /// in the plant's own world, which is then dropped: from here on the plant steps with
+    /// `world`. Refused (the plant keeps its own world, `false`) when `world` steps with another
+    /// dt, solver iteration count or gravity, or another `schedule` (the caller's number of
+    /// physics steps per control period: systems of one world step together), or when the plant
+    /// already shares a world.
+    pub fn move_into(&mut self, world: &mut SharedWorld, slot: Slot, schedule: u64) -> bool {
+        let Home::Own(own) = &self.home else {
+            return false;
+        };
+        let key = WorldKey::of(&self.config, schedule);
+        if !world.admits(&key) {
+            return false;
+        }
+        let Some((bodies, cables)) = world.load(slot, key, own, self.handles, self.cables) else {
+            return false;
+        };
+        self.handles = bodies;
+        self.cables = cables;
+        self.home = Home::Shared {
+            impulses: Vec::new(),
+            hold: None,
+            raw_tension: [0.0; 2],
+        };
+        true
     }
 
     fn quad(&self, uav: UavId) -> &QuadParams {
@@ -562,11 +753,6 @@ impl Plant {
             UavId::Leader => &self.config.leader,
             UavId::Follower => &self.config.follower,
         }
-    }
-
-    fn rapier_step(&mut self, dt: f64) {
-        self.world.params.dt = dt;
-        self.world.step();
     }
 
     fn body_state(rb: &RigidBody, before: Option<Vector3<f64>>, dt: f64) -> BodyState {
@@ -585,14 +771,22 @@ impl Plant {
     /// stays steadily taut but wrong on a step where it snaps taut (every substep then carries a
     /// different impulse). [`GroundTruth`]'s cables therefore come from the UAVs' momentum
     /// balance (see the module documentation); this readout serves only held UAVs. Zero when the
-    /// joint or its limit is missing, which a plant built by `new` never has.
+    /// joint or its limit is missing, which a plant built by `new` never has. A shared plant
+    /// reports the value at the end of its last step.
     pub fn raw_cable_tension(&self, uav: UavId) -> f64 {
-        let params = &self.world.params;
+        match &self.home {
+            Home::Own(w) => self.raw_tension_in(w, uav),
+            Home::Shared { raw_tension, .. } => raw_tension[uav.index()],
+            Home::Lent => 0.0,
+        }
+    }
+
+    fn raw_tension_in(&self, w: &RapierWorld, uav: UavId) -> f64 {
+        let params = &w.params;
         if params.dt <= 0.0 {
             return 0.0;
         }
-        self.world
-            .impulse_joints
+        w.impulse_joints
             .get(self.cables[uav.index()])
             .and_then(|j| j.data.limits(JointAxis::LinX))
             .map_or(0.0, |l| {
@@ -605,15 +799,16 @@ impl Plant {
     /// a force of this step that was already found non-finite.
     fn refresh_truth(
         &mut self,
+        w: &RapierWorld,
         before: Option<[Vector3<f64>; 3]>,
         cables: [CableReading; 2],
         non_finite: Option<&'static str>,
     ) {
         let dt = self.config.dt;
         let [hl, hf, hp] = self.handles;
-        let leader = Self::body_state(&self.world.bodies[hl], before.map(|b| b[0]), dt);
-        let follower = Self::body_state(&self.world.bodies[hf], before.map(|b| b[1]), dt);
-        let payload = Self::body_state(&self.world.bodies[hp], before.map(|b| b[2]), dt);
+        let leader = Self::body_state(&w.bodies[hl], before.map(|b| b[0]), dt);
+        let follower = Self::body_state(&w.bodies[hf], before.map(|b| b[1]), dt);
+        let payload = Self::body_state(&w.bodies[hp], before.map(|b| b[2]), dt);
         let half = 0.5 * self.config.payload.length;
         let end = |x: f64| {
             let r = payload.orientation * Vector3::new(x, 0.0, 0.0);
@@ -644,7 +839,7 @@ impl Plant {
                 }
                 CableReading::Raw => {
                     // Read from Rapier only here: a dynamic UAV's cable never needs it.
-                    let raw = self.raw_cable_tension(id);
+                    let raw = self.raw_tension_in(w, id);
                     let slack = raw <= SLACK_TENSION || span <= 0.0;
                     (d * (raw / span), raw, slack)
                 }

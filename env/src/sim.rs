@@ -13,6 +13,7 @@ use crate::measurements::{FollowerInputs, LeaderInputs};
 use crate::plant::{InitialPose, Plant};
 use crate::scenario::Scenario;
 use crate::sensors::{Dropouts, PayloadImu, SensorId, UavSensorKind, UavSensors};
+use crate::shared_world::SharedWorld;
 use crate::truth::{BodyId, GroundTruth, UavId};
 use nalgebra::Vector3;
 
@@ -72,6 +73,13 @@ impl Sim {
 
     /// Disturbances for this step, one plant step, then the sensors that are due.
     pub fn step(&mut self) {
+        self.begin_step(None);
+        self.finish_step(None);
+    }
+
+    /// The first half of [`Sim::step`]: this step's disturbances set and the plant's
+    /// [`Plant::begin_step`]; for a plant in a shared world, `world` is stepped next.
+    pub fn begin_step(&mut self, world: Option<&mut SharedWorld>) {
         let d = self.disturbances.update(self.steps);
         self.plant
             .set_disturbance_force(BodyId::Leader, d.uav_forces[UavId::Leader.index()]);
@@ -82,7 +90,13 @@ impl Sim {
             self.plant.apply_impulse(BodyId::Payload, j);
         }
         self.last_disturbance = Some(d);
-        self.plant.step();
+        self.plant.begin_step(world);
+    }
+
+    /// The second half of [`Sim::step`]: the plant's [`Plant::finish_step`], then the sensors
+    /// that are due.
+    pub fn finish_step(&mut self, world: Option<&SharedWorld>) {
+        self.plant.finish_step(world);
         self.steps += 1;
         self.sample_sensors();
     }

@@ -33,6 +33,7 @@ use tandemlift_baselines::stack::{
 };
 use tandemlift_env::limits::format_number;
 use tandemlift_env::plant::InitialPose;
+use tandemlift_env::shared_world::{SharedWorld, Slot};
 use tandemlift_env::sim::Sim;
 use tandemlift_env::{GroundTruth, UavId};
 use world::WorldState;
@@ -57,6 +58,8 @@ pub struct ClosedLoop {
     true_estimates: bool,
     hold: f64,
     max_duration: Option<f64>,
+    /// Inside an outer period: the physics steps taken in it so far.
+    period_step: Option<usize>,
 }
 
 /// When a run whose reference ends at `reference_end` ends: `hold` later (plus a world's
@@ -237,6 +240,7 @@ impl ClosedLoop {
             failure: None,
             world,
             true_estimates: false,
+            period_step: None,
         })
     }
 
@@ -439,16 +443,84 @@ impl ClosedLoop {
         leader_action: ForceOverride,
         follower_action: ForceOverride,
     ) -> Result<(), TaskError> {
-        if self.failure.is_some() {
-            return Ok(());
-        }
-        if let Err(e) = self.try_step_period(leader_action, follower_action) {
-            self.failure = Some(Failure::new(FailureKind::StackError, format!("error: {e}")));
+        if self.begin_period(leader_action, follower_action) {
+            while self.physics_due(None) {
+                self.physics_done(None);
+            }
         }
         Ok(())
     }
 
-    fn try_step_period(
+    /// [`ClosedLoop::step_period`] in pieces, for a batch whose plants share a world: the
+    /// period's outer part (world events, both stacks' outer steps, the trace row). True when
+    /// its physics follows: then [`ClosedLoop::physics_due`] and [`ClosedLoop::physics_done`]
+    /// alternate around each engine step until `physics_due` says the period is over. False
+    /// when the run has failed (before or in this outer part).
+    pub fn begin_period(
+        &mut self,
+        leader_action: ForceOverride,
+        follower_action: ForceOverride,
+    ) -> bool {
+        if self.failure.is_some() {
+            return false;
+        }
+        match self.outer_part(leader_action, follower_action) {
+            Ok(()) if self.failure.is_none() => {
+                self.period_step = Some(0);
+                true
+            }
+            Ok(()) => false,
+            Err(e) => {
+                self.fail_with(e);
+                false
+            }
+        }
+    }
+
+    /// Whether the period begun by [`ClosedLoop::begin_period`] needs another physics step. If
+    /// so the flight controllers have run when due and the plant's half of the step is done
+    /// ([`Sim::begin_step`]): the world steps next, then [`ClosedLoop::physics_done`]. If not,
+    /// the period is over (its failure check done) or was cut short by an error.
+    pub fn physics_due(&mut self, world: Option<&mut SharedWorld>) -> bool {
+        let Some(k) = self.period_step else {
+            return false;
+        };
+        if k == self.timing.outer_steps {
+            self.period_step = None;
+            self.failure = self.check_failure();
+            return false;
+        }
+        if k % self.timing.inner_steps == 0 {
+            if let Err(e) = self.inner_part() {
+                self.period_step = None;
+                self.fail_with(e);
+                return false;
+            }
+        }
+        self.sim.begin_step(world);
+        true
+    }
+
+    /// The rest of a physics step after the engine's (see [`ClosedLoop::physics_due`]).
+    pub fn physics_done(&mut self, world: Option<&SharedWorld>) {
+        if let Some(k) = self.period_step {
+            self.sim.finish_step(world);
+            self.period_step = Some(k + 1);
+        }
+    }
+
+    /// Moves the plant into `slot` of `world` ([`tandemlift_env::plant::Plant::move_into`]);
+    /// false when it cannot share that world and keeps its own.
+    pub fn move_plant_into(&mut self, world: &mut SharedWorld, slot: Slot) -> bool {
+        let schedule = self.timing.outer_steps as u64;
+        self.sim.plant_mut().move_into(world, slot, schedule)
+    }
+
+    fn fail_with(&mut self, e: TaskError) {
+        self.failure = Some(Failure::new(FailureKind::StackError, format!("error: {e}")));
+    }
+
+    fn outer_part(
         &mut self,
         leader_action: ForceOverride,
         follower_action: ForceOverride,
@@ -482,18 +554,16 @@ impl ClosedLoop {
             let row = self.row();
             self.trace.rows.push(row);
         }
-        let dt = self.sim.dt();
-        let inner_dt = dt * self.timing.inner_steps as f64;
-        for k in 0..self.timing.outer_steps {
-            if k % self.timing.inner_steps == 0 {
-                let cmd_l = self.leader.inner(inner_dt, &self.sim.leader_inputs())?;
-                let cmd_f = self.follower.inner(inner_dt, &self.sim.follower_inputs())?;
-                self.sim.set_rotor_commands(UavId::Leader, cmd_l)?;
-                self.sim.set_rotor_commands(UavId::Follower, cmd_f)?;
-            }
-            self.sim.step();
-        }
-        self.failure = self.check_failure();
+        Ok(())
+    }
+
+    /// The flight controllers' step and the rotor commands it sets.
+    fn inner_part(&mut self) -> Result<(), TaskError> {
+        let inner_dt = self.sim.dt() * self.timing.inner_steps as f64;
+        let cmd_l = self.leader.inner(inner_dt, &self.sim.leader_inputs())?;
+        let cmd_f = self.follower.inner(inner_dt, &self.sim.follower_inputs())?;
+        self.sim.set_rotor_commands(UavId::Leader, cmd_l)?;
+        self.sim.set_rotor_commands(UavId::Follower, cmd_f)?;
         Ok(())
     }
 }

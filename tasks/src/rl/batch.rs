@@ -2,9 +2,25 @@
 //! input checked before any sub-environment moves), in Rust so that `cargo test` covers them. The
 //! same batch steps single-agent environments ([`Batch`]) and team environments ([`TeamBatch`]).
 //!
-//! The sub-environments share nothing and each owns its random streams, and rayon's ordered
-//! `collect` puts every result back at its index, so the results are the same bits whatever the
-//! number of threads or their scheduling.
+//! # Worlds and threads
+//! By default ([`Worlds::Shared`]) the batch is cut into one chunk of consecutive sub-envs per
+//! rayon thread, and each chunk's plants live in one Rapier world
+//! ([`tandemlift_env::shared_world`]): Rapier's fixed cost of a step is paid once per chunk. A
+//! chunk is stepped by one thread, the chunks in parallel: for every physics step the thread
+//! runs each of its sub-envs up to that step (at a period's start the stacks' outer steps:
+//! sensors read, UKFs, payload-level control; when due the flight controllers; then the plant's
+//! half of the step), steps the world once, and finishes each sub-env's step (ground truth,
+//! sensors). So the per-sub-env work runs in parallel across chunks, and nothing waits on another
+//! thread within a step. A reset moves the new episode's plant into its sub-env's slot in place
+//! (no world is rebuilt); a plant that cannot share its chunk's world (another dt, solver
+//! iteration count, gravity or control period) keeps a world of its own and steps it itself.
+//! [`Worlds::PerEnv`] keeps every plant in its own world and steps the sub-envs one task each,
+//! for comparison.
+//!
+//! The sub-environments share no state but the world, in which their systems never touch; each
+//! owns its random streams, and results are put back at their index, so sub-env `i` is the same
+//! bits as a single environment seeded `s + i` whatever the number of threads, the chunks, the
+//! batch size and the scenarios of its neighbours (the tests below check it).
 
 use super::action::ACTION_DIM;
 use super::env::{Agents, Env, RowOut, Single, INFO_DIM};
@@ -12,6 +28,7 @@ use super::episode::TEAM_OBS_DIM;
 use super::team::{Team, TEAM_INFO_DIM};
 use crate::error::TaskError;
 use rayon::prelude::*;
+use tandemlift_env::shared_world::{SharedWorld, Slot};
 
 /// When a sub-environment whose episode ended is reset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,6 +52,37 @@ impl Autoreset {
                 "autoreset",
                 format!("`{other}`: expected `next_step`, `same_step` or `disabled`"),
             )),
+        }
+    }
+}
+
+/// Where a batch's plants live (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Worlds {
+    /// One Rapier world per chunk of the batch, stepped once for all its plants (the default).
+    Shared,
+    /// A Rapier world per sub-environment.
+    PerEnv,
+}
+
+impl Worlds {
+    /// `"shared"` or `"per_env"`.
+    pub fn parse(s: &str) -> Result<Self, TaskError> {
+        match s {
+            "shared" => Ok(Self::Shared),
+            "per_env" => Ok(Self::PerEnv),
+            other => Err(TaskError::invalid(
+                "worlds",
+                format!("`{other}`: expected `shared` or `per_env`"),
+            )),
+        }
+    }
+
+    /// The name [`Worlds::parse`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Shared => "shared",
+            Self::PerEnv => "per_env",
         }
     }
 }
@@ -82,34 +130,59 @@ struct Outcome {
     reason: Option<String>,
 }
 
-fn step_one<A: Agents>(
+impl Outcome {
+    fn new() -> Self {
+        Self {
+            obs: [0.0; MAX_ROW_OBS],
+            rewards: [0.0; MAX_AGENTS],
+            terminated: false,
+            truncated: false,
+            info: [0.0; MAX_ROW_INFO],
+            final_obs: None,
+            reason: None,
+        }
+    }
+}
+
+/// How a sub-env's step starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Start {
+    /// Next-step autoreset: the step was a reset, its outcome complete.
+    Reset,
+    /// The actions are held: its physics follows, then [`end_row`].
+    Flying,
+}
+
+fn start_row<A: Agents>(
     env: &mut Env<A>,
     actions: &[Option<[f32; 2]>],
     mode: Autoreset,
-) -> Result<Outcome, TaskError> {
+    out: &mut Outcome,
+) -> Result<Start, TaskError> {
     let (dim, info_dim) = (env.obs_dim(), A::INFO_DIM);
-    let mut out = Outcome {
-        obs: [0.0; MAX_ROW_OBS],
-        rewards: [0.0; MAX_AGENTS],
-        terminated: false,
-        truncated: false,
-        info: [0.0; MAX_ROW_INFO],
-        final_obs: None,
-        reason: None,
-    };
     if mode == Autoreset::NextStep && env.core().needs_reset() {
         env.reset_row(None, &mut out.obs[..dim], &mut out.info[..info_dim])?;
-        return Ok(out);
+        return Ok(Start::Reset);
     }
-    let ending = env.step_row(
-        actions,
-        RowOut {
-            obs: &mut out.obs[..dim],
-            rewards: &mut out.rewards[..A::COUNT],
-            info: &mut out.info[..info_dim],
-        },
-    )?;
-    if mode == Autoreset::SameStep && ending.ended() {
+    env.begin_step_row(actions)?;
+    Ok(Start::Flying)
+}
+
+/// The end of a flown step: the row written, and a same-step reset of an ended episode. Whether
+/// the episode ended, and whether it was reset.
+fn end_row<A: Agents>(
+    env: &mut Env<A>,
+    mode: Autoreset,
+    out: &mut Outcome,
+) -> Result<(bool, bool), TaskError> {
+    let (dim, info_dim) = (env.obs_dim(), A::INFO_DIM);
+    let ending = env.end_step_row(RowOut {
+        obs: &mut out.obs[..dim],
+        rewards: &mut out.rewards[..A::COUNT],
+        info: &mut out.info[..info_dim],
+    })?;
+    let reset = mode == Autoreset::SameStep && ending.ended();
+    if reset {
         out.final_obs = Some(out.obs);
         // SB3 keeps the ending step's info: the reset's goes nowhere.
         let mut reset_info = [0.0; MAX_ROW_INFO];
@@ -117,8 +190,105 @@ fn step_one<A: Agents>(
     }
     out.terminated = ending.terminated;
     out.truncated = ending.truncated;
+    let ended = ending.ended();
     out.reason = ending.reason;
+    Ok((ended, reset))
+}
+
+/// One sub-env's step with its plant in a world of its own.
+fn step_one<A: Agents>(
+    env: &mut Env<A>,
+    actions: &[Option<[f32; 2]>],
+    mode: Autoreset,
+) -> Result<Outcome, TaskError> {
+    let mut out = Outcome::new();
+    if start_row(env, actions, mode, &mut out)? == Start::Reset {
+        return Ok(out);
+    }
+    while env.core_mut().physics_due(None) {
+        env.core_mut().physics_done(None);
+    }
+    end_row(env, mode, &mut out)?;
     Ok(out)
+}
+
+/// After sub-env `env` (slot `slot`) was reset: its new plant moved into the slot, or the slot
+/// emptied when there is no episode or its plant cannot share the world. Nothing when its plant
+/// is in the world already.
+fn settle<A: Agents>(env: &mut Env<A>, world: &mut SharedWorld, slot: usize) {
+    let core = env.core();
+    if core
+        .closed_loop()
+        .is_some_and(|lp| lp.sim().plant().shares_world())
+    {
+        return;
+    }
+    if !env.core_mut().move_plant_into(world, Slot(slot)) {
+        world.park(Slot(slot));
+    }
+}
+
+/// One chunk's step, its plants in `world` (see the module documentation); `first` is the
+/// batch index of its first sub-env.
+fn step_chunk<A: Agents>(
+    envs: &mut [Env<A>],
+    world: &mut SharedWorld,
+    acts: &[[Option<[f32; 2]>; MAX_AGENTS]],
+    agents: usize,
+    mode: Autoreset,
+    first: usize,
+) -> Vec<Result<Outcome, TaskError>> {
+    let n = envs.len();
+    let mut outs: Vec<Result<Outcome, TaskError>> = Vec::with_capacity(n);
+    let mut flying = vec![false; n];
+    let mut reset_now = vec![false; n];
+    for (j, env) in envs.iter_mut().enumerate() {
+        let mut out = Outcome::new();
+        let started = start_row(env, &acts[j][..agents], mode, &mut out);
+        // A next-step reset's plant moves in after this step's physics, which it must not see.
+        if env.core().closed_loop().is_none() {
+            world.park(Slot(j));
+        }
+        flying[j] = matches!(started, Ok(Start::Flying));
+        reset_now[j] = matches!(started, Ok(Start::Reset));
+        outs.push(started.map(|_| out).map_err(|e| in_sub_env(first + j, e)));
+    }
+    let mut live = flying.clone();
+    loop {
+        let mut any = false;
+        for (env, alive) in envs.iter_mut().zip(live.iter_mut()) {
+            if *alive {
+                *alive = env.core_mut().physics_due(Some(world));
+                any |= *alive;
+            }
+        }
+        if !any {
+            break;
+        }
+        world.step();
+        for (env, _) in envs.iter_mut().zip(&live).filter(|(_, alive)| **alive) {
+            env.core_mut().physics_done(Some(world));
+        }
+    }
+    for (j, env) in envs.iter_mut().enumerate() {
+        if reset_now[j] {
+            settle(env, world, j);
+        }
+        let Some(Ok(out)) = flying[j].then_some(()).and(outs.get_mut(j)) else {
+            continue;
+        };
+        match end_row(env, mode, out) {
+            Ok((_, true)) => settle(env, world, j),
+            // An ended episode never steps again: its bodies leave the world.
+            Ok((true, false)) => world.park(Slot(j)),
+            Ok((false, false)) => {}
+            Err(e) => {
+                settle(env, world, j);
+                outs[j] = Err(in_sub_env(first + j, e));
+            }
+        }
+    }
+    outs
 }
 
 fn check_len(name: &str, got: usize, want: usize) -> Result<(), TaskError> {
@@ -153,6 +323,10 @@ pub type TeamBatch = EnvBatch<Team>;
 /// A batch of environments of agents `A` and one configuration.
 pub struct EnvBatch<A: Agents> {
     envs: Vec<Env<A>>,
+    /// One world per chunk of `chunk` consecutive sub-envs ([`Worlds::Shared`]; none for
+    /// [`Worlds::PerEnv`]).
+    worlds: Vec<SharedWorld>,
+    chunk: usize,
     autoreset: Autoreset,
     obs_dim: usize,
     agents: usize,
@@ -162,12 +336,26 @@ pub struct EnvBatch<A: Agents> {
 
 impl<A: Agents> EnvBatch<A> {
     /// `num_envs` environments of `config`; sub-env `i` draws its unseeded episode seeds from
-    /// `entropy + i` until its first seeded reset.
+    /// `entropy + i` until its first seeded reset. Their plants share worlds
+    /// ([`Worlds::Shared`]).
     pub fn new(
         num_envs: usize,
         config: &A::Config,
         autoreset: Autoreset,
         entropy: u64,
+    ) -> Result<Self, TaskError> {
+        Self::with_worlds(num_envs, config, autoreset, entropy, Worlds::Shared)
+    }
+
+    /// [`EnvBatch::new`] with the plants laid out in `worlds`: shared, one world per chunk of
+    /// the batch, as many chunks as the current rayon pool has threads (the layout changes the
+    /// speed only, never a result), or one world per sub-env.
+    pub fn with_worlds(
+        num_envs: usize,
+        config: &A::Config,
+        autoreset: Autoreset,
+        entropy: u64,
+        worlds: Worlds,
     ) -> Result<Self, TaskError> {
         if num_envs == 0 {
             return Err(TaskError::invalid("num_envs", "must be at least 1"));
@@ -178,8 +366,18 @@ impl<A: Agents> EnvBatch<A> {
         let first = &envs[0];
         let (obs_dim, agents, info_dim) = (first.obs_dim(), A::COUNT, A::INFO_DIM);
         let step_seconds = first.core().step_seconds()?;
+        let chunk = num_envs.div_ceil(rayon::current_num_threads().clamp(1, num_envs));
+        let worlds = match worlds {
+            Worlds::Shared => (0..num_envs)
+                .step_by(chunk)
+                .map(|start| SharedWorld::new(chunk.min(num_envs - start)))
+                .collect(),
+            Worlds::PerEnv => Vec::new(),
+        };
         Ok(Self {
             envs,
+            worlds,
+            chunk,
             autoreset,
             obs_dim,
             agents,
@@ -218,6 +416,20 @@ impl<A: Agents> EnvBatch<A> {
 
     pub fn autoreset(&self) -> Autoreset {
         self.autoreset
+    }
+
+    /// Where the plants live.
+    pub fn worlds(&self) -> Worlds {
+        if self.worlds.is_empty() {
+            Worlds::PerEnv
+        } else {
+            Worlds::Shared
+        }
+    }
+
+    /// How many of the sub-envs' plants are in a shared world now (the others have their own).
+    pub fn shared_plants(&self) -> usize {
+        self.worlds.iter().map(SharedWorld::occupied).sum()
     }
 
     /// Sub-environment `index`.
@@ -260,21 +472,43 @@ impl<A: Agents> EnvBatch<A> {
         }
         check_len("obs", obs.len(), n * dim)?;
         check_len("info", info.len(), n * info_dim)?;
-        let results: Vec<Result<Option<ResetRow>, TaskError>> = self
-            .envs
-            .par_iter_mut()
-            .zip(seeds.par_iter())
-            .enumerate()
-            .map(|(k, (env, seed))| {
-                if !mask.is_none_or(|m| m[k]) {
-                    return Ok(None);
-                }
-                let mut row = ([0f32; MAX_ROW_OBS], [0f64; MAX_ROW_INFO]);
-                env.reset_row(*seed, &mut row.0[..dim], &mut row.1[..info_dim])
-                    .map_err(|e| in_sub_env(k, e))?;
-                Ok(Some(row))
-            })
-            .collect();
+        let reset_one = |k: usize, env: &mut Env<A>| -> Result<Option<ResetRow>, TaskError> {
+            if !mask.is_none_or(|m| m[k]) {
+                return Ok(None);
+            }
+            let mut row = ([0f32; MAX_ROW_OBS], [0f64; MAX_ROW_INFO]);
+            env.reset_row(seeds[k], &mut row.0[..dim], &mut row.1[..info_dim])
+                .map_err(|e| in_sub_env(k, e))?;
+            Ok(Some(row))
+        };
+        let results: Vec<Result<Option<ResetRow>, TaskError>> = if self.worlds.is_empty() {
+            self.envs
+                .par_iter_mut()
+                .enumerate()
+                .map(|(k, env)| reset_one(k, env))
+                .collect()
+        } else {
+            let chunk = self.chunk;
+            self.envs
+                .par_chunks_mut(chunk)
+                .zip(self.worlds.par_iter_mut())
+                .enumerate()
+                .flat_map_iter(|(c, (envs, world))| {
+                    let rows: Vec<_> = envs
+                        .iter_mut()
+                        .enumerate()
+                        .map(|(j, env)| {
+                            let r = reset_one(c * chunk + j, env);
+                            if mask.is_none_or(|m| m[c * chunk + j]) {
+                                settle(env, world, j);
+                            }
+                            r
+                        })
+                        .collect();
+                    rows
+                })
+                .collect()
+        };
         for (k, r) in results.into_iter().enumerate() {
             if let Some((o, i)) = r? {
                 obs[k * dim..(k + 1) * dim].copy_from_slice(&o[..dim]);
@@ -349,13 +583,27 @@ impl<A: Agents> EnvBatch<A> {
             }
         }
         let mode = self.autoreset;
-        let outcomes: Vec<Result<Outcome, TaskError>> = self
-            .envs
-            .par_iter_mut()
-            .zip(acts.par_iter())
-            .enumerate()
-            .map(|(k, (env, a))| step_one(env, &a[..agents], mode).map_err(|e| in_sub_env(k, e)))
-            .collect();
+        let outcomes: Vec<Result<Outcome, TaskError>> = if self.worlds.is_empty() {
+            self.envs
+                .par_iter_mut()
+                .zip(acts.par_iter())
+                .enumerate()
+                .map(|(k, (env, a))| {
+                    step_one(env, &a[..agents], mode).map_err(|e| in_sub_env(k, e))
+                })
+                .collect()
+        } else {
+            let chunk = self.chunk;
+            self.envs
+                .par_chunks_mut(chunk)
+                .zip(self.worlds.par_iter_mut())
+                .zip(acts.par_chunks(chunk))
+                .enumerate()
+                .flat_map_iter(|(c, ((envs, world), a))| {
+                    step_chunk(envs, world, a, agents, mode, c * chunk)
+                })
+                .collect()
+        };
         let StepOutput {
             obs,
             rewards,
@@ -609,6 +857,178 @@ mod tests {
             e.to_string().contains("sub-env 0: no running episode"),
             "{e}"
         );
+    }
+
+    /// Random scenarios (each seed its own payload, cables, reference and disturbances) of
+    /// 0.12 s, one 10 ms period a step: every episode is cut at the 12th step.
+    fn random_config() -> EnvConfig {
+        let mut c = EnvConfig::new(Role::Follower);
+        c.scenario = crate::rl::config::RANDOM_SCENARIO.to_string();
+        c.max_episode_seconds = Some(0.12);
+        c.action_repeat = 1;
+        c
+    }
+
+    const SCRIPT_STEPS: usize = 30;
+
+    /// What a batch of the sub-envs `ids` (sub-env `i` seeded `1000 + i`) writes over a script
+    /// of steps, as bits, one list per row: resets of every third sub-env mid-episode (so that
+    /// episodes end at different steps), then autoresets, actions a function of the sub-env's
+    /// id and the step.
+    fn script<A: Agents>(
+        ids: &[usize],
+        config: &A::Config,
+        mode: Autoreset,
+        worlds: Worlds,
+        threads: usize,
+    ) -> Vec<Vec<u64>> {
+        on_threads(threads, || {
+            let n = ids.len();
+            let mut b = EnvBatch::<A>::with_worlds(n, config, mode, 99, worlds).unwrap();
+            assert_eq!(b.worlds(), worlds);
+            let (dim, agents, info_dim) = (b.obs_dim(), b.agents(), b.info_dim());
+            let mut obs = vec![0f32; n * dim];
+            let mut rewards = vec![0f64; n * agents];
+            let (mut term, mut trunc) = (vec![false; n], vec![false; n]);
+            let mut info = vec![0f64; n * info_dim];
+            let mut final_obs = vec![0f32; n * dim];
+            let mut reset = vec![false; n];
+            let mut rows = vec![Vec::new(); n];
+            let record = |rows: &mut Vec<Vec<u64>>, obs: &[f32], info: &[f64]| {
+                for (k, row) in rows.iter_mut().enumerate() {
+                    row.extend(
+                        obs[k * dim..(k + 1) * dim]
+                            .iter()
+                            .map(|v| v.to_bits() as u64),
+                    );
+                    row.extend(
+                        info[k * info_dim..(k + 1) * info_dim]
+                            .iter()
+                            .map(|v| v.to_bits()),
+                    );
+                }
+            };
+            let seeds: Vec<Option<u64>> = ids.iter().map(|i| Some(1000 + *i as u64)).collect();
+            b.reset(&seeds, None, &mut obs, &mut info).unwrap();
+            record(&mut rows, &obs, &info);
+            let same = mode == Autoreset::SameStep;
+            let mut shared_seen = 0;
+            for t in 0..SCRIPT_STEPS {
+                if t == 4 {
+                    let mask: Vec<bool> = ids.iter().map(|i| i % 3 == 0).collect();
+                    b.reset(&vec![None; n], Some(&mask), &mut obs, &mut info)
+                        .unwrap();
+                    record(&mut rows, &obs, &info);
+                }
+                let actions: Vec<f32> = ids
+                    .iter()
+                    .flat_map(|i| {
+                        (0..agents * 2).map(move |j| (((i * 7 + t * 3 + j) as f32) * 0.37).sin())
+                    })
+                    .collect();
+                b.step(
+                    &actions,
+                    &vec![false; agents],
+                    StepOutput {
+                        obs: &mut obs,
+                        rewards: &mut rewards,
+                        terminated: &mut term,
+                        truncated: &mut trunc,
+                        info: &mut info,
+                        final_obs: same.then_some(&mut final_obs[..]),
+                        reset: same.then_some(&mut reset[..]),
+                    },
+                )
+                .unwrap();
+                shared_seen = shared_seen.max(b.shared_plants());
+                record(&mut rows, &obs, &info);
+                for (k, row) in rows.iter_mut().enumerate() {
+                    row.extend(
+                        rewards[k * agents..(k + 1) * agents]
+                            .iter()
+                            .map(|r| r.to_bits()),
+                    );
+                    row.extend([term[k], trunc[k], reset[k]].map(u64::from));
+                    row.extend(
+                        final_obs[k * dim..(k + 1) * dim]
+                            .iter()
+                            .map(|v| v.to_bits() as u64),
+                    );
+                }
+            }
+            let want = if worlds == Worlds::Shared { n } else { 0 };
+            assert_eq!(shared_seen, want, "plants in shared worlds");
+            rows
+        })
+    }
+
+    /// Sub-env `i` of a batch whose plants share worlds is the bits of sub-env `i` alone (a
+    /// batch of one with a world of its own, seeded the same), whatever its neighbours' random
+    /// scenarios, the thread count (so the chunks), the batch size and the autoreset mode.
+    fn shared_worlds_change_no_bit<A: Agents>(config: &A::Config) {
+        for mode in [Autoreset::NextStep, Autoreset::SameStep] {
+            let all: Vec<usize> = (0..5).collect();
+            let alone: Vec<Vec<u64>> = all
+                .iter()
+                .map(|&i| script::<A>(&[i], config, mode, Worlds::PerEnv, 1).remove(0))
+                .collect();
+            for threads in [1, 2] {
+                let shared = script::<A>(&all, config, mode, Worlds::Shared, threads);
+                for (i, row) in shared.iter().enumerate() {
+                    assert!(*row == alone[i], "{mode:?}, {threads} threads: sub-env {i}");
+                }
+            }
+            let per_env = script::<A>(&all, config, mode, Worlds::PerEnv, 2);
+            assert!(per_env == alone, "{mode:?}: one world per sub-env");
+            // Another batch size and other neighbours.
+            let some = [3, 1, 4];
+            let shared = script::<A>(&some, config, mode, Worlds::Shared, 2);
+            for (row, &i) in shared.iter().zip(&some) {
+                assert!(*row == alone[i], "{mode:?}, batch {some:?}: sub-env {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn shared_worlds_change_no_bit_of_a_single_agent_batch() {
+        shared_worlds_change_no_bit::<Single>(&random_config());
+    }
+
+    #[test]
+    fn shared_worlds_change_no_bit_of_a_team_batch() {
+        let config = crate::rl::team::TeamConfig {
+            shared: random_config(),
+            ..Default::default()
+        };
+        shared_worlds_change_no_bit::<Team>(&config);
+    }
+
+    /// The random scenarios of the script differ in payload and cables, and episodes end at
+    /// different steps: what the bitwise test above leans on.
+    #[test]
+    fn the_scripted_sub_envs_fly_different_systems() {
+        let mut b = Batch::new(5, &random_config(), Autoreset::NextStep, 0).unwrap();
+        let mut buf = Buffers::new(&b);
+        let seeds: Vec<Option<u64>> = (0..5).map(|i| Some(1000 + i)).collect();
+        reset(&mut b, &mut buf, &seeds);
+        let payload = |b: &Batch, k: usize| {
+            let p = &b
+                .env(k)
+                .unwrap()
+                .closed_loop()
+                .unwrap()
+                .sim()
+                .plant()
+                .config()
+                .payload;
+            (
+                p.mass.to_bits(),
+                p.cable_leader.to_bits(),
+                p.cable_follower.to_bits(),
+            )
+        };
+        let systems: std::collections::BTreeSet<_> = (0..5).map(|k| payload(&b, k)).collect();
+        assert_eq!(systems.len(), 5, "five different payloads and cables");
     }
 
     #[test]

@@ -163,10 +163,31 @@ impl<A: Agents> Env<A> {
         row: RowOut<'_>,
     ) -> Result<Ending, TaskError> {
         self.agents.check_obs(&self.core, row.obs)?;
+        self.begin_step_row(actions)?;
+        while self.core.physics_due(None) {
+            self.core.physics_done(None);
+        }
+        self.end_step_row(row)
+    }
+
+    /// [`Env::step_row`] in pieces, for a batch whose plants share a world: the actions'
+    /// overrides held for the step ([`EpisodeCore::begin_advance`]); then the batch runs the
+    /// physics ([`EpisodeCore::physics_due`]) and [`Env::end_step_row`] writes the row.
+    pub fn begin_step_row(&mut self, actions: &[Option<[f32; 2]>]) -> Result<(), TaskError> {
         let (leader, follower) = self.agents.overrides(&self.core, actions)?;
-        let ending = self.core.advance(leader, follower)?;
+        self.core.begin_advance(leader, follower)
+    }
+
+    /// How the step begun by [`Env::begin_step_row`] ended; writes the observations, rewards
+    /// and info.
+    pub fn end_step_row(&mut self, row: RowOut<'_>) -> Result<Ending, TaskError> {
+        self.agents.check_obs(&self.core, row.obs)?;
+        let ending = self.core.end_advance();
         // The errors and terms feed both the rewards and `info`: computed once per step.
-        let lp = self.core.closed_loop().expect("advanced");
+        let lp = self
+            .core
+            .closed_loop()
+            .ok_or_else(|| TaskError::invalid("env", "no episode: call reset() first"))?;
         let errors = TruthErrors::of(lp);
         let terms = RewardTerms::of(&errors);
         self.agents.rewards(&self.core, &terms, row.rewards);

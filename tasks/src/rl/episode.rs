@@ -16,6 +16,7 @@ use tandemlift_baselines::stack::ForceOverride;
 use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::rng::Rng;
 use tandemlift_env::scenario::Scenario;
+use tandemlift_env::shared_world::{SharedWorld, Slot};
 
 /// Both roles' observations side by side (leader's first): a team row, and the global state.
 pub const TEAM_OBS_DIM: usize =
@@ -32,6 +33,16 @@ struct Episode {
     lp: ClosedLoop,
     consts: EpisodeConsts,
     ended: bool,
+    /// Between [`EpisodeCore::begin_advance`] and [`EpisodeCore::end_advance`].
+    advancing: Option<Advancing>,
+}
+
+/// An agent step under way: the overrides it holds and the outer periods it has still to fly.
+#[derive(Debug, Clone, Copy)]
+struct Advancing {
+    leader: ForceOverride,
+    follower: ForceOverride,
+    periods_left: usize,
 }
 
 /// The episodes of one configuration: scenario setup once, then one [`ClosedLoop`] per reset.
@@ -167,6 +178,7 @@ impl EpisodeCore {
             lp,
             consts,
             ended: false,
+            advancing: None,
         });
         Ok(())
     }
@@ -186,7 +198,24 @@ impl EpisodeCore {
         leader: ForceOverride,
         follower: ForceOverride,
     ) -> Result<Ending, TaskError> {
-        let (repeat, limit) = (self.config.action_repeat, self.config.max_episode_seconds);
+        self.begin_advance(leader, follower)?;
+        while self.physics_due(None) {
+            self.physics_done(None);
+        }
+        Ok(self.end_advance())
+    }
+
+    /// [`EpisodeCore::advance`] in pieces, for a batch whose plants share a world: checks there
+    /// is a running episode and holds the overrides for the step. Then
+    /// [`EpisodeCore::physics_due`] and [`EpisodeCore::physics_done`] alternate around each
+    /// engine step until `physics_due` is false, and [`EpisodeCore::end_advance`] says how the
+    /// step ended.
+    pub fn begin_advance(
+        &mut self,
+        leader: ForceOverride,
+        follower: ForceOverride,
+    ) -> Result<(), TaskError> {
+        let repeat = self.config.action_repeat;
         let ep = self
             .episode
             .as_mut()
@@ -194,21 +223,59 @@ impl EpisodeCore {
         if ep.ended {
             return Err(invalid("env", "the episode has ended: call reset() first"));
         }
+        ep.advancing = Some(Advancing {
+            leader,
+            follower,
+            periods_left: repeat,
+        });
+        Ok(())
+    }
+
+    /// Whether the step begun by [`EpisodeCore::begin_advance`] needs another physics step: the
+    /// closed loop has run up to it, its plant's half done ([`ClosedLoop::physics_due`]). False
+    /// once the step's periods are flown, or the episode is over.
+    pub fn physics_due(&mut self, mut world: Option<&mut SharedWorld>) -> bool {
+        let limit = self.config.max_episode_seconds;
+        let Some(ep) = self.episode.as_mut() else {
+            return false;
+        };
+        let Some(adv) = ep.advancing.as_mut() else {
+            return false;
+        };
+        let half_dt = 0.5 * ep.lp.sim().dt();
+        loop {
+            if ep.lp.physics_due(world.as_deref_mut()) {
+                return true;
+            }
+            let time_up = limit.is_some_and(|s| ep.lp.time() >= s - half_dt);
+            if adv.periods_left == 0 || ep.lp.done() || time_up {
+                return false;
+            }
+            adv.periods_left -= 1;
+            ep.lp.begin_period(adv.leader, adv.follower);
+        }
+    }
+
+    /// The rest of a physics step after the engine's (see [`EpisodeCore::physics_due`]).
+    pub fn physics_done(&mut self, world: Option<&SharedWorld>) {
+        if let Some(ep) = self.episode.as_mut() {
+            ep.lp.physics_done(world);
+        }
+    }
+
+    /// How the step begun by [`EpisodeCore::begin_advance`] ended (not ended while no step was
+    /// begun).
+    pub fn end_advance(&mut self) -> Ending {
+        let limit = self.config.max_episode_seconds;
+        let Some(ep) = self.episode.as_mut() else {
+            return Ending::default();
+        };
+        if ep.advancing.take().is_none() {
+            return Ending::default();
+        }
         let half_dt = 0.5 * ep.lp.sim().dt();
         let time_up = |lp: &ClosedLoop| limit.is_some_and(|s| lp.time() >= s - half_dt);
-        let mut error = None;
-        for _ in 0..repeat {
-            if ep.lp.done() || time_up(&ep.lp) {
-                break;
-            }
-            if let Err(e) = ep.lp.step_period(leader, follower) {
-                error = Some(e);
-                break;
-            }
-        }
-        let ending = if let Some(e) = error {
-            Ending::of(EndReason::StackError, format!("error: {e}"))
-        } else if let (Some(kind), Some(f)) = (ep.lp.failure_kind(), ep.lp.failure()) {
+        let ending = if let (Some(kind), Some(f)) = (ep.lp.failure_kind(), ep.lp.failure()) {
             Ending::of(EndReason::of_failure(kind), f.to_string())
         } else if ep.lp.done() {
             Ending::of(EndReason::EndOfScenario, "end of scenario".to_string())
@@ -218,7 +285,15 @@ impl EpisodeCore {
             Ending::default()
         };
         ep.ended = ending.ended();
-        Ok(ending)
+        ending
+    }
+
+    /// Moves the episode's plant into `slot` of `world` ([`ClosedLoop::move_plant_into`]);
+    /// false without an episode or when it cannot share that world.
+    pub fn move_plant_into(&mut self, world: &mut SharedWorld, slot: Slot) -> bool {
+        self.episode
+            .as_mut()
+            .is_some_and(|ep| ep.lp.move_plant_into(world, slot))
     }
 
     /// The force `role`'s baseline controller computed at the last outer step (None before it
