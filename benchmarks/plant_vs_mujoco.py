@@ -11,6 +11,11 @@ the same bodies and ropes, and one 10 ms sim control period, each the median of 
 repeats. Both sides run alternately ``--rounds`` times and the ratio is the median of the
 per-round ratios, so they see the same machine state (the machine is shared: quote ratios).
 
+Many copies: the plant's per-system step with 64 plants in one shared Rapier world on one thread
+(the native batch's arrangement: each plant's half-steps around one world step) against MuJoCo's
+per-copy step of 64 copies through ``mujoco.batch.Batch`` with ``nthread=1`` (as in the peer's
+``bench_batch``, 10 steps a call), in the same rounds; and 64 plants each in its own world.
+
 MuJoCo is a benchmark-only dependency and is not among the package's requirements: install it
 by hand (``.venv/bin/python -m pip install mujoco``). Without it the script says so and exits 0.
 
@@ -147,6 +152,32 @@ def time_mujoco(mujoco, steps: int) -> float:
     return min(best)
 
 
+def time_mujoco_batch(mujoco, nsim: int, steps: int, per_call: int = 10) -> float:
+    """Seconds per copy-step of ``nsim`` copies in ``mujoco.batch.Batch`` on one thread, Euler
+    (after one warm-up run)."""
+    from mujoco import batch as mjbatch  # noqa: PLC0415 (benchmark-only dependency)
+
+    m = mujoco.MjModel.from_xml_string(MJCF.format(zq=1.0 + L_CABLE, zb=1.0))
+    q1 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "quad1")
+    q2 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "quad2")
+    b = mjbatch.Batch(m, nsim=nsim, nthread=1)
+    best = []
+    for rep in range(2):
+        b.reset()
+        xf = b.bind("xfrc_applied")
+        xf[:] = 0.0
+        xf[:, q1, 2] = F_HOVER
+        xf[:, q2, 2] = F_HOVER
+        calls = max(1, steps // per_call)
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            b.step(nstep=per_call)
+        dt = time.perf_counter() - t0
+        if rep > 0:
+            best.append(dt / (calls * per_call * nsim))
+    return min(best)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -169,12 +200,15 @@ def main() -> int:
     rounds = []
     for r in range(args.rounds):
         mj = time_mujoco(mujoco, args.steps)
+        mj64 = time_mujoco_batch(mujoco, 64, args.steps // 64)
         rust = time_rust(binary, args.rust_steps)
         row = {
             "mujoco_euler_step_us": mj * 1e6,
+            "mujoco_batch64_copy_step_us": mj64 * 1e6,
             **rust,
             "plant_over_mujoco": rust["plant_step_us"] / (mj * 1e6),
             "bare_rapier_over_mujoco": rust["bare_rapier_step_us"] / (mj * 1e6),
+            "shared64_over_mujoco_batch64": rust["shared64_plant_step_us"] / (mj64 * 1e6),
         }
         log(f"round {r}: " + ", ".join(f"{k} {v:.3f}" for k, v in row.items()))
         rounds.append(row)
@@ -193,6 +227,13 @@ def main() -> int:
         f"MuJoCo Euler {med['mujoco_euler_step_us']:.3f} us: "
         f"plant/MuJoCo {med['plant_over_mujoco']:.3f}x, "
         f"Rapier/MuJoCo {med['bare_rapier_over_mujoco']:.3f}x (medians of {args.rounds} rounds)",
+        file=sys.stderr,
+    )
+    print(
+        f"64 copies, one thread: plant in a shared world {med['shared64_plant_step_us']:.3f} us "
+        f"per system-step (each in its own world {med['own64_plant_step_us']:.3f} us), "
+        f"mujoco.batch {med['mujoco_batch64_copy_step_us']:.3f} us per copy-step: "
+        f"{med['shared64_over_mujoco_batch64']:.3f}x",
         file=sys.stderr,
     )
     if args.json:

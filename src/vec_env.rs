@@ -14,7 +14,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyString};
 use std::path::PathBuf;
 use tandemlift_tasks::closed_loop::ClosedLoop;
-use tandemlift_tasks::rl::batch::{Autoreset, Batch, StepOutput, TeamBatch, STATE_DIM};
+use tandemlift_tasks::rl::batch::{Autoreset, Batch, StepOutput, TeamBatch, Worlds, STATE_DIM};
 use tandemlift_tasks::rl::config::{KeywordValue, Role};
 use tandemlift_tasks::rl::episode::EpisodeCore;
 use tandemlift_tasks::rl::team::{TeamConfig, AGENTS, TEAM_INFO_KEYS};
@@ -286,27 +286,35 @@ impl NativeVecEnv {
 
 #[pymethods]
 impl NativeVecEnv {
-    /// `num_envs` environments of `role` (`leader`, `follower` or `team`); every other keyword
+    /// `num_envs` environments of `role` (`leader`, `follower` or `team`); `worlds`:
+    /// `"shared"` (one Rapier world per chunk of the batch, stepped once for all its plants) or
+    /// `"per_env"` (a world per sub-env; the same results, for comparison); every other keyword
     /// is one of `env_keywords()` (`team_env_keywords()` for the team).
     #[new]
-    #[pyo3(signature = (num_envs, role, autoreset = "next_step", entropy = 0, **kwargs))]
+    #[pyo3(signature = (
+        num_envs, role, autoreset = "next_step", entropy = 0, worlds = "shared", **kwargs
+    ))]
     fn new(
         num_envs: &Bound<'_, PyAny>,
         role: &str,
         autoreset: &str,
         entropy: u64,
+        worlds: &str,
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let num_envs = count("num_envs", num_envs)?;
         let mode = guarded(|| Autoreset::parse(autoreset))?;
+        let worlds = guarded(|| Worlds::parse(worlds))?;
         let batch = if role == TEAM {
             let config = team_config_from_kwargs(kwargs)?;
             AnyBatch::Team(guarded(|| {
-                TeamBatch::new(num_envs, &config, mode, entropy)
+                TeamBatch::with_worlds(num_envs, &config, mode, entropy, worlds)
             })?)
         } else {
             let config = config_from_kwargs(role, kwargs)?;
-            AnyBatch::Single(guarded(|| Batch::new(num_envs, &config, mode, entropy))?)
+            AnyBatch::Single(guarded(|| {
+                Batch::with_worlds(num_envs, &config, mode, entropy, worlds)
+            })?)
         };
         Ok(Self { batch })
     }
@@ -346,6 +354,18 @@ impl NativeVecEnv {
     #[getter]
     fn obs_limit(&self) -> f32 {
         OBS_LIMIT
+    }
+
+    /// Where the plants live: `"shared"` or `"per_env"` (see the constructor).
+    #[getter]
+    fn worlds(&self) -> &'static str {
+        with_batch!(&self.batch, b => b.worlds().name())
+    }
+
+    /// How many sub-envs' plants are in a shared world now (the others fly a world of their own).
+    #[getter]
+    fn shared_plants(&self) -> usize {
+        with_batch!(&self.batch, b => b.shared_plants())
     }
 
     /// Simulated seconds per step.

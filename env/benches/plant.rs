@@ -6,6 +6,10 @@
 //!
 //! (c) `sim_control_period_10ms`: ten `Sim::step`s with the paper's noise and disturbances.
 //!
+//! (d) in the timing loop only: 64 plants at hover in one [`SharedWorld`], each step their
+//!     `begin_step`, one world step and their `finish_step`, per system-step (the native batch's
+//!     arrangement on one thread), beside 64 plants each stepping its own world.
+//!
 //! After the criterion groups, an interleaved timing loop prints
 //! `plant_step/bare_rapier_step ratio: X` (median over repeats of 20k steps of each), so both are
 //! measured in the same run on the same machine state. With `TL_PLANT_BENCH_STEPS=N` only that
@@ -19,6 +23,7 @@ use std::time::Instant;
 use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::plant::{InitialPose, Plant, RapierWorld};
 use tandemlift_env::scenario::Scenario;
+use tandemlift_env::shared_world::{SharedWorld, Slot};
 use tandemlift_env::sim::Sim;
 use tandemlift_env::PlantConfig;
 
@@ -166,15 +171,48 @@ fn control_period(sim: &mut Sim) {
     black_box(sim.follower_inputs());
 }
 
+/// Plants in a shared world, and the same number each in its own.
+const SHARED: usize = 64;
+
+/// `SHARED` hover plants moved into one world.
+fn shared_plants(cfg: &PlantConfig) -> (SharedWorld, Vec<Plant>) {
+    let mut world = SharedWorld::new(SHARED);
+    let plants = (0..SHARED)
+        .map(|k| {
+            let mut p = hover_plant(cfg);
+            if !p.move_into(&mut world, Slot(k), 10) {
+                eprintln!("plant {k} refused by the shared world");
+                std::process::exit(1);
+            }
+            p
+        })
+        .collect();
+    (world, plants)
+}
+
+fn shared_step(world: &mut SharedWorld, plants: &mut [Plant]) {
+    for p in plants.iter_mut() {
+        p.begin_step(Some(world));
+    }
+    world.step();
+    for p in plants.iter_mut() {
+        p.finish_step(Some(world));
+    }
+    black_box(plants[0].truth());
+}
+
 /// Interleaved repeats of `n` steps of each, so that all see the same machine state (frequency,
 /// cache, neighbours): medians [s] of the bare step, the bare step with the UAV forces rewritten,
-/// the plant step and the sim's control period, and the median plant/bare ratio.
-fn interleaved(cfg: &PlantConfig, n: usize) -> [f64; 5] {
+/// the plant step, the sim's control period, the median plant/bare ratio, and the per-system
+/// step of `SHARED` plants in one world and of `SHARED` plants each in its own.
+fn interleaved(cfg: &PlantConfig, n: usize) -> [f64; 7] {
     let mut bare = BareWorld::new(cfg);
     let mut plant = hover_plant(cfg);
     let mut touched = BareWorld::new(cfg);
     let mut sim = paper_sim();
-    let mut t: [Vec<f64>; 5] = Default::default();
+    let (mut world, mut in_world) = shared_plants(cfg);
+    let mut alone: Vec<Plant> = (0..SHARED).map(|_| hover_plant(cfg)).collect();
+    let mut t: [Vec<f64>; 7] = Default::default();
     for _ in 0..7 {
         let b = per_step(n, || {
             bare.step();
@@ -190,6 +228,16 @@ fn interleaved(cfg: &PlantConfig, n: usize) -> [f64; 5] {
             black_box(plant.truth());
         });
         t[3].push(per_step(n / 10, || control_period(&mut sim)));
+        let rounds = (n / SHARED).max(10);
+        t[5].push(per_step(rounds, || shared_step(&mut world, &mut in_world)) / SHARED as f64);
+        t[6].push(
+            per_step(rounds, || {
+                for p in alone.iter_mut() {
+                    p.step();
+                }
+                black_box(alone[0].truth());
+            }) / SHARED as f64,
+        );
         t[0].push(b);
         t[2].push(p);
         t[4].push(p / b);
@@ -200,6 +248,15 @@ fn interleaved(cfg: &PlantConfig, n: usize) -> [f64; 5] {
         "after {:.0} s simulated: leader tension {:.6} N, payload z {:.6} m",
         truth.time, truth.leader_cable.tension, truth.payload.position.z
     );
+    // The shared world's plants flew the same bits as the plants alone.
+    if in_world
+        .iter()
+        .zip(&alone)
+        .any(|(a, b)| a.truth() != b.truth())
+    {
+        eprintln!("a plant in the shared world differs from its twin alone");
+        std::process::exit(1);
+    }
     t.map(|mut v| median(&mut v))
 }
 
@@ -210,14 +267,17 @@ fn main() {
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
     {
-        let [b, t, p, s, r] = interleaved(&cfg, n.max(10));
+        let [b, t, p, s, r, sh, own] = interleaved(&cfg, n.max(10));
         println!(
             "{{\"bare_rapier_step_us\": {:.4}, \"bare_touched_step_us\": {:.4}, \
-             \"plant_step_us\": {:.4}, \"sim_period_us\": {:.4}, \"plant_over_bare\": {r:.4}}}",
+             \"plant_step_us\": {:.4}, \"sim_period_us\": {:.4}, \"plant_over_bare\": {r:.4}, \
+             \"shared{SHARED}_plant_step_us\": {:.4}, \"own{SHARED}_plant_step_us\": {:.4}}}",
             b * 1e6,
             t * 1e6,
             p * 1e6,
-            s * 1e6
+            s * 1e6,
+            sh * 1e6,
+            own * 1e6
         );
         return;
     }
@@ -243,7 +303,7 @@ fn main() {
     c.final_summary();
 
     let n = 20_000;
-    let [b, t, p, s, r] = interleaved(&cfg, n);
+    let [b, t, p, s, r, sh, own] = interleaved(&cfg, n);
     println!(
         "bare_rapier_step: {:.3} us, bare step with UAV forces rewritten: {:.3} us, \
          plant_step: {:.3} us, sim control period: {:.3} us (median of 7 x {n} steps)",
@@ -253,4 +313,9 @@ fn main() {
         s * 1e6
     );
     println!("plant_step/bare_rapier_step ratio: {r:.3}");
+    println!(
+        "per system-step, {SHARED} plants in one shared world: {:.3} us, each in its own: {:.3} us",
+        sh * 1e6,
+        own * 1e6
+    );
 }

@@ -120,11 +120,23 @@ class Batch:
     two-agent envs (rewards (N, 2), the team info table)."""
 
     def __init__(
-        self, num_envs: Any, role: str, autoreset: str, keywords: dict[str, Any], single: bool
+        self,
+        num_envs: Any,
+        role: str,
+        autoreset: str,
+        keywords: dict[str, Any],
+        single: bool,
+        worlds: str = "shared",
     ):
-        # Rust checks num_envs (TypeError for a non-int or a bool, InvalidArgumentError below 1).
+        # Rust checks num_envs (TypeError for a non-int or a bool, InvalidArgumentError below 1)
+        # and worlds.
         self.core = _core.NativeVecEnv(
-            num_envs, role, autoreset=autoreset, entropy=secrets.randbits(63), **keywords
+            num_envs,
+            role,
+            autoreset=autoreset,
+            entropy=secrets.randbits(63),
+            worlds=worlds,
+            **keywords,
         )
         d = self.core.obs_dim
         n = self.core.num_envs

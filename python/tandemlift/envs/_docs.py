@@ -50,6 +50,9 @@ PYTHON_PARAMETERS = {
     "n_envs": "sub-environments in the batch (an int, at least 1)",
     "role": "the UAV the agent flies, `'leader'` or `'follower'` (the registered id sets it)",
     "render_mode": "`None` or `'rgb_array'` (a 400x400 image per sub-env)",
+    "worlds": "`'shared'`: the sub-envs' plants share one Rapier world per chunk of the batch "
+    "(one chunk per thread), stepped once for all of them; `'per_env'`: a world per sub-env. "
+    "The same results bit for bit; `'shared'` is faster",
     "render_view": "the `rgb_array` view: `'top'` (top-down, drawn with numpy) or `'3d'` "
     "(perspective, to scale, with attitudes and cable tensions: matplotlib's mplot3d)",
     "seed": "sub-env `i` is seeded `seed + i` at the first reset (seeds are u64: `seed + n_envs "

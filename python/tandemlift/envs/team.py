@@ -85,9 +85,11 @@ class _TeamBatch(Batch):
     """The native team batch: a :class:`Batch` of role ``"team"`` with the actions, state and
     infos split by agent."""
 
-    def __init__(self, num_envs: Any, autoreset: str, keywords: dict[str, Any]):
+    def __init__(
+        self, num_envs: Any, autoreset: str, keywords: dict[str, Any], worlds: str = "shared"
+    ):
         _keywords.warn_deprecated(keywords, stacklevel=4)
-        super().__init__(num_envs, "team", autoreset, keywords, single=False)
+        super().__init__(num_envs, "team", autoreset, keywords, single=False, worlds=worlds)
         self.state = np.zeros((self.n, self.core.state_dim), np.float32)
         self.actions = np.zeros((self.n, self.core.action_dim), np.float32)
 
@@ -172,7 +174,11 @@ class TeamVectorEnv(FromArguments, NativeHandle):
     The env pickles (``pickle``, cloudpickle) as its constructor's arguments: the copy is a
     fresh batch that must be reset; no episode state travels.
 
-    Keywords (besides ``num_envs`` and ``autoreset_mode``):
+    ``worlds``: ``"shared"`` (the default: the sub-envs' plants share one Rapier world per chunk
+    of the batch, stepped once for all of them) or ``"per_env"`` (a world per sub-env); the
+    results are the same bits either way.
+
+    Keywords (besides ``num_envs``, ``autoreset_mode`` and ``worlds``):
     {keywords}
     """
 
@@ -183,12 +189,24 @@ class TeamVectorEnv(FromArguments, NativeHandle):
         inspect.Parameter(
             "autoreset_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default="next_step"
         ),
+        inspect.Parameter("worlds", inspect.Parameter.POSITIONAL_OR_KEYWORD, default="shared"),
     )
-    def __init__(self, num_envs: int = 1, autoreset_mode: str = "next_step", **keywords: Any):
-        self._arguments = {"num_envs": num_envs, "autoreset_mode": autoreset_mode, **keywords}
+    def __init__(
+        self,
+        num_envs: int = 1,
+        autoreset_mode: str = "next_step",
+        worlds: str = "shared",
+        **keywords: Any,
+    ):
+        self._arguments = {
+            "num_envs": num_envs,
+            "autoreset_mode": autoreset_mode,
+            "worlds": worlds,
+            **keywords,
+        }
         if autoreset_mode not in _AUTORESET:
             raise ValueError(f"autoreset_mode={autoreset_mode!r}: expected one of {_AUTORESET}")
-        self._batch: _TeamBatch | None = _TeamBatch(num_envs, autoreset_mode, keywords)
+        self._batch: _TeamBatch | None = _TeamBatch(num_envs, autoreset_mode, keywords, worlds)
         self.num_envs = self._batch.n
         self.agents = list(AGENTS)
         self.observation_spaces, self.action_spaces, self.state_space = _spaces(

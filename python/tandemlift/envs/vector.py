@@ -99,6 +99,7 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         role: str = "leader",
         render_mode: str | None = None,
         render_view: str = "top",
+        worlds: str = "shared",
         *,
         scenario: str = _DEFAULTS["scenario"],
         disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
@@ -120,11 +121,14 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
             "num_envs": num_envs,
             "role": role,
             "render_mode": render_mode,
+            "worlds": worlds,
             **keywords,
         }
         check_render_mode(render_mode)
         check_render_view(render_view)
-        self._batch: Batch | None = Batch(num_envs, role, "next_step", keywords, single=False)
+        self._batch: Batch | None = Batch(
+            num_envs, role, "next_step", keywords, single=False, worlds=worlds
+        )
         n = self._batch.n
         self.role = role
         self.render_mode = render_mode
