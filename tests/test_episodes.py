@@ -54,3 +54,60 @@ def test_episodes_csv_reads_back_as_it_was_written(tmp_path):
     ]
     assert back[0].rmse == flown.rmse and back[0].duration == 56.0
     assert all(math.isnan(v) for v in back[2].rmse.values()) and math.isnan(back[2].duration)
+
+
+def test_batch_jobs_group_a_lineups_seeds_and_put_them_back_in_table_order():
+    from tandemlift.episodes import batch_jobs, grid_jobs, place_episodes
+
+    lineups = [Lineup.single(Seat("follower")), Lineup.single(Seat("follower", "other"))]
+    jobs = grid_jobs(lineups, ["S", "U"], [4, 5, 6], keep_traces=True, replay_seeds=[6])
+    batches = batch_jobs(jobs, most=2)
+    assert [(b.scenario, b.lineup.name, b.seeds) for b in batches] == [
+        ("S", "baseline", [4, 5]),
+        ("S", "baseline", [6]),
+        ("S", "other", [4, 5]),
+        ("S", "other", [6]),
+        ("U", "baseline", [4, 5]),
+        ("U", "baseline", [6]),
+        ("U", "other", [4, 5]),
+        ("U", "other", [6]),
+    ]
+    assert batches[0].keep_seeds == [4] and batches[1].keep_seeds == [6]
+    # Each batch's episodes return to the job's place; a failed batch gives a row per episode.
+    results = [
+        (b, [Episode.failed(b.lineup.name, b.scenario, s, "tuned", "none") for s in b.seeds], None)
+        for b in batches[1:]
+    ]
+    results.append((batches[0], None, "RuntimeError: lost"))
+    placed = place_episodes(results)
+    assert [(e.scenario, e.seed, e.policy) for e in placed] == [
+        (j.scenario, j.seed, j.lineup.name) for j in jobs
+    ]
+    assert placed[0].failure == placed[2].failure == "job failed: RuntimeError: lost"
+
+
+def test_a_batched_evaluation_writes_the_files_of_one_episode_at_a_time(tmp_path):
+    """Each policy's seeds in one native batch (the plants sharing Rapier worlds, a policy
+    called per sub-env) fly the episodes of one env each, byte for byte."""
+    from pathlib import Path
+
+    from tandemlift import policy_files as pf
+
+    root = Path(__file__).resolve().parents[1]
+    policy = pf.load_trained(root / "train/policies/follower", "follower")
+    policies = [ev.baseline("follower"), policy]
+    runs = {}
+    for alone in (True, False):
+        out = tmp_path / ("alone" if alone else "batched")
+        runs[alone], _ = ev.evaluate(
+            "follower", policies, ["S"], [0, 1, 2], out=out, one_at_a_time=alone
+        )
+    for name in ("episodes.csv", "summary.csv", "summary.md"):
+        alone, batched = ((tmp_path / d / name).read_bytes() for d in ("alone", "batched"))
+        assert alone == batched, name
+    kept = [(a, b) for a, b in zip(runs[True], runs[False], strict=True) if a.trace]
+    assert len(kept) == 2, "the first seed's traces, one per policy"
+    for a, b in kept:
+        assert a.trace.keys() == b.trace.keys()
+        assert all((a.trace[k] == b.trace[k]).all() for k in a.trace), a.policy
+    assert len({e.rmse["x_e"] for e in runs[False]}) == 6, "six different episodes"

@@ -374,9 +374,10 @@ def _run_evaluation(args, check, make_jobs, n_jobs: int) -> tuple[list, int, boo
     """The episodes of the evaluation (``evaluate.episode_jobs``: the order of the tables, the
     first seed's traces kept), serially or through Ray (``--ray``, :mod:`tandemlift.grid`), with
     a progress bar and a line per episode unless ``--quiet``; stops at Ctrl-C with the episodes
-    that have ended. Serially each episode is a gym env stepped from Python, so
-    ``KeyboardInterrupt`` arrives within one env step. Returns ``(episodes, total, interrupted,
-    failed jobs)``."""
+    that have ended. A job is a lineup's seeds of a scenario flown in one native batch
+    (``episodes.batch_jobs``), or with ``--one-at-a-time`` one episode. Serially each job is an
+    env stepped from Python, so ``KeyboardInterrupt`` arrives within one env step. Returns
+    ``(episodes, total episodes, interrupted, failed jobs)``."""
     from tandemlift import evaluate as ev
     from tandemlift import grid
 
@@ -384,19 +385,27 @@ def _run_evaluation(args, check, make_jobs, n_jobs: int) -> tuple[list, int, boo
         check()
     except KeyboardInterrupt:
         return [], n_jobs, True, []
-    jobs = make_jobs()
-    bar = None if args.quiet else ProgressBar(len(jobs), "episodes")
+    from tandemlift.episodes import batch_jobs, episodes_of_result
 
-    def report(result, done: int) -> None:
-        e = result.value if result.ok else result.job.failed(result.error)
-        bar.update(done, result.ok, ev.episode_line(e))
+    jobs = make_jobs()
+    total = len(jobs)
+    if not args.one_at_a_time:
+        jobs = batch_jobs(jobs)
+    bar = None if args.quiet else ProgressBar(total, "episodes")
+    flown = 0
+
+    def report(result, _done: int) -> None:
+        nonlocal flown
+        for _, e in episodes_of_result(result.job, result.value, result.error):
+            flown += 1
+            bar.update(flown, result.ok, ev.episode_line(e))
 
     if args.ray is not None:
         _check_ray_installed()
     outcome = grid.run(jobs, ray=args.ray, on_result=None if bar is None else report)
     if bar is not None:
         bar.close()
-    return ev.episodes_of(outcome), len(jobs), outcome.interrupted, outcome.failed
+    return ev.episodes_of(outcome), total, outcome.interrupted, outcome.failed
 
 
 def _check_ray_installed() -> None:
@@ -411,12 +420,15 @@ def _check_ray_installed() -> None:
 def _report_failed_jobs(failed: list, total: int, out: Path) -> None:
     """Names every episode that did not run (its row in the tables says ``job failed``) on
     stderr and at the end of ``summary.md``."""
+    from tandemlift.episodes import episodes_of_result
+
     lines = [f"- {r.job.label()}: {r.error}" for r in failed]
-    head = f"**Failed jobs**: {len(failed)} of {total} episodes did not run to their end"
+    lost = sum(len(episodes_of_result(r.job, r.value, r.error)) for r in failed)
+    head = f"**Failed jobs**: {lost} of {total} episodes did not run to their end"
     with open(out / "summary.md", "a") as f:
         f.write(f"\n{head} (their rows count as failures, with NaN RMSEs):\n\n")
         f.write("\n".join(lines) + "\n")
-    print(f"tandemlift: {len(failed)} of {total} episodes failed:", file=sys.stderr)
+    print(f"tandemlift: {lost} of {total} episodes failed:", file=sys.stderr)
     for line in lines:
         print(f"  {line[2:]}", file=sys.stderr)
 
@@ -536,6 +548,12 @@ def build_parser() -> argparse.ArgumentParser:
         "the results are the serial ones bit for bit (needs tandemlift[ray]; docs/RAY.md)",
     )
     ev.add_argument("--quiet", action="store_true", help="no progress bar, no per-episode lines")
+    ev.add_argument(
+        "--one-at-a-time",
+        action="store_true",
+        help="fly every episode in an env of its own instead of each policy's seeds of a "
+        "scenario in one native batch (the same files, byte for byte; slower)",
+    )
     view_command.add_replay_option(ev, parse_seeds)
     ev.set_defaults(func=cmd_evaluate)
     view_command.add_view_parser(sub, lambda a: view_command.cmd_view(a, CliError))

@@ -1,5 +1,8 @@
 """Evaluation episodes: the record of one (:class:`Episode`), the one runner that flies a lineup
-over a list of seeds (:func:`run_episodes`), and an episode as a grid job (:class:`EpisodeJob`).
+over a list of seeds (:func:`run_episodes`), an episode as a grid job (:class:`EpisodeJob`) and
+a lineup's episodes of one scenario as one grid job flown in one native batch
+(:class:`EpisodeBatchJob`, made by :func:`batch_jobs`; :func:`place_episodes` puts their
+episodes back in table order).
 
 Whether a lineup is one seat in a single-agent env or a leader and a follower in the team env
 (:mod:`tandemlift.seats`), its episodes are flown by the same loop and recorded by the same
@@ -122,15 +125,16 @@ def run_episodes(
     keep_first_trace: bool = False,
     env_scenario: str | None = None,
     keep_seeds: Iterable[int] = (),
+    one_at_a_time: bool = False,
 ) -> list[Episode]:
-    """One episode of ``lineup`` per seed on ``scenario``, in seed order: a single-agent lineup
-    one seed per env, a team lineup all seeds in one native batch (sub-env ``i`` seeded
-    ``seeds[i]``, which equals its own one-env batch bit for bit). ``keep_first_trace`` keeps the
-    first seed's trace (for the plots), ``keep_seeds`` those of these seeds (for the replay pages);
-    ``env_scenario`` is the scenario as the env is given it (a file's resolved path) when the
-    tables name it otherwise."""
+    """One episode of ``lineup`` per seed on ``scenario``, in seed order, all seeds in one native
+    batch (sub-env ``i`` seeded ``seeds[i]``, which equals its own one-env run bit for bit; the
+    sub-envs' plants share Rapier worlds), or with ``one_at_a_time`` each in an env of its own.
+    ``keep_first_trace`` keeps the first seed's trace (for the plots), ``keep_seeds`` those of
+    these seeds (for the replay pages); ``env_scenario`` is the scenario as the env is given it (a
+    file's resolved path) when the tables name it otherwise."""
     keep_seeds = set(keep_seeds)
-    if not lineup.team and len(seeds) > 1:
+    if one_at_a_time and len(seeds) > 1:
         return [
             e
             for i, s in enumerate(seeds)
@@ -185,6 +189,92 @@ class EpisodeJob:
     def failed(self, error: str) -> Episode:
         """The failure row of this job (:meth:`Episode.failed`)."""
         return Episode.failed(self.lineup.name, self.scenario, self.seed, self.gains, error)
+
+
+@dataclass
+class EpisodeBatchJob:
+    """Episodes of one lineup on one scenario, one per seed, flown in one native batch
+    (:func:`run_episodes`): a :mod:`tandemlift.grid` job whose result is the list of them, in seed
+    order. ``positions`` are their places in the evaluation's table order; ``keep_seeds`` the
+    seeds whose traces are kept."""
+
+    lineup: Lineup
+    scenario: str
+    seeds: list[int]
+    keep_seeds: list[int]
+    positions: list[int]
+    gains: str = DEFAULT_GAINS
+
+    def run(self) -> list[Episode]:
+        return run_episodes(
+            self.lineup, self.scenario, self.seeds, self.gains, keep_seeds=self.keep_seeds
+        )
+
+    def label(self) -> str:
+        seeds = ",".join(str(s) for s in self.seeds)
+        return f"{self.scenario} seeds {seeds} {self.lineup.name}"
+
+    def failed(self, error: str) -> list[Episode]:
+        """A failure row (:meth:`Episode.failed`) for each of its episodes: a batch that raised
+        flew none of them to its end."""
+        return [
+            Episode.failed(self.lineup.name, self.scenario, s, self.gains, error)
+            for s in self.seeds
+        ]
+
+
+#: The most episodes one batch job flies: enough to pay Rapier's fixed cost once for many, few
+#: enough that a grid of a few scenarios and lineups still spreads over a cluster.
+BATCH_EPISODES = 64
+
+
+def batch_jobs(jobs: list[EpisodeJob], most: int = BATCH_EPISODES) -> list[EpisodeBatchJob]:
+    """The episode jobs grouped into batch jobs: the jobs of one lineup, scenario and gain set
+    (in their order), at most ``most`` to a batch; the batches in the order of their first
+    job."""
+    groups: dict[tuple[int, str, str], list[int]] = {}
+    for k, j in enumerate(jobs):
+        groups.setdefault((id(j.lineup), j.scenario, j.gains), []).append(k)
+    out = []
+    for members in groups.values():
+        for start in range(0, len(members), most):
+            part = members[start : start + most]
+            first = jobs[part[0]]
+            out.append(
+                EpisodeBatchJob(
+                    first.lineup,
+                    first.scenario,
+                    [jobs[k].seed for k in part],
+                    [jobs[k].seed for k in part if jobs[k].keep_trace],
+                    part,
+                    first.gains,
+                )
+            )
+    return out
+
+
+def episodes_of_result(job: EpisodeJob | EpisodeBatchJob, value: Any, error: str | None):
+    """``(position, episode)`` of each episode of a grid job's result (its failure rows if it
+    failed); an :class:`EpisodeJob`'s position is None (it is its own place)."""
+    if isinstance(job, EpisodeBatchJob):
+        episodes = value if error is None else job.failed(error)
+        return list(zip(job.positions, episodes, strict=True))
+    return [(None, value if error is None else job.failed(error))]
+
+
+def place_episodes(results: Iterable[tuple[Any, Any, str | None]]) -> list[Episode]:
+    """The episodes of grid results ``(job, value, error)`` in table order: episode jobs as they
+    come, batch jobs' episodes at their positions (missing ones, of an interrupted grid, left
+    out)."""
+    placed: dict[int, Episode] = {}
+    plain: list[Episode] = []
+    for job, value, error in results:
+        for position, episode in episodes_of_result(job, value, error):
+            if position is None:
+                plain.append(episode)
+            else:
+                placed[position] = episode
+    return plain + [placed[k] for k in sorted(placed)]
 
 
 def grid_jobs(

@@ -19,7 +19,9 @@ the first seed), ``errors_<scenario>.png`` (x_e, y_e against time on the first s
 ``spread.png`` (every seed's RMSE per policy and scenario).
 
 Each policy is a seat (:mod:`tandemlift.seats`) alone in its role's env; the episodes are flown
-by :func:`tandemlift.episodes.run_episodes`, the team evaluation's runner too.
+by :func:`tandemlift.episodes.run_episodes`, the team evaluation's runner too: each policy's
+seeds of a scenario in one native batch (:func:`tandemlift.episodes.batch_jobs`), or with
+``one_at_a_time`` each episode in an env of its own; the files are the same bytes either way.
 """
 
 from __future__ import annotations
@@ -33,7 +35,17 @@ from typing import Any
 import numpy as np
 
 from tandemlift import grid
-from tandemlift.episodes import CSV_COLUMNS, DEFAULT_GAINS, METRICS, Episode, EpisodeJob, grid_jobs
+from tandemlift.episodes import (
+    CSV_COLUMNS,
+    DEFAULT_GAINS,
+    METRICS,
+    Episode,
+    EpisodeJob,
+    batch_jobs,
+    episodes_of_result,
+    grid_jobs,
+    place_episodes,
+)
 from tandemlift.policy_files import Policy
 from tandemlift.seats import Lineup, Seat, seat_of
 
@@ -243,8 +255,9 @@ def episode_jobs(
 
 
 def episodes_of(outcome: grid.Outcome) -> list[Episode]:
-    """The episodes of a grid's outcome, in job order; a failed job as :meth:`EpisodeJob.failed`."""
-    return [r.value if r.ok else r.job.failed(r.error) for r in outcome.results]
+    """The episodes of a grid's outcome (of episode jobs or batch jobs), in table order; a failed
+    job's as its ``failed`` rows."""
+    return place_episodes((r.job, r.value, r.error) for r in outcome.results)
 
 
 def episode_line(e: Episode) -> str:
@@ -264,17 +277,23 @@ def evaluate(
     progress: Callable[[str], None] | None = None,
     gains: str = DEFAULT_GAINS,
     ray: str | None = None,
+    one_at_a_time: bool = False,
 ) -> tuple[list[Episode], list[dict[str, Any]]]:
     """Runs every policy on every (scenario, seed), the baseline with gain set ``gains`` in every
     env; writes the outputs when ``out`` is given. Every env's settings are checked (by the Rust
     core) before the first episode runs. ``ray`` (``"local"``, ``"auto"`` or a cluster address)
-    runs the episodes as Ray tasks (:mod:`tandemlift.grid`): the same episodes, bit for bit."""
+    runs the jobs as Ray tasks (:mod:`tandemlift.grid`): the same episodes, bit for bit. A job is
+    a policy's seeds of a scenario in one batch, or with ``one_at_a_time`` one episode."""
     check_settings(role, policies, scenarios, gains)
-    jobs = episode_jobs(role, policies, scenarios, seeds, gains, keep_traces=out is not None)
+    jobs: list[Any] = episode_jobs(
+        role, policies, scenarios, seeds, gains, keep_traces=out is not None
+    )
+    if not one_at_a_time:
+        jobs = batch_jobs(jobs)
 
     def report(result: grid.JobResult, _done: int) -> None:
-        e = result.value if result.ok else result.job.failed(result.error)
-        progress(episode_line(e))
+        for _, e in episodes_of_result(result.job, result.value, result.error):
+            progress(episode_line(e))
 
     outcome = grid.run(jobs, ray=ray, on_result=report if progress else None)
     if outcome.interrupted:

@@ -12,8 +12,10 @@ team actor, has exactly its role's spaces, so either kind takes either seat of i
   (:class:`tandemlift.envs.team.TeamVectorEnv`): each learned seat's action mode goes to its own
   keyword, the other carried settings (``action_repeat``) are shared and must agree.
 
-:func:`tandemlift.episodes.run_episodes` flies a lineup. Nothing passes between the seats: each
-maps its own UAV's observation to its own action.
+:func:`tandemlift.episodes.run_episodes` flies a lineup, several episodes at once in one native
+batch (a single-agent lineup's in the role's vector env, one policy call per sub-env so that each
+episode sees the actions its own env would give it). Nothing passes between the seats: each maps
+its own UAV's observation to its own action.
 
     leader = load_seat("train/policies/leader", "leader")
     Lineup.single(leader)                                  # evaluate --role leader
@@ -161,22 +163,30 @@ class Lineup:
         return kwargs
 
     def make_env(self, num_envs: int, scenario: str, gains: str) -> Any:
-        """The env this lineup flies on ``scenario``: ``gym.make`` of the role's id for one seat
-        (one episode), a ``TeamVectorEnv`` of ``num_envs`` sub-envs for two."""
+        """The env this lineup flies on ``scenario``: for one seat ``gym.make`` of the role's id
+        (one episode) or, for several, the role's vector env of ``num_envs`` sub-envs; a
+        ``TeamVectorEnv`` of ``num_envs`` sub-envs for two seats."""
         kwargs = self.env_kwargs(scenario, gains)
         if self.team:
             from tandemlift.envs import TeamVectorEnv
 
             return TeamVectorEnv(num_envs, autoreset_mode="next_step", **kwargs)
         if num_envs != 1:
-            raise ValueError(f"{self.name}: a single-agent lineup flies one episode per env")
+            return gym.make_vec(
+                ENV_IDS[self.seats[0].role],
+                num_envs=num_envs,
+                vectorization_mode="vector_entry_point",
+                **kwargs,
+            )
         return gym.make(ENV_IDS[self.seats[0].role], **kwargs)
 
     def fly(self, num_envs: int, scenario: str, gains: str) -> Flight:
         """This lineup in its env, ready to be reset and stepped (:class:`Flight`)."""
         env = self.make_env(num_envs, scenario, gains)
         try:
-            return _TeamFlight(self, env) if self.team else _SingleFlight(self, env)
+            if self.team:
+                return _TeamFlight(self, env)
+            return _SingleFlight(self, env) if num_envs == 1 else _VectorFlight(self, env)
         except BaseException:
             env.close()
             raise
@@ -249,6 +259,40 @@ class _SingleFlight(Flight):
     def step(self) -> list[int]:
         self.obs, _, terminated, truncated, _ = self.env.step(self.act(self.obs))
         return [0] if terminated or truncated else []
+
+
+class _VectorFlight(Flight):
+    """``num_envs`` episodes of a one-seat lineup in its role's vector env. A policy is called
+    once per sub-env whose episode runs, on that sub-env's observation alone, as in
+    :class:`_SingleFlight`: a forward pass over a stack of observations need not give the bits
+    of one over each row. The baseline is one :class:`~tandemlift.envs.BaselineAction` for all."""
+
+    def __init__(self, lineup: Lineup, env: Any):
+        seat = lineup.seats[0]
+        self.env = env
+        self.core = env.unwrapped.core
+        self.baseline = baseline_policy(env) if seat.is_baseline else None
+        self.act = None if seat.is_baseline else seat.policy.make_act(env)
+        self.running = np.ones(env.num_envs, np.bool_)
+        self.still = np.zeros((env.num_envs, 2), np.float32)
+
+    def reset(self, seeds: list[int]) -> None:
+        self.obs, _ = self.env.reset(seed=list(seeds))
+        self.running[:] = True
+
+    def step(self) -> list[int]:
+        if self.act is None:
+            actions = self.baseline(self.obs)
+        else:
+            # Sub-envs whose episode has ended fly on (the next step resets them) unwatched.
+            actions = self.still.copy()
+            for i in np.flatnonzero(self.running):
+                actions[i] = np.asarray(self.act(self.obs[i]), np.float32).reshape(2)
+        self.obs, _, terminated, truncated, _ = self.env.step(actions)
+        ended = terminated | truncated
+        done = np.flatnonzero(ended & self.running).tolist()
+        self.running &= ~ended
+        return done
 
 
 class _TeamFlight(Flight):
