@@ -1,15 +1,18 @@
-"""An evaluation grid serially and through Ray, in one run: wall times, their ratio, and whether
-the two wrote the same files byte for byte.
+"""An evaluation grid one episode at a time, in batches, and through Ray, in one run: wall times,
+their ratios, and whether all wrote the same files byte for byte.
 
     .venv/bin/python benchmarks/ray_grid.py                       # 3 scenarios x 20 seeds x 2
     .venv/bin/python benchmarks/ray_grid.py --seeds 2 --scenarios S   # a quick look
 
 The grid is ``tandemlift evaluate``'s (``evaluate.evaluate``, outputs and plots written): the
 baseline and a trained policy (default the shipped follower) on noise1-3. Serial runs first, in
-this process; then a private local Ray starts on all cores (timed on its own: ``ray.init``,
-which ``tandemlift evaluate --ray`` pays once per command and a running cluster not at all) and
-the same grid runs through it. Two ratios: serial / Ray grid (a Ray that is up), and serial /
-(start + grid + shutdown) (the whole ``--ray`` command). The machine's load average is printed
+this process: one episode per env (``one_at_a_time``), then each policy's seeds of a scenario in
+one native batch (the default; its plants share Rapier worlds, its rayon threads use every core),
+and "serial" below is the one-at-a-time run; then a private local Ray starts on all cores
+(timed on its own: ``ray.init``, which ``tandemlift evaluate --ray`` pays once per command and a
+running cluster not at all) and the same grid runs through it, in batches. Ratios: serial /
+batches, serial / Ray grid (a Ray that is up), and serial / (start + grid + shutdown) (the whole
+``--ray`` command). The machine's load average is printed
 before and after, since other work on a shared machine moves both times. ``--torch-threads 1``
 gives the serial run the Ray workers' single PyTorch thread (the CLI's serial run has PyTorch's
 default, one per core), so that only the parallelism differs.
@@ -100,9 +103,15 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         t0 = time.perf_counter()
-        ev.evaluate(args.role, policies, scenarios, args.seeds, out=out / "serial")
+        ev.evaluate(
+            args.role, policies, scenarios, args.seeds, out=out / "serial", one_at_a_time=True
+        )
         serial = time.perf_counter() - t0
-        print(f"serial: {serial:.1f} s", flush=True)
+        print(f"serial, one episode at a time: {serial:.1f} s", flush=True)
+        t0 = time.perf_counter()
+        ev.evaluate(args.role, policies, scenarios, args.seeds, out=out / "batched")
+        batched = time.perf_counter() - t0
+        print(f"serial, in batches: {batched:.1f} s", flush=True)
         pool = None
         if not args.no_pool:
             t0 = time.perf_counter()
@@ -121,11 +130,16 @@ def main(argv: list[str] | None = None) -> int:
             ray.shutdown()
             stop = time.perf_counter() - t0
         identical, names = same_files(out / "serial", out / "ray")
+        identical = identical and same_files(out / "serial", out / "batched")[0]
         if pool is not None:
             identical = identical and same_files(out / "serial", out / "pool")[0]
     print(f"ray: start {start:.1f} s, grid {through_ray:.1f} s, shutdown {stop:.1f} s")
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    print(f"speed-up, Ray up: {serial / through_ray:.2f}x ({serial:.1f} s / {through_ray:.1f} s)")
+    print(f"speed-up, batches: {serial / batched:.2f}x ({serial:.1f} s / {batched:.1f} s)")
+    print(
+        f"speed-up, Ray (in batches) up: {serial / through_ray:.2f}x "
+        f"({serial:.1f} s / {through_ray:.1f} s)"
+    )
     whole = start + through_ray + stop
     print(f"speed-up, whole --ray command: {serial / whole:.2f}x ({serial:.1f} s / {whole:.1f} s)")
     if pool is not None:
