@@ -3,11 +3,12 @@
 Each candidate multiplies the paper's simulation gains (leader k1 k2 k3 k_v k_w, follower k_F1
 k_F2 k_d b_d M_d) and the cable-loop gains (align_kp, align_kd, attitude_wn) by log-uniform
 factors, then flies ``figure8`` and ``noise3`` on a few seeds through the ``run_scenario``
-example. The score is the mean over the paper's six figure-8 metrics of RMSE / paper value, plus
-the noise3 x_e and y_e over the paper's row (``--noise1``: and noise1's eta2 and F_Fy_hat),
-plus 10 per failed run; ``--estimators`` adds the UKFs' process noise to the search. With
-``--experiment`` it starts from the experiments' gains and scores x_e and y_e of ``S`` and ``U``
-against the flights.
+example, all seeds of a scenario in one call (the binary flies them together, their plants in
+one shared Rapier world: each run the bits of its run alone). The score is the mean over the
+paper's six figure-8 metrics of RMSE / paper value, plus the noise3 x_e and y_e over the paper's
+row (``--noise1``: and noise1's eta2 and F_Fy_hat), plus 10 per failed run; ``--estimators``
+adds the UKFs' process noise to the search. With ``--experiment`` it starts from the
+experiments' gains and scores x_e and y_e of ``S`` and ``U`` against the flights.
 Prints the best candidates as JSON lines. Run from the repository root after
 ``cargo build --release -p tandemlift-tasks --examples``:
 ``python3 scripts/gain_search.py --candidates 200 --seeds 0 1``.
@@ -45,14 +46,20 @@ EXPERIMENT_FOLLOWER = {"k_F1": 0.04, "k_F2": 4.0, "k_d": 12.26, "b_d": 2.0, "M_d
 EXPERIMENT = {"S": {"x_e": 0.3176, "y_e": 0.1366}, "U": {"x_e": 0.2835, "y_e": 0.1376}}
 
 
-def fly(scenario: str, seed: int, cand: dict[str, float] | None) -> dict:
-    """One run's metrics; ``cand`` None flies the binary's default (``tuned``) gains."""
+def fly(scenario: str, seeds: list[int], cand: dict[str, float] | None) -> list[dict]:
+    """The metrics of one run per seed, in seed order, flown together by one call of the
+    binary; ``cand`` None flies the binary's default (``tuned``) gains."""
     env = dict(os.environ)
+    # One seed prints one object, several an array (tasks/examples/run_scenario.rs).
+    argv = [BIN, scenario, ",".join(str(s) for s in seeds)]
+
+    def runs(stdout: str) -> list[dict]:
+        got = json.loads(stdout)
+        return got if len(seeds) > 1 else [got]
+
     if cand is None:
-        out = subprocess.run(
-            [BIN, scenario, str(seed)], env=env, capture_output=True, text=True, check=True
-        )
-        return json.loads(out.stdout)
+        out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
+        return runs(out.stdout)
     env["TL_LEADER"] = ",".join(str(cand[k]) for k in LEADER)
     env["TL_FOLLOWER"] = ",".join(str(cand[k]) for k in FOLLOWER)
     # The UKF tuning is always pinned (to the paper-set defaults unless searched), so a pass is
@@ -62,10 +69,8 @@ def fly(scenario: str, seed: int, cand: dict[str, float] | None) -> dict:
         **{k: v for k, v in cand.items() if k not in LEADER and k not in FOLLOWER},
     }
     env["TL_GAINS"] = ",".join(f"{k}={v}" for k, v in loop.items())
-    out = subprocess.run(
-        [BIN, scenario, str(seed)], env=env, capture_output=True, text=True, check=True
-    )
-    return json.loads(out.stdout)
+    out = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
+    return runs(out.stdout)
 
 
 def score(
@@ -75,17 +80,19 @@ def score(
     with_noise1: bool,
 ) -> tuple[float, dict]:
     total, fails, summary = 0.0, 0, {}
-    for seed in seeds:
-        m = fly("figure8", seed, cand)
+    figure8, noise3 = fly("figure8", seeds, cand), fly("noise3", seeds, cand)
+    noise1 = fly("noise1", seeds, cand) if with_noise1 else []
+    for i in range(len(seeds)):
+        m = figure8[i]
         fails += m["failure"] is not None
         for k in PAPER:
             summary[k] = summary.get(k, 0.0) + m["rmse"][k] / len(seeds)
-        n = fly("noise3", seed, cand)
+        n = noise3[i]
         fails += n["failure"] is not None
         for k in NOISE3:
             summary["n3_" + k] = summary.get("n3_" + k, 0.0) + n["rmse"][k] / len(seeds)
         if with_noise1:
-            o = fly("noise1", seed, cand)
+            o = noise1[i]
             fails += o["failure"] is not None
             for k in NOISE1:
                 summary["n1_" + k] = summary.get("n1_" + k, 0.0) + o["rmse"][k] / len(seeds)
@@ -101,8 +108,7 @@ def score_experiment(cand: dict[str, float], seeds: list[int]) -> tuple[float, d
     """The experiments' S and U: mean of x_e and y_e over the paper's flight RMSE."""
     total, fails, summary = 0.0, 0, {}
     for sc, target in EXPERIMENT.items():
-        for seed in seeds:
-            m = fly(sc, seed, cand)
+        for m in fly(sc, seeds, cand):
             fails += m["failure"] is not None
             for k, p in target.items():
                 key = f"{sc}_{k}"
@@ -116,11 +122,10 @@ def validate(
     cand: dict[str, float] | None, seeds: list[int], scenarios: list[str], workers: int
 ) -> None:
     """Mean RMSE and failed seeds of one gain set on each scenario (held-out check)."""
-    jobs = [(sc, sd) for sc in scenarios for sd in seeds]
     with ThreadPoolExecutor(workers) as pool:
-        runs = list(pool.map(lambda j: fly(j[0], j[1], cand), jobs))
-    for sc in scenarios:
-        ms = [(sd, m) for (s, sd), m in zip(jobs, runs, strict=True) if s == sc]
+        runs = list(pool.map(lambda sc: fly(sc, seeds, cand), scenarios))
+    for sc, flown in zip(scenarios, runs, strict=True):
+        ms = list(zip(seeds, flown, strict=True))
         mean = {k: sum(m["rmse"][k] for _, m in ms) / len(ms) for k in PAPER}
         failed = [sd for sd, m in ms if m["failure"] is not None]
         print(sc, " ".join(f"{k}={v:.2f}" for k, v in mean.items()), "failed:", failed)

@@ -1,5 +1,9 @@
 //! Runs a named scenario with the baseline and prints its metrics as JSON, with the wall time.
 //! `cargo run --release -p tandemlift-tasks --example run_scenario -- figure8 [seed] [trace.csv]`
+//! Several seeds (`figure8 0,1,2`) fly together, their plants in one shared Rapier world
+//! ([`fly_to_end`]: each run the bits of its run alone), and print a JSON array of their metrics
+//! in seed order; the diagnostics below that change how a run is flown (`TL_SQUARE`, `TL_HOLD`,
+//! `TL_DIAG`, a trace file) take one seed.
 //! With `TL_HOLD=1` both stacks command zero horizontal force (a hover check of the low level).
 //! Diagnostics: `TL_GAINS="name=value,..."` sets [`StackTuning`] numbers by name (the cable
 //! loop's field names, `attitude_wn`/`attitude_zeta`/`attitude_rate_ff` and the UKF tuning's),
@@ -12,8 +16,10 @@
 //! their UKFs' estimates: the ablation of `ClosedLoop::use_true_estimates`).
 //!
 //! [`StackTuning`]: tandemlift_baselines::stack::StackTuning
+//! [`fly_to_end`]: tandemlift_tasks::closed_loop::together::fly_to_end
 
 use tandemlift_baselines::stack::ForceOverride;
+use tandemlift_tasks::closed_loop::together::fly_to_end;
 use tandemlift_tasks::closed_loop::ClosedLoop;
 use tandemlift_tasks::scenarios;
 use tandemlift_tasks::trace::COLUMNS;
@@ -21,7 +27,11 @@ use tandemlift_tasks::trace::COLUMNS;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let name = args.get(1).map(String::as_str).unwrap_or("figure8");
-    let seed: u64 = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(0);
+    let seeds: Vec<u64> = match args.get(2) {
+        Some(s) => s.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?,
+        None => vec![0],
+    };
+    let seed = seeds[0];
     let mut spec = scenarios::by_name(name)?;
     // Tuning knob: TL_GAINS="name=value,..." over the cable-loop gains.
     if let Ok(g) = std::env::var("TL_GAINS") {
@@ -79,9 +89,44 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Ok(p) = std::env::var("TL_SENSORS") {
         spec.env.sensors = tandemlift_env::sensors::SensorConfig::preset(&p)?;
     }
-    let mut run = ClosedLoop::new(&spec, seed)?;
-    run.use_true_estimates(std::env::var("TL_TRUE_ESTIMATES").is_ok());
+    let true_estimates = std::env::var("TL_TRUE_ESTIMATES").is_ok();
     let hold = std::env::var("TL_HOLD").is_ok();
+    // TL_ZERO=leader|follower: that stack commands zero horizontal force, the other flies.
+    let zero = ForceOverride::Replace(nalgebra::Vector2::zeros());
+    let which = std::env::var("TL_ZERO").unwrap_or_default();
+    let (la, fa) = match which.as_str() {
+        "leader" => (zero, ForceOverride::None),
+        "follower" => (ForceOverride::None, zero),
+        _ => (ForceOverride::None, ForceOverride::None),
+    };
+    if seeds.len() > 1 {
+        let one_only = ["TL_SQUARE", "TL_DIAG"];
+        if hold || args.get(3).is_some() || one_only.iter().any(|v| std::env::var(v).is_ok()) {
+            return Err("TL_HOLD, TL_SQUARE, TL_DIAG and a trace file take one seed".into());
+        }
+        let mut runs = seeds
+            .iter()
+            .map(|s| {
+                let mut run = ClosedLoop::new(&spec, *s)?;
+                run.use_true_estimates(true_estimates);
+                Ok(run)
+            })
+            .collect::<Result<Vec<_>, tandemlift_tasks::TaskError>>()?;
+        let start = std::time::Instant::now();
+        fly_to_end(&mut runs, la, fa);
+        let wall = start.elapsed().as_secs_f64();
+        let metrics: Vec<_> = runs.iter().map(ClosedLoop::metrics).collect();
+        println!("{}", serde_json::to_string_pretty(&metrics)?);
+        let simulated: f64 = runs.iter().map(ClosedLoop::time).sum();
+        eprintln!(
+            "simulated {} runs, {simulated:.1} s in {wall:.2} s wall: {:.0}x real time",
+            runs.len(),
+            simulated / wall
+        );
+        return Ok(());
+    }
+    let mut run = ClosedLoop::new(&spec, seed)?;
+    run.use_true_estimates(true_estimates);
     let start = std::time::Instant::now();
     let mut diag_rows = String::new();
     let want_diag = std::env::var("TL_DIAG").is_ok();
@@ -118,14 +163,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             run.step_period(zero, zero)?;
         }
     } else {
-        // TL_ZERO=leader|follower: that stack commands zero horizontal force, the other flies.
-        let zero = ForceOverride::Replace(nalgebra::Vector2::zeros());
-        let which = std::env::var("TL_ZERO").unwrap_or_default();
-        let (la, fa) = match which.as_str() {
-            "leader" => (zero, ForceOverride::None),
-            "follower" => (ForceOverride::None, zero),
-            _ => (ForceOverride::None, ForceOverride::None),
-        };
         while !run.done() {
             run.step_period(la, fa)?;
             if want_diag {

@@ -14,6 +14,7 @@ mod failure;
 
 pub use failure::{Failure, FailureKind};
 mod row;
+pub mod together;
 mod world;
 
 pub use world::{MapPlotData, PopupRecord, WorldView};
