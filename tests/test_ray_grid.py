@@ -156,7 +156,7 @@ def test_cli_reports_failed_episodes_writes_the_rest_and_exits_1(tmp_path, monke
 
     monkeypatch.setattr(episodes, "run_episodes", flaky)
     argv = ["evaluate", "--role", "leader", "--policy", "baseline", "--scenarios", "S"]
-    code = main([*argv, "--seeds", "3", "--out", str(tmp_path)])
+    code = main([*argv, "--seeds", "3", "--out", str(tmp_path), "--one-at-a-time"])
     assert code == EXIT_FAILED_JOBS == 1
     err = capsys.readouterr().err
     assert "1 of 3 episodes failed" in err and "S seed 1 baseline: RuntimeError" in err
@@ -164,6 +164,22 @@ def test_cli_reports_failed_episodes_writes_the_rest_and_exits_1(tmp_path, monke
     assert len(rows) == 4 and "job failed: RuntimeError: the plant caught fire" in rows[2]
     md = (tmp_path / "summary.md").read_text()
     assert "| S | baseline | 3 |" in md and "33 %" in md and "**Failed jobs**: 1 of 3" in md
+
+
+def test_a_failed_batch_is_a_failure_row_for_each_of_its_episodes(tmp_path, monkeypatch, capsys):
+    from tandemlift.cli import EXIT_FAILED_JOBS, main
+
+    def broken(lineup, scenario, seeds, *args, **kwargs):
+        raise RuntimeError("the batch caught fire")
+
+    monkeypatch.setattr(episodes, "run_episodes", broken)
+    argv = ["evaluate", "--role", "leader", "--policy", "baseline", "--scenarios", "S"]
+    assert main([*argv, "--seeds", "3", "--out", str(tmp_path)]) == EXIT_FAILED_JOBS
+    err = capsys.readouterr().err
+    assert "3 of 3 episodes failed" in err and "S seeds 0,1,2 baseline: RuntimeError" in err
+    rows = (tmp_path / "episodes.csv").read_text().splitlines()
+    assert len(rows) == 4 and all("job failed: RuntimeError: the batch" in r for r in rows[1:])
+    assert [r.split(",")[2] for r in rows[1:]] == ["0", "1", "2"]
 
 
 # --- Through Ray ----------------------------------------------------------------------------------
