@@ -245,11 +245,11 @@ fn step_chunk<A: Agents>(
     for (j, env) in envs.iter_mut().enumerate() {
         let mut out = Outcome::new();
         let started = start_row(env, &acts[j][..agents], mode, &mut out);
-        // A next-step reset's plant moves in after this step's physics, which it must not see.
         if env.core().closed_loop().is_none() {
             world.park(Slot(j));
         }
         flying[j] = matches!(started, Ok(Start::Flying));
+        // A next-step reset's plant moves in after this step's physics, which it must not see.
         reset_now[j] = matches!(started, Ok(Start::Reset));
         outs.push(started.map(|_| out).map_err(|e| in_sub_env(first + j, e)));
     }
