@@ -261,10 +261,15 @@ mod tests {
         if n == 50 {
             p.set_disturbance_force(BodyId::Payload, Vector3::new(0.0, 0.1, 0.0));
         }
+        // Held UAVs read their cables from Rapier's rope impulse, of the world they are in.
+        if k % 3 == 0 && (n == 60 || n == 90) {
+            p.hold_uavs(n == 60);
+        }
     }
 
     fn bits(p: &Plant) -> String {
-        format!("{:?}", p.truth())
+        let raw = UavId::BOTH.map(|u| p.raw_cable_tension(u).to_bits());
+        format!("{:?} {raw:?}", p.truth())
     }
 
     /// Plants moved into one world step to the same bits as alone, also when a slot is
