@@ -96,3 +96,20 @@ def test_players_that_cannot_share_an_env_are_refused():
         Lineup.pair(leader, follower).env_kwargs("S", "tuned")
     kw = Lineup.pair(leader, Seat("follower")).env_kwargs("S", "tuned")
     assert kw["leader_action_mode"] == "residual" and "action_mode" not in kw
+
+
+def test_a_batched_team_evaluation_writes_the_files_of_one_episode_at_a_time(tmp_path):
+    """Each pair's seeds in one team batch, every learned seat called on each sub-env's row
+    alone, write the files of one episode per env, byte for byte."""
+    team = SHIPPED / "team"
+    pairs = ["--leader", str(team / "leader"), "--follower", str(team / "follower")]
+    grid = ["--scenarios=S", "--seeds=3", "--quiet"]
+    for mode, extra in (("alone", ["--one-at-a-time"]), ("batched", [])):
+        r = run_cli("evaluate", "--team", *pairs, *grid, f"--out={tmp_path / mode}", *extra)
+        assert r.returncode == 0, r.stderr
+    names = sorted(p.name for p in (tmp_path / "alone").iterdir())
+    assert {"episodes.csv", "summary.csv", "pairing.csv"} <= set(names)
+    for name in names:
+        alone, batched = ((tmp_path / d / name).read_bytes() for d in ("alone", "batched"))
+        assert alone == batched, name
+    assert len({e["x_e"] for e in rows(tmp_path / "batched" / "episodes.csv")}) == 3

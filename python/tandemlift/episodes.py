@@ -126,13 +126,16 @@ def run_episodes(
     env_scenario: str | None = None,
     keep_seeds: Iterable[int] = (),
     one_at_a_time: bool = False,
+    rowwise: bool = False,
 ) -> list[Episode]:
     """One episode of ``lineup`` per seed on ``scenario``, in seed order, all seeds in one native
     batch (sub-env ``i`` seeded ``seeds[i]``, which equals its own one-env run bit for bit; the
     sub-envs' plants share Rapier worlds), or with ``one_at_a_time`` each in an env of its own.
     ``keep_first_trace`` keeps the first seed's trace (for the plots), ``keep_seeds`` those of
     these seeds (for the replay pages); ``env_scenario`` is the scenario as the env is given it (a
-    file's resolved path) when the tables name it otherwise."""
+    file's resolved path) when the tables name it otherwise. ``rowwise``: a team's learned seats
+    act on each sub-env's observation alone, so that every episode has the bits of its one-env
+    flight (a stacked forward pass need not; a single-agent policy always acts row by row)."""
     keep_seeds = set(keep_seeds)
     if one_at_a_time and len(seeds) > 1:
         return [
@@ -147,7 +150,7 @@ def run_episodes(
                 env_scenario,
             )
         ]
-    flight = lineup.fly(len(seeds), env_scenario or scenario, gains)
+    flight = lineup.fly(len(seeds), env_scenario or scenario, gains, rowwise)
     episodes: list[Episode | None] = [None] * len(seeds)
     try:
         flight.reset(list(seeds))
@@ -206,8 +209,14 @@ class EpisodeBatchJob:
     gains: str = DEFAULT_GAINS
 
     def run(self) -> list[Episode]:
+        # Row by row: each episode the bits of its one-episode job.
         return run_episodes(
-            self.lineup, self.scenario, self.seeds, self.gains, keep_seeds=self.keep_seeds
+            self.lineup,
+            self.scenario,
+            self.seeds,
+            self.gains,
+            keep_seeds=self.keep_seeds,
+            rowwise=True,
         )
 
     def label(self) -> str:

@@ -180,12 +180,14 @@ class Lineup:
             )
         return gym.make(ENV_IDS[self.seats[0].role], **kwargs)
 
-    def fly(self, num_envs: int, scenario: str, gains: str) -> Flight:
-        """This lineup in its env, ready to be reset and stepped (:class:`Flight`)."""
+    def fly(self, num_envs: int, scenario: str, gains: str, rowwise: bool = False) -> Flight:
+        """This lineup in its env, ready to be reset and stepped (:class:`Flight`); ``rowwise``:
+        a team's learned seats act on each sub-env's observation alone (a single-agent lineup's
+        always do)."""
         env = self.make_env(num_envs, scenario, gains)
         try:
             if self.team:
-                return _TeamFlight(self, env)
+                return _TeamFlight(self, env, rowwise)
             return _SingleFlight(self, env) if num_envs == 1 else _VectorFlight(self, env)
         except BaseException:
             env.close()
@@ -297,22 +299,35 @@ class _VectorFlight(Flight):
 
 class _TeamFlight(Flight):
     """``num_envs`` episodes of a two-seat lineup in one team batch: a learned seat acts on its
-    (N, dim) observations in one forward pass, a baseline seat's UAV flies the baseline."""
+    (N, dim) observations in one forward pass, or with ``rowwise`` on each running sub-env's
+    (1, dim) row alone (the bits of a one-env flight); a baseline seat's UAV flies the
+    baseline."""
 
-    def __init__(self, lineup: Lineup, env: Any):
+    def __init__(self, lineup: Lineup, env: Any, rowwise: bool = False):
         self.env = env
         self.core = env.core
         self.baseline = {s.role: s.is_baseline for s in lineup.seats}
         self.acts = {s.role: s.policy.make_act(env) for s in lineup.seats if s.policy}
         self.still = np.zeros((env.num_envs, 2), np.float32)
+        self.rowwise = rowwise
+        self.running = np.ones(env.num_envs, np.bool_)
 
     def reset(self, seeds: list[int]) -> None:
         self.obs, _ = self.env.reset(seed=list(seeds))
+        self.running[:] = True
 
     def step(self) -> list[int]:
         actions = {role: self.still for role, base in self.baseline.items() if base}
         for role, act in self.acts.items():
             x = np.asarray(self.obs[role], np.float32)
-            actions[role] = np.asarray(act(x), np.float32).reshape(x.shape[0], 2)
+            if self.rowwise:
+                a = self.still.copy()
+                for i in np.flatnonzero(self.running):
+                    a[i] = np.asarray(act(x[i : i + 1]), np.float32).reshape(2)
+                actions[role] = a
+            else:
+                actions[role] = np.asarray(act(x), np.float32).reshape(x.shape[0], 2)
         self.obs, _, terminated, truncated, _ = self.env.step(actions, baseline=self.baseline)
-        return np.flatnonzero(terminated | truncated).tolist()
+        ended = terminated | truncated
+        self.running &= ~ended
+        return np.flatnonzero(ended).tolist()
