@@ -262,7 +262,7 @@ mod tests {
             p.set_disturbance_force(BodyId::Payload, Vector3::new(0.0, 0.1, 0.0));
         }
         // Held UAVs read their cables from Rapier's rope impulse, of the world they are in.
-        if k % 3 == 0 && (n == 60 || n == 90) {
+        if k.is_multiple_of(3) && (n == 60 || n == 90) {
             p.hold_uavs(n == 60);
         }
     }
