@@ -11,6 +11,7 @@
 //! - [`link`]: the radio between the UAVs (`[link]`, off by default: the paper's pair has none).
 //! - [`world`]: the World of a task (plant, sensors, disturbances) and its TOML tables.
 //! - [`sim`]: plant + disturbances + sensors, one object stepped by the closed loop.
+//! - [`shared_world`]: one Rapier world stepped once for many plants (the batches' worlds).
 //!
 //! Everything that simulates the world, ground truth included, is behind the default feature
 //! `world`. Without it the crate holds only what an onboard computer may know (parameters,
@@ -31,6 +32,8 @@ pub mod rng;
 pub mod rotor;
 #[cfg(feature = "world")]
 pub mod sensors;
+#[cfg(feature = "world")]
+pub mod shared_world;
 #[cfg(feature = "world")]
 pub mod sim;
 #[cfg(feature = "world")]
