@@ -2,24 +2,10 @@
 //! its dropout windows.
 
 use super::config::SensorSpec;
+use super::timing::period_steps;
 use crate::measurements::Sample;
 use crate::rng::Rng;
 use nalgebra::{UnitQuaternion, Vector3};
-
-/// Sampling period in physics steps for a rate: `max(1, round(1 / (rate_hz * dt)))`.
-pub fn period_steps(rate_hz: f64, dt: f64) -> u64 {
-    let n = (1.0 / (rate_hz * dt)).round();
-    if n.is_finite() && n >= 1.0 {
-        n as u64
-    } else {
-        1
-    }
-}
-
-/// The rate actually realised after rounding the period to whole steps \[Hz\].
-pub fn effective_rate(rate_hz: f64, dt: f64) -> f64 {
-    1.0 / (period_steps(rate_hz, dt) as f64 * dt)
-}
 
 /// Sensor-noise streams derived from the master seed: each UAV (and the payload IMU) has its
 /// `rng::stream` entry, and each sensor of it a child stream seeded from that entry's sequence,

@@ -43,9 +43,10 @@ pub mod ids;
 pub mod obstacles;
 pub mod payload_imu;
 pub mod raw;
+pub mod timing;
 pub mod uav;
 
-pub use channel::{effective_rate, period_steps, Dropouts, SensorRngs};
+pub use channel::{Dropouts, SensorRngs};
 pub use config::{
     PayloadImuConfig, SensorConfig, SensorSpec, UavSensorConfig, DEFAULT_IMU_RATE_HZ,
     DEFAULT_MOCAP_RATE_HZ, DEFAULT_PAYLOAD_IMU_RATE_HZ,
@@ -53,6 +54,7 @@ pub use config::{
 pub use ids::{SensorId, UavSensorKind};
 pub use obstacles::{ObstacleSensor, ObstacleSensorConfig, ObstacleSensorSettings};
 pub use payload_imu::PayloadImu;
+pub use timing::{effective_rate, period_steps};
 pub use uav::UavSensors;
 
 /// Synthetic ground truth and helpers the sensor tests share (and `truth.rs`'s).

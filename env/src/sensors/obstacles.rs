@@ -8,7 +8,7 @@
 //! to the other sensors. With [`ObstacleSensorConfig::every_period`] and no range or noise it
 //! reports exactly the obstacles present, at every outer period of the leader's stack.
 
-use super::channel::period_steps;
+use super::timing::period_steps;
 use crate::error::Result;
 use crate::limits;
 use crate::measurements::{ObstacleBox, ObstacleMeasurements, Sample};

@@ -1,7 +1,8 @@
 //! The IMU fixed on the payload at c1, wired to the leader only.
 
-use super::channel::{period_steps, Channel, Dropouts, SensorRngs};
+use super::channel::{Channel, Dropouts, SensorRngs};
 use super::config::PayloadImuConfig;
+use super::timing::period_steps;
 #[cfg(doc)]
 use super::uav::UavSensors;
 use crate::measurements::PayloadImuMeasurements;

@@ -89,8 +89,8 @@ impl UavSensors {
 
 #[cfg(test)]
 mod tests {
-    use super::super::channel::{effective_rate, period_steps};
     use super::super::tests::{no_dropouts, noiseless_sample, synthetic_truth};
+    use super::super::timing::{effective_rate, period_steps};
     use super::super::{SensorConfig, UavSensorKind};
     use super::*;
 
