@@ -28,6 +28,8 @@ pub mod measurements;
 pub mod params;
 #[cfg(feature = "world")]
 pub mod plant;
+#[cfg(feature = "world")]
+mod rapier_world;
 pub mod rng;
 pub mod rotor;
 #[cfg(feature = "world")]

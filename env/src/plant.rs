@@ -37,11 +37,12 @@
 //! properties, joint impulses) of the world it was built in, so it steps to the same bits as it
 //! would have alone; the tests of the shared world and of the batches check that.
 //!
-//! Rapier's glam types stay inside this file and `shared_world.rs`; the public API speaks
-//! nalgebra.
+//! Rapier's glam types stay inside this file, `shared_world.rs` and `rapier_world.rs`; the public
+//! API speaks nalgebra.
 
 use crate::error::{self, EnvError, Result};
 use crate::params::{PlantConfig, QuadParams};
+pub use crate::rapier_world::RapierWorld;
 use crate::rotor::Motors;
 use crate::shared_world::{SharedWorld, Slot, WorldKey};
 use crate::truth::{
@@ -49,10 +50,9 @@ use crate::truth::{
 };
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
-    CCDSolver, ColliderSet, DefaultBroadPhase, ImpulseJointHandle, ImpulseJointSet,
-    IntegrationParameters, IslandManager, JointAxis, MassProperties, MultibodyJointSet,
-    NarrowPhase, PhysicsPipeline, Pose, RigidBody, RigidBodyBuilder, RigidBodyHandle, RigidBodySet,
-    RigidBodyType, RigidBodyVelocity, RopeJointBuilder, Rotation, SoftBodySet, Vector,
+    ImpulseJointHandle, ImpulseJointSet, IntegrationParameters, JointAxis, MassProperties, Pose,
+    RigidBody, RigidBodyBuilder, RigidBodyHandle, RigidBodySet, RigidBodyType, RigidBodyVelocity,
+    RopeJointBuilder, Rotation, Vector,
 };
 
 /// A body whose centre of mass comes closer than this to the ground plane z = 0 has crashed \[m\].
@@ -133,72 +133,6 @@ fn quat_to_glam(q: &UnitQuaternion<f64>) -> Rotation {
 
 fn has_non_finite(v: &Vector3<f64>) -> bool {
     !v.iter().all(|c| c.is_finite())
-}
-
-/// A Rapier world of rigid bodies and impulse joints without colliders, and its pipeline: what
-/// the plant steps, public so that the plant benchmark can time the bare world it wraps.
-pub struct RapierWorld {
-    pub gravity: Vector,
-    pub params: IntegrationParameters,
-    pub pipeline: PhysicsPipeline,
-    pub islands: IslandManager,
-    pub broad_phase: DefaultBroadPhase,
-    pub narrow_phase: NarrowPhase,
-    pub bodies: RigidBodySet,
-    pub colliders: ColliderSet,
-    pub impulse_joints: ImpulseJointSet,
-    pub multibody_joints: MultibodyJointSet,
-    pub soft_bodies: SoftBodySet,
-    pub ccd_solver: CCDSolver,
-}
-
-impl RapierWorld {
-    /// The world of `bodies` and `impulse_joints` under `gravity` [m/s^2, world], stepped with
-    /// `params`. CCD is switched off (`max_ccd_substeps = 0`): it sweeps colliders, which this
-    /// world has none of, so that only skips its bookkeeping.
-    pub fn new(
-        gravity: Vector,
-        params: IntegrationParameters,
-        bodies: RigidBodySet,
-        impulse_joints: ImpulseJointSet,
-    ) -> Self {
-        Self {
-            gravity,
-            params: IntegrationParameters {
-                max_ccd_substeps: 0,
-                ..params
-            },
-            pipeline: PhysicsPipeline::new(),
-            islands: IslandManager::new(),
-            broad_phase: DefaultBroadPhase::default(),
-            narrow_phase: NarrowPhase::new(),
-            bodies,
-            colliders: ColliderSet::new(),
-            impulse_joints,
-            multibody_joints: MultibodyJointSet::new(),
-            soft_bodies: SoftBodySet::new(),
-            ccd_solver: CCDSolver::new(),
-        }
-    }
-
-    /// One pipeline step of `params.dt`.
-    pub fn step(&mut self) {
-        self.pipeline.step(
-            self.gravity,
-            &self.params,
-            &mut self.islands,
-            &mut self.broad_phase,
-            &mut self.narrow_phase,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.impulse_joints,
-            &mut self.multibody_joints,
-            &mut self.soft_bodies,
-            &mut self.ccd_solver,
-            &(),
-            &(),
-        );
-    }
 }
 
 /// Where a plant's bodies live.

@@ -23,7 +23,7 @@
 //! [`RigidBody::copy_from`]: rapier3d_f64::prelude::RigidBody::copy_from
 
 use crate::params::PlantConfig;
-use crate::plant::RapierWorld;
+use crate::rapier_world::RapierWorld;
 use rapier3d_f64::prelude::{
     ImpulseJointHandle, ImpulseJointSet, IntegrationParameters, MassProperties, Pose,
     RigidBodyBuilder, RigidBodyHandle, RigidBodySet, RigidBodyVelocity, RopeJointBuilder, Vector,
