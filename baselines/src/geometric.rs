@@ -153,6 +153,10 @@ pub struct GeometricOutput {
     pub e_r: Vector3<f64>,
     /// Angular-rate error e_W (eq 55) [rad/s].
     pub e_w: Vector3<f64>,
+    /// The body rates W_c the moment's rate term tracks: eq 54 is the body-rate law of
+    /// [`GeometricController::rate_moment`] with W_c = R^T R_d W_d - k_R / k_W e_R (per axis),
+    /// plus the feed-forward -J (hat(W) R^T R_d W_d - R^T R_d W_d') [rad/s].
+    pub rates_cmd: Vector3<f64>,
     /// Attitude error function Psi = 1/2 tr(I - R_d^T R) (Lee 2010), 0 at R = R_d, 2 at 180 deg.
     pub psi: f64,
 }
@@ -314,6 +318,7 @@ impl GeometricController {
             - j * (body_rates.cross(&omega_d_body) - rt_rd * self.omega_d_dot);
         let thrust = f.dot(&(r * Vector3::z())).max(0.0);
         let rotor_speeds = rotor_speed_commands(&self.quad, thrust, &moment);
+        let rates_cmd = omega_d_body - k_r.component_div(&k_w).component_mul(&e_r);
         let psi = 0.5 * (3.0 - (rd.transpose() * r).trace());
 
         Ok(GeometricOutput {
@@ -328,7 +333,17 @@ impl GeometricController {
             e_r,
             e_w,
             psi,
+            rates_cmd,
         })
+    }
+
+    /// The body-rate law inside eq 54: M = -k_W (W - W_c) + W x J W, the moment that tracks the
+    /// body rates `rates_cmd` W_c [rad/s] with the attitude loop's rate gains (no attitude term,
+    /// no feed-forward); `body_rates` W from the gyro.
+    pub fn rate_moment(&self, body_rates: &Vector3<f64>, rates_cmd: &Vector3<f64>) -> Vector3<f64> {
+        let k_w = Vector3::from(self.gains.k_omega);
+        -k_w.component_mul(&(body_rates - rates_cmd))
+            + body_rates.cross(&(self.inertia * body_rates))
     }
 }
 

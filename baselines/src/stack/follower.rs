@@ -1,9 +1,9 @@
 //! The follower's onboard computer (sec. V): its UKF (sec. IV-B), the triggered switching and
 //! impedance laws (eqs 45-51) and its flight controller.
 
-use super::flight::FlightController;
+use super::flight::{FlightController, FlightTelemetry};
 use super::tuning::{CableLoopGains, StackTuning};
-use super::{horizontal, uav_ukf_config, unit_or, ForceOverride};
+use super::{horizontal, uav_ukf_config, unit_or, FlightOverride, ForceOverride};
 use crate::error::BaselineError;
 use crate::estimators::uav_force::{UavCommand, UavForceEstimate, UavForceUkf};
 use crate::follower_control::{
@@ -137,9 +137,19 @@ impl FollowerStack {
                 + g.follower_align_kd * (slow - own.velocity)),
         );
         accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
-        self.fc.force_cmd = force;
-        self.fc.accel_ff = accel;
+        self.fc.set_command(force, accel, &x_b, &y_b);
         Ok(&self.telemetry)
+    }
+
+    /// From the next outer (acceleration) or inner (body rates, rotor thrusts) step on, `o`
+    /// replaces or adds to the flight controller's own command at its level; held until changed.
+    pub fn set_flight_override(&mut self, o: FlightOverride) {
+        self.fc.flight = o;
+    }
+
+    /// The flight controller's samples, motor model and own command at every level.
+    pub fn flight_telemetry(&self) -> &FlightTelemetry {
+        self.fc.telemetry()
     }
 
     /// Inner step: rotor speed commands from the flight controller.

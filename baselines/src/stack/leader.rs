@@ -2,9 +2,9 @@
 //! (eqs 42-44), its flight controller, its reference schedule and, in a planning scenario, its
 //! own obstacle sensing and route replanning.
 
-use super::flight::FlightController;
+use super::flight::{FlightController, FlightTelemetry};
 use super::tuning::{CableLoopGains, StackTuning};
-use super::{horizontal, uav_ukf_config, unit_or, ForceOverride};
+use super::{horizontal, uav_ukf_config, unit_or, FlightOverride, ForceOverride};
 use crate::error::BaselineError;
 use crate::estimators::payload::{PayloadEstimate, PayloadUkf, PayloadUkfConfig};
 use crate::estimators::uav_force::{UavCommand, UavForceEstimate, UavForceUkf};
@@ -363,9 +363,19 @@ impl LeaderStack {
             + g.track_ff * a_c1_des
             + g.track_kv * horizontal(&(v_c1_des - own.velocity));
         accel.z = g.altitude_kp * (self.z_uav - own.position.z) - g.altitude_kd * own.velocity.z;
-        self.fc.force_cmd = force;
-        self.fc.accel_ff = accel;
+        self.fc.set_command(force, accel, &x_b, &y_b);
         Ok(&self.telemetry)
+    }
+
+    /// From the next outer (acceleration) or inner (body rates, rotor thrusts) step on, `o`
+    /// replaces or adds to the flight controller's own command at its level; held until changed.
+    pub fn set_flight_override(&mut self, o: FlightOverride) {
+        self.fc.flight = o;
+    }
+
+    /// The flight controller's samples, motor model and own command at every level.
+    pub fn flight_telemetry(&self) -> &FlightTelemetry {
+        self.fc.telemetry()
     }
 
     /// Inner step: rotor speed commands from the flight controller.

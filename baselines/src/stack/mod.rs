@@ -20,6 +20,7 @@ pub mod follower;
 pub mod leader;
 pub mod tuning;
 
+pub use flight::FlightTelemetry;
 pub use follower::{FollowerStack, FollowerTelemetry};
 pub use leader::{LeaderStack, LeaderTelemetry};
 pub use tuning::{AttitudeGains, CableLoopGains, StackTuning, UkfTuning};
@@ -45,6 +46,46 @@ impl ForceOverride {
             ForceOverride::None => own,
             ForceOverride::Replace(f) => f,
             ForceOverride::Residual(df) => own + df,
+        }
+    }
+}
+
+/// A level below the payload-level force at which an external command enters a stack's flight
+/// controller. Each value is four numbers:
+/// - `Acceleration`: the thrust vector's acceleration a = f / m - g e3 (eq 53's f = F + m g e3 +
+///   m v'_d over the UAV's mass) along x^B, y^B of the stack's own payload-frame estimate and
+///   world z [m/s^2], and a yaw rate [rad/s] that moves the geometric controller's heading psi_d;
+///   set at the outer step;
+/// - `Ctbr`: the collective thrust T \[N\] and the body rates W_c [rad/s] tracked by the body-rate
+///   law [`crate::geometric::GeometricController::rate_moment`]; at every inner step;
+/// - `RotorThrusts`: the four rotor thrusts \[N\] (rotor order of `tandemlift_env::rotor`), sent
+///   as speed commands w = sqrt(f / k) to the motors; at every inner step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FlightLevel {
+    Acceleration,
+    Ctbr,
+    RotorThrusts,
+}
+
+/// How an external command enters a stack at a [`FlightLevel`]; held until changed
+/// (`LeaderStack::set_flight_override`, `FollowerStack::set_flight_override`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FlightOverride {
+    /// The stack's own commands at every level.
+    None,
+    /// The command at this level replaces the stack's own.
+    Replace(FlightLevel, [f64; 4]),
+    /// Added to the stack's own command at this level.
+    Residual(FlightLevel, [f64; 4]),
+}
+
+impl FlightOverride {
+    /// The override's command at `level`, if it acts there: (replace?, values).
+    pub(crate) fn at(self, level: FlightLevel) -> Option<(bool, [f64; 4])> {
+        match self {
+            FlightOverride::Replace(l, v) if l == level => Some((true, v)),
+            FlightOverride::Residual(l, v) if l == level => Some((false, v)),
+            _ => None,
         }
     }
 }

@@ -29,13 +29,39 @@ use tandemlift_baselines::planning::PlanRecord;
 use tandemlift_baselines::reference::{RefSample, Reference};
 use tandemlift_baselines::stack::leader::Replan;
 use tandemlift_baselines::stack::{
-    FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack, LeaderTelemetry,
+    FlightOverride, FlightTelemetry, FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack,
+    LeaderTelemetry,
 };
 use tandemlift_env::limits::format_number;
 use tandemlift_env::plant::InitialPose;
 use tandemlift_env::sim::Sim;
 use tandemlift_env::{GroundTruth, UavId};
 use world::WorldState;
+
+/// What overrides one stack while it flies: its payload-level force (read at the outer steps)
+/// and its flight controller's command at one level below it (read at the outer step for an
+/// acceleration, at every inner step for body rates or rotor thrusts).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UavOverride {
+    pub force: ForceOverride,
+    pub flight: FlightOverride,
+}
+
+impl UavOverride {
+    /// The stack's own commands at every level.
+    pub const NONE: UavOverride = UavOverride {
+        force: ForceOverride::None,
+        flight: FlightOverride::None,
+    };
+
+    /// Only the payload-level force overridden.
+    pub fn force(force: ForceOverride) -> Self {
+        Self {
+            force,
+            flight: FlightOverride::None,
+        }
+    }
+}
 
 /// A run of the baseline (or of a baseline with one stack's force overridden by a policy).
 pub struct ClosedLoop {
@@ -57,6 +83,8 @@ pub struct ClosedLoop {
     true_estimates: bool,
     hold: f64,
     max_duration: Option<f64>,
+    /// Inner periods run of the current outer period (0 at an outer period's start).
+    phase: usize,
 }
 
 /// When a run whose reference ends at `reference_end` ends: `hold` later (plus a world's
@@ -237,6 +265,7 @@ impl ClosedLoop {
             failure: None,
             world,
             true_estimates: false,
+            phase: 0,
         })
     }
 
@@ -265,6 +294,11 @@ impl ClosedLoop {
     /// Length of one outer period \[s\].
     pub fn period(&self) -> f64 {
         self.sim.dt() * self.timing.outer_steps as f64
+    }
+
+    /// Length of one inner (flight-controller) period \[s\].
+    pub fn inner_period(&self) -> f64 {
+        self.sim.dt() * self.timing.inner_steps as f64
     }
 
     /// The scenario ended or the run failed.
@@ -439,25 +473,94 @@ impl ClosedLoop {
         leader_action: ForceOverride,
         follower_action: ForceOverride,
     ) -> Result<(), TaskError> {
+        self.step_period_with(
+            UavOverride::force(leader_action),
+            UavOverride::force(follower_action),
+        )
+    }
+
+    /// [`ClosedLoop::step_period`] with each stack's overrides at every level: the rest of the
+    /// current outer period (all of it unless [`ClosedLoop::step_inner`] left it part-way).
+    pub fn step_period_with(
+        &mut self,
+        leader: UavOverride,
+        follower: UavOverride,
+    ) -> Result<(), TaskError> {
+        loop {
+            self.step_inner(leader, follower)?;
+            if self.phase == 0 || self.failure.is_some() {
+                return Ok(());
+            }
+        }
+    }
+
+    /// One inner period: at an outer period's start first both stacks' outer steps and the trace
+    /// row, then the flight controllers and the physics for one inner period; the failure check
+    /// at the outer period's end. Inner periods in sequence are exactly
+    /// [`ClosedLoop::step_period`]'s work, in its order.
+    pub fn step_inner(
+        &mut self,
+        leader: UavOverride,
+        follower: UavOverride,
+    ) -> Result<(), TaskError> {
         if self.failure.is_some() {
             return Ok(());
         }
-        if let Err(e) = self.try_step_period(leader_action, follower_action) {
+        if let Err(e) = self.try_step_inner(leader, follower) {
             self.failure = Some(Failure::new(FailureKind::StackError, format!("error: {e}")));
         }
         Ok(())
     }
 
-    fn try_step_period(
+    fn try_step_inner(
         &mut self,
+        leader: UavOverride,
+        follower: UavOverride,
+    ) -> Result<(), TaskError> {
+        self.leader.set_flight_override(leader.flight);
+        self.follower.set_flight_override(follower.flight);
+        if self.phase == 0 {
+            let t = self.sim.time();
+            if let Some(why) = self.update_world(t)? {
+                self.failure = Some(Failure::new(FailureKind::ReplanFailed, why));
+                return Ok(());
+            }
+            self.outer_steps(t, leader.force, follower.force)?;
+            if self.record {
+                let row = self.row();
+                self.trace.rows.push(row);
+            }
+        }
+        let dt = self.sim.dt();
+        let (outer, inner) = (self.timing.outer_steps, self.timing.inner_steps);
+        let inner_dt = dt * inner as f64;
+        let start = self.phase * inner;
+        let end = (start + inner).min(outer);
+        for k in start..end {
+            if k % inner == 0 {
+                let cmd_l = self.leader.inner(inner_dt, &self.sim.leader_inputs())?;
+                let cmd_f = self.follower.inner(inner_dt, &self.sim.follower_inputs())?;
+                self.sim.set_rotor_commands(UavId::Leader, cmd_l)?;
+                self.sim.set_rotor_commands(UavId::Follower, cmd_f)?;
+            }
+            self.sim.step();
+        }
+        self.phase += 1;
+        if end >= outer {
+            self.phase = 0;
+            self.failure = self.check_failure();
+        }
+        Ok(())
+    }
+
+    /// Both stacks' outer steps at time `t`, each on its own sensors (or, in the ablation, on
+    /// ground-truth estimates).
+    fn outer_steps(
+        &mut self,
+        t: f64,
         leader_action: ForceOverride,
         follower_action: ForceOverride,
     ) -> Result<(), TaskError> {
-        let t = self.sim.time();
-        if let Some(why) = self.update_world(t)? {
-            self.failure = Some(Failure::new(FailureKind::ReplanFailed, why));
-            return Ok(());
-        }
         let period = self.period();
         if self.true_estimates {
             let truth = self.sim.truth();
@@ -478,22 +581,6 @@ impl ClosedLoop {
             self.follower
                 .outer(t, period, &follower_inputs, follower_action)?;
         }
-        if self.record {
-            let row = self.row();
-            self.trace.rows.push(row);
-        }
-        let dt = self.sim.dt();
-        let inner_dt = dt * self.timing.inner_steps as f64;
-        for k in 0..self.timing.outer_steps {
-            if k % self.timing.inner_steps == 0 {
-                let cmd_l = self.leader.inner(inner_dt, &self.sim.leader_inputs())?;
-                let cmd_f = self.follower.inner(inner_dt, &self.sim.follower_inputs())?;
-                self.sim.set_rotor_commands(UavId::Leader, cmd_l)?;
-                self.sim.set_rotor_commands(UavId::Follower, cmd_f)?;
-            }
-            self.sim.step();
-        }
-        self.failure = self.check_failure();
         Ok(())
     }
 }
@@ -504,6 +591,16 @@ impl ClosedLoop {
     /// are taken against.
     pub fn reference_at(&self, t: f64) -> RefSample {
         self.leader.reference_at(t)
+    }
+
+    /// The leader's flight controller: its samples, motor model and own command at every level.
+    pub fn leader_flight(&self) -> &FlightTelemetry {
+        self.leader.flight_telemetry()
+    }
+
+    /// The follower's flight controller, as [`ClosedLoop::leader_flight`].
+    pub fn follower_flight(&self) -> &FlightTelemetry {
+        self.follower.flight_telemetry()
     }
 }
 
