@@ -12,8 +12,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_tasks::closed_loop::ClosedLoop;
-use tandemlift_tasks::rl::config::{Keyword, KeywordValue, Role};
-use tandemlift_tasks::rl::observation::layout;
+use tandemlift_tasks::rl::config::{ActionLevel, Keyword, KeywordValue, Role};
+use tandemlift_tasks::rl::observation::{layout, FLIGHT_LAYOUT};
 use tandemlift_tasks::rl::team::TeamConfig;
 use tandemlift_tasks::rl::{EnvConfig, END_REASONS};
 use tandemlift_tasks::scenarios;
@@ -257,14 +257,26 @@ fn team_env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
     keywords_to_py(py, &TeamConfig::default().keywords())
 }
 
-/// The observation layout of `role` (`"leader"` or `"follower"`): one dict per component in
-/// vector order, with `name`, `meaning`, `unit`, `scale` (what the value is divided by) and
-/// `frame`.
+/// The observation layout of `role` (`"leader"` or `"follower"`) acting at `level` (default
+/// `"payload_force"`; below it the role's layout is followed by the flight controller's
+/// components): one dict per component in vector order, with `name`, `meaning`, `unit`,
+/// `scale` (what the value is divided by) and `frame`.
 #[pyfunction]
-fn observation_layout<'py>(py: Python<'py>, role: &str) -> PyResult<Bound<'py, PyList>> {
+#[pyo3(signature = (role, level = "payload_force"))]
+fn observation_layout<'py>(
+    py: Python<'py>,
+    role: &str,
+    level: &str,
+) -> PyResult<Bound<'py, PyList>> {
     let role = guarded(|| Role::parse(role))?;
+    let level = guarded(|| ActionLevel::parse(level))?;
     let out = PyList::empty(py);
-    for c in layout(role) {
+    let flight: &[_] = if level == ActionLevel::PayloadForce {
+        &[]
+    } else {
+        FLIGHT_LAYOUT
+    };
+    for c in layout(role).iter().chain(flight) {
         let d = PyDict::new(py);
         d.set_item("name", c.name)?;
         d.set_item("meaning", c.meaning)?;

@@ -18,7 +18,7 @@ use tandemlift_tasks::rl::batch::{Autoreset, Batch, StepOutput, TeamBatch, STATE
 use tandemlift_tasks::rl::config::{KeywordValue, Role};
 use tandemlift_tasks::rl::episode::EpisodeCore;
 use tandemlift_tasks::rl::team::{TeamConfig, AGENTS, TEAM_INFO_KEYS};
-use tandemlift_tasks::rl::{EnvConfig, ACTION_DIM, INFO_KEYS, OBS_LIMIT};
+use tandemlift_tasks::rl::{EnvConfig, INFO_KEYS, OBS_LIMIT};
 use tandemlift_tasks::TaskError;
 
 fn type_error(name: &str, want: &str, got: &Bound<'_, PyAny>) -> PyErr {
@@ -322,10 +322,62 @@ impl NativeVecEnv {
         with_batch!(&self.batch, b => b.obs_dim())
     }
 
-    /// Actions per row: 2 per agent.
+    /// Actions per row: each agent's action level's length (2 at `payload_force`, 4 below),
+    /// in agent order.
     #[getter]
     fn action_dim(&self) -> usize {
-        self.agents() * ACTION_DIM
+        with_batch!(&self.batch, b => b.action_dim())
+    }
+
+    /// Each agent's action level, in agent order.
+    #[getter]
+    fn action_levels(&self) -> Vec<&'static str> {
+        with_batch!(&self.batch, b => b.envs()[0]
+            .learned()
+            .iter()
+            .map(|a| a.action_level.name())
+            .collect())
+    }
+
+    /// Names of the columns of this batch's `info` array (`info_keys()` or `team_info_keys()`
+    /// at `payload_force`; below it the baseline action's components are the level's).
+    #[getter]
+    fn row_info_keys(&self) -> Vec<String> {
+        with_batch!(&self.batch, b => b.info_keys())
+    }
+
+    /// Sub-env `index`'s physical range of every action component of every agent, in agent
+    /// order: dicts with `agent`, `level`, `component`, `unit`, `low`, `high` (what -1 and 1 map
+    /// to, in the agent's mode). Needs an episode (the ranges below `payload_force` scale with
+    /// the episode's rotor limits).
+    fn action_ranges<'py>(
+        &self,
+        py: Python<'py>,
+        index: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyList>> {
+        let i = self.index(index)?;
+        let core = guarded(|| self.batch.core(i))?;
+        let agents: Vec<tandemlift_tasks::rl::Agent> =
+            with_batch!(&self.batch, b => b.envs()[0].learned().into_iter().cloned().collect());
+        let out = pyo3::types::PyList::empty(py);
+        for a in &agents {
+            let lim = core.limits(a.role).ok_or_else(|| {
+                to_py(TaskError::invalid("env", "no episode: call reset() first"))
+            })?;
+            let r = tandemlift_tasks::rl::action::ranges(a, &lim);
+            let level = a.action_level;
+            for (k, (c, u)) in level.components().iter().zip(level.units()).enumerate() {
+                let d = PyDict::new(py);
+                d.set_item("agent", a.role.name())?;
+                d.set_item("level", level.name())?;
+                d.set_item("component", *c)?;
+                d.set_item("unit", *u)?;
+                d.set_item("low", r[k].0)?;
+                d.set_item("high", r[k].1)?;
+                out.append(d)?;
+            }
+        }
+        Ok(out)
     }
 
     /// The learned agents of a row, in the order of actions and rewards.
@@ -425,7 +477,7 @@ impl NativeVecEnv {
     ) -> PyResult<Vec<(usize, String)>> {
         let (n, agents) = (self.len(), self.agents());
         let baseline = baseline_flags(baseline, agents)?;
-        check_shape("actions", actions.shape(), &[n, agents * ACTION_DIM])?;
+        check_shape("actions", actions.shape(), &[n, self.action_dim()])?;
         check_shape("obs", obs.shape(), &[n, self.obs_dim()])?;
         let reward_shape: &[usize] = match &self.batch {
             AnyBatch::Single(_) => &[n],

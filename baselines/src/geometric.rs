@@ -470,6 +470,28 @@ mod tests {
     }
 
     #[test]
+    fn the_moment_is_the_rate_law_on_its_own_rate_command_plus_the_feed_forward() {
+        // Eq 54 = -k_W (W - W_c) + W x J W - J (hat(W) R^T R_d W_d - R^T R_d W_d'), with
+        // W_c = R^T R_d W_d - k_R / k_W e_R: the body-rate law the `ctbr` level drives.
+        let quad = QuadParams::default();
+        let mut ctl = GeometricController::new(&quad, GeometricGains::default()).unwrap();
+        let q = UnitQuaternion::from_euler_angles(0.2, -0.1, 0.4);
+        let w = Vector3::new(0.3, -0.5, 0.2);
+        let tilt = Vector3::new(0.8, -0.4, 0.0);
+        for k in 0..5 {
+            let f = hover_force() + tilt * f64::from(k);
+            let out = ctl
+                .update(0.002, &q, &w, &f, &Vector3::zeros(), 0.1)
+                .unwrap();
+            let j = Matrix3::from_diagonal(&Vector3::from(quad.inertia));
+            let rt_rd = q.to_rotation_matrix().into_inner().transpose() * out.r_d.matrix();
+            let ff = -j * (w.cross(&(rt_rd * out.omega_d)) - rt_rd * out.omega_d_dot);
+            let law = ctl.rate_moment(&w, &out.rates_cmd) + ff;
+            assert!((law - out.moment).norm() < 1e-12, "{law} vs {}", out.moment);
+        }
+    }
+
+    #[test]
     fn lee_lyapunov_function_never_increases() {
         // With isotropic gains, constant R_d and the gyroscopic term cancelled, J W' = -k_R e_R -
         // k_W W, and V = 1/2 W.J W + k_R Psi has V' = -k_W |W|^2 <= 0 (Lee 2010, Prop. 1:

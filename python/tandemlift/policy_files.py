@@ -49,7 +49,7 @@ from tandemlift.roles import ROLE_OF_ENV_ID
 
 # Environment settings a trained policy carries over from its training config; the scenario,
 # episode length and batch size are the evaluation's own.
-_CARRIED = ("action_mode", "action_repeat", "privileged")
+_CARRIED = ("action_mode", "action_level", "action_repeat", "privileged")
 
 
 @dataclass

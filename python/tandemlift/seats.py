@@ -37,7 +37,7 @@ from tandemlift.roles import BASELINE, ENV_IDS, ROLES, check_role
 
 #: Single-agent settings a policy carries that the team env does not take (each agent observes
 #: through its own stack; the action mode goes to the agent's own keyword).
-_NOT_TEAM = ("action_mode", "privileged")
+_NOT_TEAM = ("action_mode", "action_level", "privileged")
 #: The baseline's own settings in a single-agent env: it flies its force as is.
 _BASELINE_SETTINGS = {"action_mode": "replace"}
 
@@ -145,8 +145,8 @@ class Lineup:
             if s.policy is None:
                 continue
             for key, value in s.policy.env_kwargs.items():
-                if key == "action_mode":
-                    kwargs[f"{s.role}_action_mode"] = value
+                if key in ("action_mode", "action_level"):
+                    kwargs[f"{s.role}_{key}"] = value
                     continue
                 if key in _NOT_TEAM:
                     if value:

@@ -17,10 +17,13 @@ from gymnasium import spaces
 
 from tandemlift import _core, render
 
-#: Column names of the batch's info table (baseline_action_x, baseline_action_y last).
+#: Column names of a ``payload_force`` batch's info table (baseline_action_x, baseline_action_y
+#: last); below it the baseline action's columns are named for the level's components
+#: (``NativeVecEnv.row_info_keys``).
 INFO_KEYS: tuple[str, ...] = tuple(_core.NativeVecEnv.info_keys())
 _INDEX = {k: i for i, k in enumerate(INFO_KEYS)}
-#: The per-env scalars of ``info`` (every column but the baseline action).
+#: The per-env scalars of ``info`` (every column but the baseline action), the same at every
+#: action level.
 SCALAR_INFO: tuple[str, ...] = tuple(k for k in INFO_KEYS if not k.startswith("baseline_action"))
 #: The info key of why the episode ended: an int code of ``tandemlift.END_REASONS``, 0 while it
 #: runs; the only integer among the info's numbers (the rest are floats).
@@ -37,7 +40,8 @@ def _columns(keys: list[str]) -> slice | list[int]:
 
 
 _SCALAR_COLS = _columns(list(SCALAR_INFO))
-_BASELINE_COLS = _columns(["baseline_action_x", "baseline_action_y"])
+#: The baseline action's columns follow the scalars, as long as the row's actions.
+_BASELINE_COLS = slice(len(SCALAR_INFO), None)
 _RENDER_SIZE = 400
 
 
@@ -67,10 +71,10 @@ def check_render_view(render_view: Any) -> None:
 
 
 def check_actions(actions: Any, shape: tuple[int, ...], n: int) -> tuple[np.ndarray, bool]:
-    """``actions`` of ``shape`` ((2,) for the single env, (n, 2) for a batch) as (n, 2) float32,
-    and whether they stand for the baseline. Dtype and shape are checked here; finite values are
-    clipped into [-1, 1] before the cast to float32 (so a finite float64 beyond float32's range
-    stays finite); NaN and inf go on unchanged to the Rust core's scan, which raises the
+    """``actions`` of ``shape`` ((d,) for the single env, (n, d) for a batch, d the action
+    level's length) as (n, d) float32, and whether they stand for the baseline. Dtype and
+    shape are checked here; finite values are clipped into [-1, 1] before the cast to float32
+    (so a finite float64 beyond float32's range stays finite); NaN and inf go on unchanged to the Rust core's scan, which raises the
     ``InvalidArgumentError`` (a ``ValueError``) naming the entry."""
     baseline = isinstance(actions, BaselineAction)
     if (
@@ -80,7 +84,7 @@ def check_actions(actions: Any, shape: tuple[int, ...], n: int) -> tuple[np.ndar
         and actions.flags.c_contiguous
     ):
         # The common case (a policy's batch) goes to Rust as is (Rust clips float32 itself).
-        return actions.reshape(n, 2), False
+        return actions.reshape(n, shape[-1]), False
     try:
         a = np.asarray(actions)
     except (TypeError, ValueError, OverflowError) as exc:  # ragged nesting, odd objects
@@ -93,7 +97,7 @@ def check_actions(actions: Any, shape: tuple[int, ...], n: int) -> tuple[np.ndar
     if a.dtype != np.float32:
         # Clip the finite entries in their own dtype; NaN and inf stay as they are for Rust.
         a = np.where(np.isfinite(a), np.clip(a, -1.0, 1.0), a)
-    return np.ascontiguousarray(a.reshape(n, 2), dtype=np.float32), baseline
+    return np.ascontiguousarray(a.reshape(n, shape[-1]), dtype=np.float32), baseline
 
 
 class NativeHandle:
@@ -130,14 +134,20 @@ class Batch:
         n = self.core.num_envs
         self.n = n
         team = role == "team"
-        #: The shape ``step`` takes: (2,) for the single env, (N, 2) for a batch.
-        self.action_shape: tuple[int, ...] = (self.core.action_dim,) if single else (n, 2)
+        d_a = self.core.action_dim
+        #: The shape ``step`` takes: (d,) for the single env, (N, d) for a batch.
+        self.action_shape: tuple[int, ...] = (d_a,) if single else (n, d_a)
+        #: Each agent's action level; below ``payload_force`` the info also holds the actions'
+        #: physical ranges (``action_low``, ``action_high``), read at the first reset.
+        self.levels: tuple[str, ...] = tuple(self.core.action_levels)
+        self.below_force = any(level != "payload_force" for level in self.levels)
+        self.action_low: np.ndarray | None = None
+        self.action_high: np.ndarray | None = None
         self.obs = np.zeros((n, d), np.float32)
         self.rewards = np.zeros((n, 2) if team else n, np.float64)
         self.terminated = np.zeros(n, np.bool_)
         self.truncated = np.zeros(n, np.bool_)
-        keys = _core.NativeVecEnv.team_info_keys() if team else INFO_KEYS
-        self.info = np.zeros((n, len(keys)), np.float64)
+        self.info = np.zeros((n, len(self.core.row_info_keys)), np.float64)
         self.same_step = autoreset == "same_step"
         self.final_obs = np.zeros((n, d), np.float32) if self.same_step else None
         self.autoreset = np.zeros(n, np.bool_) if self.same_step else None
@@ -159,6 +169,11 @@ class Batch:
         m = None if mask is None else [bool(v) for v in mask]
         self.ended = []
         self.core.reset(seeds, self.obs, self.info, m)
+        if self.below_force and self.action_low is None:
+            # The ranges scale with the UAVs' rotor limits, which a scenario fixes.
+            ranges = self.core.action_ranges(0)
+            self.action_low = np.array([r["low"] for r in ranges])
+            self.action_high = np.array([r["high"] for r in ranges])
 
     def step(self, actions: Any) -> None:
         self.native_step(*check_actions(actions, self.action_shape, self.n))
@@ -188,21 +203,29 @@ class Batch:
 
     def info_row(self, i: int) -> dict[str, Any]:
         """Sub-env ``i``'s info: every scalar column as a float (``end_reason`` an int),
-        ``baseline_action`` (2,)."""
+        ``baseline_action`` (d,) and, below ``payload_force``, ``action_low`` and
+        ``action_high`` (d,): what -1 and 1 of each component stand for, in physical units."""
         row = self.info[i]
         out: dict[str, Any] = dict(zip(SCALAR_INFO, row[_SCALAR_COLS].tolist(), strict=True))
         out[END_REASON] = int(out[END_REASON])
         out["baseline_action"] = row[_BASELINE_COLS].astype(np.float32)
+        if self.action_low is not None and self.action_high is not None:
+            out["action_low"] = self.action_low.copy()
+            out["action_high"] = self.action_high.copy()
         return out
 
     def info_columns(self) -> dict[str, np.ndarray]:
         """Every scalar column as an (N,) array (float64; ``end_reason`` int64),
-        ``baseline_action`` as (N, 2) float32."""
+        ``baseline_action`` as (N, d) float32 and, below ``payload_force``, ``action_low`` and
+        ``action_high`` as (N, d)."""
         # One copy for every key: each value is a contiguous row of the (columns, N) table.
         cols = self.info[:, _SCALAR_COLS].T.copy()
         out: dict[str, np.ndarray] = dict(zip(SCALAR_INFO, cols, strict=True))
         out[END_REASON] = as_codes(out[END_REASON])
         out["baseline_action"] = self.info[:, _BASELINE_COLS].astype(np.float32, order="C")
+        if self.action_low is not None and self.action_high is not None:
+            out["action_low"] = np.tile(self.action_low, (self.n, 1))
+            out["action_high"] = np.tile(self.action_high, (self.n, 1))
         return out
 
 

@@ -62,15 +62,16 @@ def collect(values: Mapping[str, Any]) -> dict[str, Any]:
     return {name: values[name] for name in NAMES}
 
 
-def observation_layout(role: str) -> list[dict[str, str]]:
-    """``{name, meaning, unit, scale, frame}`` of every observation component of ``role``."""
-    return list(_core.observation_layout(role))
+def observation_layout(role: str, level: str = "payload_force") -> list[dict[str, str]]:
+    """``{name, meaning, unit, scale, frame}`` of every observation component of ``role``
+    acting at action level ``level`` (below ``payload_force`` the flight components follow)."""
+    return list(_core.observation_layout(role, level))
 
 
-def obs_names(role: str, dim: int) -> tuple[str, ...]:
-    """The names of ``role``'s observation components, checked against the observation
-    space's length ``dim``."""
-    names = tuple(c["name"] for c in observation_layout(role))
+def obs_names(role: str, dim: int, level: str = "payload_force") -> tuple[str, ...]:
+    """The names of ``role``'s observation components at ``level``, checked against the
+    observation space's length ``dim``."""
+    names = tuple(c["name"] for c in observation_layout(role, level))
     if len(names) != dim:
         raise RuntimeError(
             f"the Rust core describes {len(names)} observation components for the {role} "

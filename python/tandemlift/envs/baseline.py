@@ -38,9 +38,10 @@ def _team_policy(env: Any):
     def policy(obs: Any = None) -> dict[str, BaselineAction]:
         a = np.asarray(env.core.baseline_actions(), np.float32)
         a = a[0] if single else a
+        d = env.action_spaces["leader"].shape[0]
         return {
-            "leader": a[..., :2].view(BaselineAction),
-            "follower": a[..., 2:].view(BaselineAction),
+            "leader": a[..., :d].view(BaselineAction),
+            "follower": a[..., d:].view(BaselineAction),
         }
 
     return policy

@@ -87,6 +87,7 @@ class TandemLiftSB3VecEnv(FromArguments, NativeHandle, VecEnv):
         scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
         random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
         action_mode: str = _DEFAULTS["action_mode"],
+        action_level: str = _DEFAULTS["action_level"],
         action_repeat: int = _DEFAULTS["action_repeat"],
         privileged: bool = _DEFAULTS["privileged"],
         team_reward: bool = _DEFAULTS["team_reward"],
@@ -95,6 +96,10 @@ class TandemLiftSB3VecEnv(FromArguments, NativeHandle, VecEnv):
         leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
         follower_bound: float = _DEFAULTS["follower_bound"],
         residual_bound: float = _DEFAULTS["residual_bound"],
+        accel_bound: float = _DEFAULTS["accel_bound"],
+        rate_bound: float = _DEFAULTS["rate_bound"],
+        yaw_rate_bound: float = _DEFAULTS["yaw_rate_bound"],
+        level_residual_fraction: float = _DEFAULTS["level_residual_fraction"],
         gains: str = _DEFAULTS["gains"],
     ):
         keywords = _keywords.collect(locals())
@@ -118,7 +123,7 @@ class TandemLiftSB3VecEnv(FromArguments, NativeHandle, VecEnv):
         self.role = role
         self.render_mode = render_mode
         obs_space = self._batch.observation_space()
-        self._obs_names = _keywords.obs_names(role, obs_space.shape[0])
+        self._obs_names = _keywords.obs_names(role, obs_space.shape[0], self._batch.levels[0])
         self._renderers = [Renderer() for _ in range(n)]
         super().__init__(n, obs_space, self._batch.action_space())
         self._actions: Any = None

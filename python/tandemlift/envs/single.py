@@ -84,6 +84,7 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
         random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
         action_mode: str = _DEFAULTS["action_mode"],
+        action_level: str = _DEFAULTS["action_level"],
         action_repeat: int = _DEFAULTS["action_repeat"],
         privileged: bool = _DEFAULTS["privileged"],
         team_reward: bool = _DEFAULTS["team_reward"],
@@ -92,6 +93,10 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
         follower_bound: float = _DEFAULTS["follower_bound"],
         residual_bound: float = _DEFAULTS["residual_bound"],
+        accel_bound: float = _DEFAULTS["accel_bound"],
+        rate_bound: float = _DEFAULTS["rate_bound"],
+        yaw_rate_bound: float = _DEFAULTS["yaw_rate_bound"],
+        level_residual_fraction: float = _DEFAULTS["level_residual_fraction"],
         gains: str = _DEFAULTS["gains"],
     ):
         keywords = _keywords.collect(locals())
@@ -104,7 +109,9 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         self.observation_space = self._batch.observation_space()
         self.action_space = self._batch.action_space()
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
-        self._obs_names = _keywords.obs_names(role, self.observation_space.shape[0])
+        self._obs_names = _keywords.obs_names(
+            role, self.observation_space.shape[0], self._batch.levels[0]
+        )
         self._renderer = Renderer(render_view)
 
     @property

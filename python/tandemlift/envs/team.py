@@ -14,8 +14,10 @@ seeded ``s`` equals a :class:`TeamParallelEnv` reset with seed ``s`` bit for bit
 number of threads.
 
 The keywords are those of the single-agent envs (``tandemlift.envs.TandemLiftEnv``) without
-``role``, ``action_mode`` and ``privileged``, plus ``leader_action_mode`` and
-``follower_action_mode``; ``team_reward=True`` gives both agents the shared team reward (the mean
+``role``, ``action_mode``, ``action_level`` and ``privileged``, plus ``leader_action_mode``,
+``follower_action_mode``, ``leader_action_level`` and ``follower_action_level`` (each agent
+picks its level: a ``ctbr`` follower beside a ``payload_force`` leader steps at the inner
+period); ``team_reward=True`` gives both agents the shared team reward (the mean
 of their own rewards) instead of their own. ``inspect.signature`` shows them with their Rust
 defaults (``_core.team_env_keywords()``).
 """
@@ -55,6 +57,7 @@ AGENTS: tuple[str, str] = ("leader", "follower")
 TEAM_INFO_KEYS: tuple[str, ...] = tuple(_core.NativeVecEnv.team_info_keys())
 _SCALARS = [k for k in TEAM_INFO_KEYS if not k.startswith("baseline_action")]
 _N_SCALARS = len(_SCALARS)
+#: Each role's observation length at ``payload_force`` (the global state's layouts).
 _DIMS = {a: len(_keywords.observation_layout(a)) for a in AGENTS}
 _AUTORESET = ("next_step", "same_step", "disabled")
 
@@ -90,15 +93,28 @@ class _TeamBatch(Batch):
         super().__init__(num_envs, "team", autoreset, keywords, single=False)
         self.state = np.zeros((self.n, self.core.state_dim), np.float32)
         self.actions = np.zeros((self.n, self.core.action_dim), np.float32)
+        level = dict(zip(AGENTS, self.levels, strict=True))
+        #: Each agent's observation length at its action level.
+        self.obs_dims = {a: len(_keywords.observation_layout(a, level[a])) for a in AGENTS}
+        keys = self.core.row_info_keys
+        #: Each agent's action length (its baseline action's columns in the info table).
+        self.act_dims = {
+            a: sum(1 for k in keys if k.startswith(f"baseline_action_{a}_")) for a in AGENTS
+        }
 
     def split(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         """Each agent's columns of a (N, obs_dim) array, as copies."""
-        d = _DIMS["leader"]
+        d = self.obs_dims["leader"]
         return {"leader": rows[:, :d].copy(), "follower": rows[:, d:].copy()}
 
-    def step_agents(self, actions: Any, shape: tuple[int, ...], baseline: Any = None) -> None:
-        """One step of ``actions`` (a dict keyed by agent, each of ``shape``); an agent whose
-        action is a :class:`BaselineAction` or whose ``baseline`` flag is true flies the
+    def shape(self, agent: str, parallel: bool) -> tuple[int, ...]:
+        """The shape of ``agent``'s actions: (d,) in the parallel env, else (N, d)."""
+        d = self.act_dims[agent]
+        return (d,) if parallel else (self.n, d)
+
+    def step_agents(self, actions: Any, parallel: bool, baseline: Any = None) -> None:
+        """One step of ``actions`` (a dict keyed by agent, each of its :meth:`shape`); an agent
+        whose action is a :class:`BaselineAction` or whose ``baseline`` flag is true flies the
         baseline controller."""
         if not isinstance(actions, dict):
             raise TypeError(f"actions must be a dict keyed by agent, got {type(actions).__name__}")
@@ -107,7 +123,10 @@ class _TeamBatch(Batch):
             raise ValueError(f"actions: unknown agent(s) {unknown!r} (agents: {list(AGENTS)})")
         baseline = dict(baseline or {})
         flags = []
-        for j, agent in enumerate(AGENTS):
+        at = 0
+        for agent in AGENTS:
+            d = self.act_dims[agent]
+            at += d
             if baseline.get(agent, False) or isinstance(actions.get(agent), BaselineAction):
                 flags.append(True)
                 continue
@@ -115,8 +134,8 @@ class _TeamBatch(Batch):
                 raise ValueError(
                     f"actions: no action for {agent!r} (give one, or baseline={{{agent!r}: True}})"
                 )
-            a, _ = check_actions(actions[agent], shape, self.n)
-            self.actions[:, 2 * j : 2 * j + 2] = a
+            a, _ = check_actions(actions[agent], self.shape(agent, parallel), self.n)
+            self.actions[:, at - d : at] = a
             flags.append(False)
         self.native_step(self.actions, flags)
 
@@ -132,14 +151,27 @@ class _TeamBatch(Batch):
         return out
 
     def baseline_actions(self) -> dict[str, np.ndarray]:
-        """Each agent's baseline action (N, 2) float32, as the info reports it."""
+        """Each agent's baseline action (N, d) float32, as the info reports it."""
         b = self.info[:, _N_SCALARS:].astype(np.float32)
-        return {"leader": b[:, :2].copy(), "follower": b[:, 2:].copy()}
+        d = self.act_dims["leader"]
+        return {"leader": b[:, :d].copy(), "follower": b[:, d:].copy()}
+
+    def ranges(self) -> dict[str, dict[str, np.ndarray]]:
+        """Below ``payload_force``: each agent's ``action_low`` and ``action_high`` (what -1 and
+        1 of each component stand for, physical units); empty at ``payload_force``."""
+        if self.action_low is None or self.action_high is None:
+            return {}
+        d = self.act_dims["leader"]
+        return {
+            "action_low": {"leader": self.action_low[:d], "follower": self.action_low[d:]},
+            "action_high": {"leader": self.action_high[:d], "follower": self.action_high[d:]},
+        }
 
 
-def _spaces(limit: float) -> tuple[dict[str, spaces.Box], dict[str, spaces.Box], spaces.Box]:
-    obs = {a: spaces.Box(-limit, limit, (_DIMS[a],), np.float32) for a in AGENTS}
-    act = {a: spaces.Box(-1.0, 1.0, (2,), np.float32) for a in AGENTS}
+def _spaces(b: _TeamBatch) -> tuple[dict[str, spaces.Box], dict[str, spaces.Box], spaces.Box]:
+    limit = b.core.obs_limit
+    obs = {a: spaces.Box(-limit, limit, (b.obs_dims[a],), np.float32) for a in AGENTS}
+    act = {a: spaces.Box(-1.0, 1.0, (b.act_dims[a],), np.float32) for a in AGENTS}
     state = spaces.Box(-limit, limit, (sum(_DIMS.values()),), np.float32)
     return obs, act, state
 
@@ -150,7 +182,8 @@ class TeamVectorEnv(FromArguments, NativeHandle):
     For multi-agent trainers: ``reset(seed=None) -> (obs, infos)`` and
     ``step(actions) -> (obs, rewards, terminated, truncated, infos)``, where ``obs``,
     ``rewards`` and ``actions`` are dicts keyed by agent (``"leader"``, ``"follower"``) of
-    (N, dim) float32, (N,) float64 and (N, 2) float arrays, and ``terminated`` / ``truncated``
+    (N, dim) float32, (N,) float64 and (N, d) float arrays (d the agent's action level's
+    length: 2 at ``payload_force``, 4 below), and ``terminated`` / ``truncated``
     are (N,) bool arrays shared by both agents (they end together). ``state()`` is the (N, 39)
     global state for a centralised critic. An agent whose action is a
     :class:`~tandemlift.envs.BaselineAction` (or with ``step(..., baseline={agent: True})``)
@@ -166,7 +199,9 @@ class TeamVectorEnv(FromArguments, NativeHandle):
     team info table as (N,) arrays (the time, the ground-truth errors x_e, y_e, theta_e, F_Fx,
     v_c2y and the four reward terms as float64; ``end_reason`` as int64, 0 while a sub-env's
     episode runs, else the code of why it ended, see ``tandemlift.END_REASONS``) and
-    ``baseline_action`` ({agent: (N, 2)}). ``end_messages`` maps the sub-envs whose episode
+    ``baseline_action`` ({agent: (N, d)}); below ``payload_force`` also ``action_low`` and
+    ``action_high`` ({agent: (N, d)}, what -1 and 1 of each component stand for, in physical
+    units). ``end_messages`` maps the sub-envs whose episode
     ended in the last step to the core's text of why.
 
     The env pickles (``pickle``, cloudpickle) as its constructor's arguments: the copy is a
@@ -191,9 +226,7 @@ class TeamVectorEnv(FromArguments, NativeHandle):
         self._batch: _TeamBatch | None = _TeamBatch(num_envs, autoreset_mode, keywords)
         self.num_envs = self._batch.n
         self.agents = list(AGENTS)
-        self.observation_spaces, self.action_spaces, self.state_space = _spaces(
-            self._batch.core.obs_limit
-        )
+        self.observation_spaces, self.action_spaces, self.state_space = _spaces(self._batch)
         self._started = np.zeros(self.num_envs, np.bool_)
 
     @property
@@ -204,6 +237,8 @@ class TeamVectorEnv(FromArguments, NativeHandle):
     def _infos(self, b: _TeamBatch) -> dict[str, Any]:
         infos: dict[str, Any] = b.scalar_infos()
         infos["baseline_action"] = b.baseline_actions()
+        for k, per_agent in b.ranges().items():
+            infos[k] = {a: np.tile(v, (b.n, 1)) for a, v in per_agent.items()}
         if b.same_step:
             infos["final_obs"] = b.split(b.final_obs)
             infos["_final"] = b.autoreset.copy()
@@ -227,15 +262,15 @@ class TeamVectorEnv(FromArguments, NativeHandle):
         return b.split(b.obs), infos
 
     def step(self, actions: dict[str, Any], baseline: dict[str, bool] | None = None):
-        return self._step(actions, (self.num_envs, 2), baseline)
+        return self._step(actions, False, baseline)
 
-    def _step(self, actions: Any, shape: tuple[int, ...], baseline: dict[str, bool] | None):
-        """``step`` with each agent's actions of ``shape`` ((2,) for the parallel env)."""
+    def _step(self, actions: Any, parallel: bool, baseline: dict[str, bool] | None):
+        """``step`` with each agent's actions of shape (N, d), or (d,) for the parallel env."""
         b = self._open("step()")
         if not self._started.all():
             never = np.flatnonzero(~self._started).tolist()
             raise TandemLiftError(f"step() before reset(): sub-env(s) {never} never reset")
-        b.step_agents(actions, shape, baseline)
+        b.step_agents(actions, parallel, baseline)
         rewards = {a: b.rewards[:, j].copy() for j, a in enumerate(AGENTS)}
         return b.split(b.obs), rewards, b.terminated.copy(), b.truncated.copy(), self._infos(b)
 
@@ -315,7 +350,12 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
     def _agent_infos(self, infos: dict[str, Any]) -> dict[str, dict[str, Any]]:
         shared: dict[str, Any] = {k: float(infos[k][0]) for k in _SCALARS}
         shared[END_REASON] = int(infos[END_REASON][0])
-        return {a: {**shared, "baseline_action": infos["baseline_action"][a][0]} for a in AGENTS}
+        out = {a: {**shared, "baseline_action": infos["baseline_action"][a][0]} for a in AGENTS}
+        for k in ("action_low", "action_high"):
+            if k in infos:
+                for a in AGENTS:
+                    out[a][k] = infos[k][a][0]
+        return out
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         vec = self._open("reset()")
@@ -335,7 +375,7 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
         vec = self._open("step()")
         if not self.agents:
             raise TandemLiftError("step() without a running episode: call reset() first")
-        obs, rewards, term, trunc, infos = vec._step(actions, (2,), None)
+        obs, rewards, term, trunc, infos = vec._step(actions, True, None)
         done = bool(term[0] or trunc[0])
         if done:
             self.agents = []

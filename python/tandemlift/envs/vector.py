@@ -26,7 +26,7 @@ from tandemlift.envs._batch import (
 
 _DEFAULTS = _keywords.DEFAULTS
 # Gymnasium's mask key ("_k") of every key k of the infos.
-_MASK = {k: "_" + k for k in (*SCALAR_INFO, "baseline_action")}
+_MASK = {k: "_" + k for k in (*SCALAR_INFO, "baseline_action", "action_low", "action_high")}
 
 
 @_docs.document
@@ -105,6 +105,7 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
         random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
         action_mode: str = _DEFAULTS["action_mode"],
+        action_level: str = _DEFAULTS["action_level"],
         action_repeat: int = _DEFAULTS["action_repeat"],
         privileged: bool = _DEFAULTS["privileged"],
         team_reward: bool = _DEFAULTS["team_reward"],
@@ -113,6 +114,10 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
         follower_bound: float = _DEFAULTS["follower_bound"],
         residual_bound: float = _DEFAULTS["residual_bound"],
+        accel_bound: float = _DEFAULTS["accel_bound"],
+        rate_bound: float = _DEFAULTS["rate_bound"],
+        yaw_rate_bound: float = _DEFAULTS["yaw_rate_bound"],
+        level_residual_fraction: float = _DEFAULTS["level_residual_fraction"],
         gains: str = _DEFAULTS["gains"],
     ):
         keywords = _keywords.collect(locals())
@@ -134,7 +139,9 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
-        self._obs_names = _keywords.obs_names(role, self.single_observation_space.shape[0])
+        self._obs_names = _keywords.obs_names(
+            role, self.single_observation_space.shape[0], self._batch.levels[0]
+        )
         self._all = np.ones(n, np.bool_)
         self._renderers = [Renderer(render_view) for _ in range(n)]
         self._needs_restart = np.zeros(n, np.bool_)

@@ -5,6 +5,7 @@
 use super::role::Role;
 use crate::error::TaskError;
 use tandemlift_baselines::leader_control::ForceBounds;
+use tandemlift_baselines::stack::FlightLevel;
 
 fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
     TaskError::invalid(field, reason)
@@ -40,12 +41,106 @@ impl ActionMode {
     }
 }
 
+/// Where the learned UAV's action enters its stack: the payload-level force (the paper's
+/// controllers' output) or a level of its flight controller below it ([`FlightLevel`]). Each
+/// level steps at the period of the controller that runs there: the outer period (10 ms by
+/// default) for the payload force and the acceleration, the inner period (2 ms) for body rates
+/// and rotor thrusts; `action_repeat` counts those periods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionLevel {
+    /// The horizontal force on the payload (2 numbers).
+    PayloadForce,
+    /// The UAV's thrust-vector acceleration and yaw rate, tracked by the geometric controller
+    /// (4 numbers).
+    Acceleration,
+    /// Collective thrust and body rates, tracked by the body-rate law (4 numbers).
+    Ctbr,
+    /// The four rotor thrusts, into the motors (4 numbers).
+    RotorThrusts,
+}
+
+impl ActionLevel {
+    /// Every level, from the paper's down to the motors.
+    pub const ALL: [ActionLevel; 4] = [
+        ActionLevel::PayloadForce,
+        ActionLevel::Acceleration,
+        ActionLevel::Ctbr,
+        ActionLevel::RotorThrusts,
+    ];
+
+    /// `"payload_force"`, `"acceleration"`, `"ctbr"` or `"rotor_thrusts"`.
+    pub fn parse(s: &str) -> Result<Self, TaskError> {
+        Self::ALL
+            .into_iter()
+            .find(|l| l.name() == s)
+            .ok_or_else(|| {
+                invalid(
+                    "action_level",
+                    format!(
+                    "`{s}`: expected `payload_force`, `acceleration`, `ctbr` or `rotor_thrusts`"
+                ),
+                )
+            })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ActionLevel::PayloadForce => "payload_force",
+            ActionLevel::Acceleration => "acceleration",
+            ActionLevel::Ctbr => "ctbr",
+            ActionLevel::RotorThrusts => "rotor_thrusts",
+        }
+    }
+
+    /// The names of the action's components, in order.
+    pub fn components(self) -> &'static [&'static str] {
+        match self {
+            ActionLevel::PayloadForce => &["x", "y"],
+            ActionLevel::Acceleration => &["ax", "ay", "az", "yaw_rate"],
+            ActionLevel::Ctbr => &["thrust", "p", "q", "r"],
+            ActionLevel::RotorThrusts => &["f0", "f1", "f2", "f3"],
+        }
+    }
+
+    /// The unit of each component.
+    pub fn units(self) -> &'static [&'static str] {
+        match self {
+            ActionLevel::PayloadForce => &["N", "N"],
+            ActionLevel::Acceleration => &["m/s^2", "m/s^2", "m/s^2", "rad/s"],
+            ActionLevel::Ctbr => &["N", "rad/s", "rad/s", "rad/s"],
+            ActionLevel::RotorThrusts => &["N", "N", "N", "N"],
+        }
+    }
+
+    /// Length of the action.
+    pub fn dim(self) -> usize {
+        self.components().len()
+    }
+
+    /// The flight-controller level (None for the payload force).
+    pub fn flight(self) -> Option<FlightLevel> {
+        match self {
+            ActionLevel::PayloadForce => None,
+            ActionLevel::Acceleration => Some(FlightLevel::Acceleration),
+            ActionLevel::Ctbr => Some(FlightLevel::Ctbr),
+            ActionLevel::RotorThrusts => Some(FlightLevel::RotorThrusts),
+        }
+    }
+
+    /// Whether the level steps at the inner (flight-controller) period rather than the outer.
+    pub fn inner(self) -> bool {
+        matches!(self, ActionLevel::Ctbr | ActionLevel::RotorThrusts)
+    }
+}
+
 /// The learned UAV of an environment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Agent {
     pub role: Role,
     pub action_mode: ActionMode,
-    /// Outer periods per environment step.
+    /// Where the action enters the stack.
+    pub action_level: ActionLevel,
+    /// Control periods of the action level per environment step.
     pub action_repeat: usize,
     /// Ground-truth observations in the same layout (ablations only).
     pub privileged: bool,
@@ -57,6 +152,15 @@ pub struct Agent {
     pub follower_bound: f64,
     /// The `Residual` range, +- per component \[N\].
     pub residual_bound: f64,
+    /// `acceleration`: the `Replace` range of each acceleration component, +- [m/s^2].
+    pub accel_bound: f64,
+    /// `ctbr`: the `Replace` range of the roll and pitch rates, +- [rad/s].
+    pub rate_bound: f64,
+    /// `acceleration` and `ctbr`: the `Replace` range of the yaw rate, +- [rad/s].
+    pub yaw_rate_bound: f64,
+    /// Below `payload_force`: the `Residual` range of each component as a fraction of half its
+    /// `Replace` range.
+    pub level_residual_fraction: f64,
 }
 
 impl Agent {
@@ -65,12 +169,17 @@ impl Agent {
         Self {
             role,
             action_mode: ActionMode::Replace,
+            action_level: ActionLevel::PayloadForce,
             action_repeat: 5,
             privileged: false,
             team_reward: false,
             leader_bounds: ForceBounds::experiment(),
             follower_bound: 2.0,
             residual_bound: 1.0,
+            accel_bound: 8.0,
+            rate_bound: 7.0,
+            yaw_rate_bound: 2.0,
+            level_residual_fraction: 0.1,
         }
     }
 
@@ -88,6 +197,10 @@ impl Agent {
         for (name, v) in [
             ("follower_bound", self.follower_bound),
             ("residual_bound", self.residual_bound),
+            ("accel_bound", self.accel_bound),
+            ("rate_bound", self.rate_bound),
+            ("yaw_rate_bound", self.yaw_rate_bound),
+            ("level_residual_fraction", self.level_residual_fraction),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(name, format!("must be finite and > 0, got {v}")));

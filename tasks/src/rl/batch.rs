@@ -6,10 +6,11 @@
 //! `collect` puts every result back at its index, so the results are the same bits whatever the
 //! number of threads or their scheduling.
 
-use super::action::ACTION_DIM;
-use super::env::{Agents, Env, RowOut, Single, INFO_DIM};
+use super::action::MAX_ACTION_DIM;
+use super::env::{Agents, Env, RowOut, Single, SHARED_INFO_DIM};
 use super::episode::TEAM_OBS_DIM;
-use super::team::{Team, TEAM_INFO_DIM};
+use super::observation::FLIGHT_LAYOUT;
+use super::team::Team;
 use crate::error::TaskError;
 use rayon::prelude::*;
 
@@ -39,16 +40,12 @@ impl Autoreset {
     }
 }
 
-/// The longest row of observations of any environment kind.
-const MAX_ROW_OBS: usize = TEAM_OBS_DIM;
-/// The longest row of info of any environment kind.
-const MAX_ROW_INFO: usize = if INFO_DIM > TEAM_INFO_DIM {
-    INFO_DIM
-} else {
-    TEAM_INFO_DIM
-};
 /// The most agents of any environment kind.
 const MAX_AGENTS: usize = 2;
+/// The longest row of observations of any environment kind (both agents below `payload_force`).
+const MAX_ROW_OBS: usize = TEAM_OBS_DIM + MAX_AGENTS * FLIGHT_LAYOUT.len();
+/// The longest row of info of any environment kind.
+const MAX_ROW_INFO: usize = SHARED_INFO_DIM + MAX_AGENTS * MAX_ACTION_DIM;
 
 /// Where a batch step writes its results: one row (or entry) per sub-environment.
 pub struct StepOutput<'a> {
@@ -84,10 +81,10 @@ struct Outcome {
 
 fn step_one<A: Agents>(
     env: &mut Env<A>,
-    actions: &[Option<[f32; 2]>],
+    actions: &[Option<&[f32]>],
     mode: Autoreset,
 ) -> Result<Outcome, TaskError> {
-    let (dim, info_dim) = (env.obs_dim(), A::INFO_DIM);
+    let (dim, info_dim) = (env.obs_dim(), env.info_dim());
     let mut out = Outcome {
         obs: [0.0; MAX_ROW_OBS],
         rewards: [0.0; MAX_AGENTS],
@@ -157,6 +154,8 @@ pub struct EnvBatch<A: Agents> {
     obs_dim: usize,
     agents: usize,
     info_dim: usize,
+    /// Each agent's action length, in row order.
+    action_dims: Vec<usize>,
     step_seconds: f64,
 }
 
@@ -176,7 +175,8 @@ impl<A: Agents> EnvBatch<A> {
             .map(|i| Env::build(config, entropy.wrapping_add(i as u64)))
             .collect::<Result<Vec<_>, _>>()?;
         let first = &envs[0];
-        let (obs_dim, agents, info_dim) = (first.obs_dim(), A::COUNT, A::INFO_DIM);
+        let (obs_dim, agents, info_dim) = (first.obs_dim(), A::COUNT, first.info_dim());
+        let action_dims = first.action_dims();
         let step_seconds = first.core().step_seconds()?;
         Ok(Self {
             envs,
@@ -184,6 +184,7 @@ impl<A: Agents> EnvBatch<A> {
             obs_dim,
             agents,
             info_dim,
+            action_dims,
             step_seconds,
         })
     }
@@ -209,6 +210,16 @@ impl<A: Agents> EnvBatch<A> {
     /// Info numbers per row.
     pub fn info_dim(&self) -> usize {
         self.info_dim
+    }
+
+    /// Actions per row: each agent's level's length, in row order.
+    pub fn action_dim(&self) -> usize {
+        self.action_dims.iter().sum()
+    }
+
+    /// Names of the info columns ([`Env::info_keys`]).
+    pub fn info_keys(&self) -> Vec<String> {
+        self.envs[0].info_keys()
     }
 
     /// Simulated seconds per step.
@@ -284,7 +295,7 @@ impl<A: Agents> EnvBatch<A> {
         Ok(())
     }
 
-    /// Steps every sub-env once. `actions` (N, agents * 2) in [-1, 1] (clipped); agent `j`
+    /// Steps every sub-env once. `actions` (N, action_dim) in [-1, 1] (clipped); agent `j`
     /// whose `baseline[j]` is true ignores its actions and flies its baseline controller. The
     /// whole input is checked before any sub-env steps. Returns `(index, reason)` for every
     /// episode that ended.
@@ -296,7 +307,7 @@ impl<A: Agents> EnvBatch<A> {
     ) -> Result<Vec<(usize, String)>, TaskError> {
         let n = self.envs.len();
         let (dim, agents, info_dim) = (self.obs_dim, self.agents, self.info_dim);
-        let row_actions = agents * ACTION_DIM;
+        let row_actions = self.action_dim();
         check_len("actions", actions.len(), n * row_actions)?;
         check_len("baseline", baseline.len(), agents)?;
         check_len("obs", out.obs.len(), n * dim)?;
@@ -328,14 +339,17 @@ impl<A: Agents> EnvBatch<A> {
                 ),
             ));
         }
-        let acts: Vec<[Option<[f32; 2]>; MAX_AGENTS]> = actions
+        let dims = &self.action_dims;
+        let acts: Vec<[Option<&[f32]>; MAX_AGENTS]> = actions
             .chunks_exact(row_actions)
             .map(|row| {
                 let mut a = [None; MAX_AGENTS];
+                let mut at = 0;
                 for (j, slot) in a.iter_mut().take(agents).enumerate() {
                     if !baseline[j] {
-                        *slot = Some([row[2 * j], row[2 * j + 1]]);
+                        *slot = Some(&row[at..at + dims[j]]);
                     }
+                    at += dims[j];
                 }
                 a
             })
@@ -397,11 +411,12 @@ impl<A: Agents> EnvBatch<A> {
         Ok(())
     }
 
-    /// Every agent's baseline action of every sub-env as `info` reports it, (N, agents * 2).
+    /// Every agent's baseline action of every sub-env as `info` reports it, (N, action_dim).
     pub fn baseline_actions(&self) -> Vec<f64> {
         // One buffer for the batch: the baseline policy asks for this every step.
-        let mut out = vec![0.0; self.envs.len() * A::COUNT * 2];
-        for (row, env) in out.chunks_exact_mut(A::COUNT * 2).zip(&self.envs) {
+        let d = self.action_dim();
+        let mut out = vec![0.0; self.envs.len() * d];
+        for (row, env) in out.chunks_exact_mut(d).zip(&self.envs) {
             env.write_baseline_actions(row);
         }
         out
@@ -436,7 +451,7 @@ pub(crate) fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) 
 mod tests {
     use super::*;
     use crate::rl::config::{EnvConfig, Role};
-    use crate::rl::env::TandemEnv;
+    use crate::rl::env::{TandemEnv, INFO_DIM};
 
     /// Episodes of 0.1 s: two steps of 50 ms.
     fn config(role: Role) -> EnvConfig {
@@ -523,7 +538,7 @@ mod tests {
         let row = 3 * dim + 3;
         for k in 0..2 {
             let a = [((2 + k) as f32 * 0.4).sin(), ((3 + k) as f32 * 0.4).sin()];
-            let r = e.step(Some(a), &mut obs).unwrap();
+            let r = e.step(Some(&a), &mut obs).unwrap();
             let at = 3 * dim + k * row;
             assert_eq!(&one[at + dim..at + 2 * dim], &obs[..], "step {k}");
             assert_eq!(one[at + 3 * dim + 1], r.reward as f32);

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 
-pub use super::agent::{ActionMode, Agent};
+pub use super::agent::{ActionLevel, ActionMode, Agent};
 pub use super::random::RANDOM_SCENARIO;
 pub use super::role::Role;
 
@@ -191,9 +191,20 @@ impl EnvConfig {
                       baseline's force)",
             },
             Keyword {
+                name: "action_level",
+                value: V::Str(self.agent.action_level.name().into()),
+                doc: "where the action enters the UAV's stack: `payload_force` (the horizontal \
+                      force on the payload, 2 numbers), `acceleration` (thrust-vector \
+                      acceleration and yaw rate into the geometric controller), `ctbr` \
+                      (collective thrust and body rates into the body-rate law) or \
+                      `rotor_thrusts` (four rotor thrusts into the motors)",
+            },
+            Keyword {
                 name: "action_repeat",
                 value: V::Int(self.agent.action_repeat as u64),
-                doc: "outer periods (10 ms each) per step, 1..=10000",
+                doc: "control periods of the action level per step, 1..=10000: outer periods \
+                      (10 ms) for `payload_force` and `acceleration`, inner periods (2 ms) for \
+                      `ctbr` and `rotor_thrusts`",
             },
             Keyword {
                 name: "privileged",
@@ -231,6 +242,28 @@ impl EnvConfig {
                 doc: "the `residual` range, +- per component [N]",
             },
             Keyword {
+                name: "accel_bound",
+                value: V::Float(self.agent.accel_bound),
+                doc: "`acceleration`: the `replace` range of each acceleration component, +- \
+                      [m/s^2]",
+            },
+            Keyword {
+                name: "rate_bound",
+                value: V::Float(self.agent.rate_bound),
+                doc: "`ctbr`: the `replace` range of the roll and pitch rates, +- [rad/s]",
+            },
+            Keyword {
+                name: "yaw_rate_bound",
+                value: V::Float(self.agent.yaw_rate_bound),
+                doc: "`acceleration` and `ctbr`: the `replace` range of the yaw rate, +- [rad/s]",
+            },
+            Keyword {
+                name: "level_residual_fraction",
+                value: V::Float(self.agent.level_residual_fraction),
+                doc: "below `payload_force`: the `residual` range of each component, as a \
+                      fraction of half its `replace` range",
+            },
+            Keyword {
                 name: "gains",
                 value: V::Str(self.gains.name().into()),
                 doc: "the baseline's gain set: `tuned` (re-tuned for this plant) or `paper`",
@@ -262,6 +295,7 @@ impl EnvConfig {
                 self.random_ranges = path;
             }
             ("action_mode", V::Str(s)) => self.agent.action_mode = ActionMode::parse(&s)?,
+            ("action_level", V::Str(s)) => self.agent.action_level = ActionLevel::parse(&s)?,
             ("action_repeat", V::Int(n)) => {
                 self.agent.action_repeat = usize::try_from(n).unwrap_or(usize::MAX)
             }
@@ -279,6 +313,10 @@ impl EnvConfig {
             }
             ("follower_bound", V::Float(v)) => self.agent.follower_bound = v,
             ("residual_bound", V::Float(v)) => self.agent.residual_bound = v,
+            ("accel_bound", V::Float(v)) => self.agent.accel_bound = v,
+            ("rate_bound", V::Float(v)) => self.agent.rate_bound = v,
+            ("yaw_rate_bound", V::Float(v)) => self.agent.yaw_rate_bound = v,
+            ("level_residual_fraction", V::Float(v)) => self.agent.level_residual_fraction = v,
             ("gains", V::Str(s)) => self.gains = GainChoice::parse(&s)?,
             (name, value) => {
                 return Err(match Self::keyword_kind(name) {

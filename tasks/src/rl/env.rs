@@ -9,13 +9,13 @@
 //! collision) or a numerical error of a stack; truncated at the scenario's end or after
 //! `max_episode_seconds`.
 
-use super::action;
-use super::config::{EnvConfig, Role};
+use super::action::{self, MAX_ACTION_DIM};
+use super::config::{Agent, EnvConfig, Role};
 use super::ending::Ending;
-use super::episode::{check_obs_len, EpisodeCore};
+use super::episode::{obs_dim_at, EpisodeCore};
 use super::random::RandomDraw;
 use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
-use crate::closed_loop::ClosedLoop;
+use crate::closed_loop::{ClosedLoop, UavOverride};
 use crate::error::TaskError;
 
 use tandemlift_baselines::stack::ForceOverride;
@@ -46,10 +46,14 @@ pub const SHARED_INFO_DIM: usize = 11;
 /// The column of [`INFO_KEYS`] holding the end reason's code.
 pub const END_REASON_COLUMN: usize = 10;
 
-/// The numbers of one step's `info` (see [`INFO_KEYS`]).
+/// The most info numbers of a single-agent row: the shared ones and the longest action.
+pub const MAX_INFO_DIM: usize = SHARED_INFO_DIM + MAX_ACTION_DIM;
+
+/// The numbers of one step's `info` (see [`Env::info_keys`]; [`INFO_KEYS`] at `payload_force`):
+/// the first [`Env::info_dim`] are the env's, the rest 0.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepInfo {
-    pub values: [f64; INFO_DIM],
+    pub values: [f64; MAX_INFO_DIM],
 }
 
 /// One step's outcome.
@@ -62,34 +66,20 @@ pub struct StepResult {
 }
 
 /// What sets the single-agent environment ([`Single`]) and the team environment
-/// ([`super::team::Team`]) apart: who acts, who is rewarded, what a row holds. Reset and step
-/// themselves are [`Env`]'s, one path for both (and for the batches of either).
+/// ([`super::team::Team`]) apart: who acts, who is rewarded. What a row holds follows from the
+/// agents' levels; reset and step themselves are [`Env`]'s, one path for both (and for the
+/// batches of either).
 pub trait Agents: Send + Sized {
     /// What an environment is built from.
     type Config: Sync;
-    /// Agents per row: actions per row are `COUNT * ACTION_DIM`, rewards `COUNT`.
+    /// Agents per row (rewards per row).
     const COUNT: usize;
-    /// Info numbers per row.
-    const INFO_DIM: usize;
     /// The episode configuration of `config` and its agents.
     fn split(config: &Self::Config) -> (EnvConfig, Self);
-    /// Observations per row.
-    fn obs_dim(&self, core: &EpisodeCore) -> usize;
-    /// An error unless `obs` is as long as a row of observations.
-    fn check_obs(&self, core: &EpisodeCore, obs: &[f32]) -> Result<(), TaskError>;
-    /// Writes the row's observations into `obs`, which [`Agents::check_obs`] accepted.
-    fn observe(&self, core: &EpisodeCore, obs: &mut [f32]) -> Result<(), TaskError>;
-    /// The leader's and the follower's force override for one action per agent (`None`: that
-    /// agent's baseline force).
-    fn overrides(
-        &self,
-        core: &EpisodeCore,
-        actions: &[Option<[f32; 2]>],
-    ) -> Result<(ForceOverride, ForceOverride), TaskError>;
+    /// Learned agent `j` (row order, `j < COUNT`).
+    fn agent<'a>(&'a self, core: &'a EpisodeCore, j: usize) -> &'a Agent;
     /// Each agent's reward from the instant's reward terms.
     fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]);
-    /// Each agent's baseline action of the last outer step, `COUNT * 2` numbers.
-    fn baseline_actions(&self, core: &EpisodeCore, out: &mut [f64]);
 }
 
 /// Where one row's step results go.
@@ -128,16 +118,113 @@ impl<A: Agents> Env<A> {
         &mut self.core
     }
 
-    /// Length of a row of observations.
+    /// The learned agents, in row order.
+    fn each_agent(&self) -> impl Iterator<Item = &Agent> {
+        (0..A::COUNT).map(|j| self.agents.agent(&self.core, j))
+    }
+
+    /// The learned agents (their role, mode, level and ranges), in row order.
+    pub fn learned(&self) -> Vec<&Agent> {
+        self.each_agent().collect()
+    }
+
+    /// Length of a row of observations: each agent's role layout, followed below
+    /// `payload_force` by its flight components.
     pub fn obs_dim(&self) -> usize {
-        self.agents.obs_dim(&self.core)
+        self.each_agent()
+            .map(|a| obs_dim_at(a.role, a.action_level))
+            .sum()
+    }
+
+    /// Actions per row: each agent's level's length, in row order.
+    pub fn action_dim(&self) -> usize {
+        self.each_agent().map(|a| a.action_level.dim()).sum()
+    }
+
+    /// Each agent's action length, in row order.
+    pub fn action_dims(&self) -> Vec<usize> {
+        self.each_agent().map(|a| a.action_level.dim()).collect()
+    }
+
+    /// Info numbers per row: the shared ones, then each agent's baseline action.
+    pub fn info_dim(&self) -> usize {
+        SHARED_INFO_DIM + self.action_dim()
+    }
+
+    /// Names of the info numbers ([`INFO_KEYS`] for one `payload_force` agent): the shared
+    /// ones, then `baseline_action_<component>` (team: `baseline_action_<agent>_<component>`).
+    pub fn info_keys(&self) -> Vec<String> {
+        let mut keys: Vec<String> = INFO_KEYS[..SHARED_INFO_DIM]
+            .iter()
+            .map(|k| k.to_string())
+            .collect();
+        for a in self.each_agent() {
+            for c in a.action_level.components() {
+                keys.push(if A::COUNT == 1 {
+                    format!("baseline_action_{c}")
+                } else {
+                    format!("baseline_action_{}_{c}", a.role.name())
+                });
+            }
+        }
+        keys
+    }
+
+    fn check_obs(&self, obs: &[f32]) -> Result<(), TaskError> {
+        let want = self.obs_dim();
+        if obs.len() != want {
+            return Err(TaskError::invalid(
+                "obs",
+                if A::COUNT == 1 {
+                    format!(
+                        "buffer of length {} for an observation of {want}",
+                        obs.len()
+                    )
+                } else {
+                    format!(
+                        "buffer of length {} for the team's observations of {want} (leader's, \
+                         then follower's)",
+                        obs.len()
+                    )
+                },
+            ));
+        }
+        Ok(())
+    }
+
+    fn write_obs(&self, obs: &mut [f32]) -> Result<(), TaskError> {
+        let mut rest = obs;
+        for a in self.each_agent() {
+            let (mine, others) = rest.split_at_mut(obs_dim_at(a.role, a.action_level));
+            self.core
+                .observe_at(a.role, a.privileged, a.action_level, mine)?;
+            rest = others;
+        }
+        Ok(())
     }
 
     /// Writes the current observations (a team row: the leader's, then the follower's, each
     /// from its own stack only).
     pub fn observe(&self, obs: &mut [f32]) -> Result<(), TaskError> {
-        self.agents.check_obs(&self.core, obs)?;
-        self.agents.observe(&self.core, obs)
+        self.check_obs(obs)?;
+        self.write_obs(obs)
+    }
+
+    /// The leader's and the follower's overrides for one action per agent (`None`: that
+    /// agent's baseline).
+    fn overrides(
+        &self,
+        actions: &[Option<&[f32]>],
+    ) -> Result<(UavOverride, UavOverride), TaskError> {
+        let (mut leader, mut follower) = (UavOverride::NONE, UavOverride::NONE);
+        for (a, action) in self.each_agent().zip(actions) {
+            let o = self.core.override_of(a, *action)?;
+            match a.role {
+                Role::Leader => leader = o,
+                Role::Follower => follower = o,
+            }
+        }
+        Ok((leader, follower))
     }
 
     /// Starts an episode ([`EpisodeCore::reset`]); writes the first observations and info.
@@ -147,23 +234,23 @@ impl<A: Agents> Env<A> {
         obs: &mut [f32],
         info: &mut [f64],
     ) -> Result<(), TaskError> {
-        self.agents.check_obs(&self.core, obs)?;
+        self.check_obs(obs)?;
         self.core.reset(seed)?;
-        self.agents.observe(&self.core, obs)?;
+        self.write_obs(obs)?;
         self.info_row(info);
         Ok(())
     }
 
-    /// One step: `action_repeat` outer periods with one action per agent held (`None`: its
-    /// baseline's own force; all `None` is bit-identical to `ClosedLoop::advance`). Writes the
-    /// observations, rewards and info.
+    /// One step: `action_repeat` control periods with one action per agent held (`None`: its
+    /// baseline's own commands; all `None` is bit-identical to `ClosedLoop::advance`). Writes
+    /// the observations, rewards and info.
     pub fn step_row(
         &mut self,
-        actions: &[Option<[f32; 2]>],
+        actions: &[Option<&[f32]>],
         row: RowOut<'_>,
     ) -> Result<Ending, TaskError> {
-        self.agents.check_obs(&self.core, row.obs)?;
-        let (leader, follower) = self.agents.overrides(&self.core, actions)?;
+        self.check_obs(row.obs)?;
+        let (leader, follower) = self.overrides(actions)?;
         let ending = self.core.advance(leader, follower)?;
         // The errors and terms feed both the rewards and `info`: computed once per step.
         let lp = self.core.closed_loop().expect("advanced");
@@ -172,7 +259,7 @@ impl<A: Agents> Env<A> {
         self.agents.rewards(&self.core, &terms, row.rewards);
         self.info_of(&errors, &terms, row.info);
         row.info[END_REASON_COLUMN] = f64::from(ending.code.code());
-        self.agents.observe(&self.core, row.obs)?;
+        self.write_obs(row.obs)?;
         Ok(ending)
     }
 
@@ -187,10 +274,15 @@ impl<A: Agents> Env<A> {
         self.info_of(&e, &RewardTerms::of(&e), info);
     }
 
-    /// Writes each agent's baseline action of the last outer step, as `info` reports it
-    /// (`A::COUNT * 2` numbers).
+    /// Writes each agent's baseline action of its last control period, as `info` reports it
+    /// ([`Env::action_dim`] numbers).
     pub fn write_baseline_actions(&self, out: &mut [f64]) {
-        self.agents.baseline_actions(&self.core, out);
+        let mut at = 0;
+        for a in self.each_agent() {
+            let d = a.action_level.dim();
+            out[at..at + d].copy_from_slice(&self.core.baseline_action_of(a)[..d]);
+            at += d;
+        }
     }
 
     /// `info` from the current instant's errors and reward terms.
@@ -200,8 +292,7 @@ impl<A: Agents> Env<A> {
         info[..SHARED_INFO_DIM].copy_from_slice(&[
             t, e.x_e, e.y_e, e.theta_e, e.f_fx, e.v_c2y, r[0], r[1], r[2], r[3], 0.0,
         ]);
-        self.agents
-            .baseline_actions(&self.core, &mut info[SHARED_INFO_DIM..]);
+        self.write_baseline_actions(&mut info[SHARED_INFO_DIM..]);
     }
 }
 
@@ -212,48 +303,18 @@ pub struct Single;
 impl Agents for Single {
     type Config = EnvConfig;
     const COUNT: usize = 1;
-    const INFO_DIM: usize = INFO_DIM;
 
     fn split(config: &EnvConfig) -> (EnvConfig, Self) {
         (config.clone(), Single)
     }
 
-    fn obs_dim(&self, core: &EpisodeCore) -> usize {
-        core.config().agent.role.obs_dim()
-    }
-
-    fn check_obs(&self, core: &EpisodeCore, obs: &[f32]) -> Result<(), TaskError> {
-        check_obs_len(core.config().agent.role, obs)
-    }
-
-    fn observe(&self, core: &EpisodeCore, obs: &mut [f32]) -> Result<(), TaskError> {
-        let c = core.config();
-        core.observe(c.agent.role, c.agent.privileged, obs)
-    }
-
-    fn overrides(
-        &self,
-        core: &EpisodeCore,
-        actions: &[Option<[f32; 2]>],
-    ) -> Result<(ForceOverride, ForceOverride), TaskError> {
-        let ovr = action::force_override(core.config(), actions[0])?;
-        Ok(match core.config().agent.role {
-            Role::Leader => (ovr, ForceOverride::None),
-            Role::Follower => (ForceOverride::None, ovr),
-        })
+    fn agent<'a>(&'a self, core: &'a EpisodeCore, _: usize) -> &'a Agent {
+        &core.config().agent
     }
 
     fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]) {
         let c = core.config();
         out[0] = terms.reward(c.agent.role, c.agent.team_reward);
-    }
-
-    fn baseline_actions(&self, core: &EpisodeCore, out: &mut [f64]) {
-        let c = core.config();
-        out.copy_from_slice(&action::baseline_action(
-            c,
-            core.baseline_force(c.agent.role),
-        ));
     }
 }
 
@@ -300,35 +361,43 @@ impl TandemEnv {
     /// Starts an episode ([`EpisodeCore::reset`]) and writes the first observation.
     pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<StepInfo, TaskError> {
         let mut info = StepInfo::default();
-        self.reset_row(seed, obs, &mut info.values)?;
+        let dim = self.info_dim();
+        self.reset_row(seed, obs, &mut info.values[..dim])?;
         Ok(info)
     }
 
-    /// The force override an action stands for (`None`: the baseline's own force).
+    /// The force override a `payload_force` action stands for (`None`: the baseline's own
+    /// force).
     pub fn action_override(&self, action: Option<[f32; 2]>) -> Result<ForceOverride, TaskError> {
         action::force_override(self.config(), action)
     }
 
-    /// The baseline controller's force of the last outer step in action units
-    /// ([`action::baseline_action`]).
-    pub fn baseline_action(&self) -> [f64; 2] {
-        let mut out = [0.0; 2];
-        self.write_baseline_actions(&mut out);
+    /// What an action at the agent's level stands for in its stack (needs an episode).
+    pub fn level_override(&self, action: Option<&[f32]>) -> Result<UavOverride, TaskError> {
+        self.core.override_of(&self.config().agent, action)
+    }
+
+    /// The baseline's command of the last control period in action units
+    /// ([`action::baseline_action`]); its first `action_level.dim()` entries are used.
+    pub fn baseline_action(&self) -> [f64; MAX_ACTION_DIM] {
+        let mut out = [0.0; MAX_ACTION_DIM];
+        self.write_baseline_actions(&mut out[..self.action_dim()]);
         out
     }
 
-    /// One environment step: `action_repeat` outer periods with the action held (`None`: the
-    /// baseline's own force, bit-identical to `ClosedLoop::advance`). Writes the observation.
+    /// One environment step: `action_repeat` control periods with the action held (`None`: the
+    /// baseline's own commands, bit-identical to `ClosedLoop::advance`). Writes the observation.
     pub fn step(
         &mut self,
-        action: Option<[f32; 2]>,
+        action: Option<&[f32]>,
         obs: &mut [f32],
     ) -> Result<StepResult, TaskError> {
         let (mut reward, mut info) = ([0.0], StepInfo::default());
+        let dim = self.info_dim();
         let row = RowOut {
             obs,
             rewards: &mut reward,
-            info: &mut info.values,
+            info: &mut info.values[..dim],
         };
         let ending = self.step_row(&[action], row)?;
         Ok(StepResult {
@@ -342,7 +411,8 @@ impl TandemEnv {
     /// instant, in the order of [`INFO_KEYS`].
     pub fn info(&self) -> StepInfo {
         let mut info = StepInfo::default();
-        self.info_row(&mut info.values);
+        let dim = self.info_dim();
+        self.info_row(&mut info.values[..dim]);
         info
     }
 }
@@ -391,7 +461,7 @@ mod tests {
             let mut all = obs.clone();
             for i in 0..8 {
                 let a = [(i as f32 * 0.3).sin(), 0.2];
-                e.step(Some(a), &mut obs).unwrap();
+                e.step(Some(&a), &mut obs).unwrap();
                 all.extend_from_slice(&obs);
             }
             all
@@ -463,7 +533,7 @@ mod tests {
         e.reset(Some(0), &mut obs).unwrap();
         let mut last = None;
         for _ in 0..100 {
-            let r = e.step(Some([0.0, 0.0]), &mut obs).unwrap();
+            let r = e.step(Some(&[0.0, 0.0]), &mut obs).unwrap();
             if r.ending.ended() {
                 last = Some(r);
                 break;
@@ -502,4 +572,155 @@ mod tests {
         assert!(Role::parse("pilot").is_err());
         assert!(ActionMode::parse("add").is_err());
     }
+}
+
+/// The levels below `payload_force`: what a zero residual and the stack's own command fly.
+#[cfg(test)]
+mod level_tests {
+    use super::*;
+    use crate::rl::config::{ActionLevel, ActionMode};
+    use crate::scenarios;
+
+    fn level_env(role: Role, level: ActionLevel, mode: ActionMode, seconds: f64) -> TandemEnv {
+        let mut c = EnvConfig::new(role);
+        c.agent.action_level = level;
+        c.agent.action_mode = mode;
+        c.agent.action_repeat = 1;
+        c.record_trace = true;
+        c.max_episode_seconds = Some(seconds);
+        TandemEnv::new(c, 0).unwrap()
+    }
+
+    /// Steps `e` from a reset with `seed` to its end, each action from `act(baseline action)`.
+    fn fly(e: &mut TandemEnv, seed: u64, act: impl Fn(&[f64]) -> Vec<f32>) -> StepResult {
+        let mut obs = vec![0.0; e.obs_dim()];
+        e.reset(Some(seed), &mut obs).unwrap();
+        loop {
+            let a = act(&e.baseline_action()[..e.action_dim()]);
+            let r = e.step(Some(&a), &mut obs).unwrap();
+            assert!(obs
+                .iter()
+                .all(|v| v.is_finite() && v.abs() <= OBS_LIMIT_TEST));
+            if r.ending.ended() {
+                return r;
+            }
+        }
+    }
+
+    const OBS_LIMIT_TEST: f32 = crate::rl::observation::OBS_LIMIT;
+
+    #[test]
+    fn zero_residuals_fly_the_baseline_bit_for_bit_at_every_level() {
+        let mut reference = ClosedLoop::new(&scenarios::by_name("figure8").unwrap(), 3).unwrap();
+        reference.advance(0.4).unwrap();
+        for level in ActionLevel::ALL {
+            for role in [Role::Leader, Role::Follower] {
+                let mut e = level_env(role, level, ActionMode::Residual, 0.4);
+                let r = fly(&mut e, 3, |b| vec![0.0; b.len()]);
+                assert!(r.ending.truncated, "{level:?} {role:?}: {r:?}");
+                let rows = &e.closed_loop().unwrap().trace().rows;
+                assert_eq!(rows, &reference.trace().rows, "{level:?} {role:?}");
+                // One step is one control period of the level.
+                let period = if level.inner() { 0.002 } else { 0.01 };
+                assert!((e.step_seconds().unwrap() - period).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn replacing_with_the_stacks_own_command_stays_on_the_baseline() {
+        // The command the info reports is the stack's of the last control period, fed back one
+        // period late and through float32 (and, for ctbr, without the attitude loop's
+        // feed-forward moment): the run stays within millimetres of the baseline (at most
+        // 4.4 mm here over 2 s; bit for bit it cannot be, the command of a period depends on
+        // the sensors at its start, after the action is fixed).
+        let seconds = 2.0;
+        let mut reference = ClosedLoop::new(&scenarios::by_name("figure8").unwrap(), 5).unwrap();
+        reference.advance(seconds).unwrap();
+        let base = &reference.trace().rows;
+        for level in ActionLevel::ALL {
+            for role in [Role::Leader, Role::Follower] {
+                let mut e = level_env(role, level, ActionMode::Replace, seconds);
+                let r = fly(&mut e, 5, |b| b.iter().map(|v| *v as f32).collect());
+                assert!(r.ending.truncated, "{level:?} {role:?}: {r:?}");
+                let rows = &e.closed_loop().unwrap().trace().rows;
+                assert_eq!(rows.len(), base.len());
+                let worst = rows
+                    .iter()
+                    .zip(base)
+                    .map(|(a, b)| (a.c2_x - b.c2_x).hypot(a.c2_y - b.c2_y))
+                    .fold(0.0, f64::max);
+                eprintln!("{level:?} {role:?}: {worst:.2e} m");
+                assert!(worst < 0.01, "{level:?} {role:?}: c2 off by {worst} m");
+            }
+        }
+    }
+
+    #[test]
+    fn actions_map_onto_each_levels_physical_range_and_bad_ones_are_refused() {
+        let mut e = level_env(Role::Follower, ActionLevel::Ctbr, ActionMode::Replace, 0.1);
+        let mut obs = vec![0.0; e.obs_dim()];
+        e.reset(Some(0), &mut obs).unwrap();
+        let f_max = e.core().limits(Role::Follower).unwrap().max_rotor_thrust;
+        let o = e.level_override(Some(&[-1.0, 1.0, -1.0, 0.5])).unwrap();
+        use tandemlift_baselines::stack::{FlightLevel, FlightOverride};
+        assert_eq!(
+            o.flight,
+            FlightOverride::Replace(FlightLevel::Ctbr, [0.0, 7.0, -7.0, 1.0])
+        );
+        let top = e.level_override(Some(&[1.0, 0.0, 0.0, 0.0])).unwrap();
+        assert_eq!(
+            top.flight,
+            FlightOverride::Replace(FlightLevel::Ctbr, [4.0 * f_max, 0.0, 0.0, 0.0])
+        );
+        // Out of range is clipped; NaN and a wrong length are refused, naming the action.
+        assert_eq!(e.level_override(Some(&[9.0, 0.0, 0.0, 0.0])).unwrap(), top);
+        let nan = e
+            .level_override(Some(&[0.0, f32::NAN, 0.0, 0.0]))
+            .unwrap_err();
+        assert!(nan.to_string().contains("component 1"), "{nan}");
+        let short = e.step(Some(&[0.0, 0.0]), &mut obs).unwrap_err();
+        assert!(short.to_string().contains("expected 4"), "{short}");
+        // Rotor thrusts in residual mode: +-level_residual_fraction of half [0, f_max].
+        let mut r = level_env(
+            Role::Leader,
+            ActionLevel::RotorThrusts,
+            ActionMode::Residual,
+            0.1,
+        );
+        let mut obs = vec![0.0; r.obs_dim()];
+        r.reset(Some(0), &mut obs).unwrap();
+        let o = r.level_override(Some(&[1.0, -1.0, 0.0, 0.5])).unwrap();
+        let d = 0.1 * 0.5 * f_max;
+        assert_eq!(
+            o.flight,
+            FlightOverride::Residual(FlightLevel::RotorThrusts, [d, -d, 0.0, 0.5 * d])
+        );
+    }
+
+    #[test]
+    fn flight_observations_come_from_the_uavs_own_flight_controller() {
+        let mut e = level_env(Role::Follower, ActionLevel::Ctbr, ActionMode::Residual, 0.5);
+        let dim = e.obs_dim();
+        assert_eq!(dim, Role::Follower.obs_dim() + FLIGHT_LEN);
+        let mut obs = vec![0.0; dim];
+        e.reset(Some(1), &mut obs).unwrap();
+        assert!(obs.iter().all(|v| *v == 0.0));
+        for _ in 0..20 {
+            e.step(Some(&[0.0; 4]), &mut obs).unwrap();
+        }
+        let flight = &obs[Role::Follower.obs_dim()..];
+        assert_eq!(*flight.last().unwrap(), 1.0, "flight_valid");
+        // Near hover: thrust axis up, rotors about hover speed on average (~450 rad/s; the
+        // stack turns its heading to psi_d = 0 at the start, so the pairs differ).
+        assert!(flight[2] > 0.95, "{flight:?}");
+        let mean = flight[8..12].iter().sum::<f32>() / 4.0;
+        assert!((0.35..0.55).contains(&mean), "{flight:?}");
+        assert!(
+            flight[8..12].iter().all(|w| (0.0..0.84).contains(w)),
+            "{flight:?}"
+        );
+    }
+
+    const FLIGHT_LEN: usize = crate::rl::observation::FLIGHT_LAYOUT.len();
 }

@@ -3,16 +3,16 @@
 //! force override, and why an episode ended. [`super::env::TandemEnv`] (one learned UAV) and
 //! [`super::team::TeamEnv`] (both learned) are the two faces of it.
 
-use super::config::{DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
+use super::action::{self, UavLimits, MAX_ACTION_DIM};
+use super::config::{ActionLevel, Agent, DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
 use super::ending::{EndReason, Ending};
 use super::observation::{self, EpisodeConsts, Source};
 use super::random::{random_spec, RandomDraw};
-use crate::closed_loop::ClosedLoop;
+use crate::closed_loop::{ClosedLoop, UavOverride};
 use crate::error::TaskError;
 use crate::scenarios::{self, Task};
 use nalgebra::Vector2;
 use tandemlift_baselines::minsnap::{MinSnap, StartState};
-use tandemlift_baselines::stack::ForceOverride;
 use tandemlift_env::disturbance::DisturbanceConfig;
 use tandemlift_env::rng::Rng;
 use tandemlift_env::world::World;
@@ -31,6 +31,8 @@ fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
 struct Episode {
     lp: ClosedLoop,
     consts: EpisodeConsts,
+    /// The leader's and the follower's rotor limits, which the lower levels' ranges scale by.
+    limits: [UavLimits; 2],
     ended: bool,
 }
 
@@ -46,6 +48,8 @@ pub struct EpisodeCore {
     seed: u64,
     /// What the current episode's random scenario drew (None for a named or file scenario).
     draw: Option<RandomDraw>,
+    /// A step is `action_repeat` inner periods (else outer periods).
+    inner: bool,
 }
 
 impl EpisodeCore {
@@ -64,7 +68,7 @@ impl EpisodeCore {
             DisturbanceChoice::File(p) => Some(World::from_file(p)?.disturbance),
         };
         let mut core = Self {
-            config,
+            config: config.clone(),
             named: None,
             file_env,
             disturbance,
@@ -72,6 +76,7 @@ impl EpisodeCore {
             episode: None,
             seed: 0,
             draw: None,
+            inner: config.agent.action_level.inner(),
         };
         if core.config.scenario != RANDOM_SCENARIO {
             let mut spec = scenarios::by_name_with(&core.config.scenario, core.config.gains)?;
@@ -95,8 +100,9 @@ impl EpisodeCore {
         &self.config
     }
 
-    /// Simulated time one step covers \[s\]: `action_repeat` outer periods of the scenario's
-    /// timing (a step that ends the episode may be shorter).
+    /// Simulated time one step covers \[s\]: `action_repeat` control periods (outer, or inner
+    /// for the levels that step there) of the scenario's timing (a step that ends the episode
+    /// may be shorter).
     pub fn step_seconds(&self) -> Result<f64, TaskError> {
         let spec = match &self.named {
             Some(s) => s.clone(),
@@ -106,10 +112,12 @@ impl EpisodeCore {
                 s
             }
         };
-        Ok(
-            spec.world.plant.dt
-                * (spec.timing.outer_steps * self.config.agent.action_repeat) as f64,
-        )
+        let steps = if self.inner {
+            spec.timing.inner_steps.min(spec.timing.outer_steps)
+        } else {
+            spec.timing.outer_steps
+        };
+        Ok(spec.world.plant.dt * (steps * self.config.agent.action_repeat) as f64)
     }
 
     /// What the current episode's random scenario drew (None for a named or file scenario).
@@ -165,10 +173,15 @@ impl EpisodeCore {
             z_leader: spec.altitude + p.cable_leader,
             z_follower: spec.altitude + p.cable_follower,
         };
+        let plant = &spec.world.plant;
+        let limits = [&plant.leader, &plant.follower].map(|q| UavLimits {
+            max_rotor_thrust: q.max_rotor_thrust(),
+        });
         self.seed = seed;
         self.episode = Some(Episode {
             lp,
             consts,
+            limits,
             ended: false,
         });
         Ok(())
@@ -180,15 +193,17 @@ impl EpisodeCore {
             .ok_or_else(|| invalid("env", "no episode: call reset() first"))
     }
 
-    /// One agent step: `action_repeat` outer periods with each UAV's override held
-    /// (`ForceOverride::None` for both is bit-identical to `ClosedLoop::advance`). Terminated on
-    /// the closed loop's failure or a numerical error of a stack; truncated at the scenario's end
-    /// or after `max_episode_seconds`.
+    /// One agent step: `action_repeat` control periods (outer, or inner when a learned UAV acts
+    /// at an inner level) with each UAV's override held (`UavOverride::NONE` for both is
+    /// bit-identical to `ClosedLoop::advance`). Terminated on the closed loop's failure or a
+    /// numerical error of a stack; truncated at the scenario's end or after
+    /// `max_episode_seconds`.
     pub fn advance(
         &mut self,
-        leader: ForceOverride,
-        follower: ForceOverride,
+        leader: UavOverride,
+        follower: UavOverride,
     ) -> Result<Ending, TaskError> {
+        let inner = self.inner;
         let (repeat, limit) = (
             self.config.agent.action_repeat,
             self.config.max_episode_seconds,
@@ -207,7 +222,12 @@ impl EpisodeCore {
             if ep.lp.done() || time_up(&ep.lp) {
                 break;
             }
-            if let Err(e) = ep.lp.step_period(leader, follower) {
+            let stepped = if inner {
+                ep.lp.step_inner(leader, follower)
+            } else {
+                ep.lp.step_period_with(leader, follower)
+            };
+            if let Err(e) = stepped {
                 error = Some(e);
                 break;
             }
@@ -237,10 +257,73 @@ impl EpisodeCore {
         }
     }
 
+    /// The rotor limits of `role`'s UAV in the current episode (None without one).
+    pub fn limits(&self, role: Role) -> Option<UavLimits> {
+        let ep = self.episode.as_ref()?;
+        Some(ep.limits[role_index(role)])
+    }
+
+    /// The command `role`'s stack gave at `level` in its last control period there, in physical
+    /// units (first `level.dim()` entries; None before it commanded anything there).
+    pub fn own_command(&self, role: Role, level: ActionLevel) -> Option<[f64; MAX_ACTION_DIM]> {
+        let lp = &self.episode.as_ref()?.lp;
+        let (flight, estimated) = match role {
+            Role::Leader => (lp.leader_flight(), lp.leader_telemetry().control.is_some()),
+            Role::Follower => (
+                lp.follower_flight(),
+                lp.follower_telemetry().control.is_some(),
+            ),
+        };
+        match level {
+            ActionLevel::PayloadForce => self.baseline_force(role).map(|f| [f.x, f.y, 0.0, 0.0]),
+            ActionLevel::Acceleration => estimated.then_some(flight.acceleration),
+            ActionLevel::Ctbr => flight.attitude.map(|_| flight.ctbr),
+            ActionLevel::RotorThrusts => flight.attitude.map(|_| flight.rotor_thrusts),
+        }
+    }
+
+    /// `agent`'s baseline action ([`action::baseline_action`]) of the current instant (zeros
+    /// without an episode).
+    pub fn baseline_action_of(&self, agent: &Agent) -> [f64; MAX_ACTION_DIM] {
+        let Some(lim) = self.limits(agent.role) else {
+            return [0.0; MAX_ACTION_DIM];
+        };
+        action::baseline_action(
+            agent,
+            &lim,
+            self.own_command(agent.role, agent.action_level),
+        )
+    }
+
+    /// What `agent`'s action stands for in its stack ([`action::uav_override`]).
+    pub fn override_of(
+        &self,
+        agent: &Agent,
+        action: Option<&[f32]>,
+    ) -> Result<UavOverride, TaskError> {
+        let lim = self
+            .limits(agent.role)
+            .ok_or_else(|| invalid("env", "no episode: call reset() first"))?;
+        action::uav_override(agent, &lim, action)
+    }
+
     /// Writes `role`'s observation from its own stack (or, `privileged`, its ground-truth
     /// variant) into `obs`, which must have that role's length.
     pub fn observe(&self, role: Role, privileged: bool, obs: &mut [f32]) -> Result<(), TaskError> {
-        check_obs_len(role, obs)?;
+        self.observe_at(role, privileged, ActionLevel::PayloadForce, obs)
+    }
+
+    /// [`EpisodeCore::observe`] for an agent acting at `level`: below `payload_force` the role's
+    /// layout is followed by the flight controller's components
+    /// ([`observation::FLIGHT_LAYOUT`]), from the same stack.
+    pub fn observe_at(
+        &self,
+        role: Role,
+        privileged: bool,
+        level: ActionLevel,
+        obs: &mut [f32],
+    ) -> Result<(), TaskError> {
+        check_obs_len(role, level, obs)?;
         let ep = self.episode()?;
         let lp = &ep.lp;
         let source = match (role, privileged) {
@@ -251,7 +334,29 @@ impl EpisodeCore {
                 Source::FollowerPrivileged(lp.follower_telemetry(), lp.truth())
             }
         };
-        observation::write(source, &ep.consts, obs);
+        let (base, flight) = obs.split_at_mut(role.obs_dim());
+        observation::write(source, &ep.consts, base);
+        if level != ActionLevel::PayloadForce {
+            let agent = {
+                let mut a = self.config.agent.clone();
+                a.role = role;
+                a.action_level = level;
+                a
+            };
+            let own = self
+                .own_command(role, level)
+                .map(|own| action::replace_units(&agent, &ep.limits[role_index(role)], &own));
+            let truth = privileged.then(|| lp.truth());
+            let source = match role {
+                Role::Leader => observation::FlightSource::Leader(lp.leader_telemetry()),
+                Role::Follower => observation::FlightSource::Follower(lp.follower_telemetry()),
+            };
+            let ft = match role {
+                Role::Leader => lp.leader_flight(),
+                Role::Follower => lp.follower_flight(),
+            };
+            observation::write_flight(source, ft, own, truth, flight);
+        }
         Ok(())
     }
 
@@ -308,15 +413,33 @@ impl EpisodeCore {
     }
 }
 
-/// `obs` must hold exactly one observation of `role`.
-pub(crate) fn check_obs_len(role: Role, obs: &[f32]) -> Result<(), TaskError> {
-    if obs.len() != role.obs_dim() {
+/// The row index of `role` (leader 0, follower 1).
+fn role_index(role: Role) -> usize {
+    match role {
+        Role::Leader => 0,
+        Role::Follower => 1,
+    }
+}
+
+/// Length of the observation of `role` acting at `level`.
+pub fn obs_dim_at(role: Role, level: ActionLevel) -> usize {
+    role.obs_dim()
+        + if level == ActionLevel::PayloadForce {
+            0
+        } else {
+            observation::FLIGHT_LAYOUT.len()
+        }
+}
+
+/// `obs` must hold exactly one observation of `role` at `level`.
+pub(crate) fn check_obs_len(role: Role, level: ActionLevel, obs: &[f32]) -> Result<(), TaskError> {
+    let want = obs_dim_at(role, level);
+    if obs.len() != want {
         return Err(invalid(
             "obs",
             format!(
-                "buffer of length {} for an observation of {}",
+                "buffer of length {} for an observation of {want}",
                 obs.len(),
-                role.obs_dim()
             ),
         ));
     }

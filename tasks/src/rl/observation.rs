@@ -20,7 +20,7 @@ use super::role::Role;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_baselines::leader_control::tracking_errors;
 use tandemlift_baselines::reference::RefSample;
-use tandemlift_baselines::stack::{FollowerTelemetry, LeaderTelemetry};
+use tandemlift_baselines::stack::{FlightTelemetry, FollowerTelemetry, LeaderTelemetry};
 use tandemlift_env::GroundTruth;
 
 /// Observations are clipped to [-OBS_LIMIT, OBS_LIMIT].
@@ -153,6 +153,34 @@ observation! {
         force_cmd_x: "N", Scale::By(2.0), "A^", "horizontal force commanded at the last outer step, x";
         force_cmd_y: "N", Scale::By(2.0), "A^", "horizontal force commanded at the last outer step, y";
         valid: "-", Scale::By(1.0), "-", "1 once its UKF has an estimate; 0, with every component 0, before its first update (the reset's observation)";
+    }
+}
+
+observation! {
+    /// What a controller below the payload force needs of its own flight controller, appended to
+    /// the role's observation at the levels `acceleration`, `ctbr` and `rotor_thrusts`: its
+    /// attitude and gyro samples, its own model of its rotor speeds (it has no rotor-speed
+    /// sensor), and its stack's own command at the agent's level. Frame as the role's (B^ or
+    /// A^); `privileged`: the true attitude, body rates and payload frame (the motor model and
+    /// the command stay as computed).
+    FlightObs, FLIGHT_LAYOUT {
+        thrust_axis_x: "-", Scale::By(1.0), "B^", "its body z axis (attitude sample), x";
+        thrust_axis_y: "-", Scale::By(1.0), "B^", "its body z axis, y";
+        thrust_axis_z: "-", Scale::By(1.0), "world z", "its body z axis, z";
+        sin_heading: "-", Scale::By(1.0), "-", "sin of its heading (body x) relative to the frame's x";
+        cos_heading: "-", Scale::By(1.0), "-", "cos of its heading relative to the frame's x";
+        rate_p: "rad/s", Scale::By(5.0), "body", "gyro sample, roll rate p";
+        rate_q: "rad/s", Scale::By(5.0), "body", "gyro sample, pitch rate q";
+        rate_r: "rad/s", Scale::By(5.0), "body", "gyro sample, yaw rate r";
+        rotor_0: "rad/s", Scale::By(1000.0), "-", "its motor model's speed of rotor 0 (front left)";
+        rotor_1: "rad/s", Scale::By(1000.0), "-", "its motor model's speed of rotor 1 (rear left)";
+        rotor_2: "rad/s", Scale::By(1000.0), "-", "its motor model's speed of rotor 2 (rear right)";
+        rotor_3: "rad/s", Scale::By(1000.0), "-", "its motor model's speed of rotor 3 (front right)";
+        own_cmd_0: "-", Scale::By(1.0), "-", "its stack's own command at the agent's level, component 0, in `replace` action units";
+        own_cmd_1: "-", Scale::By(1.0), "-", "its stack's own command, component 1";
+        own_cmd_2: "-", Scale::By(1.0), "-", "its stack's own command, component 2";
+        own_cmd_3: "-", Scale::By(1.0), "-", "its stack's own command, component 3";
+        flight_valid: "-", Scale::By(1.0), "-", "1 once it has an attitude sample and its stack an estimate of the frame; 0, with every flight component 0, before";
     }
 }
 
@@ -373,6 +401,85 @@ pub(crate) fn write(source: Source<'_>, k: &EpisodeConsts, obs: &mut [f32]) {
         Source::LeaderPrivileged(lt, t) => leader_privileged(lt, t, k).write(k, obs),
         Source::FollowerPrivileged(ft, t) => follower_privileged(ft, t, k).write(k, obs),
     }
+    for v in obs.iter_mut() {
+        *v = if v.is_finite() {
+            v.clamp(-OBS_LIMIT, OBS_LIMIT)
+        } else {
+            0.0
+        };
+    }
+}
+
+/// Whose flight controller a [`FLIGHT_LAYOUT`] observation is of: the stack's telemetry gives
+/// the frame (its estimate of the payload heading).
+pub(crate) enum FlightSource<'a> {
+    Leader(&'a LeaderTelemetry),
+    Follower(&'a FollowerTelemetry),
+}
+
+/// Writes the flight components into `obs` ([`FLIGHT_LAYOUT`]'s length): from the stack's own
+/// flight telemetry `ft` and its command `own_cmd` in action units, or with `truth`, the
+/// true attitude, body rates and frame of the role's UAV; zeros until there is an attitude
+/// sample and a frame estimate.
+pub(crate) fn write_flight(
+    source: FlightSource<'_>,
+    ft: &FlightTelemetry,
+    own_cmd: Option<[f64; 4]>,
+    truth: Option<&GroundTruth>,
+    obs: &mut [f32],
+) {
+    obs.fill(0.0);
+    let (estimate, body) = match source {
+        FlightSource::Leader(lt) => (lt.payload.map(|p| p.theta), truth.map(|t| &t.leader)),
+        FlightSource::Follower(ft) => (
+            ft.control.map(|c| c.axis.y.atan2(c.axis.x)),
+            truth.map(|t| &t.follower),
+        ),
+    };
+    let (theta, attitude, rates) = match (truth, body) {
+        (Some(t), Some(b)) => (
+            Some(t.payload_yaw()),
+            Some(b.orientation),
+            Some(b.body_rates()),
+        ),
+        _ => (estimate, ft.attitude, ft.body_rates),
+    };
+    let (Some(theta), Some(q), Some(w)) = (theta, attitude, rates) else {
+        return;
+    };
+    let (x_b, y_b) = frame(theta);
+    let b3 = q * Vector3::z();
+    let b1 = q * Vector3::x();
+    let heading = b1.y.atan2(b1.x) - theta;
+    let c = own_cmd.unwrap_or([0.0; 4]);
+    let w_r = ft.rotor_speeds;
+    let o = FlightObs {
+        thrust_axis_x: b3.dot(&x_b),
+        thrust_axis_y: b3.dot(&y_b),
+        thrust_axis_z: b3.z,
+        sin_heading: heading.sin(),
+        cos_heading: heading.cos(),
+        rate_p: w.x,
+        rate_q: w.y,
+        rate_r: w.z,
+        rotor_0: w_r[0],
+        rotor_1: w_r[1],
+        rotor_2: w_r[2],
+        rotor_3: w_r[3],
+        own_cmd_0: c[0],
+        own_cmd_1: c[1],
+        own_cmd_2: c[2],
+        own_cmd_3: c[3],
+        flight_valid: 1.0,
+    };
+    let k = EpisodeConsts {
+        half_weight: 0.0,
+        cable_leader: 1.0,
+        cable_follower: 1.0,
+        z_leader: 0.0,
+        z_follower: 0.0,
+    };
+    o.write(&k, obs);
     for v in obs.iter_mut() {
         *v = if v.is_finite() {
             v.clamp(-OBS_LIMIT, OBS_LIMIT)

@@ -10,14 +10,12 @@
 //! limit ([`EpisodeCore::advance`]). The global state ([`EpisodeCore::write_state`]: ground truth
 //! in both roles' layouts) is for centralised critics while training; no actor reads it.
 
-use super::action;
-use super::config::{ActionMode, EnvConfig, Keyword, KeywordValue, Role};
+use super::config::{ActionLevel, ActionMode, Agent, EnvConfig, Keyword, KeywordValue, Role};
 use super::ending::Ending;
 use super::env::{Agents, Env, RowOut, SHARED_INFO_DIM};
-use super::episode::{EpisodeCore, TEAM_OBS_DIM};
+use super::episode::EpisodeCore;
 use super::reward::RewardTerms;
 use crate::error::TaskError;
-use tandemlift_baselines::stack::ForceOverride;
 
 /// The agents, in the order of rows, actions and rewards.
 pub const AGENTS: [Role; 2] = [Role::Leader, Role::Follower];
@@ -44,7 +42,10 @@ pub const TEAM_INFO_KEYS: [&str; TEAM_INFO_DIM] = [
 ];
 
 /// Everything that fixes a team environment: the keywords shared with the single-agent
-/// environments and one action mode per agent.
+/// environments and one action mode and level per agent. The team steps at the shorter of its
+/// agents' control periods (`action_repeat` counts those): with a `ctbr` follower and a
+/// `payload_force` leader a step is `action_repeat` inner periods, and the leader's force is
+/// read at the outer steps that fall in it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TeamConfig {
     /// World, disturbance, timing, bounds, gains... (`role`, `action_mode` and `privileged`
@@ -52,6 +53,8 @@ pub struct TeamConfig {
     pub shared: EnvConfig,
     pub leader_mode: ActionMode,
     pub follower_mode: ActionMode,
+    pub leader_level: ActionLevel,
+    pub follower_level: ActionLevel,
 }
 
 impl Default for TeamConfig {
@@ -65,21 +68,23 @@ impl Default for TeamConfig {
             shared: EnvConfig::new(Role::Leader),
             leader_mode: ActionMode::Residual,
             follower_mode: ActionMode::Residual,
+            leader_level: ActionLevel::PayloadForce,
+            follower_level: ActionLevel::PayloadForce,
         }
     }
 }
 
 /// Keywords of the single-agent environments a team environment does not take.
-const NOT_TEAM_KEYWORDS: [&str; 2] = ["action_mode", "privileged"];
+const NOT_TEAM_KEYWORDS: [&str; 3] = ["action_mode", "action_level", "privileged"];
 
 impl TeamConfig {
     /// The single-agent configuration `role`'s agent acts by.
     pub fn role_config(&self, role: Role) -> EnvConfig {
         let mut c = self.shared.clone();
         c.agent.role = role;
-        c.agent.action_mode = match role {
-            Role::Leader => self.leader_mode,
-            Role::Follower => self.follower_mode,
+        (c.agent.action_mode, c.agent.action_level) = match role {
+            Role::Leader => (self.leader_mode, self.leader_level),
+            Role::Follower => (self.follower_mode, self.follower_level),
         };
         c.agent.privileged = false;
         c
@@ -99,6 +104,18 @@ impl TeamConfig {
                 name: "follower_action_mode",
                 value: KeywordValue::Str(self.follower_mode.name().into()),
                 doc: "the follower's action mode: `residual` or `replace`",
+            },
+            Keyword {
+                name: "leader_action_level",
+                value: KeywordValue::Str(self.leader_level.name().into()),
+                doc: "where the leader's action enters its stack: `payload_force`, \
+                      `acceleration`, `ctbr` or `rotor_thrusts` (as `action_level` of the \
+                      single-agent envs)",
+            },
+            Keyword {
+                name: "follower_action_level",
+                value: KeywordValue::Str(self.follower_level.name().into()),
+                doc: "where the follower's action enters its stack (as `leader_action_level`)",
             },
         ];
         for mut k in self.shared.keywords() {
@@ -128,11 +145,17 @@ impl TeamConfig {
             ("follower_action_mode", KeywordValue::Str(s)) => {
                 self.follower_mode = ActionMode::parse(&s).map_err(|e| rename(e, name))?
             }
+            ("leader_action_level", KeywordValue::Str(s)) => {
+                self.leader_level = ActionLevel::parse(&s).map_err(|e| rename(e, name))?
+            }
+            ("follower_action_level", KeywordValue::Str(s)) => {
+                self.follower_level = ActionLevel::parse(&s).map_err(|e| rename(e, name))?
+            }
             (n, _) if NOT_TEAM_KEYWORDS.contains(&n) => {
                 return Err(TaskError::invalid(
                     n,
                     "not a keyword of the team environment (each agent has its own action mode \
-                     and observes through its own stack)",
+                     and level and observes through its own stack)",
                 ))
             }
             (n, v) => self.shared.set_keyword(n, v)?,
@@ -156,7 +179,8 @@ pub struct TeamStep {
     pub rewards: [f64; 2],
     /// Whether and why the episode ended (for both agents).
     pub ending: Ending,
-    pub info: [f64; TEAM_INFO_DIM],
+    /// [`Env::info_keys`] (at `payload_force`, [`TEAM_INFO_KEYS`]).
+    pub info: Vec<f64>,
 }
 
 /// The agents of the team environment: both UAVs learned, each with its own action
@@ -169,36 +193,21 @@ pub struct Team {
 impl Agents for Team {
     type Config = TeamConfig;
     const COUNT: usize = 2;
-    const INFO_DIM: usize = TEAM_INFO_DIM;
 
     fn split(config: &TeamConfig) -> (EnvConfig, Self) {
         let roles = AGENTS.map(|r| config.role_config(r));
-        (config.shared.clone(), Team { roles })
+        let mut shared = config.shared.clone();
+        // The episode steps at the shorter control period of the two agents.
+        shared.agent.action_level = if roles.iter().any(|c| c.agent.action_level.inner()) {
+            ActionLevel::Ctbr
+        } else {
+            ActionLevel::PayloadForce
+        };
+        (shared, Team { roles })
     }
 
-    fn obs_dim(&self, _: &EpisodeCore) -> usize {
-        TEAM_OBS_DIM
-    }
-
-    fn check_obs(&self, _: &EpisodeCore, obs: &[f32]) -> Result<(), TaskError> {
-        check_row(obs)
-    }
-
-    fn observe(&self, core: &EpisodeCore, obs: &mut [f32]) -> Result<(), TaskError> {
-        let (leader, follower) = obs.split_at_mut(Role::Leader.obs_dim());
-        core.observe(Role::Leader, false, leader)?;
-        core.observe(Role::Follower, false, follower)
-    }
-
-    fn overrides(
-        &self,
-        _: &EpisodeCore,
-        actions: &[Option<[f32; 2]>],
-    ) -> Result<(ForceOverride, ForceOverride), TaskError> {
-        Ok((
-            action::force_override(&self.roles[0], actions[0])?,
-            action::force_override(&self.roles[1], actions[1])?,
-        ))
+    fn agent<'a>(&'a self, _: &'a EpisodeCore, j: usize) -> &'a Agent {
+        &self.roles[j].agent
     }
 
     fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]) {
@@ -207,15 +216,6 @@ impl Agents for Team {
         } else {
             AGENTS.map(|r| terms.reward(r, false))
         });
-    }
-
-    fn baseline_actions(&self, core: &EpisodeCore, out: &mut [f64]) {
-        for (c, pair) in self.roles.iter().zip(out.chunks_exact_mut(2)) {
-            pair.copy_from_slice(&action::baseline_action(
-                c,
-                core.baseline_force(c.agent.role),
-            ));
-        }
     }
 }
 
@@ -229,12 +229,8 @@ impl TeamEnv {
     }
 
     /// Starts an episode ([`EpisodeCore::reset`]); writes both observations (leader's first).
-    pub fn reset(
-        &mut self,
-        seed: Option<u64>,
-        obs: &mut [f32],
-    ) -> Result<[f64; TEAM_INFO_DIM], TaskError> {
-        let mut info = [0.0; TEAM_INFO_DIM];
+    pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<Vec<f64>, TaskError> {
+        let mut info = vec![0.0; self.info_dim()];
         self.reset_row(seed, obs, &mut info)?;
         Ok(info)
     }
@@ -243,10 +239,10 @@ impl TeamEnv {
     /// Writes both observations.
     pub fn step(
         &mut self,
-        actions: [Option<[f32; 2]>; 2],
+        actions: [Option<&[f32]>; 2],
         obs: &mut [f32],
     ) -> Result<TeamStep, TaskError> {
-        let (mut rewards, mut info) = ([0.0; 2], [0.0; TEAM_INFO_DIM]);
+        let (mut rewards, mut info) = ([0.0; 2], vec![0.0; self.info_dim()]);
         let row = RowOut {
             obs,
             rewards: &mut rewards,
@@ -260,33 +256,19 @@ impl TeamEnv {
         })
     }
 
-    /// Each agent's baseline action of the last outer step, leader first.
-    pub fn baseline_actions(&self) -> [f64; 4] {
-        let mut out = [0.0; 4];
+    /// Each agent's baseline action of its last control period, leader first.
+    pub fn baseline_actions(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.action_dim()];
         self.write_baseline_actions(&mut out);
         out
     }
 
-    /// The instant's info, in the order of [`TEAM_INFO_KEYS`].
-    pub fn info(&self) -> [f64; TEAM_INFO_DIM] {
-        let mut info = [0.0; TEAM_INFO_DIM];
+    /// The instant's info, in the order of [`Env::info_keys`].
+    pub fn info(&self) -> Vec<f64> {
+        let mut info = vec![0.0; self.info_dim()];
         self.info_row(&mut info);
         info
     }
-}
-
-fn check_row(obs: &[f32]) -> Result<(), TaskError> {
-    if obs.len() != TEAM_OBS_DIM {
-        return Err(TaskError::invalid(
-            "obs",
-            format!(
-                "buffer of length {} for the team's observations of {TEAM_OBS_DIM} (leader's, \
-                 then follower's)",
-                obs.len()
-            ),
-        ));
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -295,6 +277,7 @@ mod tests {
     use crate::rl::batch::{on_threads, Autoreset, StepOutput, TeamBatch};
     use crate::rl::ending::EndReason;
     use crate::rl::env::TandemEnv;
+    use crate::rl::episode::TEAM_OBS_DIM;
     use nalgebra::Vector2;
 
     const LEADER_DIM: usize = 24;
@@ -339,9 +322,9 @@ mod tests {
             for k in 0..6 {
                 let a = actions(k)[agent];
                 let mut both = [None, None];
-                both[agent] = Some(a);
+                both[agent] = Some(&a[..]);
                 let t = team.step(both, &mut row).unwrap();
-                let s = single.step(Some(a), &mut obs).unwrap();
+                let s = single.step(Some(&a), &mut obs).unwrap();
                 assert_eq!(part(&row), obs, "{role:?} step {k}");
                 assert_eq!(t.rewards[agent], s.reward);
                 assert_eq!(t.info[..SHARED_INFO_DIM], s.info.values[..SHARED_INFO_DIM]);
@@ -393,7 +376,12 @@ mod tests {
                 if changed && k >= at {
                     a[0] = leader_action.or(a[0]);
                 }
-                team.step(a, &mut row).unwrap();
+                let [l, f] = &a;
+                team.step(
+                    [l.as_ref().map(|v| &v[..]), f.as_ref().map(|v| &v[..])],
+                    &mut row,
+                )
+                .unwrap();
                 leader.push(row[..LEADER_DIM].to_vec());
                 follower.push(row[LEADER_DIM..].to_vec());
             }
@@ -472,7 +460,10 @@ mod tests {
         for (k, (obs, rewards, states, _)) in one.iter().enumerate().take(4) {
             let a = actions(k);
             let s = e
-                .step([Some(a[0]), (k % 2 != 0).then_some(a[1])], &mut row)
+                .step(
+                    [Some(&a[0][..]), (k % 2 != 0).then_some(&a[1][..])],
+                    &mut row,
+                )
                 .unwrap();
             e.core().write_state(&mut state).unwrap();
             assert_eq!(obs[range.clone()], row[..], "step {k}");
@@ -538,7 +529,9 @@ mod tests {
         zero.reset(Some(3), &mut a).unwrap();
         base.reset(Some(3), &mut b).unwrap();
         for k in 0..10 {
-            let s = zero.step([Some([0.0; 2]), Some([0.0; 2])], &mut a).unwrap();
+            let s = zero
+                .step([Some(&[0.0; 2]), Some(&[0.0; 2])], &mut a)
+                .unwrap();
             base.step([None, None], &mut b).unwrap();
             assert_eq!(a, b, "step {k}");
             if s.ending.ended() {
@@ -566,5 +559,112 @@ mod tests {
                 break;
             }
         }
+    }
+
+    /// Actions of `dim` components for step `k`, agent `j`, in [-0.5, 0.5] about the middle of
+    /// the range (below `payload_force` in `replace` mode the middle of [0, f_max] and of
+    /// [0, 4 f_max] is about 1.3 times hover).
+    fn level_action(dim: usize, j: usize, k: usize) -> Vec<f32> {
+        (0..dim)
+            .map(|i| 0.5 * ((i + 5 * j + 3 * k) as f32 * 0.37).sin() - 0.3)
+            .collect()
+    }
+
+    /// The follower's and the leader's observations, per step, of two team episodes of one seed
+    /// and the same actions, the second one's leader given a new reference (and, with
+    /// `leader_action`, that action) from step `at` on.
+    fn level_views(
+        c: &TeamConfig,
+        at: usize,
+        steps: usize,
+        leader_action: Option<&[f32]>,
+    ) -> [Views; 2] {
+        [false, true].map(|changed| {
+            let mut team = TeamEnv::new(c, 0).unwrap();
+            let dims = team.action_dims();
+            let leader_dim = crate::rl::episode::obs_dim_at(Role::Leader, c.leader_level);
+            let mut row = vec![0.0; team.obs_dim()];
+            team.reset(Some(2), &mut row).unwrap();
+            let (mut leader, mut follower) = (vec![], vec![]);
+            for k in 0..steps {
+                let mut a = [level_action(dims[0], 0, k), level_action(dims[1], 1, k)];
+                if changed && k == at {
+                    let waypoints = [Vector2::new(3.0, -2.0), Vector2::new(6.0, 1.0)];
+                    team.core_mut()
+                        .schedule_leader_reference(None, &waypoints, &[2.0, 2.0])
+                        .unwrap();
+                }
+                if let (true, Some(l)) = (changed && k >= at, leader_action) {
+                    a[0] = l.to_vec();
+                }
+                team.step([Some(&a[0]), Some(&a[1])], &mut row).unwrap();
+                leader.push(row[..leader_dim].to_vec());
+                follower.push(row[leader_dim..].to_vec());
+            }
+            (leader, follower)
+        })
+    }
+
+    #[test]
+    fn at_every_level_the_follower_hears_of_the_leader_only_through_the_payload() {
+        for leader_level in ActionLevel::ALL {
+            for follower_level in ActionLevel::ALL {
+                let mut c = config(1.0);
+                c.leader_level = leader_level;
+                c.follower_level = follower_level;
+                c.shared.agent.action_repeat = 1;
+                let levels = format!("{leader_level:?} leader, {follower_level:?} follower");
+                // A new reference with the same (replace) commands changes nothing physical.
+                let at = 6;
+                let [(l0, f0), (l1, f1)] = level_views(&c, at, at + 8, None);
+                assert_eq!(f0, f1, "{levels}");
+                assert!((at..at + 8).any(|k| l0[k] != l1[k]), "{levels}");
+                // A new leader command reaches the follower through the cables, not in the step.
+                let dim = leader_level.dim();
+                let other = vec![0.6; dim];
+                let steps = at + 40;
+                let [(_, f0), (_, f1)] = level_views(&c, at, steps, Some(&other));
+                assert_eq!(f0[..=at], f1[..=at], "{levels}: nothing in the step itself");
+                assert_ne!(
+                    f0[steps - 1],
+                    f1[steps - 1],
+                    "{levels}: the payload carries it"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_ctbr_follower_beside_a_payload_force_leader_steps_at_the_inner_period() {
+        let mut c = TeamConfig {
+            follower_level: ActionLevel::Ctbr,
+            ..TeamConfig::default()
+        };
+        c.shared.max_episode_seconds = Some(0.3);
+        c.shared.record_trace = true;
+        let mut team = TeamEnv::new(&c, 0).unwrap();
+        assert_eq!(team.action_dims(), vec![2, 4]);
+        assert!((team.core().step_seconds().unwrap() - 0.01).abs() < 1e-12);
+        let keys = team.info_keys();
+        assert_eq!(keys[SHARED_INFO_DIM], "baseline_action_leader_x");
+        assert_eq!(keys[SHARED_INFO_DIM + 2], "baseline_action_follower_thrust");
+        let mut row = vec![0.0; team.obs_dim()];
+        team.reset(Some(4), &mut row).unwrap();
+        // Zero residuals at both levels fly the baseline bit for bit.
+        loop {
+            let s = team
+                .step([Some(&[0.0; 2]), Some(&[0.0; 4])], &mut row)
+                .unwrap();
+            assert_eq!(s.info.len(), keys.len());
+            if s.ending.ended() {
+                assert!(s.ending.truncated);
+                break;
+            }
+        }
+        let spec = crate::scenarios::by_name("figure8").unwrap();
+        let mut reference = crate::closed_loop::ClosedLoop::new(&spec, 4).unwrap();
+        reference.advance(0.3).unwrap();
+        let lp = team.core().closed_loop().unwrap();
+        assert_eq!(lp.trace().rows, reference.trace().rows);
     }
 }
