@@ -1,6 +1,7 @@
 """Writes the numbers the docs quote from the Rust core into the docs, between marker comments.
 
-The reward terms (``tasks/src/rl/reward.rs``) into ``README.md``, and the failure-limit defaults
+The reward terms (``tasks/src/rl/reward.rs``) and the action levels' ranges
+(``tasks/src/rl/action.rs``) into ``README.md``, and the failure-limit defaults
 (``tasks/src/scenarios/mod.rs``, ``FailureLimits``) into ``tasks/scenarios/README.md``: each
 block sits between ``<!-- generated: NAME -->`` and ``<!-- end: NAME -->`` and is rewritten
 from ``tandemlift._core``. ``--check`` writes nothing and exits 1 naming every block that is out
@@ -18,7 +19,7 @@ import sys
 from pathlib import Path
 
 from tandemlift import _core
-from tandemlift.envs._docs import REWARD_MEANINGS, number, table
+from tandemlift.envs._docs import REWARD_MEANINGS, level_table, number, table
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -55,6 +56,7 @@ def failure_limits_table() -> str:
 #: (file, block name, its text).
 BLOCKS = [
     ("README.md", "reward-terms", reward_table),
+    ("README.md", "action-levels", level_table),
     ("tasks/scenarios/README.md", "failure-limits", failure_limits_table),
 ]
 

@@ -288,6 +288,53 @@ fn observation_layout<'py>(
     Ok(out)
 }
 
+/// Every action level with the defaults' ranges on the default UAV (the RotorS hummingbird): dicts
+/// with `name`, `inner` (whether it steps at the inner period), `period` (one control period of
+/// the default timing [s]) and `components`, each a dict with `name`, `unit` and the physical
+/// values -1 and 1 stand for in `replace` (`replace_low`, `replace_high`) and `residual` mode
+/// (`residual_low`, `residual_high`). At `payload_force` the ranges are the follower's.
+#[pyfunction]
+fn action_levels<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+    use tandemlift_tasks::rl::action::{ranges, UavLimits};
+    use tandemlift_tasks::rl::config::ActionMode;
+    let lim = UavLimits {
+        max_rotor_thrust: tandemlift_env::QuadParams::default().max_rotor_thrust(),
+    };
+    let timing = tandemlift_tasks::scenarios::Timing::default();
+    let dt = tandemlift_env::PlantConfig::default().dt;
+    let out = PyList::empty(py);
+    for level in ActionLevel::ALL {
+        let mut agent = tandemlift_tasks::rl::Agent::new(Role::Follower);
+        agent.action_level = level;
+        let replace = ranges(&agent, &lim);
+        agent.action_mode = ActionMode::Residual;
+        let residual = ranges(&agent, &lim);
+        let d = PyDict::new(py);
+        d.set_item("name", level.name())?;
+        d.set_item("inner", level.inner())?;
+        let steps = if level.inner() {
+            timing.inner_steps
+        } else {
+            timing.outer_steps
+        };
+        d.set_item("period", dt * steps as f64)?;
+        let comps = PyList::empty(py);
+        for (k, (c, u)) in level.components().iter().zip(level.units()).enumerate() {
+            let e = PyDict::new(py);
+            e.set_item("name", *c)?;
+            e.set_item("unit", *u)?;
+            e.set_item("replace_low", replace[k].0)?;
+            e.set_item("replace_high", replace[k].1)?;
+            e.set_item("residual_low", residual[k].0)?;
+            e.set_item("residual_high", residual[k].1)?;
+            comps.append(e)?;
+        }
+        d.set_item("components", comps)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
 /// Why an episode ends, in code order: dicts with `code` (the `end_reason` info value), `name`,
 /// `outcome` (`running`, `truncated` or `terminated`) and `meaning`.
 #[pyfunction]
@@ -351,6 +398,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(team_env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(action_levels, m)?)?;
     m.add_function(wrap_pyfunction!(end_reasons, m)?)?;
     m.add_function(wrap_pyfunction!(reward_terms, m)?)?;
     m.add_function(wrap_pyfunction!(random_ranges, m)?)?;

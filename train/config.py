@@ -150,8 +150,16 @@ class EnvConfig(_Table):
     reset's seed)"""
     action_mode: Literal["replace", "residual"] = "replace"
     """`replace` (the action is the force) or `residual` (added to the baseline's force)"""
+    action_level: Literal["payload_force", "acceleration", "ctbr", "rotor_thrusts"] = (
+        "payload_force"
+    )
+    """where the action enters the UAV's stack: `payload_force` (the horizontal force on the
+    payload, 2 numbers), `acceleration` (thrust-vector acceleration and yaw rate into the
+    geometric controller), `ctbr` (collective thrust and body rates into the body-rate law) or
+    `rotor_thrusts` (four rotor thrusts into the motors)"""
     action_repeat: int = 5
-    """outer periods (10 ms each) per step, 1..=10000"""
+    """control periods of the action level per step, 1..=10000: outer periods (10 ms) for
+    `payload_force` and `acceleration`, inner periods (2 ms) for `ctbr` and `rotor_thrusts`"""
     max_episode_seconds: float | None = None
     """truncate after this much simulated time [s]; None: the scenario's end"""
     team_reward: bool = False

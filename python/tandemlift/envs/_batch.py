@@ -74,8 +74,9 @@ def check_actions(actions: Any, shape: tuple[int, ...], n: int) -> tuple[np.ndar
     """``actions`` of ``shape`` ((d,) for the single env, (n, d) for a batch, d the action
     level's length) as (n, d) float32, and whether they stand for the baseline. Dtype and
     shape are checked here; finite values are clipped into [-1, 1] before the cast to float32
-    (so a finite float64 beyond float32's range stays finite); NaN and inf go on unchanged to the Rust core's scan, which raises the
-    ``InvalidArgumentError`` (a ``ValueError``) naming the entry."""
+    (so a finite float64 beyond float32's range stays finite); NaN and inf go on unchanged to
+    the Rust core's scan, which raises the ``InvalidArgumentError`` (a ``ValueError``) naming
+    the entry."""
     baseline = isinstance(actions, BaselineAction)
     if (
         type(actions) is np.ndarray

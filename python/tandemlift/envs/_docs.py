@@ -44,6 +44,17 @@ def observation_table(role: str) -> str:
     return table(["Num", "Name", "Meaning", "Unit", "Scale", "Frame"], rows)
 
 
+def flight_table() -> str:
+    """Num / Name / Meaning / Unit / Scale / Frame of the flight components below the payload
+    force, numbered from 0 after the role's own."""
+    base = len(_keywords.observation_layout("follower"))
+    rows = [
+        (f"+{i}", f"`{c['name']}`", c["meaning"], c["unit"], c["scale"], c["frame"])
+        for i, c in enumerate(_keywords.observation_layout("follower", "ctbr")[base:])
+    ]
+    return table(["Num", "Name", "Meaning", "Unit", "Scale", "Frame"], rows)
+
+
 #: The parameters of the env classes that are not env keywords (Python's own).
 PYTHON_PARAMETERS = {
     "num_envs": "sub-environments in the batch (an int, at least 1)",
@@ -78,6 +89,67 @@ def arguments_table(cls: type) -> str:
     return table(["Parameter", "Type", "Default", "Description"], rows)
 
 
+#: How each level below the payload force enters the stack, and why its period fits.
+LEVEL_MEANINGS = {
+    "acceleration": "the thrust vector's acceleration a = f / m - g e3 (x, y along the UAV's "
+    "payload-frame estimate, z world) and the yaw rate of the heading psi_d, into the "
+    "geometric controller (eqs 53-57); read at the outer step, where the paper's cable loop "
+    "sets its own, 10x faster than the attitude loop (w_n = 10 rad/s)",
+    "ctbr": "collective thrust and body rates, tracked by the geometric controller's own rate "
+    "law M = -k_W (W - W_c) + W x J W (time constant J / k_W = 70 ms roll and pitch); every "
+    "inner period, the rate the stack's attitude loop runs at, 6x shorter than the motors' "
+    "12.5 ms",
+    "rotor_thrusts": "the four rotor thrusts (rotor order of env/src/rotor.rs), sent as speed "
+    "commands w = sqrt(f / k) into the first-order motors (12.5 ms up, 25 ms down), nothing in "
+    "between; every inner period",
+}
+
+
+def level_table() -> str:
+    """Level / Period / Component / `replace` / `residual` of every level below the payload
+    force, from ``_core.action_levels()`` (the defaults, the hummingbird's rotor limit)."""
+    rows = []
+    for lv in _core.action_levels():
+        if lv["name"] == "payload_force":
+            continue
+        for i, c in enumerate(lv["components"]):
+            rows.append(
+                (
+                    f"`{lv['name']}`" if i == 0 else "",
+                    f"{number(lv['period'] * 1e3)} ms" if i == 0 else "",
+                    f"`{c['name']}` [{c['unit']}]",
+                    f"[{number(c['replace_low'])}, {number(c['replace_high'])}]",
+                    f"+-{number(c['residual_high'])}",
+                )
+            )
+    return table(["Level", "Period", "Component", "`replace`", "`residual`"], rows)
+
+
+def _action_levels() -> str:
+    meanings = "\n".join(
+        textwrap.fill(f"- `{k}`: {v}.", width=96, subsequent_indent="  ")
+        for k, v in LEVEL_MEANINGS.items()
+    )
+    return f"""\
+### Action levels
+`action_level` chooses where the action enters the UAV's stack. `payload_force` (the default) is
+the action above. Below it the action has 4 components, each affine from [-1, 1] onto the range
+below in `replace` mode; in `residual` mode it is added to the stack's own command at that level,
++-`level_residual_fraction` (0.1) times half the `replace` range. The step is `action_repeat`
+control periods of the level; the rest of the stack runs as in the baseline:
+{meanings}
+
+{level_table()}
+
+Ranges from `accel_bound`, `rate_bound`, `yaw_rate_bound` and the UAV's rotor limit
+f_max = k w_max^2 (here the hummingbird's); `info["action_low"]`, `info["action_high"]` give the
+env's own, in physical units. `info["baseline_action"]` is the stack's own command of the last
+control period at the agent's level, in `replace` action units (zeros in `residual` mode, where
+a zero action flies the baseline bit for bit); fed back as the action it flies within millimetres
+of the baseline (one period late, through float32). Until the stack has its first estimate
+(acceleration) or attitude sample (the others), it hovers."""
+
+
 def _action_space() -> str:
     d = _keywords.DEFAULTS
     x0, x1, y0, y1 = d["leader_bounds"]
@@ -92,13 +164,16 @@ def _action_space() -> str:
         ("follower", f"F_x, F_y in [-{fb}, {fb}] N (`follower_bound`)", residual),
     ]
     return f"""\
-The action space is a `Box(-1, 1, (2,), float32)`; actions are clipped into the box. An action
+The action space is a `Box(-1, 1, (2,), float32)` at the default `action_level='payload_force'`
+(`(4,)` below it, see Action levels); actions are clipped into the box. An action
 is the learned UAV's desired horizontal cable force on the payload, in its own estimate of the
 payload frame (the leader: UKF 2's x^B; the follower: its axis estimate), held over the step
 (`action_repeat` outer periods of 10 ms). What it means depends on `action_mode` (the ranges
 are the keywords' defaults):
 
 {table(["Role", "`action_mode='replace'`", "`action_mode='residual'`"], rows)}
+
+{_action_levels()}
 
 ### The baseline as a policy
 `tandemlift.envs.baseline_policy(env)` returns `obs -> action`; its actions are
@@ -109,9 +184,10 @@ mode); the force the baseline will compute at the next outer step cannot be know
 runs, so executing those numbers as a plain array would only approximate the baseline.
 
 ### Bad actions
-An action of the wrong shape raises `ValueError` (the single env takes `(2,)` only, the vector
-and SB3 envs `(N, 2)` only); of a non-floating dtype, `TypeError`; with NaN or inf, `ValueError`
-(the Rust core's `InvalidArgumentError`, naming the entry). Finite actions of any float dtype
+An action of the wrong shape raises `ValueError` (the single env takes `(d,)` only, the vector
+and SB3 envs `(N, d)` only, d = 2 at `payload_force`, 4 below); of a non-floating dtype,
+`TypeError`; with NaN or inf, `ValueError` (the Rust core's `InvalidArgumentError`, naming the
+entry). Finite actions of any float dtype
 outside the box are clipped, not refused: in their own dtype, before the cast to float32, so
 `1e300` in float64 is 1, not inf. See `docs/ROBUSTNESS.md`."""
 
@@ -143,7 +219,14 @@ column is the env's `obs_names`. Both tables come from `_core.observation_layout
 {observation_table("leader")}
 
 ### Follower (`TandemLift/Follower-v0`)
-{observation_table("follower")}"""
+{observation_table("follower")}
+
+### Below `payload_force`: the flight controller's components
+At `action_level` `acceleration`, `ctbr` or `rotor_thrusts` the role's vector is followed by
+these, from the same UAV's flight controller (its attitude and gyro samples, its own model of
+its rotor speeds: it has no rotor-speed sensor), numbered after the role's last:
+
+{flight_table()}"""
 
 
 #: What each reward term weighs, in words (its numbers come from ``_core.reward_terms()``).
@@ -274,7 +357,8 @@ def _version_history() -> str:
   (a value of the wrong type, such as `privileged="no"`, is a `TypeError` instead of being
   converted); `info["end_reason"]` (a code at every step) in place of the text
   `info["reason"]` at an episode's end, whose words moved to `end_message`; envs that pickle
-  as their constructor's arguments."""
+  as their constructor's arguments; the keyword `action_level` (default `payload_force`, the
+  v0 action) and the levels below it."""
 
 
 _PLACEHOLDER = re.compile(r"^([ \t]*)\{(\w+)\}[ \t]*$", re.MULTILINE)
