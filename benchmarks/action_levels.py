@@ -3,11 +3,12 @@
 For each ``action_level`` (``payload_force``, ``acceleration``, ``ctbr``, ``rotor_thrusts``) a
 native vector env of the follower (``residual`` mode, random actions in [-1, 1], the default
 ``action_repeat``: 5 periods of the level, so 50 ms per step at the outer levels and 10 ms at the
-inner ones) is stepped for ``--seconds``; each figure is the median of ``--trials``. The machines
-are shared, so each row also gives its simulated seconds per second as a ratio to
+inner ones) is stepped for ``--seconds``; each figure is the median of ``--trials``. Random
+residuals end some episodes early (and their resets cost time); ``--zeros`` flies the baseline.
+The machines are shared, so each row also gives its simulated seconds per second as a ratio to
 ``payload_force``'s measured in the same run: the levels below it add the flight controller's
 override and, at the inner levels, five times as many batch calls per simulated second.
-Run: ``python benchmarks/action_levels.py [--envs 64] [--seconds 3] [--trials 3]``.
+Run: ``python benchmarks/action_levels.py [--envs 64] [--seconds 3] [--trials 3] [--zeros]``.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ import tandemlift  # noqa: F401  (registers the ids)
 LEVELS = ("payload_force", "acceleration", "ctbr", "rotor_thrusts")
 
 
-def measure(level: str, num_envs: int, seconds: float) -> tuple[float, float]:
-    """(env-steps/s, simulated s/s) of one run."""
+def measure(level: str, num_envs: int, seconds: float, zeros: bool) -> tuple[float, float]:
+    """(env-steps/s, simulated s/s) of one run; ``zeros``: zero residuals (the baseline)."""
     vec = gym.make_vec(
         "TandemLift/Follower-v0",
         num_envs=num_envs,
@@ -40,6 +41,8 @@ def measure(level: str, num_envs: int, seconds: float) -> tuple[float, float]:
     rng = np.random.default_rng(0)
     dim = vec.single_action_space.shape[0]
     acts = rng.uniform(-1, 1, (64, num_envs, dim)).astype(np.float32)
+    if zeros:
+        acts[:] = 0.0
     steps = 0
     start = time.perf_counter()
     while time.perf_counter() - start < seconds:
@@ -56,13 +59,16 @@ def main() -> None:
     ap.add_argument("--envs", type=int, default=64)
     ap.add_argument("--seconds", type=float, default=3.0, help="wall time per measurement")
     ap.add_argument("--trials", type=int, default=3, help="measurements per row (median)")
+    ap.add_argument(
+        "--zeros", action="store_true", help="zero residuals (no episode ends early, no resets)"
+    )
     args = ap.parse_args()
     threads = os.environ.get("RAYON_NUM_THREADS", f"default ({os.cpu_count()} cores)")
     print(f"TandemLift/Follower-v0, residual, random, {args.envs} envs, threads: {threads}")
     print(f"{'level':>14} {'step [ms]':>9} {'env-steps/s':>12} {'sim-s/s':>9} {'x force':>8}")
     base = None
     for level in LEVELS:
-        runs = [measure(level, args.envs, args.seconds) for _ in range(args.trials)]
+        runs = [measure(level, args.envs, args.seconds, args.zeros) for _ in range(args.trials)]
         rate = statistics.median(r[0] for r in runs)
         sim = statistics.median(r[1] for r in runs)
         base = sim if base is None else base

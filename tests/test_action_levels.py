@@ -51,6 +51,13 @@ def test_a_ctbr_follower_flies_beside_a_payload_force_leader():
     # The team's default mode is residual: 0.1 of half of each replace range, and +-1 N.
     np.testing.assert_allclose(infos["leader"]["action_high"], [1.0, 1.0])
     np.testing.assert_allclose(infos["follower"]["action_high"], [0.2 * F_MAX, 0.7, 0.7, 0.2])
+    assert "baseline_command" not in infos["leader"]
+    for _ in range(3):
+        *_, infos = env.step(
+            {"leader": np.zeros(2, np.float32), "follower": np.zeros(4, np.float32)}
+        )
+    # The follower's own collective thrust: about its weight and half the payload's, ~9.1 N.
+    assert 7.0 < infos["follower"]["baseline_command"][0] < 11.0
 
 
 @pytest.mark.parametrize(
@@ -73,6 +80,15 @@ def test_each_levels_ranges_are_in_info_in_physical_units(level, low, high):
     np.testing.assert_allclose(info["action_low"], -0.1 * half)
     names = env.unwrapped.obs_names
     assert len(names) == env.observation_space.shape[0] and names[-1] == "flight_valid"
+    # Replace mode: baseline_action is baseline_command in action units (clipped into the range:
+    # at the start the stack turns its heading to 0 faster than yaw_rate_bound).
+    for _ in range(3):
+        *_, info = env.step(np.zeros(4, np.float32))
+    back = info["action_low"] + (info["baseline_action"] + 1) / 2 * (
+        info["action_high"] - info["action_low"]
+    )
+    clipped = np.clip(info["baseline_command"], info["action_low"], info["action_high"])
+    np.testing.assert_allclose(back, clipped, rtol=1e-5, atol=1e-5)
     # payload_force keeps its info keys.
     _, info = gym.make(IDS["follower"], **SHORT).reset(seed=0)
     assert "action_low" not in info and info["baseline_action"].shape == (2,)

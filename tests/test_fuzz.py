@@ -288,6 +288,8 @@ GOOD_TEXT = [
     "noise3",
     "replace",
     "residual",
+    "ctbr",
+    "rotor_thrusts",
     *_core.gain_set_names(),
     "rgb_array",
     "/nonexistent/file.toml",
@@ -321,6 +323,7 @@ GOOD_VALUES = {
     ),
     "random_ranges": st.sampled_from([None, "scenarios/ranges/default.toml"]),
     "action_mode": st.sampled_from(["replace", "residual"]),
+    "action_level": st.sampled_from(["payload_force", "acceleration", "ctbr", "rotor_thrusts"]),
     "action_repeat": st.integers(1, 10),
     "privileged": st.booleans(),
     "team_reward": st.booleans(),
@@ -331,6 +334,10 @@ GOOD_VALUES = {
     ),
     "follower_bound": st.floats(0.1, 4.0),
     "residual_bound": st.floats(0.1, 4.0),
+    "accel_bound": st.floats(0.5, 12.0),
+    "rate_bound": st.floats(0.5, 10.0),
+    "yaw_rate_bound": st.floats(0.2, 4.0),
+    "level_residual_fraction": st.floats(0.01, 1.0),
     "gains": st.sampled_from(_core.gain_set_names()),
     "render_mode": st.sampled_from([None, "rgb_array"]),
 }
@@ -357,7 +364,9 @@ def run_episode(env: Any, kind: str, n: int, seed: int, rng: np.random.Generator
     obs = first_reset(env, kind, seed)
     assert np.isfinite(obs).all()
     event("accepted: episode run")
-    shape = (2,) if kind == "single" else (n, 2)
+    space = getattr(env, "single_action_space", env.action_space)
+    d = space.shape[-1]  # 2 at payload_force, 4 below
+    shape = (d,) if kind == "single" else (n, d)
     for _ in range(steps):
         obs, reward, done, info = step(env, kind, rng.uniform(-1, 1, shape).astype(np.float32))
         assert_finite(obs, reward, info)

@@ -40,8 +40,6 @@ def _columns(keys: list[str]) -> slice | list[int]:
 
 
 _SCALAR_COLS = _columns(list(SCALAR_INFO))
-#: The baseline action's columns follow the scalars, as long as the row's actions.
-_BASELINE_COLS = slice(len(SCALAR_INFO), None)
 _RENDER_SIZE = 400
 
 
@@ -148,7 +146,13 @@ class Batch:
         self.rewards = np.zeros((n, 2) if team else n, np.float64)
         self.terminated = np.zeros(n, np.bool_)
         self.truncated = np.zeros(n, np.bool_)
-        self.info = np.zeros((n, len(self.core.row_info_keys)), np.float64)
+        keys = list(self.core.row_info_keys)
+        self.info = np.zeros((n, len(keys)), np.float64)
+        # The baseline action's columns follow the scalars, as long as the row's actions; below
+        # payload_force the stack's own commands (physical units) follow them.
+        n_act = sum(1 for k in keys if k.startswith("baseline_action"))
+        self.action_cols = slice(len(SCALAR_INFO), len(SCALAR_INFO) + n_act)
+        self.command_cols = slice(len(SCALAR_INFO) + n_act, len(keys))
         self.same_step = autoreset == "same_step"
         self.final_obs = np.zeros((n, d), np.float32) if self.same_step else None
         self.autoreset = np.zeros(n, np.bool_) if self.same_step else None
@@ -204,27 +208,30 @@ class Batch:
 
     def info_row(self, i: int) -> dict[str, Any]:
         """Sub-env ``i``'s info: every scalar column as a float (``end_reason`` an int),
-        ``baseline_action`` (d,) and, below ``payload_force``, ``action_low`` and
+        ``baseline_action`` (d,) and, below ``payload_force``, ``baseline_command`` (d,), the
+        stack's own command at the level in physical units, and ``action_low`` and
         ``action_high`` (d,): what -1 and 1 of each component stand for, in physical units."""
         row = self.info[i]
         out: dict[str, Any] = dict(zip(SCALAR_INFO, row[_SCALAR_COLS].tolist(), strict=True))
         out[END_REASON] = int(out[END_REASON])
-        out["baseline_action"] = row[_BASELINE_COLS].astype(np.float32)
+        out["baseline_action"] = row[self.action_cols].astype(np.float32)
         if self.action_low is not None and self.action_high is not None:
+            out["baseline_command"] = row[self.command_cols].copy()
             out["action_low"] = self.action_low.copy()
             out["action_high"] = self.action_high.copy()
         return out
 
     def info_columns(self) -> dict[str, np.ndarray]:
         """Every scalar column as an (N,) array (float64; ``end_reason`` int64),
-        ``baseline_action`` as (N, d) float32 and, below ``payload_force``, ``action_low`` and
-        ``action_high`` as (N, d)."""
+        ``baseline_action`` as (N, d) float32 and, below ``payload_force``,
+        ``baseline_command``, ``action_low`` and ``action_high`` as (N, d)."""
         # One copy for every key: each value is a contiguous row of the (columns, N) table.
         cols = self.info[:, _SCALAR_COLS].T.copy()
         out: dict[str, np.ndarray] = dict(zip(SCALAR_INFO, cols, strict=True))
         out[END_REASON] = as_codes(out[END_REASON])
-        out["baseline_action"] = self.info[:, _BASELINE_COLS].astype(np.float32, order="C")
+        out["baseline_action"] = self.info[:, self.action_cols].astype(np.float32, order="C")
         if self.action_low is not None and self.action_high is not None:
+            out["baseline_command"] = self.info[:, self.command_cols].copy()
             out["action_low"] = np.tile(self.action_low, (self.n, 1))
             out["action_high"] = np.tile(self.action_high, (self.n, 1))
         return out

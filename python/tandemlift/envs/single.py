@@ -37,17 +37,18 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
     `gym.make(id, **keywords)` builds one. The physics, sensors, estimators and controllers run
     in Rust: the env is a one-env batch of the native core (`core`, a `_core.NativeVecEnv`).
 
-    `reset` and `step` return an `info` dict with the same keys every time, numbers only (so
-    any library can stack it into tensors): every scalar of the core's info table as a float
-    (see Rewards), `end_reason` as an int (0 while the episode runs, else why it ended: see
-    Episode End) and `baseline_action` (2,). `end_message` holds the core's text of why the
-    episode ended in the last step (None otherwise). Stepping after `terminated` or `truncated`
-    without `reset()` raises `TandemLiftError`; after `close()` every call raises
-    `RuntimeError`. The env pickles (`pickle`, cloudpickle) as its constructor's arguments: the
-    copy is a fresh env that must be reset, no episode state travels. `metrics()` and
-    `trace()` give the episode's metrics and trace (with `record_trace=True`), `episode_info()`
-    its seed and drawn parameters. Bad input (keywords, seeds, actions) raises the exceptions
-    listed in `docs/ROBUSTNESS.md`.
+    `reset` and `step` return an `info` dict with the same keys every time, numbers only (so any
+    library can stack it into tensors): every scalar of the core's info table as a float (see
+    Rewards), `end_reason` as an int (0 while the episode runs, else why it ended: see Episode
+    End) and `baseline_action` (2,) ((4,) below `action_level='payload_force'`, with
+    `action_low` and `action_high`, the actions' physical ranges). `end_message` holds the
+    core's text of why the episode ended in the last step (None otherwise). Stepping after
+    `terminated` or `truncated` without `reset()` raises `TandemLiftError`; after `close()`
+    every call raises `RuntimeError`. The env pickles (`pickle`, cloudpickle) as its
+    constructor's arguments: the copy is a fresh env that must be reset, no episode state
+    travels. `metrics()` and `trace()` give the episode's metrics and trace (with
+    `record_trace=True`), `episode_info()` its seed and drawn parameters. Bad input (keywords,
+    seeds, actions) raises the exceptions listed in `docs/ROBUSTNESS.md`.
 
     ## Action Space
     {action_space}

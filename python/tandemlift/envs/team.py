@@ -152,9 +152,20 @@ class _TeamBatch(Batch):
 
     def baseline_actions(self) -> dict[str, np.ndarray]:
         """Each agent's baseline action (N, d) float32, as the info reports it."""
-        b = self.info[:, _N_SCALARS:].astype(np.float32)
+        b = self.info[:, self.action_cols].astype(np.float32)
         d = self.act_dims["leader"]
         return {"leader": b[:, :d].copy(), "follower": b[:, d:].copy()}
+
+    def baseline_commands(self) -> dict[str, np.ndarray]:
+        """Below ``payload_force``: each such agent's stack's own command at its level, (N, d)
+        in physical units."""
+        keys = self.core.row_info_keys
+        out = {}
+        for a in AGENTS:
+            cols = [i for i, k in enumerate(keys) if k.startswith(f"baseline_command_{a}_")]
+            if cols:
+                out[a] = self.info[:, cols].copy()
+        return out
 
     def ranges(self) -> dict[str, dict[str, np.ndarray]]:
         """Below ``payload_force``: each agent's ``action_low`` and ``action_high`` (what -1 and
@@ -201,7 +212,8 @@ class TeamVectorEnv(FromArguments, NativeHandle):
     episode runs, else the code of why it ended, see ``tandemlift.END_REASONS``) and
     ``baseline_action`` ({agent: (N, d)}); below ``payload_force`` also ``action_low`` and
     ``action_high`` ({agent: (N, d)}, what -1 and 1 of each component stand for, in physical
-    units). ``end_messages`` maps the sub-envs whose episode
+    units) and ``baseline_command`` ({agent below ``payload_force``: (N, 4)}, its stack's own
+    command in physical units). ``end_messages`` maps the sub-envs whose episode
     ended in the last step to the core's text of why.
 
     The env pickles (``pickle``, cloudpickle) as its constructor's arguments: the copy is a
@@ -239,6 +251,9 @@ class TeamVectorEnv(FromArguments, NativeHandle):
         infos["baseline_action"] = b.baseline_actions()
         for k, per_agent in b.ranges().items():
             infos[k] = {a: np.tile(v, (b.n, 1)) for a, v in per_agent.items()}
+        commands = b.baseline_commands()
+        if commands:
+            infos["baseline_command"] = commands
         if b.same_step:
             infos["final_obs"] = b.split(b.final_obs)
             infos["_final"] = b.autoreset.copy()
@@ -351,10 +366,9 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
         shared: dict[str, Any] = {k: float(infos[k][0]) for k in _SCALARS}
         shared[END_REASON] = int(infos[END_REASON][0])
         out = {a: {**shared, "baseline_action": infos["baseline_action"][a][0]} for a in AGENTS}
-        for k in ("action_low", "action_high"):
-            if k in infos:
-                for a in AGENTS:
-                    out[a][k] = infos[k][a][0]
+        for k in ("action_low", "action_high", "baseline_command"):
+            for a, v in infos.get(k, {}).items():
+                out[a][k] = v[0]
         return out
 
     def reset(self, seed: int | None = None, options: dict | None = None):

@@ -26,7 +26,13 @@ from tandemlift.envs._batch import (
 
 _DEFAULTS = _keywords.DEFAULTS
 # Gymnasium's mask key ("_k") of every key k of the infos.
-_MASK = {k: "_" + k for k in (*SCALAR_INFO, "baseline_action", "action_low", "action_high")}
+_MASK = {k: "_" + k for k in (
+        *SCALAR_INFO,
+        "baseline_action",
+        "baseline_command",
+        "action_low",
+        "action_high",
+    )}
 
 
 @_docs.document
@@ -56,13 +62,15 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
     `infos` has the same keys at every reset and step, numbers only: every scalar of the core's
     info table (the time, the ground-truth errors and the reward terms, see Rewards) as (N,)
     float64 arrays, `end_reason` as (N,) int64 (0 while a sub-env's episode runs, else why it
-    ended: see Episode End) and `baseline_action` as (N, 2); each key `k` has its mask `_k`
+    ended: see Episode End) and `baseline_action` as (N, d) (d = 2 at `payload_force`, 4
+    below, where `baseline_command`, the stack's own command in physical units, `action_low`
+    and `action_high` join it); each key `k` has its mask `_k`
     (all true). `end_messages` maps the sub-envs whose episode ended in the last step to the
     core's text of why. The env pickles as its constructor's arguments (a fresh batch that must
     be reset; no episode state travels).
 
     ## Action Space
-    A sub-env's, as below; the batch's (`action_space`) stacks N of them, shape (N, 2).
+    A sub-env's, as below; the batch's (`action_space`) stacks N of them, shape (N, d).
 
     {action_space}
 

@@ -44,8 +44,9 @@ impl Autoreset {
 const MAX_AGENTS: usize = 2;
 /// The longest row of observations of any environment kind (both agents below `payload_force`).
 const MAX_ROW_OBS: usize = TEAM_OBS_DIM + MAX_AGENTS * FLIGHT_LAYOUT.len();
-/// The longest row of info of any environment kind.
-const MAX_ROW_INFO: usize = SHARED_INFO_DIM + MAX_AGENTS * MAX_ACTION_DIM;
+/// The longest row of info of any environment kind (each agent's baseline action and, below
+/// `payload_force`, its stack's own command).
+const MAX_ROW_INFO: usize = SHARED_INFO_DIM + 2 * MAX_AGENTS * MAX_ACTION_DIM;
 
 /// Where a batch step writes its results: one row (or entry) per sub-environment.
 pub struct StepOutput<'a> {

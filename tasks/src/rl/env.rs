@@ -46,8 +46,9 @@ pub const SHARED_INFO_DIM: usize = 11;
 /// The column of [`INFO_KEYS`] holding the end reason's code.
 pub const END_REASON_COLUMN: usize = 10;
 
-/// The most info numbers of a single-agent row: the shared ones and the longest action.
-pub const MAX_INFO_DIM: usize = SHARED_INFO_DIM + MAX_ACTION_DIM;
+/// The most info numbers of a single-agent row: the shared ones, the longest action and the
+/// stack's own command below `payload_force`.
+pub const MAX_INFO_DIM: usize = SHARED_INFO_DIM + 2 * MAX_ACTION_DIM;
 
 /// The numbers of one step's `info` (see [`Env::info_keys`]; [`INFO_KEYS`] at `payload_force`):
 /// the first [`Env::info_dim`] are the env's, the rest 0.
@@ -148,11 +149,21 @@ impl<A: Agents> Env<A> {
 
     /// Info numbers per row: the shared ones, then each agent's baseline action.
     pub fn info_dim(&self) -> usize {
-        SHARED_INFO_DIM + self.action_dim()
+        SHARED_INFO_DIM + self.action_dim() + self.command_dim()
+    }
+
+    /// The stack's own commands in `info`: those of the agents below `payload_force`.
+    fn command_dim(&self) -> usize {
+        self.each_agent()
+            .filter(|a| a.action_level.flight().is_some())
+            .map(|a| a.action_level.dim())
+            .sum()
     }
 
     /// Names of the info numbers ([`INFO_KEYS`] for one `payload_force` agent): the shared
-    /// ones, then `baseline_action_<component>` (team: `baseline_action_<agent>_<component>`).
+    /// ones, then `baseline_action_<component>` (team: `baseline_action_<agent>_<component>`),
+    /// then, for each agent below `payload_force`, `baseline_command_<component>` (team:
+    /// `baseline_command_<agent>_<component>`): its stack's own command in physical units.
     pub fn info_keys(&self) -> Vec<String> {
         let mut keys: Vec<String> = INFO_KEYS[..SHARED_INFO_DIM]
             .iter()
@@ -164,6 +175,18 @@ impl<A: Agents> Env<A> {
                     format!("baseline_action_{c}")
                 } else {
                     format!("baseline_action_{}_{c}", a.role.name())
+                });
+            }
+        }
+        for a in self.each_agent() {
+            if a.action_level.flight().is_none() {
+                continue;
+            }
+            for c in a.action_level.components() {
+                keys.push(if A::COUNT == 1 {
+                    format!("baseline_command_{c}")
+                } else {
+                    format!("baseline_command_{}_{c}", a.role.name())
                 });
             }
         }
@@ -292,7 +315,18 @@ impl<A: Agents> Env<A> {
         info[..SHARED_INFO_DIM].copy_from_slice(&[
             t, e.x_e, e.y_e, e.theta_e, e.f_fx, e.v_c2y, r[0], r[1], r[2], r[3], 0.0,
         ]);
-        self.write_baseline_actions(&mut info[SHARED_INFO_DIM..]);
+        let d = self.action_dim();
+        self.write_baseline_actions(&mut info[SHARED_INFO_DIM..SHARED_INFO_DIM + d]);
+        let mut at = SHARED_INFO_DIM + d;
+        for a in self.each_agent() {
+            if a.action_level.flight().is_none() {
+                continue;
+            }
+            let n = a.action_level.dim();
+            let own = self.core.own_command(a.role, a.action_level);
+            info[at..at + n].copy_from_slice(&own.unwrap_or([0.0; MAX_ACTION_DIM])[..n]);
+            at += n;
+        }
     }
 }
 
