@@ -48,3 +48,18 @@ def test_shipped_policy_reproduces_its_table(role):
         assert (e.failure or "") == row["failure"], (e.policy, e.seed)
         for m in ev.METRICS:
             assert e.rmse[m] == pytest.approx(float(row[m]), rel=REL_TOL), (e.policy, e.seed, m)
+
+
+def test_the_shipped_ctbr_follower_reproduces_its_table():
+    # A follower below the payload force (action_level="ctbr", residual): its folder carries the
+    # level, and its noise1 seed 0 episode matches its table.
+    folder = ROOT / "train/policies/follower_ctbr"
+    policy = pf.load_trained(folder, "follower")
+    assert policy.env_kwargs["action_level"] == "ctbr"
+    with open(folder / "evaluation/episodes.csv") as f:
+        table = {(r["scenario"], int(r["seed"])): r for r in csv.DictReader(f)}
+    episodes, _ = ev.evaluate("follower", [policy], ["noise1"], [0])
+    row = table[("noise1", 0)]
+    assert (episodes[0].failure or "") == row["failure"]
+    for m in ev.METRICS:
+        assert episodes[0].rmse[m] == pytest.approx(float(row[m]), rel=REL_TOL), m
