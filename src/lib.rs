@@ -12,8 +12,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_tasks::closed_loop::ClosedLoop;
-use tandemlift_tasks::rl::config::{Keyword, KeywordValue, Role};
-use tandemlift_tasks::rl::observation::layout;
+use tandemlift_tasks::rl::config::{ActionLevel, Keyword, KeywordValue, Role};
+use tandemlift_tasks::rl::observation::{layout, FLIGHT_LAYOUT};
 use tandemlift_tasks::rl::team::TeamConfig;
 use tandemlift_tasks::rl::{EnvConfig, END_REASONS};
 use tandemlift_tasks::scenarios;
@@ -286,20 +286,79 @@ fn team_env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
     keywords_to_py(py, &TeamConfig::default().keywords())
 }
 
-/// The observation layout of `role` (`"leader"` or `"follower"`): one dict per component in
-/// vector order, with `name`, `meaning`, `unit`, `scale` (what the value is divided by) and
-/// `frame`.
+/// The observation layout of `role` (`"leader"` or `"follower"`) acting at `level` (default
+/// `"payload_force"`; below it the role's layout is followed by the flight controller's
+/// components): one dict per component in vector order, with `name`, `meaning`, `unit`,
+/// `scale` (what the value is divided by) and `frame`.
 #[pyfunction]
-fn observation_layout<'py>(py: Python<'py>, role: &str) -> PyResult<Bound<'py, PyList>> {
+#[pyo3(signature = (role, level = "payload_force"))]
+fn observation_layout<'py>(
+    py: Python<'py>,
+    role: &str,
+    level: &str,
+) -> PyResult<Bound<'py, PyList>> {
     let role = guarded(|| Role::parse(role))?;
+    let level = guarded(|| ActionLevel::parse(level))?;
     let out = PyList::empty(py);
-    for c in layout(role) {
+    let flight: &[_] = if level == ActionLevel::PayloadForce {
+        &[]
+    } else {
+        FLIGHT_LAYOUT
+    };
+    for c in layout(role).iter().chain(flight) {
         let d = PyDict::new(py);
         d.set_item("name", c.name)?;
         d.set_item("meaning", c.meaning)?;
         d.set_item("unit", c.unit)?;
         d.set_item("scale", c.scale.label())?;
         d.set_item("frame", c.frame)?;
+        out.append(d)?;
+    }
+    Ok(out)
+}
+
+/// Every action level with the defaults' ranges on the default UAV (the RotorS hummingbird): dicts
+/// with `name`, `inner` (whether it steps at the inner period), `period` (one control period of
+/// the default timing [s]) and `components`, each a dict with `name`, `unit` and the physical
+/// values -1 and 1 stand for in `replace` (`replace_low`, `replace_high`) and `residual` mode
+/// (`residual_low`, `residual_high`). At `payload_force` the ranges are the follower's.
+#[pyfunction]
+fn action_levels<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+    use tandemlift_tasks::rl::action::{ranges, UavLimits};
+    use tandemlift_tasks::rl::config::ActionMode;
+    let lim = UavLimits {
+        max_rotor_thrust: tandemlift_env::QuadParams::default().max_rotor_thrust(),
+    };
+    let timing = tandemlift_tasks::scenarios::Timing::default();
+    let dt = tandemlift_env::PlantConfig::default().dt;
+    let out = PyList::empty(py);
+    for level in ActionLevel::ALL {
+        let mut agent = tandemlift_tasks::rl::Agent::new(Role::Follower);
+        agent.action_level = level;
+        let replace = ranges(&agent, &lim);
+        agent.action_mode = ActionMode::Residual;
+        let residual = ranges(&agent, &lim);
+        let d = PyDict::new(py);
+        d.set_item("name", level.name())?;
+        d.set_item("inner", level.inner())?;
+        let steps = if level.inner() {
+            timing.inner_steps
+        } else {
+            timing.outer_steps
+        };
+        d.set_item("period", dt * steps as f64)?;
+        let comps = PyList::empty(py);
+        for (k, (c, u)) in level.components().iter().zip(level.units()).enumerate() {
+            let e = PyDict::new(py);
+            e.set_item("name", *c)?;
+            e.set_item("unit", *u)?;
+            e.set_item("replace_low", replace[k].0)?;
+            e.set_item("replace_high", replace[k].1)?;
+            e.set_item("residual_low", residual[k].0)?;
+            e.set_item("residual_high", residual[k].1)?;
+            comps.append(e)?;
+        }
+        d.set_item("components", comps)?;
         out.append(d)?;
     }
     Ok(out)
@@ -368,6 +427,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(team_env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(action_levels, m)?)?;
     m.add_function(wrap_pyfunction!(end_reasons, m)?)?;
     m.add_function(wrap_pyfunction!(reward_terms, m)?)?;
     m.add_function(wrap_pyfunction!(random_ranges, m)?)?;

@@ -37,17 +37,18 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
     `gym.make(id, **keywords)` builds one. The physics, sensors, estimators and controllers run
     in Rust: the env is a one-env batch of the native core (`core`, a `_core.NativeVecEnv`).
 
-    `reset` and `step` return an `info` dict with the same keys every time, numbers only (so
-    any library can stack it into tensors): every scalar of the core's info table as a float
-    (see Rewards), `end_reason` as an int (0 while the episode runs, else why it ended: see
-    Episode End) and `baseline_action` (2,). `end_message` holds the core's text of why the
-    episode ended in the last step (None otherwise). Stepping after `terminated` or `truncated`
-    without `reset()` raises `TandemLiftError`; after `close()` every call raises
-    `RuntimeError`. The env pickles (`pickle`, cloudpickle) as its constructor's arguments: the
-    copy is a fresh env that must be reset, no episode state travels. `metrics()` and
-    `trace()` give the episode's metrics and trace (with `record_trace=True`), `episode_info()`
-    its seed and drawn parameters. Bad input (keywords, seeds, actions) raises the exceptions
-    listed in `docs/ROBUSTNESS.md`.
+    `reset` and `step` return an `info` dict with the same keys every time, numbers only (so any
+    library can stack it into tensors): every scalar of the core's info table as a float (see
+    Rewards), `end_reason` as an int (0 while the episode runs, else why it ended: see Episode
+    End) and `baseline_action` (2,) ((4,) below `action_level='payload_force'`, with
+    `action_low` and `action_high`, the actions' physical ranges). `end_message` holds the
+    core's text of why the episode ended in the last step (None otherwise). Stepping after
+    `terminated` or `truncated` without `reset()` raises `TandemLiftError`; after `close()`
+    every call raises `RuntimeError`. The env pickles (`pickle`, cloudpickle) as its
+    constructor's arguments: the copy is a fresh env that must be reset, no episode state
+    travels. `metrics()` and `trace()` give the episode's metrics and trace (with
+    `record_trace=True`), `episode_info()` its seed and drawn parameters. Bad input (keywords,
+    seeds, actions) raises the exceptions listed in `docs/ROBUSTNESS.md`.
 
     ## Action Space
     {action_space}
@@ -84,6 +85,7 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
         random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
         action_mode: str = _DEFAULTS["action_mode"],
+        action_level: str = _DEFAULTS["action_level"],
         action_repeat: int = _DEFAULTS["action_repeat"],
         privileged: bool = _DEFAULTS["privileged"],
         team_reward: bool = _DEFAULTS["team_reward"],
@@ -92,6 +94,10 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
         follower_bound: float = _DEFAULTS["follower_bound"],
         residual_bound: float = _DEFAULTS["residual_bound"],
+        accel_bound: float = _DEFAULTS["accel_bound"],
+        rate_bound: float = _DEFAULTS["rate_bound"],
+        yaw_rate_bound: float = _DEFAULTS["yaw_rate_bound"],
+        level_residual_fraction: float = _DEFAULTS["level_residual_fraction"],
         gains: str = _DEFAULTS["gains"],
     ):
         keywords = _keywords.collect(locals())
@@ -104,7 +110,9 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         self.observation_space = self._batch.observation_space()
         self.action_space = self._batch.action_space()
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
-        self._obs_names = _keywords.obs_names(role, self.observation_space.shape[0])
+        self._obs_names = _keywords.obs_names(
+            role, self.observation_space.shape[0], self._batch.levels[0]
+        )
         self._renderer = Renderer(render_view)
 
     @property

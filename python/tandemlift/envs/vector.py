@@ -26,7 +26,13 @@ from tandemlift.envs._batch import (
 
 _DEFAULTS = _keywords.DEFAULTS
 # Gymnasium's mask key ("_k") of every key k of the infos.
-_MASK = {k: "_" + k for k in (*SCALAR_INFO, "baseline_action")}
+_MASK = {k: "_" + k for k in (
+        *SCALAR_INFO,
+        "baseline_action",
+        "baseline_command",
+        "action_low",
+        "action_high",
+    )}
 
 
 @_docs.document
@@ -56,13 +62,15 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
     `infos` has the same keys at every reset and step, numbers only: every scalar of the core's
     info table (the time, the ground-truth errors and the reward terms, see Rewards) as (N,)
     float64 arrays, `end_reason` as (N,) int64 (0 while a sub-env's episode runs, else why it
-    ended: see Episode End) and `baseline_action` as (N, 2); each key `k` has its mask `_k`
+    ended: see Episode End) and `baseline_action` as (N, d) (d = 2 at `payload_force`, 4
+    below, where `baseline_command`, the stack's own command in physical units, `action_low`
+    and `action_high` join it); each key `k` has its mask `_k`
     (all true). `end_messages` maps the sub-envs whose episode ended in the last step to the
     core's text of why. The env pickles as its constructor's arguments (a fresh batch that must
     be reset; no episode state travels).
 
     ## Action Space
-    A sub-env's, as below; the batch's (`action_space`) stacks N of them, shape (N, 2).
+    A sub-env's, as below; the batch's (`action_space`) stacks N of them, shape (N, d).
 
     {action_space}
 
@@ -106,6 +114,7 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
         random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
         action_mode: str = _DEFAULTS["action_mode"],
+        action_level: str = _DEFAULTS["action_level"],
         action_repeat: int = _DEFAULTS["action_repeat"],
         privileged: bool = _DEFAULTS["privileged"],
         team_reward: bool = _DEFAULTS["team_reward"],
@@ -114,6 +123,10 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
         follower_bound: float = _DEFAULTS["follower_bound"],
         residual_bound: float = _DEFAULTS["residual_bound"],
+        accel_bound: float = _DEFAULTS["accel_bound"],
+        rate_bound: float = _DEFAULTS["rate_bound"],
+        yaw_rate_bound: float = _DEFAULTS["yaw_rate_bound"],
+        level_residual_fraction: float = _DEFAULTS["level_residual_fraction"],
         gains: str = _DEFAULTS["gains"],
     ):
         keywords = _keywords.collect(locals())
@@ -138,7 +151,9 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
-        self._obs_names = _keywords.obs_names(role, self.single_observation_space.shape[0])
+        self._obs_names = _keywords.obs_names(
+            role, self.single_observation_space.shape[0], self._batch.levels[0]
+        )
         self._all = np.ones(n, np.bool_)
         self._renderers = [Renderer(render_view) for _ in range(n)]
         self._needs_restart = np.zeros(n, np.bool_)

@@ -35,7 +35,8 @@ use tandemlift_baselines::reference::{RefSample, Reference};
 use tandemlift_baselines::stack::leader::Replan;
 use tandemlift_baselines::stack::messages::{self, LeaderBroadcast};
 use tandemlift_baselines::stack::{
-    FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack, LeaderTelemetry,
+    FlightOverride, FlightTelemetry, FollowerStack, FollowerTelemetry, ForceOverride, LeaderStack,
+    LeaderTelemetry,
 };
 use tandemlift_env::limits::format_number;
 use tandemlift_env::link::Link;
@@ -44,6 +45,31 @@ use tandemlift_env::shared_world::{SharedWorld, Slot};
 use tandemlift_env::sim::Sim;
 use tandemlift_env::{GroundTruth, UavId};
 use world::WorldState;
+
+/// What overrides one stack while it flies: its payload-level force (read at the outer steps)
+/// and its flight controller's command at one level below it (read at the outer step for an
+/// acceleration, at every inner step for body rates or rotor thrusts).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UavOverride {
+    pub force: ForceOverride,
+    pub flight: FlightOverride,
+}
+
+impl UavOverride {
+    /// The stack's own commands at every level.
+    pub const NONE: UavOverride = UavOverride {
+        force: ForceOverride::None,
+        flight: FlightOverride::None,
+    };
+
+    /// Only the payload-level force overridden.
+    pub fn force(force: ForceOverride) -> Self {
+        Self {
+            force,
+            flight: FlightOverride::None,
+        }
+    }
+}
 
 /// A run of the baseline (or of a baseline with one stack's force overridden by a policy).
 pub struct ClosedLoop {
@@ -69,8 +95,12 @@ pub struct ClosedLoop {
     link: Option<LinkState>,
     /// Outer periods flown so far: the link's clock.
     periods: u64,
-    /// Inside an outer period: the physics steps taken in it so far.
-    period_step: Option<usize>,
+    /// Inner periods run of the current outer period (0 at an outer period's start).
+    phase: usize,
+    /// Inside a stretch of physics begun by [`ClosedLoop::begin_period`] or
+    /// [`ClosedLoop::begin_inner`]: the physics step of the outer period due next and the one
+    /// the stretch ends before.
+    stretch: Option<(usize, usize)>,
 }
 
 /// When a run whose reference ends at `reference_end` ends: `hold` later (plus a world's
@@ -273,7 +303,8 @@ impl ClosedLoop {
             true_estimates: false,
             link,
             periods: 0,
-            period_step: None,
+            phase: 0,
+            stretch: None,
         })
     }
 
@@ -308,6 +339,11 @@ impl ClosedLoop {
     /// Length of one outer period \[s\].
     pub fn period(&self) -> f64 {
         self.sim.dt() * self.timing.outer_steps as f64
+    }
+
+    /// Length of one inner (flight-controller) period \[s\].
+    pub fn inner_period(&self) -> f64 {
+        self.sim.dt() * self.timing.inner_steps as f64
     }
 
     /// The scenario ended or the run failed.
@@ -482,56 +518,112 @@ impl ClosedLoop {
         leader_action: ForceOverride,
         follower_action: ForceOverride,
     ) -> Result<(), TaskError> {
-        if self.begin_period(leader_action, follower_action) {
-            while self.physics_due(None) {
-                self.physics_done(None);
-            }
+        self.step_period_with(
+            UavOverride::force(leader_action),
+            UavOverride::force(follower_action),
+        )
+    }
+
+    /// [`ClosedLoop::step_period`] with each stack's overrides at every level: the rest of the
+    /// current outer period (all of it unless [`ClosedLoop::step_inner`] left it part-way).
+    pub fn step_period_with(
+        &mut self,
+        leader: UavOverride,
+        follower: UavOverride,
+    ) -> Result<(), TaskError> {
+        if self.begin_period(leader, follower) {
+            self.run_stretch();
         }
         Ok(())
     }
 
-    /// [`ClosedLoop::step_period`] in pieces, for a batch whose plants share a world: the
-    /// period's outer part (world events, both stacks' outer steps, the trace row). True when
-    /// its physics follows: then [`ClosedLoop::physics_due`] and [`ClosedLoop::physics_done`]
-    /// alternate around each engine step until `physics_due` says the period is over. False
-    /// when the run has failed (before or in this outer part).
-    pub fn begin_period(
+    /// One inner period: at an outer period's start first both stacks' outer steps and the trace
+    /// row, then the flight controllers and the physics for one inner period; the failure check
+    /// at the outer period's end. Inner periods in sequence are exactly
+    /// [`ClosedLoop::step_period`]'s work, in its order.
+    pub fn step_inner(
         &mut self,
-        leader_action: ForceOverride,
-        follower_action: ForceOverride,
-    ) -> bool {
-        if self.failure.is_some() {
-            return false;
+        leader: UavOverride,
+        follower: UavOverride,
+    ) -> Result<(), TaskError> {
+        if self.begin_inner(leader, follower) {
+            self.run_stretch();
         }
-        match self.outer_part(leader_action, follower_action) {
-            Ok(()) if self.failure.is_none() => {
-                self.period_step = Some(0);
-                true
-            }
-            Ok(()) => false,
-            Err(e) => {
-                self.fail_with(e);
-                false
-            }
+        Ok(())
+    }
+
+    /// The physics of a stretch begun, in the plant's own world.
+    fn run_stretch(&mut self) {
+        while self.physics_due(None) {
+            self.physics_done(None);
         }
     }
 
-    /// Whether the period begun by [`ClosedLoop::begin_period`] needs another physics step. If
-    /// so the flight controllers have run when due and the plant's half of the step is done
-    /// ([`Sim::begin_step`]): the world steps next, then [`ClosedLoop::physics_done`]. If not,
-    /// the period is over (its failure check done) or was cut short by an error.
-    pub fn physics_due(&mut self, world: Option<&mut SharedWorld>) -> bool {
-        let Some(k) = self.period_step else {
-            return false;
-        };
-        if k == self.timing.outer_steps {
-            self.period_step = None;
-            self.failure = self.check_failure();
+    /// [`ClosedLoop::step_period_with`] in pieces, for a batch whose plants share a world: the
+    /// overrides, and at an outer period's start its outer part (world events, both stacks'
+    /// outer steps, the link's exchange, the trace row). True when the rest of the period's
+    /// physics follows: then [`ClosedLoop::physics_due`] and [`ClosedLoop::physics_done`]
+    /// alternate around each engine step until `physics_due` says the stretch is over. False
+    /// when the run has failed (before or in this outer part).
+    pub fn begin_period(&mut self, leader: UavOverride, follower: UavOverride) -> bool {
+        self.begin_stretch(leader, follower, true)
+    }
+
+    /// [`ClosedLoop::begin_period`] for one inner period only ([`ClosedLoop::step_inner`]).
+    pub fn begin_inner(&mut self, leader: UavOverride, follower: UavOverride) -> bool {
+        self.begin_stretch(leader, follower, false)
+    }
+
+    fn begin_stretch(&mut self, leader: UavOverride, follower: UavOverride, whole: bool) -> bool {
+        if self.failure.is_some() {
             return false;
         }
-        if k % self.timing.inner_steps == 0 {
+        self.leader.set_flight_override(leader.flight);
+        self.follower.set_flight_override(follower.flight);
+        if self.phase == 0 {
+            match self.outer_part(leader.force, follower.force) {
+                Ok(()) if self.failure.is_none() => {}
+                Ok(()) => return false,
+                Err(e) => {
+                    self.fail_with(e);
+                    return false;
+                }
+            }
+        }
+        let (outer, inner) = (self.timing.outer_steps, self.timing.inner_steps);
+        let start = self.phase * inner;
+        let end = if whole {
+            outer
+        } else {
+            (start + inner).min(outer)
+        };
+        self.stretch = Some((start, end));
+        true
+    }
+
+    /// Whether the stretch begun by [`ClosedLoop::begin_period`] (or `begin_inner`) needs
+    /// another physics step. If so the flight controllers have run when due and the plant's
+    /// half of the step is done ([`Sim::begin_step`]): the world steps next, then
+    /// [`ClosedLoop::physics_done`]. If not, the stretch is over (at the period's end, its
+    /// failure check done) or was cut short by an error.
+    pub fn physics_due(&mut self, world: Option<&mut SharedWorld>) -> bool {
+        let Some((k, end)) = self.stretch else {
+            return false;
+        };
+        let (outer, inner) = (self.timing.outer_steps, self.timing.inner_steps);
+        if k == end {
+            self.stretch = None;
+            if end >= outer {
+                self.phase = 0;
+                self.failure = self.check_failure();
+            } else {
+                self.phase = end / inner;
+            }
+            return false;
+        }
+        if k % inner == 0 {
             if let Err(e) = self.inner_part() {
-                self.period_step = None;
+                self.stretch = None;
                 self.fail_with(e);
                 return false;
             }
@@ -542,9 +634,9 @@ impl ClosedLoop {
 
     /// The rest of a physics step after the engine's (see [`ClosedLoop::physics_due`]).
     pub fn physics_done(&mut self, world: Option<&SharedWorld>) {
-        if let Some(k) = self.period_step {
+        if let Some((k, end)) = self.stretch {
             self.sim.finish_step(world);
-            self.period_step = Some(k + 1);
+            self.stretch = Some((k + 1, end));
         }
     }
 
@@ -559,6 +651,8 @@ impl ClosedLoop {
         self.failure = Some(Failure::new(FailureKind::StackError, format!("error: {e}")));
     }
 
+    /// An outer period's start: world events, both stacks' outer steps, each on its own sensors
+    /// (or, in the ablation, on ground-truth estimates) with the link's exchange, the trace row.
     fn outer_part(
         &mut self,
         leader_action: ForceOverride,
@@ -635,6 +729,16 @@ impl ClosedLoop {
     /// are taken against.
     pub fn reference_at(&self, t: f64) -> RefSample {
         self.leader.reference_at(t)
+    }
+
+    /// The leader's flight controller: its samples, motor model and own command at every level.
+    pub fn leader_flight(&self) -> &FlightTelemetry {
+        self.leader.flight_telemetry()
+    }
+
+    /// The follower's flight controller, as [`ClosedLoop::leader_flight`].
+    pub fn follower_flight(&self) -> &FlightTelemetry {
+        self.follower.flight_telemetry()
     }
 }
 

@@ -3,7 +3,7 @@
 //! Each run is the bits of the same run flown alone ([`ClosedLoop::step_period`] until
 //! [`ClosedLoop::done`]); a run whose plant cannot share the world flies its own.
 
-use super::ClosedLoop;
+use super::{ClosedLoop, UavOverride};
 use tandemlift_baselines::stack::ForceOverride;
 use tandemlift_env::shared_world::{SharedWorld, Slot};
 
@@ -29,7 +29,7 @@ pub fn fly_to_end(runs: &mut [ClosedLoop], leader: ForceOverride, follower: Forc
                     flying[k] = false;
                     world.park(Slot(k));
                 } else {
-                    run.begin_period(leader, follower);
+                    run.begin_period(UavOverride::force(leader), UavOverride::force(follower));
                 }
             }
         }
