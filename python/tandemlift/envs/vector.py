@@ -26,13 +26,16 @@ from tandemlift.envs._batch import (
 
 _DEFAULTS = _keywords.DEFAULTS
 # Gymnasium's mask key ("_k") of every key k of the infos.
-_MASK = {k: "_" + k for k in (
+_MASK = {
+    k: "_" + k
+    for k in (
         *SCALAR_INFO,
         "baseline_action",
         "baseline_command",
         "action_low",
         "action_high",
-    )}
+    )
+}
 
 
 @_docs.document
