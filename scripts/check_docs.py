@@ -70,6 +70,7 @@ OUTPUT_FILES = {
     "summary.csv",
     "summary.md",
     "spread.png",
+    "latency.png",
     "pairing.csv",
     "pairing.md",
     "pairing.png",
