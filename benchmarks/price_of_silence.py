@@ -29,7 +29,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from tandemlift import _core
-from tandemlift.evaluate import t_quantile_975
+from tandemlift.evaluate import mean_ci95
 
 METRICS = ("x_e", "y_e", "eta1", "eta2")
 MAIN_SCENARIOS = (
@@ -86,16 +86,6 @@ def jobs(
     return out
 
 
-def mean_interval(values: list[float]) -> tuple[float, float]:
-    """The mean and the half-width of its 95 % interval (Student's t)."""
-    n = len(values)
-    mean = sum(values) / n
-    if n < 2:
-        return mean, math.nan
-    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
-    return mean, t_quantile_975(n - 1) * sd / math.sqrt(n)
-
-
 def summary(rows: list[dict]) -> list[dict]:
     groups: dict[tuple[str, str], list[dict]] = {}
     for r in rows:
@@ -106,7 +96,7 @@ def summary(rows: list[dict]) -> list[dict]:
         line = {"pair": pair, "scenario": scenario, "episodes": len(rs)}
         line["failures"] = len(rs) - len(flown)
         for k in METRICS:
-            line[k] = mean_interval([r[k] for r in flown]) if flown else (math.nan, math.nan)
+            line[k] = mean_ci95([r[k] for r in flown])[::2] if flown else (math.nan, math.nan)
         out.append(line)
     return out
 

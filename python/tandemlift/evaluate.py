@@ -86,6 +86,16 @@ def check_settings(
             lineup.make_env(1, sc, gains).close()
 
 
+def mean_ci95(values: list[float]) -> tuple[float, float, float]:
+    """Mean, sample standard deviation and the half-width of the mean's 95 % interval
+    (Student's t); the spread is 0 for a single value."""
+    v = np.asarray(values, dtype=float)
+    n = len(v)
+    std = float(v.std(ddof=1)) if n > 1 else 0.0
+    ci = t_quantile_975(n - 1) * std / math.sqrt(n) if n > 1 else 0.0
+    return float(v.mean()), std, ci
+
+
 def summarise(episodes: list[Episode]) -> list[dict[str, Any]]:
     """One row per (policy, scenario, gains): mean, std, CI95 half-width, worst case, failure
     rate."""
@@ -102,12 +112,9 @@ def summarise(episodes: list[Episode]) -> list[dict[str, Any]]:
         n = len(eps)
         row: dict[str, Any] = {"policy": policy, "scenario": scenario, "n": n}
         for m in METRICS:
-            v = np.array([e.rmse[m] for e in eps])
-            std = float(v.std(ddof=1)) if n > 1 else 0.0
-            row[f"{m}_mean"] = float(v.mean())
-            row[f"{m}_std"] = std
-            row[f"{m}_ci95"] = t_quantile_975(n - 1) * std / math.sqrt(n) if n > 1 else 0.0
-            row[f"{m}_worst"] = float(v.max())
+            v = [e.rmse[m] for e in eps]
+            row[f"{m}_mean"], row[f"{m}_std"], row[f"{m}_ci95"] = mean_ci95(v)
+            row[f"{m}_worst"] = float(max(v))
         row["failure_rate"] = sum(e.failure is not None for e in eps) / n
         row["gains"] = gains
         rows.append(row)
