@@ -111,3 +111,21 @@ def test_a_batched_evaluation_writes_the_files_of_one_episode_at_a_time(tmp_path
         assert a.trace.keys() == b.trace.keys()
         assert all((a.trace[k] == b.trace[k]).all() for k in a.trace), a.policy
     assert len({e.rmse["x_e"] for e in runs[False]}) == 6, "six different episodes"
+
+
+def test_a_policy_below_payload_force_flies_in_batches_as_alone():
+    """A ctbr follower (four action components) in a native batch, alone and beside a baseline
+    leader in the team batch: each seed's episode is its one-env flight, bit for bit."""
+    from pathlib import Path
+
+    from tandemlift.episodes import run_episodes
+    from tandemlift.seats import load_seat
+
+    root = Path(__file__).resolve().parents[1]
+    ctbr = load_seat(root / "train/policies/follower_ctbr", "follower")
+    pair = Lineup.pair(ev.baseline("leader"), ctbr)
+    for lineup in (Lineup.single(ctbr), pair):
+        batched = run_episodes(lineup, "S", [0, 1], rowwise=True)
+        alone = run_episodes(lineup, "S", [0, 1], one_at_a_time=True)
+        assert [e.rmse for e in batched] == [e.rmse for e in alone], lineup.name
+        assert batched[0].rmse != batched[1].rmse

@@ -21,6 +21,7 @@ import torch
 from tandemlift import policy_files as pf
 from tandemlift.cli import main
 from tandemlift.episodes import run_episodes
+from tandemlift.policy_forward import deterministic_predict
 from tandemlift.roles import ENV_IDS
 from tandemlift.seats import Lineup, seat_of
 
@@ -112,6 +113,41 @@ def test_new_loader_acts_bit_for_bit_as_the_pickled_one(role):
         vecnorm = pickle.load(f)
     z = (obs - vecnorm.obs_rms.mean) / np.sqrt(vecnorm.obs_rms.var + vecnorm.epsilon)
     assert (np.abs(z) > vecnorm.clip_obs).any()
+
+
+@pytest.mark.parametrize(
+    "folder, role",
+    [("leader", "leader"), ("follower", "follower"), ("follower_ctbr", "follower")]
+    + [("team/leader", "leader"), ("team/follower", "follower")],
+)
+def test_the_predict_shortcut_gives_sb3_predicts_bits(folder, role):
+    """``policy_forward.deterministic_predict`` (what both loaders act through) against SB3's own
+    ``predict`` on the same network: every shipped policy, row by row and stacked, on flown and
+    far-off normalised observations (saturated actions included)."""
+    network, _ = pf.network_from_training(SHIPPED / folder, role)
+    pf._load_weights(SHIPPED / folder / pf.WEIGHTS_FILE, network)
+    fast = deterministic_predict(network)
+    rng = np.random.default_rng(0)
+    n = network.observation_space.shape[0]
+    spread = np.resize([0.3, 1.0, 5.0, 30.0], (200, 1))
+    obs = (rng.normal(size=(200, n)) * spread).astype(np.float32)
+    want = np.stack([network.predict(x, deterministic=True)[0] for x in obs])
+    got = np.stack([fast(x, deterministic=True)[0] for x in obs])
+    assert got.dtype == want.dtype == np.float32 and got.shape == want.shape
+    assert got.tobytes() == want.tobytes()
+    with torch.no_grad():  # pushed past the action bounds, so that the clipping is compared too
+        network.action_net.bias += 0.8
+    over = np.stack([network.predict(x, deterministic=True)[0] for x in obs[:50]])
+    assert (over == 1.0).any() and (over < 1.0).any()
+    assert over.tobytes() == np.stack([fast(x, deterministic=True)[0] for x in obs[:50]]).tobytes()
+    stacked = fast(obs[:7], deterministic=True)[0]
+    assert stacked.tobytes() == network.predict(obs[:7], deterministic=True)[0].tobytes()
+    # a stochastic call is SB3's own (the same generator state gives the same draw)
+    torch.manual_seed(1)
+    drawn = fast(obs[0], deterministic=False)[0]
+    torch.manual_seed(1)
+    assert drawn.tobytes() == network.predict(obs[0], deterministic=False)[0].tobytes()
+    assert drawn.tobytes() != want[0].tobytes()
 
 
 @pytest.mark.parametrize("role", ROLES)

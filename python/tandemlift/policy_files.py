@@ -45,6 +45,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from tandemlift.policy_forward import deterministic_predict
 from tandemlift.roles import ROLE_OF_ENV_ID
 
 # Environment settings a trained policy carries over from its training config; the scenario,
@@ -368,7 +369,8 @@ def _load_normalization(file: Path, obs_size: int) -> _Normalization:
 def _acting(
     predict: Callable[..., tuple[Any, Any]], norm: _Normalization | None
 ) -> Callable[[gym.Env], Callable[[np.ndarray], np.ndarray]]:
-    """A ``Policy.make_act`` over SB3's ``predict``: the pickle-free loader and the pickled one
+    """A ``Policy.make_act`` over SB3's ``predict`` (:func:`deterministic_predict`'s shortcut of
+    it): the pickle-free loader and the pickled one
     must act bit for bit alike, so both normalise through this one copy of
     ``VecNormalize.normalize_obs``'s arithmetic (``None``: no normalisation)."""
 
@@ -417,7 +419,9 @@ def load_trained(path: Path, role: str, trust_pickle: bool = False) -> Policy:
     norm = _load_normalization(folder / NORMALIZATION_FILE, policy.observation_space.shape[0])
     _load_weights(folder / WEIGHTS_FILE, policy)
 
-    return Policy(folder.name or folder.resolve().name, kwargs, _acting(policy.predict, norm))
+    return Policy(
+        folder.name or folder.resolve().name, kwargs, _acting(deterministic_predict(policy), norm)
+    )
 
 
 def load_pickled(path: Path, role: str) -> Policy:
@@ -454,7 +458,11 @@ def load_pickled(path: Path, role: str) -> Policy:
     if norm is not None:
         rms = norm.obs_rms
         stats = _Normalization(norm.norm_obs, rms.mean, rms.var, norm.epsilon, norm.clip_obs)
-    return Policy(folder.name or folder.resolve().name, kwargs, _acting(model.predict, stats))
+    return Policy(
+        folder.name or folder.resolve().name,
+        kwargs,
+        _acting(deterministic_predict(model.policy), stats),
+    )
 
 
 def normalization_record(vecnormalize: Any | None, obs_size: int) -> dict[str, Any]:
