@@ -6,7 +6,7 @@ Gaussian distribution object only to read its mean, and reshapes. An evaluation 
 sub-env and step, one row at a time (a stacked forward pass need not give each row's bits), so
 that overhead was half an evaluation's wall time. :func:`deterministic_predict` runs the same
 torch modules on the same (1, n) tensor and clips as ``predict`` does, so its actions are
-``predict``'s bit for bit (``tests/test_policy_files.py`` compares them on every shipped policy).
+``predict``'s bit for bit (``tests/test_policy_loading.py`` compares them on every shipped policy).
 """
 
 from __future__ import annotations
