@@ -13,10 +13,11 @@ use pyo3::types::{PyDict, PyList};
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_tasks::closed_loop::ClosedLoop;
 use tandemlift_tasks::rl::config::{ActionLevel, Keyword, KeywordValue, Role};
-use tandemlift_tasks::rl::observation::{layout, FLIGHT_LAYOUT};
+use tandemlift_tasks::rl::observation::{layout, message_layout, FLIGHT_LAYOUT};
 use tandemlift_tasks::rl::team::TeamConfig;
 use tandemlift_tasks::rl::{EnvConfig, END_REASONS};
 use tandemlift_tasks::scenarios;
+use tandemlift_tasks::scenarios::limits::MAX_MESSAGE_SIZE;
 
 mod errors;
 mod vec_env;
@@ -113,31 +114,11 @@ impl BaselineRun {
 
     /// The link between the UAVs if the World has one (`[link]`), None otherwise: a dict of
     /// 1-D arrays, one entry per message sent: `from` (0 leader, 1 follower), `sent_period`
-    /// and `delivered_period` (-1: dropped, or in flight), outer periods from the start; and
-    /// `period` [s].
+    /// and `delivered_period` (-1: dropped, or in flight), outer periods from the start;
+    /// `period` [s]; and `channel`, a list of what each message's learned channel carried (empty
+    /// lists without one).
     fn link<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let Some(link) = self.inner.link() else {
-            return Ok(None);
-        };
-        let log = link.log();
-        let from: Vec<i64> = log
-            .iter()
-            .map(|r| match r.from {
-                tandemlift_env::UavId::Leader => 0,
-                tandemlift_env::UavId::Follower => 1,
-            })
-            .collect();
-        let sent: Vec<i64> = log.iter().map(|r| r.sent_period as i64).collect();
-        let delivered: Vec<i64> = log
-            .iter()
-            .map(|r| r.delivered_period.map_or(-1, |d| d as i64))
-            .collect();
-        let d = PyDict::new(py);
-        d.set_item("from", PyArray1::from_vec(py, from))?;
-        d.set_item("sent_period", PyArray1::from_vec(py, sent))?;
-        d.set_item("delivered_period", PyArray1::from_vec(py, delivered))?;
-        d.set_item("period", self.inner.period())?;
-        Ok(Some(d))
+        link_to_py(py, &self.inner)
     }
 
     /// The run's metrics (the content of `metrics.json`).
@@ -162,6 +143,36 @@ fn scenario_names() -> Vec<&'static str> {
 #[pyfunction]
 fn scenario_description(name: &str) -> PyResult<String> {
     guarded(|| scenarios::description(name))
+}
+
+/// The dict of `BaselineRun.link` for the link of `lp`, None without one.
+pub(crate) fn link_to_py<'py>(
+    py: Python<'py>,
+    lp: &ClosedLoop,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let Some(link) = lp.link() else {
+        return Ok(None);
+    };
+    let log = link.log();
+    let from: Vec<i64> = log
+        .iter()
+        .map(|r| match r.from {
+            tandemlift_env::UavId::Leader => 0,
+            tandemlift_env::UavId::Follower => 1,
+        })
+        .collect();
+    let sent: Vec<i64> = log.iter().map(|r| r.sent_period as i64).collect();
+    let delivered: Vec<i64> = log
+        .iter()
+        .map(|r| r.delivered_period.map_or(-1, |d| d as i64))
+        .collect();
+    let d = PyDict::new(py);
+    d.set_item("from", PyArray1::from_vec(py, from))?;
+    d.set_item("sent_period", PyArray1::from_vec(py, sent))?;
+    d.set_item("delivered_period", PyArray1::from_vec(py, delivered))?;
+    d.set_item("period", lp.period())?;
+    d.set_item("channel", link.channel_log().to_vec())?;
+    Ok(Some(d))
 }
 
 /// A trace as a dict of column name -> float64 array.
@@ -288,24 +299,33 @@ fn team_env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
 
 /// The observation layout of `role` (`"leader"` or `"follower"`) acting at `level` (default
 /// `"payload_force"`; below it the role's layout is followed by the flight controller's
-/// components): one dict per component in vector order, with `name`, `meaning`, `unit`,
-/// `scale` (what the value is divided by) and `frame`.
+/// components; with a team's learned channel of `message_size` numbers, the other agent's last
+/// message and its age follow): one dict per component in vector order, with `name`, `meaning`,
+/// `unit`, `scale` (what the value is divided by) and `frame`.
 #[pyfunction]
-#[pyo3(signature = (role, level = "payload_force"))]
+#[pyo3(signature = (role, level = "payload_force", message_size = 0))]
 fn observation_layout<'py>(
     py: Python<'py>,
     role: &str,
     level: &str,
+    message_size: usize,
 ) -> PyResult<Bound<'py, PyList>> {
     let role = guarded(|| Role::parse(role))?;
     let level = guarded(|| ActionLevel::parse(level))?;
+    if message_size > MAX_MESSAGE_SIZE {
+        return Err(errors::to_py(tandemlift_tasks::TaskError::invalid(
+            "message_size",
+            format!("must be an integer in [0, {MAX_MESSAGE_SIZE}], got {message_size}"),
+        )));
+    }
     let out = PyList::empty(py);
     let flight: &[_] = if level == ActionLevel::PayloadForce {
         &[]
     } else {
         FLIGHT_LAYOUT
     };
-    for c in layout(role).iter().chain(flight) {
+    let messages = message_layout(message_size);
+    for c in layout(role).iter().chain(flight).chain(&messages) {
         let d = PyDict::new(py);
         d.set_item("name", c.name)?;
         d.set_item("meaning", c.meaning)?;

@@ -337,6 +337,13 @@ impl NativeVecEnv {
         with_batch!(&self.batch, b => b.action_dim())
     }
 
+    /// Numbers of each agent's learned message channel (team keyword `message_size`; 0: none,
+    /// and always 0 for a single-agent batch).
+    #[getter]
+    fn message_size(&self) -> usize {
+        with_batch!(&self.batch, b => b.envs()[0].message_size())
+    }
+
     /// Each agent's action level, in agent order.
     #[getter]
     fn action_levels(&self) -> Vec<&'static str> {
@@ -356,7 +363,8 @@ impl NativeVecEnv {
 
     /// Sub-env `index`'s physical range of every action component of every agent, in agent
     /// order: dicts with `agent`, `level`, `component`, `unit`, `low`, `high` (what -1 and 1 map
-    /// to, in the agent's mode). Needs an episode (the ranges below `payload_force` scale with
+    /// to, in the agent's mode; a learned channel's components, level `message`, are sent as
+    /// they are, clipped to [-1, 1]). Needs an episode (the ranges below `payload_force` scale with
     /// the episode's rotor limits).
     fn action_ranges<'py>(
         &self,
@@ -367,6 +375,7 @@ impl NativeVecEnv {
         let core = guarded(|| self.batch.core(i))?;
         let agents: Vec<tandemlift_tasks::rl::Agent> =
             with_batch!(&self.batch, b => b.envs()[0].learned().into_iter().cloned().collect());
+        let message_size = self.message_size();
         let out = pyo3::types::PyList::empty(py);
         for a in &agents {
             let lim = core.limits(a.role).ok_or_else(|| {
@@ -382,6 +391,16 @@ impl NativeVecEnv {
                 d.set_item("unit", *u)?;
                 d.set_item("low", r[k].0)?;
                 d.set_item("high", r[k].1)?;
+                out.append(d)?;
+            }
+            for i in 0..message_size {
+                let d = PyDict::new(py);
+                d.set_item("agent", a.role.name())?;
+                d.set_item("level", "message")?;
+                d.set_item("component", format!("message_{i}"))?;
+                d.set_item("unit", "-")?;
+                d.set_item("low", -1.0)?;
+                d.set_item("high", 1.0)?;
                 out.append(d)?;
             }
         }
@@ -654,6 +673,16 @@ impl NativeVecEnv {
         lp.world_view()
             .map(|view| crate::world_to_py(py, &view))
             .transpose()
+    }
+
+    /// The link of sub-env `index`'s episode (the dict of `BaselineRun.link`: every message
+    /// sent so far, what became of it and what its learned channel carried), None without one.
+    fn link<'py>(
+        &self,
+        py: Python<'py>,
+        index: &Bound<'py, PyAny>,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
+        crate::link_to_py(py, self.closed_loop(index)?)
     }
 
     /// Trace of sub-env `index`'s episode so far (needs `record_trace=True`).

@@ -61,6 +61,8 @@ pub struct LinkMessage {
     pub from: UavId,
     pub sent_period: u64,
     pub values: Vec<f64>,
+    /// A learned channel's numbers riding in the same packet (empty without one).
+    pub channel: Vec<f64>,
 }
 
 /// What became of one message: sent in `sent_period`, delivered in `delivered_period` (None:
@@ -87,6 +89,8 @@ pub struct Link {
     drop_probability: f64,
     lanes: [Lane; 2],
     log: Vec<LinkRecord>,
+    /// What the learned channel of each message in `log` carried (empty without one).
+    channels: Vec<Vec<f64>>,
 }
 
 fn lane_of(uav: UavId) -> usize {
@@ -118,6 +122,7 @@ impl Link {
                 lane(rng::stream::LINK_FOLLOWER),
             ],
             log: Vec::new(),
+            channels: Vec::new(),
         }))
     }
 
@@ -140,6 +145,18 @@ impl Link {
     /// whether it was sent); the message is logged and, unless dropped, delivered `delay`
     /// periods later.
     pub fn send(&mut self, from: UavId, period: u64, values: Vec<f64>) -> bool {
+        self.send_with_channel(from, period, values, Vec::new())
+    }
+
+    /// [`Link::send`] of a packet that also carries a learned channel's `channel` numbers:
+    /// one loss draw for the packet, so both parts share its fate.
+    pub fn send_with_channel(
+        &mut self,
+        from: UavId,
+        period: u64,
+        values: Vec<f64>,
+        channel: Vec<f64>,
+    ) -> bool {
         if !self.sends_in(period) {
             return false;
         }
@@ -151,11 +168,13 @@ impl Link {
             sent_period: period,
             delivered_period: None,
         });
+        self.channels.push(channel.clone());
         if !dropped {
             let message = LinkMessage {
                 from,
                 sent_period: period,
                 values,
+                channel,
             };
             lane.in_flight
                 .push_back((period + self.delay, index, message));
@@ -188,6 +207,11 @@ impl Link {
     /// Every message sent so far, in the order sent.
     pub fn log(&self) -> &[LinkRecord] {
         &self.log
+    }
+
+    /// What the learned channel of each message of [`Link::log`] carried, in the same order.
+    pub fn channel_log(&self) -> &[Vec<f64>] {
+        &self.channels
     }
 }
 
@@ -268,6 +292,31 @@ mod tests {
             assert!(none.deliver(UavId::Follower, k).is_some());
             assert!(all.deliver(UavId::Follower, k).is_none());
         }
+    }
+
+    #[test]
+    fn a_channel_rides_in_the_stack_packet_and_shares_its_fate() {
+        let mut l = link(0.03, 0.5, 100.0);
+        let mut arrived = 0;
+        for k in 0..400u64 {
+            l.send_with_channel(UavId::Leader, k, vec![1.0], vec![k as f64, -1.0]);
+            if let Some(m) = l.deliver(UavId::Follower, k) {
+                assert_eq!(m.channel, vec![(k - 3) as f64, -1.0], "period {k}");
+                assert_eq!(m.values, vec![1.0]);
+                arrived += 1;
+            }
+        }
+        assert_eq!(l.channel_log().len(), l.log().len());
+        assert_eq!(l.channel_log()[7], vec![7.0, -1.0]);
+        // The channel does not change which packets are lost: the same draws as without it.
+        let mut plain = link(0.03, 0.5, 100.0);
+        for k in 0..400u64 {
+            plain.send(UavId::Leader, k, vec![1.0]);
+            plain.deliver(UavId::Follower, k);
+        }
+        assert_eq!(plain.log(), l.log());
+        assert!(plain.channel_log().iter().all(Vec::is_empty));
+        assert!((150..=250).contains(&arrived), "{arrived}");
     }
 
     #[test]

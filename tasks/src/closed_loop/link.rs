@@ -10,6 +10,10 @@
 //! broadcast, which a communicating follower acts on, and the follower's report, which no stack
 //! of the paper's reads. With the link off (the paper's case) nothing here is built and no stack
 //! is told anything.
+//!
+//! A learned channel (the team environment's `message_size`) adds each side's learned numbers to
+//! its packet ([`LinkState::set_channel`]); they are sent at the same periods as the stack's
+//! message, also when the stack has nothing to say yet, and read from the same inbox.
 
 use tandemlift_env::link::{Link, LinkMessage, LinkRecord};
 use tandemlift_env::UavId;
@@ -19,6 +23,8 @@ use tandemlift_env::UavId;
 pub struct LinkState {
     link: Link,
     inbox: [Option<LinkMessage>; 2],
+    /// What each side's learned channel sends from now on (empty: no channel).
+    channel_out: [Vec<f64>; 2],
 }
 
 fn slot(uav: UavId) -> usize {
@@ -33,6 +39,7 @@ impl LinkState {
         Self {
             link,
             inbox: [None, None],
+            channel_out: [Vec::new(), Vec::new()],
         }
     }
 
@@ -45,11 +52,22 @@ impl LinkState {
         inbox.as_ref()
     }
 
-    /// `uav` sends `values` in period `period` (if it is a sending period and it has any).
+    /// `uav` sends `values` in period `period` (if it is a sending period and it has any, or
+    /// has a learned channel), with its learned channel's numbers in the same packet.
     pub fn send(&mut self, uav: UavId, period: u64, values: Option<Vec<f64>>) {
-        if let Some(values) = values {
-            self.link.send(uav, period, values);
+        let channel = &self.channel_out[slot(uav)];
+        if values.is_none() && channel.is_empty() {
+            return;
         }
+        self.link
+            .send_with_channel(uav, period, values.unwrap_or_default(), channel.clone());
+    }
+
+    /// From the next send on, `uav`'s packets carry `values` as its learned channel.
+    pub fn set_channel(&mut self, uav: UavId, values: &[f64]) {
+        let out = &mut self.channel_out[slot(uav)];
+        out.clear();
+        out.extend_from_slice(values);
     }
 
     /// The newest message `uav` has received.
@@ -60,6 +78,16 @@ impl LinkState {
     /// Every message sent so far and what became of it.
     pub fn log(&self) -> &[LinkRecord] {
         self.link.log()
+    }
+
+    /// What the learned channel of each message of [`LinkState::log`] carried.
+    pub fn channel_log(&self) -> &[Vec<f64>] {
+        self.link.channel_log()
+    }
+
+    /// Outer periods from a send to its delivery.
+    pub fn delay(&self) -> u64 {
+        self.link.delay()
     }
 }
 

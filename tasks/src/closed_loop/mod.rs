@@ -314,6 +314,22 @@ impl ClosedLoop {
         self.link.as_ref()
     }
 
+    /// From the next outer period on, `uav`'s packets carry `values` as its learned channel
+    /// ([`LinkState::set_channel`]); an error without a link.
+    pub fn set_channel(&mut self, uav: UavId, values: &[f64]) -> Result<(), TaskError> {
+        let link = self.link.as_mut().ok_or_else(|| TaskError::Invalid {
+            field: "message_size".into(),
+            reason: "a learned channel needs the World's link ([link] enabled = true)".into(),
+        })?;
+        link.set_channel(uav, values);
+        Ok(())
+    }
+
+    /// Outer periods flown so far (the link's clock: the last one flown is this minus one).
+    pub fn periods_flown(&self) -> u64 {
+        self.periods
+    }
+
     /// Ablation only: from the next period on, both stacks act on ground-truth estimates
     /// ([`crate::ablation`]) instead of their UKFs'. The follower still takes the
     /// payload axis from its own (now true) velocity. Off by default; the paper's method never

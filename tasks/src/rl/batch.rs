@@ -28,6 +28,7 @@ use super::episode::TEAM_OBS_DIM;
 use super::observation::FLIGHT_LAYOUT;
 use super::team::Team;
 use crate::error::TaskError;
+use crate::scenarios::limits::MAX_MESSAGE_SIZE;
 use rayon::prelude::*;
 use tandemlift_env::shared_world::{SharedWorld, Slot};
 
@@ -90,11 +91,12 @@ impl Worlds {
 
 /// The most agents of any environment kind.
 const MAX_AGENTS: usize = 2;
-/// The longest row of observations of any environment kind (both agents below `payload_force`).
-const MAX_ROW_OBS: usize = TEAM_OBS_DIM + MAX_AGENTS * FLIGHT_LAYOUT.len();
-/// The longest row of info of any environment kind (each agent's baseline action and, below
-/// `payload_force`, its stack's own command).
-const MAX_ROW_INFO: usize = SHARED_INFO_DIM + 2 * MAX_AGENTS * MAX_ACTION_DIM;
+/// The longest row of observations of any environment kind (both agents below `payload_force`,
+/// with the longest learned channel).
+const MAX_ROW_OBS: usize = TEAM_OBS_DIM + MAX_AGENTS * (FLIGHT_LAYOUT.len() + MAX_MESSAGE_SIZE + 1);
+/// The longest row of info of any environment kind (each agent's baseline action with its
+/// message and, below `payload_force`, its stack's own command).
+const MAX_ROW_INFO: usize = SHARED_INFO_DIM + MAX_AGENTS * (2 * MAX_ACTION_DIM + MAX_MESSAGE_SIZE);
 
 /// Where a batch step writes its results: one row (or entry) per sub-environment.
 pub struct StepOutput<'a> {

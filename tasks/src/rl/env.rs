@@ -13,6 +13,7 @@ use super::action::{self, MAX_ACTION_DIM};
 use super::config::{Agent, EnvConfig, Role};
 use super::ending::Ending;
 use super::episode::{obs_dim_at, EpisodeCore};
+use super::observation;
 use super::random::RandomDraw;
 use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
 use crate::closed_loop::{ClosedLoop, UavOverride};
@@ -81,6 +82,23 @@ pub trait Agents: Send + Sized {
     fn agent<'a>(&'a self, core: &'a EpisodeCore, j: usize) -> &'a Agent;
     /// Each agent's reward from the instant's reward terms.
     fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]);
+    /// Numbers of each agent's learned message channel (0: none, the default): so many extra
+    /// action components after its own, sent over the World's link, and the other agent's
+    /// last message and its age after its observation ([`super::observation::message_layout`]).
+    fn message_size(&self) -> usize {
+        0
+    }
+    /// Whether these agents can fly the episodes of `core` (Ok by default).
+    fn check(&self, _core: &EpisodeCore) -> Result<(), TaskError> {
+        Ok(())
+    }
+}
+
+/// One step's overrides of both UAVs and each one's learned message.
+struct Overrides {
+    leader: UavOverride,
+    follower: UavOverride,
+    messages: [Vec<f64>; 2],
 }
 
 /// Where one row's step results go.
@@ -104,10 +122,9 @@ impl<A: Agents> Env<A> {
     /// Validates `config`, reads its files once; `entropy` as [`EpisodeCore::new`].
     pub fn build(config: &A::Config, entropy: u64) -> Result<Self, TaskError> {
         let (shared, agents) = A::split(config);
-        Ok(Self {
-            core: EpisodeCore::new(shared, entropy)?,
-            agents,
-        })
+        let core = EpisodeCore::new(shared, entropy)?;
+        agents.check(&core)?;
+        Ok(Self { core, agents })
     }
 
     /// The episode lifecycle under this environment.
@@ -130,21 +147,35 @@ impl<A: Agents> Env<A> {
     }
 
     /// Length of a row of observations: each agent's role layout, followed below
-    /// `payload_force` by its flight components.
+    /// `payload_force` by its flight components and with a learned channel by its message
+    /// components.
     pub fn obs_dim(&self) -> usize {
         self.each_agent()
-            .map(|a| obs_dim_at(a.role, a.action_level))
+            .map(|a| obs_dim_at(a.role, a.action_level) + self.message_obs_dim())
             .sum()
     }
 
-    /// Actions per row: each agent's level's length, in row order.
-    pub fn action_dim(&self) -> usize {
-        self.each_agent().map(|a| a.action_level.dim()).sum()
+    /// Numbers of each agent's learned message channel (0: none).
+    pub fn message_size(&self) -> usize {
+        self.agents.message_size()
     }
 
-    /// Each agent's action length, in row order.
+    /// An agent's learned channel components of its observation: the message and its age.
+    fn message_obs_dim(&self) -> usize {
+        observation::message_layout(self.message_size()).len()
+    }
+
+    /// Actions per row: each agent's level's length plus its message's, in row order.
+    pub fn action_dim(&self) -> usize {
+        self.action_dims().iter().sum()
+    }
+
+    /// Each agent's action length (its level's, then its message's), in row order.
     pub fn action_dims(&self) -> Vec<usize> {
-        self.each_agent().map(|a| a.action_level.dim()).collect()
+        let k = self.message_size();
+        self.each_agent()
+            .map(|a| a.action_level.dim() + k)
+            .collect()
     }
 
     /// Info numbers per row: the shared ones, then each agent's baseline action.
@@ -161,7 +192,9 @@ impl<A: Agents> Env<A> {
     }
 
     /// Names of the info numbers ([`INFO_KEYS`] for one `payload_force` agent): the shared
-    /// ones, then `baseline_action_<component>` (team: `baseline_action_<agent>_<component>`),
+    /// ones, then `baseline_action_<component>` (team: `baseline_action_<agent>_<component>`,
+    /// with a learned channel followed by `baseline_action_<agent>_message_<i>`, 0: the
+    /// baseline sends no learned message),
     /// then, for each agent below `payload_force`, `baseline_command_<component>` (team:
     /// `baseline_command_<agent>_<component>`): its stack's own command in physical units.
     pub fn info_keys(&self) -> Vec<String> {
@@ -176,6 +209,9 @@ impl<A: Agents> Env<A> {
                 } else {
                     format!("baseline_action_{}_{c}", a.role.name())
                 });
+            }
+            for i in 0..self.message_size() {
+                keys.push(format!("baseline_action_{}_message_{i}", a.role.name()));
             }
         }
         for a in self.each_agent() {
@@ -217,10 +253,16 @@ impl<A: Agents> Env<A> {
 
     fn write_obs(&self, obs: &mut [f32]) -> Result<(), TaskError> {
         let mut rest = obs;
+        let messages = self.message_obs_dim();
         for a in self.each_agent() {
-            let (mine, others) = rest.split_at_mut(obs_dim_at(a.role, a.action_level));
+            let own = obs_dim_at(a.role, a.action_level);
+            let (mine, others) = rest.split_at_mut(own + messages);
+            let (flight, message) = mine.split_at_mut(own);
             self.core
-                .observe_at(a.role, a.privileged, a.action_level, mine)?;
+                .observe_at(a.role, a.privileged, a.action_level, flight)?;
+            if messages > 0 {
+                self.core.observe_message(a.role, message)?;
+            }
             rest = others;
         }
         Ok(())
@@ -234,20 +276,61 @@ impl<A: Agents> Env<A> {
     }
 
     /// The leader's and the follower's overrides for one action per agent (`None`: that
-    /// agent's baseline).
-    fn overrides(
-        &self,
-        actions: &[Option<&[f32]>],
-    ) -> Result<(UavOverride, UavOverride), TaskError> {
-        let (mut leader, mut follower) = (UavOverride::NONE, UavOverride::NONE);
+    /// agent's baseline), and with a learned channel each one's message (the action's last
+    /// [`Env::message_size`] components, clipped to [-1, 1]; zeros for a baseline).
+    fn overrides(&self, actions: &[Option<&[f32]>]) -> Result<Overrides, TaskError> {
+        let k = self.message_size();
+        let mut out = Overrides {
+            leader: UavOverride::NONE,
+            follower: UavOverride::NONE,
+            messages: [vec![0.0; k], vec![0.0; k]],
+        };
         for (a, action) in self.each_agent().zip(actions) {
-            let o = self.core.override_of(a, *action)?;
-            match a.role {
-                Role::Leader => leader = o,
-                Role::Follower => follower = o,
+            let (own, message) = match action {
+                Some(v) if k > 0 => {
+                    let d = a.action_level.dim();
+                    if v.len() != d + k {
+                        return Err(TaskError::invalid(
+                            "action",
+                            format!(
+                                "the {}'s has {} components, expected {d} (action_level `{}`) \
+                                 + {k} (message_size)",
+                                a.role.name(),
+                                v.len(),
+                                a.action_level.name()
+                            ),
+                        ));
+                    }
+                    let (own, message) = v.split_at(d);
+                    (Some(own), message)
+                }
+                _ => (*action, &[][..]),
+            };
+            let o = self.core.override_of(a, own)?;
+            let slot = match a.role {
+                Role::Leader => {
+                    out.leader = o;
+                    0
+                }
+                Role::Follower => {
+                    out.follower = o;
+                    1
+                }
+            };
+            for (m, x) in out.messages[slot].iter_mut().zip(message) {
+                if !x.is_finite() {
+                    return Err(TaskError::invalid(
+                        "action",
+                        format!(
+                            "the {}'s message component is {x} (must be finite)",
+                            a.role.name()
+                        ),
+                    ));
+                }
+                *m = f64::from(*x).clamp(-1.0, 1.0);
             }
         }
-        Ok((leader, follower))
+        Ok(out)
     }
 
     /// Starts an episode ([`EpisodeCore::reset`]); writes the first observations and info.
@@ -284,8 +367,11 @@ impl<A: Agents> Env<A> {
     /// overrides held for the step ([`EpisodeCore::begin_advance`]); then the batch runs the
     /// physics ([`EpisodeCore::physics_due`]) and [`Env::end_step_row`] writes the row.
     pub fn begin_step_row(&mut self, actions: &[Option<&[f32]>]) -> Result<(), TaskError> {
-        let (leader, follower) = self.overrides(actions)?;
-        self.core.begin_advance(leader, follower)
+        let o = self.overrides(actions)?;
+        if self.message_size() > 0 && !self.core.needs_reset() {
+            self.core.set_channels(&o.messages[0], &o.messages[1])?;
+        }
+        self.core.begin_advance(o.leader, o.follower)
     }
 
     /// How the step begun by [`Env::begin_step_row`] ended; writes the observations, rewards
@@ -319,13 +405,14 @@ impl<A: Agents> Env<A> {
     }
 
     /// Writes each agent's baseline action of its last control period, as `info` reports it
-    /// ([`Env::action_dim`] numbers).
+    /// ([`Env::action_dim`] numbers; a learned channel's components 0).
     pub fn write_baseline_actions(&self, out: &mut [f64]) {
-        let mut at = 0;
+        let (mut at, k) = (0, self.message_size());
         for a in self.each_agent() {
             let d = a.action_level.dim();
             out[at..at + d].copy_from_slice(&self.core.baseline_action_of(a)[..d]);
-            at += d;
+            out[at + d..at + d + k].fill(0.0);
+            at += d + k;
         }
     }
 

@@ -117,20 +117,65 @@ impl EpisodeCore {
     /// for the levels that step there) of the scenario's timing (a step that ends the episode
     /// may be shorter).
     pub fn step_seconds(&self) -> Result<f64, TaskError> {
-        let spec = match &self.named {
-            Some(s) => s.clone(),
-            None => {
-                let (mut s, _) = random_spec(&self.config.random, self.config.gains, 0)?;
-                self.customise(&mut s);
-                s
-            }
-        };
+        let spec = self.representative_spec()?;
         let steps = if self.inner {
             spec.timing.inner_steps.min(spec.timing.outer_steps)
         } else {
             spec.timing.outer_steps
         };
         Ok(spec.world.plant.dt * (steps * self.config.agent.action_repeat) as f64)
+    }
+
+    /// The spec of a named or file scenario, or the random scenario's for seed 0 (its timing
+    /// and World are those of every seed's).
+    fn representative_spec(&self) -> Result<Task, TaskError> {
+        Ok(match &self.named {
+            Some(s) => s.clone(),
+            None => {
+                let (mut s, _) = random_spec(&self.config.random, self.config.gains, 0)?;
+                self.customise(&mut s);
+                s
+            }
+        })
+    }
+
+    /// Whether the episodes' World has a link between the UAVs (`[link] enabled = true`).
+    pub fn has_link(&self) -> Result<bool, TaskError> {
+        Ok(self.representative_spec()?.world.link.enabled)
+    }
+
+    /// From the next outer period on, the leader's and the follower's packets carry these
+    /// learned channel numbers ([`ClosedLoop::set_channel`]).
+    pub fn set_channels(&mut self, leader: &[f64], follower: &[f64]) -> Result<(), TaskError> {
+        let ep = self
+            .episode
+            .as_mut()
+            .ok_or_else(|| invalid("env", "no episode: call reset() first"))?;
+        ep.lp.set_channel(tandemlift_env::UavId::Leader, leader)?;
+        ep.lp.set_channel(tandemlift_env::UavId::Follower, follower)
+    }
+
+    /// Writes `role`'s learned channel components ([`observation::message_layout`] of
+    /// `obs.len() - 1` numbers): the newest message of the other UAV's channel that reached
+    /// `role`'s UAV and its age, or zeros and the age cap before one.
+    pub fn observe_message(&self, role: Role, obs: &mut [f32]) -> Result<(), TaskError> {
+        let lp = &self.episode()?.lp;
+        let uav = match role {
+            Role::Leader => tandemlift_env::UavId::Leader,
+            Role::Follower => tandemlift_env::UavId::Follower,
+        };
+        let k = obs.len().saturating_sub(1);
+        let received = lp
+            .link()
+            .and_then(|l| l.inbox(uav))
+            .filter(|m| m.channel.len() == k)
+            .map(|m| {
+                let last = lp.periods_flown().saturating_sub(1);
+                let age = last.saturating_sub(m.sent_period) as f64 * lp.period();
+                (&m.channel[..], age)
+            });
+        observation::write_message(received, obs);
+        Ok(())
     }
 
     /// What the current episode's random scenario drew (None for a named or file scenario).

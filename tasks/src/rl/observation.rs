@@ -184,6 +184,77 @@ observation! {
     }
 }
 
+/// One component of the learned message channel's part of an observation.
+macro_rules! message_components {
+    ($($i:literal)*) => {
+        &[$(Component {
+            name: concat!("message_", $i),
+            meaning: concat!(
+                "component ", $i, " of the last message the other agent's learned channel \
+                 delivered over the link (its action component, in [-1, 1]); 0 before any"
+            ),
+            unit: "-",
+            scale: Scale::By(1.0),
+            frame: "-",
+        },)*]
+    };
+}
+
+/// The learned message channel's components of a team agent's observation (`message_size` =
+/// k > 0 of the team environment, [`crate::scenarios::limits::MAX_MESSAGE_SIZE`] at most):
+/// the first k of these, then [`MESSAGE_AGE`], after the role's layout (and, below
+/// `payload_force`, [`FLIGHT_LAYOUT`]). What arrives is what the other agent sent in its
+/// message actions, over the World's link with its rate, latency and losses; the newest
+/// message delivered is kept until a newer one arrives.
+pub const MESSAGE_LAYOUT: &[Component] = message_components!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15);
+
+/// How old a received message may be said to be \[s\]: older ones read as this.
+pub const MESSAGE_AGE_CAP: f64 = 1.0;
+
+/// The last component of the learned channel's part: the age of the message it holds.
+pub const MESSAGE_AGE: Component = Component {
+    name: "message_age",
+    meaning: "outer periods from the send of the message held to the last outer period flown, \
+              in seconds (the link's latency when nothing is lost or waiting for a send), capped \
+              at 1 s; 1 before any message arrived",
+    unit: "s",
+    scale: Scale::By(MESSAGE_AGE_CAP),
+    frame: "-",
+};
+
+/// The learned channel's components of an observation for `message_size` = `k` (none for 0).
+pub fn message_layout(k: usize) -> Vec<Component> {
+    if k == 0 {
+        return Vec::new();
+    }
+    let mut out = MESSAGE_LAYOUT[..k].to_vec();
+    out.push(MESSAGE_AGE);
+    out
+}
+
+/// Writes the learned channel's part (`obs`: [`message_layout`]'s length): `received`, the
+/// numbers of the newest message delivered and its age \[s\], or zeros and the cap before one.
+pub(crate) fn write_message(received: Option<(&[f64], f64)>, obs: &mut [f32]) {
+    let Some((last, values)) = obs.split_last_mut() else {
+        return;
+    };
+    values.fill(0.0);
+    let age = match received {
+        Some((m, age)) => {
+            for (o, v) in values.iter_mut().zip(m) {
+                *o = if v.is_finite() {
+                    v.clamp(-1.0, 1.0) as f32
+                } else {
+                    0.0
+                };
+            }
+            age.clamp(0.0, MESSAGE_AGE_CAP)
+        }
+        None => MESSAGE_AGE_CAP,
+    };
+    *last = (age / MESSAGE_AGE_CAP) as f32;
+}
+
 /// The longest observation of any role.
 pub const MAX_OBS_DIM: usize = if LEADER_LAYOUT.len() > FOLLOWER_LAYOUT.len() {
     LEADER_LAYOUT.len()

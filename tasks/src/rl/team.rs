@@ -16,6 +16,7 @@ use super::env::{Agents, Env, RowOut, SHARED_INFO_DIM};
 use super::episode::EpisodeCore;
 use super::reward::RewardTerms;
 use crate::error::TaskError;
+use crate::scenarios::limits::MAX_MESSAGE_SIZE;
 
 /// The agents, in the order of rows, actions and rewards.
 pub const AGENTS: [Role; 2] = [Role::Leader, Role::Follower];
@@ -55,6 +56,9 @@ pub struct TeamConfig {
     pub follower_mode: ActionMode,
     pub leader_level: ActionLevel,
     pub follower_level: ActionLevel,
+    /// Numbers of each agent's learned message channel, 0 (the default: none) to
+    /// [`MAX_MESSAGE_SIZE`]; more than 0 needs the World's link.
+    pub message_size: usize,
 }
 
 impl Default for TeamConfig {
@@ -70,6 +74,7 @@ impl Default for TeamConfig {
             follower_mode: ActionMode::Residual,
             leader_level: ActionLevel::PayloadForce,
             follower_level: ActionLevel::PayloadForce,
+            message_size: 0,
         }
     }
 }
@@ -117,6 +122,14 @@ impl TeamConfig {
                 value: KeywordValue::Str(self.follower_level.name().into()),
                 doc: "where the follower's action enters its stack (as `leader_action_level`)",
             },
+            Keyword {
+                name: "message_size",
+                value: KeywordValue::Int(self.message_size as u64),
+                doc: "numbers k of each agent's learned message channel, 0 (none) to 16: k more \
+                      action components in [-1, 1] after its own, sent over the World's link \
+                      (its rate, latency and losses), and the other agent's last message and \
+                      its age after its observation; needs a World with [link] enabled = true",
+            },
         ];
         for mut k in self.shared.keywords() {
             if NOT_TEAM_KEYWORDS.contains(&k.name) {
@@ -151,6 +164,9 @@ impl TeamConfig {
             ("follower_action_level", KeywordValue::Str(s)) => {
                 self.follower_level = ActionLevel::parse(&s).map_err(|e| rename(e, name))?
             }
+            ("message_size", KeywordValue::Int(k)) => {
+                self.message_size = checked_message_size(k)?;
+            }
             (n, _) if NOT_TEAM_KEYWORDS.contains(&n) => {
                 return Err(TaskError::invalid(
                     n,
@@ -161,6 +177,17 @@ impl TeamConfig {
             (n, v) => self.shared.set_keyword(n, v)?,
         }
         Ok(())
+    }
+}
+
+/// `k` if it is a message size of the limits ([`MAX_MESSAGE_SIZE`]).
+fn checked_message_size(k: u64) -> Result<usize, TaskError> {
+    match usize::try_from(k) {
+        Ok(k) if k <= MAX_MESSAGE_SIZE => Ok(k),
+        _ => Err(TaskError::invalid(
+            "message_size",
+            format!("must be an integer in [0, {MAX_MESSAGE_SIZE}], got {k}"),
+        )),
     }
 }
 
@@ -188,6 +215,8 @@ pub struct TeamStep {
 pub struct Team {
     /// Each agent's action configuration, in the order of [`AGENTS`].
     pub(super) roles: [EnvConfig; 2],
+    /// Numbers of each agent's learned message channel (0: none).
+    message_size: usize,
 }
 
 impl Agents for Team {
@@ -203,11 +232,38 @@ impl Agents for Team {
         } else {
             ActionLevel::PayloadForce
         };
-        (shared, Team { roles })
+        let message_size = config.message_size;
+        (
+            shared,
+            Team {
+                roles,
+                message_size,
+            },
+        )
     }
 
     fn agent<'a>(&'a self, _: &'a EpisodeCore, j: usize) -> &'a Agent {
         &self.roles[j].agent
+    }
+
+    fn message_size(&self) -> usize {
+        self.message_size
+    }
+
+    /// A learned channel needs a size of the limits and the World's link to carry it.
+    fn check(&self, core: &EpisodeCore) -> Result<(), TaskError> {
+        checked_message_size(self.message_size as u64)?;
+        if self.message_size > 0 && !core.has_link()? {
+            return Err(TaskError::invalid(
+                "message_size",
+                format!(
+                    "is {} but the World has no link to carry the messages: a learned channel \
+                     needs [link] enabled = true (a scenario file with a [link] table)",
+                    self.message_size
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn rewards(&self, core: &EpisodeCore, terms: &RewardTerms, out: &mut [f64]) {
@@ -281,6 +337,7 @@ mod tests {
     use nalgebra::Vector2;
 
     const LEADER_DIM: usize = 24;
+    const FOLLOWER_DIM: usize = 15;
 
     /// Both agents in `replace` mode, where an action is the whole force: what these tests
     /// compare is then the actions' effect alone.
@@ -666,5 +723,183 @@ mod tests {
         reference.advance(0.3).unwrap();
         let lp = team.core().closed_loop().unwrap();
         assert_eq!(lp.trace().rows, reference.trace().rows);
+    }
+
+    /// A figure-8 task file over a link of `latency` [s] and `drop` loss (written once per
+    /// name into the temp folder).
+    fn linked_task(tag: &str, latency: f64, drop: f64) -> String {
+        let dir = std::env::temp_dir().join(format!("tl-channel-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(format!("{tag}.toml"));
+        let text = format!(
+            "extends = \"figure8\"\n\n[link]\nenabled = true\nlatency = {latency:?}\n\
+             drop_probability = {drop:?}\n"
+        );
+        std::fs::write(&path, text).unwrap();
+        path.display().to_string()
+    }
+
+    fn channel_config(scenario: &str, k: usize) -> TeamConfig {
+        let mut c = config(1.0);
+        c.shared.scenario = scenario.into();
+        c.shared.agent.action_repeat = 1;
+        c.message_size = k;
+        c
+    }
+
+    /// Per step, both rows of an episode (seed 2) whose leader sends `message(k)` and whose
+    /// flight actions are [`actions`].
+    fn channel_rows(
+        c: &TeamConfig,
+        steps: usize,
+        message: impl Fn(usize) -> [f32; 2],
+    ) -> Vec<Vec<f32>> {
+        let mut team = TeamEnv::new(c, 0).unwrap();
+        let mut row = vec![0.0; team.obs_dim()];
+        team.reset(Some(2), &mut row).unwrap();
+        (0..steps)
+            .map(|k| {
+                let [l, f] = actions(k);
+                let m = message(k);
+                let leader = [l[0], l[1], m[0], m[1]];
+                let follower = [f[0], f[1], 0.25, -0.5];
+                team.step([Some(&leader), Some(&follower)], &mut row)
+                    .unwrap();
+                row.clone()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_leader_message_reaches_the_follower_exactly_the_latency_later() {
+        let c = channel_config(&linked_task("late", 0.05, 0.0), 2);
+        let team = TeamEnv::new(&c, 0).unwrap();
+        assert_eq!(team.action_dims(), vec![4, 4]);
+        // Each agent: its own layout, then the other's two numbers and their age.
+        assert_eq!(team.obs_dim(), TEAM_OBS_DIM + 2 * 3);
+        let (at, delay) = (10, 5);
+        let quiet = |_: usize| [0.1f32, -0.1];
+        let loud = |k: usize| if k >= at { [0.9f32, 2.0] } else { [0.1, -0.1] };
+        let (a, b) = (
+            channel_rows(&c, at + 12, quiet),
+            channel_rows(&c, at + 12, loud),
+        );
+        let msg = |row: &[f32]| row[LEADER_DIM + 3 + FOLLOWER_DIM..].to_vec();
+        for k in 0..at + 12 {
+            // The message has no physical effect: every other component is the same.
+            assert_eq!(
+                a[k][..LEADER_DIM + 3 + FOLLOWER_DIM],
+                b[k][..LEADER_DIM + 3 + FOLLOWER_DIM],
+                "step {k}"
+            );
+            if k < at + delay {
+                assert_eq!(msg(&a[k]), msg(&b[k]), "step {k}: not before the latency");
+            } else {
+                // Clipped to [-1, 1]; the age is the latency.
+                assert_eq!(msg(&b[k]), vec![0.9, 1.0, 0.05], "step {k}");
+            }
+        }
+        assert_eq!(msg(&a[delay])[..2], [0.1, -0.1]);
+        // Before the first message arrived the age reads its cap, the message zeros.
+        assert_eq!(msg(&a[delay - 1]), vec![0.0, 0.0, 1.0]);
+        // The follower's message reaches the leader (after its layout) the same way.
+        let lead = |row: &[f32]| row[LEADER_DIM..LEADER_DIM + 3].to_vec();
+        assert_eq!(lead(&a[delay + 1]), vec![0.25, -0.5, 0.05]);
+    }
+
+    #[test]
+    fn without_latency_the_follower_reads_the_message_of_the_same_step() {
+        let c = channel_config(&linked_task("instant", 0.0, 0.0), 2);
+        let at = 4;
+        let rows = channel_rows(
+            &c,
+            at + 2,
+            |k| if k >= at { [0.5, 0.5] } else { [0.0, 0.0] },
+        );
+        let msg = |row: &[f32]| row[LEADER_DIM + 3 + FOLLOWER_DIM..].to_vec();
+        assert_eq!(msg(&rows[at - 1]), vec![0.0, 0.0, 0.0]);
+        assert_eq!(msg(&rows[at]), vec![0.5, 0.5, 0.0]);
+    }
+
+    #[test]
+    fn lost_messages_repeat_per_seed_and_keep_the_last_one_delivered() {
+        let c = channel_config(&linked_task("lossy", 0.02, 0.5), 1);
+        let run = |seed: u64| {
+            let mut team = TeamEnv::new(&c, 0).unwrap();
+            let mut row = vec![0.0; team.obs_dim()];
+            team.reset(Some(seed), &mut row).unwrap();
+            let mut ages = vec![];
+            for k in 0..60 {
+                let m = (k as f32 * 0.1).sin();
+                team.step([Some(&[0.0, 0.0, m]), Some(&[0.0, 0.0, 0.0])], &mut row)
+                    .unwrap();
+                ages.push(*row.last().unwrap());
+            }
+            let link = team.core().closed_loop().unwrap().link().unwrap();
+            (ages, link.log().to_vec(), link.channel_log().to_vec())
+        };
+        let (ages, log, channels) = run(3);
+        assert_eq!((ages.clone(), log.clone()), {
+            let (a, l, _) = run(3);
+            (a, l)
+        });
+        assert_ne!(log, run(4).1, "another seed loses other messages");
+        let lost = log.iter().filter(|r| r.delivered_period.is_none()).count();
+        assert!((30..=90).contains(&lost), "{lost} of {}", log.len());
+        // A loss shows as an older message held: its age grows past the latency.
+        assert!(ages.iter().any(|a| *a > 0.025) && ages.iter().any(|a| (*a - 0.02).abs() < 1e-6));
+        // The log keeps what each packet's channel carried: the leader's message of its period.
+        let (record, sent) = log
+            .iter()
+            .zip(&channels)
+            .find(|(r, _)| r.from == tandemlift_env::UavId::Leader && r.sent_period == 7)
+            .unwrap();
+        assert_eq!(record.sent_period, 7);
+        assert_eq!(sent, &vec![f64::from((7.0f32 * 0.1).sin())]);
+    }
+
+    #[test]
+    fn a_channel_needs_a_size_in_range_and_a_link() {
+        let mut c = replace_modes();
+        for bad in [17, u64::MAX] {
+            let e = c
+                .set_keyword("message_size", KeywordValue::Int(bad))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("message_size") && e.contains("[0, 16]"), "{e}");
+        }
+        c.set_keyword("message_size", KeywordValue::Int(3)).unwrap();
+        let e = TeamEnv::new(&c, 0).err().unwrap().to_string();
+        assert!(
+            e.contains("message_size") && e.contains("[link] enabled = true"),
+            "{e}"
+        );
+        c.message_size = 40;
+        c.shared.scenario = linked_task("big", 0.0, 0.0);
+        let e = TeamEnv::new(&c, 0).err().unwrap().to_string();
+        assert!(e.contains("[0, 16]"), "{e}");
+        // Off, the spaces are today's.
+        c.message_size = 0;
+        let e = TeamEnv::new(&c, 0).unwrap();
+        assert_eq!((e.obs_dim(), e.action_dims()), (TEAM_OBS_DIM, vec![2, 2]));
+        assert!(!e.info_keys().iter().any(|k| k.contains("message")));
+        // On, a message action of the wrong length or not finite is refused.
+        c.message_size = 2;
+        let mut e = TeamEnv::new(&c, 0).unwrap();
+        let mut row = vec![0.0; e.obs_dim()];
+        e.reset(Some(1), &mut row).unwrap();
+        let err = e
+            .step([Some(&[0.0; 3]), None], &mut row)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("message_size"), "{err}");
+        let err = e
+            .step([Some(&[0.0, 0.0, f32::NAN, 0.0]), None], &mut row)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("finite"), "{err}");
+        assert!(e
+            .info_keys()
+            .contains(&"baseline_action_follower_message_1".to_string()));
     }
 }

@@ -72,6 +72,9 @@ pub const MESSAGE_AGE: Range = Range::new(0.01, 10.0, "s");
 
 /// Most popups of one world.
 pub const MAX_POPUPS: usize = 1024;
+/// The most numbers a team agent's learned message channel sends (`message_size`, 0 to this):
+/// enough for a payload state and an intent, few enough to keep a row of observations small.
+pub const MAX_MESSAGE_SIZE: usize = 16;
 /// Most cells of a world's map (2048 x 2048): the planner keeps a few numbers a cell (the
 /// distance transform, the coarse search grid), a few hundred megabytes at most.
 pub const MAX_MAP_CELLS: usize = 1 << 22;
