@@ -8,7 +8,15 @@ with a ``[link]`` and the communicating follower (``[task.follower] law = "forma
 - the main table: the silent pair (the named scenario as it is) and the communicating pair with a
   perfect link, on noise1-3 and the held-out set, ``--seeds`` seeds each;
 - the sweep: the communicating pair at latencies of 0, 50 and 200 ms and losses of 0, 10 and
-  50 %, on noise3 (the paper's hardest row), the same seeds.
+  50 %, on noise3 (the paper's hardest row), the same seeds;
+- the learned teams (``--rows teams`` or ``all``): the co-trained pair without a channel
+  (``--silent-team``, default ``train/policies/team_silent_link``) and with one
+  (``--channel-team``, default ``train/policies/team_channel``), both over a perfect link on the
+  main table's scenarios, and the channel team again over every link of the sweep. Each team
+  flies the scenario extended by the ``[link]`` alone (the paper's stacks under it, which act on
+  nothing that arrives: what travels between the learned agents is their own messages), all
+  seeds of a row in one native team batch (``tandemlift.episodes.run_episodes``, as
+  ``tandemlift evaluate --team`` flies them), with the environments' default gain set.
 
 The paper's pair with a perfect link is the silent pair: its stacks read nothing from the link
 (``tasks/src/closed_loop/link.rs``; a unit test there shows the flight is bit-identical), so it
@@ -29,7 +37,9 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from tandemlift import _core
+from tandemlift.episodes import DEFAULT_GAINS, run_episodes
 from tandemlift.evaluate import mean_ci95
+from tandemlift.seats import load_pair
 
 METRICS = ("x_e", "y_e", "eta1", "eta2")
 MAIN_SCENARIOS = (
@@ -45,13 +55,24 @@ LATENCIES_MS = (0, 50, 200)
 DROPS = (0.0, 0.1, 0.5)
 
 
-def task_text(scenario: str, latency_ms: int, drop: float) -> str:
-    """``scenario`` flown by the communicating pair over a link of this latency and loss."""
+ROWS = ("all", "analytic", "teams")
+SILENT_TEAM = "team, no channel"
+CHANNEL_TEAM = "team, learned channel"
+
+
+def task_text(scenario: str, latency_ms: int, drop: float, formation: bool = True) -> str:
+    """``scenario`` over a link of this latency and loss, flown by the communicating pair (or,
+    without ``formation``, by the paper's stacks: what a learned team flies on)."""
     source = str(Path(scenario).resolve()) if scenario.endswith(".toml") else scenario
-    return (
+    text = (
         f'extends = "{source}"\n\n[link]\nenabled = true\nlatency = {latency_ms / 1000.0!r}\n'
-        f'drop_probability = {drop!r}\n\n[task.follower]\nlaw = "formation"\n'
+        f"drop_probability = {drop!r}\n"
     )
+    return text + ('\n[task.follower]\nlaw = "formation"\n' if formation else "")
+
+
+def link_name(latency_ms: int, drop: float) -> str:
+    return f"link {latency_ms} ms, {drop:.0%} lost"
 
 
 def fly(job: tuple[str, str, int, Path | str]) -> dict:
@@ -76,7 +97,7 @@ def jobs(
             out.append(("silent", scenario, seed, scenario))
     for latency in LATENCIES_MS:
         for drop in DROPS:
-            pair = f"link {latency} ms, {drop:.0%} lost"
+            pair = link_name(latency, drop)
             scenarios = table if (latency, drop) == (0, 0.0) else (sweep,)
             for scenario in scenarios:
                 path = folder / f"{Path(scenario).stem}_{latency}ms_{int(drop * 100)}pc.toml"
@@ -84,6 +105,43 @@ def jobs(
                 for seed in seeds:
                     out.append((pair, scenario, seed, path))
     return out
+
+
+def team_jobs(
+    folder: Path, table: tuple[str, ...], sweep: str, silent: Path, channel: Path
+) -> list[tuple[str, Path, str, Path]]:
+    """Every (row name, team folder, scenario, task file) of the learned teams: both over a
+    perfect link on ``table``, the channel team over every other link on ``sweep``."""
+    out = []
+    for latency in LATENCIES_MS:
+        for drop in DROPS:
+            perfect = (latency, drop) == (0, 0.0)
+            for scenario in table if perfect else (sweep,):
+                path = folder / f"team_{Path(scenario).stem}_{latency}ms_{int(drop * 100)}pc.toml"
+                path.write_text(task_text(scenario, latency, drop, formation=False))
+                if perfect:
+                    out.append((SILENT_TEAM, silent, scenario, path))
+                    out.append((CHANNEL_TEAM, channel, scenario, path))
+                else:
+                    out.append(
+                        (f"{CHANNEL_TEAM}, {link_name(latency, drop)}", channel, scenario, path)
+                    )
+    return out
+
+
+def fly_team(job: tuple[str, Path, str, Path], seeds: list[int]) -> list[dict]:
+    """One row of a learned team: every seed in one native team batch."""
+    pair, team, scenario, path = job
+    lineup = load_pair(team, name=pair)
+    rows = []
+    for e in run_episodes(
+        lineup, Path(scenario).stem, seeds, DEFAULT_GAINS, env_scenario=str(path)
+    ):
+        row = {"pair": pair, "scenario": e.scenario, "seed": e.seed}
+        row.update({k: e.rmse[k] for k in METRICS})
+        row["failure"] = e.failure or ""
+        rows.append(row)
+    return rows
 
 
 def summary(rows: list[dict]) -> list[dict]:
@@ -119,28 +177,38 @@ def plot(lines: list[dict], path: Path, sweep: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    silent = next(s for s in lines if s["pair"] == "silent" and s["scenario"] == Path(sweep).stem)
+    on = {(s["pair"], s["scenario"]): s for s in lines if s["scenario"] == Path(sweep).stem}
     fig, axes = plt.subplots(1, len(METRICS), figsize=(4 * len(METRICS), 3.4))
     for ax, k in zip(axes, METRICS, strict=True):
-        for drop in DROPS:
-            pts = [
-                next(
-                    s
-                    for s in lines
-                    if s["pair"] == f"link {lat} ms, {drop:.0%} lost"
-                    and s["scenario"] == Path(sweep).stem
-                )[k]
-                for lat in LATENCIES_MS
-            ]
-            ax.errorbar(
-                LATENCIES_MS,
-                [p[0] for p in pts],
-                yerr=[p[1] for p in pts],
-                marker="o",
-                capsize=3,
-                label=f"communicating, {drop:.0%} lost",
-            )
-        ax.axhline(silent[k][0], color="k", linestyle="--", label="silent (the paper's)")
+        for kind, prefix, style in (
+            ("communicating", "", "-"),
+            ("team + channel", f"{CHANNEL_TEAM}, ", ":"),
+        ):
+            for drop in DROPS:
+                names = [
+                    CHANNEL_TEAM
+                    if prefix and (lat, drop) == (0, 0.0)
+                    else prefix + link_name(lat, drop)
+                    for lat in LATENCIES_MS
+                ]
+                pts = [on.get((n, Path(sweep).stem)) for n in names]
+                if any(p is None for p in pts):
+                    continue
+                ax.errorbar(
+                    LATENCIES_MS,
+                    [p[k][0] for p in pts],
+                    yerr=[p[k][1] for p in pts],
+                    marker="o",
+                    linestyle=style,
+                    capsize=3,
+                    label=f"{kind}, {drop:.0%} lost",
+                )
+        for name, color in (("silent", "k"), (SILENT_TEAM, "tab:gray")):
+            if (name, Path(sweep).stem) in on:
+                label = "silent (the paper's)" if name == "silent" else name
+                ax.axhline(
+                    on[(name, Path(sweep).stem)][k][0], color=color, linestyle="--", label=label
+                )
         ax.set_xlabel("latency [ms]")
         ax.set_title(f"{k} RMSE, {Path(sweep).stem}")
     axes[0].legend(fontsize=7)
@@ -163,12 +231,33 @@ def main() -> None:
         "--scenarios",
         help="comma-separated scenarios of the main table (default noise1-3 and the held-out set)",
     )
+    ap.add_argument(
+        "--rows",
+        choices=ROWS,
+        default="all",
+        help="the analytic pairs, the learned teams or both (default all)",
+    )
+    ap.add_argument("--silent-team", type=Path, default=Path("train/policies/team_silent_link"))
+    ap.add_argument("--channel-team", type=Path, default=Path("train/policies/team_channel"))
+    ap.add_argument(
+        "--team-seeds",
+        type=int,
+        default=None,
+        help="seeds 0..N-1 of the learned teams' rows (default: --seeds)",
+    )
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    seeds = list(range(args.seeds))
+    team_seeds = list(range(args.seeds if args.team_seeds is None else args.team_seeds))
+    rows: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.workers) as pool:
         table = tuple(args.scenarios.split(",")) if args.scenarios else MAIN_SCENARIOS
-        todo = jobs(Path(tmp), list(range(args.seeds)), table, args.sweep)
-        rows = list(pool.map(fly, todo))
+        if args.rows in ("all", "analytic"):
+            rows += list(pool.map(fly, jobs(Path(tmp), seeds, table, args.sweep)))
+        if args.rows in ("all", "teams"):
+            todo = team_jobs(Path(tmp), table, args.sweep, args.silent_team, args.channel_team)
+            for batch in pool.map(lambda job: fly_team(job, team_seeds), todo):
+                rows += batch
     with (args.out / "episodes.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()

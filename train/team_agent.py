@@ -52,7 +52,8 @@ class Actor(GaussianMixin, Model):
         Model.__init__(self, observation_space=obs_space, action_space=act_space, device="cpu")
         GaussianMixin.__init__(self, clip_actions=False, clip_log_std=True)
         self.policy_net = mlp(obs_space.shape[0], arch, activation)
-        self.action_net = torch.nn.Linear(arch[-1] if arch else obs_space.shape[0], 2)
+        n_out = act_space.shape[0]
+        self.action_net = torch.nn.Linear(arch[-1] if arch else obs_space.shape[0], n_out)
         self.log_std = torch.nn.Parameter(torch.full((act_space.shape[0],), float(log_std_init)))
         sb3_init(self.policy_net, self.action_net, 0.01)
 
@@ -188,9 +189,29 @@ def build_agent(cfg: TeamConfig, env: TeamSkrlEnv, experiment: dict[str, Any] | 
     )
 
 
+def widened(loaded: torch.Tensor, want: torch.Tensor, fill: float) -> torch.Tensor:
+    """``loaded`` in the leading corner of a tensor of ``want``'s shape, the rest ``fill``: a
+    warm start's layer grown by a learned channel's inputs (columns) or outputs (rows)."""
+    if loaded.shape == want.shape:
+        return loaded
+    if loaded.dim() != want.dim() or any(
+        a > b for a, b in zip(loaded.shape, want.shape, strict=True)
+    ):
+        raise ValueError(
+            f"a warm start of shape {tuple(loaded.shape)} does not fit {tuple(want.shape)}"
+        )
+    out = torch.full_like(want, fill)
+    out[tuple(slice(0, n) for n in loaded.shape)] = loaded
+    return out
+
+
 def warm_start(agent, cfg: TeamConfig) -> dict[str, str]:
     """Loads ``[init]``'s single-agent policy folders into the actors and their observation
-    normalisers (pickle-free: ``policy.pth`` with weights_only, ``normalization.json``)."""
+    normalisers (pickle-free: ``policy.pth`` with weights_only, ``normalization.json``). An
+    actor with a learned channel (``[env] message_size``) gets a folder without one widened
+    (:func:`widened`): zero weights from the message inputs, zero message outputs, the message
+    outputs' log std at ``log_std_init``, message statistics mean 0 and variance 1; it then acts
+    on its flight as the folder's policy does, whatever the messages."""
     done = {}
     for a in ROLES:
         folder = getattr(cfg.init, a)
@@ -206,13 +227,23 @@ def warm_start(agent, cfg: TeamConfig) -> dict[str, str]:
         policy_files.load_trained(Path(folder), a)  # every check of the pickle-free loader
         state = torch.load(Path(folder) / policy_files.WEIGHTS_FILE, weights_only=True)
         actor = agent.policies[a]
-        actor.load_state_dict({k: state[sb3] for k, sb3 in actor_keys(actor).items()}, strict=True)
+        own = actor.state_dict()
+        log_std = cfg.mappo.log_std_init
+        actor.load_state_dict(
+            {
+                k: widened(state[sb3], own[k], log_std if k == "log_std" else 0.0)
+                for k, sb3 in actor_keys(actor).items()
+            },
+            strict=True,
+        )
         norm = json.loads((Path(folder) / policy_files.NORMALIZATION_FILE).read_text())
         pre = agent._observation_preprocessor[a]
         if norm["norm_obs"] and isinstance(pre, ObsNormalizer):
             rms = norm["obs_rms"]
-            pre.running_mean.copy_(torch.tensor(rms["mean"], dtype=torch.float64))
-            pre.running_variance.copy_(torch.tensor(rms["var"], dtype=torch.float64))
+            mean = torch.tensor(rms["mean"], dtype=torch.float64)
+            var = torch.tensor(rms["var"], dtype=torch.float64)
+            pre.running_mean.copy_(widened(mean, pre.running_mean, 0.0))
+            pre.running_variance.copy_(widened(var, pre.running_variance, 1.0))
             pre.current_count.fill_(float(rms["count"]))
         done[a] = str(folder)
     return done

@@ -62,6 +62,11 @@ class TeamEnvConfig(_Table):
     """Truncate an episode after this much simulated time (s); unset: the scenario's end."""
     gains: str = "tuned"
     """The baseline's gain set (the part of each UAV the residual is added to)."""
+    message_size: int = 0
+    """Numbers of each agent's learned message channel (count, 0 to 16; 0: none). More than 0
+    needs a ``scenario`` whose World has ``[link] enabled = true``: each actor then has that many
+    more outputs (its message) and its observation that many plus one more inputs (the other
+    agent's last message and its age)."""
 
     def env_kwargs(self) -> dict[str, Any]:
         """The environment keywords: every field except ``n_envs``."""
@@ -163,7 +168,11 @@ class RewardConfig(_Table):
 @dataclass(frozen=True)
 class InitConfig(_Table):
     """``[init]``: optional warm start of an actor (and its observation normaliser) from a
-    single-agent policy folder of the same role and action mode (``train/policies/leader``)."""
+    single-agent policy folder of the same role and action mode (``train/policies/leader``), or
+    a team actor (``train/policies/team/leader``). With a learned channel a folder without one
+    fills the actor's flight part: the message inputs' weights and the message outputs start at
+    zero (so the actor starts as the folder's policy flies), their statistics at mean 0, variance
+    1."""
 
     TABLE: ClassVar[str] = "init"
 

@@ -42,8 +42,10 @@ def role_config(cfg: TeamConfig, role: str) -> dict[str, Any]:
     """The role's view of the team config in ``train/config.py``'s schema (what
     :func:`tandemlift.policy_files.load_trained` rebuilds the actor and its env settings from)."""
     e, m = cfg.env, cfg.mappo
+    channel = {"message_size": e.message_size} if e.message_size else {}
     return {
         "env": {
+            **channel,
             "id": ENV_IDS[role],
             "n_envs": e.n_envs,
             "scenario": e.scenario,

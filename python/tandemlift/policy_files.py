@@ -49,7 +49,10 @@ from tandemlift.roles import ROLE_OF_ENV_ID
 
 # Environment settings a trained policy carries over from its training config; the scenario,
 # episode length and batch size are the evaluation's own.
-_CARRIED = ("action_mode", "action_level", "action_repeat", "privileged")
+_CARRIED = ("action_mode", "action_level", "action_repeat", "privileged", "message_size")
+# A team actor's learned channel (``config.env.message_size``, the team env's keyword): the
+# numbers it sends after its own action, and it reads the other's last message and its age.
+_MAX_MESSAGE_SIZE = 16
 
 
 @dataclass
@@ -199,7 +202,14 @@ def _network_spec(record: Any, file: Path) -> dict[str, Any]:
 
 
 def _spaces(env_id: str, kwargs: dict[str, Any], file: Path) -> tuple[gym.spaces.Box, gym.Space]:
-    """The observation and action spaces of the env ``training.json`` describes."""
+    """The observation and action spaces of the env ``training.json`` describes (a team actor
+    with a learned channel: its role's, widened by the channel's inputs and outputs)."""
+    kwargs = dict(kwargs)
+    k = kwargs.pop("message_size", 0)
+    if not (isinstance(k, int) and not isinstance(k, bool) and 0 <= k <= _MAX_MESSAGE_SIZE):
+        raise _fail(
+            file, f"config.env.message_size must be an integer in [0, {_MAX_MESSAGE_SIZE}]: {k!r}"
+        )
     try:
         env = gym.make(env_id, **kwargs)
     except Exception as exc:
@@ -210,6 +220,11 @@ def _spaces(env_id: str, kwargs: dict[str, Any], file: Path) -> tuple[gym.spaces
         env.close()
     if not (isinstance(obs_space, gym.spaces.Box) and len(obs_space.shape) == 1):
         raise _fail(file, f"unsupported observation space {obs_space}")  # pragma: no cover
+    if k:
+        limit = float(obs_space.high[0])
+        n_obs, n_act = obs_space.shape[0] + k + 1, act_space.shape[0] + k
+        obs_space = gym.spaces.Box(-limit, limit, (n_obs,), np.float32)
+        act_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
     return obs_space, act_space
 
 

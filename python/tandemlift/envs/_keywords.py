@@ -62,10 +62,14 @@ def collect(values: Mapping[str, Any]) -> dict[str, Any]:
     return {name: values[name] for name in NAMES}
 
 
-def observation_layout(role: str, level: str = "payload_force") -> list[dict[str, str]]:
+def observation_layout(
+    role: str, level: str = "payload_force", message_size: int = 0
+) -> list[dict[str, str]]:
     """``{name, meaning, unit, scale, frame}`` of every observation component of ``role``
-    acting at action level ``level`` (below ``payload_force`` the flight components follow)."""
-    return list(_core.observation_layout(role, level))
+    acting at action level ``level`` (below ``payload_force`` the flight components follow; in
+    a team with a learned channel of ``message_size`` numbers, the other agent's last message
+    and its age follow)."""
+    return list(_core.observation_layout(role, level, message_size))
 
 
 def obs_names(role: str, dim: int, level: str = "payload_force") -> tuple[str, ...]:

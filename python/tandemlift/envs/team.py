@@ -18,7 +18,13 @@ The keywords are those of the single-agent envs (``tandemlift.envs.TandemLiftEnv
 ``follower_action_mode``, ``leader_action_level`` and ``follower_action_level`` (each agent
 picks its level: a ``ctbr`` follower beside a ``payload_force`` leader steps at the inner
 period); ``team_reward=True`` gives both agents the shared team reward (the mean
-of their own rewards) instead of their own. ``inspect.signature`` shows them with their Rust
+of their own rewards) instead of their own. ``message_size=k`` (0 to 16, default 0: none; needs a
+World with ``[link] enabled = true``) gives each agent a learned message channel: its action gets
+k more components in [-1, 1] after its own, sent over the World's link (its rate, latency and
+losses), and its observation k + 1 more after its own, the other agent's last message delivered
+and its age in seconds (``message_0``.., ``message_age``: ``_core.observation_layout(role, level,
+k)``). With ``message_size=0`` the spaces and every trajectory are those of a team without it;
+``state()`` never holds the messages. ``inspect.signature`` shows them with their Rust
 defaults (``_core.team_env_keywords()``).
 """
 
@@ -96,8 +102,12 @@ class _TeamBatch(Batch):
         self.state = np.zeros((self.n, self.core.state_dim), np.float32)
         self.actions = np.zeros((self.n, self.core.action_dim), np.float32)
         level = dict(zip(AGENTS, self.levels, strict=True))
-        #: Each agent's observation length at its action level.
-        self.obs_dims = {a: len(_keywords.observation_layout(a, level[a])) for a in AGENTS}
+        #: Numbers of each agent's learned message channel (0: none).
+        self.message_size: int = self.core.message_size
+        #: Each agent's observation length at its action level, with its channel's components.
+        self.obs_dims = {
+            a: len(_keywords.observation_layout(a, level[a], self.message_size)) for a in AGENTS
+        }
         keys = self.core.row_info_keys
         #: Each agent's action length (its baseline action's columns in the info table).
         self.act_dims = {
@@ -327,6 +337,13 @@ class TeamVectorEnv(FromArguments, NativeHandle):
         """The (N, 39) global state (ground truth), for centralised critics only."""
         return self._open("state()").write_state().copy()
 
+    def link(self, index: int) -> dict[str, Any] | None:
+        """Sub-env ``index``'s link, None if its World has none: every message sent in the
+        episode so far (``from``, ``sent_period``, ``delivered_period``, -1 if lost or in
+        flight), the outer ``period`` [s] and ``channel``, what each message's learned channel
+        carried (as ``tandemlift._core.BaselineRun.link``)."""
+        return self.core.link(index)
+
     def close(self) -> None:
         self._batch = None
 
@@ -433,6 +450,10 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
         self._open("schedule_leader_reference()").schedule_leader_reference(
             0, waypoints, segment_times, at
         )
+
+    def link(self) -> dict[str, Any] | None:
+        """The episode's link, None if the World has none (see :meth:`TeamVectorEnv.link`)."""
+        return self._open("link()").link(0)
 
     def state(self) -> np.ndarray:
         """The (39,) global state: ground truth in both roles' observation layouts, for
