@@ -189,6 +189,24 @@ def test_warm_start_copies_a_single_agent_policy_exactly():
             assert TX.trained_action(agent, "leader", x).tobytes() == shipped(x).tobytes()
 
 
+def test_a_channel_actor_warm_started_flies_as_its_folder_whatever_the_messages():
+    """With a learned channel the warm start fills the flight part: the flight action is the
+    folder's policy's (to float rounding: the zero message columns join the first layer's sum),
+    the message outputs start at zero, whatever the message inputs say."""
+    env_table = {"n_envs": 2, "scenario": str(TRAIN / "configs/team/tasks/noise2_link.toml")}
+    init = {"leader": str(ROOT / "train/policies/team/leader")}
+    with tiny_skrl_env(init=init, env={**env_table, "message_size": 2}) as (cfg, env):
+        agent = TA.build_agent(cfg, env)
+        TA.warm_start(agent, cfg)
+        assert agent.policies["leader"].policy_net[0].in_features == 24 + 3
+        shipped = pf.load_trained(ROOT / "train/policies/team/leader", "leader").make_act(None)
+        rng = np.random.default_rng(2)
+        for x in rng.normal(size=(8, 27)).astype(np.float32):
+            a = TX.trained_action(agent, "leader", x)
+            np.testing.assert_allclose(a[:2], shipped(x[:24]), atol=1e-6)
+            assert a[2:].tolist() == [0.0, 0.0]
+
+
 def test_warm_start_refuses_another_role():
     with tiny_skrl_env(init={"follower": str(ROOT / "train/policies/leader")}) as (cfg, env):
         with pytest.raises(ValueError, match=r"\[init\] follower: .*Leader-v0 residual policy"):
