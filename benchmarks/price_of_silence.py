@@ -12,7 +12,8 @@ with a ``[link]`` and the communicating follower (``[task.follower] law = "forma
 - the learned teams (``--rows teams`` or ``all``): the co-trained pair without a channel
   (``--silent-team``, default ``train/policies/team_silent_link``) and with one
   (``--channel-team``, default ``train/policies/team_channel``), both over a perfect link on the
-  main table's scenarios, and the channel team again over every link of the sweep. Each team
+  main table's scenarios, the channel team again with every message lost (``drop_probability``
+  1: what it flies on without what it hears) and over every link of the sweep. Each team
   flies the scenario extended by the ``[link]`` alone (the paper's stacks under it, which act on
   nothing that arrives: what travels between the learned agents is their own messages), all
   seeds of a row in one native team batch (``tandemlift.episodes.run_episodes``, as
@@ -58,6 +59,7 @@ DROPS = (0.0, 0.1, 0.5)
 ROWS = ("all", "analytic", "teams")
 SILENT_TEAM = "team, no channel"
 CHANNEL_TEAM = "team, learned channel"
+CUT = f"{CHANNEL_TEAM}, every message lost"
 
 
 def task_text(scenario: str, latency_ms: int, drop: float, formation: bool = True) -> str:
@@ -122,6 +124,9 @@ def team_jobs(
                 if perfect:
                     out.append((SILENT_TEAM, silent, scenario, path))
                     out.append((CHANNEL_TEAM, channel, scenario, path))
+                    cut = folder / f"team_{Path(scenario).stem}_cut.toml"
+                    cut.write_text(task_text(scenario, 0, 1.0, formation=False))
+                    out.append((CUT, channel, scenario, cut))
                 else:
                     out.append(
                         (f"{CHANNEL_TEAM}, {link_name(latency, drop)}", channel, scenario, path)
@@ -141,6 +146,16 @@ def fly_team(job: tuple[str, Path, str, Path], seeds: list[int]) -> list[dict]:
         row.update({k: e.rmse[k] for k in METRICS})
         row["failure"] = e.failure or ""
         rows.append(row)
+    return rows
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The episodes of an earlier run's ``episodes.csv`` (``--merge``)."""
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        r["seed"] = int(r["seed"])
+        r.update({k: float(r[k]) for k in METRICS})
     return rows
 
 
@@ -245,11 +260,18 @@ def main() -> None:
         default=None,
         help="seeds 0..N-1 of the learned teams' rows (default: --seeds)",
     )
+    ap.add_argument(
+        "--merge",
+        type=Path,
+        action="append",
+        default=[],
+        help="an earlier run's episodes.csv whose rows join this one's (repeatable)",
+    )
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(args.seeds))
     team_seeds = list(range(args.seeds if args.team_seeds is None else args.team_seeds))
-    rows: list[dict] = []
+    rows: list[dict] = [r for path in args.merge for r in read_rows(path)]
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.workers) as pool:
         table = tuple(args.scenarios.split(",")) if args.scenarios else MAIN_SCENARIOS
         if args.rows in ("all", "analytic"):
