@@ -102,7 +102,9 @@ def test_the_follower_hears_of_the_leader_only_through_its_messages_latency_late
     told = _episode(task, steps, at, True, True)
     assert told[:, :FOLLOWER].tobytes() == same[:, :FOLLOWER].tobytes()
     assert told[: at + delay].tobytes() == same[: at + delay].tobytes()
-    np.testing.assert_array_equal(told[at + delay :, FOLLOWER:], np.float32([[0.7, -0.3, 0.05]] * 7))
+    np.testing.assert_array_equal(
+        told[at + delay :, FOLLOWER:], np.float32([[0.7, -0.3, 0.05]] * 7)
+    )
     np.testing.assert_array_equal(same[at + delay :, FOLLOWER:], np.float32([[0.1, 0.2, 0.05]] * 7))
     # Before the first message arrived: zeros and the age's cap.
     np.testing.assert_array_equal(same[delay - 1, FOLLOWER:], [0.0, 0.0, 1.0])
