@@ -67,7 +67,10 @@ struct SlotHandles {
     occupied: bool,
 }
 
-/// A Rapier world of `slots` systems (see the module documentation).
+/// A Rapier world of `slots` systems (see the module documentation). Aligned to whole cache
+/// lines: the worlds of a batch sit side by side and are stepped by different threads, and the
+/// pipeline keeps atomics inline that its step writes.
+#[repr(align(128))]
 pub struct SharedWorld {
     world: RapierWorld,
     key: Option<WorldKey>,

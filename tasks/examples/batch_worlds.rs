@@ -1,9 +1,10 @@
 //! Steps a native batch of single-agent or team envs on the random scenario, its plants in shared
-//! worlds or one world per env, on one thread, and prints env-steps per second: a workload to
-//! count instructions with callgrind, where wall-clock ratios on a shared machine are noise.
-//! `cargo run --release -p tandemlift-tasks --example batch_worlds -- shared|per_env [envs]
-//! [steps] [action_repeat] [single|team]` (defaults 64, 20, 1, single). Run it with 0 steps too:
-//! the difference of the two counts is the steps' own, without the construction and the resets.
+//! worlds or one world per env, on one thread by default, and prints env-steps per second: a
+//! workload to count instructions with callgrind, where wall-clock ratios on a shared machine are
+//! noise. `cargo run --release -p tandemlift-tasks --example batch_worlds -- shared|per_env
+//! [envs] [steps] [action_repeat] [single|team] [threads]` (defaults 64, 20, 1, single, 1). Run
+//! it with 0 steps too: the difference of the two counts is the steps' own, without the
+//! construction and the resets.
 
 use std::time::Instant;
 use tandemlift_tasks::rl::batch::{Autoreset, EnvBatch, StepOutput, Worlds};
@@ -23,7 +24,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     config.scenario = RANDOM_SCENARIO.to_string();
     config.agent.action_repeat = repeat;
     let kind = args.get(5).map_or("single", String::as_str);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let threads = arg(6, 1)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
     let rate = pool.install(|| match kind {
         "single" => fly::<Single>(&config, n, steps, worlds),
         "team" => {
@@ -39,7 +43,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         )),
     })?;
     println!(
-        "{kind}, {} worlds, {n} envs, {steps} steps of {repeat} period(s), one thread: \
+        "{kind}, {} worlds, {n} envs, {steps} steps of {repeat} period(s), {threads} thread(s): \
          {rate:.0} env-steps/s",
         worlds.name()
     );
