@@ -87,11 +87,44 @@ fn falling(j: usize, k: usize) -> f64 {
     ((j - k + 1)..=j).map(|v| v as f64).product()
 }
 
+/// `FALLING[j][k]` is [`falling`]`(j, k)`, for the rows sampled every control period. The
+/// products are integers below 2^53 (at most 7! = 5040), exact in either form.
+const FALLING: [[f64; NC]; NC] = {
+    let mut t = [[0.0; NC]; NC];
+    let mut j = 0;
+    while j < NC {
+        let mut k = 0;
+        while k <= j {
+            let mut p: u64 = 1;
+            let mut v = j - k + 1;
+            while v <= j {
+                p *= v as u64;
+                v += 1;
+            }
+            t[j][k] = p as f64;
+            k += 1;
+        }
+        j += 1;
+    }
+    t
+};
+
 /// Row of the k-th u-derivative of the monomials [1, u, ..., u^7] at u.
 fn monomial_derivs(k: usize, u: f64) -> [f64; NC] {
+    monomial_derivs_of(k, &powers(u))
+}
+
+/// u^0, ..., u^7, each the `u.powi(n)` the derivative rows multiply by: computed once, they serve
+/// every derivative order of one sample.
+fn powers(u: f64) -> [f64; NC] {
+    std::array::from_fn(|n| u.powi(n as i32))
+}
+
+/// [`monomial_derivs`] from the powers of u.
+fn monomial_derivs_of(k: usize, pw: &[f64; NC]) -> [f64; NC] {
     let mut row = [0.0; NC];
     for (j, r) in row.iter_mut().enumerate().skip(k) {
-        *r = falling(j, k) * u.powi((j - k) as i32);
+        *r = FALLING[j][k] * pw[j - k];
     }
     row
 }
@@ -326,7 +359,12 @@ impl MinSnap {
 
     /// The k-th time derivative of piece `seg` at normalised time u [m / s^k].
     fn deriv(&self, seg: usize, u: f64, k: usize) -> Vector2<f64> {
-        let row = monomial_derivs(k, u);
+        self.deriv_of(seg, &powers(u), k)
+    }
+
+    /// [`MinSnap::deriv`] from the powers of u (see [`powers`]).
+    fn deriv_of(&self, seg: usize, pw: &[f64; NC], k: usize) -> Vector2<f64> {
+        let row = monomial_derivs_of(k, pw);
         let c = &self.coeffs[seg];
         let mut d = Vector2::zeros();
         for j in k..NC {
@@ -510,11 +548,12 @@ impl Reference for MinSnap {
         // Index of the piece containing t: the last knot <= t.
         let seg = (self.knots.partition_point(|&k| k <= t).max(1) - 1).min(m - 1);
         let u = ((t - self.knots[seg]) / self.times[seg]).clamp(0.0, 1.0);
-        let p = self.deriv(seg, u, 0);
-        let v = self.deriv(seg, u, 1);
-        let a = self.deriv(seg, u, 2);
-        let j = self.deriv(seg, u, 3);
-        let s = self.deriv(seg, u, 4);
+        let pw = powers(u);
+        let p = self.deriv_of(seg, &pw, 0);
+        let v = self.deriv_of(seg, &pw, 1);
+        let a = self.deriv_of(seg, &pw, 2);
+        let j = self.deriv_of(seg, &pw, 3);
+        let s = self.deriv_of(seg, &pw, 4);
         let speed = v.norm();
         let rest = REST_SPEED_FRACTION * self.len_scale / self.time_scale;
         let (theta, w_r, w_r_dot) = if speed > rest {
@@ -663,6 +702,15 @@ mod tests {
                 );
             }
             assert!((traj.duration() - t.iter().sum::<f64>()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn falling_table_is_falling() {
+        for (j, row) in FALLING.iter().enumerate() {
+            for (k, v) in row.iter().enumerate() {
+                assert_eq!(v.to_bits(), falling(j, k).to_bits(), "{j} {k}");
+            }
         }
     }
 
