@@ -154,6 +154,14 @@ impl GroundTruth {
     /// cheap enough for every step. The plant latches its first answer in
     /// [`GroundTruth::non_finite`].
     pub fn find_non_finite(&self) -> Option<&'static str> {
+        if self.all_bounded() {
+            return None;
+        }
+        self.first_non_finite()
+    }
+
+    /// The search [`GroundTruth::find_non_finite`] runs when [`GroundTruth::all_bounded`] fails.
+    fn first_non_finite(&self) -> Option<&'static str> {
         let vector = vector_is_finite;
         let rotation = |q: &UnitQuaternion<f64>| q.coords.iter().all(|c| c.is_finite());
         let scalar = |x: &f64| x.is_finite();
@@ -170,6 +178,44 @@ impl GroundTruth {
             rotors => [rotor_speeds],
             scalar => [time],
         )
+    }
+
+    /// Whether every value [`GroundTruth::find_non_finite`] checks has magnitude below 1e150:
+    /// then each is finite and no vector's squared norm can overflow, so that check finds
+    /// nothing. One pass of compares without early exit, which vectorise; the named search runs
+    /// only when this fails.
+    // `!(x < LIMIT)`, not `x >= LIMIT`: a NaN fails the bound too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    fn all_bounded(&self) -> bool {
+        const LIMIT: f64 = 1e150;
+        let mut bad = false;
+        let mut check = |xs: &[f64]| {
+            for x in xs {
+                bad |= !(x.abs() < LIMIT);
+            }
+        };
+        for b in [&self.leader, &self.follower, &self.payload] {
+            check(b.position.as_slice());
+            check(b.velocity.as_slice());
+            check(b.orientation.coords.as_slice());
+            check(b.angular_velocity.as_slice());
+            check(b.acceleration.as_slice());
+        }
+        for v in [
+            &self.c1_position,
+            &self.c1_velocity,
+            &self.c2_position,
+            &self.c2_velocity,
+        ] {
+            check(v.as_slice());
+        }
+        for c in [&self.leader_cable, &self.follower_cable] {
+            check(c.force_on_payload.as_slice());
+            check(&[c.tension, c.span]);
+        }
+        check(self.rotor_speeds.as_flattened());
+        check(&[self.time]);
+        !bad
     }
 
     /// Payload yaw theta: angle of x^B (from c2 to c1) from the world X axis (eq 3).
@@ -215,5 +261,50 @@ mod tests {
         assert_eq!(t.find_non_finite(), Some("payload.position"));
         assert!(vector_is_finite(&Vector3::new(1e150, -1e150, 0.0)));
         assert!(!vector_is_finite(&Vector3::new(1e155, 0.0, 0.0)));
+    }
+
+    /// The bounded shortcut never hides what the search would find: every checked value, set in
+    /// turn to non-finite, huge, or large but harmless values, gets the search's answer.
+    #[test]
+    fn shortcut_agrees_with_the_search() {
+        let base = synthetic_truth(1.0);
+        let slots: Vec<fn(&mut GroundTruth) -> &mut f64> = vec![
+            |t| &mut t.time,
+            |t| &mut t.leader.position.x,
+            |t| &mut t.follower.velocity.y,
+            |t| &mut t.payload.orientation.as_mut_unchecked().coords.w,
+            |t| &mut t.leader.orientation.as_mut_unchecked().coords.x,
+            |t| &mut t.follower.angular_velocity.z,
+            |t| &mut t.payload.acceleration.x,
+            |t| &mut t.c1_position.y,
+            |t| &mut t.c1_velocity.z,
+            |t| &mut t.c2_position.x,
+            |t| &mut t.c2_velocity.y,
+            |t| &mut t.leader_cable.force_on_payload.z,
+            |t| &mut t.follower_cable.tension,
+            |t| &mut t.leader_cable.span,
+            |t| &mut t.rotor_speeds[1][3],
+        ];
+        let values = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e200,
+            -1e160,
+            1e151,
+            1e150,
+            -1e149,
+            f64::MAX,
+        ];
+        let mut unbounded = 0;
+        for slot in &slots {
+            for v in values {
+                let mut t = base;
+                *slot(&mut t) = v;
+                assert_eq!(t.find_non_finite(), t.first_non_finite(), "{v:e}");
+                unbounded += usize::from(!t.all_bounded());
+            }
+        }
+        assert_eq!(unbounded, slots.len() * (values.len() - 1));
     }
 }
