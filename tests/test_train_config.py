@@ -29,6 +29,20 @@ def load_config_module():
 
 
 C = load_config_module()
+
+
+def config_class(doc: dict):
+    """The config a document is of: ``train/clone.py``'s (it has a ``[clone]`` table) or
+    ``train/train_ppo.py``'s."""
+    if "clone" not in doc:
+        return C.TrainConfig
+    if str(ROOT / "train") not in sys.path:
+        sys.path.insert(0, str(ROOT / "train"))
+    import clone_config
+
+    return clone_config.CloneConfig
+
+
 MINIMAL = {"env": {"id": "TandemLift/Leader-v0"}, "ppo": {"total_timesteps": 1000}}
 
 
@@ -46,13 +60,14 @@ def write(tmp_path: Path, text: str) -> Path:
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
 def test_every_shipped_config_parses(path):
-    cfg = C.TrainConfig.from_toml(path)
     raw = C.tomllib.loads(path.read_text())
+    cls = config_class(raw)
+    cfg = cls.from_toml(path)
     recorded = cfg.to_dict()
     for table, entries in raw.items():
         for key, value in entries.items():
             assert recorded[table][key] == value, (table, key)
-    assert C.TrainConfig.from_dict(json.loads(json.dumps(recorded))) == cfg
+    assert cls.from_dict(json.loads(json.dumps(recorded))) == cfg
 
 
 def test_configs_exist():
@@ -62,7 +77,7 @@ def test_configs_exist():
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.parent.name for p in SHIPPED])
 def test_config_recorded_by_shipped_policies_parses(path):
     config = json.loads(path.read_text())["config"]
-    cfg = C.TrainConfig.from_dict(config)
+    cfg = config_class(config).from_dict(config)
     assert cfg.env.id == config["env"]["id"]
 
 

@@ -276,7 +276,8 @@ class _VectorFlight(Flight):
         self.baseline = baseline_policy(env) if seat.is_baseline else None
         self.act = None if seat.is_baseline else seat.policy.make_act(env)
         self.running = np.ones(env.num_envs, np.bool_)
-        self.still = np.zeros((env.num_envs, 2), np.float32)
+        # (num_envs, d): d is the action level's size (2 at payload_force, 4 below it).
+        self.still = np.zeros(env.action_space.shape, np.float32)
 
     def reset(self, seeds: list[int]) -> None:
         self.obs, _ = self.env.reset(seed=list(seeds))
@@ -289,7 +290,9 @@ class _VectorFlight(Flight):
             # Sub-envs whose episode has ended fly on (the next step resets them) unwatched.
             actions = self.still.copy()
             for i in np.flatnonzero(self.running):
-                actions[i] = np.asarray(self.act(self.obs[i]), np.float32).reshape(2)
+                actions[i] = np.asarray(self.act(self.obs[i]), np.float32).reshape(
+                    self.still.shape[1:]
+                )
         self.obs, _, terminated, truncated, _ = self.env.step(actions)
         ended = terminated | truncated
         done = np.flatnonzero(ended & self.running).tolist()
@@ -308,7 +311,11 @@ class _TeamFlight(Flight):
         self.core = env.core
         self.baseline = {s.role: s.is_baseline for s in lineup.seats}
         self.acts = {s.role: s.policy.make_act(env) for s in lineup.seats if s.policy}
-        self.still = np.zeros((env.num_envs, 2), np.float32)
+        # Each agent's (num_envs, d), d its action level's size.
+        self.still = {
+            s.role: np.zeros((env.num_envs, *env.action_spaces[s.role].shape), np.float32)
+            for s in lineup.seats
+        }
         self.rowwise = rowwise
         self.running = np.ones(env.num_envs, np.bool_)
 
@@ -317,16 +324,16 @@ class _TeamFlight(Flight):
         self.running[:] = True
 
     def step(self) -> list[int]:
-        actions = {role: self.still for role, base in self.baseline.items() if base}
+        actions = {role: self.still[role] for role, base in self.baseline.items() if base}
         for role, act in self.acts.items():
             x = np.asarray(self.obs[role], np.float32)
             if self.rowwise:
-                a = self.still.copy()
+                a = self.still[role].copy()
                 for i in np.flatnonzero(self.running):
-                    a[i] = np.asarray(act(x[i : i + 1]), np.float32).reshape(2)
+                    a[i] = np.asarray(act(x[i : i + 1]), np.float32).reshape(a.shape[1:])
                 actions[role] = a
             else:
-                actions[role] = np.asarray(act(x), np.float32).reshape(x.shape[0], 2)
+                actions[role] = np.asarray(act(x), np.float32).reshape(self.still[role].shape)
         self.obs, _, terminated, truncated, _ = self.env.step(actions, baseline=self.baseline)
         ended = terminated | truncated
         self.running &= ~ended
