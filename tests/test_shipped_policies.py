@@ -63,3 +63,23 @@ def test_the_shipped_ctbr_follower_reproduces_its_table():
     assert (episodes[0].failure or "") == row["failure"]
     for m in ev.METRICS:
         assert episodes[0].rmse[m] == pytest.approx(float(row[m]), rel=REL_TOL), m
+
+
+def test_the_shipped_replace_follower_flies_its_whole_acceleration_command(tmp_path):
+    # A follower in replace mode below the payload force (train/clone.py: behaviour cloning and
+    # DAgger of the stack's own acceleration commands): its folder carries level, mode and
+    # rate, and two short noise3 flights, batched as evaluate flies a policy's seeds, run to
+    # their end on the reference. The baseline's own first 8 s of these seeds: x_e 0.092 and
+    # 0.047 m, y_e 0.361 and 0.122 m (a learned policy's transient differs from it); zero
+    # accelerations lose the payload.
+    folder = ROOT / "train/policies/follower_accel_replace"
+    policy = pf.load_trained(folder, "follower")
+    assert policy.env_kwargs["action_mode"] == "replace"
+    assert policy.env_kwargs["action_level"] == "acceleration"
+    assert policy.env_kwargs["action_repeat"] == 1
+    short = tmp_path / "noise3_8s.toml"
+    short.write_text('extends = "noise3"\n[task.episode]\nduration = 8.0\n')
+    episodes, _ = ev.evaluate("follower", [policy], [str(short)], [0, 1])
+    for e in episodes:
+        assert e.failure is None and e.duration == pytest.approx(8.0, abs=0.02), e.seed
+        assert e.rmse["x_e"] < 0.1 and e.rmse["y_e"] < 0.15, (e.seed, e.rmse)

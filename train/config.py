@@ -157,6 +157,9 @@ class EnvConfig(_Table):
     payload, 2 numbers), `acceleration` (thrust-vector acceleration and yaw rate into the
     geometric controller), `ctbr` (collective thrust and body rates into the body-rate law) or
     `rotor_thrusts` (four rotor thrusts into the motors)"""
+    level_residual_fraction: float = 0.1
+    """below `payload_force`: the `residual` range of each component, as a fraction of half
+    its `replace` range"""
     action_repeat: int = 5
     """control periods of the action level per step, 1..=10000: outer periods (10 ms) for
     `payload_force` and `acceleration`, inner periods (2 ms) for `ctbr` and `rotor_thrusts`"""

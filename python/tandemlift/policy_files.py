@@ -6,8 +6,9 @@ Policy folders
 :func:`load_trained` reads three files, none of them a pickle that can run code:
 
 * ``training.json`` (JSON): the training record. ``config.env`` gives the env id (which must be
-  the role's) and the settings carried into the evaluation (``action_mode``, ``action_repeat``,
-  ``privileged``); ``config.ppo`` the network: ``policy`` (``MlpPolicy`` only), ``net_arch``,
+  the role's) and the settings carried into the evaluation (``action_mode``, ``action_level``,
+  ``level_residual_fraction``, ``action_repeat``, ``privileged``; a record without one flies the
+  env's default); ``config.ppo`` the network: ``policy`` (``MlpPolicy`` only), ``net_arch``,
   ``log_std_init`` and ``activation_fn`` (``tanh``, SB3's default, when a record has none).
 * ``policy.pth``: the network's weights, a ``state_dict`` of float32 tensors, read with
   ``torch.load(weights_only=True)`` (PyTorch's restricted unpickler: tensors and plain containers
@@ -49,7 +50,13 @@ from tandemlift.roles import ROLE_OF_ENV_ID
 
 # Environment settings a trained policy carries over from its training config; the scenario,
 # episode length and batch size are the evaluation's own.
-_CARRIED = ("action_mode", "action_level", "action_repeat", "privileged")
+_CARRIED = (
+    "action_mode",
+    "action_level",
+    "level_residual_fraction",
+    "action_repeat",
+    "privileged",
+)
 
 
 @dataclass
