@@ -83,3 +83,18 @@ def test_the_shipped_replace_follower_flies_its_whole_acceleration_command(tmp_p
     for e in episodes:
         assert e.failure is None and e.duration == pytest.approx(8.0, abs=0.02), e.seed
         assert e.rmse["x_e"] < 0.1 and e.rmse["y_e"] < 0.15, (e.seed, e.rmse)
+
+
+def test_the_shipped_replace_follower_flies_a_team_seat_as_it_flies_alone(tmp_path):
+    # Beside a baseline leader the team env is the single-agent env: the same episode, with the
+    # follower's four numbers a step through the team batch.
+    from tandemlift.episodes import run_episodes
+    from tandemlift.seats import Lineup, load_seats
+
+    short = tmp_path / "noise3_3s.toml"
+    short.write_text('extends = "noise3"\n[task.episode]\nduration = 3.0\n')
+    (follower,) = load_seats([str(ROOT / "train/policies/follower_accel_replace")], "follower")
+    (leader,) = load_seats(["baseline"], "leader")
+    (team,) = run_episodes(Lineup.pair(leader, follower), str(short), [0])
+    (single,) = run_episodes(Lineup.single(follower), str(short), [0])
+    assert team.failure is None and team.rmse == single.rmse

@@ -7,9 +7,10 @@ Policy folders
 
 * ``training.json`` (JSON): the training record. ``config.env`` gives the env id (which must be
   the role's) and the settings carried into the evaluation (``action_mode``, ``action_level``,
-  ``level_residual_fraction``, ``action_repeat``, ``privileged``; a record without one flies the
-  env's default); ``config.ppo`` the network: ``policy`` (``MlpPolicy`` only), ``net_arch``,
-  ``log_std_init`` and ``activation_fn`` (``tanh``, SB3's default, when a record has none).
+  ``level_residual_fraction`` below the payload force, ``action_repeat``, ``privileged``; a
+  record without one flies the env's default); ``config.ppo`` the network: ``policy``
+  (``MlpPolicy`` only), ``net_arch``, ``log_std_init`` and ``activation_fn`` (``tanh``, SB3's
+  default, when a record has none).
 * ``policy.pth``: the network's weights, a ``state_dict`` of float32 tensors, read with
   ``torch.load(weights_only=True)`` (PyTorch's restricted unpickler: tensors and plain containers
   only). They must fill exactly (every key, shape and dtype; finite values) the network
@@ -168,7 +169,12 @@ def _env_settings(record: Any, file: Path, folder: Path, role: str) -> tuple[str
         raise _fail(file, f"config.env.id {env_id!r} is not one of {', '.join(ROLE_OF_ENV_ID)}")
     if ROLE_OF_ENV_ID[env_id] != role:
         raise PolicyLoadError(f"{folder} was trained for {env_id}, not the {role}")
-    return env_id, {k: env_cfg[k] for k in _CARRIED if k in env_cfg}
+    carried = {k: env_cfg[k] for k in _CARRIED if k in env_cfg}
+    if carried.get("action_level", "payload_force") == "payload_force":
+        # Meaningless at the payload force; carried, it would keep such a seat from sharing a
+        # team env with a partner below it at another fraction.
+        carried.pop("level_residual_fraction", None)
+    return env_id, carried
 
 
 def _network_spec(record: Any, file: Path) -> dict[str, Any]:
