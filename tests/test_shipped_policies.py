@@ -98,3 +98,19 @@ def test_the_shipped_replace_follower_flies_a_team_seat_as_it_flies_alone(tmp_pa
     (team,) = run_episodes(Lineup.pair(leader, follower), str(short), [0])
     (single,) = run_episodes(Lineup.single(follower), str(short), [0])
     assert team.failure is None and team.rmse == single.rmse
+
+
+def test_the_shipped_acceleration_residual_follower_reproduces_its_table():
+    # A residual below the payload force at level_residual_fraction 0.2: its folder carries the
+    # fraction into the env, and its noise1 seed 0 episode matches its table.
+    folder = ROOT / "train/policies/follower_accel"
+    policy = pf.load_trained(folder, "follower")
+    assert policy.env_kwargs["action_level"] == "acceleration"
+    assert policy.env_kwargs["level_residual_fraction"] == 0.2
+    with open(folder / "evaluation/episodes.csv") as f:
+        table = {(r["policy"], r["scenario"], int(r["seed"])): r for r in csv.DictReader(f)}
+    episodes, _ = ev.evaluate("follower", [policy], ["noise1"], [0])
+    row = table[(policy.name, "noise1", 0)]
+    assert (episodes[0].failure or "") == row["failure"]
+    for m in ev.METRICS:
+        assert episodes[0].rmse[m] == pytest.approx(float(row[m]), rel=REL_TOL), m
