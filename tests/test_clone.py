@@ -162,6 +162,7 @@ def test_a_tiny_cloning_run_writes_a_folder_evaluate_loads(tmp_path):
     assert policy.env_kwargs == {
         "action_mode": "replace",
         "action_level": "acceleration",
+        "level_residual_fraction": 0.1,
         "action_repeat": 1,
         "privileged": False,
     }
