@@ -168,3 +168,24 @@ def test_a_tiny_cloning_run_writes_a_folder_evaluate_loads(tmp_path):
     }
     norm = json.loads((out / "normalization.json").read_text())
     assert norm["norm_obs"] and norm["obs_rms"]["count"] == pytest.approx(120, abs=1e-3)
+
+
+def test_a_fine_tune_continues_from_the_cloned_weights(tmp_path):
+    # [ppo] total_timesteps > 0: PPO updates the cloned network on the same env, and the folder
+    # still loads and acts as the fine-tuned network (checked inside the run).
+    text = TINY.replace(
+        "total_timesteps = 0", "total_timesteps = 64\nn_steps = 32\nbatch_size = 32"
+    )
+    cfg_file = tmp_path / "tune.toml"
+    cfg_file.write_text(text.replace("dagger_rounds = 1", "dagger_rounds = 0"))
+    out = tmp_path / "policy"
+    assert CL.main([str(cfg_file), "--out", str(out)]) == 0
+    record = json.loads((out / "training.json").read_text())
+    assert record["ppo_timesteps"] == 64
+    assert record["total_timesteps"] == 120 + 64
+    pf.load_trained(out, "follower")
+    # The same run without the fine-tune (a deterministic clone) ends with other actor weights.
+    (tmp_path / "clone.toml").write_text(cfg_file.read_text().replace("= 64", "= 0"))
+    assert CL.main([str(tmp_path / "clone.toml"), "--out", str(tmp_path / "clone")]) == 0
+    tuned, cloned = (torch.load(d / "policy.pth") for d in (out, tmp_path / "clone"))
+    assert not torch.equal(tuned["action_net.weight"], cloned["action_net.weight"])
