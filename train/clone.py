@@ -43,11 +43,11 @@ import gymnasium as gym
 import numpy as np
 import torch
 from clone_config import CloneConfig  # train/clone_config.py (this script's folder is on sys.path)
-from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 from train_ppo import (
     CurveCallback,
     apply_overrides,
+    build_model,
     command_line,
     git_state,
     make_env,
@@ -291,26 +291,7 @@ def clone(args: argparse.Namespace, cfg: CloneConfig, command: str) -> Path:
 
     # The PPO model owns the network (and, for a fine-tune, the env and its normaliser).
     env = make_env(cfg)
-    model = PPO(
-        ppo.policy,
-        env,
-        learning_rate=ppo.learning_rate,
-        n_steps=ppo.n_steps,
-        batch_size=ppo.batch_size,
-        n_epochs=ppo.n_epochs,
-        gamma=ppo.gamma,
-        gae_lambda=ppo.gae_lambda,
-        clip_range=ppo.clip_range,
-        ent_coef=ppo.ent_coef,
-        policy_kwargs={
-            "net_arch": list(ppo.net_arch),
-            "activation_fn": getattr(torch.nn, policy_files.ACTIVATIONS[ppo.activation_fn]),
-            "log_std_init": ppo.log_std_init,
-        },
-        seed=ppo.seed,
-        device="cpu",
-        verbose=0,
-    )
+    model = build_model(cfg, env)
     policy = model.policy
     venv = make_collection_env(cfg)
     collector = Collector(venv, c.episode_seed, rng)

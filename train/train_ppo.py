@@ -238,17 +238,11 @@ def command_line(argv: list[str] | None) -> str:
     return "python " + " ".join(shlex.quote(str(a)) for a in words)
 
 
-def train(args: argparse.Namespace, cfg: TrainConfig, command: str | None = None) -> Path:
-    cfg_path = Path(args.config)
-    name = cfg_path.stem
+def build_model(cfg: TrainConfig, env: Any, **extra: Any) -> PPO:
+    """SB3's PPO on ``env`` with ``cfg.ppo``'s hyperparameters and network (the one place that
+    maps the config onto SB3's arguments; ``extra`` adds others, e.g. ``tensorboard_log``)."""
     ppo = cfg.ppo
-    seed = ppo.seed
-    out = Path(args.out) if args.out else Path("train/policies") / name
-    out.mkdir(parents=True, exist_ok=True)
-    git_commit, git_dirty = git_state(Path(__file__).resolve().parent)
-
-    env = make_env(cfg)
-    model = PPO(
+    return PPO(
         ppo.policy,
         env,
         learning_rate=ppo.learning_rate,
@@ -264,11 +258,24 @@ def train(args: argparse.Namespace, cfg: TrainConfig, command: str | None = None
             "activation_fn": getattr(torch.nn, policy_files.ACTIVATIONS[ppo.activation_fn]),
             "log_std_init": ppo.log_std_init,
         },
-        tensorboard_log=tensorboard_dir(args.tensorboard, name),
-        seed=seed,
+        seed=ppo.seed,
         device="cpu",
         verbose=0,
+        **extra,
     )
+
+
+def train(args: argparse.Namespace, cfg: TrainConfig, command: str | None = None) -> Path:
+    cfg_path = Path(args.config)
+    name = cfg_path.stem
+    ppo = cfg.ppo
+    seed = ppo.seed
+    out = Path(args.out) if args.out else Path("train/policies") / name
+    out.mkdir(parents=True, exist_ok=True)
+    git_commit, git_dirty = git_state(Path(__file__).resolve().parent)
+
+    env = make_env(cfg)
+    model = build_model(cfg, env, tensorboard_log=tensorboard_dir(args.tensorboard, name))
     curve = CurveCallback()
     callbacks = [curve]
     every = cfg.log.checkpoint_every
