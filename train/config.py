@@ -1,12 +1,12 @@
 """The training config of ``train/train_ppo.py``: one frozen dataclass per TOML table.
 
-A config file (``train/configs/*.toml``) has the tables ``[env]``, ``[ppo]`` and ``[log]``; every
-key is a field below, with its type, its unit and its default. The defaults live here and only
-here: a key left out of a file takes the field's default. ``[env] id`` and ``[ppo]
-total_timesteps`` have none and must be given; a table whose keys all have defaults may be left
-out. An unknown table, an unknown key, a missing required key or a value of the wrong type is a
-``ValueError`` that names the table and the key (an integer is accepted for a float; a boolean is
-not an integer).
+A config file (``train/configs/*.toml``) has the tables ``[env]``, ``[ppo]``, ``[log]`` and
+``[reward]``; every key is a field below, with its type, its unit and its default. The
+defaults live here and only here: a key left out of a file takes the field's default. ``[env]
+id`` and ``[ppo] total_timesteps`` have none and must be given; a table whose keys all have
+defaults may be left out. An unknown table, an unknown key, a missing required key or a value of
+the wrong type is a ``ValueError`` that names the table and the key (an integer is accepted for
+a float; a boolean is not an integer).
 
     cfg = TrainConfig.from_toml("train/configs/leader.toml")
     cfg.ppo.gamma              # 0.99
@@ -19,6 +19,7 @@ Needs only the standard library (and ``tomli`` on Python 3.10), not tandemlift o
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import types
 import typing
@@ -230,6 +231,48 @@ class LogConfig(_Table):
     """Save a checkpoint every this many agent steps (timesteps); 0: none."""
 
 
+@dataclass(frozen=True)
+class RewardConfig(_Table):
+    """``[reward]``: terms the trainer adds to the env's reward of every agent it trains
+    (``[env] team_reward`` picks that reward), from the ground-truth global state
+    (``NativeVecEnv.states``: what a critic may read, never the policy's observation). Every
+    term is off by default. Shared by ``train/train_ppo.py`` and ``train/train_team.py``; the
+    terms are computed by ``train/reward_terms.py``."""
+
+    TABLE: ClassVar[str] = "reward"
+
+    yaw_rate_weight: float = 0.0
+    """Add ``weight * exp(-(w - w_r)^2 / width^2)`` to the rewards: the payload's true yaw rate
+    w against the reference's w_r (the yaw-rate error eta2's main part), from the ground-truth
+    state (0: off)."""
+    yaw_rate_width: float = 0.2
+    """Width of the yaw-rate term (rad/s, positive)."""
+    eta2_weight: float = 0.0
+    """Add ``weight * exp(-eta2^2 / width^2)`` to the rewards, eta2 = w_d - w the leader's
+    yaw-rate error (eq 44: w_d = w_r + v_r k2 y_e + k3 sin theta_e) from the ground-truth state
+    and the gains below (0: off)."""
+    eta2_width: float = 0.3
+    """Width of the eta2 term (rad/s, positive)."""
+    eta2_k2: float = 3.202
+    """k2 of eq 44 in the eta2 term (default: the ``tuned`` gains of the simulation payload)."""
+    eta2_k3: float = 0.89
+    """k3 of eq 44 in the eta2 term (default: the ``tuned`` gains of the simulation payload)."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for key in ("yaw_rate_weight", "yaw_rate_width", "eta2_weight", "eta2_width"):
+            value = getattr(self, key)
+            if not math.isfinite(value):
+                raise ValueError(f"[reward] {key}: must be finite, got {value}")
+        for key in ("yaw_rate_width", "eta2_width"):
+            if getattr(self, key) <= 0.0:
+                raise ValueError(f"[reward] {key}: must be positive, got {getattr(self, key)}")
+
+    def any_term(self) -> bool:
+        """Whether any term is on (a nonzero weight)."""
+        return bool(self.yaw_rate_weight or self.eta2_weight)
+
+
 class _Document:
     """Shared by the whole-config dataclasses (one field per table, listed in ``TABLES``):
     parsing a TOML document, type checking the tables, back to plain values."""
@@ -296,9 +339,12 @@ class TrainConfig(_Document):
     """``[ppo]`` (required: it has ``total_timesteps``)."""
     log: LogConfig = field(default_factory=LogConfig)
     """``[log]`` (optional)."""
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    """``[reward]`` (optional; every term off by default)."""
 
     TABLES: ClassVar[dict[str, type[_Table]]] = {
         "env": EnvConfig,
         "ppo": PPOConfig,
         "log": LogConfig,
+        "reward": RewardConfig,
     }

@@ -24,6 +24,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
+from config import RewardConfig as RewardConfig  # re-exported: the team's [reward] table
 from config import _Document, _Table  # train/config.py (same folder, on sys.path)
 from config import tomllib as tomllib  # re-exported: the parser that reads team configs
 
@@ -133,31 +134,6 @@ class MAPPOConfig(_Table):
     seed: int = 0
     """Seed of the networks' initialisation, of the sampling and of the env batch (sub-env i
     starts from seed + i)."""
-
-
-@dataclass(frozen=True)
-class RewardConfig(_Table):
-    """``[reward]``: terms the trainer adds to the env's rewards (``[env] team_reward`` picks
-    those), from the ground-truth state."""
-
-    TABLE: ClassVar[str] = "reward"
-
-    yaw_rate_weight: float = 0.0
-    """Add ``weight * exp(-(w - w_r)^2 / width^2)`` to both agents' rewards: the payload's true
-    yaw rate w against the reference's w_r (the yaw-rate error eta2's main part), from the
-    ground-truth state (0: off)."""
-    yaw_rate_width: float = 0.2
-    """Width of the yaw-rate term (rad/s)."""
-    eta2_weight: float = 0.0
-    """Add ``weight * exp(-eta2^2 / width^2)`` to both agents' rewards, eta2 = w_d - w the
-    leader's yaw-rate error (eq 44: w_d = w_r + v_r k2 y_e + k3 sin theta_e) from the
-    ground-truth state and the gains below (0: off)."""
-    eta2_width: float = 0.3
-    """Width of the eta2 term (rad/s)."""
-    eta2_k2: float = 3.202
-    """k2 of eq 44 in the eta2 term (default: the ``tuned`` gains of the simulation payload)."""
-    eta2_k3: float = 0.89
-    """k3 of eq 44 in the eta2 term (default: the ``tuned`` gains of the simulation payload)."""
 
 
 @dataclass(frozen=True)

@@ -14,18 +14,12 @@ from typing import Any
 import gymnasium
 import numpy as np
 import torch
+from reward_terms import RewardTerms  # train/reward_terms.py (same folder, on sys.path)
+from reward_terms import state_index as state_index  # re-exported
 from skrl.envs.wrappers.torch.base import MultiAgentEnvWrapper
 from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
 
-import tandemlift
 from tandemlift.envs import TeamVectorEnv
-
-
-def state_index(name: str) -> int:
-    """Index of a leader observation component in ``TeamVectorEnv.state()`` (the leader's
-    privileged observation comes first, in the layout of its observation)."""
-    layout = tandemlift._core.observation_layout("leader")
-    return [c["name"] for c in layout].index(name)
 
 
 class TeamSkrlEnv(MultiAgentEnvWrapper):
@@ -41,11 +35,7 @@ class TeamSkrlEnv(MultiAgentEnvWrapper):
         self._device = torch.device("cpu")
         self.cfg = cfg
         self.seed = cfg.mappo.seed
-        self._w = state_index("w_hat")
-        self._w_r = state_index("w_r")
-        self._v_r = state_index("v_r")
-        self._y_e = state_index("y_e")
-        self._sin_th = state_index("sin_theta_e")
+        self._terms = RewardTerms(cfg.reward)
         self._state = None
 
     # spaces: the env's own dicts
@@ -87,19 +77,8 @@ class TeamSkrlEnv(MultiAgentEnvWrapper):
 
     def shaped_rewards(self, rewards: dict[str, np.ndarray], state: np.ndarray) -> dict:
         """The rewards of ``[reward]`` from the env's and the state at the step's end."""
-        r = self.cfg.reward
         out = {a: np.asarray(rewards[a], np.float64) for a in ROLES}
-        if r.yaw_rate_weight:
-            err = state[:, self._w].astype(np.float64) - state[:, self._w_r]
-            bonus = r.yaw_rate_weight * np.exp(-(err**2) / r.yaw_rate_width**2)
-            out = {a: out[a] + bonus for a in ROLES}
-        if r.eta2_weight:
-            x = state.astype(np.float64)
-            w_d = x[:, self._w_r] + x[:, self._v_r] * r.eta2_k2 * x[:, self._y_e]
-            eta2 = w_d + r.eta2_k3 * x[:, self._sin_th] - x[:, self._w]
-            bonus = r.eta2_weight * np.exp(-(eta2**2) / r.eta2_width**2)
-            out = {a: out[a] + bonus for a in ROLES}
-        return out
+        return {a: self._terms.add(out[a], state) for a in ROLES}
 
     def step(self, actions: dict[str, torch.Tensor]):
         acts = {a: actions[a].detach().cpu().numpy().astype(np.float32) for a in ROLES}
