@@ -212,3 +212,67 @@ def test_train_ppo_rejects_a_bad_config_before_training(tmp_path):
     assert done.returncode == 2, done.stderr
     assert "[ppo] total_timesteps: expected an integer" in done.stderr
     assert not out.exists()
+
+
+def test_reward_table_is_off_by_default_and_checked():
+    cfg = C.TrainConfig.from_dict(MINIMAL)
+    assert cfg.reward == C.RewardConfig() and not cfg.reward.any_term()
+    on = C.TrainConfig.from_dict(with_entry("reward", "yaw_rate_weight", 2))
+    assert on.reward.yaw_rate_weight == 2.0 and on.reward.any_term()
+    assert C.TrainConfig.from_dict(on.to_dict()) == on
+    for key, value, match in [
+        ("yaw_rate_width", 0.0, r"\[reward\] yaw_rate_width: must be positive"),
+        ("eta2_width", -0.1, r"\[reward\] eta2_width: must be positive"),
+        ("yaw_rate_weight", float("nan"), r"\[reward\] yaw_rate_weight: must be finite"),
+        ("yaw_rate_weight", "1", r"\[reward\] yaw_rate_weight: expected a number"),
+        ("yaw_rate", 1.0, r"unknown key 'yaw_rate' in \[reward\]"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            C.TrainConfig.from_dict(with_entry("reward", key, value))
+
+
+def test_reward_terms_add_the_yaw_rate_term_from_the_ground_truth_state():
+    """train_ppo's env with a yaw-rate term: the env's observations, and its rewards plus
+    ``weight * exp(-(w - w_r)^2 / width^2)`` from the native state after the step (before it
+    for a sub-env whose episode ended and was reset in that step)."""
+    np = pytest.importorskip("numpy")
+    core = pytest.importorskip("tandemlift._core")
+    pytest.importorskip("stable_baselines3")
+    if str(ROOT / "train") not in sys.path:
+        sys.path.insert(0, str(ROOT / "train"))
+    import config
+    import train_ppo
+
+    from tandemlift.envs._batch import native_batch
+
+    doc = {
+        "env": {"id": "TandemLift/Follower-v0", "n_envs": 2, "max_episode_seconds": 0.5},
+        "ppo": {"total_timesteps": 1000, "normalize_obs": False, "normalize_reward": False},
+        "reward": {"yaw_rate_weight": 2.0, "yaw_rate_width": 0.05},
+    }
+    shaped = train_ppo.make_env(config.TrainConfig.from_dict(doc))
+    del doc["reward"]
+    plain = train_ppo.make_env(config.TrainConfig.from_dict(doc))
+    assert isinstance(shaped.venv, train_ppo.RewardTermsVecEnv)
+    assert not isinstance(plain.venv, train_ppo.RewardTermsVecEnv)
+    names = [c["name"] for c in core.observation_layout("leader")]
+    w, w_r = names.index("w_hat"), names.index("w_r")
+    batch = native_batch(shaped.venv.venv)
+    state = np.zeros((2, batch.core.state_dim), np.float32)
+    np.testing.assert_array_equal(shaped.reset(), plain.reset())
+    batch.core.states(state)
+    before, ended, bonuses = state.copy(), 0, []
+    for _ in range(15):
+        action = np.zeros((2, 2), np.float32)
+        obs_s, rew_s, done_s, _ = shaped.step(action)
+        obs_p, rew_p, done_p, _ = plain.step(action)
+        np.testing.assert_array_equal(obs_s, obs_p)
+        np.testing.assert_array_equal(done_s, done_p)
+        batch.core.states(state)
+        at = np.where(done_s[:, None], before, state).astype(np.float64)
+        bonus = 2.0 * np.exp(-((at[:, w] - at[:, w_r]) ** 2) / 0.05**2)
+        np.testing.assert_allclose(rew_s - rew_p, bonus, rtol=1e-5, atol=1e-5)
+        before, ended = state.copy(), ended + int(done_s.sum())
+        bonuses.extend(bonus)
+    assert ended >= 2, "no episode ended: the reset branch went untested"
+    assert max(bonuses) > 1.0 and min(bonuses) < 1.0, "the term never varied"
