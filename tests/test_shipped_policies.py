@@ -100,10 +100,12 @@ def test_the_shipped_replace_follower_flies_a_team_seat_as_it_flies_alone(tmp_pa
     assert team.failure is None and team.rmse == single.rmse
 
 
-def test_the_shipped_acceleration_residual_follower_reproduces_its_table():
-    # A residual below the payload force at level_residual_fraction 0.2: its folder carries the
-    # fraction into the env, and its noise1 seed 0 episode matches its table.
-    folder = ROOT / "train/policies/follower_accel"
+@pytest.mark.parametrize("name", ["follower_accel", "follower_accel_yaw"])
+def test_the_shipped_acceleration_residual_follower_reproduces_its_table(name):
+    # A residual below the payload force at level_residual_fraction 0.2 (follower_accel_yaw:
+    # trained with the [reward] yaw-rate term too): its folder carries the fraction into the
+    # env, and its noise1 seed 0 episode matches its table.
+    folder = ROOT / "train/policies" / name
     policy = pf.load_trained(folder, "follower")
     assert policy.env_kwargs["action_level"] == "acceleration"
     assert policy.env_kwargs["level_residual_fraction"] == 0.2
