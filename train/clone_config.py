@@ -1,5 +1,5 @@
-"""The config of ``train/clone.py``: ``train/config.py``'s ``[env]``, ``[ppo]`` and ``[log]``
-tables and a ``[clone]`` table for behaviour cloning and DAgger.
+"""The config of ``train/clone.py``: ``train/config.py``'s ``[env]``, ``[ppo]``, ``[log]`` and
+``[reward]`` tables and a ``[clone]`` table for behaviour cloning and DAgger.
 
 ``[env]`` is the env the policy flies (normally ``action_mode = "replace"`` below the payload
 force); ``[ppo]`` describes the network (``net_arch``, ``activation_fn``, ``log_std_init``,
@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import ClassVar
 
-from config import EnvConfig, LogConfig, PPOConfig, _Document, _Table
+from config import EnvConfig, LogConfig, PPOConfig, RewardConfig, _Document, _Table
 
 
 @dataclass(frozen=True)
@@ -77,10 +77,13 @@ class CloneConfig(_Document):
     """``[clone]`` (optional)."""
     log: LogConfig = field(default_factory=LogConfig)
     """``[log]`` (optional; checkpoints of the fine-tune)."""
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    """``[reward]`` (optional; terms added to the fine-tune's reward, as in ``train_ppo.py``)."""
 
     TABLES: ClassVar[dict[str, type[_Table]]] = {
         "env": EnvConfig,
         "ppo": PPOConfig,
         "clone": CloneTable,
         "log": LogConfig,
+        "reward": RewardConfig,
     }
