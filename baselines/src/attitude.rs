@@ -165,13 +165,21 @@ impl<const N: usize> UsqueAttitude<N> {
         *pts.center_mut() = x0;
         let old = *self;
         let new_ref = q0_next;
-        pts.for_each_offset_mut(|x| {
-            let q = old.attitude_of(x);
-            let (mut xn, qn) = f(x, &q);
-            let e = old.grp.from_quaternion(&error_quaternion(&new_ref, &qn));
-            old.set_error(&mut xn, &e);
-            *x = xn;
-        });
+        for points in pts.offsets_mut() {
+            // Three passes rather than one pass of three steps: each step of a point is a chain
+            // of square roots, divisions or a sincos that needs nothing but that point, and in a
+            // pass of one step the processor overlaps neighbouring points' chains. Every point's
+            // arithmetic, and the order of the calls to `f`, are those of a single pass.
+            let attitudes: [UnitQuaternion<f64>; N] =
+                std::array::from_fn(|j| old.attitude_of(&SVector::from(points[j])));
+            let mut next: [(SVector<f64, N>, UnitQuaternion<f64>); N] =
+                std::array::from_fn(|j| f(&SVector::from(points[j]), &attitudes[j]));
+            for (point, (xn, qn)) in points.iter_mut().zip(&mut next) {
+                let e = old.grp.from_quaternion(&error_quaternion(&new_ref, qn));
+                old.set_error(xn, &e);
+                *point = xn.data.0[0];
+            }
+        }
         self.reference = new_ref;
     }
 

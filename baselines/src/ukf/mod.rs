@@ -150,6 +150,12 @@ impl<const N: usize> SigmaPoints<N> {
         &mut self.center
     }
 
+    /// The 2N non-centre points, in place: the N "+" points, then the N "-" points, each as its
+    /// N entries.
+    pub fn offsets_mut(&mut self) -> [&mut [[f64; N]; N]; 2] {
+        [&mut self.plus.data.0, &mut self.minus.data.0]
+    }
+
     /// Applies `f` to each of the 2N non-centre points, in place.
     pub fn for_each_offset_mut<F: FnMut(&mut SVector<f64, N>)>(&mut self, mut f: F) {
         for m in [&mut self.plus, &mut self.minus] {
@@ -268,7 +274,7 @@ impl<const N: usize> Ukf<N> {
         #[cfg(target_arch = "x86_64")]
         if simd::has_avx2() {
             // SAFETY: the processor has AVX2.
-            return unsafe { simd::avx2(|| self.predict_sigma_portable(transform, q)) };
+            return unsafe { self.predict_sigma_avx2(transform, q) };
         }
         self.predict_sigma_portable(transform, q)
     }
@@ -404,7 +410,7 @@ impl<const N: usize> Ukf<N> {
         #[cfg(target_arch = "x86_64")]
         if simd::has_avx2() {
             // SAFETY: the processor has AVX2.
-            return unsafe { simd::avx2(|| self.update_rows_portable(z, offset, r)) };
+            return unsafe { self.update_rows_avx2(z, offset, r) };
         }
         self.update_rows_portable(z, offset, r)
     }

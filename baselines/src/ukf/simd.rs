@@ -14,15 +14,40 @@ pub fn has_avx2() -> bool {
     std::arch::is_x86_feature_detected!("avx2")
 }
 
-/// Runs `f` compiled with AVX2 enabled: `f` is called once, here, so the compiler inlines
-/// it, and with it the `#[inline(always)]` bodies it calls.
-///
-/// # Safety
-/// The processor must have AVX2 ([`has_avx2`]).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-pub(crate) unsafe fn avx2<R>(f: impl FnOnce() -> R) -> R {
-    f()
+impl<const N: usize> super::Ukf<N> {
+    /// [`super::Ukf::predict_sigma`] compiled with AVX2 enabled. Its portable body is
+    /// `#[inline(always)]`, so it is compiled into this function whatever the inlining
+    /// heuristics decide (a closure handed to a target-feature function is inlined only when
+    /// LLVM judges it small enough, and falls back to SSE2 code otherwise).
+    ///
+    /// # Safety
+    /// The processor must have AVX2 ([`has_avx2`]).
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn predict_sigma_avx2<F>(
+        &mut self,
+        transform: F,
+        q: &nalgebra::SMatrix<f64, N, N>,
+    ) -> Result<(), super::UkfError>
+    where
+        F: FnOnce(&mut super::SigmaPoints<N>),
+    {
+        self.predict_sigma_portable(transform, q)
+    }
+
+    /// [`super::Ukf::update_rows`] compiled with AVX2 enabled, as [`Self::predict_sigma_avx2`].
+    ///
+    /// # Safety
+    /// The processor must have AVX2 ([`has_avx2`]).
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn update_rows_avx2<const M: usize>(
+        &mut self,
+        z: &nalgebra::SVector<f64, M>,
+        offset: usize,
+        r: &nalgebra::SMatrix<f64, M, M>,
+    ) -> Result<(), super::UkfError> {
+        self.update_rows_portable(z, offset, r)
+    }
 }
 
 /// Whether the AVX2 path runs on this processor (never, off x86-64).
@@ -60,11 +85,10 @@ mod tests {
             u1.predict_sigma_portable(|p| p.for_each_mut(|x| *x = f(x)), &q)
                 .unwrap();
             // SAFETY: AVX2 was detected above.
-            unsafe { avx2(|| u2.predict_sigma_portable(|p| p.for_each_mut(|x| *x = f(x)), &q)) }
-                .unwrap();
+            unsafe { u2.predict_sigma_avx2(|p| p.for_each_mut(|x| *x = f(x)), &q) }.unwrap();
             u1.update_rows_portable(&z, k % 8, &r).unwrap();
             // SAFETY: as above.
-            unsafe { avx2(|| u2.update_rows_portable(&z, k % 8, &r)) }.unwrap();
+            unsafe { u2.update_rows_avx2(&z, k % 8, &r) }.unwrap();
             assert_eq!(bits(u1.state().as_slice()), bits(u2.state().as_slice()));
             assert_eq!(
                 bits(u1.covariance().as_slice()),
