@@ -44,6 +44,38 @@ pub fn robust_cholesky<const D: usize>(
 // same numbers, so each is computed once, over the lower triangle. The loops run down the
 // columns (contiguous storage), which the compiler vectorises.
 
+/// `chol.solve(b)`: `s x = b` for the `s = L L^T` that `chol` factors, as nalgebra solves it
+/// (per column of `b`, `L y = b` forward, then `L^T x = y` backward), without its views of
+/// run-time length, which cost more than the arithmetic at the filters' sizes. nalgebra's
+/// forward step is `b_k = (-y_i) L_ki * 1 + 1 * b_k` (an `axpy`), whose unit factors change no
+/// bit, and its backward dot product starts from zero and adds the products in row order (its
+/// eight-way unrolling starts only at eight rows).
+#[inline(always)]
+pub(super) fn cholesky_solve<const D: usize, const K: usize>(
+    chol: &Cholesky<f64, Const<D>>,
+    b: &SMatrix<f64, D, K>,
+) -> SMatrix<f64, D, K> {
+    let l = &chol.l_dirty().data.0;
+    let mut x = *b;
+    for col in x.data.0.iter_mut() {
+        for i in 0..D {
+            let coeff = col[i] / l[i][i];
+            col[i] = coeff;
+            for k in i + 1..D {
+                col[k] += -coeff * l[i][k];
+            }
+        }
+        for i in (0..D).rev() {
+            let mut dot = 0.0;
+            for k in i + 1..D {
+                dot += l[i][k] * col[k];
+            }
+            col[i] = (col[i] - dot) / l[i][i];
+        }
+    }
+    x
+}
+
 /// `(m + m^T) * 0.5`.
 #[inline(always)]
 pub(super) fn symmetrised<const D: usize>(m: &SMatrix<f64, D, D>) -> SMatrix<f64, D, D> {
@@ -247,6 +279,14 @@ mod tests {
             assert_eq!(
                 bits(weighted_covariance(&d0, &b, &c, w, &q).as_slice()),
                 bits(p.as_slice())
+            );
+            let s = a.fixed_view::<3, 3>(0, 0) * a.fixed_view::<3, 3>(0, 0).transpose()
+                + SMatrix::<f64, 3, 3>::identity();
+            let chol = robust_cholesky(&s, "test").unwrap();
+            let rhs = b.fixed_rows::<3>(0).into_owned();
+            assert_eq!(
+                bits(cholesky_solve(&chol, &rhs).as_slice()),
+                bits(chol.solve(&rhs).as_slice())
             );
             let pxz = b.fixed_columns::<3>(0).into_owned();
             let kt = c.fixed_rows::<3>(0).into_owned();

@@ -23,8 +23,8 @@ pub mod simd;
 pub use kernels::{robust_cholesky, selection};
 
 use kernels::{
-    add_to_columns, all_finite, downdated, selected_sum, subtract_from_columns, symmetrised,
-    weighted_covariance,
+    add_to_columns, all_finite, cholesky_solve, downdated, selected_sum, subtract_from_columns,
+    symmetrised, weighted_covariance,
 };
 use nalgebra::{Cholesky, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -354,7 +354,7 @@ impl<const N: usize> Ukf<N> {
         pxz += (dxp * zp.transpose() + dxm * zm.transpose()) * w.wi;
         // K = Pxz S^-1, from S K^T = Pxz^T.
         let chol = robust_cholesky(&s, "innovation")?;
-        let kt = chol.solve(&pxz.transpose());
+        let kt = cholesky_solve(&chol, &pxz.transpose());
         let k = kt.transpose();
         let x = self.x + k * (z - z_hat);
         self.accept_update(x, downdated(&self.p, &pxz, &kt))
@@ -392,7 +392,7 @@ impl<const N: usize> Ukf<N> {
         let pxz = self.p * h.transpose();
         let s = h * pxz + r;
         let chol = robust_cholesky(&s, "innovation")?;
-        let kt = chol.solve(&pxz.transpose());
+        let kt = cholesky_solve(&chol, &pxz.transpose());
         let x = self.x + kt.transpose() * (z - h * self.x);
         self.accept_update(x, downdated(&self.p, &pxz, &kt))
     }
@@ -460,7 +460,7 @@ impl<const N: usize> Ukf<N> {
             }
         }
         let chol = robust_cholesky(&s, "innovation")?;
-        let kt = chol.solve(&pxz.transpose());
+        let kt = cholesky_solve(&chol, &pxz.transpose());
         let mut hx = SVector::<f64, M>::zeros();
         for a in 0..M {
             hx[a] = selected_sum(self.x[offset + a], self.x.iter().copied());
