@@ -142,6 +142,17 @@ impl Outcome {
             reason: None,
         }
     }
+
+    /// Back to [`Outcome::new`]'s values, in place.
+    fn clear(&mut self) {
+        self.obs.fill(0.0);
+        self.rewards.fill(0.0);
+        self.terminated = false;
+        self.truncated = false;
+        self.info.fill(0.0);
+        self.final_obs = None;
+        self.reason = None;
+    }
 }
 
 /// How a sub-env's step starts.
@@ -195,21 +206,22 @@ fn end_row<A: Agents>(
     Ok((ended, reset))
 }
 
-/// One sub-env's step with its plant in a world of its own.
+/// One sub-env's step with its plant in a world of its own, its row written to `out`.
 fn step_one<A: Agents>(
     env: &mut Env<A>,
     actions: &[Option<&[f32]>],
     mode: Autoreset,
-) -> Result<Outcome, TaskError> {
-    let mut out = Outcome::new();
-    if start_row(env, actions, mode, &mut out)? == Start::Reset {
-        return Ok(out);
+    out: &mut Outcome,
+) -> Result<(), TaskError> {
+    out.clear();
+    if start_row(env, actions, mode, out)? == Start::Reset {
+        return Ok(());
     }
     while env.core_mut().physics_due(None) {
         env.core_mut().physics_done(None);
     }
-    end_row(env, mode, &mut out)?;
-    Ok(out)
+    end_row(env, mode, out)?;
+    Ok(())
 }
 
 /// After sub-env `env` (slot `slot`) was reset: its new plant moved into the slot, or the slot
@@ -228,30 +240,29 @@ fn settle<A: Agents>(env: &mut Env<A>, world: &mut SharedWorld, slot: usize) {
     }
 }
 
-/// One chunk's step, its plants in `world` (see the module documentation); `first` is the
-/// batch index of its first sub-env.
+/// One chunk's step, its plants in `world` (see the module documentation), its rows written to
+/// `outs`; `first` is the batch index of its first sub-env.
 fn step_chunk<A: Agents>(
     envs: &mut [Env<A>],
     world: &mut SharedWorld,
     acts: &[[Option<&[f32]>; MAX_AGENTS]],
-    agents: usize,
-    mode: Autoreset,
-    first: usize,
-) -> Vec<Result<Outcome, TaskError>> {
+    (agents, mode, first): (usize, Autoreset, usize),
+    outs: &mut [Outcome],
+) -> Vec<Result<(), TaskError>> {
     let n = envs.len();
-    let mut outs: Vec<Result<Outcome, TaskError>> = Vec::with_capacity(n);
+    let mut results: Vec<Result<(), TaskError>> = Vec::with_capacity(n);
     let mut flying = vec![false; n];
     let mut reset_now = vec![false; n];
-    for (j, env) in envs.iter_mut().enumerate() {
-        let mut out = Outcome::new();
-        let started = start_row(env, &acts[j][..agents], mode, &mut out);
+    for (j, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
+        out.clear();
+        let started = start_row(env, &acts[j][..agents], mode, out);
         if env.core().closed_loop().is_none() {
             world.park(Slot(j));
         }
         flying[j] = matches!(started, Ok(Start::Flying));
         // A next-step reset's plant moves in after this step's physics, which it must not see.
         reset_now[j] = matches!(started, Ok(Start::Reset));
-        outs.push(started.map(|_| out).map_err(|e| in_sub_env(first + j, e)));
+        results.push(started.map(|_| ()).map_err(|e| in_sub_env(first + j, e)));
     }
     let mut live = flying.clone();
     loop {
@@ -270,13 +281,14 @@ fn step_chunk<A: Agents>(
             env.core_mut().physics_done(Some(world));
         }
     }
-    for (j, env) in envs.iter_mut().enumerate() {
+    for (j, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
         if reset_now[j] {
             settle(env, world, j);
         }
-        let Some(Ok(out)) = flying[j].then_some(()).and(outs.get_mut(j)) else {
+        // Flying means its start succeeded.
+        if !flying[j] {
             continue;
-        };
+        }
         match end_row(env, mode, out) {
             Ok((_, true)) => settle(env, world, j),
             // An ended episode never steps again: its bodies leave the world.
@@ -284,11 +296,11 @@ fn step_chunk<A: Agents>(
             Ok((false, false)) => {}
             Err(e) => {
                 settle(env, world, j);
-                outs[j] = Err(in_sub_env(first + j, e));
+                results[j] = Err(in_sub_env(first + j, e));
             }
         }
     }
-    outs
+    results
 }
 
 fn check_len(name: &str, got: usize, want: usize) -> Result<(), TaskError> {
@@ -327,6 +339,8 @@ pub struct EnvBatch<A: Agents> {
     /// [`Worlds::PerEnv`]).
     worlds: Vec<SharedWorld>,
     chunk: usize,
+    /// Each sub-env's row of the current step, reused from step to step.
+    outcomes: Vec<Outcome>,
     autoreset: Autoreset,
     obs_dim: usize,
     agents: usize,
@@ -381,6 +395,7 @@ impl<A: Agents> EnvBatch<A> {
             envs,
             worlds,
             chunk,
+            outcomes: (0..num_envs).map(|_| Outcome::new()).collect(),
             autoreset,
             obs_dim,
             agents,
@@ -600,13 +615,15 @@ impl<A: Agents> EnvBatch<A> {
             }
         }
         let mode = self.autoreset;
-        let outcomes: Vec<Result<Outcome, TaskError>> = if self.worlds.is_empty() {
+        let outcomes = &mut self.outcomes;
+        let results: Vec<Result<(), TaskError>> = if self.worlds.is_empty() {
             self.envs
                 .par_iter_mut()
                 .zip(acts.par_iter())
+                .zip(outcomes.par_iter_mut())
                 .enumerate()
-                .map(|(k, (env, a))| {
-                    step_one(env, &a[..agents], mode).map_err(|e| in_sub_env(k, e))
+                .map(|(k, ((env, a), out))| {
+                    step_one(env, &a[..agents], mode, out).map_err(|e| in_sub_env(k, e))
                 })
                 .collect()
         } else {
@@ -615,9 +632,10 @@ impl<A: Agents> EnvBatch<A> {
                 .par_chunks_mut(chunk)
                 .zip(self.worlds.par_iter_mut())
                 .zip(acts.par_chunks(chunk))
+                .zip(outcomes.par_chunks_mut(chunk))
                 .enumerate()
-                .flat_map_iter(|(c, ((envs, world), a))| {
-                    step_chunk(envs, world, a, agents, mode, c * chunk)
+                .flat_map_iter(|(c, (((envs, world), a), outs))| {
+                    step_chunk(envs, world, a, (agents, mode, c * chunk), outs)
                 })
                 .collect()
         };
@@ -631,8 +649,8 @@ impl<A: Agents> EnvBatch<A> {
             mut reset,
         } = out;
         let mut ended = Vec::new();
-        for (k, r) in outcomes.into_iter().enumerate() {
-            let o = r?;
+        for (k, (r, o)) in results.into_iter().zip(outcomes.iter_mut()).enumerate() {
+            r?;
             obs[k * dim..(k + 1) * dim].copy_from_slice(&o.obs[..dim]);
             rewards[k * agents..(k + 1) * agents].copy_from_slice(&o.rewards[..agents]);
             terminated[k] = o.terminated;
@@ -644,7 +662,7 @@ impl<A: Agents> EnvBatch<A> {
             if let Some(flags) = reset.as_deref_mut() {
                 flags[k] = o.final_obs.is_some();
             }
-            if let Some(reason) = o.reason {
+            if let Some(reason) = o.reason.take() {
                 ended.push((k, reason));
             }
         }
