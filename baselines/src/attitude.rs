@@ -172,12 +172,15 @@ impl<const N: usize> UsqueAttitude<N> {
             // arithmetic, and the order of the calls to `f`, are those of a single pass.
             let attitudes: [UnitQuaternion<f64>; N] =
                 std::array::from_fn(|j| old.attitude_of(&SVector::from(points[j])));
-            let mut next: [(SVector<f64, N>, UnitQuaternion<f64>); N] =
-                std::array::from_fn(|j| f(&SVector::from(points[j]), &attitudes[j]));
-            for (point, (xn, qn)) in points.iter_mut().zip(&mut next) {
-                let e = old.grp.from_quaternion(&error_quaternion(&new_ref, qn));
-                old.set_error(xn, &e);
+            let mut next = [UnitQuaternion::identity(); N];
+            for ((point, q), q_next) in points.iter_mut().zip(&attitudes).zip(&mut next) {
+                let (xn, qn) = f(&SVector::from(*point), q);
                 *point = xn.data.0[0];
+                *q_next = qn;
+            }
+            for (point, qn) in points.iter_mut().zip(&next) {
+                let e = old.grp.from_quaternion(&error_quaternion(&new_ref, qn));
+                point[old.offset..old.offset + 3].copy_from_slice(e.as_slice());
             }
         }
         self.reference = new_ref;
