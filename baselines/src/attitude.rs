@@ -145,6 +145,37 @@ impl<const N: usize> UsqueAttitude<N> {
         self.reference * self.grp.to_quaternion(&self.error_of(x))
     }
 
+    /// [`UsqueAttitude::attitude_of`] of each of `points` (states as their N entries), step by
+    /// step across the points: each step's square roots and divisions for all of them in one
+    /// loop, which the compiler turns into vector instructions. The operations per point are
+    /// those of `attitude_of`, in its order: nalgebra's `norm_squared` of a 3-vector is
+    /// `0 + ((x^2 + y^2) + z^2)`, of a quaternion (coordinates i, j, k, w)
+    /// `0 + ((i^2 + k^2) + (j^2 + w^2))`, and `new_normalize` divides each coordinate by the
+    /// square root of that.
+    pub fn attitudes_of(&self, points: &[[f64; N]; N]) -> [UnitQuaternion<f64>; N] {
+        let (a, f, o) = (self.grp.a, self.grp.f, self.offset);
+        let p: [[f64; 3]; N] =
+            std::array::from_fn(|j| [points[j][o], points[j][o + 1], points[j][o + 2]]);
+        let n2: [f64; N] = std::array::from_fn(|j| {
+            let [x, y, z] = p[j];
+            0.0 + ((x * x + y * y) + z * z)
+        });
+        let root: [f64; N] = std::array::from_fn(|j| (f * f + (1.0 - a * a) * n2[j]).sqrt());
+        let w: [f64; N] = std::array::from_fn(|j| (-a * n2[j] + f * root[j]) / (f * f + n2[j]));
+        let scale: [f64; N] = std::array::from_fn(|j| (a + w[j]) / f);
+        let v: [[f64; 3]; N] = std::array::from_fn(|j| p[j].map(|c| c * scale[j]));
+        let norm: [f64; N] = std::array::from_fn(|j| {
+            let [i, jj, k] = v[j];
+            (0.0 + ((i * i + k * k) + (jj * jj + w[j] * w[j]))).sqrt()
+        });
+        std::array::from_fn(|j| {
+            let [i, jj, k] = v[j];
+            let n = norm[j];
+            let dq = Quaternion::new(w[j] / n, i / n, jj / n, k / n);
+            self.reference * UnitQuaternion::new_unchecked(dq)
+        })
+    }
+
     /// The measured error eps^m of a measured attitude relative to the reference (eq 32's eps^m).
     pub fn measured_error(&self, q_meas: &UnitQuaternion<f64>) -> Vector3<f64> {
         self.grp
@@ -170,8 +201,7 @@ impl<const N: usize> UsqueAttitude<N> {
             // of square roots, divisions or a sincos that needs nothing but that point, and in a
             // pass of one step the processor overlaps neighbouring points' chains. Every point's
             // arithmetic, and the order of the calls to `f`, are those of a single pass.
-            let attitudes: [UnitQuaternion<f64>; N] =
-                std::array::from_fn(|j| old.attitude_of(&SVector::from(points[j])));
+            let attitudes = old.attitudes_of(points);
             let mut next = [UnitQuaternion::identity(); N];
             for ((point, q), q_next) in points.iter_mut().zip(&attitudes).zip(&mut next) {
                 let (xn, qn) = f(&SVector::from(*point), q);
@@ -201,6 +231,32 @@ mod tests {
     use crate::ukf::{Ukf, UkfParams};
     use nalgebra::{SMatrix, SVector, Vector6};
     use tandemlift_env::rng::Rng;
+
+    /// The batched attitudes are `attitude_of`'s bits, point by point, for GRPs other than the
+    /// default too, and for a zero error.
+    #[test]
+    fn attitudes_of_is_attitude_of_bit_for_bit() {
+        let mut rng = Rng::new(3, 0);
+        for (a, f) in [(1.0, 4.0), (0.0, 1.0), (0.5, 2.5)] {
+            let reference = UnitQuaternion::from_scaled_axis(rng.normal3(1.0));
+            let att = UsqueAttitude::<6>::new(reference, 2, Grp::new(a, f).unwrap()).unwrap();
+            let mut points = [[0.0; 6]; 6];
+            for (j, p) in points.iter_mut().enumerate().skip(1) {
+                for v in p.iter_mut() {
+                    *v = rng.normal() * 10f64.powi(j as i32 - 3);
+                }
+            }
+            let batched = att.attitudes_of(&points);
+            for (p, q) in points.iter().zip(&batched) {
+                let one = att.attitude_of(&SVector::from(*p));
+                assert_eq!(
+                    one.coords.map(f64::to_bits),
+                    q.coords.map(f64::to_bits),
+                    "{p:?}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn grp_round_trip_and_small_angle() {
