@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -10,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from train_scripts import train_module
 
 from tandemlift import policy_files as pf
 
@@ -21,21 +21,8 @@ else:  # Python 3.10
 ROOT = Path(__file__).resolve().parents[1]
 TRAIN = ROOT / "train"
 
-
-def load_train_module(name: str):
-    """A module of ``train/`` (not a package: its scripts import each other by file name)."""
-    if str(TRAIN) not in sys.path:
-        sys.path.insert(0, str(TRAIN))
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, TRAIN / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
-
-
-CC = load_train_module("clone_config")
-CL = load_train_module("clone")
+CC = train_module("clone_config")
+CL = train_module("clone")
 
 TINY = """
 [env]

@@ -10,7 +10,6 @@ reload that must act bit for bit as the trained actors), not learning.
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import json
 import subprocess
 import sys
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from train_scripts import train_module
 
 from tandemlift import policy_files as pf
 from tandemlift.roles import ENV_IDS
@@ -30,20 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 TRAIN = ROOT / "train"
 
 
-def load(name: str):
-    """A module of train/ (not a package: its scripts import each other by file name)."""
-    if name not in sys.modules:
-        if str(TRAIN) not in sys.path:
-            sys.path.insert(0, str(TRAIN))
-        spec = importlib.util.spec_from_file_location(name, TRAIN / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
-
-
-TC = load("team_config")
-TE, TA, TX = load("team_env"), load("team_agent"), load("team_export")
+TC = train_module("team_config")
+TE, TA, TX = train_module("team_env"), train_module("team_agent"), train_module("team_export")
 
 
 @contextlib.contextmanager
@@ -221,7 +209,7 @@ def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
         SMOKE.replace("seed = 3", "seed = 3\ncritic_warmup = 1000")
         + f'[init]\nleader = "{ROOT / "train/policies/leader"}"\n'
     )
-    T = load("train_team")
+    T = train_module("train_team")
     args = T.argparse.Namespace(
         config=str(cfg_file),
         out=str(tmp_path / "out"),
@@ -261,7 +249,7 @@ def test_eta2_term_is_the_leaders_yaw_rate_error_from_the_state():
 def test_export_checkpoint_writes_the_actors_the_run_ended_with(tmp_path):
     """``--export-checkpoint`` on a run's last checkpoint writes the same policy folders the run
     itself wrote: the same weights and the same normalisation, bit for bit."""
-    T = load("train_team")
+    T = train_module("train_team")
     cfg_file = tmp_path / "smoke.toml"
     cfg_file.write_text(SMOKE)
     out, exported = tmp_path / "out", tmp_path / "exported"
