@@ -18,6 +18,7 @@ use super::random::RandomDraw;
 use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
 use crate::closed_loop::{ClosedLoop, UavOverride};
 use crate::error::TaskError;
+use crate::scenarios::limits::MAX_MESSAGE_SIZE;
 
 use tandemlift_baselines::stack::ForceOverride;
 
@@ -94,11 +95,12 @@ pub trait Agents: Send + Sized {
     }
 }
 
-/// One step's overrides of both UAVs and each one's learned message.
+/// One step's overrides of both UAVs and each one's learned message (its first
+/// [`Env::message_size`] numbers).
 struct Overrides {
     leader: UavOverride,
     follower: UavOverride,
-    messages: [Vec<f64>; 2],
+    messages: [[f64; MAX_MESSAGE_SIZE]; 2],
 }
 
 /// Where one row's step results go.
@@ -162,7 +164,7 @@ impl<A: Agents> Env<A> {
 
     /// An agent's learned channel components of its observation: the message and its age.
     fn message_obs_dim(&self) -> usize {
-        observation::message_layout(self.message_size()).len()
+        observation::message_len(self.message_size())
     }
 
     /// Actions per row: each agent's level's length plus its message's, in row order.
@@ -283,7 +285,7 @@ impl<A: Agents> Env<A> {
         let mut out = Overrides {
             leader: UavOverride::NONE,
             follower: UavOverride::NONE,
-            messages: [vec![0.0; k], vec![0.0; k]],
+            messages: [[0.0; MAX_MESSAGE_SIZE]; 2],
         };
         for (a, action) in self.each_agent().zip(actions) {
             let (own, message) = match action {
@@ -317,7 +319,7 @@ impl<A: Agents> Env<A> {
                     1
                 }
             };
-            for (m, x) in out.messages[slot].iter_mut().zip(message) {
+            for (m, x) in out.messages[slot][..k].iter_mut().zip(message) {
                 if !x.is_finite() {
                     return Err(TaskError::invalid(
                         "action",
@@ -369,7 +371,9 @@ impl<A: Agents> Env<A> {
     pub fn begin_step_row(&mut self, actions: &[Option<&[f32]>]) -> Result<(), TaskError> {
         let o = self.overrides(actions)?;
         if self.message_size() > 0 && !self.core.needs_reset() {
-            self.core.set_channels(&o.messages[0], &o.messages[1])?;
+            let k = self.message_size();
+            self.core
+                .set_channels(&o.messages[0][..k], &o.messages[1][..k])?;
         }
         self.core.begin_advance(o.leader, o.follower)
     }

@@ -222,6 +222,16 @@ pub const MESSAGE_AGE: Component = Component {
     frame: "-",
 };
 
+/// How many components [`message_layout`] has for `message_size` = `k`: the k numbers and the
+/// age, none for 0.
+pub fn message_len(k: usize) -> usize {
+    if k == 0 {
+        0
+    } else {
+        k + 1
+    }
+}
+
 /// The learned channel's components of an observation for `message_size` = `k` (none for 0).
 pub fn message_layout(k: usize) -> Vec<Component> {
     if k == 0 {
