@@ -12,14 +12,13 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_tasks::closed_loop::ClosedLoop;
-use tandemlift_tasks::rl::config::{ActionLevel, Keyword, KeywordValue, Role};
-use tandemlift_tasks::rl::observation::{layout, message_layout, FLIGHT_LAYOUT};
+use tandemlift_tasks::rl::config::{ActionLevel, Role};
 use tandemlift_tasks::rl::team::TeamConfig;
 use tandemlift_tasks::rl::{EnvConfig, END_REASONS};
 use tandemlift_tasks::scenarios;
-use tandemlift_tasks::scenarios::limits::MAX_MESSAGE_SIZE;
 
 mod errors;
+mod spec;
 mod vec_env;
 
 /// A run of the paper's baseline on a named scenario, advanced in chunks so that Python can
@@ -259,82 +258,35 @@ pub(crate) fn metrics_to_py<'py>(
     py.import("json")?.call_method1("loads", (s,))
 }
 
-fn keyword_to_py<'py>(py: Python<'py>, v: &KeywordValue) -> PyResult<Bound<'py, PyAny>> {
-    use KeywordValue as K;
-    Ok(match v {
-        K::Str(s) => s.into_pyobject(py)?.into_any(),
-        K::OptStr(s) => s.into_pyobject(py)?.into_any(),
-        K::Int(i) => i.into_pyobject(py)?.into_any(),
-        K::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
-        K::Float(f) => f.into_pyobject(py)?.into_any(),
-        K::OptFloat(f) => f.into_pyobject(py)?.into_any(),
-        K::Bounds(b) => (b[0], b[1], b[2], b[3]).into_pyobject(py)?.into_any(),
-    })
-}
-
-fn keywords_to_py<'py>(py: Python<'py>, keywords: &[Keyword]) -> PyResult<Bound<'py, PyList>> {
-    let out = PyList::empty(py);
-    for k in keywords {
-        let d = PyDict::new(py);
-        d.set_item("name", k.name)?;
-        d.set_item("default", keyword_to_py(py, &k.value)?)?;
-        d.set_item("doc", k.doc)?;
-        out.append(d)?;
+/// The keywords of the single-agent environments (`kind = "single"`) or of the team
+/// environments (`"team"`), in order: dicts with `name`, `default`, `type` (the Python type a
+/// signature annotates), `doc`, `unit`, `choices` (a set of names, or None), `min` and `max`
+/// (a range in `unit`, or None; `min` without `max` is exclusive). The env classes build their
+/// signatures, defaults and docs from this list.
+#[pyfunction]
+#[pyo3(signature = (kind = "single"))]
+fn env_keywords<'py>(py: Python<'py>, kind: &str) -> PyResult<Bound<'py, PyList>> {
+    match kind {
+        "single" => spec::keywords_to_py(py, &EnvConfig::new(Role::Leader).keywords()),
+        "team" => spec::keywords_to_py(py, &TeamConfig::default().keywords()),
+        other => Err(errors::to_py(tandemlift_tasks::TaskError::invalid(
+            "kind",
+            format!("`{other}`: expected `single` or `team`"),
+        ))),
     }
-    Ok(out)
 }
 
-/// The keywords of the single-agent environments, in order: dicts with `name`, `default` and
-/// `doc`. The Python envs take their signatures and defaults from here.
+/// The spec the environment of `role` (`leader`, `follower` or `team`) with `kwargs` (the env
+/// keywords) has: the dict of `NativeVecEnv.spec()`, from a one-env batch that flies no
+/// episode (the Task's files are read once). What the env classes' docs are generated from.
 #[pyfunction]
-fn env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-    keywords_to_py(py, &EnvConfig::new(Role::Leader).keywords())
-}
-
-/// The keywords of the team environments, as [`env_keywords`].
-#[pyfunction]
-fn team_env_keywords<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-    keywords_to_py(py, &TeamConfig::default().keywords())
-}
-
-/// The observation layout of `role` (`"leader"` or `"follower"`) acting at `level` (default
-/// `"payload_force"`; below it the role's layout is followed by the flight controller's
-/// components; with a team's learned channel of `message_size` numbers, the other agent's last
-/// message and its age follow): one dict per component in vector order, with `name`, `meaning`,
-/// `unit`, `scale` (what the value is divided by) and `frame`.
-#[pyfunction]
-#[pyo3(signature = (role, level = "payload_force", message_size = 0))]
-fn observation_layout<'py>(
+#[pyo3(signature = (role, **kwargs))]
+fn env_spec<'py>(
     py: Python<'py>,
     role: &str,
-    level: &str,
-    message_size: usize,
-) -> PyResult<Bound<'py, PyList>> {
-    let role = guarded(|| Role::parse(role))?;
-    let level = guarded(|| ActionLevel::parse(level))?;
-    if message_size > MAX_MESSAGE_SIZE {
-        return Err(errors::to_py(tandemlift_tasks::TaskError::invalid(
-            "message_size",
-            format!("must be an integer in [0, {MAX_MESSAGE_SIZE}], got {message_size}"),
-        )));
-    }
-    let out = PyList::empty(py);
-    let flight: &[_] = if level == ActionLevel::PayloadForce {
-        &[]
-    } else {
-        FLIGHT_LAYOUT
-    };
-    let messages = message_layout(message_size);
-    for c in layout(role).iter().chain(flight).chain(&messages) {
-        let d = PyDict::new(py);
-        d.set_item("name", c.name)?;
-        d.set_item("meaning", c.meaning)?;
-        d.set_item("unit", c.unit)?;
-        d.set_item("scale", c.scale.label())?;
-        d.set_item("frame", c.frame)?;
-        out.append(d)?;
-    }
-    Ok(out)
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    vec_env::NativeVecEnv::spec_of(py, role, kwargs)
 }
 
 /// Every action level with the defaults' ranges on the default UAV (the RotorS hummingbird): dicts
@@ -445,8 +397,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TandemLiftError", m.py().get_type::<TandemLiftError>())?;
     m.add("InvalidArgumentError", invalid_argument_type(m.py())?)?;
     m.add_function(wrap_pyfunction!(env_keywords, m)?)?;
-    m.add_function(wrap_pyfunction!(team_env_keywords, m)?)?;
-    m.add_function(wrap_pyfunction!(observation_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(env_spec, m)?)?;
     m.add_function(wrap_pyfunction!(action_levels, m)?)?;
     m.add_function(wrap_pyfunction!(end_reasons, m)?)?;
     m.add_function(wrap_pyfunction!(reward_terms, m)?)?;

@@ -15,7 +15,7 @@ use pyo3::types::{PyBool, PyDict, PyString};
 use std::path::PathBuf;
 use tandemlift_tasks::closed_loop::ClosedLoop;
 use tandemlift_tasks::rl::batch::{Autoreset, Batch, StepOutput, TeamBatch, Worlds, STATE_DIM};
-use tandemlift_tasks::rl::config::{KeywordValue, Role};
+use tandemlift_tasks::rl::config::{Keyword, KeywordValue, Role};
 use tandemlift_tasks::rl::episode::EpisodeCore;
 use tandemlift_tasks::rl::team::{TeamConfig, AGENTS, TEAM_INFO_KEYS};
 use tandemlift_tasks::rl::{EnvConfig, INFO_KEYS, OBS_LIMIT};
@@ -260,9 +260,21 @@ fn check_shape(name: &str, shape: &[usize], want: &[usize]) -> PyResult<()> {
 #[pyclass(module = "tandemlift._core")]
 pub struct NativeVecEnv {
     batch: AnyBatch,
+    /// The keywords it was made with, with their values (for `spec`).
+    keywords: Vec<Keyword>,
 }
 
 impl NativeVecEnv {
+    /// The spec of a one-env batch of `role` with `kwargs` (`_core.env_spec`).
+    pub(crate) fn spec_of<'py>(
+        py: Python<'py>,
+        role: &str,
+        kwargs: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let one = 1usize.into_pyobject(py)?.into_any();
+        Self::new(&one, role, "next_step", 0, "per_env", kwargs)?.spec(py)
+    }
+
     /// Sub-env `index` checked: an int in 0..num_envs.
     fn index(&self, index: &Bound<'_, PyAny>) -> PyResult<usize> {
         int_in("index", index, 0..=self.len().saturating_sub(1))
@@ -305,18 +317,17 @@ impl NativeVecEnv {
         let num_envs = count("num_envs", num_envs)?;
         let mode = guarded(|| Autoreset::parse(autoreset))?;
         let worlds = guarded(|| Worlds::parse(worlds))?;
-        let batch = if role == TEAM {
+        let (batch, keywords) = if role == TEAM {
             let config = team_config_from_kwargs(kwargs)?;
-            AnyBatch::Team(guarded(|| {
-                TeamBatch::with_worlds(num_envs, &config, mode, entropy, worlds)
-            })?)
+            let batch =
+                guarded(|| TeamBatch::with_worlds(num_envs, &config, mode, entropy, worlds))?;
+            (AnyBatch::Team(batch), config.keywords())
         } else {
             let config = config_from_kwargs(role, kwargs)?;
-            AnyBatch::Single(guarded(|| {
-                Batch::with_worlds(num_envs, &config, mode, entropy, worlds)
-            })?)
+            let batch = guarded(|| Batch::with_worlds(num_envs, &config, mode, entropy, worlds))?;
+            (AnyBatch::Single(batch), config.keywords())
         };
-        Ok(Self { batch })
+        Ok(Self { batch, keywords })
     }
 
     #[getter]
@@ -337,21 +348,13 @@ impl NativeVecEnv {
         with_batch!(&self.batch, b => b.action_dim())
     }
 
-    /// Numbers of each agent's learned message channel (team keyword `message_size`; 0: none,
-    /// and always 0 for a single-agent batch).
-    #[getter]
-    fn message_size(&self) -> usize {
-        with_batch!(&self.batch, b => b.envs()[0].message_size())
-    }
-
-    /// Each agent's action level, in agent order.
-    #[getter]
-    fn action_levels(&self) -> Vec<&'static str> {
-        with_batch!(&self.batch, b => b.envs()[0]
-            .learned()
-            .iter()
-            .map(|a| a.action_level.name())
-            .collect())
+    /// What this batch's environments declare about their agents: the dict of
+    /// `_core.env_spec` (keywords with this batch's values, each agent's action, observation,
+    /// info columns and reward terms, the row's info columns).
+    fn spec<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let keywords = self.keywords.clone();
+        let spec = with_batch!(&self.batch, b => b.envs()[0].spec(keywords));
+        crate::spec::spec_to_py(py, &spec)
     }
 
     /// Names of the columns of this batch's `info` array (`info_keys()` or `team_info_keys()`
@@ -375,7 +378,7 @@ impl NativeVecEnv {
         let core = guarded(|| self.batch.core(i))?;
         let agents: Vec<tandemlift_tasks::rl::Agent> =
             with_batch!(&self.batch, b => b.envs()[0].learned().into_iter().cloned().collect());
-        let message_size = self.message_size();
+        let message_size = with_batch!(&self.batch, b => b.envs()[0].message_size());
         let out = pyo3::types::PyList::empty(py);
         for a in &agents {
             let lim = core.limits(a.role).ok_or_else(|| {

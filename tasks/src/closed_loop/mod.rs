@@ -29,6 +29,7 @@ use link::LinkState;
 use nalgebra::{Vector2, Vector3};
 use tandemlift_baselines::gain_rule::{self, KnownSystem};
 use tandemlift_baselines::gains::GainSet;
+use tandemlift_baselines::leader_control::LeaderGains;
 use tandemlift_baselines::minsnap::MinSnap;
 use tandemlift_baselines::planning::PlanRecord;
 use tandemlift_baselines::reference::{RefSample, Reference};
@@ -78,6 +79,9 @@ pub struct ClosedLoop {
     sim: Sim,
     leader: LeaderStack,
     follower: FollowerStack,
+    /// The leader's eqs 42-44 gains as flown (after the gain rule): what a reward scored
+    /// against the leader's law must use.
+    leader_gains: LeaderGains,
     timing: Timing,
     end_time: f64,
     limits: FailureLimits,
@@ -222,6 +226,7 @@ impl ClosedLoop {
         let tuning = set.tuning;
         let mut leader_cfg = spec.leader;
         leader_cfg.gains = set.leader;
+        let leader_gains = set.leader;
         leader_cfg.payload.mass = plant.payload.mass;
         leader_cfg.payload.i_zz = plant.payload.izz;
         leader_cfg.payload.length = plant.payload.length;
@@ -289,6 +294,7 @@ impl ClosedLoop {
             sim,
             leader,
             follower,
+            leader_gains,
             timing: spec.timing,
             end_time,
             limits: spec.limits,
@@ -306,6 +312,12 @@ impl ClosedLoop {
             phase: 0,
             stretch: None,
         })
+    }
+
+    /// The leader's gains of eqs 42-44 this run flies with (`gains` choice and gain rule
+    /// applied).
+    pub fn leader_gains(&self) -> &LeaderGains {
+        &self.leader_gains
     }
 
     /// The link between the UAVs, if the World has one: what each side last received and

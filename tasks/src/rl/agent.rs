@@ -27,6 +27,9 @@ pub enum ActionMode {
 }
 
 impl ActionMode {
+    /// Every mode's name.
+    pub const NAMES: [&'static str; 2] = ["replace", "residual"];
+
     /// `"replace"` or `"residual"`.
     pub fn parse(s: &str) -> Result<Self, TaskError> {
         match s {
@@ -73,6 +76,9 @@ impl ActionLevel {
         ActionLevel::Ctbr,
         ActionLevel::RotorThrusts,
     ];
+
+    /// Every level's name, in the order of [`ActionLevel::ALL`].
+    pub const NAMES: [&'static str; 4] = ["payload_force", "acceleration", "ctbr", "rotor_thrusts"];
 
     /// `"payload_force"`, `"acceleration"`, `"ctbr"` or `"rotor_thrusts"`.
     pub fn parse(s: &str) -> Result<Self, TaskError> {

@@ -3,13 +3,16 @@
 //! ([`EnvConfig::keywords`]); nothing is validated or defaulted a second time there.
 
 use super::random::RandomScenarioConfig;
+use super::reward::Shaping;
 use crate::error::TaskError;
 use crate::scenarios;
+use crate::scenarios::limits::{outside, Range};
 use std::path::PathBuf;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 
 pub use super::agent::{ActionLevel, ActionMode, Agent};
+use super::agent::{ACTION_REPEAT, FORCE_BOUND};
 pub use super::random::RANDOM_SCENARIO;
 pub use super::role::Role;
 
@@ -79,6 +82,8 @@ pub struct EnvConfig {
     pub random_ranges: Option<PathBuf>,
     /// The gains of the baseline stack(s) in the episode (`tandemlift_baselines::gains`).
     pub gains: GainChoice,
+    /// Shaping terms added to every learned agent's reward (off by default).
+    pub reward: Shaping,
 }
 
 impl EnvConfig {
@@ -94,6 +99,7 @@ impl EnvConfig {
             random: RandomScenarioConfig::default(),
             random_ranges: None,
             gains: GainChoice::default(),
+            reward: Shaping::default(),
         }
     }
 
@@ -119,8 +125,29 @@ impl EnvConfig {
             }
         }
         self.random.validate()?;
-        Ok(())
+        check_domains(&self.keywords())
     }
+}
+
+/// The weight of a reward shaping term: a pure number (negative weights penalise).
+pub const SHAPING_WEIGHT: Range = Range::new(-1e3, 1e3, "");
+/// The width of a reward shaping term's bell.
+pub const SHAPING_WIDTH: Range = Range::new(1e-6, 1e3, "rad/s");
+/// [`ACTION_REPEAT`] as a range of the keyword table.
+const ACTION_REPEAT_RANGE: Range = Range::new(
+    *ACTION_REPEAT.start() as f64,
+    *ACTION_REPEAT.end() as f64,
+    "periods",
+);
+
+/// Every keyword's value inside its [`Domain`], or an error in the keyword's own unit.
+fn check_domains(keywords: &[Keyword]) -> Result<(), TaskError> {
+    for k in keywords {
+        if let Some(why) = k.domain.outside(&k.value, k.unit) {
+            return Err(invalid(k.name, why));
+        }
+    }
+    Ok(())
 }
 
 /// A keyword's value as the bindings see it.
@@ -144,12 +171,69 @@ pub(crate) fn kind_of(keywords: Vec<Keyword>, name: &str) -> Option<KeywordValue
         .map(|k| k.value)
 }
 
-/// One keyword of an environment: name, value and what it means.
+/// One keyword of an environment: name, value, what it means, its unit and the values it
+/// takes. The bindings build the env classes' signatures and docs from these.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Keyword {
     pub name: &'static str,
     pub value: KeywordValue,
     pub doc: &'static str,
+    /// The unit of a number (`-` for a pure number), empty for a name, path or flag.
+    pub unit: &'static str,
+    pub domain: Domain,
+}
+
+/// The values a keyword takes beyond its kind.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Domain {
+    /// Any value of its kind (text, a path, a flag), checked where it is used.
+    Any,
+    /// One of these names.
+    Choice(&'static [&'static str]),
+    /// A number in the range, in the range's unit (each entry, for a box).
+    Range(Range),
+    /// A finite number above this (None allowed where the kind is optional).
+    Above(f64),
+}
+
+impl Domain {
+    /// Why `value` is outside the domain (in `unit`), or None.
+    pub fn outside(&self, value: &KeywordValue, unit: &str) -> Option<String> {
+        use KeywordValue as V;
+        let numbers: Vec<f64> = match value {
+            V::Int(i) => vec![*i as f64],
+            V::Float(f) => vec![*f],
+            V::OptFloat(Some(f)) => vec![*f],
+            V::Bounds(b) => b.to_vec(),
+            _ => Vec::new(),
+        };
+        match self {
+            Domain::Any => None,
+            Domain::Choice(names) => match value {
+                V::Str(s) if !names.contains(&s.as_str()) => Some(format!(
+                    "`{s}`: expected one of {}",
+                    names
+                        .iter()
+                        .map(|n| format!("`{n}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )),
+                _ => None,
+            },
+            Domain::Range(range) => numbers.into_iter().find_map(|v| outside(*range, v)),
+            Domain::Above(min) => numbers
+                .into_iter()
+                .find(|v| !(v.is_finite() && v > min))
+                .map(|v| {
+                    let unit = if unit.is_empty() || unit == "-" {
+                        String::new()
+                    } else {
+                        format!(" {unit}")
+                    };
+                    format!("must be finite and > {min}{unit}, got {v}{unit}")
+                }),
+        }
+    }
 }
 
 impl EnvConfig {
@@ -166,29 +250,39 @@ impl EnvConfig {
                 doc: "a named scenario (`tandemlift list`), a .toml scenario file with a [task], \
                       or `random` (training: random waypoints, payload and disturbance row drawn \
                       from each reset's seed)",
+                unit: "",
+                domain: Domain::Any,
             },
             Keyword {
                 name: "disturbance",
                 value: V::OptStr(self.disturbance.keyword()),
                 doc: "None (the scenario's own), `none`, `noise1`..`noise3` (the paper's table) \
                       or a .toml scenario file whose [disturbance] table is used",
+                unit: "",
+                domain: Domain::Any,
             },
             Keyword {
                 name: "scenario_file",
                 value: V::OptStr(self.scenario_file.as_ref().map(|p| p.display().to_string())),
                 doc: "a TOML scenario file replacing plant, sensors and disturbance",
+                unit: "",
+                domain: Domain::Any,
             },
             Keyword {
                 name: "random_ranges",
                 value: V::OptStr(self.random_ranges.as_ref().map(|p| p.display().to_string())),
                 doc: "a .toml file with the `random` scenario's ranges ([random] table, as \
                       tasks/scenarios/ranges/default.toml); None: those defaults",
+                unit: "",
+                domain: Domain::Any,
             },
             Keyword {
                 name: "action_mode",
                 value: V::Str(self.agent.action_mode.name().into()),
                 doc: "`replace` (the action is the force) or `residual` (added to the \
                       baseline's force)",
+                unit: "",
+                domain: Domain::Choice(&ActionMode::NAMES),
             },
             Keyword {
                 name: "action_level",
@@ -198,6 +292,8 @@ impl EnvConfig {
                       acceleration and yaw rate into the geometric controller), `ctbr` \
                       (collective thrust and body rates into the body-rate law) or \
                       `rotor_thrusts` (four rotor thrusts into the motors)",
+                unit: "",
+                domain: Domain::Choice(&ActionLevel::NAMES),
             },
             Keyword {
                 name: "action_repeat",
@@ -205,68 +301,127 @@ impl EnvConfig {
                 doc: "control periods of the action level per step, 1..=10000: outer periods \
                       (10 ms) for `payload_force` and `acceleration`, inner periods (2 ms) for \
                       `ctbr` and `rotor_thrusts`",
+                unit: "periods",
+                domain: Domain::Range(ACTION_REPEAT_RANGE),
             },
             Keyword {
                 name: "privileged",
                 value: V::Bool(self.agent.privileged),
                 doc: "ground-truth observations in the same layout (ablations only)",
+                unit: "",
+                domain: Domain::Any,
             },
             Keyword {
                 name: "team_reward",
                 value: V::Bool(self.agent.team_reward),
                 doc: "follower: average its reward with the leader's tracking terms",
+                unit: "",
+                domain: Domain::Any,
             },
             Keyword {
                 name: "max_episode_seconds",
                 value: V::OptFloat(self.max_episode_seconds),
                 doc: "truncate after this much simulated time [s]; None: the scenario's end",
+                unit: "s",
+                domain: Domain::Above(0.0),
             },
             Keyword {
                 name: "record_trace",
                 value: V::Bool(self.record_trace),
                 doc: "keep the closed loop's trace (for metrics() and trace())",
+                unit: "",
+                domain: Domain::Any,
             },
             Keyword {
                 name: "leader_bounds",
                 value: V::Bounds([b.x_min, b.x_max, b.y_min, b.y_max]),
                 doc: "the leader's `replace` force range (x_min, x_max, y_min, y_max) [N]",
+                unit: "N",
+                domain: Domain::Any,
             },
             Keyword {
                 name: "follower_bound",
                 value: V::Float(self.agent.follower_bound),
                 doc: "the follower's `replace` force range, +- per component [N]",
+                unit: "N",
+                domain: Domain::Range(FORCE_BOUND),
             },
             Keyword {
                 name: "residual_bound",
                 value: V::Float(self.agent.residual_bound),
                 doc: "the `residual` range, +- per component [N]",
+                unit: "N",
+                domain: Domain::Range(FORCE_BOUND),
             },
             Keyword {
                 name: "accel_bound",
                 value: V::Float(self.agent.accel_bound),
                 doc: "`acceleration`: the `replace` range of each acceleration component, +- \
                       [m/s^2]",
+                unit: "m/s^2",
+                domain: Domain::Range(FORCE_BOUND),
             },
             Keyword {
                 name: "rate_bound",
                 value: V::Float(self.agent.rate_bound),
                 doc: "`ctbr`: the `replace` range of the roll and pitch rates, +- [rad/s]",
+                unit: "rad/s",
+                domain: Domain::Range(FORCE_BOUND),
             },
             Keyword {
                 name: "yaw_rate_bound",
                 value: V::Float(self.agent.yaw_rate_bound),
                 doc: "`acceleration` and `ctbr`: the `replace` range of the yaw rate, +- [rad/s]",
+                unit: "rad/s",
+                domain: Domain::Range(FORCE_BOUND),
             },
             Keyword {
                 name: "level_residual_fraction",
                 value: V::Float(self.agent.level_residual_fraction),
                 doc: "below `payload_force`: the `residual` range of each component, as a \
                       fraction of half its `replace` range",
+                unit: "-",
+                domain: Domain::Range(FORCE_BOUND),
             },
             Keyword {
                 name: "gains",
                 value: V::Str(self.gains.name().into()),
                 doc: "the baseline's gain set: `tuned` (re-tuned for this plant, following the payload by the gain rule), `tuned_fixed` (the same numbers whatever the payload) or `paper`",
+                unit: "",
+                domain: Domain::Choice(&GainChoice::NAMES),
+            },
+            Keyword {
+                name: "reward_yaw_rate_weight",
+                value: V::Float(self.reward.yaw_rate_weight),
+                doc: "adds weight * exp(-(w - w_r)^2 / width^2) to every learned agent's reward: \
+                      the payload's true yaw rate w against the reference's w_r (0: off; in \
+                      `info` as `reward_yaw_rate` when on)",
+                unit: "-",
+                domain: Domain::Range(SHAPING_WEIGHT),
+            },
+            Keyword {
+                name: "reward_yaw_rate_width",
+                value: V::Float(self.reward.yaw_rate_width),
+                doc: "the width of the yaw-rate term",
+                unit: "rad/s",
+                domain: Domain::Range(SHAPING_WIDTH),
+            },
+            Keyword {
+                name: "reward_eta2_weight",
+                value: V::Float(self.reward.eta2_weight),
+                doc: "adds weight * exp(-eta2^2 / width^2) to every learned agent's reward: \
+                      eta2 = w_d - w the leader's yaw-rate error, w_d = w_r + v_r k2 y_e + k3 \
+                      sin theta_e (eq 44) from the true errors and the gains the episode's \
+                      leader flies with (0: off; in `info` as `reward_eta2` when on)",
+                unit: "-",
+                domain: Domain::Range(SHAPING_WEIGHT),
+            },
+            Keyword {
+                name: "reward_eta2_width",
+                value: V::Float(self.reward.eta2_width),
+                doc: "the width of the eta2 term",
+                unit: "rad/s",
+                domain: Domain::Range(SHAPING_WIDTH),
             },
         ]
     }
@@ -318,6 +473,10 @@ impl EnvConfig {
             ("yaw_rate_bound", V::Float(v)) => self.agent.yaw_rate_bound = v,
             ("level_residual_fraction", V::Float(v)) => self.agent.level_residual_fraction = v,
             ("gains", V::Str(s)) => self.gains = GainChoice::parse(&s)?,
+            ("reward_yaw_rate_weight", V::Float(v)) => self.reward.yaw_rate_weight = v,
+            ("reward_yaw_rate_width", V::Float(v)) => self.reward.yaw_rate_width = v,
+            ("reward_eta2_weight", V::Float(v)) => self.reward.eta2_weight = v,
+            ("reward_eta2_width", V::Float(v)) => self.reward.eta2_width = v,
             (name, value) => {
                 return Err(match Self::keyword_kind(name) {
                     None => invalid(name, "unknown keyword"),

@@ -15,7 +15,7 @@ use super::ending::Ending;
 use super::episode::{obs_dim_at, EpisodeCore};
 use super::observation;
 use super::random::RandomDraw;
-use super::reward::{RewardTerms, TruthErrors, TERM_KEYS};
+use super::reward::{RewardTerms, Shaping, TruthErrors, SHAPING_KEYS, TERM_KEYS};
 use crate::closed_loop::{ClosedLoop, UavOverride};
 use crate::error::TaskError;
 use crate::scenarios::limits::MAX_MESSAGE_SIZE;
@@ -49,8 +49,8 @@ pub const SHARED_INFO_DIM: usize = 11;
 pub const END_REASON_COLUMN: usize = 10;
 
 /// The most info numbers of a single-agent row: the shared ones, the longest action and the
-/// stack's own command below `payload_force`.
-pub const MAX_INFO_DIM: usize = SHARED_INFO_DIM + 2 * MAX_ACTION_DIM;
+/// stack's own command below `payload_force`, and the shaping terms.
+pub const MAX_INFO_DIM: usize = SHARED_INFO_DIM + 2 * MAX_ACTION_DIM + SHAPING_KEYS.len();
 
 /// The numbers of one step's `info` (see [`Env::info_keys`]; [`INFO_KEYS`] at `payload_force`):
 /// the first [`Env::info_dim`] are the env's, the rest 0.
@@ -180,9 +180,15 @@ impl<A: Agents> Env<A> {
             .collect()
     }
 
-    /// Info numbers per row: the shared ones, then each agent's baseline action.
+    /// Info numbers per row: the shared ones, each agent's baseline action, the stacks' own
+    /// commands below `payload_force`, then the shaping terms that are on.
     pub fn info_dim(&self) -> usize {
-        SHARED_INFO_DIM + self.action_dim() + self.command_dim()
+        SHARED_INFO_DIM + self.action_dim() + self.command_dim() + self.shaping().keys().len()
+    }
+
+    /// The shaping terms added to every learned agent's reward.
+    fn shaping(&self) -> &Shaping {
+        &self.core.config().reward
     }
 
     /// The stack's own commands in `info`: those of the agents below `payload_force`.
@@ -198,7 +204,8 @@ impl<A: Agents> Env<A> {
     /// with a learned channel followed by `baseline_action_<agent>_message_<i>`, 0: the
     /// baseline sends no learned message),
     /// then, for each agent below `payload_force`, `baseline_command_<component>` (team:
-    /// `baseline_command_<agent>_<component>`): its stack's own command in physical units.
+    /// `baseline_command_<agent>_<component>`): its stack's own command in physical units;
+    /// last the shaping terms that are on ([`Shaping::keys`]).
     pub fn info_keys(&self) -> Vec<String> {
         let mut keys: Vec<String> = INFO_KEYS[..SHARED_INFO_DIM]
             .iter()
@@ -228,6 +235,7 @@ impl<A: Agents> Env<A> {
                 });
             }
         }
+        keys.extend(self.shaping().keys().into_iter().map(String::from));
         keys
     }
 
@@ -389,8 +397,14 @@ impl<A: Agents> Env<A> {
             .closed_loop()
             .ok_or_else(|| TaskError::invalid("env", "no episode: call reset() first"))?;
         let errors = TruthErrors::of(lp);
-        let terms = RewardTerms::of(&errors);
+        let terms = RewardTerms::of(&errors, self.shaping());
         self.agents.rewards(&self.core, &terms, row.rewards);
+        if self.shaping().any() {
+            let extra = terms.shaping();
+            for r in row.rewards.iter_mut() {
+                *r += extra;
+            }
+        }
         self.info_of(&errors, &terms, row.info);
         row.info[END_REASON_COLUMN] = f64::from(ending.code.code());
         self.write_obs(row.obs)?;
@@ -405,7 +419,7 @@ impl<A: Agents> Env<A> {
             return;
         };
         let e = TruthErrors::of(lp);
-        self.info_of(&e, &RewardTerms::of(&e), info);
+        self.info_of(&e, &RewardTerms::of(&e, self.shaping()), info);
     }
 
     /// Writes each agent's baseline action of its last control period, as `info` reports it
@@ -439,6 +453,7 @@ impl<A: Agents> Env<A> {
             info[at..at + n].copy_from_slice(&own.unwrap_or([0.0; MAX_ACTION_DIM])[..n]);
             at += n;
         }
+        terms.shaping_values(self.shaping(), &mut info[at..]);
     }
 }
 

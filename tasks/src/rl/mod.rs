@@ -11,7 +11,8 @@
 //! - [`reward`]: the rewards and their terms;
 //! - [`ending`]: why an episode ended, as a code ([`ending::EndReason`]) and its table;
 //! - [`mod@env`]: one environment's episode lifecycle ([`TandemEnv`]);
-//! - [`batch`]: N environments stepped together, with autoreset and seeding.
+//! - [`batch`]: N environments stepped together, with autoreset and seeding;
+//! - [`spec`]: what an environment declares about each of its agents ([`spec::EnvSpec`]).
 
 pub mod action;
 pub mod agent;
@@ -24,6 +25,7 @@ pub mod observation;
 pub mod random;
 pub mod reward;
 pub mod role;
+pub mod spec;
 pub mod team;
 
 pub use action::ACTION_DIM;

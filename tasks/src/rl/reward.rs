@@ -12,6 +12,12 @@
 //!   [`RewardTerms::team`] (the mean of the two agents' own rewards).
 //!
 //! Every term goes into the step's `info` (`reward_position`, ...) whichever role is learned.
+//!
+//! Two shaping terms on the leader's yaw-rate objective can be added to every learned agent's
+//! reward ([`Shaping`], off by default): [`Shaping::yaw_rate_weight`] on the payload's true yaw
+//! rate against the reference's, and [`Shaping::eta2_weight`] on the yaw-rate error eta2 of
+//! eq 44 with the gains the episode's leader flies with (so `gains = "paper"` scores against the
+//! paper's k2 and k3). They go into `info` as `reward_yaw_rate` and `reward_eta2` when on.
 
 use super::config::Role;
 use super::observation::frame;
@@ -54,6 +60,56 @@ pub const TERMS: [(&str, Term, &str, &str); 4] = [
     ("reward_sideslip", SIDESLIP, "v_c2y^2", "m/s"),
 ];
 
+/// The shaping terms added to every learned agent's reward, each
+/// `weight * exp(-e^2 / width^2)` (a weight of 0 turns a term off, the default).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shaping {
+    /// Weight of the yaw-rate term, e = w - w_r, the payload's true yaw rate against the
+    /// reference's (the main part of eta2).
+    pub yaw_rate_weight: f64,
+    /// Width of the yaw-rate term \[rad/s\].
+    pub yaw_rate_width: f64,
+    /// Weight of the eta2 term, e = eta2 = w_d - w with w_d of eq 44 from the true tracking
+    /// errors and the episode's leader gains k2 and k3.
+    pub eta2_weight: f64,
+    /// Width of the eta2 term \[rad/s\].
+    pub eta2_width: f64,
+}
+
+impl Default for Shaping {
+    fn default() -> Self {
+        Self {
+            yaw_rate_weight: 0.0,
+            yaw_rate_width: 0.2,
+            eta2_weight: 0.0,
+            eta2_width: 0.3,
+        }
+    }
+}
+
+impl Shaping {
+    /// The `info` keys of the terms that are on, in the order [`RewardTerms::shaping_values`]
+    /// writes them.
+    pub fn keys(&self) -> Vec<&'static str> {
+        let mut out = Vec::new();
+        if self.yaw_rate_weight != 0.0 {
+            out.push(SHAPING_KEYS[0]);
+        }
+        if self.eta2_weight != 0.0 {
+            out.push(SHAPING_KEYS[1]);
+        }
+        out
+    }
+
+    /// Whether any term is on.
+    pub fn any(&self) -> bool {
+        self.yaw_rate_weight != 0.0 || self.eta2_weight != 0.0
+    }
+}
+
+/// The `info` keys of the two shaping terms.
+pub const SHAPING_KEYS: [&str; 2] = ["reward_yaw_rate", "reward_eta2"];
+
 /// Ground-truth errors the rewards and `info` use.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TruthErrors {
@@ -64,6 +120,11 @@ pub struct TruthErrors {
     pub f_fx: f64,
     /// Velocity of c2 along the true y^B [m/s].
     pub v_c2y: f64,
+    /// The payload's true yaw rate minus the reference's, w - w_r \[rad/s\].
+    pub yaw_rate: f64,
+    /// eta2 = w_d - w, w_d = w_r + v_r k2 y_e + k3 sin theta_e (eq 44) from the true errors and
+    /// the episode's leader gains \[rad/s\].
+    pub eta2: f64,
 }
 
 impl TruthErrors {
@@ -74,12 +135,17 @@ impl TruthErrors {
         let reference = lp.reference_at(truth.time);
         let (x_e, y_e, theta_e) = tracking_errors(&reference, &truth.c2_position.xy(), theta);
         let (x_b, y_b) = frame(theta);
+        let w = truth.payload_yaw_rate();
+        let g = lp.leader_gains();
+        let w_d = reference.w_r + reference.v_r * g.k2 * y_e + g.k3 * theta_e.sin();
         Self {
             x_e,
             y_e,
             theta_e,
             f_fx: truth.follower_cable.force_on_payload.dot(&x_b),
             v_c2y: truth.c2_velocity.dot(&y_b),
+            yaw_rate: w - reference.w_r,
+            eta2: w_d - w,
         }
     }
 }
@@ -99,21 +165,52 @@ pub struct RewardTerms {
     pub heading: f64,
     pub force: f64,
     pub sideslip: f64,
+    /// The shaping terms ([`Shaping`]; 0 where off).
+    pub yaw_rate: f64,
+    pub eta2: f64,
 }
 
 impl RewardTerms {
-    pub fn of(e: &TruthErrors) -> Self {
+    pub fn of(e: &TruthErrors, shaping: &Shaping) -> Self {
+        let bell = |weight: f64, width: f64, err: f64| {
+            if weight == 0.0 {
+                0.0
+            } else {
+                finite_or_zero(Term::new(weight, width * width).of(err * err))
+            }
+        };
         Self {
             position: POSITION.of(e.x_e * e.x_e + e.y_e * e.y_e),
             heading: HEADING.of(e.theta_e * e.theta_e),
             force: FOLLOWER_FORCE.of(e.f_fx * e.f_fx),
             sideslip: SIDESLIP.of(e.v_c2y * e.v_c2y),
+            yaw_rate: bell(shaping.yaw_rate_weight, shaping.yaw_rate_width, e.yaw_rate),
+            eta2: bell(shaping.eta2_weight, shaping.eta2_width, e.eta2),
         }
     }
 
     /// In the order of [`TERM_KEYS`].
     pub fn values(&self) -> [f64; 4] {
         [self.position, self.heading, self.force, self.sideslip]
+    }
+
+    /// The shaping terms that are on in `shaping`, in the order of [`Shaping::keys`].
+    pub fn shaping_values(&self, shaping: &Shaping, out: &mut [f64]) {
+        let mut at = 0;
+        for (on, v) in [
+            (shaping.yaw_rate_weight != 0.0, self.yaw_rate),
+            (shaping.eta2_weight != 0.0, self.eta2),
+        ] {
+            if on {
+                out[at] = v;
+                at += 1;
+            }
+        }
+    }
+
+    /// What the shaping terms add to every learned agent's reward (0 with both off).
+    pub fn shaping(&self) -> f64 {
+        self.yaw_rate + self.eta2
     }
 
     /// The reward of `role` (0 where it is not finite): the leader's tracking terms, the
@@ -178,17 +275,52 @@ mod tests {
             theta_e: 0.0,
             f_fx: 0.0,
             v_c2y: 0.0,
+            yaw_rate: 0.0,
+            eta2: 0.0,
         };
-        let t = RewardTerms::of(&zero);
+        let off_terms = Shaping::default();
+        let t = RewardTerms::of(&zero, &off_terms);
         assert_eq!(t.reward(Role::Leader, false), 1.0);
         assert_eq!(t.reward(Role::Follower, true), 1.0);
         assert_eq!(t.team(), 1.0);
-        let off = RewardTerms::of(&TruthErrors { v_c2y: 0.2, ..zero });
+        assert_eq!((t.yaw_rate, t.eta2, t.shaping()), (0.0, 0.0, 0.0));
+        let off = RewardTerms::of(&TruthErrors { v_c2y: 0.2, ..zero }, &off_terms);
         assert!((off.sideslip - 0.5 * (-1.0f64).exp()).abs() < 1e-15);
         assert_eq!(
             off.reward(Role::Leader, false),
             1.0,
             "the leader ignores sideslip"
         );
+    }
+
+    #[test]
+    fn shaping_terms_are_bells_of_their_own_width_and_off_at_weight_zero() {
+        let e = TruthErrors {
+            x_e: 0.0,
+            y_e: 0.0,
+            theta_e: 0.0,
+            f_fx: 0.0,
+            v_c2y: 0.0,
+            yaw_rate: 0.2,
+            eta2: 0.3,
+        };
+        let on = Shaping {
+            yaw_rate_weight: 1.0,
+            eta2_weight: 2.0,
+            ..Shaping::default()
+        };
+        let t = RewardTerms::of(&e, &on);
+        assert!((t.yaw_rate - (-1.0f64).exp()).abs() < 1e-15);
+        assert!((t.eta2 - 2.0 * (-1.0f64).exp()).abs() < 1e-15);
+        assert_eq!(on.keys(), SHAPING_KEYS.to_vec());
+        let mut out = [0.0; 2];
+        t.shaping_values(&on, &mut out);
+        assert_eq!(out, [t.yaw_rate, t.eta2]);
+        let eta2_only = Shaping {
+            yaw_rate_weight: 0.0,
+            ..on
+        };
+        assert_eq!(eta2_only.keys(), vec!["reward_eta2"]);
+        assert_eq!(RewardTerms::of(&e, &eta2_only).yaw_rate, 0.0);
     }
 }

@@ -10,13 +10,18 @@
 //! limit ([`EpisodeCore::advance`]). The global state ([`EpisodeCore::write_state`]: ground truth
 //! in both roles' layouts) is for centralised critics while training; no actor reads it.
 
-use super::config::{ActionLevel, ActionMode, Agent, EnvConfig, Keyword, KeywordValue, Role};
+use super::config::{
+    ActionLevel, ActionMode, Agent, Domain, EnvConfig, Keyword, KeywordValue, Role,
+};
 use super::ending::Ending;
 use super::env::{Agents, Env, RowOut, SHARED_INFO_DIM};
 use super::episode::EpisodeCore;
 use super::reward::RewardTerms;
 use crate::error::TaskError;
-use crate::scenarios::limits::MAX_MESSAGE_SIZE;
+use crate::scenarios::limits::{Range, MAX_MESSAGE_SIZE};
+
+/// [`MAX_MESSAGE_SIZE`] as a range of the keyword table.
+const MESSAGE_SIZE_RANGE: Range = Range::new(0.0, MAX_MESSAGE_SIZE as f64, "numbers");
 
 /// The agents, in the order of rows, actions and rewards.
 pub const AGENTS: [Role; 2] = [Role::Leader, Role::Follower];
@@ -104,11 +109,15 @@ impl TeamConfig {
                 value: KeywordValue::Str(self.leader_mode.name().into()),
                 doc: "the leader's action mode: `residual` (added to its baseline's force, so \
                       zero flies the baseline) or `replace` (the action is the whole force)",
+                unit: "",
+                domain: Domain::Choice(&ActionMode::NAMES),
             },
             Keyword {
                 name: "follower_action_mode",
                 value: KeywordValue::Str(self.follower_mode.name().into()),
                 doc: "the follower's action mode: `residual` or `replace`",
+                unit: "",
+                domain: Domain::Choice(&ActionMode::NAMES),
             },
             Keyword {
                 name: "leader_action_level",
@@ -116,11 +125,15 @@ impl TeamConfig {
                 doc: "where the leader's action enters its stack: `payload_force`, \
                       `acceleration`, `ctbr` or `rotor_thrusts` (as `action_level` of the \
                       single-agent envs)",
+                unit: "",
+                domain: Domain::Choice(&ActionLevel::NAMES),
             },
             Keyword {
                 name: "follower_action_level",
                 value: KeywordValue::Str(self.follower_level.name().into()),
                 doc: "where the follower's action enters its stack (as `leader_action_level`)",
+                unit: "",
+                domain: Domain::Choice(&ActionLevel::NAMES),
             },
             Keyword {
                 name: "message_size",
@@ -129,6 +142,8 @@ impl TeamConfig {
                       action components in [-1, 1] after its own, sent over the World's link \
                       (its rate, latency and losses), and the other agent's last message and \
                       its age after its observation; needs a World with [link] enabled = true",
+                unit: "numbers",
+                domain: Domain::Range(MESSAGE_SIZE_RANGE),
             },
         ];
         for mut k in self.shared.keywords() {
