@@ -1,6 +1,6 @@
 """Warm-start a policy by behaviour cloning of the paper's stack, corrected by DAgger rounds.
 
-    python train/clone.py train/configs/follower_accel_replace.toml [--out DIR]
+    python -m tandemlift.train.clone train/configs/follower_accel_replace.toml [--out DIR]
 
 Below the payload force an agent in ``replace`` mode must fly the whole command of its level
 from the first step, which PPO from random weights does not survive (the payload is lost in
@@ -17,10 +17,12 @@ agent observes at that step. This script:
    stack's, labels every visited state with the stack's command, adds them to the data and
    refits on all of it, so the states the policy's own errors lead to are labelled too;
 3. with ``[ppo] total_timesteps`` > 0, fine-tunes the cloned network with PPO on the same env
-   (the observation statistics carried over and kept updating, as ``train/train_ppo.py`` does).
+   (the observation statistics carried over and kept updating, as :mod:`tandemlift.train.ppo`
+   does).
 
 The run writes the policy folder ``tandemlift evaluate`` loads (``policy.pth``,
-``normalization.json``, ``training.json``; ``train/train_ppo.py``'s docstring has the format),
+``normalization.json``, ``training.json``; :mod:`tandemlift.train.ppo`'s docstring has the
+format),
 SB3's ``model.zip`` and ``vecnormalize.pkl``, and ``curve.png`` (the fit losses).
 ``training.json`` records the exact command, the effective config, the data sizes, the epochs,
 each round's losses, flights and failures, and the wall time. Before it returns, the run checks
@@ -42,23 +44,18 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from clone_config import CloneConfig  # train/clone_config.py (this script's folder is on sys.path)
 from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-from train_ppo import (
-    CurveCallback,
-    apply_overrides,
-    build_model,
-    command_line,
-    git_state,
-    make_env,
-    parse_run_arguments,
-    run_parser,
-    versions,
-)
 
 import tandemlift
 from tandemlift import policy_files
 from tandemlift.roles import ROLE_OF_ENV_ID
+from tandemlift.train.arguments import apply_overrides, parse_run_arguments, run_parser
+from tandemlift.train.clone_config import CloneConfig
+from tandemlift.train.ppo import LIBRARIES, CurveCallback, build_model, make_env
+from tandemlift.train.run_record import RunRecord, command_line
+
+#: The module a run is started as (``python -m``), recorded in its command.
+MODULE = "tandemlift.train.clone"
 
 
 @dataclass
@@ -275,14 +272,14 @@ def save_loss_png(phases: list[dict[str, Any]], path: Path, title: str) -> None:
 
 def effective_config(args: argparse.Namespace) -> CloneConfig:
     """The config file with the command line's overrides applied (type-checked again)."""
-    return apply_overrides(CloneConfig.from_toml(args.config), args, "ppo")
+    return apply_overrides(CloneConfig.from_toml(args.config), args)
 
 
 def clone(args: argparse.Namespace, cfg: CloneConfig, command: str) -> Path:
     name = Path(args.config).stem
     out = Path(args.out) if args.out else Path("train/policies") / name
     out.mkdir(parents=True, exist_ok=True)
-    git_commit, git_dirty = git_state(Path(__file__).resolve().parent)
+    run = RunRecord(command, args.config, LIBRARIES)
     c = cfg.clone
     ppo = cfg.ppo
     rng = np.random.default_rng(c.episode_seed)
@@ -356,26 +353,22 @@ def clone(args: argparse.Namespace, cfg: CloneConfig, command: str) -> Path:
 
     model.save(out / "model.zip")
     env.save(str(out / "vecnormalize.pkl"))
-    record = {
-        "command": command,
-        "config_file": str(args.config),
-        "config": cfg.to_dict(),
-        "seed": ppo.seed,
-        "clone": {
+    steps_flown = sum(p["flights"]["steps"] for p in phases)
+    record = run.fields(
+        config=cfg.to_dict(),
+        clone={
             "samples": len(data),
-            "steps_flown": sum(p["flights"]["steps"] for p in phases),
+            "steps_flown": steps_flown,
             "epochs_per_fit": c.epochs,
             "phases": phases,
             "wall_seconds": clone_wall,
         },
-        "total_timesteps": int(sum(p["flights"]["steps"] for p in phases) + model.num_timesteps),
-        "ppo_timesteps": int(model.num_timesteps),
-        "wall_seconds": wall,
-        "curve": curve,
-        "versions": versions(),
-        "git_commit": git_commit,
-        "git_dirty": git_dirty,
-    }
+        ppo_timesteps=int(model.num_timesteps),
+        seed=ppo.seed,
+        total_timesteps=int(steps_flown + model.num_timesteps),
+        wall_seconds=wall,
+        curve=curve,
+    )
     (out / "training.json").write_text(json.dumps(record, indent=2) + "\n")
     policy_files.save_policy(out, policy, env)
     obs = data.arrays()[0]
@@ -390,7 +383,7 @@ def clone(args: argparse.Namespace, cfg: CloneConfig, command: str) -> Path:
 def main(argv: list[str] | None = None) -> int:
     parser = run_parser(__doc__, "TOML config (train/configs/follower_accel_replace.toml)")
     args, cfg = parse_run_arguments(parser, argv, effective_config)
-    clone(args, cfg, command_line(argv))
+    clone(args, cfg, command_line(MODULE, argv))
     return 0
 
 

@@ -1,13 +1,15 @@
-"""The config of ``train/clone.py``: ``train/config.py``'s ``[env]``, ``[ppo]``, ``[log]`` and
-``[reward]`` tables and a ``[clone]`` table for behaviour cloning and DAgger.
+"""The config of :mod:`tandemlift.train.clone`: :mod:`tandemlift.train.config`'s ``[env]``,
+``[ppo]``, ``[log]`` and ``[reward]`` tables and a ``[clone]`` table for behaviour cloning and
+DAgger.
 
 ``[env]`` is the env the policy flies (normally ``action_mode = "replace"`` below the payload
 force); ``[ppo]`` describes the network (``net_arch``, ``activation_fn``, ``log_std_init``,
 ``normalize_obs``), and its ``total_timesteps`` is the budget of an optional PPO fine-tune from
 the cloned weights (0: none) with the rest of its hyperparameters. Every key, its type and its
-default is a field below or in ``train/config.py``; an unknown or mistyped key is an error.
+default is a field below or in :mod:`tandemlift.train.config`; an unknown or mistyped key is an
+error.
 
-Needs only the standard library (and ``tomli`` on Python 3.10), not tandemlift or SB3.
+Imports neither SB3 nor torch: a config is checked before any training library loads.
 """
 
 from __future__ import annotations
@@ -15,11 +17,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import ClassVar
 
-from config import EnvConfig, LogConfig, PPOConfig, RewardConfig, _Document, _Table
+from tandemlift.train.config import EnvConfig, LogConfig, RewardConfig
+from tandemlift.train.hyperparameters import PPOConfig
+from tandemlift.train.tables import Document, Table
 
 
 @dataclass(frozen=True)
-class CloneTable(_Table):
+class CloneTable(Table):
     """``[clone]``: the flights that collect the stack's commands and the supervised fits."""
 
     TABLE: ClassVar[str] = "clone"
@@ -66,7 +70,7 @@ class CloneTable(_Table):
 
 
 @dataclass(frozen=True)
-class CloneConfig(_Document):
+class CloneConfig(Document):
     """A whole cloning config: one field per TOML table."""
 
     env: EnvConfig
@@ -78,9 +82,10 @@ class CloneConfig(_Document):
     log: LogConfig = field(default_factory=LogConfig)
     """``[log]`` (optional; checkpoints of the fine-tune)."""
     reward: RewardConfig = field(default_factory=RewardConfig)
-    """``[reward]`` (optional; terms added to the fine-tune's reward, as in ``train_ppo.py``)."""
+    """``[reward]`` (optional; terms added to the fine-tune's reward, as in
+    :mod:`tandemlift.train.ppo`)."""
 
-    TABLES: ClassVar[dict[str, type[_Table]]] = {
+    TABLES: ClassVar[dict[str, type[Table]]] = {
         "env": EnvConfig,
         "ppo": PPOConfig,
         "clone": CloneTable,

@@ -1,7 +1,8 @@
 """Evaluate policy pairs in the two-agent env and check the co-training targets.
 
-    python train/evaluate_team.py --out DIR [--seeds 20] [--scenarios noise1,noise2,noise3]
-        [--heldout] [--pair NAME=LEADER,FOLLOWER ...] [--team train/policies/team]
+    python -m tandemlift.train.evaluate_team --out DIR [--seeds 20]
+        [--scenarios noise1,noise2,noise3] [--heldout] [--pair NAME=LEADER,FOLLOWER ...]
+        [--team train/policies/team]
 
 A pair names who flies each UAV: ``baseline`` or a policy folder (a single-agent one such as
 ``train/policies/leader``, or a co-trained actor ``train/policies/team/leader``; loaded without
@@ -38,7 +39,9 @@ from tandemlift import evaluate as ev
 from tandemlift.episodes import Episode, read_episodes, run_episodes
 from tandemlift.seats import Lineup, load_pair
 
-ROOT = Path(__file__).resolve().parents[1]
+# The source tree this module sits in (python/tandemlift/train/): the shipped policies and the
+# held-out scenarios are its data.
+ROOT = Path(__file__).resolve().parents[3]
 HELDOUT = sorted(
     str(p.relative_to(ROOT)) for p in (ROOT / "tasks/scenarios/heldout").glob("*.toml")
 )

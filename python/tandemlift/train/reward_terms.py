@@ -1,7 +1,7 @@
-"""The ``[reward]`` terms (``train/config.py``'s ``RewardConfig``) from the ground-truth state.
+"""The ``[reward]`` terms (:class:`tandemlift.train.config.RewardConfig`) from the ground truth.
 
-Both trainers add them to the env's rewards: ``train/train_ppo.py`` to its one agent's,
-``train/team_env.py`` to both agents'. The state is a batch's ``NativeVecEnv.states`` row
+Both trainers add them to the env's rewards: :mod:`tandemlift.train.ppo` to its one agent's,
+:mod:`tandemlift.train.team_env` to both agents'. The state is a batch's ``NativeVecEnv.states`` row
 (leader's privileged observation first, in its observation layout), which a trainer may read and
 a policy never sees.
 """
@@ -9,9 +9,9 @@ a policy never sees.
 from __future__ import annotations
 
 import numpy as np
-from config import RewardConfig  # train/config.py (same folder, on sys.path)
 
 import tandemlift
+from tandemlift.train.config import RewardConfig
 
 
 def state_index(name: str) -> int:

@@ -1,7 +1,7 @@
 """Training sweeps on Ray Tune: one training per (config point, seed) trial, with a final
 evaluation of each trial and a summary table.
 
-    python train/sweep.py CONFIG --seeds 0-9 [--grid KEY=V1,V2 ...] [--set KEY=V ...]
+    python -m tandemlift.train.sweep CONFIG --seeds 0-9 [--grid KEY=V1,V2 ...] [--set KEY=V ...]
         [--trainer ppo|team|SCRIPT] [--out DIR] [--ray [ADDRESS]] [--cpus-per-trial N]
         [--max-concurrent N] [--eval-scenarios S1,S2,...] [--eval-seeds SEEDS]
 
@@ -12,10 +12,11 @@ evaluation of each trial and a summary table.
   fixes a key in every trial (``--set ppo.total_timesteps=100000``). Each trial's config is the
   file with these applied; before anything starts, every trial's config is checked by the
   trainer's own config class (an unknown key or a bad value stops the sweep at once).
-* **Trainers.** ``ppo`` (``train/train_ppo.py``, called in the trial's process as
-  ``train_ppo.main(argv)``) or ``team`` (``train/train_team.py``), or any script that follows
-  their command line, ``SCRIPT CONFIG --out DIR --seed N --no-progress --tensorboard DIR``
-  (run as a child process of the trial). Whatever policy folders the trainer writes (one, or
+* **Trainers.** ``ppo`` (:mod:`tandemlift.train.ppo`, called in the trial's process as
+  ``ppo.main(argv)``) or ``team`` (:mod:`tandemlift.train.team`, run as a child process,
+  ``python -m tandemlift.train.team``), or any script that follows their command line,
+  ``SCRIPT CONFIG --out DIR --seed N --no-progress --tensorboard DIR`` (run as a child process
+  of the trial). Whatever policy folders the trainer writes (one, or
   one per role like the team trainer's ``leader/`` and ``follower/``) are evaluated.
 * **Resources.** Each trial holds ``--cpus-per-trial`` CPUs (default 1); its native batch
   (``RAYON_NUM_THREADS``) and PyTorch use that many threads, so concurrent trials do not
@@ -45,6 +46,7 @@ from __future__ import annotations
 import argparse
 import copy
 import ctypes
+import importlib
 import itertools
 import json
 import math
@@ -65,15 +67,16 @@ if sys.version_info >= (3, 11):
 else:  # Python 3.10: the same parser, from PyPI (requirements.txt)
     import tomli as tomllib
 
-TRAIN_DIR = Path(__file__).resolve().parent
-#: ``--trainer`` names: the script, and the module and class that check its config.
+#: ``--trainer`` names: the trainer's module, and the module and class that check its config.
 TRAINERS = {
-    "ppo": ("train_ppo.py", "config", "TrainConfig"),
-    "team": ("train_team.py", "team_config", "TeamConfig"),
+    "ppo": ("tandemlift.train.ppo", "tandemlift.train.config", "TrainConfig"),
+    "team": ("tandemlift.train.team", "tandemlift.train.team_config", "TeamConfig"),
 }
 #: Trainers called in the trial's own process (their ``main(argv)`` records ``argv`` as the
 #: command); any other runs as a child process, exactly as from a shell.
-IN_PROCESS = {"train_ppo.py"}
+IN_PROCESS = {"tandemlift.train.ppo"}
+#: The module a sweep is started as (``python -m``), recorded in its command.
+MODULE = "tandemlift.train.sweep"
 METRICS = ("x_e", "y_e", "theta_e", "eta1", "eta2")
 SWEEP_FILE = "sweep.json"
 EXIT_SIGINT = 130
@@ -158,19 +161,19 @@ def toml_text(doc: dict[str, Any]) -> str:
     return "\n".join(lines).strip() + "\n"
 
 
-def trainer_script(name: str) -> Path:
-    return TRAIN_DIR / TRAINERS[name][0] if name in TRAINERS else Path(name).resolve()
+def trainer_of(name: str) -> str:
+    """``--trainer``'s value as the sweep records it: a known trainer's module, else the
+    script's absolute path."""
+    return TRAINERS[name][0] if name in TRAINERS else str(Path(name).resolve())
 
 
-def check_config(script: Path, doc: dict[str, Any]) -> None:
+def check_config(trainer: str, doc: dict[str, Any]) -> None:
     """Checks a trial's config with the trainer's own config class (when it is a known one)."""
-    known = {s: (m, c) for s, m, c in TRAINERS.values()}
-    if script.parent != TRAIN_DIR or script.name not in known:
+    known = {m: (c, cls) for m, c, cls in TRAINERS.values()}
+    if trainer not in known:
         return
-    module, cls = known[script.name]
-    if str(TRAIN_DIR) not in sys.path:
-        sys.path.insert(0, str(TRAIN_DIR))
-    getattr(__import__(module), cls).from_dict(doc)
+    module, cls = known[trainer]
+    getattr(importlib.import_module(module), cls).from_dict(doc)
 
 
 def points(grid: dict[str, list[Any]]) -> list[dict[str, Any]]:
@@ -190,17 +193,15 @@ def _die_with_parent() -> None:
         pass
 
 
-def run_trainer(script: Path, argv: list[str]) -> None:
-    if script.name in IN_PROCESS and script.parent == TRAIN_DIR:
-        if str(TRAIN_DIR) not in sys.path:
-            sys.path.insert(0, str(TRAIN_DIR))
-        import importlib
-
-        code = importlib.import_module(script.stem).main(argv)
+def run_trainer(trainer: str, argv: list[str]) -> None:
+    """Runs ``trainer`` (a module of :data:`TRAINERS` or a script path) on ``argv``."""
+    if trainer in IN_PROCESS:
+        code = importlib.import_module(trainer).main(argv)
         if code:
-            raise RuntimeError(f"{script.name} exited with {code}")
+            raise RuntimeError(f"{trainer} exited with {code}")
         return
-    subprocess.run([sys.executable, str(script), *argv], check=True, preexec_fn=_die_with_parent)
+    command = ["-m", trainer] if trainer in {m for m, _, _ in TRAINERS.values()} else [trainer]
+    subprocess.run([sys.executable, *command, *argv], check=True, preexec_fn=_die_with_parent)
 
 
 def policy_folders(out: Path) -> list[Path]:
@@ -270,7 +271,7 @@ def train_trial(config: dict[str, Any], spec: dict[str, Any]) -> None:
         argv = [str(cfg_file), "--out", str(policy), "--seed", str(config["seed"])]
         argv += ["--no-progress", "--tensorboard", str(policy / "tensorboard")]
         t0 = time.perf_counter()
-        run_trainer(Path(spec["script"]), argv)
+        run_trainer(spec["trainer"], argv)
         metrics: dict[str, Any] = {"train_wall_s": time.perf_counter() - t0}
         folders = policy_folders(policy)
         pair = [f.name for f in folders] == ["follower", "leader"]
@@ -404,13 +405,13 @@ def sweep_spec(args: argparse.Namespace, argv: list[str] | None) -> dict[str, An
     config_path = Path(args.config)
     with open(config_path, "rb") as f:
         config = tomllib.load(f)
-    words = sys.argv if argv is None else [os.path.relpath(__file__), *argv]
+    words = sys.argv[1:] if argv is None else argv
     return {
-        "command": "python " + " ".join(shlex.quote(str(w)) for w in words),
+        "command": " ".join(["python", "-m", MODULE, *(shlex.quote(str(w)) for w in words)]),
         "config_file": str(config_path),
         "config_name": config_path.stem,
         "config": config,
-        "script": str(trainer_script(args.trainer)),
+        "trainer": trainer_of(args.trainer),
         "seeds": args.seeds,
         "grid": dict(args.grid),
         "overrides": dict(args.set),
@@ -421,7 +422,7 @@ def sweep_spec(args: argparse.Namespace, argv: list[str] | None) -> dict[str, An
     }
 
 
-_SAME_SWEEP = ("config", "script", "seeds", "grid", "overrides", "eval_scenarios", "eval_seeds")
+_SAME_SWEEP = ("config", "trainer", "seeds", "grid", "overrides", "eval_scenarios", "eval_seeds")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -431,13 +432,13 @@ def main(argv: list[str] | None = None) -> int:
         spec = sweep_spec(args, argv)
     except (OSError, ValueError) as exc:
         parser.error(f"{args.config}: {exc}")
-    script = Path(spec["script"])
-    if not script.is_file():
-        parser.error(f"--trainer {args.trainer}: no script {script}")
+    trainer = spec["trainer"]
+    if args.trainer not in TRAINERS and not Path(trainer).is_file():
+        parser.error(f"--trainer {args.trainer}: no script {trainer}")
     trial_points = points(spec["grid"])
     for point in trial_points:  # every trial's config checked before anything starts
         try:
-            check_config(script, with_overrides(spec["config"], {**spec["overrides"], **point}))
+            check_config(trainer, with_overrides(spec["config"], {**spec["overrides"], **point}))
         except ValueError as exc:
             parser.error(f"the trial {point or ''} config: {exc}")
     out = Path(args.out or Path("sweeps") / spec["config_name"]).resolve()

@@ -1,6 +1,6 @@
 """Co-train the leader and the follower with skrl's MAPPO on TandemLift's native team batch.
 
-    python train/train_team.py train/configs/team/team.toml --out DIR [--no-progress]
+    python -m tandemlift.train.team train/configs/team/team.toml --out DIR [--no-progress]
         [--total-timesteps N] [--n-envs N] [--seed S] [--tensorboard ROOT]
 
 Both UAVs learn at once, each with its own actor that sees only its own observation (the
@@ -12,14 +12,16 @@ The PPO implementation is skrl's (``skrl.multi_agents.torch.mappo.MAPPO``: GAE, 
 surrogate, value clipping, preprocessors, optimisers, TensorBoard writer); this script holds the
 rollout loop (skrl's ``SequentialTrainer`` with a ``train()`` that hands the agent each ended
 episode's final observation and state, for the truncation bootstrap), the checkpoints and the
-command line. The environment wrapper is in ``train/team_env.py``, the networks and the agent in
-``train/team_agent.py``, the export in ``train/team_export.py``.
+command line. The environment wrapper is in :mod:`tandemlift.train.team_env`, the networks and
+the agent in :mod:`tandemlift.train.team_agent`, the export in
+:mod:`tandemlift.train.team_export`.
 
-One config per run (``train/configs/team/*.toml``; ``train/team_config.py`` defines every key).
+One config per run (``train/configs/team/*.toml``; :mod:`tandemlift.train.team_config` defines
+every key).
 The run writes to ``--out`` (default ``train/policies/<config name>``):
 
 * ``leader/`` and ``follower/``: each a policy folder that ``tandemlift evaluate`` loads as it
-  loads a single-agent one (the layout: ``train/team_export.py``): ``policy.pth``,
+  loads a single-agent one (the layout: :mod:`tandemlift.train.team_export`): ``policy.pth``,
   ``normalization.json`` and ``training.json`` (the exact command, the full effective team
   config (``team_config``), the role's view of it in the single-agent schema (``config``, from
   which the network is rebuilt), seed, budget, wall time, the training curve, the versions of
@@ -35,33 +37,35 @@ loads it, acts bit for bit as the trained one.
 from __future__ import annotations
 
 import argparse
-import platform
-import shlex
 import signal
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-import gymnasium
 import numpy as np
 import skrl
 import torch
 from skrl.trainers.torch import SequentialTrainer, SequentialTrainerCfg
 from skrl.utils import set_seed
-from team_agent import ObsNormalizer, build_agent, warm_start
-from team_config import ROLES, TeamConfig  # train/team_config.py (this script's folder)
-from team_env import TeamSkrlEnv
-from team_export import check_saved, save_actor
-from train_ppo import (
+
+from tandemlift.roles import ROLES
+from tandemlift.train.arguments import (
     apply_overrides,
-    git_state,
     has_progress_bar,
     parse_run_arguments,
     run_parser,
 )
+from tandemlift.train.run_record import RunRecord, command_line, save_curve_png
+from tandemlift.train.team_agent import ObsNormalizer, build_agent, warm_start
+from tandemlift.train.team_config import TeamConfig
+from tandemlift.train.team_env import TeamSkrlEnv
+from tandemlift.train.team_export import check_saved, save_actor
 
-import tandemlift
+#: The module a run is started as (``python -m``), recorded in its command.
+MODULE = "tandemlift.train.team"
+#: The libraries whose versions a run records, beside tandemlift's, torch's, ...
+LIBRARIES = ("skrl", "pettingzoo")
 
 # --- Training loop ---------------------------------------------------------------------------
 
@@ -144,7 +148,7 @@ class TeamTrainer(SequentialTrainer):
         agent, env = self.agents, self.env
         n = env.num_envs
         every = self.team_cfg.log.checkpoint_every
-        rollouts = self.team_cfg.mappo.rollouts
+        rollouts = self.team_cfg.ppo.n_steps
         warmup = self.team_cfg.mappo.critic_warmup
         self.freeze_actors(warmup > 0)
         for it in bar:
@@ -213,64 +217,27 @@ class TeamTrainer(SequentialTrainer):
 # --- Run -------------------------------------------------------------------------------------
 
 
-def versions() -> dict[str, str]:
-    import pettingzoo
-
-    return {
-        "tandemlift": tandemlift.__version__,
-        "python": platform.python_version(),
-        "skrl": skrl.__version__,
-        "pettingzoo": pettingzoo.__version__,
-        "torch": str(torch.__version__),
-        "gymnasium": gymnasium.__version__,
-        "numpy": np.__version__,
-    }
-
-
-def save_curve_png(curve: list[dict], path: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    for a in ROLES:
-        ax.plot(
-            [c["timesteps"] for c in curve],
-            [c[f"mean_env_return_{a}"] for c in curve],
-            label=f"{a} (env reward)",
-        )
-    ax.set_xlabel("team timesteps")
-    ax.set_ylabel(f"mean episode return (last {curve[0]['episodes'] if curve else 0}+)")
-    ax.set_title(title)
-    ax.legend(fontsize=8)
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def _interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
 def trainer_name(cfg: TeamConfig) -> str:
-    return f"skrl {skrl.__version__} {cfg.mappo.algorithm.upper()} (train/train_team.py)"
+    return f"skrl {skrl.__version__} {cfg.mappo.algorithm.upper()} ({MODULE})"
 
 
 def effective_config(args: argparse.Namespace) -> TeamConfig:
     """The config file with the command line's overrides applied (type-checked again)."""
-    return apply_overrides(TeamConfig.from_toml(args.config), args, "mappo")
+    return apply_overrides(TeamConfig.from_toml(args.config), args)
 
 
-def train(args: argparse.Namespace, cfg: TeamConfig) -> Path:
+def train(args: argparse.Namespace, cfg: TeamConfig, command: str) -> Path:
     name = Path(args.config).stem
-    m = cfg.mappo
+    ppo = cfg.ppo
     out = Path(args.out) if args.out else Path("train/policies") / name
     out.mkdir(parents=True, exist_ok=True)
-    git_commit, git_dirty = git_state(Path(__file__).resolve().parent)
-    torch.set_num_threads(m.torch_threads)
-    set_seed(m.seed)
+    run = RunRecord(command, args.config, LIBRARIES)
+    torch.set_num_threads(cfg.mappo.torch_threads)
+    set_seed(ppo.seed)
 
     env = TeamSkrlEnv(cfg)
     experiment: dict[str, Any] = {}
@@ -280,12 +247,12 @@ def train(args: argparse.Namespace, cfg: TeamConfig) -> Path:
         experiment = {
             "directory": str(Path(args.tensorboard or "runs")),
             "experiment_name": name,
-            "write_interval": m.rollouts,  # iterations: once per update
+            "write_interval": ppo.n_steps,  # iterations: once per update
         }
     except ImportError:
         pass
     agent = build_agent(cfg, env, experiment)
-    n_iter = max(m.total_timesteps // env.num_envs, 1)
+    n_iter = max(ppo.total_timesteps // env.num_envs, 1)
     trainer_cfg = SequentialTrainerCfg(
         timesteps=n_iter,
         headless=True,
@@ -300,32 +267,34 @@ def train(args: argparse.Namespace, cfg: TeamConfig) -> Path:
     trainer.train()
     wall = trainer.wall
     steps = trainer.iterations * env.num_envs
-    record = {
-        "command": "python " + " ".join(shlex.quote(a) for a in sys.argv),
-        "config_file": str(args.config),
-        "trainer": trainer_name(cfg),
-        "team_config": cfg.to_dict(),
-        "warm_start": warm,
-        "seed": m.seed,
-        "total_timesteps": steps,
-        "interrupted_at": trainer.interrupted_at,
-        "wall_seconds": wall,
-        "steps_per_second": steps / wall if wall > 0 else None,
-        "curve": trainer.curve.points,
-        "versions": versions(),
-        "git_commit": git_commit,
-        "git_dirty": git_dirty,
-    }
+    record = run.fields(
+        trainer=trainer_name(cfg),
+        team_config=cfg.to_dict(),
+        warm_start=warm,
+        interrupted_at=trainer.interrupted_at,
+        seed=ppo.seed,
+        total_timesteps=steps,
+        wall_seconds=wall,
+        curve=trainer.curve.points,
+    )
     for role in ROLES:
         save_actor(agent, cfg, role, out / role, record)
     check_saved(agent, out, trainer.last_obs)
-    save_curve_png(trainer.curve.points, out / "curve.png", f"skrl {m.algorithm}, seed {m.seed}")
+    points = trainer.curve.points
+    save_curve_png(
+        points,
+        out / "curve.png",
+        f"skrl {cfg.mappo.algorithm}, seed {ppo.seed}",
+        {f"{a} (env reward)": f"mean_env_return_{a}" for a in ROLES},
+        xlabel="team timesteps",
+        ylabel=f"mean episode return (last {points[0]['episodes'] if points else 0}+)",
+    )
     env.close()
     print(f"trained {name}: {steps} team steps in {wall:.0f} s ({steps / wall:.0f}/s) -> {out}")
     return out
 
 
-def export_checkpoint(args: argparse.Namespace, cfg: TeamConfig) -> Path:
+def export_checkpoint(args: argparse.Namespace, cfg: TeamConfig, command: str) -> Path:
     """Writes the policy folders of a checkpoint of this config's run (``--export-checkpoint``):
     skrl's ``agent.load`` (a torch pickle: only for checkpoints you trust, such as your own)."""
     out = Path(args.out)
@@ -335,16 +304,15 @@ def export_checkpoint(args: argparse.Namespace, cfg: TeamConfig) -> Path:
         agent.init(trainer_cfg=SequentialTrainerCfg(timesteps=1))
         agent.load(str(args.export_checkpoint))
         steps = int(Path(args.export_checkpoint).stem.rsplit("_", 1)[-1])
-        record = {
-            "command": "python " + " ".join(shlex.quote(a) for a in sys.argv),
-            "config_file": str(args.config),
-            "trainer": trainer_name(cfg),
-            "team_config": cfg.to_dict(),
-            "checkpoint": str(args.export_checkpoint),
-            "seed": cfg.mappo.seed,
-            "total_timesteps": steps,
-            "versions": versions(),
-        }
+        record = RunRecord(command, args.config, LIBRARIES).fields(
+            trainer=trainer_name(cfg),
+            team_config=cfg.to_dict(),
+            checkpoint=str(args.export_checkpoint),
+            seed=cfg.ppo.seed,
+            total_timesteps=steps,
+            wall_seconds=None,
+            curve=[],
+        )
         obs, _ = env.reset()
         for role in ROLES:
             save_actor(agent, cfg, role, out / role, record)
@@ -368,9 +336,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.export_checkpoint is not None:
         if args.out is None:
             parser.error("--export-checkpoint needs --out")
-        export_checkpoint(args, cfg)
+        export_checkpoint(args, cfg, command_line(MODULE, argv))
         return 0
-    train(args, cfg)
+    train(args, cfg, command_line(MODULE, argv))
     return 0
 
 

@@ -1,12 +1,12 @@
-"""The networks and skrl's agent of ``train/train_team.py``: one actor and one critic per role.
+"""The networks and skrl's agent of :mod:`tandemlift.train.team`: one actor and one critic per
+role.
 
-Each actor sees only its own observation and is shaped as SB3's ``MlpPolicy`` actor, so its
-weights move to and from the single-agent policy folders key for key (:func:`actor_keys`; the
-export is ``train/team_export.py``). With ``[mappo] algorithm = "mappo"`` each critic sees the
-ground-truth state (centralised training, decentralised execution), with ``"ippo"`` only its
-agent's observation. The PPO is skrl's (``MAPPO`` / ``IPPO``); the observation normaliser is
-skrl's with SB3 ``VecNormalize``'s arithmetic, so an exported actor acts bit for bit as the
-trained one.
+Each actor sees only its own observation and is shaped as SB3's ``MlpPolicy`` actor, so its weights
+move to and from the single-agent policy folders key for key (:func:`actor_keys`; the export is
+:mod:`tandemlift.train.team_export`). With ``[mappo] algorithm = "mappo"`` each critic sees the
+ground-truth state (centralised training, decentralised execution), with ``"ippo"`` only its agent's
+observation. The PPO is skrl's (``MAPPO`` / ``IPPO``); the observation normaliser is skrl's with SB3
+``VecNormalize``'s arithmetic, so an exported actor acts bit for bit as the trained one.
 """
 
 from __future__ import annotations
@@ -23,11 +23,12 @@ from skrl.multi_agents.torch import ExperimentCfg
 from skrl.multi_agents.torch.ippo import IPPO, IPPO_CFG
 from skrl.multi_agents.torch.mappo import MAPPO, MAPPO_CFG
 from skrl.resources.preprocessors.torch import RunningStandardScaler
-from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
-from team_env import TeamSkrlEnv
 
 from tandemlift import policy_files
-from tandemlift.roles import ENV_IDS
+from tandemlift.roles import ENV_IDS, ROLES
+from tandemlift.train.hyperparameters import skrl_arguments
+from tandemlift.train.team_config import TeamConfig
+from tandemlift.train.team_env import TeamSkrlEnv
 
 # --- Networks --------------------------------------------------------------------------------
 
@@ -127,44 +128,37 @@ class ObsNormalizer(RunningStandardScaler):
 
 def build_agent(cfg: TeamConfig, env: TeamSkrlEnv, experiment: dict[str, Any] | None = None):
     """skrl's MAPPO (or IPPO) with one actor and one critic per role; ``experiment``: skrl's
-    ``ExperimentCfg`` keywords (TensorBoard folder and interval; no checkpoints of its own)."""
-    m = cfg.mappo
+    ``ExperimentCfg`` keywords (TensorBoard folder and interval; no checkpoints of its own).
+    The PPO hyperparameters are ``[ppo]``'s, mapped by
+    :func:`~tandemlift.train.hyperparameters.skrl_arguments`."""
+    ppo, m = cfg.ppo, cfg.mappo
     centralised = m.algorithm == "mappo"
     models, memories = {}, {}
     for a in ROLES:
         obs_space, act_space = env.observation_spaces[a], env.action_spaces[a]
         models[a] = {
-            "policy": Actor(obs_space, act_space, m.net_arch, m.activation_fn, m.log_std_init),
+            "policy": Actor(
+                obs_space, act_space, ppo.net_arch, ppo.activation_fn, ppo.log_std_init
+            ),
             "value": Critic(
                 obs_space,
                 env.state_spaces[a],
                 act_space,
                 m.critic_net_arch,
-                m.activation_fn,
+                ppo.activation_fn,
                 centralised,
             ),
         }
-        memories[a] = RandomMemory(memory_size=m.rollouts, num_envs=env.num_envs, device="cpu")
+        memories[a] = RandomMemory(memory_size=ppo.n_steps, num_envs=env.num_envs, device="cpu")
     cls, cfg_cls = (MAPPO, MAPPO_CFG) if centralised else (IPPO, IPPO_CFG)
     agent_cfg = cfg_cls(
-        rollouts=m.rollouts,
-        learning_epochs=m.learning_epochs,
-        mini_batches=m.mini_batches,
-        discount_factor=m.gamma,
-        gae_lambda=m.gae_lambda,
-        learning_rate=m.learning_rate,
-        grad_norm_clip=m.grad_norm_clip,
-        ratio_clip=m.ratio_clip,
-        value_clip=m.value_clip,
-        entropy_loss_scale=m.entropy_loss_scale,
-        value_loss_scale=m.value_loss_scale,
-        kl_threshold=m.kl_threshold,
+        **skrl_arguments(ppo, env.num_envs),
         time_limit_bootstrap=m.time_limit_bootstrap,
-        observation_preprocessor={a: ObsNormalizer if m.normalize_obs else None for a in ROLES},
+        observation_preprocessor={a: ObsNormalizer if ppo.normalize_obs else None for a in ROLES},
         observation_preprocessor_kwargs={
-            a: {"size": env.observation_spaces[a], "clip_threshold": m.clip_obs} for a in ROLES
+            a: {"size": env.observation_spaces[a], "clip_threshold": ppo.clip_obs} for a in ROLES
         },
-        value_preprocessor=RunningStandardScaler if m.normalize_value else None,
+        value_preprocessor=RunningStandardScaler if ppo.normalize_reward else None,
         value_preprocessor_kwargs={a: {"size": 1} for a in ROLES},
         # skrl 2.1.1 reads a dict-valued field as one entry per agent, so even the empty
         # keyword dicts must be given per agent (its defaults, {}, fail its own expand())
@@ -228,7 +222,7 @@ def warm_start(agent, cfg: TeamConfig) -> dict[str, str]:
         state = torch.load(Path(folder) / policy_files.WEIGHTS_FILE, weights_only=True)
         actor = agent.policies[a]
         own = actor.state_dict()
-        log_std = cfg.mappo.log_std_init
+        log_std = cfg.ppo.log_std_init
         actor.load_state_dict(
             {
                 k: widened(state[sb3], own[k], log_std if k == "log_std" else 0.0)

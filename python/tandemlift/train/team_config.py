@@ -1,12 +1,16 @@
-"""The training config of ``train/train_team.py`` (co-training the leader and the follower with
-skrl's MAPPO): one frozen dataclass per TOML table, checked as ``train/config.py`` checks the
-single-agent configs (same rules, same error messages).
+"""The training config of :mod:`tandemlift.train.team` (co-training the leader and the
+follower with skrl's MAPPO): one frozen dataclass per TOML table, checked as
+:mod:`tandemlift.train.config` checks the single-agent configs (same rules, same error messages:
+:mod:`tandemlift.train.tables`).
 
-A config file (``train/configs/team/*.toml``) has the tables ``[env]``, ``[mappo]``,
-``[reward]``, ``[init]`` and ``[log]``; every key is a field below, with its type, its unit and
-its default, which live here and only here. ``[mappo] total_timesteps`` has none and must be
+A config file (``train/configs/team/*.toml``) has the tables ``[env]``, ``[ppo]``, ``[mappo]``,
+``[reward]``, ``[init]`` and ``[log]``; every key is a field below or in
+:mod:`tandemlift.train.hyperparameters` (``[ppo]``: the single-agent trainer's table, mapped onto
+skrl by :func:`~tandemlift.train.hyperparameters.skrl_arguments`), with its type, its unit and
+its default, which live there and only there. ``[ppo] total_timesteps`` has none and must be
 given; a table whose keys all have defaults may be left out. An unknown table, an unknown key, a
-missing required key or a value of the wrong type is a ``ValueError`` naming the table and key.
+missing required key or a value of the wrong type is a ``ValueError`` naming the table and key;
+a ``[mappo]`` key that is a ``[ppo]`` one names its ``[ppo]`` spelling.
 
     cfg = TeamConfig.from_toml("train/configs/team/team.toml")
     cfg.env.env_kwargs()       # the keywords for tandemlift.envs.TeamVectorEnv
@@ -15,7 +19,7 @@ missing required key or a value of the wrong type is a ``ValueError`` naming the
 Team configs live in ``train/configs/team/``, not beside the single-agent ones: every
 ``train/configs/*.toml`` must be a ``TrainConfig`` (``tests/test_train_config.py``).
 
-Needs only the standard library (and ``tomli`` on Python 3.10), not tandemlift or skrl.
+Imports neither skrl nor torch: a config is checked before any training library loads.
 """
 
 from __future__ import annotations
@@ -24,15 +28,13 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
-from config import RewardConfig as RewardConfig  # re-exported: the team's [reward] table
-from config import _Document, _Table  # train/config.py (same folder, on sys.path)
-from config import tomllib as tomllib  # re-exported: the parser that reads team configs
-
-from tandemlift.roles import ROLES as ROLES  # re-exported: the roles the team trains
+from tandemlift.train.config import RewardConfig
+from tandemlift.train.hyperparameters import PPOConfig
+from tandemlift.train.tables import Document, Table
 
 
 @dataclass(frozen=True)
-class TeamEnvConfig(_Table):
+class TeamEnvConfig(Table):
     """``[env]``: the team batch (``tandemlift.envs.TeamVectorEnv``) and its keywords.
 
     Every field but ``n_envs`` is passed as a keyword to ``TeamVectorEnv``
@@ -80,54 +82,44 @@ class TeamEnvConfig(_Table):
 
 
 @dataclass(frozen=True)
-class MAPPOConfig(_Table):
-    """``[mappo]``: skrl's MAPPO (or IPPO) hyperparameters, the networks, the budget and seed."""
+class MAPPOConfig(Table):
+    """``[mappo]``: what the team trainer has beside ``[ppo]``'s hyperparameters: the algorithm,
+    the critics, the truncation bootstrap, the critic warm-up and the threads."""
 
     TABLE: ClassVar[str] = "mappo"
+    MOVED: ClassVar[dict[str, str]] = {
+        **{
+            key: f"[ppo] {key}"
+            for key in (
+                "total_timesteps",
+                "net_arch",
+                "activation_fn",
+                "log_std_init",
+                "learning_rate",
+                "gamma",
+                "gae_lambda",
+                "normalize_obs",
+                "clip_obs",
+                "seed",
+            )
+        },
+        "rollouts": "[ppo] n_steps",
+        "mini_batches": "[ppo] batch_size (samples per minibatch: n_envs * n_steps / mini_batches)",
+        "learning_epochs": "[ppo] n_epochs",
+        "ratio_clip": "[ppo] clip_range",
+        "value_clip": "[ppo] clip_range_vf",
+        "value_loss_scale": "[ppo] vf_coef",
+        "entropy_loss_scale": "[ppo] ent_coef",
+        "grad_norm_clip": "[ppo] max_grad_norm",
+        "kl_threshold": "[ppo] target_kl",
+        "normalize_value": "[ppo] normalize_reward",
+    }
 
-    total_timesteps: int
-    """Training budget: team steps summed over the sub-environments (required)."""
     algorithm: Literal["mappo", "ippo"] = "mappo"
     """``mappo``: each critic sees the ground-truth state (CTDE, ``TeamVectorEnv.state()``);
     ``ippo``: each critic sees only its agent's observation. The actors see only their own."""
-    net_arch: tuple[int, ...] = (64, 64)
-    """Hidden layer widths of each actor (as SB3's ``MlpPolicy`` policy net; units)."""
     critic_net_arch: tuple[int, ...] = (128, 128)
-    """Hidden layer widths of each critic (units)."""
-    activation_fn: Literal["tanh", "relu"] = "tanh"
-    """Activation of the hidden layers (actors and critics)."""
-    log_std_init: float = -1.0
-    """Initial log standard deviation of the Gaussian actions (natural log, action units)."""
-    learning_rate: float = 3e-4
-    """Adam step size (constant), actor and critic of each agent."""
-    rollouts: int = 256
-    """Rollout length per sub-environment and update (agent steps)."""
-    mini_batches: int = 8
-    """Minibatches per epoch (count; minibatch size = n_envs * rollouts / mini_batches)."""
-    learning_epochs: int = 5
-    """Passes over each rollout per update (count)."""
-    gamma: float = 0.99
-    """Discount factor per agent step."""
-    gae_lambda: float = 0.95
-    """GAE bias/variance trade-off (lambda)."""
-    ratio_clip: float = 0.2
-    """PPO's clipping of the probability ratio (fraction)."""
-    value_clip: float = 0.2
-    """Clipping of the value prediction's change (in normalised return units; 0: none)."""
-    value_loss_scale: float = 1.0
-    """Weight of the value loss."""
-    entropy_loss_scale: float = 0.0
-    """Entropy bonus coefficient."""
-    grad_norm_clip: float = 0.5
-    """Global gradient-norm clip (0: none)."""
-    kl_threshold: float = 0.0
-    """Stop an update's epochs early beyond this approximate KL (0: never)."""
-    normalize_obs: bool = True
-    """Normalise each actor's observations with running statistics (saved with the policy)."""
-    clip_obs: float = 10.0
-    """Clip normalised observations to +- this (as SB3's ``VecNormalize``)."""
-    normalize_value: bool = True
-    """Standardise the critics' targets with running statistics (skrl's value preprocessor)."""
+    """Hidden layer widths of each critic (units); the actors' are ``[ppo] net_arch``."""
     time_limit_bootstrap: bool = True
     """Bootstrap the value at a truncation from the episode's final observation and state."""
     critic_warmup: int = 0
@@ -136,13 +128,10 @@ class MAPPOConfig(_Table):
     noise); 0: none."""
     torch_threads: int = 1
     """PyTorch CPU threads (the env batch uses the cores through rayon)."""
-    seed: int = 0
-    """Seed of the networks' initialisation, of the sampling and of the env batch (sub-env i
-    starts from seed + i)."""
 
 
 @dataclass(frozen=True)
-class InitConfig(_Table):
+class InitConfig(Table):
     """``[init]``: optional warm start of an actor (and its observation normaliser) from a
     single-agent policy folder of the same role and action mode (``train/policies/leader``), or
     a team actor (``train/policies/team/leader``). With a learned channel a folder without one
@@ -159,7 +148,7 @@ class InitConfig(_Table):
 
 
 @dataclass(frozen=True)
-class TeamLogConfig(_Table):
+class TeamLogConfig(Table):
     """``[log]``: what the run writes besides the final policies."""
 
     TABLE: ClassVar[str] = "log"
@@ -172,18 +161,20 @@ class TeamLogConfig(_Table):
 
 
 @dataclass(frozen=True)
-class TeamConfig(_Document):
+class TeamConfig(Document):
     """A whole team training config: one field per TOML table."""
 
-    mappo: MAPPOConfig
-    """``[mappo]`` (required: it has ``total_timesteps``)."""
+    ppo: PPOConfig
+    """``[ppo]`` (required: it has ``total_timesteps``)."""
     env: TeamEnvConfig = field(default_factory=TeamEnvConfig)
+    mappo: MAPPOConfig = field(default_factory=MAPPOConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     init: InitConfig = field(default_factory=InitConfig)
     log: TeamLogConfig = field(default_factory=TeamLogConfig)
 
-    TABLES: ClassVar[dict[str, type[_Table]]] = {
+    TABLES: ClassVar[dict[str, type[Table]]] = {
         "env": TeamEnvConfig,
+        "ppo": PPOConfig,
         "mappo": MAPPOConfig,
         "reward": RewardConfig,
         "init": InitConfig,
@@ -192,14 +183,10 @@ class TeamConfig(_Document):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        m = self.mappo
-        for key in ("total_timesteps", "rollouts", "mini_batches", "learning_epochs"):
-            if getattr(m, key) <= 0:
-                raise ValueError(f"[mappo] {key}: must be positive, got {getattr(m, key)}")
+        if self.ppo.total_timesteps <= 0:
+            raise ValueError(
+                f"[ppo] total_timesteps: must be positive, got {self.ppo.total_timesteps}"
+            )
         if self.env.n_envs <= 0:
             raise ValueError(f"[env] n_envs: must be positive, got {self.env.n_envs}")
-        if (self.env.n_envs * m.rollouts) % m.mini_batches:
-            raise ValueError(
-                f"[mappo] mini_batches: {m.mini_batches} does not divide a rollout of "
-                f"n_envs * rollouts = {self.env.n_envs * m.rollouts} samples"
-            )
+        self.ppo.mini_batches(self.env.n_envs)  # the minibatches fill a rollout exactly

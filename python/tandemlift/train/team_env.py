@@ -1,4 +1,4 @@
-"""skrl's multi-agent env over TandemLift's native team batch (for ``train/train_team.py``).
+"""skrl's multi-agent env over TandemLift's native team batch (for :mod:`tandemlift.train.team`).
 
 :class:`TeamSkrlEnv` wraps a :class:`tandemlift.envs.TeamVectorEnv` (same-step autoreset) for
 skrl's MAPPO and IPPO: each agent gets its own observation and the ground-truth state of
@@ -14,12 +14,12 @@ from typing import Any
 import gymnasium
 import numpy as np
 import torch
-from reward_terms import RewardTerms  # train/reward_terms.py (same folder, on sys.path)
-from reward_terms import state_index as state_index  # re-exported
 from skrl.envs.wrappers.torch.base import MultiAgentEnvWrapper
-from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
 
 from tandemlift.envs import TeamVectorEnv
+from tandemlift.roles import ROLES
+from tandemlift.train.reward_terms import RewardTerms
+from tandemlift.train.team_config import TeamConfig
 
 
 class TeamSkrlEnv(MultiAgentEnvWrapper):
@@ -34,7 +34,7 @@ class TeamSkrlEnv(MultiAgentEnvWrapper):
         super().__init__(env)
         self._device = torch.device("cpu")
         self.cfg = cfg
-        self.seed = cfg.mappo.seed
+        self.seed = cfg.ppo.seed
         self._terms = RewardTerms(cfg.reward)
         self._state = None
 

@@ -1,4 +1,5 @@
-"""The trained actors of ``train/train_team.py`` as single-agent policy folders, and their check.
+"""The trained actors of :mod:`tandemlift.train.team` as single-agent policy folders, and their
+check.
 
 Each role's folder is one that ``tandemlift evaluate`` loads as it loads a single-agent one,
 without unpickling anything (:mod:`tandemlift.policy_files`, :mod:`tandemlift.seats`):
@@ -18,11 +19,11 @@ from typing import Any
 
 import numpy as np
 import torch
-from team_agent import Actor, ObsNormalizer, actor_keys
-from team_config import ROLES, TeamConfig  # train/team_config.py (same folder, on sys.path)
 
 from tandemlift import policy_files
-from tandemlift.roles import ENV_IDS
+from tandemlift.roles import ENV_IDS, ROLES
+from tandemlift.train.team_agent import Actor, ObsNormalizer, actor_keys
+from tandemlift.train.team_config import TeamConfig
 
 
 def sb3_state_dict(actor: Actor, template: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -39,10 +40,12 @@ def sb3_state_dict(actor: Actor, template: dict[str, torch.Tensor]) -> dict[str,
 
 
 def role_config(cfg: TeamConfig, role: str) -> dict[str, Any]:
-    """The role's view of the team config in ``train/config.py``'s schema (what
-    :func:`tandemlift.policy_files.load_trained` rebuilds the actor and its env settings from)."""
-    e, m = cfg.env, cfg.mappo
+    """The role's view of the team config in :mod:`tandemlift.train.config`'s schema (what
+    :func:`tandemlift.policy_files.load_trained` rebuilds the actor and its env settings from):
+    the role's ``[env]``, the team's ``[ppo]`` (one vocabulary for both trainers) and ``[log]``."""
+    e = cfg.env
     channel = {"message_size": e.message_size} if e.message_size else {}
+    tables = cfg.to_dict()
     return {
         "env": {
             **channel,
@@ -55,24 +58,7 @@ def role_config(cfg: TeamConfig, role: str) -> dict[str, Any]:
             "team_reward": e.team_reward if role == "follower" else False,
             "privileged": False,
         },
-        "ppo": {
-            "total_timesteps": m.total_timesteps,
-            "policy": "MlpPolicy",
-            "net_arch": list(m.net_arch),
-            "activation_fn": m.activation_fn,
-            "learning_rate": m.learning_rate,
-            "n_steps": m.rollouts,
-            "batch_size": e.n_envs * m.rollouts // m.mini_batches,
-            "n_epochs": m.learning_epochs,
-            "gamma": m.gamma,
-            "gae_lambda": m.gae_lambda,
-            "clip_range": m.ratio_clip,
-            "ent_coef": m.entropy_loss_scale,
-            "log_std_init": m.log_std_init,
-            "normalize_obs": m.normalize_obs,
-            "normalize_reward": False,
-            "seed": m.seed,
-        },
+        "ppo": tables["ppo"],
         "log": {"checkpoint_every": cfg.log.checkpoint_every},
     }
 
@@ -115,7 +101,7 @@ def save_actor(agent, cfg: TeamConfig, role: str, folder: Path, record: dict) ->
     torch.save(state, folder / policy_files.WEIGHTS_FILE)
     pre = agent._observation_preprocessor[role]
     size = agent.observation_spaces[role].shape[0]
-    norm = normalization(pre, size, cfg.mappo.gamma, cfg.mappo.clip_obs)
+    norm = normalization(pre, size, cfg.ppo.gamma, cfg.ppo.clip_obs)
     (folder / policy_files.NORMALIZATION_FILE).write_text(
         json.dumps(norm, indent=2, allow_nan=False) + "\n"
     )
