@@ -1,4 +1,4 @@
-"""``train/clone.py``: behaviour cloning and DAgger of the stack's own commands."""
+"""``tandemlift.train.clone``: behaviour cloning and DAgger of the stack's own commands."""
 
 from __future__ import annotations
 
@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from train_scripts import train_module
 
 from tandemlift import policy_files as pf
+from tandemlift.train import clone as CL
+from tandemlift.train import clone_config as CC
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -20,9 +21,6 @@ else:  # Python 3.10
 
 ROOT = Path(__file__).resolve().parents[1]
 TRAIN = ROOT / "train"
-
-CC = train_module("clone_config")
-CL = train_module("clone")
 
 TINY = """
 [env]

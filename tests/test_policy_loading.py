@@ -4,7 +4,6 @@ error naming the file (exit code 2 from the CLI), never code run or a traceback.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import pickle
 import shutil
@@ -200,20 +199,20 @@ def test_a_closed_loop_flight_is_identical_with_both_loaders():
 
 
 def test_the_config_activations_are_the_loaders():
-    from test_train_config import load_config_module
+    from tandemlift.train.hyperparameters import PPOConfig
 
-    hints = typing.get_type_hints(load_config_module().PPOConfig)
+    hints = typing.get_type_hints(PPOConfig)
     assert set(typing.get_args(hints["activation_fn"])) == set(pf.ACTIVATIONS)
     for name in pf.ACTIVATIONS.values():
         assert issubclass(getattr(torch.nn, name), torch.nn.Module)
 
 
-# --- old folders: refused, trusted, converted ----------------------------------------------------
+# --- old folders: refused, trusted ----------------------------------------------------------------
 
 
 def test_an_old_folder_is_refused_without_trust_and_loads_with_it(tmp_path, capsys):
     folder = copy_folder(tmp_path / "leader", "leader", OLD_FILES)
-    with pytest.raises(pf.PolicyLoadError, match=r"convert_policy\.py .*--trust-pickle"):
+    with pytest.raises(pf.PolicyLoadError, match=r"old policy folder .*--trust-pickle"):
         pf.load_trained(folder, "leader")
     line = cli_error(capsys, folder, tmp_path)
     assert str(folder) in line and "pickle" in line
@@ -248,40 +247,6 @@ def test_a_new_folder_never_opens_its_pickles(tmp_path):
         shipped = pf.load_trained(SHIPPED / "leader", "leader")
         assert actions(policy, obs).tobytes() == actions(shipped, obs).tobytes()
     assert not marker.exists()
-
-
-def convert_policy():
-    """``train/convert_policy.py`` as a module (run in-process: no second torch import)."""
-    if "convert_policy" not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            "convert_policy", ROOT / "train/convert_policy.py"
-        )
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        sys.modules["convert_policy"] = module
-    return sys.modules["convert_policy"]
-
-
-def test_convert_policy_writes_the_shipped_files(tmp_path, capsys):
-    folder = copy_folder(tmp_path / "follower", "follower", OLD_FILES)
-    assert convert_policy().main([str(folder), "--observations", "100"]) == 0
-    assert "100 observations give identical actions" in capsys.readouterr().out
-    for f in [pf.WEIGHTS_FILE, pf.NORMALIZATION_FILE]:
-        assert (folder / f).read_bytes() == (SHIPPED / "follower" / f).read_bytes(), f
-    assert convert_policy().main([str(folder)]) == 2
-    assert "already has policy.pth" in capsys.readouterr().err
-
-
-def test_convert_policy_refuses_a_record_that_does_not_match_the_model(tmp_path, capsys):
-    folder = copy_folder(tmp_path / "leader", "leader", OLD_FILES)
-    record = json.loads((folder / pf.TRAINING_FILE).read_text())
-    record["config"]["ppo"]["activation_fn"] = "relu"
-    (folder / pf.TRAINING_FILE).write_text(json.dumps(record))
-    assert convert_policy().main([str(folder)]) == 2
-    err = capsys.readouterr().err
-    assert len(err.strip().splitlines()) == 1 and "activation_fn" in err
-    assert not (folder / pf.WEIGHTS_FILE).exists()
-    assert not (folder / pf.NORMALIZATION_FILE).exists()
 
 
 # --- corrupt or crafted data files ---------------------------------------------------------------

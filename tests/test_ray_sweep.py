@@ -1,11 +1,10 @@
-"""train/sweep.py: its parsing and config checks, and a two-trial Ray Tune sweep on a local Ray
-started here that is interrupted (SIGINT) after its first trial, resumed by the same command,
-and finished without training the first trial again."""
+"""``tandemlift.train.sweep``: its parsing and config checks, and a two-trial Ray Tune sweep on a
+local Ray started here that is interrupted (SIGINT) after its first trial, resumed by the same
+command, and finished without training the first trial again."""
 
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import queue
 import signal
@@ -19,19 +18,11 @@ from line_pump import line_queue
 
 ray = pytest.importorskip("ray")
 
+from tandemlift.train import sweep  # noqa: E402 - needs ray
+
 ROOT = Path(__file__).resolve().parents[1]
-SWEEP = ROOT / "train/sweep.py"
+SWEEP = ["-m", "tandemlift.train.sweep"]
 pytestmark = pytest.mark.timeout(900)
-
-
-def _sweep_module():
-    spec = importlib.util.spec_from_file_location("sweep", SWEEP)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-sweep = _sweep_module()
 
 
 def test_grid_values_are_toml_values():
@@ -61,15 +52,15 @@ def test_a_trial_config_is_the_file_with_the_overrides_and_round_trips_through_t
     assert trial["ppo"]["learning_rate"] == 1e-4 and trial["env"]["n_envs"] == 2
     assert doc["ppo"].get("learning_rate") != 1e-4  # the file's own stays as it was
     assert tomllib.loads(sweep.toml_text(trial)) == trial
-    sweep.check_config(ROOT / "train/train_ppo.py", trial)
+    sweep.check_config("tandemlift.train.ppo", trial)
     with pytest.raises(ValueError, match="learning_rat"):
         sweep.check_config(
-            ROOT / "train/train_ppo.py", sweep.with_overrides(doc, {"ppo.learning_rat": 1.0})
+            "tandemlift.train.ppo", sweep.with_overrides(doc, {"ppo.learning_rat": 1.0})
         )
 
 
 def test_a_bad_grid_key_stops_the_sweep_before_ray_starts(tmp_path):
-    cmd = [sys.executable, str(SWEEP), str(ROOT / "train/configs/leader.toml"), "--seeds", "2"]
+    cmd = [sys.executable, *SWEEP, str(ROOT / "train/configs/leader.toml"), "--seeds", "2"]
     cmd += ["--grid", "ppo.gama=0.9,0.99", "--out", str(tmp_path / "sw")]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2, done.stderr
@@ -111,7 +102,7 @@ def _summary(out: Path) -> dict[str, dict[str, str]]:
 def test_a_two_trial_sweep_is_interrupted_resumes_and_finishes(ray_address, tmp_path):
     out = tmp_path / "sweep"
     # Two trials one after the other: a short one, then a longer one that the SIGINT interrupts.
-    cmd = [sys.executable, str(SWEEP), str(ROOT / "train/configs/leader.toml"), "--seeds", "1"]
+    cmd = [sys.executable, *SWEEP, str(ROOT / "train/configs/leader.toml"), "--seeds", "1"]
     cmd += ["--grid", "ppo.total_timesteps=1024,12000", "--set", "env.n_envs=2"]
     cmd += ["--max-concurrent", "1", "--eval-scenarios", "S", "--eval-seeds", "1"]
     cmd += ["--out", str(out), "--ray", ray_address]
@@ -161,9 +152,10 @@ def test_the_team_trainer_sweeps_and_its_pair_is_evaluated_together(ray_address,
     if not hasattr(envs, "TeamVectorEnv"):
         pytest.skip("no team env in this build")
     out = tmp_path / "team"
-    cmd = [sys.executable, str(SWEEP), str(ROOT / "train/configs/team/team.toml")]
-    cmd += ["--trainer", "team", "--seeds", "1", "--set", "mappo.total_timesteps=256"]
-    cmd += ["--set", "env.n_envs=2", "--set", "mappo.rollouts=64", "--eval-scenarios", "S"]
+    cmd = [sys.executable, *SWEEP, str(ROOT / "train/configs/team/team.toml")]
+    cmd += ["--trainer", "team", "--seeds", "1", "--set", "ppo.total_timesteps=256"]
+    cmd += ["--set", "env.n_envs=2", "--set", "ppo.n_steps=64", "--set", "ppo.batch_size=64"]
+    cmd += ["--eval-scenarios", "S"]
     cmd += ["--eval-seeds", "1", "--out", str(out), "--ray", ray_address]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]

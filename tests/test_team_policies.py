@@ -1,9 +1,10 @@
 """The shipped team policies (train/policies/team/) load pickle-free and reproduce their table.
 
-``train/policies/team/evaluation/episodes.csv`` is written by ``python train/evaluate_team.py
---out train/policies/team/evaluation --heldout`` (20 seeds; the command is in the team README).
-Re-running it all takes minutes, so this test re-runs the first seeds of noise1 for the baseline
-pair and the co-trained pair and requires each episode's RMSE to match the table within 1 %
+``train/policies/team/evaluation/episodes.csv`` is written by ``python -m
+tandemlift.train.evaluate_team --out train/policies/team/evaluation --heldout`` (20 seeds; the
+command is in the team README). Re-running it all takes minutes, so this test re-runs the first
+seeds of noise1 for the baseline pair and the co-trained pair and requires each episode's RMSE to
+match the table within 1 %
 (relative), as tests/test_shipped_policies.py does for the single-agent policies. A further
 check ties the team env's evaluation to the single-agent one: the shipped single-agent leader
 with the baseline follower, flown in the team env, reproduces the leader's own table.
@@ -12,8 +13,6 @@ with the baseline follower, flown in the team env, reproduces the leader's own t
 from __future__ import annotations
 
 import csv
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,14 +31,9 @@ REL_TOL = 0.01
 
 
 def evaluate_team():
-    if "evaluate_team" not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            "evaluate_team", ROOT / "train/evaluate_team.py"
-        )
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["evaluate_team"] = module
-        spec.loader.exec_module(module)
-    return sys.modules["evaluate_team"]
+    from tandemlift.train import evaluate_team
+
+    return evaluate_team
 
 
 def table(path: Path) -> dict[tuple[str, str, int], dict[str, str]]:

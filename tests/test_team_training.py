@@ -1,6 +1,6 @@
-"""``train/train_team.py`` (skrl MAPPO co-training; its env wrapper ``train/team_env.py``, models
-``train/team_agent.py`` and export ``train/team_export.py``) and its typed config
-``train/team_config.py``.
+"""``tandemlift.train.team`` (skrl MAPPO co-training; its env wrapper ``team_env``, models
+``team_agent`` and export ``team_export``) and its typed config ``team_config``, whose ``[ppo]``
+is the single-agent trainer's (``tandemlift.train.hyperparameters``).
 
 The smoke run is tiny (two sub-envs, a few hundred team steps, one update): it checks the whole
 path (the skrl wrapper over the native team batch, MAPPO's update, the export, the pickle-free
@@ -18,20 +18,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from train_scripts import train_module
 
 from tandemlift import policy_files as pf
 from tandemlift.roles import ENV_IDS
+from tandemlift.train import team_config as TC
+from tandemlift.train.hyperparameters import skrl_arguments
+from tandemlift.train.reward_terms import state_index
+from tandemlift.train.tables import tomllib
 
 pytest.importorskip("skrl")
 pytest.importorskip("pettingzoo")
 
+from tandemlift.train import team as T  # noqa: E402 - needs skrl
+from tandemlift.train import team_agent as TA  # noqa: E402
+from tandemlift.train import team_env as TE  # noqa: E402
+from tandemlift.train import team_export as TX  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
-TRAIN = ROOT / "train"
-
-
-TC = train_module("team_config")
-TE, TA, TX = train_module("team_env"), train_module("team_agent"), train_module("team_export")
 
 
 @contextlib.contextmanager
@@ -39,7 +42,8 @@ def tiny_skrl_env(**tables):
     """``(cfg, env)``: the skrl env of a two-sub-env config with ``tables`` added, closed on
     the way out."""
     cfg = TC.TeamConfig.from_dict(
-        {"env": {"n_envs": 2}, "mappo": {"total_timesteps": 64, "rollouts": 32}, **tables}
+        {"env": {"n_envs": 2}, "ppo": {"total_timesteps": 64, "n_steps": 32, "batch_size": 8}}
+        | tables
     )
     env = TE.TeamSkrlEnv(cfg)
     try:
@@ -52,11 +56,11 @@ SMOKE = """
 [env]
 n_envs = 2
 max_episode_seconds = 2.0
-[mappo]
+[ppo]
 total_timesteps = 192
-rollouts = 32
-mini_batches = 2
-learning_epochs = 1
+n_steps = 32
+batch_size = 32
+n_epochs = 1
 seed = 3
 [reward]
 yaw_rate_weight = 0.1
@@ -70,7 +74,7 @@ def test_shipped_team_configs_parse_and_round_trip():
     assert paths, "no team config"
     for path in paths:
         cfg = TC.TeamConfig.from_toml(path)
-        raw = TC.tomllib.loads(path.read_text())
+        raw = tomllib.loads(path.read_text())
         recorded = cfg.to_dict()
         for table, entries in raw.items():
             for key, value in entries.items():
@@ -79,18 +83,37 @@ def test_shipped_team_configs_parse_and_round_trip():
 
 
 def test_config_errors_name_table_and_key(tmp_path):
+    with pytest.raises(ValueError, match=r"unknown key 'lr' in \[ppo\]"):
+        TC.TeamConfig.from_dict({"ppo": {"total_timesteps": 1, "lr": 1.0}})
     with pytest.raises(ValueError, match=r"unknown key 'lr' in \[mappo\]"):
-        TC.TeamConfig.from_dict({"mappo": {"total_timesteps": 1, "lr": 1.0}})
-    with pytest.raises(ValueError, match=r"missing table \[mappo\]"):
+        TC.TeamConfig.from_dict({"ppo": {"total_timesteps": 1}, "mappo": {"lr": 1.0}})
+    with pytest.raises(ValueError, match=r"missing table \[ppo\]"):
         TC.TeamConfig.from_dict({"env": {}})
     with pytest.raises(ValueError, match=r"\[env\] leader_action_mode: expected one of"):
         TC.TeamConfig.from_dict(
-            {"mappo": {"total_timesteps": 1}, "env": {"leader_action_mode": "add"}}
+            {"ppo": {"total_timesteps": 1}, "env": {"leader_action_mode": "add"}}
         )
-    with pytest.raises(ValueError, match=r"mini_batches: 3 does not divide"):
-        TC.TeamConfig.from_dict({"mappo": {"total_timesteps": 1, "mini_batches": 3}})
-    with pytest.raises(ValueError, match=r"unknown table \[ppo\]"):
-        TC.TeamConfig.from_dict({"mappo": {"total_timesteps": 1}, "ppo": {}})
+    with pytest.raises(ValueError, match=r"batch_size: 3 does not divide"):
+        TC.TeamConfig.from_dict({"ppo": {"total_timesteps": 1, "batch_size": 3}})
+    with pytest.raises(ValueError, match=r"unknown table \[optim\]"):
+        TC.TeamConfig.from_dict({"ppo": {"total_timesteps": 1}, "optim": {}})
+
+
+def test_a_key_of_the_old_mappo_vocabulary_names_its_ppo_spelling():
+    for old, new in [("rollouts", "n_steps"), ("mini_batches", "batch_size"), ("seed", "seed")]:
+        with pytest.raises(ValueError, match=rf"\[mappo\] {old}: this key is \[ppo\] {new}"):
+            TC.TeamConfig.from_dict({"ppo": {"total_timesteps": 1}, "mappo": {old: 1}})
+
+
+def test_ppo_table_maps_onto_skrl():
+    """One [ppo] table for both trainers: its values reach skrl's MAPPO under skrl's names."""
+    cfg = TC.TeamConfig.from_toml(ROOT / "train/configs/team/team.toml")
+    got = skrl_arguments(cfg.ppo, cfg.env.n_envs)
+    assert got["rollouts"] == 256 and got["mini_batches"] == 8 and got["learning_epochs"] == 5
+    assert got["ratio_clip"] == 0.2 and got["value_clip"] == 0.2 and got["value_loss_scale"] == 1.0
+    assert got["kl_threshold"] == 0.0 and got["grad_norm_clip"] == 0.5
+    with pytest.raises(ValueError, match=r"\[ppo\] policy"):
+        skrl_arguments(TC.PPOConfig(total_timesteps=1, policy="CnnPolicy"), 2)
 
 
 def test_env_keywords_are_the_team_envs_own():
@@ -114,7 +137,8 @@ def test_smoke_run_writes_loadable_team_policies(tmp_path):
     done = subprocess.run(
         [
             sys.executable,
-            str(TRAIN / "train_team.py"),
+            "-m",
+            "tandemlift.train.team",
             str(cfg_file),
             "--out",
             str(out),
@@ -133,8 +157,8 @@ def test_smoke_run_writes_loadable_team_policies(tmp_path):
         record = json.loads((folder / "training.json").read_text())
         assert record["role"] == role
         assert record["seed"] == 3
-        assert "train_team.py" in record["command"]
-        assert record["team_config"]["mappo"]["total_timesteps"] == 192
+        assert "-m tandemlift.train.team" in record["command"]
+        assert record["team_config"]["ppo"]["total_timesteps"] == 192
         assert record["team_config"]["reward"]["yaw_rate_weight"] == 0.1
         assert record["config"]["env"]["id"] == ENV_IDS[role]
         assert {"skrl", "torch", "pettingzoo", "python"} <= set(record["versions"])
@@ -181,7 +205,7 @@ def test_a_channel_actor_warm_started_flies_as_its_folder_whatever_the_messages(
     """With a learned channel the warm start fills the flight part: the flight action is the
     folder's policy's (to float rounding: the zero message columns join the first layer's sum),
     the message outputs start at zero, whatever the message inputs say."""
-    env_table = {"n_envs": 2, "scenario": str(TRAIN / "configs/team/tasks/noise2_link.toml")}
+    env_table = {"n_envs": 2, "scenario": str(ROOT / "train/configs/team/tasks/noise2_link.toml")}
     init = {"leader": str(ROOT / "train/policies/team/leader")}
     with tiny_skrl_env(init=init, env={**env_table, "message_size": 2}) as (cfg, env):
         agent = TA.build_agent(cfg, env)
@@ -206,10 +230,9 @@ def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
     bit as the shipped single-agent leader it started from, though the critics trained."""
     cfg_file = tmp_path / "warm.toml"
     cfg_file.write_text(
-        SMOKE.replace("seed = 3", "seed = 3\ncritic_warmup = 1000")
+        SMOKE.replace("[reward]", "[mappo]\ncritic_warmup = 1000\n[reward]")
         + f'[init]\nleader = "{ROOT / "train/policies/leader"}"\n'
     )
-    T = train_module("train_team")
     args = T.argparse.Namespace(
         config=str(cfg_file),
         out=str(tmp_path / "out"),
@@ -234,7 +257,7 @@ def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
 def test_eta2_term_is_the_leaders_yaw_rate_error_from_the_state():
     with tiny_skrl_env(reward={"eta2_weight": 2.0, "eta2_width": 0.5}) as (cfg, env):
         state = np.zeros((2, 39), np.float32)
-        i = {k: TE.state_index(k) for k in ("w_hat", "w_r", "v_r", "y_e", "sin_theta_e")}
+        i = {k: state_index(k) for k in ("w_hat", "w_r", "v_r", "y_e", "sin_theta_e")}
         # row 0: w = w_d exactly (eta2 = 0); row 1: eta2 = 0.5 (one width)
         state[:, i["v_r"]], state[:, i["y_e"]], state[:, i["sin_theta_e"]] = 0.5, 0.1, 0.2
         w_d = 0.3 + 0.5 * 3.202 * 0.1 + 0.89 * 0.2
@@ -249,7 +272,6 @@ def test_eta2_term_is_the_leaders_yaw_rate_error_from_the_state():
 def test_export_checkpoint_writes_the_actors_the_run_ended_with(tmp_path):
     """``--export-checkpoint`` on a run's last checkpoint writes the same policy folders the run
     itself wrote: the same weights and the same normalisation, bit for bit."""
-    T = train_module("train_team")
     cfg_file = tmp_path / "smoke.toml"
     cfg_file.write_text(SMOKE)
     out, exported = tmp_path / "out", tmp_path / "exported"

@@ -1,10 +1,10 @@
-"""``train/config.py``: the typed training config (unknown keys, types, defaults in one place)."""
+"""``tandemlift.train.config``: the typed training config (unknown keys, types, defaults in one
+place), and the ``[ppo]`` table it shares with the team trainer."""
 
 from __future__ import annotations
 
 import ast
 import dataclasses
-import importlib.util
 import json
 import re
 import subprocess
@@ -13,34 +13,23 @@ from pathlib import Path
 
 import pytest
 
+from tandemlift.train import config as C
+from tandemlift.train.clone_config import CloneConfig
+from tandemlift.train.hyperparameters import PPOConfig, sb3_arguments
+from tandemlift.train.tables import tomllib
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted((ROOT / "train/configs").glob("*.toml"))
 SHIPPED = sorted((ROOT / "train/policies").glob("*/training.json"))
 
 
-def load_config_module():
-    """``train/config.py`` (train/ is not a package: train_ppo.py imports it as a script)."""
-    if "train_config" not in sys.modules:
-        spec = importlib.util.spec_from_file_location("train_config", ROOT / "train/config.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["train_config"] = module  # dataclasses resolve annotations through it
-        spec.loader.exec_module(module)
-    return sys.modules["train_config"]
-
-
-C = load_config_module()
+TRAIN_PACKAGE = ROOT / "python/tandemlift/train"
 
 
 def config_class(doc: dict):
-    """The config a document is of: ``train/clone.py``'s (it has a ``[clone]`` table) or
-    ``train/train_ppo.py``'s."""
-    if "clone" not in doc:
-        return C.TrainConfig
-    if str(ROOT / "train") not in sys.path:
-        sys.path.insert(0, str(ROOT / "train"))
-    import clone_config
-
-    return clone_config.CloneConfig
+    """The config a document is of: the cloning trainer's (it has a ``[clone]`` table) or the
+    PPO trainer's."""
+    return CloneConfig if "clone" in doc else C.TrainConfig
 
 
 MINIMAL = {"env": {"id": "TandemLift/Leader-v0"}, "ppo": {"total_timesteps": 1000}}
@@ -60,7 +49,7 @@ def write(tmp_path: Path, text: str) -> Path:
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
 def test_every_shipped_config_parses(path):
-    raw = C.tomllib.loads(path.read_text())
+    raw = tomllib.loads(path.read_text())
     cls = config_class(raw)
     cfg = cls.from_toml(path)
     recorded = cfg.to_dict()
@@ -171,8 +160,8 @@ def test_defaults_come_from_the_dataclasses():
 
 
 def test_train_ppo_repeats_no_default():
-    """The script reads the dataclasses' fields; no ``.get(key, default)`` on the config."""
-    src = (ROOT / "train/train_ppo.py").read_text()
+    """The trainer reads the dataclasses' fields; no ``.get(key, default)`` on the config."""
+    src = (TRAIN_PACKAGE / "ppo.py").read_text()
     assert not re.search(r"\.get\(\s*[\"']", src)
     assert "tomllib" not in src
 
@@ -191,9 +180,9 @@ def test_env_fields_are_environment_keywords_with_its_defaults():
     }
 
 
-@pytest.mark.parametrize("name", ["train_ppo.py", "config.py"])
-def test_training_scripts_parse_as_python_3_10(name):
-    src = (ROOT / "train" / name).read_text()
+@pytest.mark.parametrize("name", sorted(p.name for p in TRAIN_PACKAGE.glob("*.py")))
+def test_training_modules_parse_as_python_3_10(name):
+    src = (TRAIN_PACKAGE / name).read_text()
     tree = ast.parse(src, feature_version=(3, 10))
     # tomllib (3.11+) only under a version check
     for node in tree.body:
@@ -207,7 +196,7 @@ def test_train_ppo_rejects_a_bad_config_before_training(tmp_path):
     pytest.importorskip("tandemlift.envs")
     path = write(tmp_path, '[env]\nid = "TandemLift/Leader-v0"\n[ppo]\ntotal_timesteps = "1"\n')
     out = tmp_path / "out"
-    cmd = [sys.executable, str(ROOT / "train/train_ppo.py"), str(path), "--out", str(out)]
+    cmd = [sys.executable, "-m", "tandemlift.train.ppo", str(path), "--out", str(out)]
     done = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert done.returncode == 2, done.stderr
     assert "[ppo] total_timesteps: expected an integer" in done.stderr
@@ -238,21 +227,17 @@ def test_reward_terms_add_the_yaw_rate_term_from_the_ground_truth_state():
     np = pytest.importorskip("numpy")
     core = pytest.importorskip("tandemlift._core")
     pytest.importorskip("stable_baselines3")
-    if str(ROOT / "train") not in sys.path:
-        sys.path.insert(0, str(ROOT / "train"))
-    import config
-    import train_ppo
-
     from tandemlift.envs._batch import native_batch
+    from tandemlift.train import ppo as train_ppo
 
     doc = {
         "env": {"id": "TandemLift/Follower-v0", "n_envs": 2, "max_episode_seconds": 0.5},
         "ppo": {"total_timesteps": 1000, "normalize_obs": False, "normalize_reward": False},
         "reward": {"yaw_rate_weight": 2.0, "yaw_rate_width": 0.05},
     }
-    shaped = train_ppo.make_env(config.TrainConfig.from_dict(doc))
+    shaped = train_ppo.make_env(C.TrainConfig.from_dict(doc))
     del doc["reward"]
-    plain = train_ppo.make_env(config.TrainConfig.from_dict(doc))
+    plain = train_ppo.make_env(C.TrainConfig.from_dict(doc))
     assert isinstance(shaped.venv, train_ppo.RewardTermsVecEnv)
     assert not isinstance(plain.venv, train_ppo.RewardTermsVecEnv)
     names = [c["name"] for c in core.observation_layout("leader")]
@@ -276,3 +261,18 @@ def test_reward_terms_add_the_yaw_rate_term_from_the_ground_truth_state():
         bonuses.extend(bonus)
     assert ended >= 2, "no episode ended: the reset branch went untested"
     assert max(bonuses) > 1.0 and min(bonuses) < 1.0, "the term never varied"
+
+
+def test_ppo_table_maps_onto_sb3_with_sb3s_defaults():
+    """``[ppo]`` is one table for SB3 and skrl; a key a single-agent config leaves out takes
+    SB3's own default, so a config that names none of the value-loss keys trains as before."""
+    import inspect
+
+    sb3 = pytest.importorskip("stable_baselines3")
+    params = inspect.signature(sb3.PPO.__init__).parameters
+    args = sb3_arguments(PPOConfig(total_timesteps=1))
+    assert set(args) <= set(params)
+    for key in ("clip_range_vf", "vf_coef", "max_grad_norm", "target_kl"):
+        assert args[key] == params[key].default, key
+    with pytest.raises(ValueError, match=r"\[ppo\] clip_range_vf: must be positive"):
+        PPOConfig(total_timesteps=1, clip_range_vf=0.0)

@@ -56,7 +56,8 @@ def smoke_policy(tmp_path_factory):
     out = tmp_path_factory.mktemp("policy") / "leader"
     cmd = [
         sys.executable,
-        str(ROOT / "train/train_ppo.py"),
+        "-m",
+        "tandemlift.train.ppo",
         str(ROOT / "train/configs/leader.toml"),
         "--total-timesteps",
         "2048",
@@ -77,7 +78,7 @@ def test_short_training_leaves_a_loadable_checkpoint(smoke_policy):
         assert (smoke_policy / f).stat().st_size > 0, f
     record = json.loads((smoke_policy / "training.json").read_text())
     assert record["total_timesteps"] >= 2048 and record["seed"] == 0
-    assert "train_ppo.py" in record["command"]
+    assert record["command"].startswith("python -m tandemlift.train.ppo ")
     policy = pf.load_trained(smoke_policy, "leader")
     episodes, rows = ev.evaluate("leader", [ev.baseline("leader"), policy], ["S"], [3])
     assert [e.policy for e in episodes] == ["baseline", "leader"]
@@ -85,7 +86,7 @@ def test_short_training_leaves_a_loadable_checkpoint(smoke_policy):
 
 
 def test_a_trained_policy_loads_without_pickle_and_acts_as_the_sb3_files(smoke_policy):
-    """train_ppo.py writes the data-only files; they give bit for bit the actions of SB3's
+    """tandemlift.train.ppo writes the data-only files; they give bit for bit the actions of SB3's
     pickled model.zip and vecnormalize.pkl (read by the trusted loader)."""
     record = json.loads((smoke_policy / "training.json").read_text())
     assert record["config"]["ppo"]["activation_fn"] == "tanh"
@@ -106,7 +107,7 @@ def test_a_trained_policy_loads_without_pickle_and_acts_as_the_sb3_files(smoke_p
 
 
 def test_training_json_records_config_versions_and_git_commit(smoke_policy):
-    from test_train_config import load_config_module
+    from tandemlift.train.config import TrainConfig
 
     record = json.loads((smoke_policy / "training.json").read_text())
     versions = record["versions"]
@@ -116,10 +117,14 @@ def test_training_json_records_config_versions_and_git_commit(smoke_policy):
     if record["git_commit"] is None:
         assert record["git_dirty"] is None
     else:
-        assert len(record["git_commit"]) == 40 and int(record["git_commit"], 16) >= 0
+        # the commit of the repository holding the config file
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        assert record["git_commit"] == head
         assert record["git_dirty"] in (True, False, None)
     # the effective config: every key, with the command line's overrides
-    cfg = load_config_module().TrainConfig.from_dict(record["config"])
+    cfg = TrainConfig.from_dict(record["config"])
     assert cfg.ppo.total_timesteps == 2048 and cfg.env.n_envs == 4 and cfg.ppo.seed == 0
     assert record["config"]["env"]["id"] == "TandemLift/Leader-v0"
 

@@ -491,7 +491,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         default=[],
-        help="`baseline` or a policy folder written by train/train_ppo.py (training.json, "
+        help="`baseline` or a policy folder written by tandemlift.train.ppo (training.json, "
         "policy.pth, normalization.json: loaded without unpickling anything); repeatable",
     )
     ev.add_argument(
@@ -517,8 +517,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--trust-pickle",
         action="store_true",
         help="load an old policy folder (SB3's model.zip and vecnormalize.pkl only) by "
-        "unpickling it, which runs any code the files hold: only for folders you trust "
-        "(better: convert it once with train/convert_policy.py)",
+        "unpickling it, which runs any code the files hold: only for folders you trust",
     )
     ev.add_argument(
         "--scenarios",

@@ -5,9 +5,9 @@ Every policy runs over the same list of (scenario, seed); the seed fixes the sen
 disturbance streams of the plant (they do not depend on the actions), so every policy meets the
 very same disturbance sequence. A policy is ``baseline`` (the paper's controller for the role's
 UAV, through the same environment code path: :func:`tandemlift.envs.baseline_policy`) or a policy
-folder written by ``train/train_ppo.py`` (the format of :mod:`tandemlift.policy_files`), evaluated
-with the environment settings of its ``training.json``. ``gains`` (``--gains``; default the
-environments' own, ``tuned``) picks the baseline's gain set for every environment of the
+folder written by :mod:`tandemlift.train.ppo` (the format of :mod:`tandemlift.policy_files`),
+evaluated with the environment settings of its ``training.json``. ``gains`` (``--gains``; default
+the environments' own, ``tuned``) picks the baseline's gain set for every environment of the
 evaluation: the UAVs the baseline flies, and the partner of a learned policy.
 
 Outputs in ``--out``: ``episodes.csv`` (one row per policy, scenario and seed), ``summary.csv``

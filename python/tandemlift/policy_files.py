@@ -1,4 +1,4 @@
-"""The policy-folder format: what ``train/train_ppo.py`` writes and ``tandemlift evaluate``
+"""The policy-folder format: what :mod:`tandemlift.train.ppo` writes and ``tandemlift evaluate``
 reads, and the named policy (:class:`Policy`) a folder loads as.
 
 Policy folders
@@ -23,9 +23,8 @@ Policy folders
 
 A folder may also hold ``model.zip`` and ``vecnormalize.pkl``, SB3's checkpoint for resuming
 training, and ``curve.png``, ``checkpoints/``, ``evaluation/``: the loader ignores them. A folder
-with only the SB3 pickles is refused; ``python
-train/convert_policy.py FOLDER`` converts it once (unpickling it there, so only for a trusted
-folder), or ``trust_pickle=True`` (``--trust-pickle``) loads it with :func:`load_pickled`
+with only the SB3 pickles is refused, unless ``trust_pickle=True`` (``--trust-pickle``) loads it
+with :func:`load_pickled`
 (``PPO.load`` and ``pickle.load``: runs whatever code the files hold). A missing, truncated or
 malformed file is a :class:`PolicyLoadError` (a ``ValueError``; a missing one also a
 ``FileNotFoundError``) whose one-line message names the file.
@@ -421,8 +420,8 @@ def _acting(
 
 
 def load_trained(path: Path, role: str, trust_pickle: bool = False) -> Policy:
-    """A PPO policy folder written by ``train/train_ppo.py`` (or converted by
-    ``train/convert_policy.py``), read without unpickling anything (module docstring). A folder
+    """A PPO policy folder written by :mod:`tandemlift.train.ppo` (or the other trainers of
+    :mod:`tandemlift.train`), read without unpickling anything (module docstring). A folder
     with only SB3's pickles is refused unless ``trust_pickle`` (then :func:`load_pickled`)."""
     path = Path(path)
     if not path.exists():
@@ -435,8 +434,7 @@ def load_trained(path: Path, role: str, trust_pickle: bool = False) -> Policy:
         if pickles:
             raise PolicyLoadError(
                 f"{folder} is an old policy folder ({' and '.join(pickles)} only: pickles, which "
-                f"run code when loaded); convert it once with `python train/convert_policy.py "
-                f"{folder}` if you trust it, or pass --trust-pickle (trust_pickle=True)"
+                f"run code when loaded); if you trust it, pass --trust-pickle (trust_pickle=True)"
             )
         raise PolicyFileNotFoundError(
             f"no PPO model at {folder} (no {WEIGHTS_FILE} and {NORMALIZATION_FILE})"

@@ -203,7 +203,7 @@ def load_pair(
     trust_pickle: bool = False,
 ) -> Lineup:
     """A two-seat lineup from a team folder (its ``leader/`` and ``follower/``, as
-    ``train/train_team.py`` writes them) and/or one spec per role (``"baseline"`` or a policy
+    :mod:`tandemlift.train.team` writes them) and/or one spec per role (``"baseline"`` or a policy
     folder); a role given neither way is the baseline."""
     specs = {}
     for role, given in (("leader", leader), ("follower", follower)):

@@ -230,12 +230,12 @@ def effective_config(args: argparse.Namespace) -> TeamConfig:
     return apply_overrides(TeamConfig.from_toml(args.config), args)
 
 
-def train(args: argparse.Namespace, cfg: TeamConfig, command: str) -> Path:
+def train(args: argparse.Namespace, cfg: TeamConfig, command: str | None = None) -> Path:
     name = Path(args.config).stem
     ppo = cfg.ppo
     out = Path(args.out) if args.out else Path("train/policies") / name
     out.mkdir(parents=True, exist_ok=True)
-    run = RunRecord(command, args.config, LIBRARIES)
+    run = RunRecord(command or command_line(MODULE, None), args.config, LIBRARIES)
     torch.set_num_threads(cfg.mappo.torch_threads)
     set_seed(ppo.seed)
 
@@ -294,7 +294,9 @@ def train(args: argparse.Namespace, cfg: TeamConfig, command: str) -> Path:
     return out
 
 
-def export_checkpoint(args: argparse.Namespace, cfg: TeamConfig, command: str) -> Path:
+def export_checkpoint(
+    args: argparse.Namespace, cfg: TeamConfig, command: str | None = None
+) -> Path:
     """Writes the policy folders of a checkpoint of this config's run (``--export-checkpoint``):
     skrl's ``agent.load`` (a torch pickle: only for checkpoints you trust, such as your own)."""
     out = Path(args.out)
@@ -304,7 +306,7 @@ def export_checkpoint(args: argparse.Namespace, cfg: TeamConfig, command: str) -
         agent.init(trainer_cfg=SequentialTrainerCfg(timesteps=1))
         agent.load(str(args.export_checkpoint))
         steps = int(Path(args.export_checkpoint).stem.rsplit("_", 1)[-1])
-        record = RunRecord(command, args.config, LIBRARIES).fields(
+        record = RunRecord(command or command_line(MODULE, None), args.config, LIBRARIES).fields(
             trainer=trainer_name(cfg),
             team_config=cfg.to_dict(),
             checkpoint=str(args.export_checkpoint),
