@@ -1,7 +1,7 @@
 """How training scales through Ray Tune trials: the same trials run one at a time on every core
 (``--cpus-per-trial`` = all, ``--max-concurrent 1``) and side by side on one core each, through
-``train/sweep.py``. It reports each mode's sweep wall time, the sweep's steps per wall second
-and the trainers' own steps per second (``training.json``), so the gain of spreading trials
+``tandemlift.train.sweep``. It reports each mode's sweep wall time, the sweep's steps per wall
+second and the trainers' own steps per second (``training.json``), so the gain of spreading trials
 (over cores here, over machines on a cluster) is measured against a trainer that already uses
 every core.
 
@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_sweep(args: argparse.Namespace, out: Path, cpus: int, concurrent: int) -> dict:
-    cmd = [sys.executable, str(ROOT / "train/sweep.py"), args.config, "--seeds", args.seeds]
+    cmd = [sys.executable, "-m", "tandemlift.train.sweep", args.config, "--seeds", args.seeds]
     cmd += ["--trainer", args.trainer, "--set", f"{args.budget_key}={args.steps}"]
     cmd += ["--cpus-per-trial", str(cpus), "--max-concurrent", str(concurrent)]
     cmd += ["--eval-scenarios", "S", "--eval-seeds", "1", "--out", str(out)]

@@ -1,6 +1,6 @@
 """What a policy folder holds, for the tests of training and of the shipped policies."""
 
-#: The files ``train/train_ppo.py`` leaves in its output folder.
+#: The files ``tandemlift.train.ppo`` leaves in its output folder.
 TRAINED_FILES = [
     "model.zip",
     "vecnormalize.pkl",
