@@ -11,11 +11,11 @@ from pathlib import Path
 from typing import Any
 
 
-def run_parser(doc: str, config_help: str) -> argparse.ArgumentParser:
-    """The parser of a trainer (``doc``: its module docstring): the config file and the
+def run_parser(module: str, doc: str, config_help: str) -> argparse.ArgumentParser:
+    """The parser of the trainer ``module`` (``doc``: its docstring): the config file and the
     overrides that :func:`apply_overrides` applies, the output folder and the logging
     switches."""
-    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=f"python -m {module}", description=doc.splitlines()[0])
     parser.add_argument("config", help=config_help)
     parser.add_argument("--total-timesteps", type=int, default=None, help="override the budget")
     parser.add_argument("--n-envs", type=int, default=None, help="override the number of envs")

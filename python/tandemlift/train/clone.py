@@ -381,7 +381,7 @@ def clone(args: argparse.Namespace, cfg: CloneConfig, command: str) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = run_parser(__doc__, "TOML config (train/configs/follower_accel_replace.toml)")
+    parser = run_parser(MODULE, __doc__, "TOML config (train/configs/follower_accel_replace.toml)")
     args, cfg = parse_run_arguments(parser, argv, effective_config)
     clone(args, cfg, command_line(MODULE, argv))
     return 0

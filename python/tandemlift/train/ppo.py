@@ -224,7 +224,7 @@ def train(args: argparse.Namespace, cfg: TrainConfig, command: str | None = None
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = run_parser(__doc__, "TOML config (train/configs/leader.toml, follower.toml)")
+    parser = run_parser(MODULE, __doc__, "TOML config (train/configs/leader.toml, follower.toml)")
     args, cfg = parse_run_arguments(parser, argv, effective_config)
     train(args, cfg, command_line(MODULE, argv))
     return 0

@@ -326,7 +326,7 @@ def export_checkpoint(
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = run_parser(__doc__, "TOML config (train/configs/team/team.toml)")
+    parser = run_parser(MODULE, __doc__, "TOML config (train/configs/team/team.toml)")
     parser.add_argument(
         "--export-checkpoint",
         type=Path,
