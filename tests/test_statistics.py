@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from tandemlift import evaluate as ev
+from tandemlift import intervals
 from tandemlift.episodes import read_episodes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,9 +23,9 @@ PRINTED_T975 = [
 
 def test_the_quantile_rounds_to_the_printed_table():
     for dof, printed in enumerate(PRINTED_T975, start=1):
-        assert round(ev.t_quantile_975(dof), 3) == printed, dof
-    assert round(ev.t_quantile_975(100), 3) == 1.984
-    assert math.isnan(ev.t_quantile_975(0))
+        assert round(intervals.t_quantile_975(dof), 3) == printed, dof
+    assert round(intervals.t_quantile_975(100), 3) == 1.984
+    assert math.isnan(intervals.t_quantile_975(0))
 
 
 def test_a_stored_table_is_reproduced_to_its_printed_precision():

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from policy_folder import TRAINED_FILES
 
-from tandemlift import _core
+from tandemlift import _core, intervals
 from tandemlift import evaluate as ev
 from tandemlift import policy_files as pf
 from tandemlift.roles import ENV_IDS
@@ -30,7 +30,7 @@ def test_t_quantile_matches_tables():
         (19, 2.093),
         (100, 1.984),
     ]:
-        assert abs(ev.t_quantile_975(dof) - q) < 2e-3, dof
+        assert abs(intervals.t_quantile_975(dof) - q) < 2e-3, dof
 
 
 def test_baseline_row_equals_the_baseline_run_exactly():

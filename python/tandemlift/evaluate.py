@@ -27,12 +27,9 @@ seeds of a scenario in one native batch (:func:`tandemlift.episodes.batch_jobs`)
 from __future__ import annotations
 
 import csv
-import math
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from tandemlift import grid
 from tandemlift.episodes import (
@@ -46,6 +43,7 @@ from tandemlift.episodes import (
     grid_jobs,
     place_episodes,
 )
+from tandemlift.intervals import mean_ci95
 from tandemlift.policy_files import Policy
 from tandemlift.seats import Lineup, Seat, seat_of
 
@@ -53,17 +51,6 @@ from tandemlift.seats import Lineup, Seat, seat_of
 def scenario_label(scenario: str) -> str:
     """A name for files and plot labels: a named scenario as is, a scenario file by its stem."""
     return Path(scenario).stem if scenario.endswith(".toml") else scenario
-
-
-def t_quantile_975(dof: int) -> float:
-    """0.975 quantile of Student's t with ``dof`` degrees of freedom (``scipy.stats.t``), the
-    factor of a 95 % confidence half-width; NaN below one degree of freedom."""
-    if dof <= 0:
-        return float("nan")
-    # Imported here: scipy.stats takes about a second to import, and only the tables need it.
-    from scipy import stats
-
-    return float(stats.t.ppf(0.975, dof))
 
 
 def baseline(role: str) -> Seat:
@@ -84,16 +71,6 @@ def check_settings(
     for lineup in lineups(role, policies):
         for sc in scenarios:
             lineup.make_env(1, sc, gains).close()
-
-
-def mean_ci95(values: list[float]) -> tuple[float, float, float]:
-    """Mean, sample standard deviation and the half-width of the mean's 95 % interval
-    (Student's t); the spread is 0 for a single value."""
-    v = np.asarray(values, dtype=float)
-    n = len(v)
-    std = float(v.std(ddof=1)) if n > 1 else 0.0
-    ci = t_quantile_975(n - 1) * std / math.sqrt(n) if n > 1 else 0.0
-    return float(v.mean()), std, ci
 
 
 def summarise(episodes: list[Episode]) -> list[dict[str, Any]]:

@@ -12,15 +12,14 @@ and failure rate per pair).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from tandemlift import evaluate as ev
 from tandemlift.episodes import DEFAULT_GAINS, METRICS, Episode, EpisodeJob, grid_jobs
+from tandemlift.intervals import mean_ci95
 from tandemlift.seats import Lineup, Seat, load_seats
 
 #: The pairing matrix's quantities: (column, title).
@@ -75,11 +74,7 @@ def pairing_rows(
             eps = [e for e in episodes if e.policy == name]
             row: dict[str, Any] = {"leader": lp.name, "follower": fp.name, "n": len(eps)}
             for m in METRICS:
-                v = np.array([e.rmse[m] for e in eps], float)
-                n = len(v)
-                sd = float(v.std(ddof=1)) if n > 1 else 0.0
-                row[f"{m}_mean"] = float(v.mean()) if n else math.nan
-                row[f"{m}_ci95"] = ev.t_quantile_975(n - 1) * sd / math.sqrt(n) if n > 1 else 0.0
+                row[f"{m}_mean"], _, row[f"{m}_ci95"] = mean_ci95([e.rmse[m] for e in eps])
             row["failure_rate"] = sum(e.failure is not None for e in eps) / max(len(eps), 1)
             rows.append(row)
     return rows
