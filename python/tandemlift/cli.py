@@ -286,7 +286,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise CliError(f"--scenarios {args.scenarios!r} names no scenario")
 
     def check() -> None:
-        ev.check_settings(args.role, policies, scenarios, args.gains)
+        try:
+            ev.check_settings(args.role, policies, scenarios, args.gains)
+        except ValueError as exc:  # a policy that cannot fly alone, or a bad setting
+            raise CliError(str(exc)) from None
 
     def jobs() -> list:
         return ev.episode_jobs(

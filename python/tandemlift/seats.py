@@ -60,6 +60,12 @@ class Seat:
     def is_baseline(self) -> bool:
         return self.policy is None
 
+    @property
+    def message_size(self) -> int:
+        """The numbers of this pilot's learned message channel (``config.env.message_size`` of
+        its folder), 0 for a silent one: the baseline and every policy trained without one."""
+        return 0 if self.policy is None else int(self.policy.env_kwargs.get("message_size", 0))
+
 
 def load_seat(spec: str | Path, role: str, trust_pickle: bool = False) -> Seat:
     """``"baseline"`` or a policy folder for ``role`` (:func:`policy_files.load_trained`), named
@@ -107,6 +113,30 @@ class Lineup:
         roles = tuple(s.role for s in self.seats)
         if len(roles) != 1 and roles != ROLES:
             raise ValueError(f"{self.name}: a lineup is one seat or {ROLES}, got {roles}")
+        self._check_channel()
+
+    def _check_channel(self) -> None:
+        """Refuses a lineup whose seats cannot talk as they were trained to: a channel seat
+        reads its partner's messages, which only a partner of the same channel in the team env
+        sends. Alone in a single-agent env its partner is the baseline, which sends nothing."""
+        sizes = [s.message_size for s in self.seats]
+        if not any(sizes):
+            return
+        if not self.team:
+            (seat,) = self.seats
+            raise ValueError(
+                f"{seat.name} has a learned message channel (message_size={sizes[0]}): it reads "
+                f"its partner's messages, and alone in the {seat.role}'s single-agent env its "
+                "partner is the baseline, which sends none; fly it in the team env beside a "
+                "partner with the same channel (tandemlift evaluate --team, on a task with a link)"
+            )
+        if len(set(sizes)) > 1:
+            (lead, lk), (follow, fk) = ((s.name, s.message_size) for s in self.seats)
+            raise ValueError(
+                f"{self.name}: the leader {lead} has message_size={lk} and the follower {follow} "
+                f"message_size={fk} (the baseline's is 0): a team shares one channel, so both "
+                "seats must have been trained with the same message_size"
+            )
 
     @classmethod
     def single(cls, seat: Seat) -> Lineup:
@@ -135,6 +165,8 @@ class Lineup:
         else:
             policy = self.seats[0].policy
             own = _BASELINE_SETTINGS if policy is None else policy.env_kwargs
+            # A silent policy's record may say message_size = 0, which the team env alone takes.
+            own = {k: v for k, v in own.items() if k != "message_size"}
         return {**own, "scenario": scenario, "gains": gains, "record_trace": True}
 
     def _team_settings(self) -> dict[str, Any]:
