@@ -107,6 +107,10 @@ MAX_UNITS = 4096
 MAX_PARAMETERS = 1 << 25
 #: ``log_std_init``'s range: a standard deviation from 2e-9 to 7.4 on actions in [-1, 1].
 LOG_STD_RANGE = (-20.0, 2.0)
+#: Bounds of the JSON files a folder holds, checked as they are read: the shipped ones are at
+#: most 36 kB and 3 levels deep (``training.json``'s curve and config).
+MAX_JSON_BYTES = 16 << 20
+MAX_JSON_DEPTH = 32
 
 
 class PolicyLoadError(ValueError):
@@ -120,6 +124,11 @@ class PolicyFileNotFoundError(PolicyLoadError, FileNotFoundError):
 def _one_line(text: object, limit: int = 240) -> str:
     s = " ".join(str(text).split())
     return s if len(s) <= limit else s[: limit - 3] + "..."
+
+
+def _shown(value: Any) -> str:
+    """A value in a message, cut short (a hostile file may hold a huge one)."""
+    return _one_line(repr(value)[:200], 60)
 
 
 def _reason(exc: BaseException) -> str:
@@ -140,17 +149,51 @@ def _reject_constant(name: str) -> float:
     raise ValueError(f"{name} is not a number JSON allows")
 
 
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{text} is beyond the largest float")
+    return value
+
+
+def _depth(data: Any) -> int:
+    """How deep ``data``'s lists and objects nest (0 for a scalar), found without recursion."""
+    deepest, stack = 0, [(data, 0)]
+    while stack:
+        item, level = stack.pop()
+        if isinstance(item, dict):
+            item = list(item.values())
+        if isinstance(item, list):
+            deepest = max(deepest, level + 1)
+            stack.extend((x, level + 1) for x in item)
+    return deepest
+
+
 def _read_json(file: Path) -> Any:
+    """A JSON file of at most :data:`MAX_JSON_BYTES`, nested at most :data:`MAX_JSON_DEPTH`
+    deep, its numbers finite."""
     try:
-        text = file.read_text(encoding="utf-8")
+        with open(file, "rb") as f:
+            raw = f.read(MAX_JSON_BYTES + 1)
     except FileNotFoundError:
         raise PolicyFileNotFoundError(f"{file}: missing") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except OSError as exc:
+        raise _fail(file, f"cannot read it ({_reason(exc)})") from None
+    if len(raw) > MAX_JSON_BYTES:
+        raise _fail(file, f"larger than {MAX_JSON_BYTES} bytes")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
         raise _fail(file, f"cannot read it ({_reason(exc)})") from None
     try:
-        return json.loads(text, parse_constant=_reject_constant)
+        data = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float)
+    except RecursionError:
+        raise _fail(file, f"nested more than {MAX_JSON_DEPTH} deep") from None
     except ValueError as exc:
         raise _fail(file, f"not valid JSON ({_reason(exc)})") from None
+    if _depth(data) > MAX_JSON_DEPTH:
+        raise _fail(file, f"nested more than {MAX_JSON_DEPTH} deep")
+    return data
 
 
 def _get(data: Any, key: str, file: Path) -> Any:
@@ -163,18 +206,35 @@ def _get(data: Any, key: str, file: Path) -> Any:
 
 
 def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    """A finite int or float (not a bool), an int within the float range."""
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an int beyond the largest float
+        return False
+
+
+def _is_int(v: Any, lo: int, hi: int) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi
 
 
 def _env_settings(record: Any, file: Path, folder: Path, role: str) -> tuple[str, dict[str, Any]]:
     """The env id (checked against ``role``) and the settings carried into the evaluation."""
     env_cfg = _get(record, "config.env", file)
     env_id = _get(record, "config.env.id", file)
-    if env_id not in ROLE_OF_ENV_ID:
-        raise _fail(file, f"config.env.id {env_id!r} is not one of {', '.join(ROLE_OF_ENV_ID)}")
+    if not isinstance(env_id, str) or env_id not in ROLE_OF_ENV_ID:
+        shown = _shown(env_id)
+        raise _fail(file, f"config.env.id {shown} is not one of {', '.join(ROLE_OF_ENV_ID)}")
     if ROLE_OF_ENV_ID[env_id] != role:
         raise PolicyLoadError(f"{folder} was trained for {env_id}, not the {role}")
     carried = {k: env_cfg[k] for k in _CARRIED if k in env_cfg}
+    k = carried.get("message_size", 0)
+    if not _is_int(k, 0, _MAX_MESSAGE_SIZE):
+        shown = _shown(k)
+        raise _fail(
+            file, f"config.env.message_size must be an integer in [0, {_MAX_MESSAGE_SIZE}]: {shown}"
+        )
     if carried.get("action_level", "payload_force") == "payload_force":
         # Meaningless at the payload force; carried, it would keep such a seat from sharing a
         # team env with a partner below it at another fraction.
@@ -192,26 +252,29 @@ def _network_spec(record: Any, file: Path) -> dict[str, Any]:
         isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in net_arch
     ):
         raise _fail(
-            file, f"config.ppo.net_arch must be a list of positive integers: {_one_line(net_arch)}"
+            file,
+            f"config.ppo.net_arch must be a list of positive integers: {_shown(net_arch)}",
         )
     if len(net_arch) > MAX_LAYERS:
         raise _fail(file, f"config.ppo.net_arch has {len(net_arch)} layers, more than {MAX_LAYERS}")
     widest = max(net_arch, default=0)
     if widest > MAX_UNITS:
         raise _fail(
-            file, f"config.ppo.net_arch asks for a layer of {widest} units, more than {MAX_UNITS}"
+            file,
+            f"config.ppo.net_arch asks for a layer of {_shown(widest)} units, more than "
+            f"{MAX_UNITS}",
         )
     log_std_init = _get(record, "config.ppo.log_std_init", file)
     lo, hi = LOG_STD_RANGE
     if not (_is_number(log_std_init) and lo <= log_std_init <= hi):
-        raise _fail(
-            file, f"config.ppo.log_std_init must be a number in [{lo}, {hi}]: {log_std_init!r}"
-        )
+        shown = _shown(log_std_init)
+        raise _fail(file, f"config.ppo.log_std_init must be a number in [{lo}, {hi}]: {shown}")
     ppo = _get(record, "config.ppo", file)
     activation = ppo["activation_fn"] if "activation_fn" in ppo else _UNRECORDED_ACTIVATION
-    if activation not in ACTIVATIONS:
+    if not isinstance(activation, str) or activation not in ACTIVATIONS:
+        shown = _shown(activation)
         raise _fail(
-            file, f"config.ppo.activation_fn {activation!r} is not one of {', '.join(ACTIVATIONS)}"
+            file, f"config.ppo.activation_fn {shown} is not one of {', '.join(ACTIVATIONS)}"
         )
     return {"net_arch": net_arch, "log_std_init": float(log_std_init), "activation": activation}
 
@@ -220,11 +283,7 @@ def _spaces(env_id: str, kwargs: dict[str, Any], file: Path) -> tuple[gym.spaces
     """The observation and action spaces of the env ``training.json`` describes (a team actor
     with a learned channel: its role's, widened by the channel's inputs and outputs)."""
     kwargs = dict(kwargs)
-    k = kwargs.pop("message_size", 0)
-    if not (isinstance(k, int) and not isinstance(k, bool) and 0 <= k <= _MAX_MESSAGE_SIZE):
-        raise _fail(
-            file, f"config.env.message_size must be an integer in [0, {_MAX_MESSAGE_SIZE}]: {k!r}"
-        )
+    k = kwargs.pop("message_size", 0)  # checked by _env_settings
     try:
         env = gym.make(env_id, **kwargs)
     except Exception as exc:
@@ -349,7 +408,7 @@ def _rms(data: dict[str, Any], name: str, size: int | None, file: Path) -> tuple
         got = sorted(rms) if isinstance(rms, dict) else type(rms).__name__
         raise _fail(file, f"{name} must have the keys {sorted(_RMS_KEYS)}, got {got}")
     if not _is_number(rms["count"]) or rms["count"] < 0:
-        raise _fail(file, f"{name}.count must be a non-negative number: {rms['count']!r}")
+        raise _fail(file, f"{name}.count must be a non-negative number: {_shown(rms['count'])}")
     out = []
     for key in ("mean", "var"):
         v = rms[key]
@@ -379,15 +438,15 @@ def _load_normalization(file: Path, obs_size: int) -> _Normalization:
         unexpected = sorted(set(data) - _NORM_KEYS)
         raise _fail(file, f"wrong keys (missing: {missing}; unexpected: {unexpected})")
     if data["format"] != NORMALIZATION_FORMAT:
-        raise _fail(file, f"format {data['format']!r} is not {NORMALIZATION_FORMAT}")
+        raise _fail(file, f"format {_shown(data['format'])} is not {NORMALIZATION_FORMAT}")
     for key in ("norm_obs", "norm_reward"):
         if not isinstance(data[key], bool):
-            raise _fail(file, f"{key} must be true or false: {data[key]!r}")
+            raise _fail(file, f"{key} must be true or false: {_shown(data[key])}")
     for key in ("clip_obs", "clip_reward", "epsilon"):
         if not _is_number(data[key]) or data[key] <= 0:
-            raise _fail(file, f"{key} must be a positive number: {data[key]!r}")
+            raise _fail(file, f"{key} must be a positive number: {_shown(data[key])}")
     if not _is_number(data["gamma"]):
-        raise _fail(file, f"gamma must be a number: {data['gamma']!r}")
+        raise _fail(file, f"gamma must be a number: {_shown(data['gamma'])}")
     mean, var = _rms(data, "obs_rms", obs_size, file)
     _rms(data, "ret_rms", None, file)
     return _Normalization(
