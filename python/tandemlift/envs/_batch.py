@@ -9,6 +9,7 @@ actions before their cast to float32), and whether the env was closed. Seeds are
 
 from __future__ import annotations
 
+import os
 import secrets
 from typing import Any, NoReturn
 
@@ -313,12 +314,29 @@ class FromArguments:
     far, a ``close()``): the copy must be reset before it steps, and without ``seed`` its fresh
     entropy draws other episodes than the original's. That is what cloudpickle-based cloners
     (SuperSuit's ``concat_vec_envs_v1``), subprocess vector envs and Ray need: a way to build the
-    same env elsewhere."""
+    same env elsewhere. A task file named by a relative path is recorded by its absolute one,
+    resolved when the env is built, so the copy finds it from any working directory."""
 
-    _arguments: dict[str, Any]
+    @property
+    def _arguments(self) -> dict[str, Any]:
+        return self.__dict__["_recorded_arguments"]
+
+    @_arguments.setter
+    def _arguments(self, arguments: dict[str, Any]) -> None:
+        self.__dict__["_recorded_arguments"] = {k: _absolute(k, v) for k, v in arguments.items()}
 
     def __reduce__(self):
         return (_rebuild, (type(self), dict(self._arguments)))
+
+
+def _absolute(keyword: str, value: Any) -> Any:
+    """``value`` of ``keyword`` with a relative file path made absolute: ``scenario`` names a
+    file when it ends in ``.toml`` (``is_path`` in ``tasks/src/scenarios/named.rs``), the
+    deprecated ``scenario_file`` always."""
+    is_file = keyword == "scenario_file" or (keyword == "scenario" and str(value).endswith(".toml"))
+    if is_file and isinstance(value, (str, os.PathLike)):
+        return os.path.abspath(value)
+    return value
 
 
 def _rebuild(cls: type, arguments: dict[str, Any]) -> Any:
