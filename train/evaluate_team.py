@@ -1,7 +1,7 @@
 """Evaluate policy pairs in the two-agent env and check the co-training targets.
 
     python train/evaluate_team.py --out DIR [--seeds 20] [--scenarios noise1,noise2,noise3]
-        [--heldout] [--pair NAME=LEADER,FOLLOWER ...] [--team train/policies/team]
+        [--heldout] [--pair NAME=LEADER,FOLLOWER ...] [--team train/policies/team] [--ray ADDR]
 
 A pair names who flies each UAV: ``baseline`` or a policy folder (a single-agent one such as
 ``train/policies/leader``, or a co-trained actor ``train/policies/team/leader``; loaded without
@@ -9,8 +9,11 @@ unpickling, :func:`tandemlift.seats.load_pair`). The default pairs are ``baselin
 ``team`` (both co-trained actors of ``--team``) and ``mixed`` (the separately trained shipped
 leader and follower). Every pair flies the same (scenario, seed) list: sub-env ``i`` of a
 ``TeamVectorEnv`` batch is seeded with seed ``i`` of the list, which fixes the sensor noise and
-the disturbance streams, so every pair meets the same disturbances
-(:func:`tandemlift.episodes.run_episodes`, the runner of ``tandemlift evaluate`` too).
+the disturbance streams, so every pair meets the same disturbances. The episodes are the jobs
+``tandemlift evaluate --team`` flies (:func:`tandemlift.episodes.grid_jobs`, each pair's seeds
+of a scenario in one native batch) on its grid (:mod:`tandemlift.grid`; ``--ray``: as Ray tasks,
+the same bits); the pairs here are named, where ``--team`` crosses every leader with every
+follower, and the co-training targets below are this script's own.
 ``--heldout`` adds the held-out scenarios (``tasks/scenarios/heldout/*.toml``).
 
 Outputs in ``--out``: ``episodes.csv``, ``summary.csv``, ``summary.md`` and plots, as
@@ -26,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -35,7 +37,9 @@ from typing import Any
 import numpy as np
 
 from tandemlift import evaluate as ev
-from tandemlift.episodes import Episode, read_episodes, run_episodes
+from tandemlift import grid
+from tandemlift.episodes import Episode, batch_jobs, episodes_of_result, grid_jobs, read_episodes
+from tandemlift.intervals import paired_ci95
 from tandemlift.seats import Lineup, load_pair
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,40 +50,46 @@ NOISE = ["noise1", "noise2", "noise3"]
 ETA2_RATIO = 0.7
 
 
-def run_batch(pair: Lineup, scenario: str, seeds: list[int]) -> list[Episode]:
-    """One episode per seed of ``pair`` on ``scenario``, all seeds in one native batch; a
-    scenario file is named relative to the repository."""
-    path = str(ROOT / scenario) if scenario.endswith(".toml") else scenario
-    return run_episodes(pair, scenario, seeds, keep_first_trace=True, env_scenario=path)
-
-
 def evaluate_pairs(
     pairs: list[Lineup],
     scenarios: list[str],
     seeds: list[int],
     progress=None,
     reuse: list[Episode] = (),
+    ray: str | None = None,
 ) -> list[Episode]:
-    """Every pair on every scenario and seed; a (pair, scenario) whose every seed is in
-    ``reuse`` (same pair name) is taken from there instead of flown again."""
-    out = []
-    for sc in scenarios:
-        for p in pairs:
-            t0 = time.perf_counter()
-            old = {e.seed: e for e in reuse if e.policy == p.name and e.scenario == sc}
-            if all(s in old for s in seeds):
-                out.extend(old[s] for s in seeds)
-                continue
-            eps = run_batch(p, sc, seeds)
-            out.extend(eps)
-            if progress:
-                eta2 = np.mean([e.rmse["eta2"] for e in eps])
-                fails = sum(e.failure is not None for e in eps)
-                progress(
-                    f"{ev.scenario_label(sc)} {p.name}: eta2 {eta2:.3f}, {fails} failures "
-                    f"({time.perf_counter() - t0:.0f} s)"
-                )
-    return out
+    """Every pair on every scenario and seed, flown as ``tandemlift evaluate --team`` flies them
+    (:func:`tandemlift.episodes.grid_jobs`, a pair's seeds of a scenario in one native batch, on
+    the grid of :mod:`tandemlift.grid`, through Ray with ``ray``); in the order (scenario, pair,
+    seed). A (pair, scenario) whose every seed is in ``reuse`` (same pair name) is taken from
+    there instead of flown again; a scenario file is named relative to the repository."""
+    old = {(e.policy, e.scenario, e.seed): e for e in reuse}
+    fresh = {
+        sc: [p for p in pairs if not all((p.name, sc, s) in old for s in seeds)] for sc in scenarios
+    }
+    where = {sc: str(ROOT / sc) for sc in scenarios if sc.endswith(".toml")}
+    jobs = [
+        job
+        for sc in scenarios
+        for job in grid_jobs(fresh[sc], [sc], seeds, keep_traces=True, env_scenarios=where)
+    ]
+    t0 = time.perf_counter()
+
+    def report(result: grid.JobResult, _done: int) -> None:
+        eps = [e for _, e in episodes_of_result(result.job, result.value, result.error)]
+        eta2 = np.mean([e.rmse["eta2"] for e in eps])
+        fails = sum(e.failure is not None for e in eps)
+        progress(
+            f"{ev.scenario_label(result.job.scenario)} {result.job.lineup.name}: eta2 "
+            f"{eta2:.3f}, {fails} failures ({time.perf_counter() - t0:.0f} s)"
+        )
+
+    outcome = grid.run(batch_jobs(jobs), ray=ray, on_result=report if progress else None)
+    if outcome.interrupted:
+        raise KeyboardInterrupt
+    flown = {(e.policy, e.scenario, e.seed): e for e in ev.episodes_of(outcome)}
+    keys = [(p.name, sc, s) for sc in scenarios for p in pairs for s in seeds]
+    return [flown[k] if k in flown else old[k] for k in keys]
 
 
 def _paired(episodes, a: str, b: str, sc: str, metric: str) -> tuple[float, float, float, float]:
@@ -87,14 +97,12 @@ def _paired(episodes, a: str, b: str, sc: str, metric: str) -> tuple[float, floa
     ea = {e.seed: e.rmse[metric] for e in episodes if e.policy == a and e.scenario == sc}
     eb = {e.seed: e.rmse[metric] for e in episodes if e.policy == b and e.scenario == sc}
     seeds = sorted(set(ea) & set(eb))
-    d = np.array([ea[s] - eb[s] for s in seeds])
-    n = len(d)
-    half = ev.t_quantile_975(n - 1) * d.std(ddof=1) / math.sqrt(n) if n > 1 else float("nan")
+    diff, half = paired_ci95([ea[s] for s in seeds], [eb[s] for s in seeds])
     return (
         float(np.mean([ea[s] for s in seeds])),
         float(np.mean([eb[s] for s in seeds])),
-        float(d.mean()),
-        float(half),
+        diff,
+        half,
     )
 
 
@@ -192,6 +200,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--pair", action="append", type=parse_pair, default=None, metavar="NAME=LEADER,FOLLOWER"
     )
+    parser.add_argument(
+        "--ray",
+        default=None,
+        metavar="ADDRESS",
+        help="run the episodes as Ray tasks: local, auto or a cluster address (the same bits)",
+    )
     args = parser.parse_args(argv)
     import torch
 
@@ -207,7 +221,9 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(args.seeds))
     t0 = time.perf_counter()
     reuse = read_episodes(args.reuse) if args.reuse else []
-    episodes = evaluate_pairs(pairs, scenarios, seeds, lambda s: print(s, flush=True), reuse)
+    episodes = evaluate_pairs(
+        pairs, scenarios, seeds, lambda s: print(s, flush=True), reuse, ray=args.ray
+    )
     ev.write_outputs(episodes, args.out)
     names = [p.name for p in pairs]
     if {"team", "baseline"} <= set(names):

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -179,10 +179,18 @@ class EpisodeJob:
     seed: int
     keep_trace: bool
     gains: str = DEFAULT_GAINS
+    #: The scenario as the env is given it, when the tables name it otherwise (a task file's
+    #: absolute path beside the repository-relative name of the tables).
+    env_scenario: str | None = None
 
     def run(self) -> Episode:
         (episode,) = run_episodes(
-            self.lineup, self.scenario, [self.seed], self.gains, self.keep_trace
+            self.lineup,
+            self.scenario,
+            [self.seed],
+            self.gains,
+            self.keep_trace,
+            env_scenario=self.env_scenario,
         )
         return episode
 
@@ -207,6 +215,7 @@ class EpisodeBatchJob:
     keep_seeds: list[int]
     positions: list[int]
     gains: str = DEFAULT_GAINS
+    env_scenario: str | None = None
 
     def run(self) -> list[Episode]:
         # Row by row: each episode the bits of its one-episode job.
@@ -215,6 +224,7 @@ class EpisodeBatchJob:
             self.scenario,
             self.seeds,
             self.gains,
+            env_scenario=self.env_scenario,
             keep_seeds=self.keep_seeds,
             rowwise=True,
         )
@@ -257,6 +267,7 @@ def batch_jobs(jobs: list[EpisodeJob], most: int = BATCH_EPISODES) -> list[Episo
                     [jobs[k].seed for k in part if jobs[k].keep_trace],
                     part,
                     first.gains,
+                    first.env_scenario,
                 )
             )
     return out
@@ -293,14 +304,23 @@ def grid_jobs(
     gains: str = DEFAULT_GAINS,
     keep_traces: bool = True,
     replay_seeds: Iterable[int] = (),
+    env_scenarios: Mapping[str, str] | None = None,
 ) -> list[EpisodeJob]:
     """Every lineup on every (scenario, seed), in table order (scenario, then seed, then
     lineup); the first seed of each scenario (for the plots) and every seed of
-    ``replay_seeds`` (for the replay pages) keep their traces when ``keep_traces``."""
+    ``replay_seeds`` (for the replay pages) keep their traces when ``keep_traces``.
+    ``env_scenarios`` maps a scenario of the tables to what its env is given (a task file's
+    resolved path), where they differ."""
     replay = set(replay_seeds)
+    where = env_scenarios or {}
     return [
         EpisodeJob(
-            lineup, sc, seed, keep_trace=keep_traces and (i == 0 or seed in replay), gains=gains
+            lineup,
+            sc,
+            seed,
+            keep_trace=keep_traces and (i == 0 or seed in replay),
+            gains=gains,
+            env_scenario=where.get(sc),
         )
         for sc in scenarios
         for i, seed in enumerate(seeds)
