@@ -28,7 +28,9 @@ train/convert_policy.py FOLDER`` converts it once (unpickling it there, so only 
 folder), or ``trust_pickle=True`` (``--trust-pickle``) loads it with :func:`load_pickled`
 (``PPO.load`` and ``pickle.load``: runs whatever code the files hold). A missing, truncated or
 malformed file is a :class:`PolicyLoadError` (a ``ValueError``; a missing one also a
-``FileNotFoundError``) whose one-line message names the file.
+``FileNotFoundError``) whose one-line message names the file: the JSON files are bounded in size
+(:data:`MAX_JSON_BYTES`) and nesting (:data:`MAX_JSON_DEPTH`), their numbers must be finite, and
+every field read is checked for its type before it is used.
 """
 
 from __future__ import annotations
@@ -108,7 +110,7 @@ MAX_PARAMETERS = 1 << 25
 #: ``log_std_init``'s range: a standard deviation from 2e-9 to 7.4 on actions in [-1, 1].
 LOG_STD_RANGE = (-20.0, 2.0)
 #: Bounds of the JSON files a folder holds, checked as they are read: the shipped ones are at
-#: most 36 kB and 3 levels deep (``training.json``'s curve and config).
+#: most 36 kB and 6 levels deep.
 MAX_JSON_BYTES = 16 << 20
 MAX_JSON_DEPTH = 32
 

@@ -10,12 +10,15 @@ team actor, has exactly its role's spaces, so either kind takes either seat of i
   training settings;
 * two seats, a leader and a follower, fly the two-agent env
   (:class:`tandemlift.envs.team.TeamVectorEnv`): each learned seat's action mode goes to its own
-  keyword, the other carried settings (``action_repeat``) are shared and must agree.
+  keyword, the other carried settings (``action_repeat``) are shared and must agree, and so must
+  the seats' learned channels (``message_size``; the baseline's is 0). A seat with a channel
+  never flies alone: it reads messages only a partner of the same channel sends.
 
 :func:`tandemlift.episodes.run_episodes` flies a lineup, several episodes at once in one native
 batch (a single-agent lineup's in the role's vector env, one policy call per sub-env so that each
-episode sees the actions its own env would give it). Nothing passes between the seats: each maps
-its own UAV's observation to its own action.
+episode sees the actions its own env would give it). Each seat maps its own UAV's observation to
+its own action; only a learned channel's messages, which the World's link carries, pass between
+them.
 
     leader = load_seat("train/policies/leader", "leader")
     Lineup.single(leader)                                  # evaluate --role leader
