@@ -128,7 +128,8 @@ class Lineup:
         if not self.team:
             (seat,) = self.seats
             raise ValueError(
-                f"{seat.name} has a learned message channel (message_size={sizes[0]}): it reads "
+                f"{seat.role} {seat.name!r} has a learned message channel "
+                f"(message_size={sizes[0]}): it reads "
                 f"its partner's messages, and alone in the {seat.role}'s single-agent env its "
                 "partner is the baseline, which sends none; fly it in the team env beside a "
                 "partner with the same channel (tandemlift evaluate --team, on a task with a link)"
@@ -136,9 +137,9 @@ class Lineup:
         if len(set(sizes)) > 1:
             (lead, lk), (follow, fk) = ((s.name, s.message_size) for s in self.seats)
             raise ValueError(
-                f"{self.name}: the leader {lead} has message_size={lk} and the follower {follow} "
-                f"message_size={fk} (the baseline's is 0): a team shares one channel, so both "
-                "seats must have been trained with the same message_size"
+                f"{self.name}: the leader {lead!r} has message_size={lk} and the follower "
+                f"{follow!r} message_size={fk} (the baseline's is 0): a team shares one channel, "
+                "so both seats must have been trained with the same message_size"
             )
 
     @classmethod
