@@ -39,7 +39,7 @@ from pathlib import Path
 
 from tandemlift import _core
 from tandemlift.episodes import DEFAULT_GAINS, run_episodes
-from tandemlift.evaluate import mean_ci95
+from tandemlift.intervals import mean_ci95
 from tandemlift.seats import load_pair
 
 METRICS = ("x_e", "y_e", "eta1", "eta2")
