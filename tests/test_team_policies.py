@@ -96,3 +96,32 @@ def test_single_agent_leader_in_the_team_env_reproduces_its_own_table():
     pair = load_pair(leader=ROOT / "train/policies/leader", name="leader")
     assert pair.learned == ["leader"]
     assert_matches(E.evaluate_pairs([pair], ["noise1"], SEEDS[:1]), rows)
+
+
+def test_evaluate_team_flies_the_episodes_of_evaluate_team_cli(tmp_path, monkeypatch):
+    # One team evaluation: the script's named pair gives the bits of the `evaluate --team` grid
+    # (pairing.team_jobs), a task file named relative to the repository from any directory.
+    from tandemlift import grid, pairing
+    from tandemlift.episodes import batch_jobs
+
+    E = evaluate_team()
+    monkeypatch.chdir(tmp_path)
+    heldout = "tasks/scenarios/heldout/circle.toml"
+    pair = load_pair(TEAM, name="team")
+    episodes = E.evaluate_pairs([pair], ["noise1", heldout], SEEDS)
+    assert [(e.scenario, e.seed) for e in episodes] == [
+        (sc, s) for sc in ("noise1", heldout) for s in SEEDS
+    ]
+    jobs = pairing.team_jobs(
+        [pair.seats[0]], [pair.seats[1]], ["noise1", str(ROOT / heldout)], SEEDS
+    )
+    cli = ev.episodes_of(grid.run(batch_jobs(jobs)))
+    by_key = {(ev.scenario_label(e.scenario), e.seed): e for e in cli}
+    for e in episodes:
+        twin = by_key[(ev.scenario_label(e.scenario), e.seed)]
+        assert e.rmse == twin.rmse and e.failure == twin.failure and e.duration == twin.duration
+
+    flown, run = [], grid.run
+    monkeypatch.setattr(grid, "run", lambda jobs, **kw: flown.extend(jobs) or run(jobs))
+    again = E.evaluate_pairs([pair], ["noise1", heldout], SEEDS, reuse=episodes)
+    assert not flown and all(a is b for a, b in zip(again, episodes, strict=True))
