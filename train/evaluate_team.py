@@ -216,7 +216,11 @@ def main(argv: list[str] | None = None) -> int:
             ("team", f"{args.team}/leader", f"{args.team}/follower"),
             ("mixed", str(ROOT / "train/policies/leader"), str(ROOT / "train/policies/follower")),
         ]
-    pairs = [load_pair(leader=lead, follower=fol, name=name) for name, lead, fol in args.pair]
+    try:
+        pairs = [load_pair(leader=lead, follower=fol, name=name) for name, lead, fol in args.pair]
+    except ValueError as exc:  # a folder that does not load, or seats that cannot fly together
+        print(f"evaluate_team: error: {exc}", file=sys.stderr)
+        return 2
     scenarios = [s for s in args.scenarios.split(",") if s] + (HELDOUT if args.heldout else [])
     seeds = list(range(args.seeds))
     t0 = time.perf_counter()
