@@ -66,12 +66,12 @@ def test_the_shipped_ctbr_follower_reproduces_its_table():
 
 
 def test_the_shipped_replace_follower_flies_its_whole_acceleration_command(tmp_path):
-    # A follower in replace mode below the payload force (tandemlift.train.clone: behaviour
-    # cloning and DAgger of the stack's own acceleration commands): its folder carries level,
-    # mode and rate, and two short noise3 flights, batched as evaluate flies a policy's seeds, run to
-    # their end on the reference. The baseline's own first 8 s of these seeds: x_e 0.092 and
-    # 0.047 m, y_e 0.361 and 0.122 m (a learned policy's transient differs from it); zero
-    # accelerations lose the payload.
+    # A follower in replace mode below the payload force (tandemlift.train.clone: behaviour cloning
+    # and DAgger of the stack's own acceleration commands): its folder carries level, mode and rate,
+    # and two short noise3 flights, batched as evaluate flies a policy's seeds, run to their end on
+    # the reference. The baseline's own first 8 s of these seeds: x_e 0.092 and 0.047 m, y_e 0.361
+    # and 0.122 m (a learned policy's transient differs from it); zero accelerations lose the
+    # payload.
     folder = ROOT / "train/policies/follower_accel_replace"
     policy = pf.load_trained(folder, "follower")
     assert policy.env_kwargs["action_mode"] == "replace"
