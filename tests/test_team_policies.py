@@ -1,9 +1,10 @@
 """The shipped team policies (train/policies/team/) load pickle-free and reproduce their table.
 
-``train/policies/team/evaluation/episodes.csv`` is written by ``python train/evaluate_team.py
---out train/policies/team/evaluation --heldout`` (20 seeds; the command is in the team README).
-Re-running it all takes minutes, so this test re-runs the first seeds of noise1 for the baseline
-pair and the co-trained pair and requires each episode's RMSE to match the table within 1 %
+``train/policies/team/evaluation/episodes.csv`` is written by ``python -m
+tandemlift.train.evaluate_team --out train/policies/team/evaluation --heldout`` (20 seeds; the
+command is in the team README). Re-running it all takes minutes, so this test re-runs the first
+seeds of noise1 for the baseline pair and the co-trained pair and requires each episode's RMSE to
+match the table within 1 %
 (relative), as tests/test_shipped_policies.py does for the single-agent policies. A further
 check ties the team env's evaluation to the single-agent one: the shipped single-agent leader
 with the baseline follower, flown in the team env, reproduces the leader's own table.
@@ -12,8 +13,6 @@ with the baseline follower, flown in the team env, reproduces the leader's own t
 from __future__ import annotations
 
 import csv
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,14 +31,9 @@ REL_TOL = 0.01
 
 
 def evaluate_team():
-    if "evaluate_team" not in sys.modules:
-        spec = importlib.util.spec_from_file_location(
-            "evaluate_team", ROOT / "train/evaluate_team.py"
-        )
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["evaluate_team"] = module
-        spec.loader.exec_module(module)
-    return sys.modules["evaluate_team"]
+    from tandemlift.train import evaluate_team
+
+    return evaluate_team
 
 
 def table(path: Path) -> dict[tuple[str, str, int], dict[str, str]]:
@@ -96,3 +90,32 @@ def test_single_agent_leader_in_the_team_env_reproduces_its_own_table():
     pair = load_pair(leader=ROOT / "train/policies/leader", name="leader")
     assert pair.learned == ["leader"]
     assert_matches(E.evaluate_pairs([pair], ["noise1"], SEEDS[:1]), rows)
+
+
+def test_evaluate_team_flies_the_episodes_of_evaluate_team_cli(tmp_path, monkeypatch):
+    # One team evaluation: the script's named pair gives the bits of the `evaluate --team` grid
+    # (pairing.team_jobs), a task file named relative to the repository from any directory.
+    from tandemlift import grid, pairing
+    from tandemlift.episodes import batch_jobs
+
+    E = evaluate_team()
+    monkeypatch.chdir(tmp_path)
+    heldout = "tasks/scenarios/heldout/circle.toml"
+    pair = load_pair(TEAM, name="team")
+    episodes = E.evaluate_pairs([pair], ["noise1", heldout], SEEDS)
+    assert [(e.scenario, e.seed) for e in episodes] == [
+        (sc, s) for sc in ("noise1", heldout) for s in SEEDS
+    ]
+    jobs = pairing.team_jobs(
+        [pair.seats[0]], [pair.seats[1]], ["noise1", str(ROOT / heldout)], SEEDS
+    )
+    cli = ev.episodes_of(grid.run(batch_jobs(jobs)))
+    by_key = {(ev.scenario_label(e.scenario), e.seed): e for e in cli}
+    for e in episodes:
+        twin = by_key[(ev.scenario_label(e.scenario), e.seed)]
+        assert e.rmse == twin.rmse and e.failure == twin.failure and e.duration == twin.duration
+
+    flown, run = [], grid.run
+    monkeypatch.setattr(grid, "run", lambda jobs, **kw: flown.extend(jobs) or run(jobs))
+    again = E.evaluate_pairs([pair], ["noise1", heldout], SEEDS, reuse=episodes)
+    assert not flown and all(a is b for a, b in zip(again, episodes, strict=True))

@@ -286,7 +286,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise CliError(f"--scenarios {args.scenarios!r} names no scenario")
 
     def check() -> None:
-        ev.check_settings(args.role, policies, scenarios, args.gains)
+        try:
+            ev.check_settings(args.role, policies, scenarios, args.gains)
+        except ValueError as exc:  # a policy that cannot fly alone, or a bad setting
+            raise CliError(str(exc)) from None
 
     def jobs() -> list:
         return ev.episode_jobs(
@@ -491,7 +494,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         default=[],
-        help="`baseline` or a policy folder written by train/train_ppo.py (training.json, "
+        help="`baseline` or a policy folder written by tandemlift.train.ppo (training.json, "
         "policy.pth, normalization.json: loaded without unpickling anything); repeatable",
     )
     ev.add_argument(
@@ -517,8 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--trust-pickle",
         action="store_true",
         help="load an old policy folder (SB3's model.zip and vecnormalize.pkl only) by "
-        "unpickling it, which runs any code the files hold: only for folders you trust "
-        "(better: convert it once with train/convert_policy.py)",
+        "unpickling it, which runs any code the files hold: only for folders you trust",
     )
     ev.add_argument(
         "--scenarios",
