@@ -289,6 +289,35 @@ fn env_spec<'py>(
     vec_env::NativeVecEnv::spec_of(py, role, kwargs)
 }
 
+/// The layouts an agent of `role` acting at `action_level` with a learned channel of
+/// `message_size` numbers has, in any environment (a policy folder's actor is built from them):
+/// a dict with `action` and `observation`, as an agent of `env_spec` has them.
+#[pyfunction]
+#[pyo3(signature = (role, action_level = "payload_force", message_size = 0))]
+fn agent_layouts<'py>(
+    py: Python<'py>,
+    role: &str,
+    action_level: &str,
+    message_size: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use tandemlift_tasks::rl::spec::{action_layout, observation_layout};
+    let (role, level, k) = guarded(|| {
+        let k = tandemlift_tasks::rl::team::checked_message_size(message_size)?;
+        Ok::<_, tandemlift_tasks::TaskError>((
+            Role::parse(role)?,
+            ActionLevel::parse(action_level)?,
+            k,
+        ))
+    })?;
+    let d = PyDict::new(py);
+    spec::layouts_to_py(
+        &d,
+        &action_layout(level, k),
+        &observation_layout(role, level, k),
+    )?;
+    Ok(d)
+}
+
 /// Every action level with the defaults' ranges on the default UAV (the RotorS hummingbird): dicts
 /// with `name`, `inner` (whether it steps at the inner period), `period` (one control period of
 /// the default timing [s]) and `components`, each a dict with `name`, `unit` and the physical
@@ -398,6 +427,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InvalidArgumentError", invalid_argument_type(m.py())?)?;
     m.add_function(wrap_pyfunction!(env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(env_spec, m)?)?;
+    m.add_function(wrap_pyfunction!(agent_layouts, m)?)?;
     m.add_function(wrap_pyfunction!(action_levels, m)?)?;
     m.add_function(wrap_pyfunction!(end_reasons, m)?)?;
     m.add_function(wrap_pyfunction!(reward_terms, m)?)?;

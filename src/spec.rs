@@ -4,7 +4,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use tandemlift_tasks::rl::config::{Domain, Keyword, KeywordValue};
 use tandemlift_tasks::rl::observation::Component;
-use tandemlift_tasks::rl::spec::{AgentSpec, EnvSpec};
+use tandemlift_tasks::rl::spec::{ActionComponent, AgentSpec, EnvSpec};
 
 fn keyword_value<'py>(py: Python<'py>, v: &KeywordValue) -> PyResult<Bound<'py, PyAny>> {
     use KeywordValue as K;
@@ -71,6 +71,29 @@ fn component_to_py<'py>(py: Python<'py>, c: &Component) -> PyResult<Bound<'py, P
     Ok(d)
 }
 
+/// `action` and `observation` of an agent's dict: one dict per component, in vector order.
+pub(crate) fn layouts_to_py<'py>(
+    d: &Bound<'py, PyDict>,
+    action: &[ActionComponent],
+    observation: &[Component],
+) -> PyResult<()> {
+    let py = d.py();
+    let list = PyList::empty(py);
+    for c in action {
+        let e = PyDict::new(py);
+        e.set_item("name", &c.name)?;
+        e.set_item("unit", c.unit)?;
+        e.set_item("message", c.message)?;
+        list.append(e)?;
+    }
+    d.set_item("action", list)?;
+    let obs = PyList::empty(py);
+    for c in observation {
+        obs.append(component_to_py(py, c)?)?;
+    }
+    d.set_item("observation", obs)
+}
+
 fn agent_to_py<'py>(py: Python<'py>, a: &AgentSpec) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("name", a.name)?;
@@ -78,20 +101,7 @@ fn agent_to_py<'py>(py: Python<'py>, a: &AgentSpec) -> PyResult<Bound<'py, PyDic
     d.set_item("action_mode", a.action_mode.name())?;
     d.set_item("action_level", a.action_level.name())?;
     d.set_item("message_size", a.message_size)?;
-    let action = PyList::empty(py);
-    for c in &a.action {
-        let e = PyDict::new(py);
-        e.set_item("name", &c.name)?;
-        e.set_item("unit", c.unit)?;
-        e.set_item("message", c.message)?;
-        action.append(e)?;
-    }
-    d.set_item("action", action)?;
-    let obs = PyList::empty(py);
-    for c in &a.observation {
-        obs.append(component_to_py(py, c)?)?;
-    }
-    d.set_item("observation", obs)?;
+    layouts_to_py(&d, &a.action, &a.observation)?;
     d.set_item("info", a.info.clone())?;
     let reward = PyList::empty(py);
     for p in &a.reward {

@@ -379,7 +379,7 @@ def test_import_does_not_pull_in_torch():
 
 
 # The interface as the Rust core describes it: signatures and docstrings built from
-# _core.env_keywords and _core.observation_layout, obs_names, the reward terms in info, keyword
+# _core.env_keywords and _core.env_spec, obs_names, the reward terms in info, keyword
 # errors raised by Rust, and the package's layout.
 
 SECTIONS = [
@@ -439,7 +439,7 @@ def test_docstring_has_gymnasiums_sections_and_generated_tables(cls):
     assert not re.search(r"^\s*\{\w+\}\s*$", doc, re.MULTILINE), "an unfilled placeholder"
     # Observation Space: one row per component of each role, in order.
     for role in ("leader", "follower"):
-        layout = _core.observation_layout(role)
+        layout = _core.env_spec(role)["agents"][0]["observation"]
         head = f"### {role.capitalize()} ("
         block = doc[doc.index(head) :].split("\n\n")[0].splitlines()
         cells = [cells_of(line) for line in block[1:]]
@@ -468,7 +468,8 @@ def test_obs_names_follow_the_observation_layout(kind, env_id):
     vector = kind == "vector"
     space = target.single_observation_space if vector else target.observation_space
     role = envs.ROLES[env_id]
-    assert target.obs_names == tuple(c["name"] for c in _core.observation_layout(role))
+    layout = _core.env_spec(role)["agents"][0]["observation"]
+    assert target.obs_names == tuple(c["name"] for c in layout)
     assert len(target.obs_names) == space.shape[0] == (24 if role == "leader" else 15)
     env.close()
 

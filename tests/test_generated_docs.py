@@ -5,7 +5,6 @@ all, and a test fails where it would not."""
 
 from __future__ import annotations
 
-import ast
 import importlib.util
 from pathlib import Path
 
@@ -58,22 +57,26 @@ def test_a_changed_failure_limit_fails_the_scenarios_readme_check(monkeypatch):
     assert sync.main(["--check"]) == 1
 
 
-def env_config_docstrings() -> dict[str, str]:
-    tree = ast.parse((ROOT / "train" / "config.py").read_text())
-    cls = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "EnvConfig")
-    out = {}
-    for a, b in zip(cls.body, cls.body[1:], strict=False):
-        if isinstance(a, ast.AnnAssign) and isinstance(b, ast.Expr):
-            if isinstance(b.value, ast.Constant) and isinstance(b.value.value, str):
-                out[a.target.id] = " ".join(b.value.value.split())
-    return out
+@pytest.mark.parametrize("kind", ["single", "team"])
+def test_the_training_configs_env_tables_are_the_cores_keywords(kind):
+    """Each trainer's ``[env]`` is generated from the core's keyword table: every keyword but
+    the ``reward_*`` ones (``[reward]``'s) is a field with the core's meaning and unit, and no
+    other field but the trainer's own."""
+    import dataclasses
 
+    from tandemlift.train.config import EnvConfig, RewardConfig
+    from tandemlift.train.team_config import TeamEnvConfig
 
-KEYWORD_FIELDS = sorted(set(env_config_docstrings()) - {"id", "n_envs"})
-
-
-@pytest.mark.parametrize("name", KEYWORD_FIELDS)
-def test_the_training_configs_keywords_say_what_the_core_says(name):
-    core = {k["name"]: " ".join(k["doc"].split()) for k in _core.env_keywords()}
-    assert name in core, f"[env] {name} is not an env keyword"
-    assert env_config_docstrings()[name] == core[name]
+    table, own = {"single": (EnvConfig, {"id", "n_envs"}), "team": (TeamEnvConfig, {"n_envs"})}[
+        kind
+    ]
+    core = {k["name"]: k for k in _core.env_keywords(kind)}
+    fields = {f.name: f for f in dataclasses.fields(table)}
+    assert set(fields) - own == {n for n in core if not n.startswith("reward_")}
+    for name, f in fields.items():
+        if name in own:
+            continue
+        assert f.metadata["doc"] == core[name]["doc"], name
+        assert f.metadata["unit"] == core[name]["unit"], name
+    rewards = {f.name for f in dataclasses.fields(RewardConfig)}
+    assert {f"reward_{n}" for n in rewards} == {n for n in core if n.startswith("reward_")}

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
-from tandemlift import TandemLiftError, _core
+from tandemlift import TandemLiftError
 from tandemlift import policy_files as pf
 from tandemlift.envs import TeamParallelEnv, TeamVectorEnv
 
@@ -167,7 +167,7 @@ def test_pettingzoo_api_with_a_channel_and_the_state_without_messages(tmp_path):
     parallel_api_test(env, num_cycles=30)
     assert env.state_space.shape == (39,)
     assert env.observation_space("leader").shape == (LEADER + 4,)
-    names = [c["name"] for c in _core.observation_layout("leader", "payload_force", 3)]
+    names = [c["name"] for c in env.agent_specs["leader"]["observation"]]
     assert names[LEADER:] == ["message_0", "message_1", "message_2", "message_age"]
 
 

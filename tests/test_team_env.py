@@ -44,7 +44,7 @@ def test_spaces_are_the_single_agent_envs():
 
 def test_signature_spells_out_the_team_keywords_with_the_rust_defaults():
     params = inspect.signature(TeamVectorEnv.__init__).parameters
-    team = {k["name"]: k["default"] for k in _core.team_env_keywords()}
+    team = {k["name"]: k["default"] for k in _core.env_keywords("team")}
     assert {"leader_action_mode", "follower_action_mode"} <= set(team)
     assert not {"action_mode", "privileged", "role"} & set(team)
     for name, default in team.items():
@@ -82,7 +82,7 @@ def test_a_learned_agent_with_a_baseline_partner_is_its_single_agent_env(learned
 def test_both_agents_default_to_residual_where_zero_actions_fly_the_baseline():
     # What a newcomer trains first: zero (or small random) actions are the baseline's own
     # forces, so the default team flies; the single-agent envs keep `replace`.
-    team = {k["name"]: k["default"] for k in _core.team_env_keywords()}
+    team = {k["name"]: k["default"] for k in _core.env_keywords("team")}
     assert team["leader_action_mode"] == team["follower_action_mode"] == "residual"
     assert {k["name"]: k["default"] for k in _core.env_keywords()}["action_mode"] == "replace"
     zero, base = TeamParallelEnv(**SHORT), TeamParallelEnv(**SHORT)

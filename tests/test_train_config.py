@@ -66,7 +66,7 @@ def test_configs_exist():
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.parent.name for p in SHIPPED])
 def test_config_recorded_by_shipped_policies_parses(path):
     config = json.loads(path.read_text())["config"]
-    cfg = config_class(config).from_dict(config)
+    cfg = config_class(config).from_record(config)
     assert cfg.env.id == config["env"]["id"]
 
 
@@ -210,9 +210,10 @@ def test_reward_table_is_off_by_default_and_checked():
     assert on.reward.yaw_rate_weight == 2.0 and on.reward.any_term()
     assert C.TrainConfig.from_dict(on.to_dict()) == on
     for key, value, match in [
-        ("yaw_rate_width", 0.0, r"\[reward\] yaw_rate_width: must be positive"),
-        ("eta2_width", -0.1, r"\[reward\] eta2_width: must be positive"),
-        ("yaw_rate_weight", float("nan"), r"\[reward\] yaw_rate_weight: must be finite"),
+        # The ranges are the core's keyword domains, in their units.
+        ("yaw_rate_width", 0.0, r"\[reward\] yaw_rate_width: must be in \[1e-06, 1000\] rad/s"),
+        ("eta2_width", -0.1, r"\[reward\] eta2_width: must be in \[1e-06, 1000\] rad/s"),
+        ("yaw_rate_weight", float("nan"), r"\[reward\] yaw_rate_weight: must be in"),
         ("yaw_rate_weight", "1", r"\[reward\] yaw_rate_weight: expected a number"),
         ("yaw_rate", 1.0, r"unknown key 'yaw_rate' in \[reward\]"),
     ]:
@@ -222,10 +223,10 @@ def test_reward_table_is_off_by_default_and_checked():
 
 def test_reward_terms_add_the_yaw_rate_term_from_the_ground_truth_state():
     """train_ppo's env with a yaw-rate term: the env's observations, and its rewards plus
-    ``weight * exp(-(w - w_r)^2 / width^2)`` from the native state after the step (before it
-    for a sub-env whose episode ended and was reset in that step)."""
+    ``weight * exp(-(w - w_r)^2 / width^2)``, computed by the core at the step's end from the
+    ground truth (the native state after the step, for a sub-env whose episode goes on) and
+    reported in ``info["reward_yaw_rate"]``; the trainer adds nothing itself."""
     np = pytest.importorskip("numpy")
-    core = pytest.importorskip("tandemlift._core")
     pytest.importorskip("stable_baselines3")
     from tandemlift.envs._batch import native_batch
     from tandemlift.train import ppo as train_ppo
@@ -238,29 +239,41 @@ def test_reward_terms_add_the_yaw_rate_term_from_the_ground_truth_state():
     shaped = train_ppo.make_env(C.TrainConfig.from_dict(doc))
     del doc["reward"]
     plain = train_ppo.make_env(C.TrainConfig.from_dict(doc))
-    assert isinstance(shaped.venv, train_ppo.RewardTermsVecEnv)
-    assert not isinstance(plain.venv, train_ppo.RewardTermsVecEnv)
-    names = [c["name"] for c in core.observation_layout("leader")]
+    batch = native_batch(shaped.venv)
+    keywords = batch.core.spec()["keywords"]  # the values the batch was made with
+    assert {k["name"]: k["default"] for k in keywords}["reward_yaw_rate_weight"] == 2.0
+    names = [c["name"] for c in leader_state_layout()]
     w, w_r = names.index("w_hat"), names.index("w_r")
-    batch = native_batch(shaped.venv.venv)
     state = np.zeros((2, batch.core.state_dim), np.float32)
     np.testing.assert_array_equal(shaped.reset(), plain.reset())
-    batch.core.states(state)
-    before, ended, bonuses = state.copy(), 0, []
+    ended, bonuses = 0, []
     for _ in range(15):
         action = np.zeros((2, 2), np.float32)
-        obs_s, rew_s, done_s, _ = shaped.step(action)
-        obs_p, rew_p, done_p, _ = plain.step(action)
+        obs_s, rew_s, done_s, info_s = shaped.step(action)
+        obs_p, rew_p, done_p, info_p = plain.step(action)
         np.testing.assert_array_equal(obs_s, obs_p)
         np.testing.assert_array_equal(done_s, done_p)
-        batch.core.states(state)
-        at = np.where(done_s[:, None], before, state).astype(np.float64)
-        bonus = 2.0 * np.exp(-((at[:, w] - at[:, w_r]) ** 2) / 0.05**2)
+        bonus = batch.info[:, batch.shaping["reward_yaw_rate"]].copy()
+        assert not native_batch(plain.venv).shaping
         np.testing.assert_allclose(rew_s - rew_p, bonus, rtol=1e-5, atol=1e-5)
-        before, ended = state.copy(), ended + int(done_s.sum())
+        batch.core.states(state)
+        on = ~np.asarray(done_s, bool)
+        at = state.astype(np.float64)
+        formula = 2.0 * np.exp(-((at[:, w] - at[:, w_r]) ** 2) / 0.05**2)
+        # The state holds the reference the leader's stack sampled at its last outer update, the
+        # term the one at the step's end (a period later): 6e-4 apart at this width.
+        np.testing.assert_allclose(bonus[on], formula[on], atol=1e-2)
+        ended += int(done_s.sum())
         bonuses.extend(bonus)
     assert ended >= 2, "no episode ended: the reset branch went untested"
     assert max(bonuses) > 1.0 and min(bonuses) < 1.0, "the term never varied"
+
+
+def leader_state_layout():
+    """The leader's layout, the first part of a global state row (the core's spec)."""
+    from tandemlift import _core
+
+    return _core.env_spec("leader")["agents"][0]["observation"]
 
 
 def test_ppo_table_maps_onto_sb3_with_sb3s_defaults():

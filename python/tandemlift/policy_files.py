@@ -48,6 +48,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from tandemlift import _core
 from tandemlift.policy_forward import deterministic_predict
 from tandemlift.roles import ROLE_OF_ENV_ID
 
@@ -62,8 +63,11 @@ _CARRIED = (
     "message_size",
 )
 # A team actor's learned channel (``config.env.message_size``, the team env's keyword): the
-# numbers it sends after its own action, and it reads the other's last message and its age.
-_MAX_MESSAGE_SIZE = 16
+# numbers it sends after its own action, and it reads the other's last message and its age; its
+# range is the core's.
+_MAX_MESSAGE_SIZE = int(
+    next(k for k in _core.env_keywords("team") if k["name"] == "message_size")["max"]
+)
 
 
 @dataclass
@@ -296,8 +300,12 @@ def _spaces(env_id: str, kwargs: dict[str, Any], file: Path) -> tuple[gym.spaces
     if not (isinstance(obs_space, gym.spaces.Box) and len(obs_space.shape) == 1):
         raise _fail(file, f"unsupported observation space {obs_space}")  # pragma: no cover
     if k:
+        # The team agent's layouts with its channel, as the core declares them.
+        layouts = _core.agent_layouts(
+            ROLE_OF_ENV_ID[env_id], kwargs.get("action_level", "payload_force"), k
+        )
         limit = float(obs_space.high[0])
-        n_obs, n_act = obs_space.shape[0] + k + 1, act_space.shape[0] + k
+        n_obs, n_act = len(layouts["observation"]), len(layouts["action"])
         obs_space = gym.spaces.Box(-limit, limit, (n_obs,), np.float32)
         act_space = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
     return obs_space, act_space

@@ -118,6 +118,18 @@ class NativeHandle:
         """The underlying ``_core.NativeVecEnv``."""
         return self._open("core").core
 
+    @property
+    def agent_specs(self) -> dict[str, dict[str, Any]]:
+        """What the Rust core declares about each learned agent, by name in row order
+        (``NativeVecEnv.spec()``): its ``role``, ``action_mode``, ``action_level`` and
+        ``message_size``; its ``action`` and ``observation`` layouts (a dict per component:
+        name, unit, ...; its messages and their age included), its ``info`` columns and the
+        ``reward`` terms its reward sums (``key``, ``coefficient``)."""
+        b = self._open("agent_specs")
+        if isinstance(b, NativeHandle):
+            return b.agent_specs
+        return {a["name"]: a for a in b.spec["agents"]}
+
 
 class Batch:
     """The Rust batch with its preallocated result arrays; ``role="team"`` makes a batch of
@@ -149,9 +161,12 @@ class Batch:
         d_a = self.core.action_dim
         #: The shape ``step`` takes: (d,) for the single env, (N, d) for a batch.
         self.action_shape: tuple[int, ...] = (d_a,) if single else (n, d_a)
+        #: What the core declares about this batch's agents (``NativeVecEnv.spec()``): read
+        #: once, the one source of every agent's layouts here.
+        self.spec: dict[str, Any] = self.core.spec()
         #: Each agent's action level; below ``payload_force`` the info also holds the actions'
         #: physical ranges (``action_low``, ``action_high``), read at the first reset.
-        self.levels: tuple[str, ...] = tuple(self.core.action_levels)
+        self.levels: tuple[str, ...] = tuple(a["action_level"] for a in self.spec["agents"])
         self.below_force = any(level != "payload_force" for level in self.levels)
         self.action_low: np.ndarray | None = None
         self.action_high: np.ndarray | None = None
@@ -159,13 +174,17 @@ class Batch:
         self.rewards = np.zeros((n, 2) if team else n, np.float64)
         self.terminated = np.zeros(n, np.bool_)
         self.truncated = np.zeros(n, np.bool_)
-        keys = list(self.core.row_info_keys)
+        keys = list(self.spec["info"])
         self.info = np.zeros((n, len(keys)), np.float64)
         # The baseline action's columns follow the scalars, as long as the row's actions; below
-        # payload_force the stack's own commands (physical units) follow them.
-        n_act = sum(1 for k in keys if k.startswith("baseline_action"))
+        # payload_force the stack's own commands (physical units) follow them, then the shaping
+        # reward terms that are on.
+        n_act = sum(len(a["action"]) for a in self.spec["agents"])
+        n_own = sum(len(a["info"]) for a in self.spec["agents"])
         self.action_cols = slice(len(SCALAR_INFO), len(SCALAR_INFO) + n_act)
-        self.command_cols = slice(len(SCALAR_INFO) + n_act, len(keys))
+        self.command_cols = slice(len(SCALAR_INFO) + n_act, len(SCALAR_INFO) + n_own)
+        #: The shaping reward terms' columns (``reward_yaw_rate``, ``reward_eta2``; those on).
+        self.shaping = {k: i for i, k in enumerate(keys) if i >= len(SCALAR_INFO) + n_own}
         self.same_step = autoreset == "same_step"
         self.final_obs = np.zeros((n, d), np.float32) if self.same_step else None
         self.autoreset = np.zeros(n, np.bool_) if self.same_step else None
@@ -232,6 +251,8 @@ class Batch:
             out["baseline_command"] = row[self.command_cols].copy()
             out["action_low"] = self.action_low.copy()
             out["action_high"] = self.action_high.copy()
+        for key, col in self.shaping.items():
+            out[key] = float(row[col])
         return out
 
     def info_columns(self) -> dict[str, np.ndarray]:
@@ -247,6 +268,8 @@ class Batch:
             out["baseline_command"] = self.info[:, self.command_cols].copy()
             out["action_low"] = np.tile(self.action_low, (self.n, 1))
             out["action_high"] = np.tile(self.action_high, (self.n, 1))
+        for key, col in self.shaping.items():
+            out[key] = self.info[:, col].copy()
         return out
 
 

@@ -3,8 +3,9 @@
 Each class's docstring holds its Description and placeholder lines (``{action_space}``, ...) in
 the order of Gymnasium's sections (see ``gymnasium/envs/mujoco/hopper_v5.py``); :func:`document`
 fills them at import. The shared prose is written once, here; the Observation Space tables and
-the Arguments table are generated from ``_core.observation_layout`` and ``_core.env_keywords``
-(and the class's signature, for the types), so they cannot drift from the Rust core.
+the Arguments table are generated from the core's spec (``_core.env_spec``) and keyword table
+(``_core.env_keywords``: defaults, types, units, ranges), so they cannot drift from the Rust
+core.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def observation_table(role: str) -> str:
     """Num / Name / Meaning / Unit / Scale / Frame of every component of ``role``'s vector."""
     rows = [
         (str(i), f"`{c['name']}`", c["meaning"], c["unit"], c["scale"], c["frame"])
-        for i, c in enumerate(_keywords.observation_layout(role))
+        for i, c in enumerate(_keywords.default_spec(role)["agents"][0]["observation"])
     ]
     return table(["Num", "Name", "Meaning", "Unit", "Scale", "Frame"], rows)
 
@@ -47,10 +48,11 @@ def observation_table(role: str) -> str:
 def flight_table() -> str:
     """Num / Name / Meaning / Unit / Scale / Frame of the flight components below the payload
     force, numbered from 0 after the role's own."""
-    base = len(_keywords.observation_layout("follower"))
+    base = len(_keywords.default_spec("follower")["agents"][0]["observation"])
+    below = _keywords.default_spec("follower", "ctbr")["agents"][0]["observation"]
     rows = [
         (f"+{i}", f"`{c['name']}`", c["meaning"], c["unit"], c["scale"], c["frame"])
-        for i, c in enumerate(_keywords.observation_layout("follower", "ctbr")[base:])
+        for i, c in enumerate(below[base:])
     ]
     return table(["Num", "Name", "Meaning", "Unit", "Scale", "Frame"], rows)
 
@@ -72,8 +74,9 @@ PYTHON_PARAMETERS = {
 
 
 def arguments_table(cls: type) -> str:
-    """Parameter / Type / Default / Description of ``cls.__init__``: its own parameters, then
-    every env keyword with the Rust core's default and description."""
+    """Parameter / Type / Default / Description / Values of ``cls.__init__``: its own
+    parameters, then every env keyword with the Rust core's default, description and values
+    (names, or a range in its unit)."""
     params = inspect.signature(cls.__init__).parameters
     rows = []
 
@@ -86,10 +89,18 @@ def arguments_table(cls: type) -> str:
     for name, p in params.items():
         if name in PYTHON_PARAMETERS:
             default = "required" if p.default is inspect.Parameter.empty else f"`{p.default!r}`"
-            rows.append((f"`{name}`", type_of(name), default, PYTHON_PARAMETERS[name]))
+            rows.append((f"`{name}`", type_of(name), default, PYTHON_PARAMETERS[name], "-"))
     for k in _keywords.KEYWORDS:
-        rows.append((f"`{k['name']}`", type_of(k["name"]), f"`{k['default']!r}`", k["doc"]))
-    return table(["Parameter", "Type", "Default", "Description"], rows)
+        rows.append(
+            (
+                f"`{k['name']}`",
+                type_of(k["name"]),
+                f"`{k['default']!r}`",
+                k["doc"],
+                _keywords.values_of(k),
+            )
+        )
+    return table(["Parameter", "Type", "Default", "Description", "Values"], rows)
 
 
 #: How each level below the payload force enters the stack, and why its period fits.
@@ -196,7 +207,10 @@ outside the box are clipped, not refused: in their own dtype, before the cast to
 
 
 def _observation_space() -> str:
-    dims = {r: len(_keywords.observation_layout(r)) for r in ("leader", "follower")}
+    dims = {
+        r: len(_keywords.default_spec(r)["agents"][0]["observation"])
+        for r in ("leader", "follower")
+    }
     return f"""\
 The observation space is a `Box(-L, L, ({dims["leader"]},), float32)` for the leader and
 `({dims["follower"]},)` for the follower (L is the core's `obs_limit`; entries are clipped into
@@ -216,7 +230,7 @@ An entry is the quantity in *Unit* divided by *Scale* (l1, l2: the leader's and 
 cable lengths). *Frame*: `B^` is UKF 2's payload frame (the leader's estimate), `A^` the
 follower's estimate of the payload axis (y = e3 x x), `world z` the world's vertical, `-` none.
 `privileged=True` keeps the layout with every estimate replaced by its ground truth. The *Name*
-column is the env's `obs_names`. Both tables come from `_core.observation_layout(role)`.
+column is the env's `obs_names`. Both tables come from the agent spec (`_core.env_spec(role)`).
 
 ### Leader (`TandemLift/Leader-v0`)
 {observation_table("leader")}

@@ -6,7 +6,6 @@ it, :func:`tandemlift.envs.make_sb3_vec_env` does, on its first call.
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import numpy as np
@@ -23,8 +22,6 @@ from tandemlift.envs._batch import (
     Renderer,
     check_render_mode,
 )
-
-_DEFAULTS = _keywords.DEFAULTS
 
 
 @_docs.document
@@ -75,34 +72,24 @@ class TandemLiftSB3VecEnv(FromArguments, NativeHandle, VecEnv):
     {version_history}
     """
 
+    @_keywords.with_keywords(
+        "single",
+        *_keywords.leading(
+            ("role", _keywords.REQUIRED),
+            ("n_envs", _keywords.REQUIRED),
+            ("seed", None),
+            ("render_mode", None),
+        ),
+    )
     def __init__(
         self,
         role: str,
         n_envs: int,
         seed: int | None = None,
         render_mode: str | None = None,
-        *,
-        scenario: str = _DEFAULTS["scenario"],
-        disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
-        scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
-        random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
-        action_mode: str = _DEFAULTS["action_mode"],
-        action_level: str = _DEFAULTS["action_level"],
-        action_repeat: int = _DEFAULTS["action_repeat"],
-        privileged: bool = _DEFAULTS["privileged"],
-        team_reward: bool = _DEFAULTS["team_reward"],
-        max_episode_seconds: float | None = _DEFAULTS["max_episode_seconds"],
-        record_trace: bool = _DEFAULTS["record_trace"],
-        leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
-        follower_bound: float = _DEFAULTS["follower_bound"],
-        residual_bound: float = _DEFAULTS["residual_bound"],
-        accel_bound: float = _DEFAULTS["accel_bound"],
-        rate_bound: float = _DEFAULTS["rate_bound"],
-        yaw_rate_bound: float = _DEFAULTS["yaw_rate_bound"],
-        level_residual_fraction: float = _DEFAULTS["level_residual_fraction"],
-        gains: str = _DEFAULTS["gains"],
+        **keywords: Any,
     ):
-        keywords = _keywords.collect(locals())
+        keywords = _keywords.collect(keywords)
         self._arguments = {
             "role": role,
             "n_envs": n_envs,
@@ -123,7 +110,7 @@ class TandemLiftSB3VecEnv(FromArguments, NativeHandle, VecEnv):
         self.role = role
         self.render_mode = render_mode
         obs_space = self._batch.observation_space()
-        self._obs_names = _keywords.obs_names(role, obs_space.shape[0], self._batch.levels[0])
+        self._obs_names = _keywords.observation_names(self._batch.spec["agents"][0])
         self._renderers = [Renderer() for _ in range(n)]
         super().__init__(n, obs_space, self._batch.action_space())
         self._actions: Any = None

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import gymnasium as gym
@@ -19,8 +18,6 @@ from tandemlift.envs._batch import (
     check_render_mode,
     check_render_view,
 )
-
-_DEFAULTS = _keywords.DEFAULTS
 
 
 @_docs.document
@@ -74,33 +71,18 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
+    @_keywords.with_keywords(
+        "single",
+        *_keywords.leading(("role", "leader"), ("render_mode", None), ("render_view", "top")),
+    )
     def __init__(
         self,
         role: str = "leader",
         render_mode: str | None = None,
         render_view: str = "top",
-        *,
-        scenario: str = _DEFAULTS["scenario"],
-        disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
-        scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
-        random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
-        action_mode: str = _DEFAULTS["action_mode"],
-        action_level: str = _DEFAULTS["action_level"],
-        action_repeat: int = _DEFAULTS["action_repeat"],
-        privileged: bool = _DEFAULTS["privileged"],
-        team_reward: bool = _DEFAULTS["team_reward"],
-        max_episode_seconds: float | None = _DEFAULTS["max_episode_seconds"],
-        record_trace: bool = _DEFAULTS["record_trace"],
-        leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
-        follower_bound: float = _DEFAULTS["follower_bound"],
-        residual_bound: float = _DEFAULTS["residual_bound"],
-        accel_bound: float = _DEFAULTS["accel_bound"],
-        rate_bound: float = _DEFAULTS["rate_bound"],
-        yaw_rate_bound: float = _DEFAULTS["yaw_rate_bound"],
-        level_residual_fraction: float = _DEFAULTS["level_residual_fraction"],
-        gains: str = _DEFAULTS["gains"],
+        **keywords: Any,
     ):
-        keywords = _keywords.collect(locals())
+        keywords = _keywords.collect(keywords)
         self._arguments = {"role": role, "render_mode": render_mode, **keywords}
         check_render_mode(render_mode)
         check_render_view(render_view)
@@ -110,14 +92,12 @@ class TandemLiftEnv(FromArguments, NativeHandle, gym.Env):
         self.observation_space = self._batch.observation_space()
         self.action_space = self._batch.action_space()
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
-        self._obs_names = _keywords.obs_names(
-            role, self.observation_space.shape[0], self._batch.levels[0]
-        )
+        self._obs_names = _keywords.observation_names(self._batch.spec["agents"][0])
         self._renderer = Renderer(render_view)
 
     @property
     def obs_names(self) -> tuple[str, ...]:
-        """The name of every observation component, in order (``_core.observation_layout``)."""
+        """The name of every observation component, in order (the agent spec's)."""
         return self._obs_names
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

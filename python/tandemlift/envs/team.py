@@ -30,14 +30,12 @@ defaults (``_core.team_env_keywords()``).
 
 from __future__ import annotations
 
-import inspect
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from tandemlift import _core
 from tandemlift._core import TandemLiftError
 from tandemlift._seeds import check_seed, seed_list
 from tandemlift.envs import _keywords
@@ -56,43 +54,34 @@ from tandemlift.envs._batch import (
 
 __all__ = ["AGENTS", "TeamParallelEnv", "TeamVectorEnv"]
 
-#: The agents, in the order of the native rows.
-AGENTS: tuple[str, str] = ("leader", "follower")
-#: Columns of the team info table: time, ground-truth errors, reward terms, then each agent's
-#: baseline action.
-TEAM_INFO_KEYS: tuple[str, ...] = tuple(_core.NativeVecEnv.team_info_keys())
+#: The team's spec at its defaults (``_core.env_spec("team")``): its agents and their layouts.
+_DEFAULT_SPEC = _keywords.default_spec("team")
+#: The agents, in the order of the native rows (the core's agent names).
+AGENTS: tuple[str, ...] = tuple(a["name"] for a in _DEFAULT_SPEC["agents"])
+#: Columns of the team info table at the defaults: time, ground-truth errors, reward terms, then
+#: each agent's baseline action.
+TEAM_INFO_KEYS: tuple[str, ...] = tuple(_DEFAULT_SPEC["info"])
 _SCALARS = [k for k in TEAM_INFO_KEYS if not k.startswith("baseline_action")]
 _N_SCALARS = len(_SCALARS)
-#: Each role's observation length at ``payload_force`` (the global state's layouts).
-_DIMS = {a: len(_keywords.observation_layout(a)) for a in AGENTS}
 _AUTORESET = ("next_step", "same_step", "disabled")
 
 
-def _with_team_keywords(*leading: inspect.Parameter):
-    """Gives an ``__init__(self, <leading>, **keywords)`` the signature that spells out every
-    team keyword with its Rust default, so that ``inspect.signature`` and ``help`` show them."""
-
-    def wrap(init):
-        params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD), *leading]
-        params += [
-            inspect.Parameter(k["name"], inspect.Parameter.KEYWORD_ONLY, default=k["default"])
-            for k in _keywords.TEAM_KEYWORDS
-        ]
-        init.__signature__ = inspect.Signature(params)
-        return init
-
-    return wrap
-
-
 def _keyword_table() -> str:
-    return "\n".join(
-        f"    {k['name']} (default {k['default']!r}): {k['doc']}" for k in _keywords.TEAM_KEYWORDS
-    )
+    return "\n".join(f"    {_keywords.describe(k)}" for k in _keywords.TEAM_KEYWORDS)
+
+
+def _offsets(lengths: dict[str, int]) -> dict[str, slice]:
+    """Each agent's slice of a row laid out agent after agent with these lengths."""
+    out, at = {}, 0
+    for name, n in lengths.items():
+        out[name] = slice(at, at + n)
+        at += n
+    return out
 
 
 class _TeamBatch(Batch):
     """The native team batch: a :class:`Batch` of role ``"team"`` with the actions, state and
-    infos split by agent."""
+    infos split by agent, every agent's layout read from the batch's spec."""
 
     def __init__(
         self, num_envs: Any, autoreset: str, keywords: dict[str, Any], worlds: str = "shared"
@@ -101,23 +90,25 @@ class _TeamBatch(Batch):
         super().__init__(num_envs, "team", autoreset, keywords, single=False, worlds=worlds)
         self.state = np.zeros((self.n, self.core.state_dim), np.float32)
         self.actions = np.zeros((self.n, self.core.action_dim), np.float32)
-        level = dict(zip(AGENTS, self.levels, strict=True))
-        #: Numbers of each agent's learned message channel (0: none).
-        self.message_size: int = self.core.message_size
-        #: Each agent's observation length at its action level, with its channel's components.
-        self.obs_dims = {
-            a: len(_keywords.observation_layout(a, level[a], self.message_size)) for a in AGENTS
-        }
-        keys = self.core.row_info_keys
-        #: Each agent's action length (its baseline action's columns in the info table).
-        self.act_dims = {
-            a: sum(1 for k in keys if k.startswith(f"baseline_action_{a}_")) for a in AGENTS
+        agents = self.spec["agents"]
+        #: The agents, in row order.
+        self.names: tuple[str, ...] = tuple(a["name"] for a in agents)
+        #: Each agent's observation length (its level's layout, its channel's components).
+        self.obs_dims = {a["name"]: len(a["observation"]) for a in agents}
+        #: Each agent's action length (its level's components, then its message's).
+        self.act_dims = {a["name"]: len(a["action"]) for a in agents}
+        self._obs_at = _offsets(self.obs_dims)
+        self._act_at = _offsets(self.act_dims)
+        keys = self.spec["info"]
+        #: Below ``payload_force``: each such agent's columns of its stack's own command.
+        self._command_cols = {
+            a["name"]: [keys.index(k) for k in a["info"] if k.startswith("baseline_command_")]
+            for a in agents
         }
 
     def split(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         """Each agent's columns of a (N, obs_dim) array, as copies."""
-        d = self.obs_dims["leader"]
-        return {"leader": rows[:, :d].copy(), "follower": rows[:, d:].copy()}
+        return {a: rows[:, at].copy() for a, at in self._obs_at.items()}
 
     def shape(self, agent: str, parallel: bool) -> tuple[int, ...]:
         """The shape of ``agent``'s actions: (d,) in the parallel env, else (N, d)."""
@@ -130,13 +121,13 @@ class _TeamBatch(Batch):
         baseline controller."""
         if not isinstance(actions, dict):
             raise TypeError(f"actions must be a dict keyed by agent, got {type(actions).__name__}")
-        unknown = [k for k in actions if k not in AGENTS]
+        unknown = [k for k in actions if k not in self.names]
         if unknown:
-            raise ValueError(f"actions: unknown agent(s) {unknown!r} (agents: {list(AGENTS)})")
+            raise ValueError(f"actions: unknown agent(s) {unknown!r} (agents: {list(self.names)})")
         baseline = dict(baseline or {})
         flags = []
         at = 0
-        for agent in AGENTS:
+        for agent in self.names:
             d = self.act_dims[agent]
             at += d
             if baseline.get(agent, False) or isinstance(actions.get(agent), BaselineAction):
@@ -165,37 +156,29 @@ class _TeamBatch(Batch):
     def baseline_actions(self) -> dict[str, np.ndarray]:
         """Each agent's baseline action (N, d) float32, as the info reports it."""
         b = self.info[:, self.action_cols].astype(np.float32)
-        d = self.act_dims["leader"]
-        return {"leader": b[:, :d].copy(), "follower": b[:, d:].copy()}
+        return {a: b[:, at].copy() for a, at in self._act_at.items()}
 
     def baseline_commands(self) -> dict[str, np.ndarray]:
         """Below ``payload_force``: each such agent's stack's own command at its level, (N, d)
         in physical units."""
-        keys = self.core.row_info_keys
-        out = {}
-        for a in AGENTS:
-            cols = [i for i, k in enumerate(keys) if k.startswith(f"baseline_command_{a}_")]
-            if cols:
-                out[a] = self.info[:, cols].copy()
-        return out
+        return {a: self.info[:, cols].copy() for a, cols in self._command_cols.items() if cols}
 
     def ranges(self) -> dict[str, dict[str, np.ndarray]]:
         """Below ``payload_force``: each agent's ``action_low`` and ``action_high`` (what -1 and
         1 of each component stand for, physical units); empty at ``payload_force``."""
         if self.action_low is None or self.action_high is None:
             return {}
-        d = self.act_dims["leader"]
         return {
-            "action_low": {"leader": self.action_low[:d], "follower": self.action_low[d:]},
-            "action_high": {"leader": self.action_high[:d], "follower": self.action_high[d:]},
+            "action_low": {a: self.action_low[at] for a, at in self._act_at.items()},
+            "action_high": {a: self.action_high[at] for a, at in self._act_at.items()},
         }
 
 
 def _spaces(b: _TeamBatch) -> tuple[dict[str, spaces.Box], dict[str, spaces.Box], spaces.Box]:
     limit = b.core.obs_limit
-    obs = {a: spaces.Box(-limit, limit, (b.obs_dims[a],), np.float32) for a in AGENTS}
-    act = {a: spaces.Box(-1.0, 1.0, (b.act_dims[a],), np.float32) for a in AGENTS}
-    state = spaces.Box(-limit, limit, (sum(_DIMS.values()),), np.float32)
+    obs = {a: spaces.Box(-limit, limit, (b.obs_dims[a],), np.float32) for a in b.names}
+    act = {a: spaces.Box(-1.0, 1.0, (b.act_dims[a],), np.float32) for a in b.names}
+    state = spaces.Box(-limit, limit, (b.core.state_dim,), np.float32)
     return obs, act, state
 
 
@@ -239,14 +222,11 @@ class TeamVectorEnv(FromArguments, NativeHandle):
     {keywords}
     """
 
-    possible_agents: tuple[str, str] = AGENTS
+    possible_agents: tuple[str, ...] = AGENTS
 
-    @_with_team_keywords(
-        inspect.Parameter("num_envs", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=1),
-        inspect.Parameter(
-            "autoreset_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default="next_step"
-        ),
-        inspect.Parameter("worlds", inspect.Parameter.POSITIONAL_OR_KEYWORD, default="shared"),
+    @_keywords.with_keywords(
+        "team",
+        *_keywords.leading(("num_envs", 1), ("autoreset_mode", "next_step"), ("worlds", "shared")),
     )
     def __init__(
         self,
@@ -265,7 +245,8 @@ class TeamVectorEnv(FromArguments, NativeHandle):
             raise ValueError(f"autoreset_mode={autoreset_mode!r}: expected one of {_AUTORESET}")
         self._batch: _TeamBatch | None = _TeamBatch(num_envs, autoreset_mode, keywords, worlds)
         self.num_envs = self._batch.n
-        self.agents = list(AGENTS)
+        self.possible_agents = self._batch.names
+        self.agents = list(self._batch.names)
         self.observation_spaces, self.action_spaces, self.state_space = _spaces(self._batch)
         self._started = np.zeros(self.num_envs, np.bool_)
 
@@ -274,8 +255,16 @@ class TeamVectorEnv(FromArguments, NativeHandle):
         """Simulated seconds per step."""
         return self._open("step_seconds").core.step_seconds
 
+    @property
+    def shaping_keys(self) -> tuple[str, ...]:
+        """The ``info`` keys of the shaping reward terms that are on (``reward_yaw_rate``,
+        ``reward_eta2``: what the core added to every agent's reward)."""
+        return tuple(self._open("shaping_keys").shaping)
+
     def _infos(self, b: _TeamBatch) -> dict[str, Any]:
         infos: dict[str, Any] = b.scalar_infos()
+        for key, col in b.shaping.items():
+            infos[key] = b.info[:, col].copy()
         infos["baseline_action"] = b.baseline_actions()
         for k, per_agent in b.ranges().items():
             infos[k] = {a: np.tile(v, (b.n, 1)) for a, v in per_agent.items()}
@@ -314,7 +303,7 @@ class TeamVectorEnv(FromArguments, NativeHandle):
             never = np.flatnonzero(~self._started).tolist()
             raise TandemLiftError(f"step() before reset(): sub-env(s) {never} never reset")
         b.step_agents(actions, parallel, baseline)
-        rewards = {a: b.rewards[:, j].copy() for j, a in enumerate(AGENTS)}
+        rewards = {a: b.rewards[:, j].copy() for j, a in enumerate(b.names)}
         return b.split(b.obs), rewards, b.terminated.copy(), b.truncated.copy(), self._infos(b)
 
     @property
@@ -375,15 +364,13 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
 
     metadata = {"name": "tandemlift_team_v0", "render_modes": ["rgb_array"], "render_fps": 20}
 
-    @_with_team_keywords(
-        inspect.Parameter("render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None)
-    )
+    @_keywords.with_keywords("team", *_keywords.leading(("render_mode", None)))
     def __init__(self, render_mode: str | None = None, **keywords: Any):
         self._arguments = {"render_mode": render_mode, **keywords}
         check_render_mode(render_mode)
         self._batch: TeamVectorEnv | None = TeamVectorEnv(1, "disabled", **keywords)
         self.render_mode = render_mode
-        self.possible_agents = list(AGENTS)
+        self.possible_agents = list(self._batch.possible_agents)
         self.agents: list[str] = []
         self.observation_spaces = self._batch.observation_spaces
         self.action_spaces = self._batch.action_spaces
@@ -399,8 +386,13 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
 
     def _agent_infos(self, infos: dict[str, Any]) -> dict[str, dict[str, Any]]:
         shared: dict[str, Any] = {k: float(infos[k][0]) for k in _SCALARS}
+        for k in self._open("infos").shaping_keys:
+            shared[k] = float(infos[k][0])
         shared[END_REASON] = int(infos[END_REASON][0])
-        out = {a: {**shared, "baseline_action": infos["baseline_action"][a][0]} for a in AGENTS}
+        out = {
+            a: {**shared, "baseline_action": infos["baseline_action"][a][0]}
+            for a in self.possible_agents
+        }
         for k in ("action_low", "action_high", "baseline_command"):
             for a, v in infos.get(k, {}).items():
                 out[a][k] = v[0]
@@ -415,7 +407,7 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
         if seed is not None:
             check_seed(seed)
         obs, infos = vec.reset(seed=seed)
-        self.agents = list(AGENTS)
+        self.agents = list(self.possible_agents)
         if self.render_mode is not None:
             self._renderer.restart(vec.core, 0)
         return {a: o[0] for a, o in obs.items()}, self._agent_infos(infos)
@@ -433,8 +425,8 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
         return (
             {a: o[0] for a, o in obs.items()},
             {a: float(r[0]) for a, r in rewards.items()},
-            {a: bool(term[0]) for a in AGENTS},
-            {a: bool(trunc[0]) for a in AGENTS},
+            {a: bool(term[0]) for a in self.possible_agents},
+            {a: bool(trunc[0]) for a in self.possible_agents},
             self._agent_infos(infos),
         )
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import gymnasium as gym
@@ -14,7 +13,6 @@ from tandemlift._core import TandemLiftError
 from tandemlift._seeds import seed_list
 from tandemlift.envs import _docs, _keywords
 from tandemlift.envs._batch import (
-    SCALAR_INFO,
     Batch,
     FromArguments,
     NativeHandle,
@@ -23,19 +21,6 @@ from tandemlift.envs._batch import (
     check_render_mode,
     check_render_view,
 )
-
-_DEFAULTS = _keywords.DEFAULTS
-# Gymnasium's mask key ("_k") of every key k of the infos.
-_MASK = {
-    k: "_" + k
-    for k in (
-        *SCALAR_INFO,
-        "baseline_action",
-        "baseline_command",
-        "action_low",
-        "action_high",
-    )
-}
 
 
 @_docs.document
@@ -104,6 +89,16 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
 
+    @_keywords.with_keywords(
+        "single",
+        *_keywords.leading(
+            ("num_envs", 1),
+            ("role", "leader"),
+            ("render_mode", None),
+            ("render_view", "top"),
+            ("worlds", "shared"),
+        ),
+    )
     def __init__(
         self,
         num_envs: int = 1,
@@ -111,28 +106,9 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         render_mode: str | None = None,
         render_view: str = "top",
         worlds: str = "shared",
-        *,
-        scenario: str = _DEFAULTS["scenario"],
-        disturbance: str | os.PathLike[str] | None = _DEFAULTS["disturbance"],
-        scenario_file: str | os.PathLike[str] | None = _DEFAULTS["scenario_file"],
-        random_ranges: str | os.PathLike[str] | None = _DEFAULTS["random_ranges"],
-        action_mode: str = _DEFAULTS["action_mode"],
-        action_level: str = _DEFAULTS["action_level"],
-        action_repeat: int = _DEFAULTS["action_repeat"],
-        privileged: bool = _DEFAULTS["privileged"],
-        team_reward: bool = _DEFAULTS["team_reward"],
-        max_episode_seconds: float | None = _DEFAULTS["max_episode_seconds"],
-        record_trace: bool = _DEFAULTS["record_trace"],
-        leader_bounds: tuple[float, float, float, float] = _DEFAULTS["leader_bounds"],
-        follower_bound: float = _DEFAULTS["follower_bound"],
-        residual_bound: float = _DEFAULTS["residual_bound"],
-        accel_bound: float = _DEFAULTS["accel_bound"],
-        rate_bound: float = _DEFAULTS["rate_bound"],
-        yaw_rate_bound: float = _DEFAULTS["yaw_rate_bound"],
-        level_residual_fraction: float = _DEFAULTS["level_residual_fraction"],
-        gains: str = _DEFAULTS["gains"],
+        **keywords: Any,
     ):
-        keywords = _keywords.collect(locals())
+        keywords = _keywords.collect(keywords)
         self._arguments = {
             "num_envs": num_envs,
             "role": role,
@@ -154,9 +130,7 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self.metadata = {**self.metadata, "render_fps": self._batch.render_fps()}
-        self._obs_names = _keywords.obs_names(
-            role, self.single_observation_space.shape[0], self._batch.levels[0]
-        )
+        self._obs_names = _keywords.observation_names(self._batch.spec["agents"][0])
         self._all = np.ones(n, np.bool_)
         self._renderers = [Renderer(render_view) for _ in range(n)]
         self._needs_restart = np.zeros(n, np.bool_)
@@ -173,7 +147,8 @@ class TandemLiftVectorEnv(FromArguments, NativeHandle, VectorEnv):
         infos: dict[str, Any] = {}
         for k, v in b.info_columns().items():
             infos[k] = v
-            infos[_MASK[k]] = self._all
+            # Gymnasium's mask key: every sub-env has every key.
+            infos["_" + k] = self._all
         return infos
 
     @property

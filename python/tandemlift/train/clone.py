@@ -84,7 +84,7 @@ def make_collection_env(cfg: CloneConfig) -> gym.vector.VectorEnv:
         cfg.env.id,
         num_envs=cfg.env.n_envs,
         vectorization_mode="vector_entry_point",
-        **cfg.env.env_kwargs(),
+        **cfg.env_kwargs(),
     )
 
 

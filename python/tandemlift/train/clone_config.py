@@ -15,7 +15,7 @@ Imports neither SB3 nor torch: a config is checked before any training library l
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from tandemlift.train.config import EnvConfig, LogConfig, RewardConfig
 from tandemlift.train.hyperparameters import PPOConfig
@@ -92,3 +92,7 @@ class CloneConfig(Document):
         "log": LogConfig,
         "reward": RewardConfig,
     }
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """Every keyword of the env: ``[env]``'s and ``[reward]``'s."""
+        return {**self.env.env_kwargs(), **self.reward.env_kwargs()}

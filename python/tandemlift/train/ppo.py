@@ -32,11 +32,10 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
-from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 
 from tandemlift import policy_files
 from tandemlift.envs import make_sb3_vec_env
-from tandemlift.envs._batch import native_batch
 from tandemlift.roles import ROLE_OF_ENV_ID
 from tandemlift.train.arguments import (
     apply_overrides,
@@ -45,9 +44,8 @@ from tandemlift.train.arguments import (
     run_parser,
     tensorboard_dir,
 )
-from tandemlift.train.config import RewardConfig, TrainConfig
+from tandemlift.train.config import TrainConfig
 from tandemlift.train.hyperparameters import sb3_arguments
-from tandemlift.train.reward_terms import RewardTerms
 from tandemlift.train.run_record import RunRecord, command_line, save_curve_png
 
 #: The module a run is started as (``python -m``), recorded in its command.
@@ -88,43 +86,11 @@ def effective_config(args: argparse.Namespace) -> TrainConfig:
     return apply_overrides(TrainConfig.from_toml(args.config), args)
 
 
-class RewardTermsVecEnv(VecEnvWrapper):
-    """Adds the ``[reward]`` terms (:mod:`tandemlift.train.reward_terms`) to ``venv``'s rewards,
-    from the ground-truth state of the native batch of ``source`` (the TandemLift vec env under
-    ``venv``). The state is read after each step; a sub-env whose episode ended in that step
-    has already been reset, so its terms come from its state before the step (one agent step
-    earlier). The observations stay the env's own: the policy never sees the state."""
-
-    def __init__(self, venv: VecEnv, source: VecEnv, cfg: RewardConfig) -> None:
-        super().__init__(venv)
-        self._core = native_batch(source).core
-        self._terms = RewardTerms(cfg)
-        self._state = np.zeros((self.num_envs, self._core.state_dim), np.float32)
-        self._before = self._state.copy()
-
-    def reset(self) -> np.ndarray:
-        obs = self.venv.reset()
-        self._core.states(self._state)
-        return obs
-
-    def step_wait(self):
-        obs, rewards, dones, infos = self.venv.step_wait()
-        self._before[:] = self._state
-        self._core.states(self._state)
-        state = np.where(np.asarray(dones, bool)[:, None], self._before, self._state)
-        shaped = self._terms.add(np.asarray(rewards, np.float64), state)
-        return obs, shaped.astype(np.float32), dones, infos
-
-
 def make_env(cfg: TrainConfig) -> VecNormalize:
-    """The training env: the native batch, episode statistics of the env's own reward
-    (``VecMonitor``), the ``[reward]`` terms when any is on, and ``VecNormalize``."""
-    raw = make_sb3_vec_env(
-        cfg.env.id, n_envs=cfg.env.n_envs, seed=cfg.ppo.seed, **cfg.env.env_kwargs()
-    )
+    """The training env: the native batch (the core adds the ``[reward]`` terms to its reward,
+    as env keywords), episode statistics of that reward (``VecMonitor``) and ``VecNormalize``."""
+    raw = make_sb3_vec_env(cfg.env.id, n_envs=cfg.env.n_envs, seed=cfg.ppo.seed, **cfg.env_kwargs())
     venv: VecEnv = VecMonitor(raw)
-    if cfg.reward.any_term():
-        venv = RewardTermsVecEnv(venv, raw, cfg.reward)
     return VecNormalize(
         venv,
         norm_obs=cfg.ppo.normalize_obs,

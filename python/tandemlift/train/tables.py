@@ -33,6 +33,10 @@ class Table:
     MOVED: ClassVar[dict[str, str]] = {}
     """A key this table once had -> where its value goes now (``"[ppo] n_steps"``): such a key
     in a file is an error that names its new place, not an unknown key."""
+    RETIRED: ClassVar[dict[str, str]] = {}
+    """A key this table once had that has no place now -> why: an error in a config file, and
+    left out of a policy folder's record of an earlier training (:meth:`Document.from_record`),
+    which says what was trained, not what to train."""
 
     def __post_init__(self) -> None:
         # Runs on every construction (from_dict, direct, dataclasses.replace): checks each field's
@@ -43,12 +47,17 @@ class Table:
             object.__setattr__(self, f.name, value)
 
     @classmethod
-    def from_table(cls, table: Any) -> Any:
-        """Builds the dataclass from one TOML table (a mapping of key to value)."""
+    def from_table(cls, table: Any, record: bool = False) -> Any:
+        """Builds the dataclass from one TOML table (a mapping of key to value); a ``record``
+        (a training.json's) may hold :attr:`RETIRED` keys, which are left out."""
         if not isinstance(table, Mapping):
             raise ValueError(f"[{cls.TABLE}] must be a table, got {type(table).__name__}")
+        if record:
+            table = {k: v for k, v in table.items() if k not in cls.RETIRED}
         names = [f.name for f in dataclasses.fields(cls)]
         for key in table:
+            if key in cls.RETIRED:
+                raise ValueError(f"[{cls.TABLE}] {key}: this key is retired: {cls.RETIRED[key]}")
             if key in cls.MOVED:
                 raise ValueError(f"[{cls.TABLE}] {key}: this key is {cls.MOVED[key]}")
             if key not in names:
@@ -137,8 +146,15 @@ class Document:
                 raise ValueError(f"[{name}]: expected {cls.__name__}, got {getattr(self, name)!r}")
 
     @classmethod
-    def from_dict(cls: type[D], d: Mapping[str, Any]) -> D:
-        """From a parsed TOML document (or the config recorded in a ``training.json``)."""
+    def from_record(cls: type[D], d: Mapping[str, Any]) -> D:
+        """From the config a ``training.json`` recorded (:meth:`from_dict`, its retired keys
+        left out)."""
+        return cls.from_dict(d, record=True)
+
+    @classmethod
+    def from_dict(cls: type[D], d: Mapping[str, Any], record: bool = False) -> D:
+        """From a parsed TOML document (``record``: the config recorded in a
+        ``training.json``, see :meth:`from_record`)."""
         if not isinstance(d, Mapping):
             raise ValueError(f"a config must be a table, got {type(d).__name__}")
         for name in d:
@@ -146,7 +162,9 @@ class Document:
                 known = ", ".join(f"[{t}]" for t in cls.TABLES)
                 raise ValueError(f"unknown table [{name}] (known tables: {known})")
         # the tables given first: a key of one that moved to a missing table names its place
-        tables = {name: cls.TABLES[name].from_table(d[name]) for name in cls.TABLES if name in d}
+        tables = {
+            name: cls.TABLES[name].from_table(d[name], record) for name in cls.TABLES if name in d
+        }
         for name, table_cls in cls.TABLES.items():
             if name in tables:
                 continue

@@ -27,7 +27,7 @@ from skrl.resources.preprocessors.torch import RunningStandardScaler
 from tandemlift import policy_files
 from tandemlift.roles import ENV_IDS, ROLES
 from tandemlift.train.hyperparameters import skrl_arguments
-from tandemlift.train.team_config import TeamConfig
+from tandemlift.train.team_config import TeamConfig, action_mode
 from tandemlift.train.team_env import TeamSkrlEnv
 
 # --- Networks --------------------------------------------------------------------------------
@@ -213,10 +213,10 @@ def warm_start(agent, cfg: TeamConfig) -> dict[str, str]:
             continue
         record = json.loads((Path(folder) / policy_files.TRAINING_FILE).read_text())
         env = record["config"]["env"]
-        if env["id"] != ENV_IDS[a] or env.get("action_mode") != cfg.env.action_mode(a):
+        if env["id"] != ENV_IDS[a] or env.get("action_mode") != action_mode(cfg.env, a):
             raise ValueError(
                 f"[init] {a}: {folder} is a {env['id']} {env.get('action_mode')} policy, "
-                f"the team trains a {cfg.env.action_mode(a)} {a}"
+                f"the team trains a {action_mode(cfg.env, a)} {a}"
             )
         policy_files.load_trained(Path(folder), a)  # every check of the pickle-free loader
         state = torch.load(Path(folder) / policy_files.WEIGHTS_FILE, weights_only=True)

@@ -23,7 +23,7 @@ import torch
 from tandemlift import policy_files
 from tandemlift.roles import ENV_IDS, ROLES
 from tandemlift.train.team_agent import Actor, ObsNormalizer, actor_keys
-from tandemlift.train.team_config import TeamConfig
+from tandemlift.train.team_config import TeamConfig, action_level, action_mode
 
 
 def sb3_state_dict(actor: Actor, template: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -52,7 +52,8 @@ def role_config(cfg: TeamConfig, role: str) -> dict[str, Any]:
             "id": ENV_IDS[role],
             "n_envs": e.n_envs,
             "scenario": e.scenario,
-            "action_mode": e.action_mode(role),
+            "action_mode": action_mode(e, role),
+            "action_level": action_level(e, role),
             "action_repeat": e.action_repeat,
             "max_episode_seconds": e.max_episode_seconds,
             "team_reward": e.team_reward if role == "follower" else False,

@@ -196,7 +196,7 @@ impl TeamConfig {
 }
 
 /// `k` if it is a message size of the limits ([`MAX_MESSAGE_SIZE`]).
-fn checked_message_size(k: u64) -> Result<usize, TaskError> {
+pub fn checked_message_size(k: u64) -> Result<usize, TaskError> {
     match usize::try_from(k) {
         Ok(k) if k <= MAX_MESSAGE_SIZE => Ok(k),
         _ => Err(TaskError::invalid(
