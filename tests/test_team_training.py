@@ -23,7 +23,6 @@ from tandemlift import policy_files as pf
 from tandemlift.roles import ENV_IDS
 from tandemlift.train import team_config as TC
 from tandemlift.train.hyperparameters import skrl_arguments
-from tandemlift.train.reward_terms import state_index
 from tandemlift.train.tables import tomllib
 
 pytest.importorskip("skrl")
@@ -254,19 +253,24 @@ def test_critic_warmup_leaves_warm_started_actors_as_they_were(tmp_path):
     assert ckpt["leader"]["optimizer"]["state"], "the critic never stepped"
 
 
-def test_eta2_term_is_the_leaders_yaw_rate_error_from_the_state():
+def test_the_skrl_env_trains_on_the_cores_reward_and_logs_the_tasks():
+    """With an eta2 term the rewards skrl sees are the env's, which the core shaped (its
+    ``reward_eta2`` column added to each agent's own); ``env_rewards`` is the task's reward
+    without it. The trainer computes no term itself."""
     with tiny_skrl_env(reward={"eta2_weight": 2.0, "eta2_width": 0.5}) as (cfg, env):
-        state = np.zeros((2, 39), np.float32)
-        i = {k: state_index(k) for k in ("w_hat", "w_r", "v_r", "y_e", "sin_theta_e")}
-        # row 0: w = w_d exactly (eta2 = 0); row 1: eta2 = 0.5 (one width)
-        state[:, i["v_r"]], state[:, i["y_e"]], state[:, i["sin_theta_e"]] = 0.5, 0.1, 0.2
-        w_d = 0.3 + 0.5 * 3.202 * 0.1 + 0.89 * 0.2
-        state[:, i["w_r"]] = 0.3
-        state[:, i["w_hat"]] = [w_d, w_d - 0.5]
-        env_r = {"leader": np.array([0.25, 0.25]), "follower": np.array([0.5, 0.5])}
-        got = env.shaped_rewards(env_r, state)
-        np.testing.assert_allclose(got["leader"], [0.25 + 2.0, 0.25 + 2.0 / np.e], rtol=1e-6)
-        np.testing.assert_allclose(got["follower"], [0.5 + 2.0, 0.5 + 2.0 / np.e], rtol=1e-6)
+        assert cfg.env_kwargs()["reward_eta2_weight"] == 2.0
+        env.reset()
+        zero = {a: torch.zeros((2, 2)) for a in ("leader", "follower")}
+        seen = []
+        for _ in range(5):
+            _, rewards, _, _, infos = env.step(zero)
+            term = np.asarray(infos["reward_eta2"], np.float64)
+            assert (term > 0.0).all() and (term <= 2.0).all()
+            for a in ("leader", "follower"):
+                got = rewards[a].numpy().ravel().astype(np.float64)
+                np.testing.assert_allclose(got, infos["env_rewards"][a] + term, rtol=1e-6)
+            seen.extend(term)
+        assert max(seen) - min(seen) > 1e-6, "the term never varied"
 
 
 def test_export_checkpoint_writes_the_actors_the_run_ended_with(tmp_path):
