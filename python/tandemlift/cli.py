@@ -47,6 +47,7 @@ from tandemlift.run_files import (
     read_trace_csv,
     write_link_csv,
     write_metrics_json,
+    write_world_json,
 )
 
 #: Simulated seconds per ``BaselineRun.advance`` call of ``tandemlift run``: a few ms of wall
@@ -177,8 +178,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         write_link_csv(link, out / "link.csv")
     world = run.world()
     if world is not None:
-        from tandemlift.view.runs import write_world_json
-
         write_world_json(world, out / "world.json")
     if not args.no_plots and not interrupted:
         try:

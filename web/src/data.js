@@ -40,7 +40,18 @@ export async function loadRuns(payload) {
   const runs = [];
   for (const packed of payload.runs) {
     const c = await decodeColumns(packed.trace);
-    runs.push({ ...packed, c, n: packed.trace.n });
+    let envelope = null;
+    if (packed.envelope) {
+      // A decimated run: each bucket's start time, minima ("lo.NAME") and maxima ("hi.NAME").
+      const e = await decodeColumns(packed.envelope);
+      envelope = { t: e.t, lo: {}, hi: {} };
+      for (const key of Object.keys(e)) {
+        const [kind, name] = [key.slice(0, 3), key.slice(3)];
+        if (kind === "lo.") envelope.lo[name] = e[key];
+        else if (kind === "hi.") envelope.hi[name] = e[key];
+      }
+    }
+    runs.push({ ...packed, c, n: packed.trace.n, envelope });
   }
   return runs;
 }

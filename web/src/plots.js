@@ -1,7 +1,10 @@
 // Time-series plots beside the scene, from the full-rate trace. Each plot's curves are drawn
 // once per size into an offscreen canvas, as the min-max envelope of the samples in each pixel
 // column (so a 1 ms spike is never lost to decimation); a frame only copies that bitmap and
-// draws the cursor at the replay's time. Clicking or dragging on a plot seeks.
+// draws the cursor at the replay's time. Clicking or dragging on a plot seeks. A decimated
+// run (a long one) brings each bucket's minimum and maximum (`run.envelope`): its curves are
+// drawn from those, so that they are the same envelope as from every sample.
+import { el } from "./format.js";
 
 /** The plots: title, unit and series (column, label, colour). */
 export const PLOTS = [
@@ -54,6 +57,17 @@ function ticks(lo, hi) {
   return { values: out, decimals };
 }
 
+/**
+ * The curve of column `name` of a run as [times, minima, maxima]: each bucket's extremes of a
+ * decimated run, every sample (as both) otherwise; [] when the run has no such column.
+ */
+function curve(run, name) {
+  const env = run.envelope;
+  if (env && env.lo[name]) return [env.t, env.lo[name], env.hi[name]];
+  const v = run.c[name];
+  return v ? [run.c.t, v, v] : [];
+}
+
 /** Dash patterns of the compared runs (run 0 solid). */
 const DASHES = [[], [6, 3], [2, 2], [8, 3, 2, 3]];
 const PAD = { l: 44, r: 8, t: 16, b: 16 };
@@ -89,16 +103,16 @@ export class Plot {
     let hi = -Infinity;
     for (const run of this.runs) {
       for (const [name] of this.spec.series) {
-        const v = run.c[name];
-        if (!v) continue;
-        for (let i = 0; i < v.length; i++) {
-          const x = v[i];
-          if (x < lo) lo = x;
-          if (x > hi) hi = x;
+        const [, low, high] = curve(run, name);
+        if (!low) continue;
+        for (let i = 0; i < low.length; i++) {
+          // A diverged run's infinite samples must not stretch the axis to infinity.
+          if (low[i] < lo && Number.isFinite(low[i])) lo = low[i];
+          if (high[i] > hi && Number.isFinite(high[i])) hi = high[i];
         }
       }
     }
-    if (!Number.isFinite(lo)) return [-1, 1];
+    if (!Number.isFinite(lo) || !Number.isFinite(hi)) return [-1, 1];
     if (hi - lo < 1e-9) return [lo - 1, hi + 1];
     const m = 0.05 * (hi - lo);
     return [lo - m, hi + m];
@@ -140,9 +154,8 @@ export class Plot {
       g.fillStyle = "#333";
     }
     // The first run's band (the trigger), drawn under the curves.
-    const band = this.spec.band && this.runs[0].c[this.spec.band];
+    const [t, , band] = this.spec.band ? curve(this.runs[0], this.spec.band) : [];
     if (band) {
-      const t = this.runs[0].c.t;
       g.fillStyle = "rgba(255, 200, 0, 0.22)";
       let start = -1;
       for (let i = 0; i <= band.length; i++) {
@@ -170,18 +183,17 @@ export class Plot {
     // The compared runs first, the first run on top of them.
     for (let k = this.runs.length - 1; k >= 0; k--) {
       const run = this.runs[k];
-      const t = run.c.t;
       g.setLineDash(DASHES[k % DASHES.length]);
       g.globalAlpha = k === 0 ? 1 : 0.6;
       for (const [name, , colour] of this.spec.series) {
-        const v = run.c[name];
-        if (!v) continue;
+        const [t, low, high] = curve(run, name);
+        if (!low) continue;
         mins.fill(Infinity);
         maxs.fill(-Infinity);
-        for (let i = 0; i < v.length; i++) {
+        for (let i = 0; i < low.length; i++) {
           const px = Math.min(cols - 1, Math.floor((t[i] / this.tMax) * cols));
-          if (v[i] < mins[px]) mins[px] = v[i];
-          if (v[i] > maxs[px]) maxs[px] = v[i];
+          if (low[i] < mins[px]) mins[px] = low[i];
+          if (high[i] > maxs[px]) maxs[px] = high[i];
         }
         g.strokeStyle = colour;
         g.lineWidth = 1;
@@ -222,8 +234,7 @@ export class Plot {
 export const RUN_STYLES = ["━━ solid", "╍╍ dashed", "┈┈ dotted", "━┈ dash-dot"];
 
 /** The legend of a plot: its series' colours. */
-export function legendHtml(spec) {
-  return spec.series
-    .map(([, label, colour]) => `<span style="color:${colour}">━ ${label}</span>`)
-    .join(" ");
+export function legend(spec) {
+  const spans = spec.series.map(([, label, colour]) => el("span", { style: { color: colour } }, `━ ${label} `));
+  return el("div", { className: "legend" }, spans);
 }

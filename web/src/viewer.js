@@ -4,7 +4,8 @@ import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { Cursor, loadRuns } from "./data.js";
 import { RunBodies } from "./bodies.js";
-import { PLOTS, Plot, RUN_STYLES, legendHtml } from "./plots.js";
+import { PLOTS, Plot, RUN_STYLES, legend } from "./plots.js";
+import { el, fmt } from "./format.js";
 import { WorldView, ground, pathLine, REF_PATH } from "./world.js";
 
 /** Trail colours of the runs, in order (run 0 is drawn solid, the others ghosted). */
@@ -13,39 +14,45 @@ const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 4, 8];
 
 const $ = (id) => document.getElementById(id);
 
-function fmt(v, digits = 3) {
-  return v === null || v === undefined ? "-" : typeof v === "number" ? v.toFixed(digits) : String(v);
-}
-
-function escapeHtml(s) {
-  return String(s).replace(/[&<>"]/g, (ch) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[ch]);
-}
-
-/** The runs' metrics and failure reasons, one block per run. */
-function infoHtml(runs) {
+/** The runs' metrics and failure reasons: a table, one row per run, and a line per planning run. */
+function infoBlock(runs) {
   const keys = [...new Set(runs.flatMap((r) => Object.keys(r.metrics.rmse || {})))];
-  const head = `<tr><th>run</th>${keys.map((k) => `<th>${escapeHtml(k)}</th>`).join("")}<th>duration</th><th>ended</th></tr>`;
+  const head = el("tr", {}, el("th", {}, "run"), keys.map((k) => el("th", {}, k)), el("th", {}, "duration"), el("th", {}, "ended"));
   const rows = runs.map((r, k) => {
     const m = r.metrics;
     const swatch = `#${TRAILS[k % TRAILS.length].toString(16).padStart(6, "0")}`;
-    const fail = m.failure ? `<span class="fail">${escapeHtml(m.failure)}</span>` : "ok";
-    const cells = keys.map((key) => `<td>${fmt((m.rmse || {})[key])}</td>`).join("");
-    return (
-      `<tr><td><label><input type="checkbox" data-run="${k}" checked> ` +
-      `<span class="swatch" style="background:${swatch}"></span>${escapeHtml(r.label)}</label></td>` +
-      `${cells}<td>${fmt(m.duration, 1)} s</td><td>${fail}</td></tr>`
+    return el(
+      "tr",
+      {},
+      el(
+        "td",
+        {},
+        el(
+          "label",
+          {},
+          el("input", { type: "checkbox", checked: true, data: { run: String(k) } }),
+          " ",
+          el("span", { className: "swatch", style: { background: swatch } }),
+          r.label,
+        ),
+      ),
+      keys.map((key) => el("td", {}, fmt((m.rmse || {})[key]))),
+      el("td", {}, `${fmt(m.duration, 1)} s`),
+      el("td", {}, m.failure ? el("span", { className: "fail" }, m.failure) : "ok"),
     );
   });
   const extra = runs
     .filter((r) => r.metrics.goal_reached !== undefined && r.metrics.goal_reached !== null)
-    .map(
-      (r) =>
-        `<div>${escapeHtml(r.label)}: goal ${r.metrics.goal_reached ? "reached" : "not reached"}, ` +
-        `final distance ${fmt(r.metrics.goal_distance, 2)} m, ${fmt(r.metrics.replans, 0)} replan(s), ` +
-        `min clearance ${fmt(r.metrics.min_clearance, 2)} m</div>`,
-    )
-    .join("");
-  return `<table><thead>${head}</thead><tbody>${rows.join("")}</tbody></table>${extra}`;
+    .map((r) => {
+      const m = r.metrics;
+      return el(
+        "div",
+        {},
+        `${r.label}: goal ${m.goal_reached ? "reached" : "not reached"}, final distance ${fmt(m.goal_distance, 2)} m, ` +
+          `${fmt(m.replans, 0)} replan(s), min clearance ${fmt(m.min_clearance, 2)} m`,
+      );
+    });
+  return [el("table", {}, el("thead", {}, head), el("tbody", {}, rows)), ...extra];
 }
 
 async function main(hook) {
@@ -53,7 +60,7 @@ async function main(hook) {
   const runs = await loadRuns(payload);
   document.title = payload.title;
   $("title").textContent = payload.title;
-  $("info").innerHTML = infoHtml(runs);
+  $("info").replaceChildren(...infoBlock(runs));
   const tMax = Math.max(...runs.map((r) => r.c.t[r.n - 1]));
   const dtSample = Math.min(...runs.map((r) => (r.n > 1 ? (r.c.t[r.n - 1] - r.c.t[0]) / (r.n - 1) : 0.01)));
 
@@ -126,10 +133,7 @@ async function main(hook) {
     wrap.className = "plotwrap";
     plotHost.appendChild(wrap);
     const p = new Plot(spec, runs, tMax, wrap, (t) => seek(t));
-    const legend = document.createElement("div");
-    legend.className = "legend";
-    legend.innerHTML = legendHtml(spec);
-    wrap.appendChild(legend);
+    wrap.appendChild(legend(spec));
     return p;
   });
 
@@ -215,7 +219,7 @@ async function main(hook) {
   });
   scrub.addEventListener("input", () => seek(Number(scrub.value)));
   const speedBox = $("speed");
-  speedBox.innerHTML = SPEEDS.map((s) => `<option value="${s}"${s === 1 ? " selected" : ""}>${s}×</option>`).join("");
+  speedBox.replaceChildren(...SPEEDS.map((s) => el("option", { value: String(s), selected: s === 1 }, `${s}×`)));
   speedBox.addEventListener("change", () => {
     speed = Number(speedBox.value);
   });

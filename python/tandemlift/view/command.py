@@ -44,7 +44,7 @@ def add_view_parser(sub: Any, func: Any) -> None:
         help="a run's name on the page, once per RUN_DIR in order (default: its folder, scenario "
         "and seed)",
     )
-    p.add_argument("--title", default=None, help="the page's title")
+    p.add_argument("--title", default=None, help="the page's title (UTF-8 text)")
     p.set_defaults(func=func)
 
 
@@ -56,7 +56,7 @@ def cmd_view(args: argparse.Namespace, error: type[Exception]) -> int:
         raise error(f"{len(args.label)} --label for {len(args.runs)} run folders: give one each")
     try:
         size = view.build_replay(args.runs, args.out, labels=args.label, title=args.title)
-    except (view.RunFolderError, view.AssetsMissing) as exc:
+    except (ValueError, view.AssetsMissing) as exc:  # RunFolderError is a ValueError
         raise error(str(exc)) from None
     print(f"wrote {args.out} ({size / 1e6:.1f} MB, {len(args.runs)} run(s))")
     return 0

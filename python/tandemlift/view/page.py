@@ -6,15 +6,19 @@ the viewer's own code (``web/src/``) bundled by esbuild (``scripts/bootstrap.sh`
 the npm packages pinned in ``web/package-lock.json``). Nothing is loaded from anywhere else, and
 the page's Content-Security-Policy forbids it, so the file opens offline from ``file://``.
 
-Each run's trace goes in at full rate, the columns the page uses (:data:`runs.REQUIRED`) as
-float32, byte-shuffled and deflated (the browser inflates them with its own
-``DecompressionStream``): the plots draw from every sample; only the 3-D lines (reference path,
-trail) are decimated, to at most 4000 vertices each.
+Each run's trace goes in as samples, the columns the page uses (:data:`REQUIRED`) as float32,
+byte-shuffled and deflated (the browser inflates them with its own ``DecompressionStream``): a
+run of up to :data:`MAX_SAMPLES` rows at full rate, a longer one as one row of each bucket of
+rows together with each bucket's minimum and maximum of the plotted columns
+(:func:`tandemlift.run_files.read_trace_decimated`), so that the page and the memory of
+``tandemlift view`` are bounded whatever the run's length and the plots still lose no spike.
+The 3-D lines (reference path, trail) are decimated further, to at most 4000 vertices each.
 """
 
 from __future__ import annotations
 
 import base64
+import hashlib
 import html
 import json
 import zlib
@@ -24,8 +28,60 @@ from typing import Any
 
 import numpy as np
 
-from tandemlift.run_files import json_safe
-from tandemlift.view.runs import REQUIRED, Run
+from tandemlift.run_files import Run, write_atomic
+
+#: Columns a replay needs: bodies (positions, attitudes, rotor speeds), the bar's ends, cables,
+#: reference, force commands and the plotted signals. The pose columns are the last of the Rust
+#: trace row (``trace_row!`` in tasks/src/trace.rs); a trace written before they existed lacks them.
+REQUIRED = (
+    "t",
+    "ref_x",
+    "ref_y",
+    "c2_x",
+    "c2_y",
+    "z_c2",
+    "c1_x",
+    "c1_y",
+    "z_c1",
+    *(f"{a}_{s}" for s in "LF" for a in ("x", "y", "z", "qw", "qx", "qy", "qz")),
+    *(f"rotor{k}_{s}" for s in "LF" for k in range(4)),
+    "tension_L",
+    "tension_F",
+    "theta",
+    "FL_x_des",
+    "FL_y_des",
+    "FF_x_cmd",
+    "FF_y_cmd",
+    "x_e",
+    "y_e",
+    "theta_e",
+    "eta1",
+    "eta2",
+    "FF_x_hat",
+    "FF_y_hat",
+    "FF_x",
+    "FF_y",
+    "trigger",
+)
+#: The plotted columns (``PLOTS`` in web/src/plots.js, the trigger its band): of a decimated
+#: trace the page gets each bucket's minimum and maximum of these.
+ENVELOPE = (
+    "x_e",
+    "y_e",
+    "theta_e",
+    "eta1",
+    "eta2",
+    "FF_x_hat",
+    "FF_x",
+    "FF_y_hat",
+    "FF_y",
+    "tension_L",
+    "tension_F",
+    "trigger",
+)
+#: The most samples of one run the page holds: 65,536 (655 s at the full 100 Hz; a longer
+#: run is decimated to between half this and this many samples, with each bucket's extremes).
+MAX_SAMPLES = 1 << 16
 
 #: The hummingbird's arm [m] (env/src/params.rs); the trace does not carry the plant's geometry,
 #: so a scenario file that changes ``arm_length`` is drawn with this one.
@@ -94,68 +150,143 @@ def geometry(trace: dict[str, np.ndarray]) -> dict[str, float]:
 def _cells(occupancy: list[str], resolution: float, origin, popups: list[dict]) -> list:
     """The map's occupied cells that are not a popup's (the popups are drawn on their own, from
     their time on) as boxes ``[x0, y0, x1, y1]``: runs along each row, and a run continued by
-    the same run on the rows above as one box."""
+    the same run on the rows above as one box. Time linear in cells plus popups: each popup
+    covers a rectangle of cell centres, marked by its four corners in a difference array."""
+    rows = len(occupancy)
+    cols = len(occupancy[0]) if rows else 0
+    if not rows or not cols:
+        return []
     ox, oy = float(origin[0]), float(origin[1])
-
-    def occupied(r: int, c: int) -> bool:
-        x, y = ox + (c + 0.5) * resolution, oy + (r + 0.5) * resolution
-        in_popup = any(
-            p["min"][0] <= x <= p["max"][0] and p["min"][1] <= y <= p["max"][1] for p in popups
-        )
-        return occupancy[r][c] == "1" and not in_popup
-
-    open_boxes: dict[tuple[int, int], list[float]] = {}
-    boxes: list[list[float]] = []
-    for r, row in enumerate(occupancy):
-        runs = []
-        c = 0
-        while c < len(row):
-            if not occupied(r, c):
-                c += 1
-                continue
-            start = c
-            while c < len(row) and occupied(r, c):
-                c += 1
-            runs.append((start, c))
-        still_open = {}
-        for run in runs:
-            box = open_boxes.get(run)
-            if box is None:
-                box = [ox + run[0] * resolution, oy + r * resolution, ox + run[1] * resolution, 0.0]
-                boxes.append(box)
-            box[3] = oy + (r + 1) * resolution
-            still_open[run] = box
-        open_boxes = still_open
-    return boxes
+    grid = np.frombuffer("".join(occupancy).encode("ascii"), dtype=np.uint8).reshape(rows, cols)
+    occupied = grid == ord("1")
+    if popups:
+        xs = ox + (np.arange(cols) + 0.5) * resolution
+        ys = oy + (np.arange(rows) + 0.5) * resolution
+        lo = np.array([p["min"][:2] for p in popups], dtype=float)
+        hi = np.array([p["max"][:2] for p in popups], dtype=float)
+        # The cells whose centre lies in [min, max] (both ends included).
+        c0, c1 = np.searchsorted(xs, lo[:, 0], "left"), np.searchsorted(xs, hi[:, 0], "right")
+        r0, r1 = np.searchsorted(ys, lo[:, 1], "left"), np.searchsorted(ys, hi[:, 1], "right")
+        marks = np.zeros((rows + 1, cols + 1), dtype=np.int32)
+        np.add.at(marks, (r0, c0), 1)
+        np.add.at(marks, (r0, c1), -1)
+        np.add.at(marks, (r1, c0), -1)
+        np.add.at(marks, (r1, c1), 1)
+        covered = marks.cumsum(axis=0).cumsum(axis=1)[:rows, :cols] > 0
+        occupied &= ~covered
+    # Runs along each row: where a row's padded mask steps up (a start) and down (an end).
+    padded = np.zeros((rows, cols + 2), dtype=np.int8)
+    padded[:, 1:-1] = occupied
+    step = np.diff(padded, axis=1)
+    run_row, run_start = np.nonzero(step == 1)
+    _, run_end = np.nonzero(step == -1)
+    if not len(run_row):
+        return []
+    # A box is a chain of the same run on consecutive rows: sorted by (start, end, row), a new
+    # box begins where the run changes or a row is skipped.
+    order = np.lexsort((run_row, run_end, run_start))
+    r, s, e = run_row[order], run_start[order], run_end[order]
+    new = np.r_[True, (s[1:] != s[:-1]) | (e[1:] != e[:-1]) | (r[1:] != r[:-1] + 1)]
+    first = np.flatnonzero(new)
+    last = np.r_[first[1:], len(r)] - 1
+    # In the order the boxes open: by their lowest row, then from the left.
+    by_row = np.lexsort((s[first], r[first]))
+    first, last = first[by_row], last[by_row]
+    boxes = np.stack(
+        [
+            ox + s[first] * resolution,
+            oy + r[first] * resolution,
+            ox + e[first] * resolution,
+            oy + (r[last] + 1) * resolution,
+        ],
+        axis=1,
+    )
+    return boxes.tolist()
 
 
 def pack_world(world: dict[str, Any]) -> dict[str, Any]:
-    """A ``world.json`` as the page draws it: static obstacle boxes, popups, plans (each plan's
-    minimum-snap reference, t x y), start, goal."""
+    """A ``world.json`` (read by :func:`tandemlift.run_files.read_world_json`) as the page
+    draws it: static obstacle boxes, popups, plans (each plan's minimum-snap reference, t x y),
+    start, goal; only these, as numbers."""
+    popups = [
+        {
+            "min": [float(v) for v in p["min"][:2]],
+            "max": [float(v) for v in p["max"][:2]],
+            "time": float(p["time"]),
+        }
+        for p in world["popups"]
+    ]
     return {
-        "cells": _cells(world["occupancy"], world["resolution"], world["origin"], world["popups"]),
+        "cells": _cells(world["occupancy"], world["resolution"], world["origin"], popups),
         "height": OBSTACLE_HEIGHT,
-        "popups": world["popups"],
-        "plans": [{"t": p["t"], "reference": p["reference"]} for p in world["plans"]],
-        "start": world["start"],
-        "goal": world["goal"],
-        "goal_tolerance": world.get("goal_tolerance", 0.0),
+        "popups": popups,
+        "plans": [
+            {"t": float(p["t"]), "reference": [[float(v) for v in q[:3]] for q in p["reference"]]}
+            for p in world["plans"]
+        ],
+        "start": [float(v) for v in world["start"][:2]],
+        "goal": [float(v) for v in world["goal"][:2]],
+        "goal_tolerance": float(world.get("goal_tolerance", 0.0)),
     }
+
+
+def page_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
+    """What the page shows of a run's ``metrics.json`` (read by
+    :func:`tandemlift.run_files.read_metrics_json`): the RMSEs, duration and failure, and a
+    planning run's goal, distance, replans and clearance; numbers as floats (None for null),
+    text as strings. Nothing else of the file goes into the page."""
+
+    def number(v: Any) -> float | None:
+        return None if v is None else float(v)
+
+    rmse = metrics.get("rmse") or {}
+    out: dict[str, Any] = {
+        "rmse": {str(k): number(v) for k, v in rmse.items()},
+        "duration": number(metrics.get("duration")),
+        "failure": None if metrics.get("failure") is None else str(metrics["failure"]),
+    }
+    if metrics.get("goal_reached") is not None:
+        out["goal_reached"] = bool(metrics["goal_reached"])
+        for key in ("goal_distance", "replans", "min_clearance"):
+            out[key] = number(metrics.get(key))
+    return out
 
 
 def pack_run(run: Run, label: str) -> dict[str, Any]:
-    """One run as the page's JSON holds it."""
-    return {
+    """One run as the page's JSON holds it: its samples (the whole trace, or one row of each
+    bucket of a long one) and, for a decimated trace, each bucket's minimum and maximum of the
+    plotted columns (``envelope``), which the plots draw instead of the samples."""
+    trace = run.trace
+    packed: dict[str, Any] = {
         "label": label,
-        "metrics": json_safe(run.metrics),
-        "geometry": geometry(run.trace),
-        "trace": pack_columns(run.trace, REQUIRED),
+        "metrics": page_metrics(run.metrics),
+        "geometry": geometry(trace.samples),
+        "trace": pack_columns(trace.samples, REQUIRED),
+        "stride": trace.stride,
         "world": pack_world(run.world) if run.world else None,
     }
+    if trace.stride > 1:
+        columns = {"t": trace.bucket_t}
+        for name in ENVELOPE:
+            columns[f"lo.{name}"] = trace.low[name]
+            columns[f"hi.{name}"] = trace.high[name]
+        packed["envelope"] = pack_columns(columns, tuple(columns))
+    return packed
+
+
+def _hash(text: str) -> str:
+    """A Content-Security-Policy source that allows exactly the inline element ``text``."""
+    digest = hashlib.sha256(text.encode("utf-8")).digest()
+    return f"'sha256-{base64.b64encode(digest).decode('ascii')}'"
 
 
 def page_html(runs: list[Run], labels: list[str], title: str) -> str:
-    """The whole replay page of ``runs`` (the first drawn solid, the others ghosted)."""
+    """The whole replay page of ``runs`` (the first drawn solid, the others ghosted).
+
+    The page's Content-Security-Policy allows its one script and its one style sheet by their
+    SHA-256 and nothing else: no other inline script, no inline event handler, no style
+    attribute, no fetch. The data goes in as JSON that the script reads, and the script puts
+    every value into the page as text (``web/src/format.js``), never as markup."""
     payload = {
         "title": title,
         "runs": [pack_run(r, lab) for r, lab in zip(runs, labels, strict=True)],
@@ -166,7 +297,13 @@ def page_html(runs: list[Run], labels: list[str], title: str) -> str:
     script = _asset("assets/viewer.js")
     if "</script" in script.lower() or "<!--" in script:
         raise AssetsMissing("assets/viewer.js holds '</script' or '<!--': it cannot be inlined")
-    template = _asset("template.html").replace(
+    template = _asset("template.html")
+    style = template.split("<style>", 1)[1].split("</style>", 1)[0]
+    policy = (
+        f"default-src 'none'; script-src {_hash(script)}; style-src {_hash(style)}; "
+        "img-src data: blob:; connect-src data: blob:; base-uri 'none'; form-action 'none'"
+    )
+    template = template.replace("/*TL_POLICY*/", policy).replace(
         "<title>TandemLift replay</title>", f"<title>{html.escape(title)}</title>"
     )
     head, rest = template.split("/*TL_DATA*/")
@@ -175,8 +312,8 @@ def page_html(runs: list[Run], labels: list[str], title: str) -> str:
 
 
 def write_page(runs: list[Run], labels: list[str], title: str, out: Path) -> int:
-    """Writes the page to ``out``; returns its size in bytes."""
+    """Writes the page to ``out`` (whole or not at all: through a temporary file renamed over
+    it); returns its size in bytes."""
     text = page_html(runs, labels, title)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
-    return len(text.encode("utf-8"))
+    return write_atomic(out, text)
