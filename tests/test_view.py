@@ -6,6 +6,7 @@ from __future__ import annotations
 import colorsys
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tandemlift import view
 from tandemlift.cli import main
 from tandemlift.view import browser
 
@@ -223,3 +225,188 @@ def test_bad_run_folders_get_one_clear_line(figure8, tmp_path):
         assert why in err[0], (folder, err)
         assert "Traceback" not in r.stderr
         assert not (tmp_path / "x.html").exists()
+
+
+#: Markup that runs script if a page ever parses it: each sets ``window.__pwned`` or retitles.
+HOSTILE = (
+    '<img src="data:," onerror="window.__pwned=1;document.title=1337">',
+    '"><svg onload="window.__pwned=2">',
+    "</script><script>window.__pwned=3</script>",
+    '<iframe srcdoc="<script>parent.__pwned=4</script>"></iframe>',
+    "<b onmouseover=window.__pwned=5>x</b>",
+)
+
+
+def _hostile_folder(figure8: Path, folder: Path, k: int) -> Path:
+    """A run folder whose every string the page may show is markup: failure, RMSE names,
+    scenario (in the default label), metrics keys and world.json strings the page ignores."""
+    folder.mkdir(parents=True)
+    (folder / "trace.csv").write_bytes((figure8 / "trace.csv").read_bytes())
+    metrics = json.loads((figure8 / "metrics.json").read_text())
+    bad = HOSTILE[k % len(HOSTILE)]
+    metrics["failure"] = bad
+    metrics["scenario"] = HOSTILE[(k + 1) % len(HOSTILE)]
+    metrics["rmse"][HOSTILE[(k + 2) % len(HOSTILE)]] = 0.5
+    metrics[bad] = bad
+    metrics["goal_reached"] = False
+    metrics["policy"] = bad
+    (folder / "metrics.json").write_text(json.dumps(metrics))
+    world = {
+        "occupancy": ["0000000000", "0011000000", "0000000000"],
+        "resolution": 1.0,
+        "origin": [-2.0, -2.0],
+        "popups": [{"time": 5.0, "min": [0.0, 0.0], "max": [1.0, 1.0], "name": bad}],
+        "plans": [{"t": 0.0, "reference": [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]], "note": bad}],
+        "start": [0.0, 0.0, 0.0],
+        "goal": [1.0, 1.0],
+        bad: [bad],
+    }
+    (folder / "world.json").write_text(json.dumps(world))
+    return folder
+
+
+def _assert_nothing_ran(chromium, title: str, shown: list[str]) -> None:
+    assert chromium.js("return window.__pwned;") is None
+    assert chromium.js("return document.title;") == title
+    tags = chromium.js(
+        "return [...document.querySelectorAll('img, svg, iframe, object, embed, b')].length;"
+    )
+    assert tags == 0
+    assert chromium.js("return document.scripts.length;") == 2
+    handlers = chromium.js(
+        "return [...document.querySelectorAll('*')].flatMap(e => [...e.attributes])"
+        ".filter(a => a.name.startsWith('on')).length;"
+    )
+    assert handlers == 0
+    text = chromium.js("return document.body.innerText;")
+    for s in shown:
+        assert s in text, s
+
+
+def test_hostile_run_folders_put_no_markup_in_the_page(figure8, chromium, tmp_path):
+    """Every value of a hostile run folder is shown as text, and the page's policy refuses
+    inline script and handlers even if markup got in."""
+    # Default labels: the folder's name and the scenario are markup.
+    a = _hostile_folder(figure8, tmp_path / HOSTILE[0].replace("/", ""), 0)
+    b = _hostile_folder(figure8, tmp_path / "b", 1)
+    page = tmp_path / "hostile.html"
+    assert main(["view", str(a), str(b), "--out", str(page)]) == 0
+    chromium.open(page)
+    labels = [view.default_label(view.load_run(f)) for f in (a, b)]
+    _assert_nothing_ran(chromium, "TandemLift replay: " + " vs ".join(labels), [*HOSTILE[:3]])
+    # Labels and title of one's own, through the Python API.
+    page2 = tmp_path / "hostile2.html"
+    title = HOSTILE[2] + HOSTILE[0]
+    view.build_replay([a, b], page2, labels=[HOSTILE[3], HOSTILE[4]], title=title)
+    chromium.open(page2)
+    _assert_nothing_ran(chromium, title, [HOSTILE[3], HOSTILE[4], HOSTILE[0]])
+    assert_no_console_errors(chromium)
+    # Markup put in by force runs nothing: the policy allows no inline handler or script.
+    chromium.js(
+        "document.body.insertAdjacentHTML('beforeend', arguments[0]);"
+        "const s = document.createElement('script'); s.textContent = 'window.__pwned = 6';"
+        "document.body.appendChild(s);",
+        HOSTILE[0],
+    )
+    chromium.js("return new Promise(r => setTimeout(r, 300));")
+    assert chromium.js("return window.__pwned;") is None
+    violations = [e for e in chromium.console() if "Content Security Policy" in e["message"]]
+    assert violations, "the policy refused nothing"
+
+
+def test_page_script_sets_no_markup():
+    """The page's code puts text into the page only through web/src/format.js."""
+    root = Path(__file__).resolve().parents[1] / "web" / "src"
+    for js in root.glob("*.js"):
+        code = js.read_text()
+        for sink in ("innerHTML", "outerHTML", "insertAdjacentHTML", "document.write"):
+            assert sink not in code.replace("no innerHTML", ""), (js.name, sink)
+    template = (Path(view.__file__).parent / "template.html").read_text()
+    # No inline handler or style attribute, which the page's policy would refuse.
+    assert not re.search(r"<[^>]*\s(on\w+|style)\s*=", template), template
+
+
+def test_a_long_run_is_decimated_and_drawn(figure8, chromium, tmp_path):
+    """A run longer than the page's samples: decimated, its plots from the buckets' extremes."""
+    from test_run_files import long_trace
+
+    folder = tmp_path / "long"
+    folder.mkdir()
+    long_trace(figure8 / "trace.csv", folder / "trace.csv", 60)
+    page = tmp_path / "long.html"
+    assert main(["view", str(folder), "--out", str(page)]) == 0
+    run = view.load_run(folder)
+    assert run.trace.stride == 2 and len(run.trace.samples["t"]) <= view.MAX_SAMPLES + 1
+    chromium.open(page)
+    assert_no_console_errors(chromium)
+    state = chromium.js("return window.tandemlift.state();")
+    assert state["tMax"] == pytest.approx(run.trace.samples["t"][-1], abs=1e-3)
+    drawn = chromium.js("return window.tandemlift.setTime(arguments[0]);", 300.0)
+    assert drawn["bodies"][0]["leader"]["inView"]
+    assert_no_console_errors(chromium)
+
+
+def _figure8_copy(figure8: Path, folder: Path, **files: str | bytes) -> Path:
+    folder.mkdir()
+    for name in ("trace.csv", "metrics.json"):
+        (folder / name).write_bytes((figure8 / name).read_bytes())
+    for name, text in files.items():
+        data = text.encode() if isinstance(text, str) else text
+        (folder / name.replace("_", ".")).write_bytes(data)
+    return folder
+
+
+def test_bad_metrics_world_and_title_get_one_line_and_no_page(figure8, tmp_path, capsys):
+    world = {
+        "occupancy": ["0110"],
+        "resolution": 0.5,
+        "origin": [0, 0],
+        "popups": [],
+        "plans": [],
+        "start": [0, 0],
+        "goal": [1, 1],
+    }
+    cases = {
+        "deep": ({"metrics_json": "[" * 200_000 + "]" * 200_000}, "nested deeper"),
+        "digits": ({"metrics_json": '{"seed": ' + "7" * 5000 + "}"}, "5000 digits"),
+        "duration": ({"metrics_json": '{"duration": "<img src=x onerror=1>"}'}, "'duration'"),
+        "nan": ({"metrics_json": '{"duration": NaN}'}, "NaN is not JSON"),
+        "popup": (
+            {"world_json": json.dumps({**world, "popups": [{"time": 1, "max": [1, 1]}]})},
+            "popup 0: 'min'",
+        ),
+        "world_types": ({"world_json": json.dumps({**world, "occupancy": 7})}, "'occupancy'"),
+        "world_inf": (
+            {"world_json": json.dumps({**world, "resolution": float("inf")})},
+            "Infinity is not JSON",
+        ),
+        "world_shape": ({"world_json": json.dumps({**world, "goal": [1]})}, "'goal'"),
+        "world_deep": ({"world_json": '{"a":' + "[" * 50 + "]" * 50 + "}"}, "nested deeper"),
+        "trace_t": ({"trace_csv": "t,x\n1,2\n0,3\n"}, "no column"),
+    }
+    out = tmp_path / "page.html"
+    for name, (files, why) in cases.items():
+        folder = _figure8_copy(figure8, tmp_path / name, **files)
+        assert main(["view", str(folder), "--out", str(out)]) == 2, name
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("tandemlift: error:"), (name, err)
+        assert why in err[0], (name, err)
+        assert not out.exists(), name
+        assert [p.name for p in tmp_path.iterdir() if p.is_file()] == [], name
+        # The Python API raises the same, as a ValueError.
+        with pytest.raises(ValueError, match="nested|digits|duration|NaN|popup|occ|Inf|goal|col"):
+            view.build_replay([folder], out)
+    # A title or a label that is not UTF-8 (an undecodable byte on the command line).
+    exe = Path(sys.executable).with_name("tandemlift")
+    for flag in (b"--title", b"--label"):
+        argv = [os.fsencode(exe), b"view", os.fsencode(figure8), b"--out", os.fsencode(out)]
+        r = subprocess.run([*argv, flag, b"replay \xff\xfe"], capture_output=True, timeout=60)
+        err = r.stderr.decode("utf-8", "replace").strip().splitlines()
+        assert r.returncode == 2 and len(err) == 1, (flag, r.stderr)
+        assert err[0].startswith("tandemlift: error:") and "not valid UTF-8" in err[0], err
+        assert not out.exists() and not list(tmp_path.glob(".page.html*"))
+    # An existing page is left whole when a new one cannot be made.
+    assert main(["view", str(figure8), "--out", str(out)]) == 0
+    before = out.read_bytes()
+    assert main(["view", str(tmp_path / "deep"), "--out", str(out)]) == 2
+    assert out.read_bytes() == before

@@ -36,9 +36,10 @@ MAX_HEADER = 1 << 20
 MAX_COLUMNS = 4096
 #: Bytes a value of a trace row may take on average (``%.9g`` takes at most 15).
 MAX_VALUE_BYTES = 64
-#: The largest ``metrics.json`` and ``world.json`` read [bytes].
+#: The largest ``metrics.json`` and ``world.json`` read [bytes] (the largest obstacle map a Task
+#: may have, 2048 x 2048 cells, is 4 MiB of JSON; parsed, a file takes about ten times its size).
 MAX_METRICS_BYTES = 16 << 20
-MAX_WORLD_BYTES = 64 << 20
+MAX_WORLD_BYTES = 32 << 20
 #: The deepest nesting of arrays and objects in a JSON file read.
 MAX_JSON_DEPTH = 32
 #: The most digits of a JSON integer (a u64 seed has 20).
@@ -50,7 +51,7 @@ MAX_STRING = 1 << 16
 MAX_MAP_CELLS = 1 << 22
 MAX_POPUPS = 1024
 #: The most reference points of all the plans of a ``world.json`` together.
-MAX_PLAN_POINTS = 1 << 21
+MAX_PLAN_POINTS = 1 << 20
 
 
 class RunFolderError(ValueError):
@@ -301,6 +302,9 @@ def _trace_blocks(path: Path, required: tuple[str, ...], columns: tuple[str, ...
                     carry = buf
                     continue
                 block, carry = buf[:cut], buf[cut:]
+                if len(carry) > max_line:
+                    at = line_no + block.count(b"\n")
+                    raise RunFolderError(f"{path}: line {at} is longer than {max_line} bytes")
             else:
                 block, carry = buf, b""
             if block.strip():
