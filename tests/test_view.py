@@ -9,6 +9,7 @@ import os
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -410,3 +411,66 @@ def test_bad_metrics_world_and_title_get_one_line_and_no_page(figure8, tmp_path,
     before = out.read_bytes()
     assert main(["view", str(tmp_path / "deep"), "--out", str(out)]) == 2
     assert out.read_bytes() == before
+
+
+def _cells_by_cell(occupancy, resolution, origin, popups):
+    """The obstacle boxes the slow, plain way: every cell tested against every popup."""
+    ox, oy = origin
+
+    def occupied(r, c):
+        x, y = ox + (c + 0.5) * resolution, oy + (r + 0.5) * resolution
+        inside = any(
+            p["min"][0] <= x <= p["max"][0] and p["min"][1] <= y <= p["max"][1] for p in popups
+        )
+        return occupancy[r][c] == "1" and not inside
+
+    boxes, open_boxes = [], {}
+    for r, row in enumerate(occupancy):
+        runs, c = [], 0
+        while c < len(row):
+            if occupied(r, c):
+                start = c
+                while c < len(row) and occupied(r, c):
+                    c += 1
+                runs.append((start, c))
+            else:
+                c += 1
+        still = {}
+        for run in runs:
+            box = open_boxes.get(run)
+            if box is None:
+                box = [ox + run[0] * resolution, oy + r * resolution, ox + run[1] * resolution, 0]
+                boxes.append(box)
+            box[3] = oy + (r + 1) * resolution
+            still[run] = box
+        open_boxes = still
+    return boxes
+
+
+def test_obstacle_boxes_match_the_plain_count_and_take_linear_time():
+    from tandemlift.view.page import _cells  # noqa: PLC0415
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        rows, cols = (int(v) for v in rng.integers(1, 20, 2))
+        res = float(rng.choice([0.1, 0.25, 1.0]))
+        origin = [float(rng.normal()), float(rng.normal())]
+        occ = ["".join(rng.choice(["0", "1"], cols, p=[0.4, 0.6])) for _ in range(rows)]
+        popups = []
+        for _ in range(int(rng.integers(0, 4))):
+            x0, y0 = origin[0] + rng.random() * cols * res, origin[1] + rng.random() * rows * res
+            w, h = rng.random(2) * [cols * res, rows * res] / 2
+            popups.append({"min": [x0, y0], "max": [x0 + w, y0 + h], "time": 1.0})
+        # A popup whose edges pass through cell centres exactly.
+        popups.append({"min": [origin[0] + 0.5 * res] * 2, "max": [origin[0] + 2.5 * res] * 2})
+        assert _cells(occ, res, origin, popups) == _cells_by_cell(occ, res, origin, popups)
+    # The largest map a Task may hold, with the most popups: seconds, not minutes.
+    grid = np.zeros((2048, 2048), dtype=np.uint8) + ord("0")
+    grid[::7, :] = ord("1")
+    grid[:, ::5] = ord("1")
+    occ = [row.tobytes().decode() for row in grid]
+    corners = rng.random((1024, 2)) * 200
+    popups = [{"min": list(c), "max": list(c + 3), "time": 1.0} for c in corners]
+    started = time.monotonic()
+    boxes = _cells(occ, 0.1, [0.0, 0.0], popups)
+    assert time.monotonic() - started < 20 and len(boxes) > 1000
