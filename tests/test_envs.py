@@ -16,7 +16,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import tandemlift
-from tandemlift import TandemLiftError, _core, envs
+from tandemlift import TandemLiftError, _core, envs, render
 
 IDS = ["TandemLift/Leader-v0", "TandemLift/Follower-v0"]
 SHORT = dict(scenario="S", max_episode_seconds=1.0)
@@ -328,7 +328,7 @@ def test_render_returns_an_rgb_frame_and_record_video_works(tmp_path):
     frame2 = env.render()
     assert not np.array_equal(frame, frame2) or frame2.std() > 0
     # Drawn things: the orange leader and the black bar appear.
-    assert ((frame2 == (245, 140, 20)).all(axis=-1)).any()
+    assert ((frame2 == render.LEADER).all(axis=-1)).any()
     assert ((frame2 == (20, 20, 20)).all(axis=-1)).any()
     vec = envs.TandemLiftVectorEnv(num_envs=2, role="leader", render_mode="rgb_array", **SHORT)
     vec.reset(seed=0)

@@ -19,7 +19,7 @@ from tandemlift import view
 from tandemlift.cli import main
 from tandemlift.view import browser
 
-#: Hues (degrees) of the leader's and the follower's bodies (web/src/bodies.js: LEADER, FOLLOWER).
+#: Hues (degrees) of the leader's and the follower's bodies (tandemlift/scene.py: AGENT_COLOURS).
 LEADER_HUE = 33
 FOLLOWER_HUE = 136
 

@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from tandemlift.scene import AGENT_COLOURS, rgb
+
 WHITE = (255, 255, 255)
 GRID = (235, 235, 235)
 PATH = (180, 180, 180)
@@ -20,8 +22,8 @@ TRAIL = (40, 90, 220)
 REFERENCE = (220, 30, 30)
 BAR = (20, 20, 20)
 CABLE = (120, 120, 120)
-LEADER = (245, 140, 20)
-FOLLOWER = (30, 160, 60)
+LEADER = rgb(AGENT_COLOURS["leader"])
+FOLLOWER = rgb(AGENT_COLOURS["follower"])
 SLACK = (220, 0, 0)
 
 

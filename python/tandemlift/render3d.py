@@ -17,11 +17,11 @@ from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-#: The hummingbird's arm [m] (env/src/params.rs) and drawn rotor radius [m].
-ARM = 0.17
-ROTOR_RADIUS = 0.1
-LEADER = "#f08c14"
-FOLLOWER = "#1ea03c"
+from tandemlift.scene import AGENT_COLOURS, ARM_LENGTH, ROTOR_RADIUS
+
+ARM = ARM_LENGTH
+LEADER = AGENT_COLOURS["leader"]
+FOLLOWER = AGENT_COLOURS["follower"]
 #: Tension colours: 0 N to this [N] (about twice the hover pull of the 0.5 kg bar's cables).
 TENSION_SCALE = 5.0
 

@@ -5,8 +5,6 @@
 // colours and draw ranges into the objects it made, so that a frame allocates nothing.
 import * as THREE from "three";
 
-export const LEADER = 0xf08c14;
-export const FOLLOWER = 0x1ea03c;
 const BAR = 0x202020;
 const REFERENCE = 0xdc1e1e;
 const SLACK = 0xb0b0b0;
@@ -112,15 +110,18 @@ export class RunBodies {
    * @param run a decoded run (data.js)
    * @param ghost draw translucent (a compared run)
    * @param trailColour colour of c2's flown trail
+   * @param colours the agents' colours by role (the page's scene: python/tandemlift/scene.py)
    */
-  constructor(run, ghost, trailColour) {
+  constructor(run, ghost, trailColour, colours) {
     this.run = run;
     this.c = run.c;
     const g = run.geometry;
     this.geometry = g;
     this.group = new THREE.Group();
-    this.leader = makeUav(LEADER, g.arm_length, g.rotor_radius, ghost);
-    this.follower = makeUav(FOLLOWER, g.arm_length, g.rotor_radius, ghost);
+    const leader = new THREE.Color(colours.leader).getHex();
+    const follower = new THREE.Color(colours.follower).getHex();
+    this.leader = makeUav(leader, g.arm_length, g.rotor_radius, ghost);
+    this.follower = makeUav(follower, g.arm_length, g.rotor_radius, ghost);
     this.group.add(this.leader.group, this.follower.group);
     this.bar = new THREE.Mesh(geo.rod, material(BAR, ghost));
     this.group.add(this.bar);
@@ -144,8 +145,8 @@ export class RunBodies {
     this.reference.scale.setScalar(0.035);
     this.group.add(this.reference);
     this.arrows = new THREE.Group();
-    this.arrowL = new THREE.ArrowHelper(Z, new THREE.Vector3(), 0.1, LEADER, 0.06, 0.04);
-    this.arrowF = new THREE.ArrowHelper(Z, new THREE.Vector3(), 0.1, FOLLOWER, 0.06, 0.04);
+    this.arrowL = new THREE.ArrowHelper(Z, new THREE.Vector3(), 0.1, leader, 0.06, 0.04);
+    this.arrowF = new THREE.ArrowHelper(Z, new THREE.Vector3(), 0.1, follower, 0.06, 0.04);
     this.arrows.add(this.arrowL, this.arrowF);
     this.group.add(this.arrows);
     this.trail = this.makeTrail(trailColour, ghost);

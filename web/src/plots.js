@@ -6,8 +6,11 @@
 // drawn from those, so that they are the same envelope as from every sample.
 import { el } from "./format.js";
 
-/** The plots: title, unit and series (column, label, colour). */
-export const PLOTS = [
+/**
+ * The plots: title, unit and series (column, label, colour); the tensions in the agents'
+ * colours (`colours`, by role: the page's scene).
+ */
+export const plotSpecs = (colours) => [
   {
     title: "tracking errors",
     unit: "m, rad",
@@ -40,8 +43,8 @@ export const PLOTS = [
     title: "cable tensions",
     unit: "N",
     series: [
-      ["tension_L", "T leader", "#f08c14"],
-      ["tension_F", "T follower", "#1ea03c"],
+      ["tension_L", "T leader", colours.leader],
+      ["tension_F", "T follower", colours.follower],
     ],
   },
 ];

@@ -4,7 +4,7 @@ import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { Cursor, loadRuns } from "./data.js";
 import { RunBodies } from "./bodies.js";
-import { PLOTS, Plot, RUN_STYLES, legend } from "./plots.js";
+import { Plot, RUN_STYLES, legend, plotSpecs } from "./plots.js";
 import { el, fmt } from "./format.js";
 import { WorldView, ground, pathLine, REF_PATH } from "./world.js";
 
@@ -76,7 +76,12 @@ async function main(hook) {
   sun.position.set(3, -4, 8);
   scene.add(sun);
 
-  const bodies = runs.map((r, k) => new RunBodies(r, k > 0, TRAILS[k % TRAILS.length]));
+  const colours = payload.scene.colours;
+  // The key's swatches of the agents, in their colours.
+  for (const [role, colour] of Object.entries(colours)) {
+    for (const swatch of document.querySelectorAll(`.k-${role}`)) swatch.style.color = colour;
+  }
+  const bodies = runs.map((r, k) => new RunBodies(r, k > 0, TRAILS[k % TRAILS.length], colours));
   const cursors = runs.map((r) => new Cursor(r.c.t));
   const box = new THREE.Box3();
   const v = new THREE.Vector3();
@@ -128,7 +133,7 @@ async function main(hook) {
     styles.textContent = runs.map((r, k) => `${RUN_STYLES[k % RUN_STYLES.length]}: ${r.label}`).join(" · ");
     plotHost.appendChild(styles);
   }
-  const plots = PLOTS.map((spec) => {
+  const plots = plotSpecs(colours).map((spec) => {
     const wrap = document.createElement("div");
     wrap.className = "plotwrap";
     plotHost.appendChild(wrap);

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from tandemlift import scene
 from tandemlift.run_files import Run, write_atomic
 
 #: Columns a replay needs: bodies (positions, attitudes, rotor speeds), the bar's ends, cables,
@@ -63,7 +64,7 @@ REQUIRED = (
     "FF_y",
     "trigger",
 )
-#: The plotted columns (``PLOTS`` in web/src/plots.js, the trigger its band): of a decimated
+#: The plotted columns (``plotSpecs`` in web/src/plots.js, the trigger its band): of a decimated
 #: trace the page gets each bucket's minimum and maximum of these.
 ENVELOPE = (
     "x_e",
@@ -83,11 +84,6 @@ ENVELOPE = (
 #: run is decimated to between half this and this many samples, with each bucket's extremes).
 MAX_SAMPLES = 1 << 16
 
-#: The hummingbird's arm [m] (env/src/params.rs); the trace does not carry the plant's geometry,
-#: so a scenario file that changes ``arm_length`` is drawn with this one.
-ARM_LENGTH = 0.17
-#: Drawn rotor radius [m] (the hummingbird's 8-inch propellers).
-ROTOR_RADIUS = 0.1
 #: Height [m] the 2-D obstacles of a planning map are drawn with.
 OBSTACLE_HEIGHT = 2.5
 
@@ -136,8 +132,8 @@ def geometry(trace: dict[str, np.ndarray]) -> dict[str, float]:
     tensions = tensions[np.isfinite(tensions) & (tensions > 0)]
     z = trace["z_c2"][np.isfinite(trace["z_c2"])]
     return {
-        "arm_length": ARM_LENGTH,
-        "rotor_radius": ROTOR_RADIUS,
+        "arm_length": scene.ARM_LENGTH,
+        "rotor_radius": scene.ROTOR_RADIUS,
         "cable_leader": _cable_length(trace, "L", "c1"),
         "cable_follower": _cable_length(trace, "F", "c2"),
         # Tension colours run from 0 to twice the run's typical pull (mid-scale).
@@ -289,6 +285,7 @@ def page_html(runs: list[Run], labels: list[str], title: str) -> str:
     every value into the page as text (``web/src/format.js``), never as markup."""
     payload = {
         "title": title,
+        "scene": scene.description(),
         "runs": [pack_run(r, lab) for r, lab in zip(runs, labels, strict=True)],
     }
     data = json.dumps(payload, allow_nan=False, separators=(",", ":"))

@@ -1,0 +1,32 @@
+"""The one scene description every renderer draws the vehicles with: the top-down frame
+(:mod:`tandemlift.render`), the 3-D frame (:mod:`tandemlift.render3d`) and the replay page
+(:mod:`tandemlift.view.page`, which hands it to ``web/src/bodies.js``, ``plots.js`` and the
+page's key in its JSON, so the page's script holds no copy).
+
+The geometry is the hummingbird's (``env/src/params.rs``): neither a trace nor a live frame's
+``render_state`` carries the plant's geometry, so a World that changes ``arm_length`` is drawn
+with this one.
+"""
+
+from __future__ import annotations
+
+#: The hummingbird's arm [m] (``arm_length`` in env/src/params.rs).
+ARM_LENGTH = 0.17
+#: Drawn rotor radius [m] (the hummingbird's 8-inch propellers).
+ROTOR_RADIUS = 0.1
+#: Each agent's colour, by role: its body, rotors, force arrow and tension curve.
+AGENT_COLOURS = {"leader": "#f08c14", "follower": "#1ea03c"}
+
+
+def rgb(colour: str) -> tuple[int, int, int]:
+    """A ``#rrggbb`` colour as an (r, g, b) triple of 0-255 ints."""
+    return (int(colour[1:3], 16), int(colour[3:5], 16), int(colour[5:7], 16))
+
+
+def description() -> dict[str, object]:
+    """The scene as the replay page's JSON holds it: geometry [m] and colours by role."""
+    return {
+        "arm_length": ARM_LENGTH,
+        "rotor_radius": ROTOR_RADIUS,
+        "colours": dict(AGENT_COLOURS),
+    }
