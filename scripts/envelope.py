@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import tandemlift
+from tandemlift.run_files import read_metrics_json
 
 ROOT = Path(__file__).resolve().parent.parent
 HELDOUT = ROOT / "tasks" / "scenarios" / "heldout"
@@ -155,7 +156,7 @@ def masses(args: argparse.Namespace, folder: Path) -> None:
             out = folder / f"run_{m}_{gains}"
             cmd = [str(exe), "run", str(task), "--seed", "0", "--out", str(out), "--no-plots"]
             subprocess.run([*cmd, "--gains", gains], check=True, capture_output=True)
-            metrics = json.loads((out / "metrics.json").read_text())
+            metrics = read_metrics_json(out / "metrics.json")
             summary = {"rmse": metrics["rmse"], "failed": []}
             if metrics["failure"] is not None:
                 summary["failed"] = [(0, metrics["failure"])]
