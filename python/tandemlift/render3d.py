@@ -19,13 +19,12 @@ from matplotlib.figure import Figure
 
 from tandemlift.scene import AGENT_COLOURS, ARM_LENGTH, ROTOR_RADIUS
 
-ARM = ARM_LENGTH
 LEADER = AGENT_COLOURS["leader"]
 FOLLOWER = AGENT_COLOURS["follower"]
 #: Tension colours: 0 N to this [N] (about twice the hover pull of the 0.5 kg bar's cables).
 TENSION_SCALE = 5.0
 
-_d = ARM / np.sqrt(2.0)
+_d = ARM_LENGTH / np.sqrt(2.0)
 #: Rotor centres in the body frame, numbered as env/src/rotor.rs (front-left, counter-clockwise).
 _ROTORS = np.array([[_d, _d, 0.0], [-_d, _d, 0.0], [-_d, -_d, 0.0], [_d, -_d, 0.0]])
 _ring = np.linspace(0.0, 2.0 * np.pi, 13)
