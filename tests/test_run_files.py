@@ -290,3 +290,9 @@ def test_viewing_a_long_trace_takes_bounded_memory(small_run, tmp_path):
 )
 def test_viewing_a_multi_gigabyte_trace_takes_bounded_memory(small_run, tmp_path):
     _bounded_view(small_run, tmp_path, 3000)
+
+
+def test_rows_of_other_widths_are_refused_even_when_the_commas_add_up(tmp_path):
+    # One row a value short, the next one over: the block's comma count is right.
+    message = _bad_trace(tmp_path, "t,a,b\n1,2,3\n2,3\n3,4,5,6\n")
+    assert "line 3 has 2 values, the header 3" in message

@@ -318,9 +318,12 @@ def _trace_blocks(path: Path, required: tuple[str, ...], columns: tuple[str, ...
                     if bad is not None:
                         raise bad
                 try:
-                    data = np.loadtxt(
-                        io.BytesIO(block), delimiter=",", ndmin=2, usecols=usecols, dtype=float
-                    )
+                    # Every column parsed, so that loadtxt checks each row's width too (the
+                    # comma count above is the block's); the wanted ones picked afterwards.
+                    data = np.loadtxt(io.BytesIO(block), delimiter=",", ndmin=2, dtype=float)
+                    if data.shape[1] != width:
+                        raise ValueError("width")
+                    data = data[:, usecols]
                 except ValueError:
                     bad = _bad_line(path, block.split(b"\n"), line_no, width)
                     raise bad or RunFolderError(f"{path}: a value is not a number") from None
