@@ -175,6 +175,8 @@ def test_bad_json_files_are_one_line_errors(tmp_path, monkeypatch):
         "{": "not readable JSON",
         b'{"a": "\xff"}': "not UTF-8",
         '{"a": "' + "x" * 70_000 + '"}': "a string longer than",
+        '{"failure": "\\udcff"}': "lone surrogate",
+        '{"\\ud800": 1}': "lone surrogate",
         " " * (17 << 20): "larger than 16 MiB",
     }
     for text, why in metrics.items():

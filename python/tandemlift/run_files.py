@@ -448,9 +448,20 @@ def _parse_float(text: str) -> float:
     return value
 
 
+def _check_string(s: str) -> str | None:
+    if len(s) > MAX_STRING:
+        return f"a string longer than {MAX_STRING} characters"
+    try:
+        s.encode("utf-8")
+    except UnicodeEncodeError:
+        return "a string that is not valid Unicode (a lone surrogate escape)"
+    return None
+
+
 def _check_tree(value: Any, max_depth: int) -> str | None:
     """Why ``value`` (parsed JSON) is refused: nested deeper than ``max_depth``, or a string
-    longer than :data:`MAX_STRING`; None when it is fine."""
+    (or key) longer than :data:`MAX_STRING` or holding a lone surrogate (``"\\udcff"``, which
+    no UTF-8 page can hold); None when it is fine."""
     stack = [(value, 1)]
     while stack:
         v, depth = stack.pop()
@@ -459,11 +470,14 @@ def _check_tree(value: Any, max_depth: int) -> str | None:
                 return f"nested deeper than {max_depth} levels"
             items = v.items() if isinstance(v, dict) else ((None, x) for x in v)
             for k, x in items:
-                if isinstance(k, str) and len(k) > MAX_STRING:
-                    return f"a key longer than {MAX_STRING} characters"
+                why = _check_string(k) if isinstance(k, str) else None
+                if why:
+                    return why
                 stack.append((x, depth + 1))
-        elif isinstance(v, str) and len(v) > MAX_STRING:
-            return f"a string longer than {MAX_STRING} characters"
+        elif isinstance(v, str):
+            why = _check_string(v)
+            if why:
+                return why
     return None
 
 
