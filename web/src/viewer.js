@@ -4,7 +4,8 @@ import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { Cursor, loadRuns } from "./data.js";
 import { RunBodies } from "./bodies.js";
-import { PLOTS, Plot, RUN_STYLES, legendHtml } from "./plots.js";
+import { Plot, RUN_STYLES, legend, plotSpecs } from "./plots.js";
+import { el, fmt } from "./format.js";
 import { WorldView, ground, pathLine, REF_PATH } from "./world.js";
 
 /** Trail colours of the runs, in order (run 0 is drawn solid, the others ghosted). */
@@ -13,39 +14,45 @@ const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 4, 8];
 
 const $ = (id) => document.getElementById(id);
 
-function fmt(v, digits = 3) {
-  return v === null || v === undefined ? "-" : typeof v === "number" ? v.toFixed(digits) : String(v);
-}
-
-function escapeHtml(s) {
-  return String(s).replace(/[&<>"]/g, (ch) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[ch]);
-}
-
-/** The runs' metrics and failure reasons, one block per run. */
-function infoHtml(runs) {
+/** The runs' metrics and failure reasons: a table, one row per run, and a line per planning run. */
+function infoBlock(runs) {
   const keys = [...new Set(runs.flatMap((r) => Object.keys(r.metrics.rmse || {})))];
-  const head = `<tr><th>run</th>${keys.map((k) => `<th>${escapeHtml(k)}</th>`).join("")}<th>duration</th><th>ended</th></tr>`;
+  const head = el("tr", {}, el("th", {}, "run"), keys.map((k) => el("th", {}, k)), el("th", {}, "duration"), el("th", {}, "ended"));
   const rows = runs.map((r, k) => {
     const m = r.metrics;
     const swatch = `#${TRAILS[k % TRAILS.length].toString(16).padStart(6, "0")}`;
-    const fail = m.failure ? `<span class="fail">${escapeHtml(m.failure)}</span>` : "ok";
-    const cells = keys.map((key) => `<td>${fmt((m.rmse || {})[key])}</td>`).join("");
-    return (
-      `<tr><td><label><input type="checkbox" data-run="${k}" checked> ` +
-      `<span class="swatch" style="background:${swatch}"></span>${escapeHtml(r.label)}</label></td>` +
-      `${cells}<td>${fmt(m.duration, 1)} s</td><td>${fail}</td></tr>`
+    return el(
+      "tr",
+      {},
+      el(
+        "td",
+        {},
+        el(
+          "label",
+          {},
+          el("input", { type: "checkbox", checked: true, data: { run: String(k) } }),
+          " ",
+          el("span", { className: "swatch", style: { background: swatch } }),
+          r.label,
+        ),
+      ),
+      keys.map((key) => el("td", {}, fmt((m.rmse || {})[key]))),
+      el("td", {}, `${fmt(m.duration, 1)} s`),
+      el("td", {}, m.failure ? el("span", { className: "fail" }, m.failure) : "ok"),
     );
   });
   const extra = runs
     .filter((r) => r.metrics.goal_reached !== undefined && r.metrics.goal_reached !== null)
-    .map(
-      (r) =>
-        `<div>${escapeHtml(r.label)}: goal ${r.metrics.goal_reached ? "reached" : "not reached"}, ` +
-        `final distance ${fmt(r.metrics.goal_distance, 2)} m, ${fmt(r.metrics.replans, 0)} replan(s), ` +
-        `min clearance ${fmt(r.metrics.min_clearance, 2)} m</div>`,
-    )
-    .join("");
-  return `<table><thead>${head}</thead><tbody>${rows.join("")}</tbody></table>${extra}`;
+    .map((r) => {
+      const m = r.metrics;
+      return el(
+        "div",
+        {},
+        `${r.label}: goal ${m.goal_reached ? "reached" : "not reached"}, final distance ${fmt(m.goal_distance, 2)} m, ` +
+          `${fmt(m.replans, 0)} replan(s), min clearance ${fmt(m.min_clearance, 2)} m`,
+      );
+    });
+  return [el("table", {}, el("thead", {}, head), el("tbody", {}, rows)), ...extra];
 }
 
 async function main(hook) {
@@ -53,7 +60,7 @@ async function main(hook) {
   const runs = await loadRuns(payload);
   document.title = payload.title;
   $("title").textContent = payload.title;
-  $("info").innerHTML = infoHtml(runs);
+  $("info").replaceChildren(...infoBlock(runs));
   const tMax = Math.max(...runs.map((r) => r.c.t[r.n - 1]));
   const dtSample = Math.min(...runs.map((r) => (r.n > 1 ? (r.c.t[r.n - 1] - r.c.t[0]) / (r.n - 1) : 0.01)));
 
@@ -69,7 +76,12 @@ async function main(hook) {
   sun.position.set(3, -4, 8);
   scene.add(sun);
 
-  const bodies = runs.map((r, k) => new RunBodies(r, k > 0, TRAILS[k % TRAILS.length]));
+  const colours = payload.scene.colours;
+  // The key's swatches of the agents, in their colours.
+  for (const [role, colour] of Object.entries(colours)) {
+    for (const swatch of document.querySelectorAll(`.k-${role}`)) swatch.style.color = colour;
+  }
+  const bodies = runs.map((r, k) => new RunBodies(r, k > 0, TRAILS[k % TRAILS.length], colours));
   const cursors = runs.map((r) => new Cursor(r.c.t));
   const box = new THREE.Box3();
   const v = new THREE.Vector3();
@@ -121,15 +133,12 @@ async function main(hook) {
     styles.textContent = runs.map((r, k) => `${RUN_STYLES[k % RUN_STYLES.length]}: ${r.label}`).join(" · ");
     plotHost.appendChild(styles);
   }
-  const plots = PLOTS.map((spec) => {
+  const plots = plotSpecs(colours).map((spec) => {
     const wrap = document.createElement("div");
     wrap.className = "plotwrap";
     plotHost.appendChild(wrap);
     const p = new Plot(spec, runs, tMax, wrap, (t) => seek(t));
-    const legend = document.createElement("div");
-    legend.className = "legend";
-    legend.innerHTML = legendHtml(spec);
-    wrap.appendChild(legend);
+    wrap.appendChild(legend(spec));
     return p;
   });
 
@@ -215,7 +224,7 @@ async function main(hook) {
   });
   scrub.addEventListener("input", () => seek(Number(scrub.value)));
   const speedBox = $("speed");
-  speedBox.innerHTML = SPEEDS.map((s) => `<option value="${s}"${s === 1 ? " selected" : ""}>${s}×</option>`).join("");
+  speedBox.replaceChildren(...SPEEDS.map((s) => el("option", { value: String(s), selected: s === 1 }, `${s}×`)));
   speedBox.addEventListener("change", () => {
     speed = Number(speedBox.value);
   });
