@@ -11,14 +11,16 @@ use numpy::{
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyString};
+use pyo3::types::{PyBool, PyDict, PyInt, PyString};
 use std::path::PathBuf;
 use tandemlift_tasks::closed_loop::ClosedLoop;
+use tandemlift_tasks::rl::agent::ACTION_REPEAT;
 use tandemlift_tasks::rl::batch::{Autoreset, Batch, StepOutput, TeamBatch, Worlds, STATE_DIM};
 use tandemlift_tasks::rl::config::{KeywordValue, Role};
 use tandemlift_tasks::rl::episode::EpisodeCore;
 use tandemlift_tasks::rl::team::{TeamConfig, AGENTS, TEAM_INFO_KEYS};
 use tandemlift_tasks::rl::{EnvConfig, INFO_KEYS, OBS_LIMIT};
+use tandemlift_tasks::scenarios::limits::MAX_MESSAGE_SIZE;
 use tandemlift_tasks::TaskError;
 
 fn type_error(name: &str, want: &str, got: &Bound<'_, PyAny>) -> PyErr {
@@ -50,6 +52,40 @@ fn float(name: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
         .map_err(|_| type_error(name, "a float", v))
 }
 
+/// The range of int keyword `name`, for an int too large to be taken at all (one in u64 is
+/// checked by the keyword's own setter).
+fn int_range(name: &str) -> (u64, u64) {
+    match name {
+        "action_repeat" => (*ACTION_REPEAT.start() as u64, *ACTION_REPEAT.end() as u64),
+        "message_size" => (0, MAX_MESSAGE_SIZE as u64),
+        _ => (0, u64::MAX),
+    }
+}
+
+/// An int keyword's value: a negative int is "not non-negative", one past u64 (2**64 or any
+/// size Python holds) is out of the keyword's range, said as that range.
+fn int(name: &str, v: &Bound<'_, PyAny>) -> PyResult<u64> {
+    if v.is_instance_of::<PyBool>() {
+        return Err(type_error(name, "an int", v));
+    }
+    let negative = match v.extract::<i128>() {
+        Ok(i) => match u64::try_from(i) {
+            Ok(u) => return Ok(u),
+            Err(_) => i < 0,
+        },
+        Err(_) if v.is_instance_of::<PyInt>() => v.lt(0)?,
+        Err(_) => return Err(type_error(name, "an int", v)),
+    };
+    let shown = v.str().map_or_else(|_| "?".to_string(), |s| s.to_string());
+    let reason = if negative {
+        format!("must be a non-negative integer, got {shown}")
+    } else {
+        let (lo, hi) = int_range(name);
+        format!("must be an integer in [{lo}, {hi}], got {shown}")
+    };
+    Err(to_py(TaskError::invalid(name, reason)))
+}
+
 /// Converts one Python keyword to the kind of value `kind` is.
 fn keyword_value(name: &str, kind: &KeywordValue, v: &Bound<'_, PyAny>) -> PyResult<KeywordValue> {
     use KeywordValue as K;
@@ -65,20 +101,7 @@ fn keyword_value(name: &str, kind: &KeywordValue, v: &Bound<'_, PyAny>) -> PyRes
             v.extract::<bool>()
                 .map_err(|_| type_error(name, "a bool", v))?,
         ),
-        K::Int(_) => {
-            if v.is_instance_of::<PyBool>() {
-                return Err(type_error(name, "an int", v));
-            }
-            let i = v
-                .extract::<i128>()
-                .map_err(|_| type_error(name, "an int", v))?;
-            K::Int(u64::try_from(i).map_err(|_| {
-                to_py(TaskError::invalid(
-                    name,
-                    format!("must be a non-negative integer, got {i}"),
-                ))
-            })?)
-        }
+        K::Int(_) => K::Int(int(name, v)?),
         K::Float(_) => K::Float(float(name, v)?),
         K::OptFloat(_) => K::OptFloat(if v.is_none() {
             None

@@ -73,75 +73,91 @@ pub fn format_number(x: f64) -> String {
     }
 }
 
-// [plant]
-/// Physics step: below 0.1 ms a run takes too many steps (and the sensors' rates stop at the
-/// physics rate anyway); above 10 ms the motors (12.5 ms time constant) and the stiff cables are
-/// no longer resolved.
-pub const DT: Range = Range::new(1e-4, 1e-2, "s");
-/// Rapier solver substeps per physics step: the default is 4; more than 64 only costs time.
-pub const SOLVER_ITERATIONS: Range = Range::new(1.0, 64.0, "");
-/// From a small moon's to ten times Earth's.
-pub const GRAVITY: Range = Range::new(0.1, 100.0, "m/s^2");
+/// Declares each `NAME = (min, max, unit);` as a `pub const NAME: Range` and lists them all, by
+/// name, in `pub const NAMED: &[(&str, Range)]`: a crate's one table of its named limits, which
+/// a test reads to check that no name has two values across the crates.
+#[macro_export]
+macro_rules! named_ranges {
+    ($($(#[$meta:meta])* $name:ident = ($min:expr, $max:expr, $unit:expr);)*) => {
+        $($(#[$meta])* pub const $name: $crate::limits::Range =
+            $crate::limits::Range::new($min, $max, $unit);)*
+        /// Every named range declared here, as (constant name, range).
+        pub const NAMED: &[(&str, $crate::limits::Range)] = &[$((stringify!($name), $name)),*];
+    };
+}
 
-// [plant.leader], [plant.follower]
-pub const QUAD_MASS: Range = Range::new(0.01, 100.0, "kg");
-/// Each principal moment; they must also satisfy the triangle inequality.
-pub const QUAD_INERTIA: Range = Range::new(1e-6, 100.0, "kg m^2");
-pub const ARM_LENGTH: Range = Range::new(0.01, 5.0, "m");
-pub const MOTOR_CONSTANT: Range = Range::new(1e-8, 1e-2, "N s^2/rad^2");
-pub const MOMENT_CONSTANT: Range = Range::new(1e-4, 1.0, "m");
-/// Both motor time constants; the motors are integrated exactly, so any dt works with them.
-pub const MOTOR_TIME_CONSTANT: Range = Range::new(1e-4, 10.0, "s");
-pub const MAX_ROTOR_SPEED: Range = Range::new(1.0, 1e4, "rad/s");
-pub const LINEAR_DRAG: Range = Range::new(0.0, 10.0, "N s/m");
-/// Each component of the cable attachment point in the body frame.
-pub const ATTACH_OFFSET: Range = Range::new(-5.0, 5.0, "m");
+named_ranges! {
+    // [plant]
+    /// Physics step: below 0.1 ms a run takes too many steps (and the sensors' rates stop at the
+    /// physics rate anyway); above 10 ms the motors (12.5 ms time constant) and the stiff cables are
+    /// no longer resolved.
+    DT = (1e-4, 1e-2, "s");
+    /// Rapier solver substeps per physics step: the default is 4; more than 64 only costs time.
+    SOLVER_ITERATIONS = (1.0, 64.0, "");
+    /// From a small moon's to ten times Earth's.
+    GRAVITY = (0.1, 100.0, "m/s^2");
 
-// [plant.payload]
-pub const PAYLOAD_MASS: Range = Range::new(0.01, 1000.0, "kg");
-/// `izz` and `ixx`; they must also satisfy `ixx <= 2 izz` (the bar's triangle inequality).
-pub const PAYLOAD_INERTIA: Range = Range::new(1e-6, 1e4, "kg m^2");
-/// Bar length and both cable lengths.
-pub const PAYLOAD_LENGTH: Range = Range::new(0.01, 20.0, "m");
+    // [plant.leader], [plant.follower]
+    QUAD_MASS = (0.01, 100.0, "kg");
+    /// Each principal moment; they must also satisfy the triangle inequality.
+    QUAD_INERTIA = (1e-6, 100.0, "kg m^2");
+    ARM_LENGTH = (0.01, 5.0, "m");
+    MOTOR_CONSTANT = (1e-8, 1e-2, "N s^2/rad^2");
+    MOMENT_CONSTANT = (1e-4, 1.0, "m");
+    /// Both motor time constants; the motors are integrated exactly, so any dt works with them.
+    MOTOR_TIME_CONSTANT = (1e-4, 10.0, "s");
+    MAX_ROTOR_SPEED = (1.0, 1e4, "rad/s");
+    LINEAR_DRAG = (0.0, 10.0, "N s/m");
+    /// Each component of the cable attachment point in the body frame.
+    ATTACH_OFFSET = (-5.0, 5.0, "m");
 
-// [sensors.<uav>.<sensor>], [sensors.payload_imu]
-/// Below 0.1 Hz a sensor is as good as absent; above 10 kHz it exceeds the fastest physics
-/// rate (dt = 0.1 ms), where a sensor samples every step anyway.
-pub const RATE_HZ: Range = Range::new(0.1, 1e4, "Hz");
-pub const NOISE_POSITION: Range = Range::new(0.0, 10.0, "m");
-/// The obstacle sensor's range: a millimetre to ten kilometres, the tasks' coordinates.
-pub const OBSTACLE_RANGE: Range = Range::new(1e-3, 1e4, "m");
-pub const NOISE_VELOCITY: Range = Range::new(0.0, 10.0, "m/s");
-/// Attitude and payload orientation: the std of a small error rotation, so at most 1 rad.
-pub const NOISE_ATTITUDE: Range = Range::new(0.0, 1.0, "rad");
-pub const NOISE_GYRO: Range = Range::new(0.0, 10.0, "rad/s");
-pub const NOISE_ACCEL: Range = Range::new(0.0, 100.0, "m/s^2");
+    // [plant.payload]
+    PAYLOAD_MASS = (0.01, 1000.0, "kg");
+    /// `izz` and `ixx`; they must also satisfy `ixx <= 2 izz` (the bar's triangle inequality).
+    PAYLOAD_INERTIA = (1e-6, 1e4, "kg m^2");
+    /// Bar length and both cable lengths.
+    PAYLOAD_LENGTH = (0.01, 20.0, "m");
 
-// [disturbance.leader_force], [disturbance.follower_force]
-/// A std of 10 N, one and a half times a hummingbird's weight (the paper's largest is 1.5 N^2).
-pub const FORCE_VARIANCE: Range = Range::new(0.0, 100.0, "N^2");
-pub const FORCE_HOLD: Range = Range::new(1e-4, 10.0, "s");
+    // [sensors.<uav>.<sensor>], [sensors.payload_imu]
+    /// Below 0.1 Hz a sensor is as good as absent; above 10 kHz it exceeds the fastest physics
+    /// rate (dt = 0.1 ms), where a sensor samples every step anyway.
+    RATE_HZ = (0.1, 1e4, "Hz");
+    NOISE_POSITION = (0.0, 10.0, "m");
+    /// The obstacle sensor's range: a millimetre to ten kilometres, the tasks' coordinates.
+    OBSTACLE_RANGE = (1e-3, 1e4, "m");
+    NOISE_VELOCITY = (0.0, 10.0, "m/s");
+    /// Attitude and payload orientation: the std of a small error rotation, so at most 1 rad.
+    NOISE_ATTITUDE = (0.0, 1.0, "rad");
+    NOISE_GYRO = (0.0, 10.0, "rad/s");
+    NOISE_ACCEL = (0.0, 100.0, "m/s^2");
 
-// [disturbance.wind]
-/// Each component; 50 m/s is beyond a hurricane's sustained wind.
-pub const WIND_MEAN: Range = Range::new(-50.0, 50.0, "m/s");
-pub const WIND_SIGMA: Range = Range::new(0.0, 20.0, "m/s");
-/// MIL-F-8785C's low-altitude scales reach 1000 ft (about 300 m) and 1750 ft above it.
-pub const WIND_LENGTH_SCALE: Range = Range::new(0.1, 1000.0, "m");
-pub const WIND_AIRSPEED: Range = Range::new(0.1, 100.0, "m/s");
+    // [disturbance.leader_force], [disturbance.follower_force]
+    /// A std of 10 N, one and a half times a hummingbird's weight (the paper's largest is 1.5 N^2).
+    FORCE_VARIANCE = (0.0, 100.0, "N^2");
+    FORCE_HOLD = (1e-4, 10.0, "s");
 
-// [[disturbance.impulses]], [[disturbance.dropouts]]
-/// Times of impulses and dropout windows: up to about eleven days of simulated time.
-pub const EVENT_TIME: Range = Range::new(0.0, 1e6, "s");
-/// Each component; 100 N s moves even the heaviest payload (1000 kg) by 0.1 m/s.
-pub const IMPULSE: Range = Range::new(-100.0, 100.0, "N s");
+    // [disturbance.wind]
+    /// Each component; 50 m/s is beyond a hurricane's sustained wind.
+    WIND_MEAN = (-50.0, 50.0, "m/s");
+    WIND_SIGMA = (0.0, 20.0, "m/s");
+    /// MIL-F-8785C's low-altitude scales reach 1000 ft (about 300 m) and 1750 ft above it.
+    WIND_LENGTH_SCALE = (0.1, 1000.0, "m");
+    WIND_AIRSPEED = (0.1, 100.0, "m/s");
 
-// [link]
-/// From one message in ten seconds to one every physics step of the finest dt.
-pub const LINK_RATE: Range = Range::new(0.1, 1e4, "Hz");
-/// Up to ten seconds late: far beyond any radio the pair could carry.
-pub const LINK_LATENCY: Range = Range::new(0.0, 10.0, "s");
-pub const PROBABILITY: Range = Range::new(0.0, 1.0, "");
+    // [[disturbance.impulses]], [[disturbance.dropouts]]
+    /// A time in the episode (an impulse, a dropout window; the task layer's switch, popup, hold
+    /// and settle time): at most a day, the longest episode a task may ask for.
+    EVENT_TIME = (0.0, 86_400.0, "s");
+    /// Each component; 100 N s moves even the heaviest payload (1000 kg) by 0.1 m/s.
+    IMPULSE = (-100.0, 100.0, "N s");
+
+    // [link]
+    /// From one message in ten seconds to one every physics step of the finest dt.
+    LINK_RATE = (0.1, 1e4, "Hz");
+    /// Up to ten seconds late: far beyond any radio the pair could carry.
+    LINK_LATENCY = (0.0, 10.0, "s");
+    PROBABILITY = (0.0, 1.0, "");
+}
 
 /// Every range by scenario-file table (as `scenarios/README.md` heads its section) and key
 /// (relative to that table, as the README's rows write it), in the README's order.

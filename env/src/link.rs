@@ -6,8 +6,10 @@
 //! probability `drop_probability`, drawn from the sender's own stream
 //! (`rng::stream::LINK_LEADER`, `LINK_FOLLOWER`) once per message sent, so the same seed loses
 //! the same messages. Latency and rate are rounded to whole outer periods: the stacks read their
-//! inputs once a period, so a finer time would not be seen. Every message sent is in the link's
-//! log with the period it was delivered in, or none if it was dropped.
+//! inputs once a period, so a finer time would not be seen. While the link logs (the default;
+//! [`Link::set_logging`]), every message sent is in its log with the period it was delivered
+//! in, or none if it was dropped: a run that writes the log keeps it, and the learning
+//! environments, which never read it, keep none (the log grows by every message sent).
 
 use crate::error::Result;
 use crate::limits;
@@ -74,11 +76,12 @@ pub struct LinkRecord {
     pub delivered_period: Option<u64>,
 }
 
-/// One direction of the link: its loss stream and the messages in flight (with their log index).
+/// One direction of the link: its loss stream and the messages in flight (with their log index,
+/// None for a message sent while the link did not log).
 #[derive(Debug, Clone)]
 struct Lane {
     rng: Rng,
-    in_flight: VecDeque<(u64, usize, LinkMessage)>,
+    in_flight: VecDeque<(u64, Option<usize>, LinkMessage)>,
 }
 
 /// The link in flight: both lanes and the log.
@@ -88,6 +91,8 @@ pub struct Link {
     delay: u64,
     drop_probability: f64,
     lanes: [Lane; 2],
+    /// Whether messages sent are logged.
+    logging: bool,
     log: Vec<LinkRecord>,
     /// What the learned channel of each message in `log` carried (empty without one).
     channels: Vec<Vec<f64>>,
@@ -121,9 +126,16 @@ impl Link {
                 lane(rng::stream::LINK_LEADER),
                 lane(rng::stream::LINK_FOLLOWER),
             ],
+            logging: true,
             log: Vec::new(),
             channels: Vec::new(),
         }))
+    }
+
+    /// Log the messages sent from now on (`on`, the default) or not: without the log the link
+    /// holds only the messages in flight, however long it runs.
+    pub fn set_logging(&mut self, on: bool) {
+        self.logging = on;
     }
 
     /// Outer periods between two sends of one side.
@@ -162,13 +174,15 @@ impl Link {
         }
         let lane = &mut self.lanes[lane_of(from)];
         let dropped = lane.rng.uniform() < self.drop_probability;
-        let index = self.log.len();
-        self.log.push(LinkRecord {
-            from,
-            sent_period: period,
-            delivered_period: None,
+        let index = self.logging.then(|| {
+            self.log.push(LinkRecord {
+                from,
+                sent_period: period,
+                delivered_period: None,
+            });
+            self.channels.push(channel.clone());
+            self.log.len() - 1
         });
-        self.channels.push(channel.clone());
         if !dropped {
             let message = LinkMessage {
                 from,
@@ -197,14 +211,16 @@ impl Link {
             .is_some_and(|(due, _, _)| *due <= period)
         {
             if let Some((_, index, message)) = lane.in_flight.pop_front() {
-                self.log[index].delivered_period = Some(period);
+                if let Some(i) = index {
+                    self.log[i].delivered_period = Some(period);
+                }
                 newest = Some(message);
             }
         }
         newest
     }
 
-    /// Every message sent so far, in the order sent.
+    /// Every message sent while the link logged, in the order sent.
     pub fn log(&self) -> &[LinkRecord] {
         &self.log
     }
@@ -317,6 +333,30 @@ mod tests {
         assert_eq!(plain.log(), l.log());
         assert!(plain.channel_log().iter().all(Vec::is_empty));
         assert!((150..=250).contains(&arrived), "{arrived}");
+    }
+
+    #[test]
+    fn without_the_log_only_the_messages_in_flight_are_held() {
+        let mut logged = link(0.05, 0.3, 100.0);
+        let mut quiet = link(0.05, 0.3, 100.0);
+        quiet.set_logging(false);
+        for k in 0..10_000u64 {
+            let mut got = [None, None];
+            for (l, g) in [&mut logged, &mut quiet].into_iter().zip(&mut got) {
+                l.send_with_channel(UavId::Leader, k, vec![1.0], vec![k as f64; 16]);
+                *g = l.deliver(UavId::Follower, k).map(|m| m.channel[0]);
+            }
+            // The log changes nothing the link delivers, and what is in flight is bounded by
+            // the latency.
+            assert_eq!(got[0], got[1], "period {k}");
+            assert!(got[1].is_none_or(|c| c == (k - 5) as f64), "period {k}");
+            assert!(quiet.lanes[0].in_flight.len() <= 6);
+        }
+        assert_eq!(logged.log().len(), 10_000);
+        assert!(quiet.log().is_empty() && quiet.channel_log().is_empty());
+        quiet.set_logging(true);
+        quiet.send(UavId::Leader, 10_000, vec![]);
+        assert_eq!(quiet.log().len(), 1);
     }
 
     #[test]

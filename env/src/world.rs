@@ -69,72 +69,6 @@ use std::path::Path;
 /// Largest scenario document read \[bytes\]: 1 MiB, a thousand times the longest shipped file.
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
-/// What a non-regular path is, for the error message.
-fn file_kind(t: std::fs::FileType) -> &'static str {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if t.is_fifo() {
-            return "a FIFO";
-        }
-        if t.is_char_device() {
-            return "a character device";
-        }
-        if t.is_block_device() {
-            return "a block device";
-        }
-        if t.is_socket() {
-            return "a socket";
-        }
-    }
-    if t.is_dir() {
-        "a directory"
-    } else {
-        "not a regular file"
-    }
-}
-
-/// The text of the regular file `path`, at most [`MAX_FILE_BYTES`] long (see
-/// [`World::from_file`]).
-fn read_bounded(path: &Path) -> Result<String> {
-    let fail = |why: String| EnvError::WorldFile(format!("cannot read {}: {why}", path.display()));
-    let not_regular = |t: std::fs::FileType| {
-        fail(format!(
-            "{} is {}; a scenario must be a regular file",
-            path.display(),
-            file_kind(t)
-        ))
-    };
-    let meta = std::fs::metadata(path).map_err(|e| fail(e.to_string()))?;
-    if !meta.is_file() {
-        return Err(not_regular(meta.file_type()));
-    }
-    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
-    let meta = file.metadata().map_err(|e| fail(e.to_string()))?;
-    if !meta.is_file() {
-        return Err(not_regular(meta.file_type()));
-    }
-    read_capped(file, path)
-}
-
-/// Reads at most [`MAX_FILE_BYTES`] + 1 bytes of `source` as UTF-8: whatever the source does
-/// (a file that keeps growing), no more is ever read or held.
-fn read_capped(source: impl std::io::Read, path: &Path) -> Result<String> {
-    use std::io::Read;
-    let fail = |why: String| EnvError::WorldFile(format!("cannot read {}: {why}", path.display()));
-    let mut bytes = Vec::new();
-    source
-        .take(MAX_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| fail(e.to_string()))?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
-        return Err(fail(format!(
-            "larger than the limit of {MAX_FILE_BYTES} bytes (1 MiB)"
-        )));
-    }
-    String::from_utf8(bytes).map_err(|e| fail(format!("not UTF-8 text: {e}")))
-}
-
 /// The World of a task: one run's plant, sensors and disturbances (the world tables of a task
 /// file; `[task]` is the Task layer's, in `tandemlift-tasks`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -208,20 +142,20 @@ impl World {
                 s.len()
             )));
         }
-        let sc: World = toml::from_str(s).map_err(|e| EnvError::WorldFile(e.to_string()))?;
+        let sc: World =
+            toml::from_str(s).map_err(|e| EnvError::WorldFile(crate::file::toml_error(&e, s)))?;
         sc.validate()?;
         Ok(sc)
     }
 
     /// Reads, parses and validates a scenario file.
     ///
-    /// Only a regular file (or a symbolic link to one) of at most [`MAX_FILE_BYTES`] is read:
-    /// a FIFO would block the caller forever and `/dev/zero` would fill its memory. The type is
-    /// checked before opening (opening a FIFO for reading already blocks until a writer
-    /// appears) and again on the opened file, and the read itself stops one byte past the
-    /// limit, so a file that grows while it is read is still refused rather than read whole.
+    /// Only a regular file (or a symbolic link to one) of at most [`MAX_FILE_BYTES`] is read
+    /// ([`crate::file::read_bounded`]): a FIFO would block the caller forever and `/dev/zero`
+    /// would fill its memory.
     pub fn from_file(path: &Path) -> Result<World> {
-        let text = read_bounded(path)?;
+        let text =
+            crate::file::read_bounded_text(path, MAX_FILE_BYTES).map_err(EnvError::WorldFile)?;
         Self::from_toml_str(&text).map_err(|e| match e {
             EnvError::WorldFile(m) => EnvError::WorldFile(format!("{}: {m}", path.display())),
             other => other,
@@ -309,6 +243,53 @@ mod tests {
         match World::from_toml_str(text) {
             Err(EnvError::WorldFile(m)) => m,
             other => panic!("expected a scenario error, got {other:?}"),
+        }
+    }
+
+    /// Every row of `crate::limits::TABLE` set past its maximum is refused with its range in
+    /// its own unit (`must be in [0.1, 100] m/s^2`), whatever the table.
+    #[test]
+    fn a_value_out_of_range_is_refused_in_its_own_unit() {
+        const ARRAYS: &[&str] = &[
+            "inertia",
+            "attach_offset",
+            "mean",
+            "sigma",
+            "length_scale",
+            "impulse",
+        ];
+        for (table, key, range) in crate::limits::TABLE {
+            let header = table.split(", ").next().unwrap();
+            let key = key.replace("<sensor>", "position");
+            let bad = range.max * 10.0 + 1.0;
+            let value = if key == "solver_iterations" {
+                format!("{bad}")
+            } else if ARRAYS.contains(&key.as_str()) {
+                format!("[{bad:?}, {bad:?}, {bad:?}]")
+            } else {
+                format!("{bad:?}")
+            };
+            let companions: &[(&str, &str)] = match header {
+                "[[disturbance.impulses]]" => &[("time", "1.0"), ("impulse", "[0.0, 0.0, 0.0]")],
+                "[[disturbance.dropouts]]" => &[
+                    ("sensor", "\"leader.position\""),
+                    ("start", "1.0"),
+                    ("end", "2.0"),
+                ],
+                _ => &[],
+            };
+            let mut text = format!("{header}\n{key} = {value}\n");
+            for (k, v) in companions.iter().filter(|(k, _)| *k != key) {
+                text.push_str(&format!("{k} = {v}\n"));
+            }
+            let e = World::from_toml_str(&text).unwrap_err().to_string();
+            assert!(
+                matches!(
+                    World::from_toml_str(&text),
+                    Err(EnvError::OutOfRange { .. })
+                ) && e.contains(&format!("must be in {}", range.describe())),
+                "{e}\nfrom\n{text}"
+            );
         }
     }
 
@@ -490,14 +471,6 @@ mod tests {
             "[[disturbance.dropouts]]\nsensor = \"payload_imu\"\nstart = 1.0\nend = inf\n",
         )
         .unwrap();
-    }
-
-    #[test]
-    fn an_endless_source_is_read_only_to_the_limit() {
-        // Stands in for a file that grows while it is read: an endless stream of comment bytes.
-        let e = read_capped(std::io::repeat(b'#'), Path::new("growing.toml")).unwrap_err();
-        let m = e.to_string();
-        assert!(m.contains("growing.toml") && m.contains("1 MiB"), "{m}");
     }
 
     #[test]

@@ -75,7 +75,12 @@ impl LinkState {
         self.inbox[slot(uav)].as_ref()
     }
 
-    /// Every message sent so far and what became of it.
+    /// Log the messages sent from now on or not ([`Link::set_logging`]).
+    pub fn set_logging(&mut self, on: bool) {
+        self.link.set_logging(on);
+    }
+
+    /// Every message sent so far (while logging) and what became of it.
     pub fn log(&self) -> &[LinkRecord] {
         self.link.log()
     }

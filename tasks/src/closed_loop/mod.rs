@@ -338,9 +338,13 @@ impl ClosedLoop {
         self.true_estimates = on;
     }
 
-    /// Stop (or resume) recording the trace; metrics then cover only what was recorded.
+    /// Stop (or resume) recording the trace and the link's log (which is written beside the
+    /// trace, and grows by every message sent); metrics then cover only what was recorded.
     pub fn set_recording(&mut self, record: bool) {
         self.record = record;
+        if let Some(l) = &mut self.link {
+            l.set_logging(record);
+        }
     }
 
     pub fn time(&self) -> f64 {

@@ -4,14 +4,26 @@
 
 use super::role::Role;
 use crate::error::TaskError;
-use crate::scenarios::limits::{outside, Range};
+use crate::scenarios::limits::outside;
 use tandemlift_baselines::leader_control::ForceBounds;
 use tandemlift_baselines::stack::FlightLevel;
 
 /// Outer periods an environment step may last: one period to a hundred seconds at 100 Hz.
 pub const ACTION_REPEAT: std::ops::RangeInclusive<usize> = 1..=10_000;
-/// A `replace` or `residual` force bound: a millinewton to ten kilonewtons.
-pub const FORCE_BOUND: Range = Range::new(1e-3, 1e4, "N");
+tandemlift_env::named_ranges! {
+    /// The half-width of a `replace` or `residual` force range (`follower_bound`,
+    /// `residual_bound`): a millinewton to ten kilonewtons.
+    FORCE_BOUND = (1e-3, 1e4, "N");
+    /// The half-width of an `acceleration` action's range of each component (`accel_bound`):
+    /// from a crawl to a hundred g, far past what the rotors give.
+    ACCEL_BOUND = (1e-3, 1e3, "m/s^2");
+    /// The half-width of a body or yaw rate's range (`rate_bound`, `yaw_rate_bound`): up to
+    /// about 160 turns a second, far past any airframe's.
+    RATE_BOUND = (1e-3, 1e3, "rad/s");
+    /// A residual's range as a share of half its `replace` range (`level_residual_fraction`):
+    /// at most the whole of it.
+    RESIDUAL_FRACTION = (1e-3, 1.0, "");
+}
 
 fn invalid(field: &str, reason: impl Into<String>) -> TaskError {
     TaskError::invalid(field, reason)
@@ -189,8 +201,10 @@ impl Agent {
         }
     }
 
-    /// Checks every field against its range ([`ACTION_REPEAT`], [`FORCE_BOUND`]; the leader's
-    /// box by `ForceBounds::validate`), in the wording of the task layer's range errors.
+    /// Checks every field against its range ([`ACTION_REPEAT`], [`FORCE_BOUND`],
+    /// [`ACCEL_BOUND`], [`RATE_BOUND`], [`RESIDUAL_FRACTION`]; the leader's box by
+    /// `ForceBounds::validate`), in the wording of the task layer's range errors and each in
+    /// its value's unit.
     pub fn validate(&self) -> Result<(), TaskError> {
         if !ACTION_REPEAT.contains(&self.action_repeat) {
             return Err(invalid(
@@ -206,18 +220,56 @@ impl Agent {
         self.leader_bounds
             .validate()
             .map_err(|e| invalid("leader_bounds", e.to_string()))?;
-        for (name, v) in [
-            ("follower_bound", self.follower_bound),
-            ("residual_bound", self.residual_bound),
-            ("accel_bound", self.accel_bound),
-            ("rate_bound", self.rate_bound),
-            ("yaw_rate_bound", self.yaw_rate_bound),
-            ("level_residual_fraction", self.level_residual_fraction),
+        for (name, v, range) in [
+            ("follower_bound", self.follower_bound, FORCE_BOUND),
+            ("residual_bound", self.residual_bound, FORCE_BOUND),
+            ("accel_bound", self.accel_bound, ACCEL_BOUND),
+            ("rate_bound", self.rate_bound, RATE_BOUND),
+            ("yaw_rate_bound", self.yaw_rate_bound, RATE_BOUND),
+            (
+                "level_residual_fraction",
+                self.level_residual_fraction,
+                RESIDUAL_FRACTION,
+            ),
         ] {
-            if let Some(why) = outside(FORCE_BOUND, v) {
+            if let Some(why) = outside(range, v) {
                 return Err(invalid(name, why));
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_setting_is_checked_in_its_own_unit() {
+        let error = |set: &dyn Fn(&mut Agent)| {
+            let mut a = Agent::new(Role::Follower);
+            set(&mut a);
+            a.validate().unwrap_err().to_string()
+        };
+        let e = error(&|a| a.rate_bound = 1e4);
+        assert!(
+            e.contains("rate_bound") && e.contains("[0.001, 1000] rad/s"),
+            "{e}"
+        );
+        let e = error(&|a| a.yaw_rate_bound = 0.0);
+        assert!(
+            e.contains("yaw_rate_bound") && e.ends_with("rad/s, got 0"),
+            "{e}"
+        );
+        let e = error(&|a| a.accel_bound = 2e3);
+        assert!(e.contains("accel_bound") && e.contains("m/s^2"), "{e}");
+        let e = error(&|a| a.level_residual_fraction = 2.0);
+        assert!(e.contains("[0.001, 1], got 2") && !e.contains(" N"), "{e}");
+        let e = error(&|a| a.follower_bound = -1.0);
+        assert!(
+            e.contains("follower_bound") && e.contains("10000] N"),
+            "{e}"
+        );
+        Agent::new(Role::Leader).validate().unwrap();
     }
 }

@@ -1,7 +1,6 @@
 //! The random training scenario: references, payloads and disturbance rows drawn from a seed.
 
 use crate::error::TaskError;
-use crate::scenarios::file::{read_regular_file, MAX_SCENARIO_BYTES};
 use crate::scenarios::{self, RefSpec, Task};
 use nalgebra::Vector2;
 use serde::Deserialize;
@@ -9,7 +8,9 @@ use std::path::Path;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::minsnap::MinSnap;
 use tandemlift_env::disturbance::DisturbanceConfig;
+use tandemlift_env::file::{read_bounded_text, toml_error};
 use tandemlift_env::rng::{stream, Rng};
+use tandemlift_env::world::MAX_FILE_BYTES;
 
 /// The scenario name that draws a random training scenario from each reset's seed.
 pub const RANDOM_SCENARIO: &str = "random";
@@ -70,18 +71,20 @@ struct RangesFile {
 impl RandomScenarioConfig {
     /// The ranges of a TOML text with a `[random]` table; unknown keys name key and line.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, TaskError> {
-        let f: RangesFile = toml::from_str(text)
-            .map_err(|e| TaskError::invalid("random_ranges", format!("{origin}: {e}")))?;
+        let f: RangesFile = toml::from_str(text).map_err(|e| {
+            TaskError::invalid(
+                "random_ranges",
+                format!("{origin}: {}", toml_error(&e, text)),
+            )
+        })?;
         f.random.validate()?;
         Ok(f.random)
     }
 
     /// The ranges of a file.
     pub fn from_file(path: &Path) -> Result<Self, TaskError> {
-        let bytes = read_regular_file(path, MAX_SCENARIO_BYTES)
+        let text = read_bounded_text(path, MAX_FILE_BYTES)
             .map_err(|e| TaskError::invalid("random_ranges", e))?;
-        let text = String::from_utf8(bytes)
-            .map_err(|_| TaskError::invalid("random_ranges", "not UTF-8 text"))?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 

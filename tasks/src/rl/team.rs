@@ -823,7 +823,9 @@ mod tests {
 
     #[test]
     fn lost_messages_repeat_per_seed_and_keep_the_last_one_delivered() {
-        let c = channel_config(&linked_task("lossy", 0.02, 0.5), 1);
+        let mut c = channel_config(&linked_task("lossy", 0.02, 0.5), 1);
+        // The link's log is kept with the trace.
+        c.shared.record_trace = true;
         let run = |seed: u64| {
             let mut team = TeamEnv::new(&c, 0).unwrap();
             let mut row = vec![0.0; team.obs_dim()];

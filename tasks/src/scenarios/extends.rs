@@ -28,6 +28,14 @@ use toml::{Table, Value};
 
 /// Most files in one chain of `extends` (a cycle is refused before this is reached).
 pub const MAX_DEPTH: usize = 8;
+/// Most files read for one task, the task's own included, a file extended twice (a diamond)
+/// counted twice: depth alone lets a few files that each list the next ones several times read
+/// exponentially many.
+pub const MAX_FILES: usize = 32;
+/// Most bytes of all the files read for one task: every file is kept (text and table) until
+/// the merge, so this bounds its memory whatever each file lists (four files of the largest
+/// size a file may have, `tandemlift_env::world::MAX_FILE_BYTES`).
+pub const MAX_BYTES: usize = 4 << 20;
 
 /// Tables a later file replaces whole.
 const WHOLE: &[&str] = &["task.reference", "task.world", "task.switch"];
@@ -77,54 +85,110 @@ pub fn extends_of(layer: &Layer, table: &Table) -> Result<Vec<String>, TaskError
 
 /// The file, base first, that `first` extends, recursively; `open(name, from)` reads the file
 /// `name` names as seen from `from`.
+/// Every file is counted against [`MAX_FILES`] before it is opened and against [`MAX_BYTES`]
+/// as it is read, so the work is bounded however the files list each other.
 pub fn chain(
     first: Layer,
     open: &dyn Fn(&str, &Layer) -> Result<Layer, TaskError>,
 ) -> Result<Vec<(Layer, Table)>, TaskError> {
-    let mut out = Vec::new();
-    let mut path = Vec::new();
-    visit(first, open, &mut path, &mut out)?;
-    Ok(out)
+    let mut walk = Walk {
+        open,
+        path: Vec::new(),
+        out: Vec::new(),
+        files: 1,
+        bytes: first.text.len(),
+        top: first.origin.clone(),
+    };
+    walk.check_bytes(&first)?;
+    walk.visit(first)?;
+    Ok(walk.out)
 }
 
-fn visit(
-    layer: Layer,
-    open: &dyn Fn(&str, &Layer) -> Result<Layer, TaskError>,
-    path: &mut Vec<String>,
-    out: &mut Vec<(Layer, Table)>,
-) -> Result<(), TaskError> {
-    if path.contains(&layer.id) {
-        return Err(TaskError::invalid(
+/// The state of one [`chain`]: the files above the current one, those done, what was read.
+struct Walk<'a> {
+    open: &'a dyn Fn(&str, &Layer) -> Result<Layer, TaskError>,
+    path: Vec<String>,
+    out: Vec<(Layer, Table)>,
+    files: usize,
+    bytes: usize,
+    /// The task's own file, which the size errors name.
+    top: String,
+}
+
+impl Walk<'_> {
+    fn visit(&mut self, layer: Layer) -> Result<(), TaskError> {
+        let path = &self.path;
+        if path.contains(&layer.id) {
+            return Err(TaskError::invalid(
+                "extends",
+                format!(
+                    "{} extends itself (through {})",
+                    layer.origin,
+                    path.join(" -> ")
+                ),
+            ));
+        }
+        if path.len() >= MAX_DEPTH {
+            return Err(TaskError::invalid(
+                "extends",
+                format!(
+                    "{} is more than {MAX_DEPTH} files deep ({})",
+                    layer.origin,
+                    path.join(" -> ")
+                ),
+            ));
+        }
+        let table: Table = layer.text.parse().map_err(|e: toml::de::Error| {
+            let why = tandemlift_env::file::toml_error(&e, &layer.text);
+            TaskError::invalid("task", format!("{}: {why}", layer.origin))
+        })?;
+        let bases = extends_of(&layer, &table)?;
+        if self.files + bases.len() > MAX_FILES {
+            return Err(self.too_many(&layer, bases.len()));
+        }
+        self.path.push(layer.id.clone());
+        for base in &bases {
+            self.files += 1;
+            let next = (self.open)(base, &layer)?;
+            self.bytes += next.text.len();
+            self.check_bytes(&next)?;
+            self.visit(next)?;
+        }
+        self.path.pop();
+        self.out.push((layer, table));
+        Ok(())
+    }
+
+    /// The error of `layer` listing `more` files when that passes [`MAX_FILES`].
+    fn too_many(&self, layer: &Layer, more: usize) -> TaskError {
+        TaskError::invalid(
             "extends",
             format!(
-                "{} extends itself (through {})",
-                layer.origin,
-                path.join(" -> ")
+                "{} with what it extends reads more than {MAX_FILES} files ({} read, and {} \
+                 lists {more} more; a file extended twice counts twice)",
+                self.top, self.files, layer.origin
             ),
-        ));
+        )
     }
-    if path.len() >= MAX_DEPTH {
-        return Err(TaskError::invalid(
+
+    /// An error once the files read, up to `last`, pass [`MAX_BYTES`].
+    fn check_bytes(&self, last: &Layer) -> Result<(), TaskError> {
+        if self.bytes <= MAX_BYTES {
+            return Ok(());
+        }
+        Err(TaskError::invalid(
             "extends",
             format!(
-                "{} is more than {MAX_DEPTH} files deep ({})",
-                layer.origin,
-                path.join(" -> ")
+                "{} with what it extends is more than {MAX_BYTES} bytes ({} MiB): {} bytes in \
+                 the {} files read up to {} (a file extended twice counts twice)",
+                self.top,
+                MAX_BYTES >> 20,
+                self.bytes,
+                self.files,
+                last.origin
             ),
-        ));
+        ))
     }
-    let table: Table = layer.text.parse().map_err(|e: toml::de::Error| {
-        TaskError::invalid("task", format!("{}: {e}", layer.origin))
-    })?;
-    let bases = extends_of(&layer, &table)?;
-    path.push(layer.id.clone());
-    for base in &bases {
-        let next = open(base, &layer)?;
-        visit(next, open, path, out)?;
-    }
-    path.pop();
-    out.push((layer, table));
-    Ok(())
 }
 
 /// `text` with its top-level `extends` entry blanked out (same length, same lines), for the
@@ -334,6 +398,77 @@ mod tests {
         };
         let e = chain(layer("0", "extends = \"1\"\n"), &deep).unwrap_err();
         assert!(e.to_string().contains("more than 8 files deep"), "{e}");
+    }
+
+    /// The chain of `first` over in-memory files: `files(name)` is the text of file `name`.
+    fn chain_of(first: &str, files: &dyn Fn(&str) -> String) -> Result<usize, String> {
+        let open = |name: &str, _: &Layer| Ok(layer(name, &files(name)));
+        chain(layer("top", first), &open)
+            .map(|layers| layers.len())
+            .map_err(|e| e.to_string())
+    }
+
+    /// `extends` listing `names`.
+    fn extending(names: &[String]) -> String {
+        format!("extends = {names:?}\n")
+    }
+
+    #[test]
+    fn six_files_of_five_entries_each_are_refused_before_the_fan_out() {
+        // File k lists file k + 1 five times: 5^5 reads of the last one without a bound.
+        let files = |name: &str| {
+            let k: usize = name[1..].parse().unwrap();
+            if k == 5 {
+                "[plant]\ndt = 0.001\n".to_string()
+            } else {
+                extending(&vec![format!("f{}", k + 1); 5])
+            }
+        };
+        let e = chain_of(&extending(&vec!["f1".to_string(); 5]), &files).unwrap_err();
+        assert!(
+            e.contains("top.toml with what it extends reads more than 32 files")
+                && e.contains("lists 5 more"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_large_base_listed_many_times_is_refused() {
+        let base = |_: &str| format!("# {}\n", "x".repeat((1 << 20) - 3));
+        let e = chain_of(&extending(&vec!["base".to_string(); 65_000]), &base).unwrap_err();
+        assert!(
+            e.contains("more than 32 files") && e.contains("lists 65000 more"),
+            "{e}"
+        );
+        // Within the count of files, the bytes they hold are bounded too.
+        let e = chain_of(&extending(&vec!["base".to_string(); 5]), &base).unwrap_err();
+        assert!(
+            e.contains("more than 4194304 bytes (4 MiB)") && e.contains("the 5 files read"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_diamond_is_read_twice_and_a_ladder_of_them_is_refused() {
+        // top extends [b, c], both extend d: d is applied twice, in order.
+        let files = |name: &str| match name {
+            "b" | "c" => extending(&["d".to_string()]),
+            _ => "[plant]\ndt = 0.001\n".to_string(),
+        };
+        let top = extending(&["b".to_string(), "c".to_string()]);
+        assert_eq!(chain_of(&top, &files), Ok(5));
+        // a_k extends [b_k, c_k, d_k], which all extend a_{k+1}, down to a plain a_3: three
+        // rungs of nine files, but the reads triple at every rung.
+        let ladder = |name: &str| {
+            let k: usize = name[1..].parse().unwrap();
+            match name.as_bytes()[0] {
+                b'a' if k == 3 => "[plant]\ndt = 0.001\n".to_string(),
+                b'a' => extending(&[format!("b{k}"), format!("c{k}"), format!("d{k}")]),
+                _ => extending(&[format!("a{}", k + 1)]),
+            }
+        };
+        let e = chain_of(&ladder("a0"), &ladder).unwrap_err();
+        assert!(e.contains("more than 32 files"), "{e}");
     }
 
     #[test]

@@ -11,6 +11,7 @@ use super::Task;
 use crate::error::TaskError;
 use std::path::Path;
 use tandemlift_baselines::gains::GainChoice;
+use tandemlift_env::world::MAX_FILE_BYTES;
 
 /// Every scenario name `by_name` accepts, in `tandemlift list`'s order.
 pub const NAMES: &[&str] = &[
@@ -94,10 +95,8 @@ fn named_layer(name: &str) -> Result<Layer, TaskError> {
 
 fn file_layer(path: &Path) -> Result<Layer, TaskError> {
     let shown = path.display().to_string();
-    let bytes = file::read_regular_file(path, file::MAX_SCENARIO_BYTES)
+    let text = tandemlift_env::file::read_bounded_text(path, MAX_FILE_BYTES)
         .map_err(|e| TaskError::invalid("scenario", e))?;
-    let text = String::from_utf8(bytes)
-        .map_err(|_| TaskError::invalid("scenario", format!("{shown} is not UTF-8 text")))?;
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let id = std::fs::canonicalize(path).map_or(shown.clone(), |p| p.display().to_string());
     Ok(Layer {
@@ -146,10 +145,14 @@ fn load(first: Layer, name: &str, gains: GainChoice) -> Result<Task, TaskError> 
     if layers.len() == 1 {
         // One validator's answer for every layer: a world value out of range is named with its
         // line too, as the task's are.
-        let parsed = file::parse(&top.text, &top.origin, &source_of(&top.home), name, gains)
-            .map_err(|e| match extends::merge(&layers) {
-                Ok((_, from)) => relocate(e, &layers, &from, &top.origin),
-                Err(_) => e,
+        // `extends = []` extends nothing: the file is read as if the key were absent.
+        let text = extends::without_extends(&top.text);
+        let parsed =
+            file::parse(&text, &top.origin, &source_of(&top.home), name, gains).map_err(|e| {
+                match extends::merge(&layers) {
+                    Ok((_, from)) => relocate(e, &layers, &from, &top.origin),
+                    Err(_) => e,
+                }
             })?;
         return parsed.spec.ok_or_else(|| no_task(&top.origin));
     }

@@ -46,7 +46,7 @@ fn header_number(
     let text = String::from_utf8_lossy(tok).into_owned();
     let value: u64 = text.parse().map_err(|_| MapError::BadHeader {
         field,
-        reason: format!("`{text}` is not a positive integer"),
+        reason: "not a positive integer".into(),
     })?;
     if value == 0 || value > max {
         return Err(MapError::BadHeader {

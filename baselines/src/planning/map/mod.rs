@@ -21,7 +21,8 @@ pub use distance::DistanceField;
 use nalgebra::Vector2;
 use thiserror::Error;
 
-/// Why a map cannot be built or read.
+/// Why a map cannot be built or read. The messages say where a file is wrong but quote none of
+/// it (a task may name any file as its map); the variants keep what was found for callers.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum MapError {
     #[error("map resolution {0} m/cell: must be finite and > 0")]
@@ -39,7 +40,7 @@ pub enum MapError {
         expected: usize,
         got: usize,
     },
-    #[error("PGM: bad magic number {0:?}, expected \"P2\" or \"P5\"")]
+    #[error("PGM: the file does not begin with the magic number \"P2\" or \"P5\"")]
     BadMagic(String),
     #[error("PGM: header field `{field}`: {reason}")]
     BadHeader { field: &'static str, reason: String },
@@ -51,9 +52,9 @@ pub enum MapError {
         value: u32,
         maxval: u32,
     },
-    #[error("PGM: pixel {index}: `{token}` is not a non-negative integer")]
+    #[error("PGM: pixel {index} is not a non-negative integer")]
     BadPixel { index: usize, token: String },
-    #[error("text grid: line {line}, column {column}: character {ch:?} is neither '#' nor '.'")]
+    #[error("text grid: line {line}, column {column}: a character that is neither '#' nor '.'")]
     BadCharacter {
         line: usize,
         column: usize,

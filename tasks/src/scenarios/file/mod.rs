@@ -17,7 +17,7 @@ mod reading;
 mod schema;
 mod shapes;
 
-pub use reading::{read_regular_file, Source, MAX_SCENARIO_BYTES};
+pub use reading::Source;
 pub use schema::{check_keys, description_of};
 
 use super::limits::{self, Range, MAX_POPUPS};
@@ -32,6 +32,7 @@ use tandemlift_baselines::formation_control::FormationGains;
 use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 use tandemlift_baselines::planning::{retime, OccupancyMap, PlanError, PlanningSpec};
+use tandemlift_env::file::toml_error;
 use tandemlift_env::world::World;
 use toml::Spanned;
 
@@ -57,8 +58,8 @@ pub fn parse(
         ),
         other => TaskError::Env(other),
     })?;
-    let file: TaskFile =
-        toml::from_str(text).map_err(|e| TaskError::invalid("task", format!("{origin}: {e}")))?;
+    let file: TaskFile = toml::from_str(text)
+        .map_err(|e| TaskError::invalid("task", format!("{origin}: {}", toml_error(&e, text))))?;
     let Some(task) = file.task else {
         return Ok(ParsedFile {
             world,
@@ -353,13 +354,7 @@ fn planning_of(
         Some(b) => {
             let [x_min, x_max, y_min, y_max] = *b.get_ref();
             let k = key("bounds");
-            r.all_in(
-                &k,
-                b.span(),
-                *b.get_ref(),
-                limits::FORCE_BOUND,
-                "each bound",
-            )?;
+            r.all_in(&k, b.span(), *b.get_ref(), limits::PLAN_FORCE, "each bound")?;
             if !(x_min < x_max && y_min < y_max) {
                 return r.err(&k, b.span(), "needs x_min < x_max and y_min < y_max");
             }

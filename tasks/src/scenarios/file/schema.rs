@@ -3,6 +3,7 @@
 
 use crate::error::TaskError;
 use serde::Deserialize;
+use tandemlift_env::file::toml_error;
 use tandemlift_env::world::World;
 use toml::Spanned;
 
@@ -135,11 +136,12 @@ pub(super) struct TaskFile {
 pub fn check_keys(text: &str, origin: &str) -> Result<(), TaskError> {
     toml::from_str::<World>(text).map_err(|e| {
         TaskError::Env(tandemlift_env::EnvError::WorldFile(format!(
-            "{origin}: {e}"
+            "{origin}: {}",
+            toml_error(&e, text)
         )))
     })?;
     toml::from_str::<TaskFile>(text)
-        .map_err(|e| TaskError::invalid("task", format!("{origin}: {e}")))?;
+        .map_err(|e| TaskError::invalid("task", format!("{origin}: {}", toml_error(&e, text))))?;
     Ok(())
 }
 
