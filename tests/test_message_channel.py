@@ -111,7 +111,8 @@ def test_the_follower_hears_of_the_leader_only_through_its_messages_latency_late
 
 
 def test_losses_repeat_per_seed_and_the_log_keeps_what_each_packet_carried(tmp_path):
-    env = TeamVectorEnv(1, scenario=linked(tmp_path, 0.02, 0.4), message_size=1)
+    # The link's log is kept with the trace (an env that records none keeps no log).
+    env = TeamVectorEnv(1, scenario=linked(tmp_path, 0.02, 0.4), message_size=1, record_trace=True)
     assert env.observation_spaces["follower"].shape == (FOLLOWER + 2,)
     assert env.action_spaces["leader"].shape == (3,)
 

@@ -19,6 +19,10 @@
 //!
 //! Every file is checked on its own first (TOML syntax, unknown keys, types: its own lines);
 //! a bad value of the merged task names the key and the line of the file that set it.
+//!
+//! The work is bounded three ways: the depth of a chain ([`MAX_DEPTH`]), the files read for one
+//! task ([`MAX_FILES`], a file extended twice counted twice) and the bytes they hold
+//! ([`MAX_BYTES`]); `extends = []` extends nothing.
 
 use crate::error::TaskError;
 use std::collections::BTreeMap;

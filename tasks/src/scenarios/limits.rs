@@ -190,7 +190,7 @@ mod tests {
         assert!(readme.contains(&said), "README.md lacks {said}");
     }
 
-    /// The error of a task file's text (with a 20 x 20 free map `m.txt`).
+    /// The error of a task file's text, with a compiled-in map of 20 x 20 free cells.
     fn error_of(text: &str) -> String {
         let map: &'static [u8] = format!("{}\n", ".".repeat(20)).repeat(20).leak().as_bytes();
         let files = [("m.txt", map)];

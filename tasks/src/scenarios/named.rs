@@ -261,6 +261,28 @@ mod tests {
     }
 
     #[test]
+    fn an_empty_extends_extends_nothing_and_a_toml_error_quotes_no_line() {
+        let dir = std::env::temp_dir().join(format!("tl-named-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("empty_extends.toml");
+        std::fs::write(&path, format!("extends = []\n{}", text_of("figure8").unwrap())).unwrap();
+        let task = from_file(&path, GainChoice::default()).unwrap();
+        assert_eq!(task.world, by_name("figure8").unwrap().world);
+        // A file that is not TOML (a secret behind a link, say) is named with its place only.
+        let secret = dir.join("secret");
+        std::fs::write(&secret, "root:$6$hunter2:19000:0:99999:7:::\n").unwrap();
+        let link = dir.join("link.toml");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(&secret, &link).unwrap();
+        let e = from_file(&link, GainChoice::default()).unwrap_err().to_string();
+        assert!(e.contains("line 1, column") && !e.contains("hunter2"), "{e}");
+        let base = dir.join("base.toml");
+        std::fs::write(&base, "extends = \"link.toml\"\n").unwrap();
+        let e = from_file(&base, GainChoice::default()).unwrap_err().to_string();
+        assert!(e.contains("link.toml") && !e.contains("hunter2"), "{e}");
+    }
+
+    #[test]
     fn planning_worlds_validate() {
         let mut s = by_name("popup").unwrap();
         let w = s.obstacles.as_mut().unwrap();
