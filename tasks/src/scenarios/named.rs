@@ -265,7 +265,11 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("tl-named-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("empty_extends.toml");
-        std::fs::write(&path, format!("extends = []\n{}", text_of("figure8").unwrap())).unwrap();
+        std::fs::write(
+            &path,
+            format!("extends = []\n{}", text_of("figure8").unwrap()),
+        )
+        .unwrap();
         let task = from_file(&path, GainChoice::default()).unwrap();
         assert_eq!(task.world, by_name("figure8").unwrap().world);
         // A file that is not TOML (a secret behind a link, say) is named with its place only.
@@ -274,11 +278,18 @@ mod tests {
         let link = dir.join("link.toml");
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink(&secret, &link).unwrap();
-        let e = from_file(&link, GainChoice::default()).unwrap_err().to_string();
-        assert!(e.contains("line 1, column") && !e.contains("hunter2"), "{e}");
+        let e = from_file(&link, GainChoice::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 1, column") && !e.contains("hunter2"),
+            "{e}"
+        );
         let base = dir.join("base.toml");
         std::fs::write(&base, "extends = \"link.toml\"\n").unwrap();
-        let e = from_file(&base, GainChoice::default()).unwrap_err().to_string();
+        let e = from_file(&base, GainChoice::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("link.toml") && !e.contains("hunter2"), "{e}");
     }
 
