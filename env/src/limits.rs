@@ -88,9 +88,9 @@ macro_rules! named_ranges {
 
 named_ranges! {
     // [plant]
-    /// Physics step: below 0.1 ms a run takes too many steps (and the sensors' rates stop at the
-    /// physics rate anyway); above 10 ms the motors (12.5 ms time constant) and the stiff cables are
-    /// no longer resolved.
+    /// Physics step: below 0.1 ms a run takes too many steps (and the sensors' rates stop at
+    /// the physics rate anyway); above 10 ms the motors (12.5 ms time constant) and the stiff
+    /// cables are no longer resolved.
     DT = (1e-4, 1e-2, "s");
     /// Rapier solver substeps per physics step: the default is 4; more than 64 only costs time.
     SOLVER_ITERATIONS = (1.0, 64.0, "");

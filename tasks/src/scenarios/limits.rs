@@ -26,7 +26,8 @@ tandemlift_env::named_ranges! {
     SPEED = (1e-3, 100.0, "m/s");
     /// Laps (passes of a line) of a generated shape; the pieces they make are bounded separately.
     LAPS = (0.01, 1e3, "");
-    /// One segment of a reference: at least one control period at the default 100 Hz, at most a day.
+    /// One segment of a reference: at least one control period at the default 100 Hz, at most
+    /// a day.
     SEGMENT_TIME = (0.01, LENGTH_CAP, "s");
     /// The episode's `duration`: the explicit override of [`DEFAULT_LENGTH_BOUND`], up to a day.
     DURATION = (0.01, LENGTH_CAP, "s");
