@@ -11,6 +11,7 @@ use super::Task;
 use crate::error::TaskError;
 use std::path::Path;
 use tandemlift_baselines::gains::GainChoice;
+use tandemlift_env::world::MAX_FILE_BYTES;
 
 /// Every scenario name `by_name` accepts, in `tandemlift list`'s order.
 pub const NAMES: &[&str] = &[
@@ -94,10 +95,8 @@ fn named_layer(name: &str) -> Result<Layer, TaskError> {
 
 fn file_layer(path: &Path) -> Result<Layer, TaskError> {
     let shown = path.display().to_string();
-    let bytes = file::read_regular_file(path, file::MAX_SCENARIO_BYTES)
+    let text = tandemlift_env::file::read_bounded_text(path, MAX_FILE_BYTES)
         .map_err(|e| TaskError::invalid("scenario", e))?;
-    let text = String::from_utf8(bytes)
-        .map_err(|_| TaskError::invalid("scenario", format!("{shown} is not UTF-8 text")))?;
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let id = std::fs::canonicalize(path).map_or(shown.clone(), |p| p.display().to_string());
     Ok(Layer {
@@ -146,10 +145,14 @@ fn load(first: Layer, name: &str, gains: GainChoice) -> Result<Task, TaskError> 
     if layers.len() == 1 {
         // One validator's answer for every layer: a world value out of range is named with its
         // line too, as the task's are.
-        let parsed = file::parse(&top.text, &top.origin, &source_of(&top.home), name, gains)
-            .map_err(|e| match extends::merge(&layers) {
-                Ok((_, from)) => relocate(e, &layers, &from, &top.origin),
-                Err(_) => e,
+        // `extends = []` extends nothing: the file is read as if the key were absent.
+        let text = extends::without_extends(&top.text);
+        let parsed =
+            file::parse(&text, &top.origin, &source_of(&top.home), name, gains).map_err(|e| {
+                match extends::merge(&layers) {
+                    Ok((_, from)) => relocate(e, &layers, &from, &top.origin),
+                    Err(_) => e,
+                }
             })?;
         return parsed.spec.ok_or_else(|| no_task(&top.origin));
     }
@@ -255,6 +258,39 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("figure9"));
+    }
+
+    #[test]
+    fn an_empty_extends_extends_nothing_and_a_toml_error_quotes_no_line() {
+        let dir = std::env::temp_dir().join(format!("tl-named-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("empty_extends.toml");
+        std::fs::write(
+            &path,
+            format!("extends = []\n{}", text_of("figure8").unwrap()),
+        )
+        .unwrap();
+        let task = from_file(&path, GainChoice::default()).unwrap();
+        assert_eq!(task.world, by_name("figure8").unwrap().world);
+        // A file that is not TOML (a secret behind a link, say) is named with its place only.
+        let secret = dir.join("secret");
+        std::fs::write(&secret, "root:$6$hunter2:19000:0:99999:7:::\n").unwrap();
+        let link = dir.join("link.toml");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(&secret, &link).unwrap();
+        let e = from_file(&link, GainChoice::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 1, column") && !e.contains("hunter2"),
+            "{e}"
+        );
+        let base = dir.join("base.toml");
+        std::fs::write(&base, "extends = \"link.toml\"\n").unwrap();
+        let e = from_file(&base, GainChoice::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("link.toml") && !e.contains("hunter2"), "{e}");
     }
 
     #[test]
