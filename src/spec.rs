@@ -49,7 +49,8 @@ pub(crate) fn keywords_to_py<'py>(
         let (choices, min, max, unit) = match &k.domain {
             Domain::Any => (None, None, None, k.unit),
             Domain::Choice(names) => (Some(names.to_vec()), None, None, k.unit),
-            Domain::Range(r) => (None, Some(r.min), Some(r.max), k.unit),
+            // A range carries its own unit: the one the limits table declares.
+            Domain::Range(r) => (None, Some(r.min), Some(r.max), r.unit),
             Domain::Above(min) => (None, Some(*min), None, k.unit),
         };
         d.set_item("unit", unit)?;

@@ -450,6 +450,7 @@ def _env_default(name: str):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from tandemlift import info as info_command
     from tandemlift.view import command as view_command
 
     parser = argparse.ArgumentParser(prog="tandemlift", description=__doc__.splitlines()[0])
@@ -563,6 +564,7 @@ def build_parser() -> argparse.ArgumentParser:
     view_command.add_view_parser(sub, lambda a: view_command.cmd_view(a, CliError))
     lst = sub.add_parser("list", help="list the named scenarios")
     lst.set_defaults(func=cmd_list)
+    info_command.add_parser(sub)
     return parser
 
 

@@ -4,9 +4,11 @@ vector env for training.
 Agents ``"leader"`` and ``"follower"``, each with exactly the observation and action spaces of
 ``TandemLift/Leader-v0`` and ``TandemLift/Follower-v0`` (a policy trained alone pairs with one
 trained in the team without change). Each agent's observation comes from its own UAV's stack
-only, as in the single-agent envs; nothing passes between the agents but the payload and its
-cables. :meth:`TeamParallelEnv.state` (ground truth in both roles' observation layouts) is for
-centralised critics during training; no actor reads it.
+only, as in the single-agent envs; without a learned channel (``message_size = 0``, the
+default) nothing passes between the agents but the payload and its cables. The agents, their
+layouts, info columns and reward terms are the core's spec (``agent_specs``, read once from
+``NativeVecEnv.spec()``). :meth:`TeamParallelEnv.state` (ground truth in both roles'
+observation layouts) is for centralised critics during training; no actor reads it.
 
 One native batch underlies both classes (``_core.NativeVecEnv(num_envs, "team", ...)``): a batch
 step is one call into Rust with the GIL released, the sub-envs spread over cores; sub-env ``i``
@@ -18,14 +20,15 @@ The keywords are those of the single-agent envs (``tandemlift.envs.TandemLiftEnv
 ``follower_action_mode``, ``leader_action_level`` and ``follower_action_level`` (each agent
 picks its level: a ``ctbr`` follower beside a ``payload_force`` leader steps at the inner
 period); ``team_reward=True`` gives both agents the shared team reward (the mean
-of their own rewards) instead of their own. ``message_size=k`` (0 to 16, default 0: none; needs a
-World with ``[link] enabled = true``) gives each agent a learned message channel: its action gets
+of their own rewards) instead of their own. ``message_size=k`` (0, the default: none, up to the
+core's cap in the keyword table below; needs a World with ``[link] enabled = true``) gives each
+agent a learned message channel: its action gets
 k more components in [-1, 1] after its own, sent over the World's link (its rate, latency and
 losses), and its observation k + 1 more after its own, the other agent's last message delivered
-and its age in seconds (``message_0``.., ``message_age``: ``_core.observation_layout(role, level,
-k)``). With ``message_size=0`` the spaces and every trajectory are those of a team without it;
-``state()`` never holds the messages. ``inspect.signature`` shows them with their Rust
-defaults (``_core.team_env_keywords()``).
+and its age in seconds (``message_0``.., ``message_age``: each agent's spec lists them). With
+``message_size=0`` the spaces and every trajectory are those of a team without it; ``state()``
+never holds the messages. ``inspect.signature`` shows the keywords with their Rust defaults
+(``_core.env_keywords("team")``).
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ use tandemlift_baselines::gains::GainChoice;
 use tandemlift_baselines::leader_control::ForceBounds;
 
 pub use super::agent::{ActionLevel, ActionMode, Agent};
-use super::agent::{ACTION_REPEAT, FORCE_BOUND};
+use super::agent::{ACCEL_BOUND, ACTION_REPEAT, FORCE_BOUND, RATE_BOUND, RESIDUAL_FRACTION};
 pub use super::random::RANDOM_SCENARIO;
 pub use super::role::Role;
 
@@ -359,21 +359,21 @@ impl EnvConfig {
                 doc: "`acceleration`: the `replace` range of each acceleration component, +- \
                       [m/s^2]",
                 unit: "m/s^2",
-                domain: Domain::Range(FORCE_BOUND),
+                domain: Domain::Range(ACCEL_BOUND),
             },
             Keyword {
                 name: "rate_bound",
                 value: V::Float(self.agent.rate_bound),
                 doc: "`ctbr`: the `replace` range of the roll and pitch rates, +- [rad/s]",
                 unit: "rad/s",
-                domain: Domain::Range(FORCE_BOUND),
+                domain: Domain::Range(RATE_BOUND),
             },
             Keyword {
                 name: "yaw_rate_bound",
                 value: V::Float(self.agent.yaw_rate_bound),
                 doc: "`acceleration` and `ctbr`: the `replace` range of the yaw rate, +- [rad/s]",
                 unit: "rad/s",
-                domain: Domain::Range(FORCE_BOUND),
+                domain: Domain::Range(RATE_BOUND),
             },
             Keyword {
                 name: "level_residual_fraction",
@@ -381,7 +381,7 @@ impl EnvConfig {
                 doc: "below `payload_force`: the `residual` range of each component, as a \
                       fraction of half its `replace` range",
                 unit: "-",
-                domain: Domain::Range(FORCE_BOUND),
+                domain: Domain::Range(RESIDUAL_FRACTION),
             },
             Keyword {
                 name: "gains",
@@ -488,5 +488,47 @@ impl EnvConfig {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rl::team::TeamConfig;
+
+    #[test]
+    fn a_keywords_unit_is_its_ranges_and_every_default_is_inside_its_domain() {
+        let keywords = EnvConfig::new(Role::Leader)
+            .keywords()
+            .into_iter()
+            .chain(TeamConfig::default().keywords());
+        for k in keywords {
+            if let Domain::Range(r) = &k.domain {
+                let unit = if r.unit.is_empty() { "-" } else { r.unit };
+                let own = if k.unit.is_empty() { "-" } else { k.unit };
+                assert_eq!(own, unit, "{}", k.name);
+            }
+            assert_eq!(k.domain.outside(&k.value, k.unit), None, "{}", k.name);
+        }
+    }
+
+    #[test]
+    fn a_value_outside_its_domain_is_refused_in_its_own_unit() {
+        for (name, value, unit) in [
+            ("rate_bound", 1e4, "rad/s"),
+            ("accel_bound", 0.0, "m/s^2"),
+            ("reward_eta2_width", 0.0, "rad/s"),
+            ("follower_bound", -1.0, "N"),
+        ] {
+            let mut c = EnvConfig::new(Role::Follower);
+            c.set_keyword(name, KeywordValue::Float(value)).unwrap();
+            let err = c.validate().unwrap_err().to_string();
+            assert!(err.contains(name) && err.contains(unit), "{err}");
+        }
+        let mut c = EnvConfig::new(Role::Follower);
+        c.set_keyword("level_residual_fraction", KeywordValue::Float(10.0))
+            .unwrap();
+        let err = c.validate().unwrap_err().to_string();
+        assert!(err.contains("[0.001, 1]") && !err.contains(" N"), "{err}");
     }
 }

@@ -186,7 +186,7 @@ mod tests {
     #[test]
     fn the_spec_is_what_the_env_lays_out() {
         for level in ActionLevel::ALL {
-            let env = team(|c| c.follower_level = level);
+            let env = team(|c| c.member_mut(Role::Follower).action_level = level);
             let spec = env.spec(Vec::new());
             let obs: usize = spec.agents.iter().map(|a| a.observation.len()).sum();
             let act: usize = spec.agents.iter().map(|a| a.action.len()).sum();
@@ -222,5 +222,13 @@ mod tests {
             assert_eq!(a.reward[4].key, "reward_eta2");
         }
         assert_eq!(shared.info.last().map(String::as_str), Some("reward_eta2"));
+    }
+
+    #[test]
+    fn a_team_whose_members_disagree_on_the_channel_is_refused() {
+        let mut c = TeamConfig::default();
+        c.member_mut(Role::Leader).message_size = 2;
+        let e = TeamEnv::new(&c, 0).err().unwrap().to_string();
+        assert!(e.contains("shares one channel"), "{e}");
     }
 }

@@ -47,23 +47,44 @@ pub const TEAM_INFO_KEYS: [&str; TEAM_INFO_DIM] = [
     "baseline_action_follower_y",
 ];
 
-/// Everything that fixes a team environment: the keywords shared with the single-agent
-/// environments and one action mode and level per agent. The team steps at the shorter of its
-/// agents' control periods (`action_repeat` counts those): with a `ctbr` follower and a
+/// One learned agent of a team: the UAV it flies, where and how its action enters that UAV's
+/// stack, and its learned message channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Member {
+    pub role: Role,
+    pub action_mode: ActionMode,
+    pub action_level: ActionLevel,
+    /// Numbers of its learned message channel, 0 (none) to [`MAX_MESSAGE_SIZE`]; more than 0
+    /// needs the World's link.
+    pub message_size: usize,
+}
+
+impl Member {
+    /// `role` in `residual` mode at the payload force, without a channel.
+    pub fn new(role: Role) -> Self {
+        Self {
+            role,
+            action_mode: ActionMode::Residual,
+            action_level: ActionLevel::PayloadForce,
+            message_size: 0,
+        }
+    }
+}
+
+/// Everything that fixes a team environment: a Task and the settings its agents share (the
+/// keywords shared with the single-agent environments), and the list of its learned agents,
+/// each with its own mode, level and channel. The team steps at the shorter of its agents'
+/// control periods (`action_repeat` counts those): with a `ctbr` follower and a
 /// `payload_force` leader a step is `action_repeat` inner periods, and the leader's force is
 /// read at the outer steps that fall in it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TeamConfig {
-    /// World, disturbance, timing, bounds, gains... (`role`, `action_mode` and `privileged`
-    /// are not used: each agent has its own mode and observes through its own stack).
+    /// World, disturbance, timing, bounds, gains... (its agent's `role`, `action_mode`,
+    /// `action_level` and `privileged` are not used: each member has its own and observes
+    /// through its own stack).
     pub shared: EnvConfig,
-    pub leader_mode: ActionMode,
-    pub follower_mode: ActionMode,
-    pub leader_level: ActionLevel,
-    pub follower_level: ActionLevel,
-    /// Numbers of each agent's learned message channel, 0 (the default: none) to
-    /// [`MAX_MESSAGE_SIZE`]; more than 0 needs the World's link.
-    pub message_size: usize,
+    /// The learned agents, in the order of rows, actions and rewards ([`AGENTS`]'s).
+    pub members: Vec<Member>,
 }
 
 impl Default for TeamConfig {
@@ -75,12 +96,38 @@ impl Default for TeamConfig {
     fn default() -> Self {
         Self {
             shared: EnvConfig::new(Role::Leader),
-            leader_mode: ActionMode::Residual,
-            follower_mode: ActionMode::Residual,
-            leader_level: ActionLevel::PayloadForce,
-            follower_level: ActionLevel::PayloadForce,
-            message_size: 0,
+            members: AGENTS.iter().map(|r| Member::new(*r)).collect(),
         }
+    }
+}
+
+impl TeamConfig {
+    /// The member flying `role`.
+    pub fn member(&self, role: Role) -> &Member {
+        self.members
+            .iter()
+            .find(|m| m.role == role)
+            .expect("a team has a member for every role of AGENTS")
+    }
+
+    /// The member flying `role`, to change.
+    pub fn member_mut(&mut self, role: Role) -> &mut Member {
+        self.members
+            .iter_mut()
+            .find(|m| m.role == role)
+            .expect("a team has a member for every role of AGENTS")
+    }
+
+    /// Gives every member a channel of `k` numbers (checked when the team is built).
+    pub fn set_message_size(&mut self, k: usize) {
+        for m in &mut self.members {
+            m.message_size = k;
+        }
+    }
+
+    /// Every member's channel: the team shares one, so they are equal (0 without members).
+    pub fn message_size(&self) -> usize {
+        self.members.first().map_or(0, |m| m.message_size)
     }
 }
 
@@ -91,11 +138,9 @@ impl TeamConfig {
     /// The single-agent configuration `role`'s agent acts by.
     pub fn role_config(&self, role: Role) -> EnvConfig {
         let mut c = self.shared.clone();
+        let m = self.member(role);
         c.agent.role = role;
-        (c.agent.action_mode, c.agent.action_level) = match role {
-            Role::Leader => (self.leader_mode, self.leader_level),
-            Role::Follower => (self.follower_mode, self.follower_level),
-        };
+        (c.agent.action_mode, c.agent.action_level) = (m.action_mode, m.action_level);
         c.agent.privileged = false;
         c
     }
@@ -106,7 +151,7 @@ impl TeamConfig {
         let mut out = vec![
             Keyword {
                 name: "leader_action_mode",
-                value: KeywordValue::Str(self.leader_mode.name().into()),
+                value: KeywordValue::Str(self.member(Role::Leader).action_mode.name().into()),
                 doc: "the leader's action mode: `residual` (added to its baseline's force, so \
                       zero flies the baseline) or `replace` (the action is the whole force)",
                 unit: "",
@@ -114,14 +159,14 @@ impl TeamConfig {
             },
             Keyword {
                 name: "follower_action_mode",
-                value: KeywordValue::Str(self.follower_mode.name().into()),
+                value: KeywordValue::Str(self.member(Role::Follower).action_mode.name().into()),
                 doc: "the follower's action mode: `residual` or `replace`",
                 unit: "",
                 domain: Domain::Choice(&ActionMode::NAMES),
             },
             Keyword {
                 name: "leader_action_level",
-                value: KeywordValue::Str(self.leader_level.name().into()),
+                value: KeywordValue::Str(self.member(Role::Leader).action_level.name().into()),
                 doc: "where the leader's action enters its stack: `payload_force`, \
                       `acceleration`, `ctbr` or `rotor_thrusts` (as `action_level` of the \
                       single-agent envs)",
@@ -130,14 +175,14 @@ impl TeamConfig {
             },
             Keyword {
                 name: "follower_action_level",
-                value: KeywordValue::Str(self.follower_level.name().into()),
+                value: KeywordValue::Str(self.member(Role::Follower).action_level.name().into()),
                 doc: "where the follower's action enters its stack (as `leader_action_level`)",
                 unit: "",
                 domain: Domain::Choice(&ActionLevel::NAMES),
             },
             Keyword {
                 name: "message_size",
-                value: KeywordValue::Int(self.message_size as u64),
+                value: KeywordValue::Int(self.message_size() as u64),
                 doc: "numbers k of each agent's learned message channel, 0 (none) to 16: k more \
                       action components in [-1, 1] after its own, sent over the World's link \
                       (its rate, latency and losses), and the other agent's last message and \
@@ -168,19 +213,23 @@ impl TeamConfig {
     pub fn set_keyword(&mut self, name: &str, value: KeywordValue) -> Result<(), TaskError> {
         match (name, value) {
             ("leader_action_mode", KeywordValue::Str(s)) => {
-                self.leader_mode = ActionMode::parse(&s).map_err(|e| rename(e, name))?
+                self.member_mut(Role::Leader).action_mode =
+                    ActionMode::parse(&s).map_err(|e| rename(e, name))?
             }
             ("follower_action_mode", KeywordValue::Str(s)) => {
-                self.follower_mode = ActionMode::parse(&s).map_err(|e| rename(e, name))?
+                self.member_mut(Role::Follower).action_mode =
+                    ActionMode::parse(&s).map_err(|e| rename(e, name))?
             }
             ("leader_action_level", KeywordValue::Str(s)) => {
-                self.leader_level = ActionLevel::parse(&s).map_err(|e| rename(e, name))?
+                self.member_mut(Role::Leader).action_level =
+                    ActionLevel::parse(&s).map_err(|e| rename(e, name))?
             }
             ("follower_action_level", KeywordValue::Str(s)) => {
-                self.follower_level = ActionLevel::parse(&s).map_err(|e| rename(e, name))?
+                self.member_mut(Role::Follower).action_level =
+                    ActionLevel::parse(&s).map_err(|e| rename(e, name))?
             }
             ("message_size", KeywordValue::Int(k)) => {
-                self.message_size = checked_message_size(k)?;
+                self.set_message_size(checked_message_size(k)?);
             }
             (n, _) if NOT_TEAM_KEYWORDS.contains(&n) => {
                 return Err(TaskError::invalid(
@@ -232,6 +281,8 @@ pub struct Team {
     pub(super) roles: [EnvConfig; 2],
     /// Numbers of each agent's learned message channel (0: none).
     message_size: usize,
+    /// Whether the members' channels differ (refused: a team shares one).
+    uneven: bool,
 }
 
 impl Agents for Team {
@@ -240,6 +291,17 @@ impl Agents for Team {
 
     fn split(config: &TeamConfig) -> (EnvConfig, Self) {
         let roles = AGENTS.map(|r| config.role_config(r));
+        // A team shares one channel; a list of members that disagree is refused by `check`.
+        let message_size = config
+            .members
+            .iter()
+            .map(|m| m.message_size)
+            .max()
+            .unwrap_or(0);
+        let uneven = config
+            .members
+            .iter()
+            .any(|m| m.message_size != message_size);
         let mut shared = config.shared.clone();
         // The episode steps at the shorter control period of the two agents.
         shared.agent.action_level = if roles.iter().any(|c| c.agent.action_level.inner()) {
@@ -247,12 +309,12 @@ impl Agents for Team {
         } else {
             ActionLevel::PayloadForce
         };
-        let message_size = config.message_size;
         (
             shared,
             Team {
                 roles,
                 message_size,
+                uneven,
             },
         )
     }
@@ -268,6 +330,12 @@ impl Agents for Team {
     /// A learned channel needs a size of the limits and the World's link to carry it.
     fn check(&self, core: &EpisodeCore) -> Result<(), TaskError> {
         checked_message_size(self.message_size as u64)?;
+        if self.uneven {
+            return Err(TaskError::invalid(
+                "message_size",
+                "differs between the team's members: the team shares one channel",
+            ));
+        }
         if self.message_size > 0 && !core.has_link()? {
             return Err(TaskError::invalid(
                 "message_size",
@@ -363,11 +431,11 @@ mod tests {
     }
 
     fn replace_modes() -> TeamConfig {
-        TeamConfig {
-            leader_mode: ActionMode::Replace,
-            follower_mode: ActionMode::Replace,
-            ..TeamConfig::default()
+        let mut c = TeamConfig::default();
+        for m in &mut c.members {
+            m.action_mode = ActionMode::Replace;
         }
+        c
     }
 
     fn actions(k: usize) -> [[f32; 2]; 2] {
@@ -589,7 +657,10 @@ mod tests {
     fn both_agents_default_to_residual_and_zero_actions_fly_the_baseline_force() {
         let c = TeamConfig::default();
         assert_eq!(
-            (c.leader_mode, c.follower_mode),
+            (
+                c.member(Role::Leader).action_mode,
+                c.member(Role::Follower).action_mode
+            ),
             (ActionMode::Residual, ActionMode::Residual)
         );
         // Zero residuals are the baseline's own forces: the same observations as both agents
@@ -654,7 +725,8 @@ mod tests {
         [false, true].map(|changed| {
             let mut team = TeamEnv::new(c, 0).unwrap();
             let dims = team.action_dims();
-            let leader_dim = crate::rl::episode::obs_dim_at(Role::Leader, c.leader_level);
+            let leader_dim =
+                crate::rl::episode::obs_dim_at(Role::Leader, c.member(Role::Leader).action_level);
             let mut row = vec![0.0; team.obs_dim()];
             team.reset(Some(2), &mut row).unwrap();
             let (mut leader, mut follower) = (vec![], vec![]);
@@ -682,8 +754,8 @@ mod tests {
         for leader_level in ActionLevel::ALL {
             for follower_level in ActionLevel::ALL {
                 let mut c = config(1.0);
-                c.leader_level = leader_level;
-                c.follower_level = follower_level;
+                c.member_mut(Role::Leader).action_level = leader_level;
+                c.member_mut(Role::Follower).action_level = follower_level;
                 c.shared.agent.action_repeat = 1;
                 let levels = format!("{leader_level:?} leader, {follower_level:?} follower");
                 // A new reference with the same (replace) commands changes nothing physical.
@@ -708,10 +780,8 @@ mod tests {
 
     #[test]
     fn a_ctbr_follower_beside_a_payload_force_leader_steps_at_the_inner_period() {
-        let mut c = TeamConfig {
-            follower_level: ActionLevel::Ctbr,
-            ..TeamConfig::default()
-        };
+        let mut c = TeamConfig::default();
+        c.member_mut(Role::Follower).action_level = ActionLevel::Ctbr;
         c.shared.max_episode_seconds = Some(0.3);
         c.shared.record_trace = true;
         let mut team = TeamEnv::new(&c, 0).unwrap();
@@ -758,7 +828,7 @@ mod tests {
         let mut c = config(1.0);
         c.shared.scenario = scenario.into();
         c.shared.agent.action_repeat = 1;
-        c.message_size = k;
+        c.set_message_size(k);
         c
     }
 
@@ -891,17 +961,17 @@ mod tests {
             e.contains("message_size") && e.contains("[link] enabled = true"),
             "{e}"
         );
-        c.message_size = 40;
+        c.set_message_size(40);
         c.shared.scenario = linked_task("big", 0.0, 0.0);
         let e = TeamEnv::new(&c, 0).err().unwrap().to_string();
         assert!(e.contains("[0, 16]"), "{e}");
         // Off, the spaces are today's.
-        c.message_size = 0;
+        c.set_message_size(0);
         let e = TeamEnv::new(&c, 0).unwrap();
         assert_eq!((e.obs_dim(), e.action_dims()), (TEAM_OBS_DIM, vec![2, 2]));
         assert!(!e.info_keys().iter().any(|k| k.contains("message")));
         // On, a message action of the wrong length or not finite is refused.
-        c.message_size = 2;
+        c.set_message_size(2);
         let mut e = TeamEnv::new(&c, 0).unwrap();
         let mut row = vec![0.0; e.obs_dim()];
         e.reset(Some(1), &mut row).unwrap();
