@@ -39,11 +39,21 @@ pub(crate) fn keywords_to_py<'py>(
     py: Python<'py>,
     keywords: &[Keyword],
 ) -> PyResult<Bound<'py, PyList>> {
+    keyword_table(py, keywords, "default")
+}
+
+/// The keywords as [`keywords_to_py`], each one's value under `label` (`default` for the
+/// table of defaults, `value` for an environment's own).
+fn keyword_table<'py>(
+    py: Python<'py>,
+    keywords: &[Keyword],
+    label: &str,
+) -> PyResult<Bound<'py, PyList>> {
     let out = PyList::empty(py);
     for k in keywords {
         let d = PyDict::new(py);
         d.set_item("name", k.name)?;
-        d.set_item("default", keyword_value(py, &k.value)?)?;
+        d.set_item(label, keyword_value(py, &k.value)?)?;
         d.set_item("type", kind_name(&k.value))?;
         d.set_item("doc", k.doc)?;
         let (choices, min, max, unit) = match &k.domain {
@@ -115,14 +125,15 @@ fn agent_to_py<'py>(py: Python<'py>, a: &AgentSpec) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
-/// The dict `NativeVecEnv.spec()` returns: `keywords` (as [`keywords_to_py`]), `agents` (one
+/// The dict `NativeVecEnv.spec()` returns: `keywords` (as [`keywords_to_py`], with the
+/// environment's `value` in place of `default`), `agents` (one
 /// dict per learned agent in row order: `name`, `role`, `action_mode`, `action_level`,
 /// `message_size`, `action` (`name`, `unit`, `message`), `observation` (`name`, `meaning`,
 /// `unit`, `scale`, `frame`), `info` (its columns) and `reward` (`key`, `coefficient`: the
 /// reward is the sum of coefficient * info[key])), and `info`, every column of a row.
 pub(crate) fn spec_to_py<'py>(py: Python<'py>, spec: &EnvSpec) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("keywords", keywords_to_py(py, &spec.keywords)?)?;
+    d.set_item("keywords", keyword_table(py, &spec.keywords, "value")?)?;
     let agents = PyList::empty(py);
     for a in &spec.agents {
         agents.append(agent_to_py(py, a)?)?;

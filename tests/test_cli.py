@@ -99,3 +99,16 @@ def test_evaluate_refuses_a_bad_scenario_before_running_any_episode(tmp_path, ca
     assert "unknown scenario `figure9`" in captured.err
     assert "seed" not in captured.err  # no episode ran (none was reported)
     assert not (out / "episodes.csv").exists()
+
+
+def test_info_prints_the_spec_and_refuses_bad_settings(capsys):
+    from tandemlift import cli
+
+    assert cli.main(["info", "follower", "--set", "action_level=ctbr", "--json"]) == 0
+    spec = json.loads(capsys.readouterr().out)
+    (follower,) = spec["agents"]
+    assert follower["action_level"] == "ctbr" and len(follower["action"]) == 4
+    assert cli.main(["info", "team", "--set", "message_size=99"]) == 2
+    assert "message_size" in capsys.readouterr().err
+    assert cli.main(["info", "team", "--set", "no_such=1"]) == 2
+    assert "no_such" in capsys.readouterr().err

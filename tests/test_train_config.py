@@ -241,7 +241,7 @@ def test_reward_terms_add_the_yaw_rate_term_from_the_ground_truth_state():
     plain = train_ppo.make_env(C.TrainConfig.from_dict(doc))
     batch = native_batch(shaped.venv)
     keywords = batch.core.spec()["keywords"]  # the values the batch was made with
-    assert {k["name"]: k["default"] for k in keywords}["reward_yaw_rate_weight"] == 2.0
+    assert {k["name"]: k["value"] for k in keywords}["reward_yaw_rate_weight"] == 2.0
     names = [c["name"] for c in leader_state_layout()]
     w, w_r = names.index("w_hat"), names.index("w_r")
     state = np.zeros((2, batch.core.state_dim), np.float32)

@@ -133,8 +133,9 @@ def values_of(k: Mapping[str, Any]) -> str:
 
 
 def describe(k: Mapping[str, Any]) -> str:
-    """One line of a keyword table: name, default, values and meaning."""
-    return f"{k['name']} (default {k['default']!r}; {values_of(k)}): {k['doc']}"
+    """One line of a keyword table: name, default (or an env's value), values and meaning."""
+    label = "default" if "default" in k else "value"
+    return f"{k['name']} ({label} {k[label]!r}; {values_of(k)}): {k['doc']}"
 
 
 @functools.cache
