@@ -19,8 +19,8 @@
 //! eq 44 with the gains the episode's leader flies with (so `gains = "paper"` scores against the
 //! paper's k2 and k3). They go into `info` as `reward_yaw_rate` and `reward_eta2` when on.
 
-use super::config::Role;
 use super::observation::frame;
+use super::role::Role;
 use crate::closed_loop::ClosedLoop;
 use tandemlift_baselines::leader_control::tracking_errors;
 
