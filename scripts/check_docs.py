@@ -15,6 +15,11 @@
    session (``first session``, ``a later session``) or cites what is outside the repository
    (``/work/...``, shared notes): :data:`HISTORY` and :data:`OUTSIDE` list the patterns, kept
    tight enough not to match ordinary prose; the git history holds the story.
+3. **Stale prose.** No Markdown file, and no comment or docstring of a Rust or Python source (nor
+   a line of a TOML, shell or text file), tells how the code got here: "the issue's budget",
+   "no longer fails", "before the last cut", "is now", "was renamed", "previously",
+   "as of this commit" (:data:`STALE`). These patterns are checked only in prose, since a
+   string in code ("seed 3 now fails") may say what a run does now.
 """
 
 from __future__ import annotations
@@ -98,6 +103,34 @@ HISTORY = (
     r"\b(?:first|second|third|fourth|later|earlier|previous|last|this|next|an? (?:earlier|later)) "
     r"session\b",
     r"\b(?:was|were) added (?:later|since|in (?:a|the) (?:later|previous|earlier))\b",
+)
+#: Prose that tells how the code got here rather than what it does (case-insensitive). Each is
+#: narrowed to its history sense: "no longer" only before a verb of what code does ("the lag no
+#: longer fits" describes a plant), "before the last one" only as a label ("before the last one:"),
+#: "was changed" not when something changes it at run time ("changed by the rule").
+STALE = (
+    r"\b(?:the|this|that) issue(?:'s\b| (?:asks|asked|says|said|wants|wanted|requires|required)\b)",
+    r"\bno longer (?:fails?|passes|needs?|uses?|has|have|reads?|writes?|takes?|returns?|checks?"
+    r"|calls?|exists?|supports?|accepts?|refuses?|panics?|crash(?:es)?|hangs?|allocates?|works?)\b",
+    r"\bany longer\b",
+    r"\b(?:before|after) the (?:last|latest|previous|recent) (?:cuts?|changes?|commits?|fix(?:es)?"
+    r"|edits?|rework|refactor\w*|merge)\b",
+    r"\bbefore the last one\b(?=\s*[(:])",
+    r"\b(?:before|after) (?:the|these|those|all the|all these) (?:cuts|fixes)\b",
+    r"\bused to be\b|\b(?:it|this|that|they|which|we) used to\b",
+    r"\b(?:was|were|has been|have been) (?:changed(?! by)|renamed|rewritten|reworked|refactored)\b",
+    r"\b(?:previously|originally|formerly)\b",
+    r"\bas of (?:this|the last|the current|today|now|writing|commit)\b",
+    r"\b(?:is|are|has|have) now\b",
+    r"\bnow also\b",
+    r"\bthe old (?:code|path|rules?|behaviou?r|version|api|name|format|layout|scheme"
+    r"|implementation)\b",
+    r"\bunchanged since\b",
+    r"\bsince (?:the|this|that) (?:change|commit|fix|cut|rework|refactor|merge)\b",
+    r"\b(?:the|an|this) (?:outside )?(?:code )?review(?:er)?\b",
+    r"\bwe (?:changed|added|removed|fixed|renamed|moved|replaced|rewrote|dropped)\b",
+    r"\b(?:this|the last|the previous|an earlier|a later) (?:commit|pull request)\b",
+    r"\bduring this work\b",
 )
 #: Citations of what lies outside the repository (the machine's folders, shared notes).
 OUTSIDE = (r"(?<![\w.])/work/", r"\bshared (?:paper )?notes\b")
@@ -216,6 +249,7 @@ class Checker:
 
 _STORY = re.compile("|".join(HISTORY), re.IGNORECASE)
 _OUTSIDE = re.compile("|".join(OUTSIDE), re.IGNORECASE)
+_STALE = re.compile("|".join(STALE), re.IGNORECASE)
 
 
 def story(line: str) -> list[str]:
@@ -230,8 +264,24 @@ def story(line: str) -> list[str]:
     return out
 
 
+def stale(line: str) -> list[str]:
+    """What prose ``line`` says that :data:`STALE` forbids, with the reason."""
+    m = _STALE.search(line)
+    return [f"`{m.group(0)}`: describe the code as it is, not how it changed"] if m else []
+
+
+def prose(path: Path) -> Iterator[tuple[int, str]]:
+    """(line, text) of the prose of a tracked file: a Markdown, TOML, shell or text file whole,
+    the comments and docstrings of a Rust or Python source."""
+    if path.suffix in (".md", ".rs", ".py"):
+        yield from citing_text(path)
+    elif path.suffix in (".toml", ".sh", ".txt"):
+        yield from enumerate((ROOT / path).read_text(encoding="utf-8").splitlines(), 1)
+
+
 def history(files: list[Path]) -> list[str]:
-    """Every line of a tracked text file that :func:`story` objects to."""
+    """Every line of a tracked text file that :func:`story` objects to, and every line of its
+    prose that :func:`stale` objects to."""
     found = []
     for f in files:
         file = ROOT / f
@@ -241,6 +291,8 @@ def history(files: list[Path]) -> list[str]:
             continue
         for n, line in enumerate(file.read_text(encoding="utf-8").splitlines(), 1):
             found += [f"{f}:{n}: {why}" for why in story(line)]
+        for n, line in prose(f):
+            found += [f"{f}:{n}: {why}" for why in stale(line)]
     return found
 
 

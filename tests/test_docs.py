@@ -98,3 +98,64 @@ def test_history_and_outside_citations_are_found(docs, line):
 )
 def test_ordinary_text_passes(docs, line):
     assert docs.story(line) == [], line
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        "closed loop at 100 Hz. The issue's budget: UAV UKF <= 5 us",
+        "Tolerance: relative 1e-6, as the issue asks.",
+        "The baseline no longer fails seed 17, and its eta2 is 0.299",
+        "the env no longer accepts `scenario=`",
+        "before the last one (`attitudes_of`): 1.44x",
+        "before the last cut: 1.49x",
+        "after all the cuts: 1.46x; before these cuts 460.0 k",
+        "The baseline is now a strong one",
+        "The script now also measures the machine's ceiling",
+        "the serial times there are the old path's",
+        "It used to return a list; the field was renamed in the rework",
+        "the limit was changed to 16",
+        "previously the check ran after opening",
+        "as of this commit every env reads the spec",
+        "the plant's code is unchanged since",
+        "we renamed the keyword",
+        "what the outside review found",
+        "its load average during this work",
+    ],
+)
+def test_stale_prose_is_found(docs, line):
+    assert docs.stale(line), line
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        "the UKF's lag no longer fits inside the loop",
+        "above 10 ms the motors and the stiff cables are no longer resolved",
+        "where it was at 20 s is no longer its colour",
+        "the point before the last is dropped if the final segment is short",
+        "the state before the last step in place of the final observation",
+        "the buffer is used to hold one row per sub-env",
+        "From time `at` (default: now) the leader follows a new reference",
+        "a run that flew and fails now is a regression",
+        "the old and the new reference meet at `at` with equal derivatives",
+        "issues of the cable model are discussed in the cable-loop notes",
+        "since the critic is centralised, the value head is zero",
+        "the seed was fixed for every trial; the gains were changed by the rule",
+    ],
+)
+def test_plain_technical_prose_passes(docs, line):
+    assert docs.stale(line) == [], line
+
+
+def test_stale_prose_is_checked_in_comments_not_in_code(docs, tmp_path, monkeypatch):
+    """A Rust or Python file's comments and docstrings are prose; its strings are not."""
+    (tmp_path / "a.rs").write_text(
+        '// The issue\'s bar is 100x.\nlet m = format!("{s} is now out of range"); // is now fine\n'
+    )
+    (tmp_path / "b.py").write_text(
+        '"""The env is now built from the spec."""\n\nMSG = "the value is now out of range"\n'
+    )
+    monkeypatch.setattr(docs, "ROOT", tmp_path)
+    found = docs.history([Path("a.rs"), Path("b.py")])
+    assert [f.split(": ")[0] for f in found] == ["a.rs:1", "a.rs:2", "b.py:1"], found

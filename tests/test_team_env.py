@@ -1,5 +1,6 @@
 """The two-agent environments (tandemlift.envs.team): PettingZoo's API, the pairing with the
-single-agent envs, the native team batch, and no communication between the agents."""
+single-agent envs, the native team batch, and, without a learned channel, no communication
+between the agents."""
 
 from __future__ import annotations
 

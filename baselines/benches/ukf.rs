@@ -1,5 +1,6 @@
 //! One predict + update cycle of each estimator type, every sensor fresh (the worst case): the
-//! closed loop runs three of them at 100 Hz. The budget: UAV UKF <= 5 us, UKF 2 <= 2 us.
+//! closed loop runs three of them at 100 Hz. The targets (`docs/PERFORMANCE.md`): UAV UKF <= 5 us,
+//! UKF 2 <= 2 us.
 //!
 //! Before the criterion groups, each filter runs 2000 cycles from the same inputs and prints a
 //! fingerprint of every estimate and covariance diagonal (FNV-1a over the bits): a change that

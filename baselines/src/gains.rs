@@ -41,8 +41,8 @@ pub enum GainChoice {
     /// ([`crate::gain_rule`]) to the payload and vehicles flown (the default).
     #[default]
     Tuned,
-    /// The same tuned numbers whatever the payload: the baseline before the gain rule, kept for
-    /// comparison.
+    /// The same tuned numbers whatever the payload (the gain rule's tuning point everywhere), for
+    /// comparison with the rule.
     TunedFixed,
     /// The paper's published gains, with the cable loop hand-tuned for them; fixed, as published.
     Paper,

@@ -33,7 +33,7 @@ fn hover_tension_is_half_payload_weight() {
         p.step();
         let t = p.truth();
         // The first step's impulse still carries the pre-load transient; from the second step on
-        // the statics hold to solver round-off. Tolerance: relative 1e-6, as the issue asks.
+        // the statics hold to solver round-off. Tolerance: relative 1e-6.
         if k >= 1 {
             for uav in UavId::BOTH {
                 let c = t.cable(uav);
@@ -121,7 +121,7 @@ fn lateral_pendulum_period() {
     let n = zc.len() - 1;
     let measured = (zc[n] - zc[0]) / n as f64;
     // Simple pendulum of length l, with the leading finite-amplitude correction (1 + theta0^2/16,
-    // 5e-4 at 5 deg). Tolerance 1 % (the issue's).
+    // 5e-4 at 5 deg). Tolerance 1 %.
     let expected = 2.0 * PI * (l / g).sqrt() * (1.0 + theta0 * theta0 / 16.0);
     let rel = (measured - expected).abs() / expected;
     println!("pendulum period {measured} s, expected {expected} s, rel error {rel:e}");

@@ -1,6 +1,6 @@
 //! Real-time factor of the whole baseline closed loop on `figure8`, single thread: simulated
 //! seconds per wall second, physics (1 kHz), sensors, three UKFs (100 Hz), both controllers and
-//! both flight controllers (500 Hz) included. The bar is 100x.
+//! both flight controllers (500 Hz) included. Its bar (the benchmark table in `README.md`) is 100x.
 //!
 //! `cargo bench -p tandemlift-tasks --bench baseline`
 

@@ -7,7 +7,8 @@ Both UAVs learn at once, each with its own actor that sees only its own observat
 spaces of ``TandemLift/Leader-v0`` and ``TandemLift/Follower-v0``); with ``[mappo] algorithm =
 "mappo"`` each agent's critic sees the ground-truth state of ``TeamVectorEnv.state()``
 (centralised training, decentralised execution), with ``"ippo"`` only its own observation.
-There is no communication: at execution each actor maps its own observation to its own action.
+At execution each actor maps its own observation (with a learned channel, ``message_size`` > 0,
+the messages that arrived included) to its own action.
 The PPO implementation is skrl's (``skrl.multi_agents.torch.mappo.MAPPO``: GAE, clipped
 surrogate, value clipping, preprocessors, optimisers, TensorBoard writer); this script holds the
 rollout loop (skrl's ``SequentialTrainer`` with a ``train()`` that hands the agent each ended
