@@ -4,6 +4,7 @@ command, and finished without training the first trial again."""
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import queue
@@ -34,7 +35,7 @@ def test_grid_values_are_toml_values():
         [1e-4, 3e-4],
     )
     assert sweep.key_values("env.privileged=true", False) == ("env.privileged", True)
-    with pytest.raises(Exception, match="TABLE.KEY=VALUE"):
+    with pytest.raises(argparse.ArgumentTypeError, match="TABLE.KEY=VALUE"):
         sweep.key_values("learning_rate=1e-4", True)
     assert sweep.points({"a.x": [1, 2], "b.y": ["p", "q"]}) == [
         {"a.x": 1, "b.y": "p"},
@@ -148,9 +149,6 @@ def test_a_two_trial_sweep_is_interrupted_resumes_and_finishes(ray_address, tmp_
 def test_the_team_trainer_sweeps_and_its_pair_is_evaluated_together(ray_address, tmp_path):
     pytest.importorskip("skrl")
     pytest.importorskip("pettingzoo")
-    envs = pytest.importorskip("tandemlift.envs")
-    if not hasattr(envs, "TeamVectorEnv"):
-        pytest.skip("no team env in this build")
     out = tmp_path / "team"
     cmd = [sys.executable, *SWEEP, str(ROOT / "train/configs/team/team.toml")]
     cmd += ["--trainer", "team", "--seeds", "1", "--set", "ppo.total_timesteps=256"]

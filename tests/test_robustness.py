@@ -3,6 +3,7 @@ failed, NaN-producing and interrupted runs (docs/ROBUSTNESS.md)."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -510,7 +511,7 @@ def test_seed_lists_cover_u64_and_are_bounded():
     assert cli.parse_seeds("1,4,7") == [1, 4, 7]
     assert cli.parse_seeds(f"{U64 - 2}-{U64 - 1}") == [U64 - 2, U64 - 1]
     for bad in (str(U64 * 10), f"0,{U64}", "10000000000000000000000000"):
-        with pytest.raises(Exception, match="seed list"):
+        with pytest.raises(argparse.ArgumentTypeError, match="seed list"):
             cli.parse_seeds(bad)
 
 

@@ -113,16 +113,18 @@ def test_training_json_records_config_versions_and_git_commit(smoke_policy):
     versions = record["versions"]
     for k in ["python", "stable_baselines3", "torch", "gymnasium", "numpy", "tandemlift"]:
         assert isinstance(versions[k], str) and versions[k], k
-    assert "git_commit" in record and "git_dirty" in record
-    if record["git_commit"] is None:
-        assert record["git_dirty"] is None
+    # The commit of the repository holding the config file; None only where git cannot tell.
+    head = subprocess.run(
+        ["git", "rev-parse", "HEAD"],
+        cwd=ROOT / "train/configs",
+        capture_output=True,
+        text=True,
+    )
+    if head.returncode == 0:
+        assert record["git_commit"] == head.stdout.strip()
+        assert record["git_dirty"] in (True, False)
     else:
-        # the commit of the repository holding the config file
-        head = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        assert record["git_commit"] == head
-        assert record["git_dirty"] in (True, False, None)
+        assert record["git_commit"] is None and record["git_dirty"] is None
     # the effective config: every key, with the command line's overrides
     cfg = TrainConfig.from_dict(record["config"])
     assert cfg.ppo.total_timesteps == 2048 and cfg.env.n_envs == 4 and cfg.ppo.seed == 0
