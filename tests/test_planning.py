@@ -1,5 +1,5 @@
 """Planning scenarios (paper sec. VII) from Python: `tandemlift run popup` with its map plot, the
-world data `BaselineRun.world()` exposes, and the Gymnasium environment on an obstacle world."""
+world data `BaselineRun.world()` exposes, and the Gymnasium environment on an obstacle map."""
 
 from __future__ import annotations
 

@@ -274,7 +274,7 @@ class Flight(ABC):
         return self.core.trace(i)
 
     def world(self, i: int) -> dict[str, Any] | None:
-        """Sub-env ``i``'s obstacle world (planning scenarios), None for the others."""
+        """Sub-env ``i``'s obstacle map (planning scenarios), None for the others."""
         return self.core.world(i)
 
     def close(self) -> None:

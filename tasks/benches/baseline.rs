@@ -9,10 +9,10 @@ use tandemlift_tasks::closed_loop::ClosedLoop;
 use tandemlift_tasks::scenarios;
 
 fn main() {
-    let spec = scenarios::by_name("figure8").expect("figure8 is a known scenario");
+    let task = scenarios::by_name("figure8").expect("figure8 is a known scenario");
     let mut factors = Vec::new();
     for rep in 0..5 {
-        let mut run = ClosedLoop::new(&spec, rep).expect("figure8 builds");
+        let mut run = ClosedLoop::new(&task, rep).expect("figure8 builds");
         let start = Instant::now();
         run.advance(20.0).expect("closed loop runs");
         let wall = start.elapsed().as_secs_f64();

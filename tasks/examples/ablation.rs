@@ -29,15 +29,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for name in names {
         for gains in [GainChoice::Paper, GainChoice::Tuned] {
             for mode in ["UKFs", "UKFs, noiseless sensors", "ground truth"] {
-                let mut spec = scenarios::by_name_with(name, gains)?;
+                let mut task = scenarios::by_name_with(name, gains)?;
                 if mode == "UKFs, noiseless sensors" {
-                    spec.world.sensors = SensorConfig::preset("none")?;
+                    task.world.sensors = SensorConfig::preset("none")?;
                 }
                 let truth = mode == "ground truth";
                 let mut sums = [0.0; METRICS.len()];
                 let mut failed = Vec::new();
                 for &seed in &TEST_SEEDS {
-                    let mut run = ClosedLoop::new(&spec, seed)?;
+                    let mut run = ClosedLoop::new(&task, seed)?;
                     run.use_true_estimates(truth);
                     run.advance(f64::INFINITY)?;
                     let m = run.metrics();

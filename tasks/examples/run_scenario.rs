@@ -33,10 +33,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => vec![0],
     };
     let seed = seeds[0];
-    let mut spec = scenarios::by_name(name)?;
+    let mut task = scenarios::by_name(name)?;
     // Tuning knob: TL_GAINS="name=value,..." over the cable-loop gains.
     if let Ok(g) = std::env::var("TL_GAINS") {
-        let tuning = &mut spec.tuning;
+        let tuning = &mut task.tuning;
         let (c, a, u) = (
             &mut tuning.cable_loop,
             &mut tuning.attitude,
@@ -76,19 +76,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Ok(g) = std::env::var("TL_LEADER") {
         let v: Vec<f64> = g.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?;
-        let k = &mut spec.leader.gains;
+        let k = &mut task.leader.gains;
         [k.k1, k.k2, k.k3, k.k_v, k.k_w] = [v[0], v[1], v[2], v[3], v[4]];
     }
     if let Ok(g) = std::env::var("TL_FOLLOWER") {
         let v: Vec<f64> = g.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?;
-        let k = &mut spec.follower.gains;
+        let k = &mut task.follower.gains;
         [k.k_f1, k.k_f2, k.k_d, k.b_d, k.m_d] = [v[0], v[1], v[2], v[3], v[4]];
     }
     if let Ok(o) = std::env::var("TL_OUTER") {
-        spec.timing.outer_steps = o.parse()?;
+        task.timing.outer_steps = o.parse()?;
     }
     if let Ok(p) = std::env::var("TL_SENSORS") {
-        spec.world.sensors = tandemlift_env::sensors::SensorConfig::preset(&p)?;
+        task.world.sensors = tandemlift_env::sensors::SensorConfig::preset(&p)?;
     }
     let true_estimates = std::env::var("TL_TRUE_ESTIMATES").is_ok();
     let hold = std::env::var("TL_HOLD").is_ok();
@@ -108,7 +108,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut runs = seeds
             .iter()
             .map(|s| {
-                let mut run = ClosedLoop::new(&spec, *s)?;
+                let mut run = ClosedLoop::new(&task, *s)?;
                 run.use_true_estimates(true_estimates);
                 Ok(run)
             })
@@ -126,7 +126,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         return Ok(());
     }
-    let mut run = ClosedLoop::new(&spec, seed)?;
+    let mut run = ClosedLoop::new(&task, seed)?;
     run.use_true_estimates(true_estimates);
     let start = std::time::Instant::now();
     let mut diag_rows = String::new();

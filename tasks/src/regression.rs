@@ -83,8 +83,8 @@ pub fn run(scenario: &str, seed: u64) -> Result<Metrics, TaskError> {
         Some((name, gains)) => (name, GainChoice::parse(gains)?),
         None => (scenario, GainChoice::default()),
     };
-    let spec = scenarios::by_name_with(name, gains)?;
-    let mut run = ClosedLoop::new(&spec, seed)?;
+    let task = scenarios::by_name_with(name, gains)?;
+    let mut run = ClosedLoop::new(&task, seed)?;
     run.advance(f64::INFINITY)?;
     Ok(run.metrics())
 }

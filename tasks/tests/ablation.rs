@@ -7,8 +7,8 @@ use tandemlift_tasks::metrics::Metrics;
 use tandemlift_tasks::scenarios;
 
 fn fly(gains: GainChoice, truth: bool, seconds: f64) -> Metrics {
-    let spec = scenarios::by_name_with("figure8", gains).unwrap();
-    let mut run = ClosedLoop::new(&spec, 0).unwrap();
+    let task = scenarios::by_name_with("figure8", gains).unwrap();
+    let mut run = ClosedLoop::new(&task, 0).unwrap();
     run.use_true_estimates(truth);
     run.advance(seconds).unwrap();
     run.metrics()
@@ -31,9 +31,9 @@ fn the_papers_gains_limit_cycle_only_with_the_ukfs() {
 
 #[test]
 fn true_estimates_are_off_by_default_and_change_the_run() {
-    let spec = scenarios::by_name("figure8").unwrap();
-    let mut a = ClosedLoop::new(&spec, 0).unwrap();
-    let mut b = ClosedLoop::new(&spec, 0).unwrap();
+    let task = scenarios::by_name("figure8").unwrap();
+    let mut a = ClosedLoop::new(&task, 0).unwrap();
+    let mut b = ClosedLoop::new(&task, 0).unwrap();
     b.use_true_estimates(false);
     a.advance(5.0).unwrap();
     b.advance(5.0).unwrap();

@@ -7,8 +7,8 @@ use tandemlift_tasks::closed_loop::ClosedLoop;
 use tandemlift_tasks::metrics::Metrics;
 use tandemlift_tasks::scenarios::{self, Task};
 
-fn fly(spec: &Task, seconds: f64) -> Metrics {
-    let mut run = ClosedLoop::new(spec, 0).unwrap();
+fn fly(task: &Task, seconds: f64) -> Metrics {
+    let mut run = ClosedLoop::new(task, 0).unwrap();
     run.advance(seconds).unwrap();
     run.metrics()
 }

@@ -8,8 +8,8 @@ use tandemlift_baselines::reference::Reference;
 use tandemlift_tasks::closed_loop::ClosedLoop;
 use tandemlift_tasks::scenarios::{self, Task};
 
-fn fly(spec: &Task, seed: u64) -> ClosedLoop {
-    let mut run = ClosedLoop::new(spec, seed).expect("the scenario builds");
+fn fly(task: &Task, seed: u64) -> ClosedLoop {
+    let mut run = ClosedLoop::new(task, seed).expect("the scenario builds");
     run.advance(f64::INFINITY).expect("the run completes");
     run
 }
@@ -24,18 +24,18 @@ fn assert_reached(run: &ClosedLoop, replans: usize) {
 
 #[test]
 fn obstacles_reaches_the_goal_without_collision() {
-    let spec = scenarios::by_name("obstacles").unwrap();
+    let task = scenarios::by_name("obstacles").unwrap();
     for seed in [0, 1] {
-        assert_reached(&fly(&spec, seed), 0);
+        assert_reached(&fly(&task, seed), 0);
     }
 }
 
 #[test]
 fn popup_is_avoided_by_replanning() {
-    let spec = scenarios::by_name("popup").unwrap();
-    let popup = spec.obstacles.as_ref().unwrap().popups[0];
+    let task = scenarios::by_name("popup").unwrap();
+    let popup = task.obstacles.as_ref().unwrap().popups[0];
     for seed in [0, 1] {
-        let run = fly(&spec, seed);
+        let run = fly(&task, seed);
         assert_reached(&run, 1);
         let view = run.world_view().unwrap();
         // The popup was detected after it appeared, within the sensing range, and the new plan
@@ -44,7 +44,7 @@ fn popup_is_avoided_by_replanning() {
         assert!(detected >= popup.time);
         let replan = &view.plans[1];
         assert!((replan.t - detected).abs() < 1e-9);
-        let sensing = spec.obstacles.as_ref().unwrap().sensing_range.unwrap();
+        let sensing = task.obstacles.as_ref().unwrap().sensing_range.unwrap();
         let (sx, sy) = (replan.start.x, replan.start.y);
         let dx = (popup.min.x - sx).max(sx - popup.max.x).max(0.0);
         let dy = (popup.min.y - sy).max(sy - popup.max.y).max(0.0);
@@ -75,44 +75,44 @@ fn popup_is_avoided_by_replanning() {
 
 #[test]
 fn popup_without_replanning_collides() {
-    let mut spec = scenarios::by_name("popup").unwrap();
-    spec.obstacles.as_mut().unwrap().replan = false;
-    let run = fly(&spec, 0);
+    let mut task = scenarios::by_name("popup").unwrap();
+    task.obstacles.as_mut().unwrap().replan = false;
+    let run = fly(&task, 0);
     let m = run.metrics();
     let why = m.failure.expect("the run must end early");
     assert!(why.starts_with("collision: "), "{why}");
     assert_eq!(m.goal_reached, Some(false));
     assert_eq!(m.replans, Some(0));
     // It hit the popup, not a wall: the run got past its appearance.
-    assert!(m.duration > spec.obstacles.as_ref().unwrap().popups[0].time);
+    assert!(m.duration > task.obstacles.as_ref().unwrap().popups[0].time);
 }
 
 #[test]
 fn a_popup_off_the_path_causes_no_replan() {
-    let mut spec = scenarios::by_name("popup").unwrap();
-    let w = spec.obstacles.as_mut().unwrap();
+    let mut task = scenarios::by_name("popup").unwrap();
+    let w = task.obstacles.as_mut().unwrap();
     w.popups[0].min.y = 17.5;
     w.popups[0].max.y = 19.0;
     w.popups[0].min.x = 30.0;
     w.popups[0].max.x = 31.0;
     w.sensing_range = None;
-    let run = fly(&spec, 0);
+    let run = fly(&task, 0);
     assert_eq!(run.metrics().replans, Some(0));
     assert!(run.world_view().unwrap().popups[0].detected.is_some());
 }
 
 #[test]
 fn the_first_reference_is_the_plan_and_starts_at_the_world_start() {
-    let spec = scenarios::by_name("obstacles").unwrap();
-    let w = spec.obstacles.as_ref().unwrap();
-    let ms = spec.reference.build().unwrap();
+    let task = scenarios::by_name("obstacles").unwrap();
+    let w = task.obstacles.as_ref().unwrap();
+    let ms = task.reference.build().unwrap();
     let s0 = ms.sample(0.0);
     assert!((s0.p.x - w.start.x).abs() < 1e-9 && (s0.p.y - w.start.y).abs() < 1e-9);
     let end = ms.sample(ms.duration());
     assert!((end.p.x - w.goal.x).abs() < 1e-6 && (end.p.y - w.goal.y).abs() < 1e-6);
     // The planner's footprint is clear all along the reference on the static map.
     let planner = w
-        .route_planner(&spec.world.plant.payload, &spec.world.plant.leader, None)
+        .route_planner(&task.world.plant.payload, &task.world.plant.leader, None)
         .unwrap();
     let n = (ms.duration() / 0.05) as usize;
     for k in 0..=n {
@@ -124,17 +124,17 @@ fn the_first_reference_is_the_plan_and_starts_at_the_world_start() {
         );
     }
     // And the closed loop flies that same reference.
-    let run = ClosedLoop::new(&spec, 0).unwrap();
+    let run = ClosedLoop::new(&task, 0).unwrap();
     assert!((run.duration() - ms.duration() - w.settle_time).abs() < 1e-9);
 }
 
 #[test]
 fn a_world_with_the_goal_in_a_wall_is_an_error() {
-    let mut spec = scenarios::by_name("obstacles").unwrap();
-    spec.obstacles.as_mut().unwrap().goal = Pose::new(13.0, 10.0, 0.0);
-    let err = ClosedLoop::new(&spec, 0).err().expect("must fail");
+    let mut task = scenarios::by_name("obstacles").unwrap();
+    task.obstacles.as_mut().unwrap().goal = Pose::new(13.0, 10.0, 0.0);
+    let err = ClosedLoop::new(&task, 0).err().expect("must fail");
     assert!(err.to_string().contains("goal pose"), "{err}");
-    spec.obstacles.as_mut().unwrap().goal = Pose::new(f64::NAN, 10.0, 0.0);
-    let err = ClosedLoop::new(&spec, 0).err().expect("must fail");
+    task.obstacles.as_mut().unwrap().goal = Pose::new(f64::NAN, 10.0, 0.0);
+    let err = ClosedLoop::new(&task, 0).err().expect("must fail");
     assert!(err.to_string().contains("world.goal"), "{err}");
 }

@@ -141,8 +141,8 @@ mod tests {
     /// letting it fly on with NaN tensions.
     #[test]
     fn non_finite_state_ends_the_run_at_once_naming_the_quantity() {
-        let spec = scenarios::by_name("figure8").unwrap();
-        let mut run = ClosedLoop::new(&spec, 0).unwrap();
+        let task = scenarios::by_name("figure8").unwrap();
+        let mut run = ClosedLoop::new(&task, 0).unwrap();
         run.step_period(ForceOverride::None, ForceOverride::None)
             .unwrap();
         assert_eq!(run.failure, None);

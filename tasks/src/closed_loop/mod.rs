@@ -3,12 +3,12 @@
 //! unit of progress; inside it the physics runs at its own step and the flight controllers at
 //! theirs.
 //!
-//! Planning scenarios (a [`Task::world`], paper sec. VII): the leader plans its first
-//! reference with hybrid A* and minimum snap on its map; obstacles that pop up appear in the true
-//! world at their time and in the leader's map once it detects them; when one blocks the rest of
-//! its reference the leader replans from its own estimate of c2 and switches reference (the
-//! follower is not told). The true footprint is checked against the true world every outer
-//! period; touching an obstacle ends the run with `collision: ...`.
+//! Planning Tasks (an obstacle map in [`Task::obstacles`], paper sec. VII): the leader plans its
+//! first reference with hybrid A* and minimum snap on its map; obstacles that pop up appear in
+//! the true obstacle map at their time and in the leader's map once it detects them; when one
+//! blocks the rest of its reference the leader replans from its own estimate of c2 and switches
+//! reference (the follower is not told). The true footprint is checked against the true
+//! obstacle map every outer period; touching an obstacle ends the run with `collision: ...`.
 
 mod failure;
 pub mod link;
@@ -103,8 +103,8 @@ pub struct ClosedLoop {
     stretch: Option<(usize, usize)>,
 }
 
-/// When a run whose reference ends at `reference_end` ends: `hold` later (plus a world's
-/// `settle`), at `max_duration` at the latest, and without one at
+/// When a run whose reference ends at `reference_end` ends: `hold` later (plus an obstacle
+/// map's `settle`), at `max_duration` at the latest, and without one at
 /// [`limits::DEFAULT_LENGTH_BOUND`] (a reference that an in-flight replan made longer is cut there).
 fn end_after(reference_end: f64, hold: f64, settle: f64, max_duration: Option<f64>) -> f64 {
     let end = reference_end + hold + settle;
@@ -179,19 +179,19 @@ fn check_length(
 impl ClosedLoop {
     /// Builds the plant at the reference's start and both stacks; `seed` fixes every random
     /// stream (sensor noise, disturbances).
-    pub fn new(spec: &Task, seed: u64) -> Result<Self, TaskError> {
-        spec.world.validate()?;
-        if spec.timing.outer_steps == 0 || spec.timing.inner_steps == 0 {
+    pub fn new(task: &Task, seed: u64) -> Result<Self, TaskError> {
+        task.world.validate()?;
+        if task.timing.outer_steps == 0 || task.timing.inner_steps == 0 {
             return Err(TaskError::Invalid {
                 field: "timing".into(),
                 reason: "outer_steps and inner_steps must be at least 1".into(),
             });
         }
-        let plant = &spec.world.plant;
-        let (first, route) = match &spec.obstacles {
+        let plant = &task.world.plant;
+        let (first, route) = match &task.obstacles {
             Some(w) => {
                 w.validate()?;
-                let planner = w.route_planner(&plant.payload, &plant.leader, spec.leader.bounds)?;
+                let planner = w.route_planner(&plant.payload, &plant.leader, task.leader.bounds)?;
                 let t0 = std::time::Instant::now();
                 let plan = planner.plan(w.start)?;
                 let ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -199,33 +199,33 @@ impl ClosedLoop {
                 let record = PlanRecord::new(0.0, w.start, &plan, ms);
                 (first, Some((planner, record)))
             }
-            None => (spec.reference.build()?, None),
+            None => (task.reference.build()?, None),
         };
         let start = first.sample(0.0);
         let init = InitialPose {
-            c2: Vector3::new(start.p.x, start.p.y, spec.altitude),
+            c2: Vector3::new(start.p.x, start.p.y, task.altitude),
             yaw: start.theta,
         };
-        let sim = Sim::new(&spec.world, init, seed)?;
-        // The stacks' models carry the scenario's nominal parameters, and gains tuned for
+        let sim = Sim::new(&task.world, init, seed)?;
+        // The stacks' models carry the Task's nominal parameters, and gains tuned for
         // another system follow this one by the gain rule. The follower's initial estimate of
         // the payload axis is the heading it was set down with before take-off.
         let set = GainSet {
-            leader: spec.leader.gains,
-            follower: spec.follower.gains,
-            tuning: spec.tuning,
+            leader: task.leader.gains,
+            follower: task.follower.gains,
+            tuning: task.tuning,
         };
-        let set = match &spec.gains_tuned_for {
+        let set = match &task.gains_tuned_for {
             Some(tuned_for) => gain_rule::follow(&set, tuned_for, &KnownSystem::of_plant(plant)),
             None => set,
         };
         let tuning = set.tuning;
-        let mut leader_cfg = spec.leader;
+        let mut leader_cfg = task.leader;
         leader_cfg.gains = set.leader;
         leader_cfg.payload.mass = plant.payload.mass;
         leader_cfg.payload.i_zz = plant.payload.izz;
         leader_cfg.payload.length = plant.payload.length;
-        let mut follower_cfg = spec.follower;
+        let mut follower_cfg = task.follower;
         follower_cfg.gains = set.follower;
         follower_cfg.physical.m_f = plant.follower.mass;
         follower_cfg.physical.m_p = plant.payload.mass;
@@ -234,7 +234,7 @@ impl ClosedLoop {
         follower_cfg.initial_yaw = start.theta;
         // The formation term's stiffness and damping move the bar's mass: they follow it as
         // k_F1 and k_F2 do, so its error dynamics stay those it was searched at.
-        if let (Some(f), Some(tuned_for)) = (&mut follower_cfg.formation, &spec.gains_tuned_for) {
+        if let (Some(f), Some(tuned_for)) = (&mut follower_cfg.formation, &task.gains_tuned_for) {
             let mass = plant.payload.mass / tuned_for.payload_mass;
             f.k_p *= mass;
             f.k_v *= mass;
@@ -245,17 +245,17 @@ impl ClosedLoop {
             plant.gravity,
             leader_cfg,
             Box::new(first.clone()),
-            spec.altitude,
+            task.altitude,
             tuning,
         )?;
-        let world = match (&spec.obstacles, route) {
+        let world = match (&task.obstacles, route) {
             (Some(w), Some((planner, record))) => {
                 leader.enable_replanning(planner, record, w.sensing_range, w.replan);
-                let period = sim.dt() * spec.timing.outer_steps as f64;
+                let period = sim.dt() * task.timing.outer_steps as f64;
                 Some(WorldState::new(
                     w,
                     plant.leader.arm_length,
-                    &spec.world.sensors.obstacles,
+                    &task.world.sensors.obstacles,
                     period,
                     sim.dt(),
                     seed,
@@ -263,7 +263,7 @@ impl ClosedLoop {
             }
             _ => None,
         };
-        if let (Some(sw), None) = (&spec.switch, &world) {
+        if let (Some(sw), None) = (&task.switch, &world) {
             let mut waypoints = vec![first.sample(sw.time).p];
             waypoints.extend(sw.waypoints.iter().copied());
             let second = MinSnap::new(&waypoints, &sw.segment_times)?;
@@ -274,26 +274,26 @@ impl ClosedLoop {
             &plant.payload,
             plant.gravity,
             follower_cfg,
-            spec.altitude,
+            task.altitude,
             tuning,
         )?;
         let settle = world.as_ref().map_or(0.0, |w| w.spec.settle_time);
-        let period = sim.dt() * spec.timing.outer_steps as f64;
+        let period = sim.dt() * task.timing.outer_steps as f64;
         let reference_end = leader.reference_end();
-        check_length(reference_end, spec.hold, settle, spec.max_duration, period)?;
-        let end_time = end_after(reference_end, spec.hold, settle, spec.max_duration);
-        let link = Link::new(&spec.world.link, period, seed)?.map(LinkState::new);
+        check_length(reference_end, task.hold, settle, task.max_duration, period)?;
+        let end_time = end_after(reference_end, task.hold, settle, task.max_duration);
+        let link = Link::new(&task.world.link, period, seed)?.map(LinkState::new);
         Ok(Self {
-            scenario: spec.name.clone(),
+            scenario: task.name.clone(),
             seed,
             sim,
             leader,
             follower,
-            timing: spec.timing,
+            timing: task.timing,
             end_time,
-            limits: spec.limits,
-            hold: spec.hold,
-            max_duration: spec.max_duration,
+            limits: task.limits,
+            hold: task.hold,
+            max_duration: task.max_duration,
             slack_since: [None, None],
             trace: Trace::default(),
             taken: MetricsAccumulator::default(),
@@ -468,7 +468,7 @@ impl ClosedLoop {
         m
     }
 
-    /// The obstacle world of a planning scenario as plain data (None for the others).
+    /// The obstacle map of a planning Task as plain data (None for the others).
     pub fn world_view(&self) -> Option<WorldView> {
         let w = self.world.as_ref()?;
         Some(WorldView {
@@ -494,9 +494,9 @@ impl ClosedLoop {
         })
     }
 
-    /// The world's events at time `t`: popups whose time has come appear, the leader's obstacle
-    /// sensor looks at the obstacles present, and the leader decides on its scan whether to
-    /// replan (its own decision, in its stack).
+    /// The obstacle map's events at time `t`: popups whose time has come appear, the leader's
+    /// obstacle sensor looks at the obstacles present, and the leader decides on its scan whether
+    /// to replan (its own decision, in its stack).
     /// Ok(Some(reason)) when replanning failed: the run ends there.
     fn update_world(&mut self, t: f64) -> Result<Option<String>, TaskError> {
         let half_dt = 0.5 * self.sim.dt();

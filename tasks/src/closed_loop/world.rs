@@ -1,4 +1,4 @@
-//! The true obstacle world of a planning scenario (paper sec. VII): the static map plus the
+//! The true obstacle map of a planning Task (paper sec. VII): the static map plus the
 //! obstacles that have popped up, the leader's obstacle sensor that looks at them, the collision
 //! check of the true system against it, and the plain data the plots read. The leader's own map,
 //! detections and plans live in its stack.
@@ -47,7 +47,7 @@ impl MapPlotData {
     }
 }
 
-/// The obstacle world of a run as plain data: the true occupancy (static map plus the popped-up
+/// The obstacle map of a run as plain data: the true occupancy (static map plus the popped-up
 /// obstacles that have appeared), the leader's plans, the popups.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct WorldView {
@@ -62,7 +62,7 @@ pub struct WorldView {
     pub bar_radius: f64,
 }
 
-/// The true obstacle world of a run: what the leader's map does not know.
+/// The true obstacle map of a run: what the leader's map does not know.
 pub(crate) struct WorldState {
     pub(crate) spec: ObstacleWorld,
     /// Ground truth: the static map plus every popup that has appeared.
@@ -113,9 +113,9 @@ fn disc_hits(map: &OccupancyMap, field: &DistanceField, c: Vector2<f64>, r: f64)
 }
 
 impl WorldState {
-    /// The world of `spec` for UAVs of arm length `quad_arm`, its obstacle sensor set by
-    /// `sensor` (by default sampling every outer `period`) at physics step `dt`, its noise stream
-    /// from `seed`.
+    /// The true obstacle map of `spec` for UAVs of arm length `quad_arm`, its obstacle sensor set
+    /// by `sensor` (by default sampling every outer `period`) at physics step `dt`, its noise
+    /// stream from `seed`.
     pub(crate) fn new(
         spec: &ObstacleWorld,
         quad_arm: f64,

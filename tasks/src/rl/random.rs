@@ -150,18 +150,18 @@ pub struct RandomDraw {
 /// Seed stream of the wind and drag draws.
 const WIND_DRAW_STREAM: u64 = 22;
 
-/// A random training scenario from `seed`: waypoints in a box joined by minimum snap at a random
-/// peak speed (sec. VII-B), a random row (or none) of the paper's disturbance table, and
-/// domain-randomised payload and cables (and, if the ranges ask, wind and drag). Plant, gains and
-/// the baseline's models are those of the simulation scenarios; the baseline's models take the
-/// drawn values (as `ClosedLoop::new` gives them the plant's).
+/// The Task of the random training scenario for `seed`: waypoints in a box joined by minimum snap
+/// at a random peak speed (sec. VII-B), a random row (or none) of the paper's disturbance table,
+/// and domain-randomised payload and cables (and, if the ranges ask, wind and drag). Plant, gains
+/// and the baseline's models are those of the simulation scenarios; the baseline's models take
+/// the drawn values (as `ClosedLoop::new` gives them the plant's).
 pub fn random_spec(
     cfg: &RandomScenarioConfig,
     gains: GainChoice,
     seed: u64,
 ) -> Result<(Task, RandomDraw), TaskError> {
-    let mut spec = scenarios::by_name_with("figure8", gains)?;
-    spec.name = RANDOM_SCENARIO.into();
+    let mut task = scenarios::by_name_with("figure8", gains)?;
+    task.name = RANDOM_SCENARIO.into();
     let mut rng = Rng::new(seed, stream::SCENARIO);
     let span = (cfg.waypoints.1 - cfg.waypoints.0 + 1) as u64;
     let n = cfg.waypoints.0 + (rng.next_u64() % span) as usize;
@@ -183,19 +183,19 @@ pub fn random_spec(
     }
     let speed = rng.uniform_in(cfg.speed.0, cfg.speed.1);
     let trajectory = MinSnap::with_speed(&points, speed)?;
-    spec.reference = RefSpec {
+    task.reference = RefSpec {
         segment_times: trajectory.segment_times().to_vec(),
         waypoints: points,
     };
     let rows = &cfg.disturbance_rows;
     let row = rows[(rng.next_u64() % rows.len() as u64) as usize];
-    spec.world.disturbance = if row == 0 {
+    task.world.disturbance = if row == 0 {
         DisturbanceConfig::default()
     } else {
         DisturbanceConfig::paper_run(row)?
     };
     let mut dr = Rng::new(seed, stream::DOMAIN_RANDOMISATION);
-    let payload = &mut spec.world.plant.payload;
+    let payload = &mut task.world.plant.payload;
     payload.mass = dr.uniform_in(cfg.payload_mass.0, cfg.payload_mass.1);
     payload.cable_leader = dr.uniform_in(cfg.cable_length.0, cfg.cable_length.1);
     payload.cable_follower = dr.uniform_in(cfg.cable_length.0, cfg.cable_length.1);
@@ -208,14 +208,14 @@ pub fn random_spec(
             wd.uniform_in(lo, hi),
             wd.uniform_in(0.0, std::f64::consts::TAU),
         );
-        spec.world.disturbance.wind.mean = [v * dir.cos(), v * dir.sin(), 0.0];
+        task.world.disturbance.wind.mean = [v * dir.cos(), v * dir.sin(), 0.0];
     }
     if let Some((lo, hi)) = cfg.linear_drag {
         let c = wd.uniform_in(lo, hi);
-        spec.world.plant.leader.linear_drag = c;
-        spec.world.plant.follower.linear_drag = c;
+        task.world.plant.leader.linear_drag = c;
+        task.world.plant.follower.linear_drag = c;
     }
-    let p = &spec.world.plant.payload;
+    let p = &task.world.plant.payload;
     let draw = RandomDraw {
         waypoints: n,
         speed,
@@ -224,11 +224,11 @@ pub fn random_spec(
         payload_izz: p.izz,
         cable_leader: p.cable_leader,
         cable_follower: p.cable_follower,
-        wind: spec.world.disturbance.wind.mean,
-        linear_drag: spec.world.plant.leader.linear_drag,
+        wind: task.world.disturbance.wind.mean,
+        linear_drag: task.world.plant.leader.linear_drag,
     };
-    spec.world.validate()?;
-    Ok((spec, draw))
+    task.world.validate()?;
+    Ok((task, draw))
 }
 
 #[cfg(test)]
@@ -288,16 +288,16 @@ mod tests {
             disturbance_rows: vec![2],
             ..RandomScenarioConfig::default()
         };
-        let (spec, d) = random_spec(&cfg, GainChoice::default(), 9).unwrap();
+        let (task, d) = random_spec(&cfg, GainChoice::default(), 9).unwrap();
         assert!((0.05..=0.12).contains(&d.payload_izz));
-        assert_eq!(spec.world.plant.payload.izz, d.payload_izz);
+        assert_eq!(task.world.plant.payload.izz, d.payload_izz);
         let w = (d.wind[0].powi(2) + d.wind[1].powi(2)).sqrt();
         assert!((1.0..=3.0).contains(&w), "{w}");
         assert_eq!(d.disturbance_row, 2);
-        assert_eq!(spec.world.plant.follower.linear_drag, d.linear_drag);
+        assert_eq!(task.world.plant.follower.linear_drag, d.linear_drag);
         // The default ranges draw what they always drew: the new draws use their own stream.
         let a = random_spec(&RandomScenarioConfig::default(), GainChoice::default(), 9).unwrap();
-        assert_eq!(a.0.reference, spec.reference);
-        assert_eq!(a.0.world.plant.payload.mass, spec.world.plant.payload.mass);
+        assert_eq!(a.0.reference, task.reference);
+        assert_eq!(a.0.world.plant.payload.mass, task.world.plant.payload.mass);
     }
 }

@@ -1,5 +1,5 @@
-//! The paper's two configurations of the baseline a scenario starts from (sec. VI for the
-//! simulations, sec. VIII for the flights), and the hand-over of an obstacle world to the
+//! The paper's two configurations of the baseline a Task starts from (sec. VI for the
+//! simulations, sec. VIII for the flights), and the hand-over of an obstacle map to the
 //! leader's planner.
 
 use super::FailureLimits;
@@ -12,27 +12,27 @@ use tandemlift_baselines::leader_control::LeaderControlConfig;
 use tandemlift_baselines::stack::StackTuning;
 use tandemlift_env::world::World;
 
-/// `spec` flown among `obstacles`: the leader plans its first reference there (the plan for the spec's
-/// own plant is stored as its `reference`, the closed loop replans for the plant it flies).
-pub(super) fn with_obstacles(mut spec: Task, obstacles: ObstacleWorld) -> Result<Task, TaskError> {
+/// `task` flown among `obstacles`: the leader plans its first reference there (the plan for the
+/// Task's own plant is stored as its `reference`, the closed loop replans for the plant it flies).
+pub(super) fn with_obstacles(mut task: Task, obstacles: ObstacleWorld) -> Result<Task, TaskError> {
     obstacles.validate()?;
     let planner = obstacles.route_planner(
-        &spec.world.plant.payload,
-        &spec.world.plant.leader,
-        spec.leader.bounds,
+        &task.world.plant.payload,
+        &task.world.plant.leader,
+        task.leader.bounds,
     )?;
     let plan = planner.plan(obstacles.start)?;
-    spec.reference = RefSpec {
+    task.reference = RefSpec {
         waypoints: plan.reference.minsnap.waypoints().to_vec(),
         segment_times: plan.reference.minsnap.segment_times().to_vec(),
     };
-    spec.obstacles = Some(obstacles);
-    Ok(spec)
+    task.obstacles = Some(obstacles);
+    Ok(task)
 }
 
 /// The paper's configuration of the baseline in the World `world`: the simulation's (gains,
 /// unbounded leader) or, with `experiment`, the flights' (gains, the leader's force bounds),
-/// flying `reference`. With `tuned` gains the spec records the payload they were tuned for, so
+/// flying `reference`. With `tuned` gains the Task records the payload they were tuned for, so
 /// that the closed loop carries them to the payload it flies.
 pub(super) fn base_spec(
     name: &str,

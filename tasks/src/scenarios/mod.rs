@@ -1,6 +1,6 @@
-//! What a scenario is: the world (plant, sensors, disturbances), the reference of c2 and its
+//! What a Task is: the World (plant, sensors, disturbances), the reference of c2 and its
 //! in-flight switch, the stacks' configurations and gains, the loop rates, how long a run lasts
-//! and what ends it, and for planning scenarios the obstacle world. Scenarios are TOML files
+//! and what ends it, and for planning Tasks the obstacle map. Tasks are TOML files
 //! ([`mod@file`]); the named ones are compiled in ([`named`]); `catalogue` holds the paper's
 //! configurations of the baseline they start from.
 
@@ -90,7 +90,7 @@ pub struct Task {
     /// them to the plant it flies by the gain rule (`tandemlift_baselines::gain_rule`), as it
     /// gives the stacks' models that plant's parameters; `None` flies them as they are.
     pub gains_tuned_for: Option<KnownSystem>,
-    /// Obstacles, start and goal of a planning scenario (sec. VII; the file's `[task.world]`).
+    /// The obstacle map, start and goal of a planning Task (sec. VII; the file's `[task.world]`).
     /// With obstacles, the closed loop plans the leader's first reference itself from
     /// `obstacles.start` to `obstacles.goal` (so that a payload loaded from a world file is
     /// planned for), `reference` holds that plan for the default parameters, and `switch` is
@@ -143,7 +143,7 @@ impl Default for FailureLimits {
 }
 
 /// An obstacle that appears in flight: from `time` on, the axis-aligned box [min, max] is occupied
-/// in the true world. The leader learns of it when it is within its sensing range.
+/// in the true obstacle map. The leader learns of it when it is within its sensing range.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PopupObstacle {
     /// When it appears \[s\].
@@ -154,11 +154,11 @@ pub struct PopupObstacle {
     pub max: Vector2<f64>,
 }
 
-/// The obstacle world of a planning scenario: the map the leader owns, where it starts and must
+/// The obstacle map of a planning Task: the map the leader owns, where it starts and must
 /// go, and the obstacles that appear in flight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObstacleWorld {
-    /// Static occupancy (shared: specs are cloned per episode).
+    /// Static occupancy (shared: Tasks are cloned per episode).
     pub map: Arc<OccupancyMap>,
     /// Start pose of c2 (bar heading); the plant is set down there.
     pub start: Pose,
@@ -183,7 +183,7 @@ pub struct ObstacleWorld {
 
 impl ObstacleWorld {
     /// Every field in the range the task-file reader holds it to (`limits`, keys named as in a
-    /// file), start and goal inside the map, each popup's `min <= max`: a world built in code
+    /// file), start and goal inside the map, each popup's `min <= max`: a map built in code
     /// meets the same bounds as one read from a file.
     pub fn validate(&self) -> Result<(), TaskError> {
         self.planning.validate()?;
@@ -231,7 +231,7 @@ impl ObstacleWorld {
         check("goal_tolerance", limits::CLEARANCE, self.goal_tolerance)
     }
 
-    /// The leader's route planner on this world's static map (the map it is given before
+    /// The leader's route planner on this map's static occupancy (what it is given before
     /// take-off) for this payload and leader quadrotor.
     pub fn route_planner(
         &self,
