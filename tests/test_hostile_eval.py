@@ -305,9 +305,9 @@ def test_a_silent_record_with_message_size_zero_flies_alone(tmp_path):
 
 
 def test_the_shipped_json_files_are_within_the_bounds():
-    for file in POLICIES.glob("**/*.json"):
-        if file.parent.name in ("evaluation",):
-            continue
+    files = [f for f in POLICIES.glob("**/*.json") if f.parent.name != "evaluation"]
+    assert files, POLICIES
+    for file in files:
         assert file.stat().st_size <= pf.MAX_JSON_BYTES, file
         assert pf._depth(json.loads(file.read_text())) <= pf.MAX_JSON_DEPTH, file
 

@@ -318,7 +318,9 @@ def test_hostile_run_folders_put_no_markup_in_the_page(figure8, chromium, tmp_pa
 def test_page_script_sets_no_markup():
     """The page's code puts text into the page only through web/src/format.js."""
     root = Path(__file__).resolve().parents[1] / "web" / "src"
-    for js in root.glob("*.js"):
+    scripts = sorted(root.glob("*.js"))
+    assert scripts, root
+    for js in scripts:
         code = js.read_text()
         for sink in ("innerHTML", "outerHTML", "insertAdjacentHTML", "document.write"):
             assert sink not in code.replace("no innerHTML", ""), (js.name, sink)
