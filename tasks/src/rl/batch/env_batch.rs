@@ -1,9 +1,9 @@
 //! The batch itself: its sub-envs, their worlds, and reset and step over all of them.
 
 use super::autoreset::Autoreset;
-use super::checks::{check_len, in_sub_env, non_finite_name};
-use super::rows::{Outcome, ResetRow, StepOutput, MAX_AGENTS, MAX_ROW_INFO, MAX_ROW_OBS};
-use super::worlds::{settle, step_chunk, step_one, Worlds};
+use super::checks::{check_len, check_reset, check_step, in_sub_env};
+use super::rows::{split_actions, write_reset_rows, write_step_rows, Outcome, RowDims, StepOutput};
+use super::worlds::{chunks, layout, reset_chunk, step_chunk, Worlds};
 use crate::error::TaskError;
 use crate::rl::env::{Agents, Env, Single};
 use crate::rl::episode::TEAM_OBS_DIM;
@@ -19,8 +19,8 @@ pub type TeamBatch = EnvBatch<Team>;
 /// A batch of environments of agents `A` and one configuration.
 pub struct EnvBatch<A: Agents> {
     envs: Vec<Env<A>>,
-    /// One world per chunk of `chunk` consecutive sub-envs ([`Worlds::Shared`]; none for
-    /// [`Worlds::PerEnv`]).
+    layout: Worlds,
+    /// One world per chunk of `chunk` consecutive sub-envs ([`layout`]).
     worlds: Vec<SharedWorld>,
     chunk: usize,
     /// Each sub-env's row of the current step, reused from step to step.
@@ -67,17 +67,11 @@ impl<A: Agents> EnvBatch<A> {
         let (obs_dim, agents, info_dim) = (first.obs_dim(), A::COUNT, first.info_dim());
         let action_dims = first.action_dims();
         let step_seconds = first.core().step_seconds()?;
-        let chunk = num_envs.div_ceil(rayon::current_num_threads().clamp(1, num_envs));
-        let worlds = match worlds {
-            Worlds::Shared => (0..num_envs)
-                .step_by(chunk)
-                .map(|start| SharedWorld::new(chunk.min(num_envs - start)))
-                .collect(),
-            Worlds::PerEnv => Vec::new(),
-        };
+        let (chunk, chunk_worlds) = layout(num_envs, worlds);
         Ok(Self {
             envs,
-            worlds,
+            layout: worlds,
+            worlds: chunk_worlds,
             chunk,
             outcomes: (0..num_envs).map(|_| Outcome::new()).collect(),
             autoreset,
@@ -133,11 +127,7 @@ impl<A: Agents> EnvBatch<A> {
 
     /// Where the plants live.
     pub fn worlds(&self) -> Worlds {
-        if self.worlds.is_empty() {
-            Worlds::PerEnv
-        } else {
-            Worlds::Shared
-        }
+        self.layout
     }
 
     /// How many of the sub-envs' plants are in a shared world now (the others have their own).
@@ -154,6 +144,14 @@ impl<A: Agents> EnvBatch<A> {
     pub fn env_mut(&mut self, index: usize) -> Result<&mut Env<A>, TaskError> {
         let e = self.out_of_range(index);
         self.envs.get_mut(index).ok_or(e)
+    }
+
+    fn dims(&self) -> RowDims {
+        RowDims {
+            obs: self.obs_dim,
+            agents: self.agents,
+            info: self.info_dim,
+        }
     }
 
     fn out_of_range(&self, index: usize) -> TaskError {
@@ -178,57 +176,16 @@ impl<A: Agents> EnvBatch<A> {
         info: &mut [f64],
     ) -> Result<(), TaskError> {
         let n = self.envs.len();
-        let (dim, info_dim) = (self.obs_dim, self.info_dim);
-        check_len("seeds", seeds.len(), n)?;
-        if let Some(m) = mask {
-            check_len("reset_mask", m.len(), n)?;
-        }
-        check_len("obs", obs.len(), n * dim)?;
-        check_len("info", info.len(), n * info_dim)?;
-        let reset_one = |k: usize, env: &mut Env<A>| -> Result<Option<ResetRow>, TaskError> {
-            if !mask.is_none_or(|m| m[k]) {
-                return Ok(None);
-            }
-            let mut row = ([0f32; MAX_ROW_OBS], [0f64; MAX_ROW_INFO]);
-            env.reset_row(seeds[k], &mut row.0[..dim], &mut row.1[..info_dim])
-                .map_err(|e| in_sub_env(k, e))?;
-            Ok(Some(row))
-        };
-        let results: Vec<Result<Option<ResetRow>, TaskError>> = if self.worlds.is_empty() {
-            self.envs
-                .par_iter_mut()
-                .enumerate()
-                .map(|(k, env)| reset_one(k, env))
-                .collect()
-        } else {
-            let chunk = self.chunk;
-            self.envs
-                .par_chunks_mut(chunk)
-                .zip(self.worlds.par_iter_mut())
-                .enumerate()
-                .flat_map_iter(|(c, (envs, world))| {
-                    let rows: Vec<_> = envs
-                        .iter_mut()
-                        .enumerate()
-                        .map(|(j, env)| {
-                            let r = reset_one(c * chunk + j, env);
-                            if mask.is_none_or(|m| m[c * chunk + j]) {
-                                settle(env, world, j);
-                            }
-                            r
-                        })
-                        .collect();
-                    rows
-                })
-                .collect()
-        };
-        for (k, r) in results.into_iter().enumerate() {
-            if let Some((o, i)) = r? {
-                obs[k * dim..(k + 1) * dim].copy_from_slice(&o[..dim]);
-                info[k * info_dim..(k + 1) * info_dim].copy_from_slice(&i[..info_dim]);
-            }
-        }
-        Ok(())
+        let dims = self.dims();
+        check_reset(n, dims, seeds, mask, obs, info)?;
+        chunks(
+            &mut self.envs,
+            &mut self.worlds,
+            &mut self.outcomes,
+            self.chunk,
+        )
+        .for_each(|c| reset_chunk(c, seeds, mask));
+        write_reset_rows(&mut self.outcomes, mask, dims, obs, info)
     }
 
     /// Steps every sub-env once. `actions` (N, action_dim) in [-1, 1] (clipped); agent `j`
@@ -242,54 +199,10 @@ impl<A: Agents> EnvBatch<A> {
         out: StepOutput<'_>,
     ) -> Result<Vec<(usize, String)>, TaskError> {
         let n = self.envs.len();
-        let (dim, agents, info_dim) = (self.obs_dim, self.agents, self.info_dim);
-        let row_actions = self.action_dim();
-        check_len("actions", actions.len(), n * row_actions)?;
-        check_len("baseline", baseline.len(), agents)?;
-        check_len("obs", out.obs.len(), n * dim)?;
-        check_len("rewards", out.rewards.len(), n * agents)?;
-        check_len("terminated", out.terminated.len(), n)?;
-        check_len("truncated", out.truncated.len(), n)?;
-        check_len("info", out.info.len(), n * info_dim)?;
-        let same_step = self.autoreset == Autoreset::SameStep;
-        if same_step != out.final_obs.is_some() || same_step != out.reset.is_some() {
-            return Err(TaskError::invalid(
-                "final_obs",
-                "same-step autoreset needs the final_obs and autoreset buffers, the others neither",
-            ));
-        }
-        if let Some(f) = &out.final_obs {
-            check_len("final_obs", f.len(), n * dim)?;
-        }
-        if let Some(a) = &out.reset {
-            check_len("autoreset", a.len(), n)?;
-        }
-        if let Some(j) = actions.iter().position(|v| !v.is_finite()) {
-            return Err(TaskError::invalid(
-                "actions",
-                format!(
-                    "action ({}, {}) is {}: actions must be finite",
-                    j / row_actions,
-                    j % row_actions,
-                    non_finite_name(actions[j])
-                ),
-            ));
-        }
-        let dims = &self.action_dims;
-        let acts: Vec<[Option<&[f32]>; MAX_AGENTS]> = actions
-            .chunks_exact(row_actions)
-            .map(|row| {
-                let mut a = [None; MAX_AGENTS];
-                let mut at = 0;
-                for (j, slot) in a.iter_mut().take(agents).enumerate() {
-                    if !baseline[j] {
-                        *slot = Some(&row[at..at + dims[j]]);
-                    }
-                    at += dims[j];
-                }
-                a
-            })
-            .collect();
+        let dims = self.dims();
+        let input = (actions, baseline);
+        check_step(n, dims, self.action_dim(), self.autoreset, input, &out)?;
+        let acts = split_actions(actions, &self.action_dims, baseline);
         if self.autoreset == Autoreset::Disabled {
             if let Some(i) = self.envs.iter().position(|e| e.core().needs_reset()) {
                 return Err(TaskError::invalid(
@@ -298,59 +211,11 @@ impl<A: Agents> EnvBatch<A> {
                 ));
             }
         }
-        let mode = self.autoreset;
-        let outcomes = &mut self.outcomes;
-        let results: Vec<Result<(), TaskError>> = if self.worlds.is_empty() {
-            self.envs
-                .par_iter_mut()
-                .zip(acts.par_iter())
-                .zip(outcomes.par_iter_mut())
-                .enumerate()
-                .map(|(k, ((env, a), out))| {
-                    step_one(env, &a[..agents], mode, out).map_err(|e| in_sub_env(k, e))
-                })
-                .collect()
-        } else {
-            let chunk = self.chunk;
-            self.envs
-                .par_chunks_mut(chunk)
-                .zip(self.worlds.par_iter_mut())
-                .zip(acts.par_chunks(chunk))
-                .zip(outcomes.par_chunks_mut(chunk))
-                .enumerate()
-                .flat_map_iter(|(c, (((envs, world), a), outs))| {
-                    step_chunk(envs, world, a, (agents, mode, c * chunk), outs)
-                })
-                .collect()
-        };
-        let StepOutput {
-            obs,
-            rewards,
-            terminated,
-            truncated,
-            info,
-            mut final_obs,
-            mut reset,
-        } = out;
-        let mut ended = Vec::new();
-        for (k, (r, o)) in results.into_iter().zip(outcomes.iter_mut()).enumerate() {
-            r?;
-            obs[k * dim..(k + 1) * dim].copy_from_slice(&o.obs[..dim]);
-            rewards[k * agents..(k + 1) * agents].copy_from_slice(&o.rewards[..agents]);
-            terminated[k] = o.terminated;
-            truncated[k] = o.truncated;
-            info[k * info_dim..(k + 1) * info_dim].copy_from_slice(&o.info[..info_dim]);
-            if let (Some(f), Some(fo)) = (final_obs.as_deref_mut(), &o.final_obs) {
-                f[k * dim..(k + 1) * dim].copy_from_slice(&fo[..dim]);
-            }
-            if let Some(flags) = reset.as_deref_mut() {
-                flags[k] = o.final_obs.is_some();
-            }
-            if let Some(reason) = o.reason.take() {
-                ended.push((k, reason));
-            }
-        }
-        Ok(ended)
+        let (mode, chunk) = (self.autoreset, self.chunk);
+        chunks(&mut self.envs, &mut self.worlds, &mut self.outcomes, chunk)
+            .zip(acts.par_chunks(chunk))
+            .for_each(|(c, a)| step_chunk(c, a, mode));
+        write_step_rows(&mut self.outcomes, dims, out)
     }
 
     /// Writes every sub-env's global state

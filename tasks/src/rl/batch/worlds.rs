@@ -1,11 +1,12 @@
-//! Where a batch's plants live, and one chunk of sub-envs stepped with its plants in one world
-//! (see the module documentation of [`super`]).
+//! Where a batch's plants live, and how its sub-envs are scheduled: cut into chunks of
+//! consecutive sub-envs, each chunk stepped by one thread with its plants in one world (see the
+//! module documentation of [`super`]).
 
 use super::autoreset::{end_row, start_row, Autoreset, Start};
-use super::checks::in_sub_env;
-use super::rows::{Outcome, MAX_AGENTS};
+use super::rows::{Outcome, RowActions};
 use crate::error::TaskError;
 use crate::rl::env::{Agents, Env};
+use rayon::prelude::*;
 use tandemlift_env::shared_world::{SharedWorld, Slot};
 
 /// Where a batch's plants live (see the module documentation).
@@ -39,22 +40,51 @@ impl Worlds {
     }
 }
 
-/// One sub-env's step with its plant in a world of its own, its row written to `out`.
-pub(super) fn step_one<A: Agents>(
-    env: &mut Env<A>,
-    actions: &[Option<&[f32]>],
-    mode: Autoreset,
-    out: &mut Outcome,
-) -> Result<(), TaskError> {
-    out.clear();
-    if start_row(env, actions, mode, out)? == Start::Reset {
-        return Ok(());
+/// How many consecutive sub-envs of a batch of `num_envs` make a chunk, and each chunk's world.
+/// Shared: one chunk per thread of the current rayon pool. One world per env: every sub-env a
+/// chunk whose world has no slot, so that its plant stays in the world of one slot it was built
+/// in, as a single env's does.
+pub(super) fn layout(num_envs: usize, worlds: Worlds) -> (usize, Vec<SharedWorld>) {
+    match worlds {
+        Worlds::Shared => {
+            let chunk = num_envs.div_ceil(rayon::current_num_threads().clamp(1, num_envs));
+            let worlds = (0..num_envs)
+                .step_by(chunk)
+                .map(|start| SharedWorld::new(chunk.min(num_envs - start)))
+                .collect();
+            (chunk, worlds)
+        }
+        Worlds::PerEnv => (1, (0..num_envs).map(|_| SharedWorld::new(0)).collect()),
     }
-    while env.core_mut().physics_due(None) {
-        env.core_mut().physics_done(None);
-    }
-    end_row(env, mode, out)?;
-    Ok(())
+}
+
+/// One chunk of a batch: its sub-envs, their world and their rows; `first` is the batch index
+/// of its first sub-env.
+pub(super) struct Chunk<'a, A: Agents> {
+    pub(super) first: usize,
+    pub(super) envs: &'a mut [Env<A>],
+    pub(super) world: &'a mut SharedWorld,
+    pub(super) outs: &'a mut [Outcome],
+}
+
+/// The chunks of `envs` (`chunk` sub-envs each, the last maybe fewer) with their worlds and
+/// rows, in parallel.
+pub(super) fn chunks<'a, A: Agents>(
+    envs: &'a mut [Env<A>],
+    worlds: &'a mut [SharedWorld],
+    outs: &'a mut [Outcome],
+    chunk: usize,
+) -> impl IndexedParallelIterator<Item = Chunk<'a, A>> {
+    envs.par_chunks_mut(chunk)
+        .zip(worlds.par_iter_mut())
+        .zip(outs.par_chunks_mut(chunk))
+        .enumerate()
+        .map(move |(c, ((envs, world), outs))| Chunk {
+            first: c * chunk,
+            envs,
+            world,
+            outs,
+        })
 }
 
 /// After sub-env `env` (slot `slot`) was reset: its new plant moved into the slot, or the slot
@@ -73,53 +103,72 @@ pub(super) fn settle<A: Agents>(env: &mut Env<A>, world: &mut SharedWorld, slot:
     }
 }
 
-/// One chunk's step, its plants in `world` (see the module documentation), its rows written to
-/// `outs`; `first` is the batch index of its first sub-env.
-pub(super) fn step_chunk<A: Agents>(
-    envs: &mut [Env<A>],
-    world: &mut SharedWorld,
-    acts: &[[Option<&[f32]>; MAX_AGENTS]],
-    (agents, mode, first): (usize, Autoreset, usize),
-    outs: &mut [Outcome],
-) -> Vec<Result<(), TaskError>> {
-    let n = envs.len();
-    let mut results: Vec<Result<(), TaskError>> = Vec::with_capacity(n);
-    let mut flying = vec![false; n];
-    let mut reset_now = vec![false; n];
+/// The reset of a chunk's sub-envs of `mask` (all when None), `seeds` indexed by batch index;
+/// each row's first observation and info (or its error) written to its outcome.
+pub(super) fn reset_chunk<A: Agents>(
+    c: Chunk<'_, A>,
+    seeds: &[Option<u64>],
+    mask: Option<&[bool]>,
+) {
+    for (j, (env, out)) in c.envs.iter_mut().zip(c.outs.iter_mut()).enumerate() {
+        let k = c.first + j;
+        if !mask.is_none_or(|m| m[k]) {
+            continue;
+        }
+        out.clear();
+        let (dim, info_dim) = (env.obs_dim(), env.info_dim());
+        if let Err(e) = env.reset_row(seeds[k], &mut out.obs[..dim], &mut out.info[..info_dim]) {
+            out.fail(k, e);
+        }
+        settle(env, c.world, j);
+    }
+}
+
+/// One chunk's step, its plants in its world (see the module documentation of [`super`]), each
+/// row (or its error) written to its outcome; `acts` are the chunk's rows of actions.
+pub(super) fn step_chunk<A: Agents>(c: Chunk<'_, A>, acts: &[RowActions<'_>], mode: Autoreset) {
+    let Chunk {
+        first,
+        envs,
+        world,
+        outs,
+    } = c;
     for (j, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
         out.clear();
-        let started = start_row(env, &acts[j][..agents], mode, out);
+        let started = start_row(env, &acts[j][..A::COUNT], mode, out);
         if env.core().closed_loop().is_none() {
             world.park(Slot(j));
         }
-        flying[j] = matches!(started, Ok(Start::Flying));
+        out.flying = matches!(started, Ok(Start::Flying));
         // A next-step reset's plant moves in after this step's physics, which it must not see.
-        reset_now[j] = matches!(started, Ok(Start::Reset));
-        results.push(started.map(|_| ()).map_err(|e| in_sub_env(first + j, e)));
+        out.reset_now = matches!(started, Ok(Start::Reset));
+        out.live = out.flying;
+        if let Err(e) = started {
+            out.fail(first + j, e);
+        }
     }
-    let mut live = flying.clone();
     loop {
         let mut any = false;
-        for (env, alive) in envs.iter_mut().zip(live.iter_mut()) {
-            if *alive {
-                *alive = env.core_mut().physics_due(Some(world));
-                any |= *alive;
+        for (env, out) in envs.iter_mut().zip(outs.iter_mut()) {
+            if out.live {
+                out.live = env.core_mut().physics_due(Some(world));
+                any |= out.live;
             }
         }
         if !any {
             break;
         }
         world.step();
-        for (env, _) in envs.iter_mut().zip(&live).filter(|(_, alive)| **alive) {
+        for (env, _) in envs.iter_mut().zip(outs.iter()).filter(|(_, o)| o.live) {
             env.core_mut().physics_done(Some(world));
         }
     }
     for (j, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
-        if reset_now[j] {
+        if out.reset_now {
             settle(env, world, j);
         }
         // Flying means its start succeeded.
-        if !flying[j] {
+        if !out.flying {
             continue;
         }
         match end_row(env, mode, out) {
@@ -129,9 +178,8 @@ pub(super) fn step_chunk<A: Agents>(
             Ok((false, false)) => {}
             Err(e) => {
                 settle(env, world, j);
-                results[j] = Err(in_sub_env(first + j, e));
+                out.fail(first + j, e);
             }
         }
     }
-    results
 }
