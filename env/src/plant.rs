@@ -27,15 +27,17 @@
 //! zero once `|v|^2` overflows: an impulse of 1e154 N s vanished, a huge drag froze the bodies).
 //!
 //! # Own world or shared world
-//! A plant built by [`Plant::new`] owns its Rapier world and [`Plant::step`] steps it. A batch of
-//! plants can instead move each into a slot of one [`SharedWorld`] ([`Plant::move_into`]), which
-//! pays Rapier's fixed cost of a step once for all of them; each step is then split around the one
-//! engine step: [`Plant::begin_step`] (rotor wrenches, drag, disturbances written onto its
-//! bodies), [`SharedWorld::step`], [`Plant::finish_step`] (ground truth). The bodies carry no
-//! colliders, so systems at the same coordinates never touch; only their own two joints couple
-//! them. A system moved into a slot starts from the exact state (pose, velocities, forces, mass
-//! properties, joint impulses) of the world it was built in, so it steps to the same bits as it
-//! would have alone; the tests of the shared world and of the batches check that.
+//! A plant's bodies always live in a slot of a [`SharedWorld`], and every step is split around
+//! that world's engine step: [`Plant::begin_step`] (impulses and holds asked for since the last
+//! step, then rotor wrenches, drag, disturbances written onto its bodies), [`SharedWorld::step`],
+//! [`Plant::finish_step`] (ground truth). A plant built by [`Plant::new`] owns a world of one
+//! slot, which [`Plant::finish_step`] steps itself ([`Plant::step`] is the two halves on it). A
+//! batch of plants can instead move each into a slot of one world of many ([`Plant::move_into`]),
+//! which pays Rapier's fixed cost of a step once for all of them; its owner steps it between the
+//! halves. The bodies carry no colliders, so systems at the same coordinates never touch; only
+//! their own two joints couple them. A system moved into a slot starts from the exact state (pose,
+//! velocities, forces, mass properties, joint impulses) of the world it was in, so it steps to the
+//! same bits in either world; the tests of the shared world and of the batches check that.
 //!
 //! Rapier's glam types stay inside this file, `shared_world.rs` and `rapier_world.rs`; the public
 //! API speaks nalgebra.
@@ -135,22 +137,14 @@ fn has_non_finite(v: &Vector3<f64>) -> bool {
     !v.iter().all(|c| c.is_finite())
 }
 
-/// Where a plant's bodies live.
-enum Home {
-    /// In a world of its own.
-    Own(Box<RapierWorld>),
-    /// In a slot of a [`SharedWorld`], stepped by its owner. What needs the world between steps
-    /// waits here for the next [`Plant::begin_step`].
-    Shared {
-        /// Impulses applied since the last step, in order: (body index, impulse).
-        impulses: Vec<(usize, Vector3<f64>)>,
-        /// A change of [`Plant::hold_uavs`] since the last step.
-        hold: Option<bool>,
-        /// [`Plant::raw_cable_tension`] at the end of the last step.
-        raw_tension: [f64; 2],
-    },
-    /// Only while a step borrows the own world (never seen outside a method).
-    Lent,
+/// A change to the bodies asked for between steps, made at the next [`Plant::begin_step`]
+/// in the order asked: the world the bodies are in is at hand only there.
+#[derive(Debug, Clone, Copy)]
+enum Pending {
+    /// An impulse on the body of this index.
+    Impulse(usize, Vector3<f64>),
+    /// [`Plant::hold_uavs`].
+    Hold(bool),
 }
 
 /// What [`Plant::begin_step`] computed for [`Plant::finish_step`].
@@ -165,7 +159,13 @@ struct StepStart {
 /// The physical system (see the module documentation).
 pub struct Plant {
     config: PlantConfig,
-    home: Home,
+    /// The world of one slot (slot 0) the plant was built in; None once its bodies moved into a
+    /// world its owner steps ([`Plant::move_into`]).
+    own: Option<Box<SharedWorld>>,
+    /// What [`Plant::begin_step`] makes of the bodies first.
+    pending: Vec<Pending>,
+    /// [`Plant::raw_cable_tension`] at the end of the last step.
+    raw_tension: [f64; 2],
     /// Set between [`Plant::begin_step`] and [`Plant::finish_step`].
     started: Option<StepStart>,
     /// Rigid bodies, indexed leader, follower, payload.
@@ -285,14 +285,12 @@ impl Plant {
             slack: true,
             span: 0.0,
         };
+        let mut world = RapierWorld::new(gravity, params, bodies, impulse_joints);
         let mut plant = Plant {
             config,
-            home: Home::Own(Box::new(RapierWorld::new(
-                gravity,
-                params,
-                bodies,
-                impulse_joints,
-            ))),
+            own: None,
+            pending: Vec::new(),
+            raw_tension: [0.0; 2],
             started: None,
             handles: [leader, follower, payload],
             cables: [leader_cable, follower_cable],
@@ -321,12 +319,19 @@ impl Plant {
             },
         };
         // A zero-length step only registers the bodies and joints (mass properties, world centres
-        // of mass), so impulses applied before the first step see the right masses.
-        if let Home::Own(w) = &mut plant.home {
-            w.params.dt = 0.0;
-            w.step();
-        }
-        plant.with_own(|p, w| p.refresh_truth(w, None, [CableReading::Raw; 2], None));
+        // of mass), which the slot then takes over.
+        world.params.dt = 0.0;
+        world.step();
+        plant.refresh_truth(&world, None, [CableReading::Raw; 2], None);
+        // The plant's own world holds nothing else: the schedule of its key never matters.
+        let mut own = Box::new(SharedWorld::new(1));
+        let key = WorldKey::of(&plant.config, 0);
+        let (bodies, cables) = own
+            .load(Slot(0), key, &world, plant.handles, plant.cables)
+            .expect("an empty world of one slot takes any plant");
+        plant.handles = bodies;
+        plant.cables = cables;
+        plant.own = Some(own);
         Ok(plant)
     }
 
@@ -425,12 +430,8 @@ impl Plant {
                 reason: format!("impulse {impulse_world:?} is not finite"),
             });
         }
-        let i = body_index(body);
-        match &mut self.home {
-            Home::Own(w) => Self::impulse_in(w, self.handles[i], &impulse_world),
-            Home::Shared { impulses, .. } => impulses.push((i, impulse_world)),
-            Home::Lent => {}
-        }
+        self.pending
+            .push(Pending::Impulse(body_index(body), impulse_world));
         Ok(())
     }
 
@@ -445,11 +446,7 @@ impl Plant {
     /// rest). Rotor states keep integrating their commands either way.
     pub fn hold_uavs(&mut self, held: bool) {
         self.held = held;
-        match &mut self.home {
-            Home::Own(w) => Self::hold_in(w, &self.handles, held),
-            Home::Shared { hold, .. } => *hold = Some(held),
-            Home::Lent => {}
-        }
+        self.pending.push(Pending::Hold(held));
     }
 
     fn hold_in(w: &mut RapierWorld, handles: &[RigidBodyHandle; 3], held: bool) {
@@ -482,83 +479,59 @@ impl Plant {
         &self.truth
     }
 
-    /// Advances the plant by one physics step of dt in its own world. A plant moved into a
-    /// [`SharedWorld`] is stepped by its owner instead ([`Plant::begin_step`],
-    /// [`SharedWorld::step`], [`Plant::finish_step`]); there this does nothing.
+    /// Advances the plant by one physics step of dt in its own world: [`Plant::begin_step`]
+    /// and [`Plant::finish_step`] on it. A plant moved into a [`SharedWorld`] of many is
+    /// stepped by that world's owner instead; there this does nothing.
     pub fn step(&mut self) {
         debug_assert!(!self.shares_world(), "a shared plant steps with its world");
         self.begin_step(None);
         self.finish_step(None);
     }
 
-    /// Whether the plant lives in a [`SharedWorld`] ([`Plant::move_into`]).
+    /// Whether the plant lives in a [`SharedWorld`] its owner steps ([`Plant::move_into`]).
     pub fn shares_world(&self) -> bool {
-        matches!(self.home, Home::Shared { .. })
+        self.own.is_none()
     }
 
-    /// The first half of a step: the rotor wrenches, drag and disturbances of this step written
-    /// onto the plant's bodies. A plant in `shared` (the world it was moved into) then waits for
-    /// [`SharedWorld::step`]; a plant with its own world ignores `shared`. Call
-    /// [`Plant::finish_step`] after it, with the same world.
+    /// The first half of a step: the impulses and holds asked for since the last step, then the
+    /// rotor wrenches, drag and disturbances of this step written onto the plant's bodies. A plant
+    /// in `shared` (the world it was moved into) then waits for [`SharedWorld::step`]; a plant in
+    /// its own world ignores `shared`. Call [`Plant::finish_step`] after it, with the same
+    /// world.
     pub fn begin_step(&mut self, shared: Option<&mut SharedWorld>) {
-        match (&mut self.home, shared) {
-            (Home::Own(_), _) => {
-                self.with_own(|p, w| p.begin_step_in(w));
-            }
-            (Home::Shared { impulses, hold, .. }, Some(world)) => {
-                let (impulses, hold) = (std::mem::take(impulses), hold.take());
-                let w = world.rapier_mut();
-                for (i, j) in &impulses {
-                    Self::impulse_in(w, self.handles[*i], j);
+        let mut own = self.own.take();
+        if let Some(world) = own.as_deref_mut().or(shared) {
+            let w = world.rapier_mut();
+            // Drained in place: the buffer keeps its capacity from step to step.
+            let mut pending = std::mem::take(&mut self.pending);
+            for change in pending.drain(..) {
+                match change {
+                    Pending::Impulse(i, j) => Self::impulse_in(w, self.handles[i], &j),
+                    Pending::Hold(held) => Self::hold_in(w, &self.handles, held),
                 }
-                if let Some(held) = hold {
-                    Self::hold_in(w, &self.handles, held);
-                }
-                self.begin_step_in(w);
             }
-            (Home::Shared { .. }, None) | (Home::Lent, _) => {}
+            self.pending = pending;
+            self.begin_step_in(w);
         }
+        self.own = own;
     }
 
-    /// The second half of a step, after [`SharedWorld::step`] for a shared plant (a plant with
-    /// its own world steps it here): the clock and the ground truth.
+    /// The second half of a step, after [`SharedWorld::step`] for a shared plant (a plant in its
+    /// own world steps it here): the clock and the ground truth.
     pub fn finish_step(&mut self, shared: Option<&SharedWorld>) {
         if self.started.is_none() {
             return;
         }
-        match (&self.home, shared) {
-            (Home::Own(_), _) => {
-                self.with_own(|p, w| {
-                    w.params.dt = p.config.dt;
-                    w.step();
-                    p.finish_step_in(w);
-                });
-            }
-            (Home::Shared { .. }, Some(world)) => {
-                let w = world.rapier();
-                self.finish_step_in(w);
-                let raw = [UavId::Leader, UavId::Follower].map(|u| self.raw_tension_in(w, u));
-                if let Home::Shared { raw_tension, .. } = &mut self.home {
-                    *raw_tension = raw;
-                }
-            }
-            (Home::Shared { .. }, None) | (Home::Lent, _) => {}
+        let mut own = self.own.take();
+        if let Some(world) = own.as_deref_mut() {
+            world.step();
         }
-    }
-
-    /// Runs `f` on the plant and its own world (nothing for a shared plant).
-    fn with_own<R>(&mut self, f: impl FnOnce(&mut Self, &mut RapierWorld) -> R) -> Option<R> {
-        match std::mem::replace(&mut self.home, Home::Lent) {
-            Home::Own(mut w) => {
-                let r = f(self, &mut w);
-                self.home = Home::Own(w);
-                Some(r)
-            }
-            other => {
-                self.home = other;
-                None
-            }
+        if let Some(world) = own.as_deref().or(shared) {
+            let w = world.rapier();
+            self.finish_step_in(w);
+            self.raw_tension = [UavId::Leader, UavId::Follower].map(|u| self.raw_tension_in(w, u));
         }
+        self.own = own;
     }
 
     fn begin_step_in(&mut self, w: &mut RapierWorld) {
@@ -662,23 +635,20 @@ impl Plant {
     /// physics steps per control period: systems of one world step together), or when the plant
     /// already shares a world.
     pub fn move_into(&mut self, world: &mut SharedWorld, slot: Slot, schedule: u64) -> bool {
-        let Home::Own(own) = &self.home else {
+        let Some(own) = &self.own else {
             return false;
         };
         let key = WorldKey::of(&self.config, schedule);
         if !world.admits(&key) {
             return false;
         }
-        let Some((bodies, cables)) = world.load(slot, key, own, self.handles, self.cables) else {
+        let Some((bodies, cables)) = world.load(slot, key, own.rapier(), self.handles, self.cables)
+        else {
             return false;
         };
         self.handles = bodies;
         self.cables = cables;
-        self.home = Home::Shared {
-            impulses: Vec::new(),
-            hold: None,
-            raw_tension: [0.0; 2],
-        };
+        self.own = None;
         true
     }
 
@@ -705,14 +675,10 @@ impl Plant {
     /// stays steadily taut but wrong on a step where it snaps taut (every substep then carries a
     /// different impulse). [`GroundTruth`]'s cables therefore come from the UAVs' momentum
     /// balance (see the module documentation); this readout serves only held UAVs. Zero when the
-    /// joint or its limit is missing, which a plant built by `new` never has. A shared plant
-    /// reports the value at the end of its last step.
+    /// joint or its limit is missing, which a plant built by `new` never has. The value at the
+    /// end of the last step (0 before the first).
     pub fn raw_cable_tension(&self, uav: UavId) -> f64 {
-        match &self.home {
-            Home::Own(w) => self.raw_tension_in(w, uav),
-            Home::Shared { raw_tension, .. } => raw_tension[uav.index()],
-            Home::Lent => 0.0,
-        }
+        self.raw_tension[uav.index()]
     }
 
     fn raw_tension_in(&self, w: &RapierWorld, uav: UavId) -> f64 {
