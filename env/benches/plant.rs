@@ -7,7 +7,7 @@
 //! (c) `sim_control_period_10ms`: ten `Sim::step`s with the paper's noise and disturbances.
 //!
 //! (d) in the timing loop only: 64 plants at hover in one [`SharedWorld`], each step their
-//!     `begin_step`, one world step and their `finish_step`, per system-step (the native batch's
+//!     `begin_physics`, one world step and their `finish_physics`, per system-step (the native batch's
 //!     arrangement on one thread), beside 64 plants each stepping its own world.
 //!
 //! After the criterion groups, an interleaved timing loop prints
@@ -192,11 +192,11 @@ fn shared_plants(cfg: &PlantConfig) -> (SharedWorld, Vec<Plant>) {
 
 fn shared_step(world: &mut SharedWorld, plants: &mut [Plant]) {
     for p in plants.iter_mut() {
-        p.begin_step(Some(world));
+        p.begin_physics(Some(world));
     }
     world.step();
     for p in plants.iter_mut() {
-        p.finish_step(Some(world));
+        p.finish_physics(Some(world));
     }
     black_box(plants[0].truth());
 }

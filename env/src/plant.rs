@@ -28,10 +28,10 @@
 //!
 //! # Own world or shared world
 //! A plant's bodies always live in a slot of a [`SharedWorld`], and every step is split around
-//! that world's engine step: [`Plant::begin_step`] (impulses and holds asked for since the last
+//! that world's engine step: [`Plant::begin_physics`] (impulses and holds asked for since the last
 //! step, then rotor wrenches, drag, disturbances written onto its bodies), [`SharedWorld::step`],
-//! [`Plant::finish_step`] (ground truth). A plant built by [`Plant::new`] owns a world of one
-//! slot, which [`Plant::finish_step`] steps itself ([`Plant::step`] is the two halves on it). A
+//! [`Plant::finish_physics`] (ground truth). A plant built by [`Plant::new`] owns a world of one
+//! slot, which [`Plant::finish_physics`] steps itself ([`Plant::step`] is the two halves on it). A
 //! batch of plants can instead move each into a slot of one world of many ([`Plant::move_into`]),
 //! which pays Rapier's fixed cost of a step once for all of them; its owner steps it between the
 //! halves. The bodies carry no colliders, so systems at the same coordinates never touch; only
@@ -137,7 +137,7 @@ fn has_non_finite(v: &Vector3<f64>) -> bool {
     !v.iter().all(|c| c.is_finite())
 }
 
-/// A change to the bodies asked for between steps, made at the next [`Plant::begin_step`]
+/// A change to the bodies asked for between steps, made at the next [`Plant::begin_physics`]
 /// in the order asked: the world the bodies are in is at hand only there.
 #[derive(Debug, Clone, Copy)]
 enum Pending {
@@ -147,7 +147,7 @@ enum Pending {
     Hold(bool),
 }
 
-/// What [`Plant::begin_step`] computed for [`Plant::finish_step`].
+/// What [`Plant::begin_physics`] computed for [`Plant::finish_physics`].
 #[derive(Debug, Clone, Copy)]
 struct StepStart {
     forces: [Vector3<f64>; 2],
@@ -162,11 +162,11 @@ pub struct Plant {
     /// The world of one slot (slot 0) the plant was built in; None once its bodies moved into a
     /// world its owner steps ([`Plant::move_into`]).
     own: Option<Box<SharedWorld>>,
-    /// What [`Plant::begin_step`] makes of the bodies first.
+    /// What [`Plant::begin_physics`] makes of the bodies first.
     pending: Vec<Pending>,
     /// [`Plant::raw_cable_tension`] at the end of the last step.
     raw_tension: [f64; 2],
-    /// Set between [`Plant::begin_step`] and [`Plant::finish_step`].
+    /// Set between [`Plant::begin_physics`] and [`Plant::finish_physics`].
     started: Option<StepStart>,
     /// Rigid bodies, indexed leader, follower, payload.
     handles: [RigidBodyHandle; 3],
@@ -479,13 +479,13 @@ impl Plant {
         &self.truth
     }
 
-    /// Advances the plant by one physics step of dt in its own world: [`Plant::begin_step`]
-    /// and [`Plant::finish_step`] on it. A plant moved into a [`SharedWorld`] of many is
+    /// Advances the plant by one physics step of dt in its own world: [`Plant::begin_physics`]
+    /// and [`Plant::finish_physics`] on it. A plant moved into a [`SharedWorld`] of many is
     /// stepped by that world's owner instead; there this does nothing.
     pub fn step(&mut self) {
         debug_assert!(!self.shares_world(), "a shared plant steps with its world");
-        self.begin_step(None);
-        self.finish_step(None);
+        self.begin_physics(None);
+        self.finish_physics(None);
     }
 
     /// Whether the plant lives in a [`SharedWorld`] its owner steps ([`Plant::move_into`]).
@@ -496,9 +496,9 @@ impl Plant {
     /// The first half of a step: the impulses and holds asked for since the last step, then the
     /// rotor wrenches, drag and disturbances of this step written onto the plant's bodies. A plant
     /// in `shared` (the world it was moved into) then waits for [`SharedWorld::step`]; a plant in
-    /// its own world ignores `shared`. Call [`Plant::finish_step`] after it, with the same
+    /// its own world ignores `shared`. Call [`Plant::finish_physics`] after it, with the same
     /// world.
-    pub fn begin_step(&mut self, shared: Option<&mut SharedWorld>) {
+    pub fn begin_physics(&mut self, shared: Option<&mut SharedWorld>) {
         let mut own = self.own.take();
         if let Some(world) = own.as_deref_mut().or(shared) {
             let w = world.rapier_mut();
@@ -518,7 +518,7 @@ impl Plant {
 
     /// The second half of a step, after [`SharedWorld::step`] for a shared plant (a plant in its
     /// own world steps it here): the clock and the ground truth.
-    pub fn finish_step(&mut self, shared: Option<&SharedWorld>) {
+    pub fn finish_physics(&mut self, shared: Option<&SharedWorld>) {
         if self.started.is_none() {
             return;
         }

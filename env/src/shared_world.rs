@@ -3,8 +3,8 @@
 //! plant.
 //!
 //! The world has a fixed number of slots, each three bodies (leader, follower, payload) and the
-//! two rope joints between them. A plant built on its own ([`Plant::new`]) is moved into a slot
-//! with [`Plant::move_into`]: its bodies' whole dynamic state ([`RigidBody::copy_from`]: pose,
+//! two rope joints between them. A plant is built in a world of one slot of its own
+//! ([`Plant::new`]) and moved into a slot of another with [`Plant::move_into`]: its bodies' whole dynamic state ([`RigidBody::copy_from`]: pose,
 //! velocities, forces, mass properties) and its joints' descriptions and impulses overwrite the
 //! slot's, in place; nothing is removed or inserted, so the world's bookkeeping (body order,
 //! islands, handles) stays as it was. Every slot sits at the plant's own coordinates: the bodies
@@ -326,11 +326,11 @@ mod tests {
             let live = |k: usize| !(n >= 120 && k == 4);
             for (k, p) in shared.iter_mut().enumerate().filter(|(k, _)| live(*k)) {
                 drive(p, if n >= 120 && k == 2 { 7 } else { k }, n);
-                p.begin_step(Some(&mut world));
+                p.begin_physics(Some(&mut world));
             }
             world.step();
             for (k, p) in shared.iter_mut().enumerate().filter(|(k, _)| live(*k)) {
-                p.finish_step(Some(&world));
+                p.finish_physics(Some(&world));
                 got[k].push(bits(p));
             }
         }

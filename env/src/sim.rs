@@ -73,13 +73,13 @@ impl Sim {
 
     /// Disturbances for this step, one plant step, then the sensors that are due.
     pub fn step(&mut self) {
-        self.begin_step(None);
-        self.finish_step(None);
+        self.begin_physics(None);
+        self.finish_physics(None);
     }
 
     /// The first half of [`Sim::step`]: this step's disturbances set and the plant's
-    /// [`Plant::begin_step`]; for a plant in a shared world, `world` is stepped next.
-    pub fn begin_step(&mut self, world: Option<&mut SharedWorld>) {
+    /// [`Plant::begin_physics`]; for a plant in a shared world, `world` is stepped next.
+    pub fn begin_physics(&mut self, world: Option<&mut SharedWorld>) {
         let d = self.disturbances.update(self.steps);
         self.plant
             .set_disturbance_force(BodyId::Leader, d.uav_forces[UavId::Leader.index()]);
@@ -90,13 +90,13 @@ impl Sim {
             self.plant.apply_impulse(BodyId::Payload, j);
         }
         self.last_disturbance = Some(d);
-        self.plant.begin_step(world);
+        self.plant.begin_physics(world);
     }
 
-    /// The second half of [`Sim::step`]: the plant's [`Plant::finish_step`], then the sensors
+    /// The second half of [`Sim::step`]: the plant's [`Plant::finish_physics`], then the sensors
     /// that are due.
-    pub fn finish_step(&mut self, world: Option<&SharedWorld>) {
-        self.plant.finish_step(world);
+    pub fn finish_physics(&mut self, world: Option<&SharedWorld>) {
+        self.plant.finish_physics(world);
         self.steps += 1;
         self.sample_sensors();
     }

@@ -548,7 +548,7 @@ impl ClosedLoop {
         follower: UavOverride,
     ) -> Result<(), TaskError> {
         if self.begin_period(leader, follower) {
-            self.run_stretch();
+            self.run_physics();
         }
         Ok(())
     }
@@ -563,23 +563,24 @@ impl ClosedLoop {
         follower: UavOverride,
     ) -> Result<(), TaskError> {
         if self.begin_inner(leader, follower) {
-            self.run_stretch();
+            self.run_physics();
         }
         Ok(())
     }
 
-    /// The physics of a stretch begun, in the plant's own world.
-    fn run_stretch(&mut self) {
-        while self.physics_due(None) {
-            self.physics_done(None);
+    /// The physics of a stretch begun, in the plant's own world: [`ClosedLoop::begin_physics`]
+    /// and [`ClosedLoop::finish_physics`] around each of its engine steps.
+    fn run_physics(&mut self) {
+        while self.begin_physics(None) {
+            self.finish_physics(None);
         }
     }
 
-    /// [`ClosedLoop::step_period_with`] in pieces, for a batch whose plants share a world: the
-    /// overrides, and at an outer period's start its outer part (world events, both stacks'
+    /// The first half of [`ClosedLoop::step_period_with`]: the overrides, and at an outer
+    /// period's start its outer part (world events, both stacks'
     /// outer steps, the link's exchange, the trace row). True when the rest of the period's
-    /// physics follows: then [`ClosedLoop::physics_due`] and [`ClosedLoop::physics_done`]
-    /// alternate around each engine step until `physics_due` says the stretch is over. False
+    /// physics follows: then [`ClosedLoop::begin_physics`] and [`ClosedLoop::finish_physics`]
+    /// alternate around each engine step until `begin_physics` says the stretch is over. False
     /// when the run has failed (before or in this outer part).
     pub fn begin_period(&mut self, leader: UavOverride, follower: UavOverride) -> bool {
         self.begin_stretch(leader, follower, true)
@@ -619,10 +620,10 @@ impl ClosedLoop {
 
     /// Whether the stretch begun by [`ClosedLoop::begin_period`] (or `begin_inner`) needs
     /// another physics step. If so the flight controllers have run when due and the plant's
-    /// half of the step is done ([`Sim::begin_step`]): the world steps next, then
-    /// [`ClosedLoop::physics_done`]. If not, the stretch is over (at the period's end, its
+    /// half of the step is done ([`Sim::begin_physics`]): the world steps next, then
+    /// [`ClosedLoop::finish_physics`]. If not, the stretch is over (at the period's end, its
     /// failure check done) or was cut short by an error.
-    pub fn physics_due(&mut self, world: Option<&mut SharedWorld>) -> bool {
+    pub fn begin_physics(&mut self, world: Option<&mut SharedWorld>) -> bool {
         let Some((k, end)) = self.stretch else {
             return false;
         };
@@ -644,14 +645,14 @@ impl ClosedLoop {
                 return false;
             }
         }
-        self.sim.begin_step(world);
+        self.sim.begin_physics(world);
         true
     }
 
-    /// The rest of a physics step after the engine's (see [`ClosedLoop::physics_due`]).
-    pub fn physics_done(&mut self, world: Option<&SharedWorld>) {
+    /// The rest of a physics step after the engine's (see [`ClosedLoop::begin_physics`]).
+    pub fn finish_physics(&mut self, world: Option<&SharedWorld>) {
         if let Some((k, end)) = self.stretch {
-            self.sim.finish_step(world);
+            self.sim.finish_physics(world);
             self.stretch = Some((k + 1, end));
         }
     }

@@ -21,7 +21,7 @@ pub fn fly_to_end(runs: &mut [ClosedLoop], leader: ForceOverride, follower: Forc
         let mut any = false;
         for (k, run) in runs.iter_mut().enumerate() {
             while flying[k] {
-                if run.physics_due(Some(&mut world)) {
+                if run.begin_physics(Some(&mut world)) {
                     any = true;
                     break;
                 }
@@ -38,7 +38,7 @@ pub fn fly_to_end(runs: &mut [ClosedLoop], leader: ForceOverride, follower: Forc
         }
         world.step();
         for (run, _) in runs.iter_mut().zip(&flying).filter(|(_, f)| **f) {
-            run.physics_done(Some(&world));
+            run.finish_physics(Some(&world));
         }
     }
 }

@@ -359,15 +359,15 @@ impl<A: Agents> Env<A> {
     ) -> Result<Ending, TaskError> {
         self.check_obs(row.obs)?;
         self.begin_step_row(actions)?;
-        while self.core.physics_due(None) {
-            self.core.physics_done(None);
-        }
-        self.end_step_row(row)
+        self.core.run_physics();
+        self.finish_step_row(row)
     }
 
-    /// [`Env::step_row`] in pieces, for a batch whose plants share a world: the actions'
-    /// overrides held for the step ([`EpisodeCore::begin_advance`]); then the batch runs the
-    /// physics ([`EpisodeCore::physics_due`]) and [`Env::end_step_row`] writes the row.
+    /// The first half of [`Env::step_row`]: the actions' overrides held for the step
+    /// ([`EpisodeCore::begin_advance`]). Then [`EpisodeCore::begin_physics`] and
+    /// [`EpisodeCore::finish_physics`] run around each engine step of the world the plant is in
+    /// (the plant's own: [`EpisodeCore::run_physics`]), and [`Env::finish_step_row`] writes the
+    /// row.
     pub fn begin_step_row(&mut self, actions: &[Option<&[f32]>]) -> Result<(), TaskError> {
         let o = self.overrides(actions)?;
         if self.message_size() > 0 && !self.core.needs_reset() {
@@ -380,9 +380,9 @@ impl<A: Agents> Env<A> {
 
     /// How the step begun by [`Env::begin_step_row`] ended; writes the observations, rewards
     /// and info.
-    pub fn end_step_row(&mut self, row: RowOut<'_>) -> Result<Ending, TaskError> {
+    pub fn finish_step_row(&mut self, row: RowOut<'_>) -> Result<Ending, TaskError> {
         self.check_obs(row.obs)?;
-        let ending = self.core.end_advance();
+        let ending = self.core.finish_advance();
         // The errors and terms feed both the rewards and `info`: computed once per step.
         let lp = self
             .core

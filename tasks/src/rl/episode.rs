@@ -35,7 +35,7 @@ struct Episode {
     /// The leader's and the follower's rotor limits, which the lower levels' ranges scale by.
     limits: [UavLimits; 2],
     ended: bool,
-    /// Between [`EpisodeCore::begin_advance`] and [`EpisodeCore::end_advance`].
+    /// Between [`EpisodeCore::begin_advance`] and [`EpisodeCore::finish_advance`].
     advancing: Option<Advancing>,
 }
 
@@ -263,16 +263,22 @@ impl EpisodeCore {
         follower: UavOverride,
     ) -> Result<Ending, TaskError> {
         self.begin_advance(leader, follower)?;
-        while self.physics_due(None) {
-            self.physics_done(None);
-        }
-        Ok(self.end_advance())
+        self.run_physics();
+        Ok(self.finish_advance())
     }
 
-    /// [`EpisodeCore::advance`] in pieces, for a batch whose plants share a world: checks there
-    /// is a running episode and holds the overrides for the step. Then
-    /// [`EpisodeCore::physics_due`] and [`EpisodeCore::physics_done`] alternate around each
-    /// engine step until `physics_due` is false, and [`EpisodeCore::end_advance`] says how the
+    /// The physics of the step begun, in the plant's own world: [`EpisodeCore::begin_physics`]
+    /// and [`EpisodeCore::finish_physics`] around each of its engine steps.
+    pub fn run_physics(&mut self) {
+        while self.begin_physics(None) {
+            self.finish_physics(None);
+        }
+    }
+
+    /// The first half of [`EpisodeCore::advance`]: checks there is a running episode and holds
+    /// the overrides for the step. Then [`EpisodeCore::begin_physics`] and
+    /// [`EpisodeCore::finish_physics`] alternate around each engine step of the world the plant
+    /// is in until `begin_physics` is false, and [`EpisodeCore::finish_advance`] says how the
     /// step ended.
     pub fn begin_advance(
         &mut self,
@@ -296,9 +302,9 @@ impl EpisodeCore {
     }
 
     /// Whether the step begun by [`EpisodeCore::begin_advance`] needs another physics step: the
-    /// closed loop has run up to it, its plant's half done ([`ClosedLoop::physics_due`]). False
+    /// closed loop has run up to it, its plant's half done ([`ClosedLoop::begin_physics`]). False
     /// once the step's periods are flown, or the episode is over.
-    pub fn physics_due(&mut self, mut world: Option<&mut SharedWorld>) -> bool {
+    pub fn begin_physics(&mut self, mut world: Option<&mut SharedWorld>) -> bool {
         let (limit, inner) = (self.config.max_episode_seconds, self.inner);
         let Some(ep) = self.episode.as_mut() else {
             return false;
@@ -308,7 +314,7 @@ impl EpisodeCore {
         };
         let half_dt = 0.5 * ep.lp.sim().dt();
         loop {
-            if ep.lp.physics_due(world.as_deref_mut()) {
+            if ep.lp.begin_physics(world.as_deref_mut()) {
                 return true;
             }
             let time_up = limit.is_some_and(|s| ep.lp.time() >= s - half_dt);
@@ -324,16 +330,16 @@ impl EpisodeCore {
         }
     }
 
-    /// The rest of a physics step after the engine's (see [`EpisodeCore::physics_due`]).
-    pub fn physics_done(&mut self, world: Option<&SharedWorld>) {
+    /// The rest of a physics step after the engine's (see [`EpisodeCore::begin_physics`]).
+    pub fn finish_physics(&mut self, world: Option<&SharedWorld>) {
         if let Some(ep) = self.episode.as_mut() {
-            ep.lp.physics_done(world);
+            ep.lp.finish_physics(world);
         }
     }
 
     /// How the step begun by [`EpisodeCore::begin_advance`] ended (not ended while no step was
     /// begun).
-    pub fn end_advance(&mut self) -> Ending {
+    pub fn finish_advance(&mut self) -> Ending {
         let limit = self.config.max_episode_seconds;
         let Some(ep) = self.episode.as_mut() else {
             return Ending::default();

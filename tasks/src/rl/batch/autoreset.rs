@@ -36,11 +36,11 @@ impl Autoreset {
 pub(super) enum Start {
     /// Next-step autoreset: the step was a reset, its outcome complete.
     Reset,
-    /// The actions are held: its physics follows, then [`end_row`].
+    /// The actions are held: its physics follows, then [`finish_row`].
     Flying,
 }
 
-pub(super) fn start_row<A: Agents>(
+pub(super) fn begin_row<A: Agents>(
     env: &mut Env<A>,
     actions: &[Option<&[f32]>],
     mode: Autoreset,
@@ -57,13 +57,13 @@ pub(super) fn start_row<A: Agents>(
 
 /// The end of a flown step: the row written, and a same-step reset of an ended episode. Whether
 /// the episode ended, and whether it was reset.
-pub(super) fn end_row<A: Agents>(
+pub(super) fn finish_row<A: Agents>(
     env: &mut Env<A>,
     mode: Autoreset,
     out: &mut Outcome,
 ) -> Result<(bool, bool), TaskError> {
     let (dim, info_dim) = (env.obs_dim(), env.info_dim());
-    let ending = env.end_step_row(RowOut {
+    let ending = env.finish_step_row(RowOut {
         obs: &mut out.obs[..dim],
         rewards: &mut out.rewards[..A::COUNT],
         info: &mut out.info[..info_dim],

@@ -14,8 +14,9 @@
 //! thread within a step. A reset moves the new episode's plant into its sub-env's slot in place
 //! (no world is rebuilt); a plant that cannot share its chunk's world (another dt, solver
 //! iteration count, gravity or control period) keeps a world of its own and steps it itself.
-//! [`Worlds::PerEnv`] keeps every plant in its own world and steps the sub-envs one task each,
-//! for comparison.
+//! [`Worlds::PerEnv`] keeps every plant in its own world of one slot, as a single env's, and
+//! steps the sub-envs one task each, for comparison: each sub-env is a chunk of its own, so both
+//! layouts run one step (`worlds.rs`).
 //!
 //! The sub-environments share no state but the world, in which their systems never touch; each
 //! owns its random streams, and results are put back at their index, so sub-env `i` is the same

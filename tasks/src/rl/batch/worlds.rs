@@ -2,7 +2,7 @@
 //! consecutive sub-envs, each chunk stepped by one thread with its plants in one world (see the
 //! module documentation of [`super`]).
 
-use super::autoreset::{end_row, start_row, Autoreset, Start};
+use super::autoreset::{begin_row, finish_row, Autoreset, Start};
 use super::rows::{Outcome, RowActions};
 use crate::error::TaskError;
 use crate::rl::env::{Agents, Env};
@@ -135,7 +135,7 @@ pub(super) fn step_chunk<A: Agents>(c: Chunk<'_, A>, acts: &[RowActions<'_>], mo
     } = c;
     for (j, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
         out.clear();
-        let started = start_row(env, &acts[j][..A::COUNT], mode, out);
+        let started = begin_row(env, &acts[j][..A::COUNT], mode, out);
         if env.core().closed_loop().is_none() {
             world.park(Slot(j));
         }
@@ -151,7 +151,7 @@ pub(super) fn step_chunk<A: Agents>(c: Chunk<'_, A>, acts: &[RowActions<'_>], mo
         let mut any = false;
         for (env, out) in envs.iter_mut().zip(outs.iter_mut()) {
             if out.live {
-                out.live = env.core_mut().physics_due(Some(world));
+                out.live = env.core_mut().begin_physics(Some(world));
                 any |= out.live;
             }
         }
@@ -160,7 +160,7 @@ pub(super) fn step_chunk<A: Agents>(c: Chunk<'_, A>, acts: &[RowActions<'_>], mo
         }
         world.step();
         for (env, _) in envs.iter_mut().zip(outs.iter()).filter(|(_, o)| o.live) {
-            env.core_mut().physics_done(Some(world));
+            env.core_mut().finish_physics(Some(world));
         }
     }
     for (j, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
@@ -171,7 +171,7 @@ pub(super) fn step_chunk<A: Agents>(c: Chunk<'_, A>, acts: &[RowActions<'_>], mo
         if !out.flying {
             continue;
         }
-        match end_row(env, mode, out) {
+        match finish_row(env, mode, out) {
             Ok((_, true)) => settle(env, world, j),
             // An ended episode never steps again: its bodies leave the world.
             Ok((true, false)) => world.park(Slot(j)),
