@@ -319,19 +319,18 @@ impl Plant {
             },
         };
         // A zero-length step only registers the bodies and joints (mass properties, world centres
-        // of mass), which the slot then takes over.
+        // of mass), so impulses applied before the first step see the right masses.
         world.params.dt = 0.0;
         world.step();
         plant.refresh_truth(&world, None, [CableReading::Raw; 2], None);
         // The plant's own world holds nothing else: the schedule of its key never matters.
-        let mut own = Box::new(SharedWorld::new(1));
         let key = WorldKey::of(&plant.config, 0);
-        let (bodies, cables) = own
-            .load(Slot(0), key, &world, plant.handles, plant.cables)
-            .expect("an empty world of one slot takes any plant");
-        plant.handles = bodies;
-        plant.cables = cables;
-        plant.own = Some(own);
+        plant.own = Some(Box::new(SharedWorld::of_one(
+            world,
+            key,
+            plant.handles,
+            plant.cables,
+        )));
         Ok(plant)
     }
 

@@ -136,6 +136,25 @@ impl SharedWorld {
         }
     }
 
+    /// A world of one slot around `world`, which holds one system (bodies `bodies`, cables
+    /// `cables`) stepped with `key` already: nothing is copied, so it steps as `world` would.
+    pub(crate) fn of_one(
+        world: RapierWorld,
+        key: WorldKey,
+        bodies: [RigidBodyHandle; 3],
+        cables: [ImpulseJointHandle; 2],
+    ) -> Self {
+        Self {
+            world,
+            key: Some(key),
+            slots: vec![SlotHandles {
+                bodies,
+                cables,
+                occupied: true,
+            }],
+        }
+    }
+
     /// Number of slots.
     pub fn slots(&self) -> usize {
         self.slots.len()
