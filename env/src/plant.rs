@@ -510,7 +510,7 @@ impl Plant {
                 }
             }
             self.pending = pending;
-            self.begin_step_in(w);
+            self.begin_physics_in(w);
         }
         self.own = own;
     }
@@ -527,13 +527,13 @@ impl Plant {
         }
         if let Some(world) = own.as_deref().or(shared) {
             let w = world.rapier();
-            self.finish_step_in(w);
+            self.finish_physics_in(w);
             self.raw_tension = [UavId::Leader, UavId::Follower].map(|u| self.raw_tension_in(w, u));
         }
         self.own = own;
     }
 
-    fn begin_step_in(&mut self, w: &mut RapierWorld) {
+    fn begin_physics_in(&mut self, w: &mut RapierWorld) {
         const FORCE: [&str; 2] = ["leader.force", "follower.force"];
         const TORQUE: [&str; 2] = ["leader.torque", "follower.torque"];
         let dt = self.config.dt;
@@ -596,7 +596,7 @@ impl Plant {
         });
     }
 
-    fn finish_step_in(&mut self, w: &RapierWorld) {
+    fn finish_physics_in(&mut self, w: &RapierWorld) {
         let Some(StepStart {
             forces,
             non_finite,
