@@ -236,6 +236,36 @@ impl SharedWorld {
         self.world.step();
     }
 
+    /// Flies `systems` (system `k` in slot `k`, or in a world of its own) until none has physics
+    /// due, one engine step of this world per physics step: `begin(system, k, world)` for each
+    /// system whose `live` entry is true (its first half of the step; false when its physics is
+    /// over, and it stays out from then on), the engine step, then `finish(system, world)` for
+    /// each that began. The one loop of every owner of a world of many.
+    pub fn fly<T>(
+        &mut self,
+        systems: &mut [T],
+        live: &mut [bool],
+        mut begin: impl FnMut(&mut T, usize, &mut SharedWorld) -> bool,
+        mut finish: impl FnMut(&mut T, &SharedWorld),
+    ) {
+        loop {
+            let mut any = false;
+            for (k, (system, alive)) in systems.iter_mut().zip(live.iter_mut()).enumerate() {
+                if *alive {
+                    *alive = begin(system, k, self);
+                    any |= *alive;
+                }
+            }
+            if !any {
+                return;
+            }
+            self.step();
+            for (system, _) in systems.iter_mut().zip(live.iter()).filter(|(_, a)| **a) {
+                finish(system, self);
+            }
+        }
+    }
+
     pub(crate) fn rapier(&self) -> &RapierWorld {
         &self.world
     }

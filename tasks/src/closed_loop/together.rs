@@ -17,30 +17,21 @@ pub fn fly_to_end(runs: &mut [ClosedLoop], leader: ForceOverride, follower: Forc
         run.move_plant_into(&mut world, Slot(k));
     }
     let mut flying = vec![true; runs.len()];
-    loop {
-        let mut any = false;
-        for (k, run) in runs.iter_mut().enumerate() {
-            while flying[k] {
-                if run.begin_physics(Some(&mut world)) {
-                    any = true;
-                    break;
-                }
-                if run.done() {
-                    flying[k] = false;
-                    world.park(Slot(k));
-                } else {
-                    run.begin_period(UavOverride::force(leader), UavOverride::force(follower));
-                }
+    world.fly(
+        runs,
+        &mut flying,
+        |run, k, world| loop {
+            if run.begin_physics(Some(world)) {
+                return true;
             }
-        }
-        if !any {
-            return;
-        }
-        world.step();
-        for (run, _) in runs.iter_mut().zip(&flying).filter(|(_, f)| **f) {
-            run.finish_physics(Some(&world));
-        }
-    }
+            if run.done() {
+                world.park(Slot(k));
+                return false;
+            }
+            run.begin_period(UavOverride::force(leader), UavOverride::force(follower));
+        },
+        |run, world| run.finish_physics(Some(world)),
+    );
 }
 
 #[cfg(test)]

@@ -64,8 +64,6 @@ pub(super) struct Outcome {
     pub(super) flying: bool,
     /// Its step was a next-step reset.
     pub(super) reset_now: bool,
-    /// Its step's physics is still running.
-    pub(super) live: bool,
 }
 
 impl Outcome {
@@ -81,7 +79,6 @@ impl Outcome {
             error: None,
             flying: false,
             reset_now: false,
-            live: false,
         }
     }
 
@@ -97,7 +94,6 @@ impl Outcome {
         self.error = None;
         self.flying = false;
         self.reset_now = false;
-        self.live = false;
     }
 
     /// Records a failure of sub-env `index`.

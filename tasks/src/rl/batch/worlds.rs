@@ -142,27 +142,17 @@ pub(super) fn step_chunk<A: Agents>(c: Chunk<'_, A>, acts: &[RowActions<'_>], mo
         out.flying = matches!(started, Ok(Start::Flying));
         // A next-step reset's plant moves in after this step's physics, which it must not see.
         out.reset_now = matches!(started, Ok(Start::Reset));
-        out.live = out.flying;
         if let Err(e) = started {
             out.fail(first + j, e);
         }
     }
-    loop {
-        let mut any = false;
-        for (env, out) in envs.iter_mut().zip(outs.iter_mut()) {
-            if out.live {
-                out.live = env.core_mut().begin_physics(Some(world));
-                any |= out.live;
-            }
-        }
-        if !any {
-            break;
-        }
-        world.step();
-        for (env, _) in envs.iter_mut().zip(outs.iter()).filter(|(_, o)| o.live) {
-            env.core_mut().finish_physics(Some(world));
-        }
-    }
+    let mut live: Vec<bool> = outs.iter().map(|o| o.flying).collect();
+    world.fly(
+        envs,
+        &mut live,
+        |env, _, world| env.core_mut().begin_physics(Some(world)),
+        |env, world| env.core_mut().finish_physics(Some(world)),
+    );
     for (j, (env, out)) in envs.iter_mut().zip(outs.iter_mut()).enumerate() {
         if out.reset_now {
             settle(env, world, j);
