@@ -219,7 +219,7 @@ impl<A: Agents> EnvBatch<A> {
     }
 
     /// Writes every sub-env's global state
-    /// ([`super::episode::EpisodeCore::write_state`]), (N, state_dim).
+    /// ([`crate::rl::episode::EpisodeCore::write_state`]), (N, state_dim).
     pub fn states(&self, out: &mut [f32]) -> Result<(), TaskError> {
         check_len("state", out.len(), self.envs.len() * TEAM_OBS_DIM)?;
         // Sequential: a state is a copy of ground truth, far cheaper than a step.
