@@ -3,8 +3,8 @@
 //! plant.
 //!
 //! The world has a fixed number of slots, each three bodies (leader, follower, payload) and the
-//! two rope joints between them. A plant built on its own ([`Plant::new`]) is moved into a slot
-//! with [`Plant::move_into`]: its bodies' whole dynamic state ([`RigidBody::copy_from`]: pose,
+//! two rope joints between them. A plant is built in a world of one slot of its own
+//! ([`Plant::new`]) and moved into a slot of another with [`Plant::move_into`]: its bodies' whole dynamic state ([`RigidBody::copy_from`]: pose,
 //! velocities, forces, mass properties) and its joints' descriptions and impulses overwrite the
 //! slot's, in place; nothing is removed or inserted, so the world's bookkeeping (body order,
 //! islands, handles) stays as it was. Every slot sits at the plant's own coordinates: the bodies
@@ -136,6 +136,25 @@ impl SharedWorld {
         }
     }
 
+    /// A world of one slot around `world`, which holds one system (bodies `bodies`, cables
+    /// `cables`) stepped with `key` already: nothing is copied, so it steps as `world` would.
+    pub(crate) fn of_one(
+        world: RapierWorld,
+        key: WorldKey,
+        bodies: [RigidBodyHandle; 3],
+        cables: [ImpulseJointHandle; 2],
+    ) -> Self {
+        Self {
+            world,
+            key: Some(key),
+            slots: vec![SlotHandles {
+                bodies,
+                cables,
+                occupied: true,
+            }],
+        }
+    }
+
     /// Number of slots.
     pub fn slots(&self) -> usize {
         self.slots.len()
@@ -215,6 +234,36 @@ impl SharedWorld {
         }
         self.world.params.dt = key.dt();
         self.world.step();
+    }
+
+    /// Flies `systems` (system `k` in slot `k`, or in a world of its own) until none has physics
+    /// due, one engine step of this world per physics step: `begin(system, k, world)` for each
+    /// system whose `live` entry is true (its first half of the step; false when its physics is
+    /// over, and it stays out from then on), the engine step, then `finish(system, world)` for
+    /// each that began. The one loop of every owner of a world of many.
+    pub fn fly<T>(
+        &mut self,
+        systems: &mut [T],
+        live: &mut [bool],
+        mut begin: impl FnMut(&mut T, usize, &mut SharedWorld) -> bool,
+        mut finish: impl FnMut(&mut T, &SharedWorld),
+    ) {
+        loop {
+            let mut any = false;
+            for (k, (system, alive)) in systems.iter_mut().zip(live.iter_mut()).enumerate() {
+                if *alive {
+                    *alive = begin(system, k, self);
+                    any |= *alive;
+                }
+            }
+            if !any {
+                return;
+            }
+            self.step();
+            for (system, _) in systems.iter_mut().zip(live.iter()).filter(|(_, a)| **a) {
+                finish(system, self);
+            }
+        }
     }
 
     pub(crate) fn rapier(&self) -> &RapierWorld {
@@ -326,11 +375,11 @@ mod tests {
             let live = |k: usize| !(n >= 120 && k == 4);
             for (k, p) in shared.iter_mut().enumerate().filter(|(k, _)| live(*k)) {
                 drive(p, if n >= 120 && k == 2 { 7 } else { k }, n);
-                p.begin_step(Some(&mut world));
+                p.begin_physics(Some(&mut world));
             }
             world.step();
             for (k, p) in shared.iter_mut().enumerate().filter(|(k, _)| live(*k)) {
-                p.finish_step(Some(&world));
+                p.finish_physics(Some(&world));
                 got[k].push(bits(p));
             }
         }
