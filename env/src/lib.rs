@@ -9,7 +9,7 @@
 //! - [`measurements`]: what sensors report, the only input of the onboard stacks.
 //! - [`sensors`], [`disturbance`], [`wind`]: sensor models, disturbances, Dryden wind.
 //! - [`link`]: the radio between the UAVs (`[link]`, off by default: the paper's pair has none).
-//! - [`file`]: the bounded reader of World and Task files, and TOML errors that quote nothing.
+//! - [`mod@file`]: the bounded reader of World and Task files, and TOML errors that quote nothing.
 //! - [`world`]: the World of a task (plant, sensors, disturbances) and its TOML tables.
 //! - [`sim`]: plant + disturbances + sensors, one object stepped by the closed loop.
 //! - [`shared_world`]: one Rapier world stepped once for many plants (the batches' worlds).
