@@ -124,6 +124,24 @@ impl BaselineRun {
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         metrics_to_py(py, &self.inner.metrics())
     }
+
+    /// The vehicles as the World builds them, for drawing: `{"arm_length": {"leader": l,
+    /// "follower": l}}` [m] (the content of a run folder's `scene.json`).
+    fn scene<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        scene_to_py(py, &self.inner)
+    }
+}
+
+/// The dict of `BaselineRun.scene`: each vehicle's arm length [m], by role, from the plant the
+/// World built.
+pub(crate) fn scene_to_py<'py>(py: Python<'py>, lp: &ClosedLoop) -> PyResult<Bound<'py, PyDict>> {
+    let plant = lp.sim().plant().config();
+    let arms = PyDict::new(py);
+    arms.set_item("leader", plant.leader.arm_length)?;
+    arms.set_item("follower", plant.follower.arm_length)?;
+    let d = PyDict::new(py);
+    d.set_item("arm_length", arms)?;
+    Ok(d)
 }
 
 /// Names of the baseline's gain sets (`tuned`, the default, then `tuned_fixed` and `paper`).

@@ -601,7 +601,8 @@ impl NativeVecEnv {
     }
 
     /// Positions for drawing sub-env `index`: bodies, cable ends, the reference now, the UAVs'
-    /// attitudes (w, x, y, z) and the cable tensions.
+    /// attitudes (w, x, y, z), the cable tensions and the vehicles' geometry (`scene`, as
+    /// `BaselineRun.scene`).
     fn render_state<'py>(
         &self,
         py: Python<'py>,
@@ -626,6 +627,7 @@ impl NativeVecEnv {
         let r = lp.reference_at(t.time);
         d.set_item("reference", (r.p.x, r.p.y))?;
         d.set_item("reference_theta", r.theta)?;
+        d.set_item("scene", crate::scene_to_py(py, lp)?)?;
         Ok(d)
     }
 

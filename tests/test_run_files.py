@@ -298,3 +298,40 @@ def test_rows_of_other_widths_are_refused_even_when_the_commas_add_up(tmp_path):
     # One row a value short, the next one over: the block's comma count is right.
     message = _bad_trace(tmp_path, "t,a,b\n1,2,3\n2,3\n3,4,5,6\n")
     assert "line 3 has 2 values, the header 3" in message
+
+
+def test_the_replay_draws_the_vehicles_the_world_built(tmp_path):
+    """A World with longer arms: ``tandemlift run`` writes them to ``scene.json``, the page's
+    geometry and the 3-D frame draw them; a folder without ``scene.json`` draws the default
+    vehicle; a bad ``scene.json`` is one line."""
+    from tandemlift import render3d, scene
+    from tandemlift.cli import main
+    from tandemlift.view import page
+
+    task = tmp_path / "long_arms.toml"
+    task.write_text(
+        'extends = "figure8"\n[task.episode]\nduration = 1.0\n'
+        "[plant.leader]\narm_length = 0.3\n[plant.follower]\narm_length = 0.25\n"
+    )
+    out = tmp_path / "run"
+    assert main(["run", str(task), "--out", str(out), "--seed", "0", "--no-plots"]) == 0
+    written = json.loads((out / "scene.json").read_text())
+    assert written == {"arm_length": {"leader": 0.3, "follower": 0.25}}
+    run = run_files.load_run(out, page.REQUIRED)
+    g = page.geometry(run.trace.samples, run.scene)
+    assert (g["arm_length"], g["arm_length_follower"]) == (0.3, 0.25)
+    (out / "scene.json").unlink()
+    bare = run_files.load_run(out, page.REQUIRED)
+    assert page.geometry(bare.trace.samples, bare.scene)["arm_length"] == scene.ARM_LENGTH
+    lines = render3d._uav_lines(np.zeros(3), (1.0, 0.0, 0.0, 0.0), 0.3)
+    assert np.linalg.norm(lines[0][0]) == pytest.approx(0.3)
+    for text, why in [
+        ('{"arm_length": {"leader": -1}}', "must be a number in"),
+        ('{"arm_length": {"pilot": 0.2}}', "not a role"),
+        ('{"arm_length": 0.2}', "must be an object"),
+        ('{"arm_length": {"leader": NaN}}', ""),
+    ]:
+        (out / "scene.json").write_text(text)
+        with pytest.raises(RunFolderError) as exc:
+            run_files.load_run(out, page.REQUIRED)
+        assert why in str(exc.value) and "\n" not in str(exc.value)

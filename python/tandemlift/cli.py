@@ -47,6 +47,7 @@ from tandemlift.run_files import (
     read_trace_csv,
     write_link_csv,
     write_metrics_json,
+    write_scene_json,
     write_world_json,
 )
 
@@ -179,6 +180,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     world = run.world()
     if world is not None:
         write_world_json(world, out / "world.json")
+    write_scene_json(run.scene(), out / "scene.json")
     if not args.no_plots and not interrupted:
         try:
             from tandemlift.plots import plot_run, plot_world

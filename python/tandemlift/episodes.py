@@ -50,6 +50,8 @@ class Episode:
     #: popups, plans) that a replay draws.
     metrics: dict[str, Any] = field(default_factory=dict, repr=False)
     world: dict[str, Any] | None = field(default=None, repr=False)
+    #: With the trace: the vehicles as the World built them (``BaselineRun.scene``).
+    scene: dict[str, Any] | None = field(default=None, repr=False)
 
     @classmethod
     def from_metrics(
@@ -164,6 +166,8 @@ def run_episodes(
                 episodes[i] = Episode.from_metrics(
                     lineup.name, scenario, seeds[i], gains, flight.metrics(i), trace, world
                 )
+                if keep:
+                    episodes[i].scene = flight.scene(i)
     finally:
         flight.close()
     return episodes

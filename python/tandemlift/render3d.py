@@ -17,16 +17,16 @@ from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from tandemlift.scene import AGENT_COLOURS, ARM_LENGTH, ROTOR_RADIUS
+from tandemlift.scene import AGENT_COLOURS, ROTOR_RADIUS, arm_lengths
 
 LEADER = AGENT_COLOURS["leader"]
 FOLLOWER = AGENT_COLOURS["follower"]
 #: Tension colours: 0 N to this [N] (about twice the hover pull of the 0.5 kg bar's cables).
 TENSION_SCALE = 5.0
 
-_d = ARM_LENGTH / np.sqrt(2.0)
-#: Rotor centres in the body frame, numbered as env/src/rotor.rs (front-left, counter-clockwise).
-_ROTORS = np.array([[_d, _d, 0.0], [-_d, _d, 0.0], [-_d, -_d, 0.0], [_d, -_d, 0.0]])
+#: The signs of the rotor centres in the body frame, numbered as env/src/rotor.rs (front-left,
+#: counter-clockwise).
+_ROTOR_SIGNS = np.array([[1.0, 1.0, 0.0], [-1.0, 1.0, 0.0], [-1.0, -1.0, 0.0], [1.0, -1.0, 0.0]])
 _ring = np.linspace(0.0, 2.0 * np.pi, 13)
 _DISC = np.stack([np.cos(_ring), np.sin(_ring), np.zeros_like(_ring)], axis=1) * ROTOR_RADIUS
 
@@ -43,12 +43,14 @@ def rotation(q: Any) -> np.ndarray:
     )
 
 
-def _uav_lines(position: np.ndarray, attitude: Any) -> list[np.ndarray]:
-    """The UAV's arms (two), rotor rims (four) and nose, each an (n, 3) polyline in the world."""
+def _uav_lines(position: np.ndarray, attitude: Any, arm: float) -> list[np.ndarray]:
+    """The UAV's arms (two, each ``arm`` metres from the centre to a rotor), rotor rims (four)
+    and nose, each an (n, 3) polyline in the world."""
     r = rotation(attitude)
     p = np.asarray(position, float)
-    arms = [np.stack([_ROTORS[0], _ROTORS[2]]), np.stack([_ROTORS[1], _ROTORS[3]])]
-    rims = [c + _DISC for c in _ROTORS]
+    rotors = _ROTOR_SIGNS * (arm / np.sqrt(2.0))
+    arms = [np.stack([rotors[0], rotors[2]]), np.stack([rotors[1], rotors[3]])]
+    rims = [c + _DISC for c in rotors]
     nose = np.array([[0.0, 0.0, 0.0], [0.14, 0.0, 0.0]])
     return [p + pts @ r.T for pts in (*arms, *rims, nose)]
 
@@ -117,6 +119,7 @@ class Scene3D:
         self.bar.set_data_3d([c2[0], c1[0]], [c2[1], c1[1]], [c2[2], c1[2]])
         ref = np.asarray(state["reference"], float)
         self.ref.set_data_3d([ref[0]], [ref[1]], [z])
+        arm = arm_lengths(state.get("scene"))
         for k, (name, end) in enumerate((("leader", c1), ("follower", c2))):
             pos = np.asarray(state[name], float)
             line = self.cables[k]
@@ -125,7 +128,8 @@ class Scene3D:
             slack = bool(state.get(f"{name}_slack", False))
             line.set_color("#c8c8c8" if slack else self.cmap(min(tension / TENSION_SCALE, 1.0)))
             attitude = state.get(f"{name}_attitude", (1.0, 0.0, 0.0, 0.0))
-            for artist, pts in zip(self.uavs[k], _uav_lines(pos, attitude), strict=True):
+            lines = _uav_lines(pos, attitude, arm[name])
+            for artist, pts in zip(self.uavs[k], lines, strict=True):
                 artist.set_data_3d(pts[:, 0], pts[:, 1], pts[:, 2])
         self.canvas.draw()
         rgba = np.asarray(self.canvas.buffer_rgba())

@@ -176,15 +176,22 @@ def write_link_csv(link: dict[str, Any], path: Path) -> None:
             f.write(f"{names[who]},{sent * period:.6f},{got_t},{sent},{got_k}\n")
 
 
+def write_scene_json(scene: dict[str, Any], path: Path) -> None:
+    """Writes ``scene.json``: the vehicles as the World built them (``BaselineRun.scene``)."""
+    write_atomic(Path(path), json.dumps(scene, allow_nan=False) + "\n")
+
+
 def save_run(
     folder: Path | str,
     trace: dict[str, np.ndarray],
     metrics: dict[str, Any],
     world: dict[str, Any] | None = None,
+    scene: dict[str, Any] | None = None,
 ) -> Path:
-    """Writes a run folder (``trace.csv``, ``metrics.json``, ``world.json`` when ``world``) that
-    ``tandemlift view`` reads, e.g. from an env made with ``record_trace=True``:
-    ``save_run(dir, env.unwrapped.trace(), env.unwrapped.metrics())``."""
+    """Writes a run folder (``trace.csv``, ``metrics.json``, ``world.json`` when ``world``,
+    ``scene.json`` when ``scene``) that ``tandemlift view`` reads, e.g. from an env made with
+    ``record_trace=True``: ``save_run(dir, env.unwrapped.trace(), env.unwrapped.metrics(),
+    scene=env.unwrapped.core.render_state(0)["scene"])``."""
     folder = Path(folder)
     if not trace or not len(next(iter(trace.values()))):
         raise RunFolderError("the trace is empty: make the env with record_trace=True and step it")
@@ -193,6 +200,8 @@ def save_run(
     write_metrics_json(metrics, folder / "metrics.json")
     if world is not None:
         write_world_json(world, folder / "world.json")
+    if scene is not None:
+        write_scene_json(scene, folder / "scene.json")
     return folder
 
 
@@ -624,6 +633,30 @@ def read_world_json(path: Path) -> dict[str, Any]:
     return world
 
 
+#: The largest ``scene.json`` read [bytes], and the longest arm it may give [m] (the World's
+#: own bound is far below).
+MAX_SCENE_BYTES = 1 << 16
+MAX_ARM_LENGTH = 100.0
+
+
+def read_scene_json(path: Path) -> dict[str, Any]:
+    """``scene.json`` checked (:func:`read_json`; ``arm_length`` an object of a positive finite
+    number of metres, at most :data:`MAX_ARM_LENGTH`, for each role it names)."""
+    path = Path(path)
+    scene = read_json(path, MAX_SCENE_BYTES)
+    arms = scene.get("arm_length")
+    if not isinstance(arms, dict):
+        raise RunFolderError(f"{path}: 'arm_length' must be an object of arm lengths by role")
+    for role, length in arms.items():
+        if role not in ("leader", "follower"):
+            raise RunFolderError(f"{path}: 'arm_length' names {str(role)[:40]!r}, not a role")
+        if not (_is_number(length) and 0 < length <= MAX_ARM_LENGTH):
+            raise RunFolderError(
+                f"{path}: arm_length {role} must be a number in (0, {MAX_ARM_LENGTH:g}] m"
+            )
+    return scene
+
+
 # ---------------------------------------------------------------------------------------------
 # A whole folder
 
@@ -631,12 +664,14 @@ def read_world_json(path: Path) -> dict[str, Any]:
 @dataclass
 class Run:
     """One run read from its folder: its trace (:class:`DecimatedTrace`), metrics (``{}``
-    without ``metrics.json``) and world (None without ``world.json``)."""
+    without ``metrics.json``), world (None without ``world.json``) and scene (None without
+    ``scene.json``: drawn with the default vehicle)."""
 
     folder: Path
     trace: DecimatedTrace
     metrics: dict[str, Any]
     world: dict[str, Any] | None
+    scene: dict[str, Any] | None = None
 
 
 def load_run(
@@ -663,6 +698,8 @@ def load_run(
     metrics = read_metrics_json(metrics_path) if metrics_path.is_file() else {}
     world_path = folder / "world.json"
     world = read_world_json(world_path) if world_path.is_file() else None
+    scene_path = folder / "scene.json"
+    scene = read_scene_json(scene_path) if scene_path.is_file() else None
     trace = read_trace_decimated(trace_path, columns, envelope, max_samples)
     duration = metrics.get("duration")
     end = float(trace.samples["t"][-1])
@@ -672,4 +709,4 @@ def load_run(
             f"{trace_path}: ends at t = {end:.2f} s, but metrics.json says the run lasted "
             f"{duration:.2f} s (truncated file?)"
         )
-    return Run(folder, trace, metrics, world)
+    return Run(folder, trace, metrics, world, scene)

@@ -3,14 +3,16 @@
 (:mod:`tandemlift.view.page`, which hands it to ``web/src/bodies.js``, ``plots.js`` and the
 page's key in its JSON, so the page's script holds no copy).
 
-The geometry is the hummingbird's (``env/src/params.rs``): neither a trace nor a live frame's
-``render_state`` carries the plant's geometry, so a World that changes ``arm_length`` is drawn
-with this one.
+Each vehicle's arm length is the World's: a live frame's ``render_state`` and a run folder's
+``scene.json`` carry it (``BaselineRun.scene``, as :func:`arm_lengths` reads it); a run folder
+without ``scene.json`` is drawn with the default vehicle's (the hummingbird's,
+``env/src/params.rs``). The rotor discs' radius and the colours are the drawing's own.
 """
 
 from __future__ import annotations
 
-#: The hummingbird's arm [m] (``arm_length`` in env/src/params.rs).
+#: The default vehicle's arm [m] (``arm_length`` in env/src/params.rs): what a run folder
+#: without ``scene.json`` is drawn with.
 ARM_LENGTH = 0.17
 #: Drawn rotor radius [m] (the hummingbird's 8-inch propellers).
 ROTOR_RADIUS = 0.1
@@ -21,6 +23,13 @@ AGENT_COLOURS = {"leader": "#f08c14", "follower": "#1ea03c"}
 def rgb(colour: str) -> tuple[int, int, int]:
     """A ``#rrggbb`` colour as an (r, g, b) triple of 0-255 ints."""
     return (int(colour[1:3], 16), int(colour[3:5], 16), int(colour[5:7], 16))
+
+
+def arm_lengths(scene: dict | None) -> dict[str, float]:
+    """Each role's arm length [m] from a scene (``BaselineRun.scene``, ``render_state()["scene"]``,
+    a checked ``scene.json``), the default vehicle's without one."""
+    arms = (scene or {}).get("arm_length", {})
+    return {role: float(arms.get(role, ARM_LENGTH)) for role in AGENT_COLOURS}
 
 
 def description() -> dict[str, object]:

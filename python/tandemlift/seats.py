@@ -277,6 +277,10 @@ class Flight(ABC):
         """Sub-env ``i``'s obstacle map (planning scenarios), None for the others."""
         return self.core.world(i)
 
+    def scene(self, i: int) -> dict[str, Any]:
+        """Sub-env ``i``'s vehicles as its World built them (``BaselineRun.scene``)."""
+        return self.core.render_state(i)["scene"]
+
     def close(self) -> None:
         self.env.close()
 

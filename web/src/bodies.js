@@ -121,7 +121,7 @@ export class RunBodies {
     const leader = new THREE.Color(colours.leader).getHex();
     const follower = new THREE.Color(colours.follower).getHex();
     this.leader = makeUav(leader, g.arm_length, g.rotor_radius, ghost);
-    this.follower = makeUav(follower, g.arm_length, g.rotor_radius, ghost);
+    this.follower = makeUav(follower, g.arm_length_follower, g.rotor_radius, ghost);
     this.group.add(this.leader.group, this.follower.group);
     this.bar = new THREE.Mesh(geo.rod, material(BAR, ghost));
     this.group.add(this.bar);

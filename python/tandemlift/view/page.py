@@ -126,13 +126,16 @@ def _cable_length(trace: dict[str, np.ndarray], uav: str, end: str) -> float:
     return float(pick.max()) if len(pick) else 0.0
 
 
-def geometry(trace: dict[str, np.ndarray]) -> dict[str, float]:
-    """What the page draws the bodies with, derived from the trace where it can be."""
+def geometry(trace: dict[str, np.ndarray], run_scene: dict | None = None) -> dict[str, float]:
+    """What the page draws the bodies with: the vehicles of the run's scene (the default
+    vehicle's without one), the rest derived from the trace where it can be."""
+    arms = scene.arm_lengths(run_scene)
     tensions = np.concatenate([trace["tension_L"], trace["tension_F"]])
     tensions = tensions[np.isfinite(tensions) & (tensions > 0)]
     z = trace["z_c2"][np.isfinite(trace["z_c2"])]
     return {
-        "arm_length": scene.ARM_LENGTH,
+        "arm_length": arms["leader"],
+        "arm_length_follower": arms["follower"],
         "rotor_radius": scene.ROTOR_RADIUS,
         "cable_leader": _cable_length(trace, "L", "c1"),
         "cable_follower": _cable_length(trace, "F", "c2"),
@@ -256,7 +259,7 @@ def pack_run(run: Run, label: str) -> dict[str, Any]:
     packed: dict[str, Any] = {
         "label": label,
         "metrics": page_metrics(run.metrics),
-        "geometry": geometry(trace.samples),
+        "geometry": geometry(trace.samples, run.scene),
         "trace": pack_columns(trace.samples, REQUIRED),
         "stride": trace.stride,
         "world": pack_world(run.world) if run.world else None,
