@@ -95,6 +95,7 @@ OUTPUT_FILES = {
     "progress.csv",
     "sweep.json",
     "world.json",
+    "scene.json",
 }
 #: Citations of an issue number or narrations of how the code got here (case-insensitive).
 HISTORY = (
