@@ -105,7 +105,7 @@ impl BaselineRun {
     /// (K, 3) t x y of the minimum-snap reference in run time, `expanded`, `planning_ms`), and
     /// `uav_radius` / `bar_radius` of the collision check.
     fn world<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let Some(view) = self.inner.world_view() else {
+        let Some(view) = self.inner.obstacle_view() else {
             return Ok(None);
         };
         world_to_py(py, &view).map(Some)
@@ -207,7 +207,7 @@ fn trace_to_py<'py>(
 /// A planning scenario's world as the dict `BaselineRun.world` documents.
 pub(crate) fn world_to_py<'py>(
     py: Python<'py>,
-    view: &tandemlift_tasks::closed_loop::WorldView,
+    view: &tandemlift_tasks::closed_loop::ObstacleView,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let m = &view.map;

@@ -698,7 +698,7 @@ impl NativeVecEnv {
         index: &Bound<'py, PyAny>,
     ) -> PyResult<Option<Bound<'py, PyDict>>> {
         let lp = self.closed_loop(index)?;
-        lp.world_view()
+        lp.obstacle_view()
             .map(|view| crate::world_to_py(py, &view))
             .transpose()
     }

@@ -339,6 +339,10 @@ GOOD_VALUES = {
     "yaw_rate_bound": st.floats(0.2, 4.0),
     "level_residual_fraction": st.floats(0.01, 1.0),
     "gains": st.sampled_from(_core.gain_set_names()),
+    "reward_yaw_rate_weight": st.floats(0.0, 2.0),
+    "reward_yaw_rate_width": st.floats(0.05, 1.0),
+    "reward_eta2_weight": st.floats(0.0, 2.0),
+    "reward_eta2_width": st.floats(0.05, 1.0),
     "render_mode": st.sampled_from([None, "rgb_array"]),
 }
 assert set(GOOD_VALUES) == {*KEYWORDS, "render_mode"}, "a keyword without a plausible value"

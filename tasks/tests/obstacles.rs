@@ -37,7 +37,7 @@ fn popup_is_avoided_by_replanning() {
     for seed in [0, 1] {
         let run = fly(&task, seed);
         assert_reached(&run, 1);
-        let view = run.world_view().unwrap();
+        let view = run.obstacle_view().unwrap();
         // The popup was detected after it appeared, within the sensing range, and the new plan
         // starts then and keeps its reference out of the popup's box.
         let detected = view.popups[0].detected.expect("the leader saw the popup");
@@ -98,7 +98,7 @@ fn a_popup_off_the_path_causes_no_replan() {
     w.sensing_range = None;
     let run = fly(&task, 0);
     assert_eq!(run.metrics().replans, Some(0));
-    assert!(run.world_view().unwrap().popups[0].detected.is_some());
+    assert!(run.obstacle_view().unwrap().popups[0].detected.is_some());
 }
 
 #[test]

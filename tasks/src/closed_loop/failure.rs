@@ -71,7 +71,7 @@ impl ClosedLoop {
                 ),
             ));
         }
-        if let Some(w) = self.world.as_mut() {
+        if let Some(w) = self.obstacles.as_mut() {
             if let Some(what) = w.collision(&truth) {
                 return Some(Failure::new(
                     FailureKind::Collision,
@@ -79,7 +79,7 @@ impl ClosedLoop {
                 ));
             }
             if t >= self.leader.reference_end() {
-                let goal = Vector2::new(w.spec.goal.x, w.spec.goal.y);
+                let goal = Vector2::new(w.obstacles.goal.x, w.obstacles.goal.y);
                 let d = (truth.c2_position.xy() - goal).norm();
                 w.closest_after_arrival = w.closest_after_arrival.min(d);
             }

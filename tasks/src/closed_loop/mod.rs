@@ -14,11 +14,11 @@ mod failure;
 pub mod link;
 
 pub use failure::{Failure, FailureKind};
+mod obstacles;
 mod row;
 pub mod together;
-mod world;
 
-pub use world::{MapPlotData, PopupRecord, WorldView};
+pub use obstacles::{MapPlotData, ObstacleView, PopupRecord};
 
 use crate::ablation;
 use crate::error::TaskError;
@@ -27,6 +27,7 @@ use crate::scenarios::{limits, FailureLimits, Task, Timing};
 use crate::trace::Trace;
 use link::LinkState;
 use nalgebra::{Vector2, Vector3};
+use obstacles::ObstacleState;
 use tandemlift_baselines::gain_rule::{self, KnownSystem};
 use tandemlift_baselines::gains::GainSet;
 use tandemlift_baselines::leader_control::LeaderGains;
@@ -45,7 +46,6 @@ use tandemlift_env::plant::InitialPose;
 use tandemlift_env::shared_world::{SharedWorld, Slot};
 use tandemlift_env::sim::Sim;
 use tandemlift_env::{GroundTruth, UavId};
-use world::WorldState;
 
 /// What overrides one stack while it flies: its payload-level force (read at the outer steps)
 /// and its flight controller's command at one level below it (read at the outer step for an
@@ -91,7 +91,7 @@ pub struct ClosedLoop {
     taken: MetricsAccumulator,
     record: bool,
     failure: Option<Failure>,
-    world: Option<WorldState>,
+    obstacles: Option<ObstacleState>,
     true_estimates: bool,
     hold: f64,
     max_duration: Option<f64>,
@@ -253,11 +253,11 @@ impl ClosedLoop {
             task.altitude,
             tuning,
         )?;
-        let world = match (&task.obstacles, route) {
+        let obstacles = match (&task.obstacles, route) {
             (Some(w), Some((planner, record))) => {
                 leader.enable_replanning(planner, record, w.sensing_range, w.replan);
                 let period = sim.dt() * task.timing.outer_steps as f64;
-                Some(WorldState::new(
+                Some(ObstacleState::new(
                     w,
                     plant.leader.arm_length,
                     &task.world.sensors.obstacles,
@@ -268,7 +268,7 @@ impl ClosedLoop {
             }
             _ => None,
         };
-        if let (Some(sw), None) = (&task.switch, &world) {
+        if let (Some(sw), None) = (&task.switch, &obstacles) {
             let mut waypoints = vec![first.sample(sw.time).p];
             waypoints.extend(sw.waypoints.iter().copied());
             let second = MinSnap::new(&waypoints, &sw.segment_times)?;
@@ -282,7 +282,7 @@ impl ClosedLoop {
             task.altitude,
             tuning,
         )?;
-        let settle = world.as_ref().map_or(0.0, |w| w.spec.settle_time);
+        let settle = obstacles.as_ref().map_or(0.0, |w| w.obstacles.settle_time);
         let period = sim.dt() * task.timing.outer_steps as f64;
         let reference_end = leader.reference_end();
         check_length(reference_end, task.hold, settle, task.max_duration, period)?;
@@ -305,7 +305,7 @@ impl ClosedLoop {
             taken: MetricsAccumulator::default(),
             record: true,
             failure: None,
-            world,
+            obstacles,
             true_estimates: false,
             link,
             periods: 0,
@@ -441,7 +441,10 @@ impl ClosedLoop {
 
     /// The end time for the leader's current reference schedule.
     fn end_time_now(&self) -> f64 {
-        let settle = self.world.as_ref().map_or(0.0, |w| w.spec.settle_time);
+        let settle = self
+            .obstacles
+            .as_ref()
+            .map_or(0.0, |w| w.obstacles.settle_time);
         end_after(
             self.leader.reference_end(),
             self.hold,
@@ -469,14 +472,14 @@ impl ClosedLoop {
         acc.add(&self.trace.rows);
         let message = self.failure.as_ref().map(|f| f.message.clone());
         let mut m = acc.metrics(&self.scenario, self.seed, message);
-        if let Some(w) = &self.world {
+        if let Some(w) = &self.obstacles {
             let c2 = self.sim.truth().c2_position.xy();
-            let d = (c2 - Vector2::new(w.spec.goal.x, w.spec.goal.y)).norm();
+            let d = (c2 - Vector2::new(w.obstacles.goal.x, w.obstacles.goal.y)).norm();
             m.goal_distance = Some(d);
             m.goal_reached = Some(
                 self.failure.is_none()
                     && self.done()
-                    && w.closest_after_arrival <= w.spec.goal_tolerance,
+                    && w.closest_after_arrival <= w.obstacles.goal_tolerance,
             );
             m.replans = Some(self.leader.plans().len() - 1);
             m.min_clearance = w.min_clearance.is_finite().then_some(w.min_clearance);
@@ -485,15 +488,15 @@ impl ClosedLoop {
     }
 
     /// The obstacle map of a planning Task as plain data (None for the others).
-    pub fn world_view(&self) -> Option<WorldView> {
-        let w = self.world.as_ref()?;
-        Some(WorldView {
+    pub fn obstacle_view(&self) -> Option<ObstacleView> {
+        let w = self.obstacles.as_ref()?;
+        Some(ObstacleView {
             map: MapPlotData::of(&w.truth_map),
-            start: w.spec.start,
-            goal: w.spec.goal,
-            goal_tolerance: w.spec.goal_tolerance,
+            start: w.obstacles.start,
+            goal: w.obstacles.goal,
+            goal_tolerance: w.obstacles.goal_tolerance,
             popups: w
-                .spec
+                .obstacles
                 .popups
                 .iter()
                 .enumerate()
@@ -516,7 +519,7 @@ impl ClosedLoop {
     /// Ok(Some(reason)) when replanning failed: the run ends there.
     fn update_world(&mut self, t: f64) -> Result<Option<String>, TaskError> {
         let half_dt = 0.5 * self.sim.dt();
-        let Some(w) = self.world.as_mut() else {
+        let Some(w) = self.obstacles.as_mut() else {
             return Ok(None);
         };
         let seen = w.sense(t, half_dt, self.sim.steps(), self.sim.truth())?;

@@ -3,7 +3,7 @@
 //! leader's planner.
 
 use super::FailureLimits;
-use super::{ObstacleWorld, RefSpec, Task, Timing};
+use super::{ObstacleMap, RefSpec, Task, Timing};
 use crate::error::TaskError;
 use tandemlift_baselines::follower_control::FollowerControlConfig;
 use tandemlift_baselines::gain_rule::KnownSystem;
@@ -14,7 +14,7 @@ use tandemlift_env::world::World;
 
 /// `task` flown among `obstacles`: the leader plans its first reference there (the plan for the
 /// Task's own plant is stored as its `reference`, the closed loop replans for the plant it flies).
-pub(super) fn with_obstacles(mut task: Task, obstacles: ObstacleWorld) -> Result<Task, TaskError> {
+pub(super) fn with_obstacles(mut task: Task, obstacles: ObstacleMap) -> Result<Task, TaskError> {
     obstacles.validate()?;
     let planner = obstacles.route_planner(
         &task.world.plant.payload,

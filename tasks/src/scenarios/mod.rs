@@ -95,7 +95,7 @@ pub struct Task {
     /// `obstacles.start` to `obstacles.goal` (so that a payload loaded from a world file is
     /// planned for), `reference` holds that plan for the default parameters, and `switch` is
     /// ignored.
-    pub obstacles: Option<ObstacleWorld>,
+    pub obstacles: Option<ObstacleMap>,
     /// The run is flown this long past the reference's end \[s\] (with obstacles, on top of their
     /// `settle_time`).
     pub hold: f64,
@@ -157,7 +157,7 @@ pub struct PopupObstacle {
 /// The obstacle map of a planning Task: the map the leader owns, where it starts and must
 /// go, and the obstacles that appear in flight.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ObstacleWorld {
+pub struct ObstacleMap {
     /// Static occupancy (shared: Tasks are cloned per episode).
     pub map: Arc<OccupancyMap>,
     /// Start pose of c2 (bar heading); the plant is set down there.
@@ -181,7 +181,7 @@ pub struct ObstacleWorld {
     pub planning: PlanningSpec,
 }
 
-impl ObstacleWorld {
+impl ObstacleMap {
     /// Every field in the range the task-file reader holds it to (`limits`, keys named as in a
     /// file), start and goal inside the map, each popup's `min <= max`: a map built in code
     /// meets the same bounds as one read from a file.

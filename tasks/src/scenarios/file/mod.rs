@@ -1,7 +1,7 @@
 //! A task in one TOML file. `[plant]`, `[sensors]` and `[disturbance]` are the world's
 //! (`tandemlift_env::world::World`, which ignores `[task]`); `[task]` is read here: what the
 //! baseline is configured for, the reference of c2 (waypoints through minimum snap, or a generated
-//! shape), an in-flight reference switch, an obstacle world, and how long the episode lasts and
+//! shape), an in-flight reference switch, an obstacle map, and how long the episode lasts and
 //! what ends it. `scenarios/README.md` documents every key.
 //!
 //! Unknown keys are errors naming the key and its line (toml's message); bad values are errors
@@ -22,7 +22,7 @@ pub use schema::{check_keys, description_of};
 
 use super::limits::{self, Range, MAX_POPUPS};
 use super::FailureLimits;
-use super::{ObstacleWorld, PopupObstacle, RefSpec, SwitchSpec, Task};
+use super::{ObstacleMap, PopupObstacle, RefSpec, SwitchSpec, Task};
 use crate::error::TaskError;
 use nalgebra::Vector2;
 use reader::{line_of, Reader};
@@ -203,11 +203,7 @@ fn reference_of(r: &Reader<'_>, within: &Spanned<ReferenceTable>) -> Result<RefS
     })
 }
 
-fn world_of(
-    r: &Reader<'_>,
-    w: &WorldTable,
-    source: &Source<'_>,
-) -> Result<ObstacleWorld, TaskError> {
+fn world_of(r: &Reader<'_>, w: &WorldTable, source: &Source<'_>) -> Result<ObstacleMap, TaskError> {
     let resolution = r.ranged("task.world.resolution", &w.resolution, limits::RESOLUTION)?;
     let origin = match &w.origin {
         Some(o) => r.point("task.world.origin", o)?,
@@ -271,7 +267,7 @@ fn world_of(
             })
         })
         .collect::<Result<Vec<_>, TaskError>>()?;
-    Ok(ObstacleWorld {
+    Ok(ObstacleMap {
         map: Arc::new(map),
         start: r.pose("task.world.start", &w.start)?,
         goal: r.pose("task.world.goal", &w.goal)?,

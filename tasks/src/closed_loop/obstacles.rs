@@ -4,7 +4,7 @@
 //! detections and plans live in its stack.
 
 use crate::error::TaskError;
-use crate::scenarios::ObstacleWorld;
+use crate::scenarios::ObstacleMap;
 use nalgebra::Vector2;
 use serde::Serialize;
 use tandemlift_baselines::planning::{DistanceField, OccupancyMap, PlanError, PlanRecord, Pose};
@@ -50,7 +50,7 @@ impl MapPlotData {
 /// The obstacle map of a run as plain data: the true occupancy (static map plus the popped-up
 /// obstacles that have appeared), the leader's plans, the popups.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct WorldView {
+pub struct ObstacleView {
     pub map: MapPlotData,
     pub start: Pose,
     pub goal: Pose,
@@ -63,8 +63,8 @@ pub struct WorldView {
 }
 
 /// The true obstacle map of a run: what the leader's map does not know.
-pub(crate) struct WorldState {
-    pub(crate) spec: ObstacleWorld,
+pub(crate) struct ObstacleState {
+    pub(crate) obstacles: ObstacleMap,
     /// Ground truth: the static map plus every popup that has appeared.
     pub(crate) truth_map: OccupancyMap,
     pub(crate) truth_field: DistanceField,
@@ -112,30 +112,30 @@ fn disc_hits(map: &OccupancyMap, field: &DistanceField, c: Vector2<f64>, r: f64)
     false
 }
 
-impl WorldState {
-    /// The true obstacle map of `spec` for UAVs of arm length `quad_arm`, its obstacle sensor set
+impl ObstacleState {
+    /// The true obstacle map of `obstacles` for UAVs of arm length `quad_arm`, its obstacle sensor set
     /// by `sensor` (by default sampling every outer `period`) at physics step `dt`, its noise
     /// stream from `seed`.
     pub(crate) fn new(
-        spec: &ObstacleWorld,
+        obstacles: &ObstacleMap,
         quad_arm: f64,
         sensor: &ObstacleSensorSettings,
         period: f64,
         dt: f64,
         seed: u64,
     ) -> Result<Self, TaskError> {
-        let truth_map = (*spec.map).clone();
+        let truth_map = (*obstacles.map).clone();
         let truth_field = truth_map.distance_field();
         let sensor = ObstacleSensor::new(&sensor.config(period), dt, seed)?;
         Ok(Self {
             truth_field,
             truth_map,
-            appeared: vec![false; spec.popups.len()],
-            uav_radius: quad_arm + spec.planning.propeller_radius,
-            bar_radius: spec.planning.bar_radius,
+            appeared: vec![false; obstacles.popups.len()],
+            uav_radius: quad_arm + obstacles.planning.propeller_radius,
+            bar_radius: obstacles.planning.bar_radius,
             min_clearance: f64::INFINITY,
             closest_after_arrival: f64::INFINITY,
-            spec: spec.clone(),
+            obstacles: obstacles.clone(),
             sensor,
         })
     }
@@ -191,7 +191,7 @@ impl WorldState {
         truth: &GroundTruth,
     ) -> Result<ObstacleMeasurements, TaskError> {
         let mut changed = false;
-        for (k, o) in self.spec.popups.iter().enumerate() {
+        for (k, o) in self.obstacles.popups.iter().enumerate() {
             if !self.appeared[k] && t >= o.time - half_dt {
                 self.appeared[k] = true;
                 self.truth_map
@@ -204,7 +204,7 @@ impl WorldState {
             self.truth_field = self.truth_map.distance_field();
         }
         let present: Vec<ObstacleBox> = self
-            .spec
+            .obstacles
             .popups
             .iter()
             .enumerate()
