@@ -42,11 +42,11 @@ impl BaselineRun {
         let seed = seed.map_or(Ok(0), |s| seed_from_py("seed", s))?;
         let inner = guarded(|| {
             let choice = GainChoice::parse(gains).map_err(tandemlift_tasks::TaskError::from)?;
-            let mut spec = scenarios::by_name_with(scenario, choice)?;
+            let mut task = scenarios::by_name_with(scenario, choice)?;
             if let Some(path) = scenario_file {
-                spec.load_world_file(std::path::Path::new(path))?;
+                task.load_world_file(std::path::Path::new(path))?;
             }
-            ClosedLoop::new(&spec, seed)
+            ClosedLoop::new(&task, seed)
         })?;
         Ok(Self { inner })
     }

@@ -7,7 +7,7 @@ use super::action::{self, UavLimits, MAX_ACTION_DIM};
 use super::config::{ActionLevel, Agent, DisturbanceChoice, EnvConfig, Role, RANDOM_SCENARIO};
 use super::ending::{EndReason, Ending};
 use super::observation::{self, EpisodeConsts, Source};
-use super::random::{random_spec, RandomDraw};
+use super::random::{random_task, RandomDraw};
 use crate::closed_loop::{ClosedLoop, UavOverride};
 use crate::error::TaskError;
 use crate::scenarios::{self, Task};
@@ -52,7 +52,7 @@ struct Advancing {
 /// The episodes of one configuration: scenario setup once, then one [`ClosedLoop`] per reset.
 pub struct EpisodeCore {
     config: EnvConfig,
-    /// The named scenario's spec with `scenario_file` and `disturbance` applied (None for random).
+    /// The named scenario's Task with `scenario_file` and `disturbance` applied (None for random).
     named: Option<Task>,
     file_env: Option<World>,
     disturbance: Option<DisturbanceConfig>,
@@ -92,20 +92,20 @@ impl EpisodeCore {
             inner: config.agent.action_level.inner(),
         };
         if core.config.scenario != RANDOM_SCENARIO {
-            let mut spec = scenarios::by_name_with(&core.config.scenario, core.config.gains)?;
-            core.customise(&mut spec);
-            spec.world.validate()?;
-            core.named = Some(spec);
+            let mut task = scenarios::by_name_with(&core.config.scenario, core.config.gains)?;
+            core.customise(&mut task);
+            task.world.validate()?;
+            core.named = Some(task);
         }
         Ok(core)
     }
 
-    fn customise(&self, spec: &mut Task) {
+    fn customise(&self, task: &mut Task) {
         if let Some(file) = &self.file_env {
-            spec.world = file.clone();
+            task.world = file.clone();
         }
         if let Some(d) = &self.disturbance {
-            spec.world.disturbance = d.clone();
+            task.world.disturbance = d.clone();
         }
     }
 
@@ -117,22 +117,22 @@ impl EpisodeCore {
     /// for the levels that step there) of the scenario's timing (a step that ends the episode
     /// may be shorter).
     pub fn step_seconds(&self) -> Result<f64, TaskError> {
-        let spec = self.representative_spec()?;
+        let task = self.representative_task()?;
         let steps = if self.inner {
-            spec.timing.inner_steps.min(spec.timing.outer_steps)
+            task.timing.inner_steps.min(task.timing.outer_steps)
         } else {
-            spec.timing.outer_steps
+            task.timing.outer_steps
         };
-        Ok(spec.world.plant.dt * (steps * self.config.agent.action_repeat) as f64)
+        Ok(task.world.plant.dt * (steps * self.config.agent.action_repeat) as f64)
     }
 
-    /// The spec of a named or file scenario, or the random scenario's for seed 0 (its timing
+    /// The Task of a named or file scenario, or the random scenario's for seed 0 (its timing
     /// and World are those of every seed's).
-    fn representative_spec(&self) -> Result<Task, TaskError> {
+    fn representative_task(&self) -> Result<Task, TaskError> {
         Ok(match &self.named {
             Some(s) => s.clone(),
             None => {
-                let (mut s, _) = random_spec(&self.config.random, self.config.gains, 0)?;
+                let (mut s, _) = random_task(&self.config.random, self.config.gains, 0)?;
                 self.customise(&mut s);
                 s
             }
@@ -141,7 +141,7 @@ impl EpisodeCore {
 
     /// Whether the episodes' World has a link between the UAVs (`[link] enabled = true`).
     pub fn has_link(&self) -> Result<bool, TaskError> {
-        Ok(self.representative_spec()?.world.link.enabled)
+        Ok(self.representative_task()?.world.link.enabled)
     }
 
     /// From the next outer period on, the leader's and the follower's packets carry these
@@ -199,7 +199,7 @@ impl EpisodeCore {
     }
 
     /// Starts an episode. With `Some(seed)` the episode's closed loop gets exactly `seed` (so it
-    /// matches `ClosedLoop::new(spec, seed)`) and later unseeded resets draw from a stream of
+    /// matches `ClosedLoop::new(task, seed)`) and later unseeded resets draw from a stream of
     /// `seed`; with `None` the next seed of that stream is used.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<(), TaskError> {
         let seed = match seed {
@@ -212,26 +212,26 @@ impl EpisodeCore {
         // A failed build leaves no episode behind, so a later step cannot run a stale one.
         self.episode = None;
         self.draw = None;
-        let spec = match &self.named {
+        let task = match &self.named {
             Some(s) => s.clone(),
             None => {
-                let (mut s, draw) = random_spec(&self.config.random, self.config.gains, seed)?;
+                let (mut s, draw) = random_task(&self.config.random, self.config.gains, seed)?;
                 self.draw = Some(draw);
                 self.customise(&mut s);
                 s
             }
         };
-        let mut lp = ClosedLoop::new(&spec, seed)?;
+        let mut lp = ClosedLoop::new(&task, seed)?;
         lp.set_recording(self.config.record_trace);
-        let p = &spec.world.plant.payload;
+        let p = &task.world.plant.payload;
         let consts = EpisodeConsts {
-            half_weight: 0.5 * p.mass * spec.world.plant.gravity,
+            half_weight: 0.5 * p.mass * task.world.plant.gravity,
             cable_leader: p.cable_leader,
             cable_follower: p.cable_follower,
-            z_leader: spec.altitude + p.cable_leader,
-            z_follower: spec.altitude + p.cable_follower,
+            z_leader: task.altitude + p.cable_leader,
+            z_follower: task.altitude + p.cable_follower,
         };
-        let plant = &spec.world.plant;
+        let plant = &task.world.plant;
         let limits = [&plant.leader, &plant.follower].map(|q| UavLimits {
             max_rotor_thrust: q.max_rotor_thrust(),
         });

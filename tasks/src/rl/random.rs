@@ -158,7 +158,7 @@ const WIND_DRAW_STREAM: u64 = 22;
 /// and domain-randomised payload and cables (and, if the ranges ask, wind and drag). Plant, gains
 /// and the baseline's models are those of the simulation scenarios; the baseline's models take
 /// the drawn values (as `ClosedLoop::new` gives them the plant's).
-pub fn random_spec(
+pub fn random_task(
     cfg: &RandomScenarioConfig,
     gains: GainChoice,
     seed: u64,
@@ -242,11 +242,11 @@ mod tests {
     fn random_scenarios_follow_the_seed_and_stay_in_their_ranges() {
         let cfg = RandomScenarioConfig::default();
         let g = GainChoice::default();
-        let a = random_spec(&cfg, g, 3).unwrap().0;
-        assert_eq!(a, random_spec(&cfg, g, 3).unwrap().0);
+        let a = random_task(&cfg, g, 3).unwrap().0;
+        assert_eq!(a, random_task(&cfg, g, 3).unwrap().0);
         let mut distinct = 0;
         for seed in 0..20 {
-            let s = random_spec(&cfg, g, seed).unwrap().0;
+            let s = random_task(&cfg, g, seed).unwrap().0;
             let n = s.reference.waypoints.len();
             assert!((3..=6).contains(&n));
             assert!(s
@@ -291,7 +291,7 @@ mod tests {
             disturbance_rows: vec![2],
             ..RandomScenarioConfig::default()
         };
-        let (task, d) = random_spec(&cfg, GainChoice::default(), 9).unwrap();
+        let (task, d) = random_task(&cfg, GainChoice::default(), 9).unwrap();
         assert!((0.05..=0.12).contains(&d.payload_izz));
         assert_eq!(task.world.plant.payload.izz, d.payload_izz);
         let w = (d.wind[0].powi(2) + d.wind[1].powi(2)).sqrt();
@@ -299,7 +299,7 @@ mod tests {
         assert_eq!(d.disturbance_row, 2);
         assert_eq!(task.world.plant.follower.linear_drag, d.linear_drag);
         // The default ranges draw what they always drew: the new draws use their own stream.
-        let a = random_spec(&RandomScenarioConfig::default(), GainChoice::default(), 9).unwrap();
+        let a = random_task(&RandomScenarioConfig::default(), GainChoice::default(), 9).unwrap();
         assert_eq!(a.0.reference, task.reference);
         assert_eq!(a.0.world.plant.payload.mass, task.world.plant.payload.mass);
     }

@@ -34,7 +34,7 @@ pub(super) fn with_obstacles(mut task: Task, obstacles: ObstacleMap) -> Result<T
 /// unbounded leader) or, with `experiment`, the flights' (gains, the leader's force bounds),
 /// flying `reference`. With `tuned` gains the Task records the payload they were tuned for, so
 /// that the closed loop carries them to the payload it flies.
-pub(super) fn base_spec(
+pub(super) fn base_task(
     name: &str,
     experiment: bool,
     world: World,

@@ -89,7 +89,7 @@ pub fn parse(
         segment_times: Vec::new(),
     };
     let experiment = baseline == "experiment";
-    let mut spec = super::catalogue::base_spec(name, experiment, world.clone(), placeholder, gains);
+    let mut spec = super::catalogue::base_task(name, experiment, world.clone(), placeholder, gains);
     if let Some(a) = &task.altitude {
         spec.altitude = r.ranged("task.altitude", a, limits::ALTITUDE)?;
     }
