@@ -15,9 +15,10 @@ Imports neither SB3 nor torch: a config is checked before any training library l
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import ClassVar
 
 from tandemlift.train.config import EnvConfig, LogConfig, RewardConfig
+from tandemlift.train.env_tables import EnvKeywords
 from tandemlift.train.hyperparameters import PPOConfig
 from tandemlift.train.tables import Document, Table
 
@@ -70,7 +71,7 @@ class CloneTable(Table):
 
 
 @dataclass(frozen=True)
-class CloneConfig(Document):
+class CloneConfig(EnvKeywords, Document):
     """A whole cloning config: one field per TOML table."""
 
     env: EnvConfig
@@ -92,7 +93,3 @@ class CloneConfig(Document):
         "log": LogConfig,
         "reward": RewardConfig,
     }
-
-    def env_kwargs(self) -> dict[str, Any]:
-        """Every keyword of the env: ``[env]``'s and ``[reward]``'s."""
-        return {**self.env.env_kwargs(), **self.reward.env_kwargs()}

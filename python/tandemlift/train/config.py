@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import ClassVar
 
-from tandemlift.train.env_tables import env_table, reward_table
+from tandemlift.train.env_tables import EnvKeywords, env_table, reward_table
 from tandemlift.train.hyperparameters import PPOConfig
 from tandemlift.train.tables import Document, Table
 
@@ -68,7 +68,7 @@ RewardConfig = reward_table(
 
 
 @dataclass(frozen=True)
-class TrainConfig(Document):
+class TrainConfig(EnvKeywords, Document):
     """A whole training config: one field per TOML table."""
 
     env: EnvConfig
@@ -86,7 +86,3 @@ class TrainConfig(Document):
         "log": LogConfig,
         "reward": RewardConfig,
     }
-
-    def env_kwargs(self) -> dict[str, Any]:
-        """Every keyword of the training env: ``[env]``'s and ``[reward]``'s."""
-        return {**self.env.env_kwargs(), **self.reward.env_kwargs()}

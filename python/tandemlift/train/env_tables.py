@@ -66,6 +66,27 @@ def _check_ranges(self: Any) -> None:
             )
 
 
+def _table(name: str, table: str, doc: str, fields: list, **namespace: Any) -> type[Table]:
+    """A frozen :class:`Table` dataclass of ``fields`` whose numbers are checked against their
+    keywords' ranges, with ``namespace``'s methods and class attributes."""
+    return dataclasses.make_dataclass(
+        name,
+        fields,
+        bases=(Table,),
+        frozen=True,
+        namespace={"TABLE": table, "__doc__": doc, "__post_init__": _check_ranges, **namespace},
+    )
+
+
+class EnvKeywords:
+    """A whole config whose env takes its ``[env]`` and ``[reward]`` tables as keywords."""
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """Every keyword of the env: ``[env]``'s and ``[reward]``'s."""
+        tables: Any = self
+        return {**tables.env.env_kwargs(), **tables.reward.env_kwargs()}
+
+
 def env_table(
     kind: str,
     name: str,
@@ -93,18 +114,7 @@ def env_table(
             if f.name not in own_names
         }
 
-    return dataclasses.make_dataclass(
-        name,
-        fields,
-        bases=(Table,),
-        frozen=True,
-        namespace={
-            "TABLE": "env",
-            "__doc__": doc,
-            "env_kwargs": env_kwargs,
-            "__post_init__": _check_ranges,
-        },
-    )
+    return _table(name, "env", doc, fields, env_kwargs=env_kwargs)
 
 
 def reward_table(kind: str, name: str, doc: str) -> type[Table]:
@@ -131,17 +141,6 @@ def reward_table(kind: str, name: str, doc: str) -> type[Table]:
         "and the payload's gain rule)"
         for key in ("eta2_k2", "eta2_k3")
     }
-    return dataclasses.make_dataclass(
-        name,
-        fields,
-        bases=(Table,),
-        frozen=True,
-        namespace={
-            "TABLE": "reward",
-            "RETIRED": retired,
-            "__doc__": doc,
-            "env_kwargs": env_kwargs,
-            "any_term": any_term,
-            "__post_init__": _check_ranges,
-        },
+    return _table(
+        name, "reward", doc, fields, RETIRED=retired, env_kwargs=env_kwargs, any_term=any_term
     )

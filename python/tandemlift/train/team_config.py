@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
 from tandemlift.train.config import RewardConfig
-from tandemlift.train.env_tables import env_table
+from tandemlift.train.env_tables import EnvKeywords, env_table
 from tandemlift.train.hyperparameters import PPOConfig
 from tandemlift.train.tables import Document, Table
 
@@ -138,7 +138,7 @@ class TeamLogConfig(Table):
 
 
 @dataclass(frozen=True)
-class TeamConfig(Document):
+class TeamConfig(EnvKeywords, Document):
     """A whole team training config: one field per TOML table."""
 
     ppo: PPOConfig
@@ -167,7 +167,3 @@ class TeamConfig(Document):
         if self.env.n_envs <= 0:
             raise ValueError(f"[env] n_envs: must be positive, got {self.env.n_envs}")
         self.ppo.mini_batches(self.env.n_envs)  # the minibatches fill a rollout exactly
-
-    def env_kwargs(self) -> dict[str, Any]:
-        """Every keyword of the team env: ``[env]``'s and ``[reward]``'s."""
-        return {**self.env.env_kwargs(), **self.reward.env_kwargs()}
