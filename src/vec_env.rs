@@ -324,7 +324,7 @@ impl NativeVecEnv {
     /// `num_envs` environments of `role` (`leader`, `follower` or `team`); `worlds`:
     /// `"shared"` (one Rapier world per chunk of the batch, stepped once for all its plants) or
     /// `"per_env"` (a world per sub-env; the same results, for comparison); every other keyword
-    /// is one of `env_keywords()` (`team_env_keywords()` for the team).
+    /// is one of `env_keywords("single")` (`env_keywords("team")` for the team).
     #[new]
     #[pyo3(signature = (
         num_envs, role, autoreset = "next_step", entropy = 0, worlds = "shared", **kwargs

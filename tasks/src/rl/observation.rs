@@ -1,6 +1,6 @@
 //! What a learned UAV observes: each role's layout declared once (names, meaning, unit, scale,
 //! frame), the builders from that UAV's own stack telemetry, and their ground-truth variants for
-//! ablations. The Python envs read the same layouts (`_core.observation_layout`) for their
+//! ablations. The Python envs read the same layouts (each agent's spec, `rl::spec`) for their
 //! `obs_names` and docstring tables.
 //!
 //! Vectors are in the UAV's own estimate of the payload frame (leader: B^, UKF 2's x^B; follower:
