@@ -52,6 +52,12 @@ from tandemlift.train.run_record import RunRecord, command_line, save_curve_png
 MODULE = "tandemlift.train.ppo"
 #: The libraries whose versions a run records, beside tandemlift's, torch's, ...
 LIBRARIES = ("stable_baselines3",)
+#: PyTorch CPU threads of a run. The networks are small (a rollout step is one forward pass on
+#: ``n_envs`` rows), so a second thread only adds synchronisation, and its spinning competes
+#: with the env batch's rayon threads for the same cores: on 2 cores PyTorch's default (one
+#: thread per core) trains several times slower (docs/PERFORMANCE.md,
+#: ``benchmarks/train_throughput.py``).
+TORCH_THREADS = 1
 
 
 class CurveCallback(BaseCallback):
@@ -146,6 +152,7 @@ def train(args: argparse.Namespace, cfg: TrainConfig, command: str | None = None
     out = Path(args.out) if args.out else Path("train/policies") / name
     out.mkdir(parents=True, exist_ok=True)
     run = RunRecord(command or command_line(MODULE, None), cfg_path, LIBRARIES)
+    torch.set_num_threads(TORCH_THREADS)
 
     env = make_env(cfg)
     model = build_model(cfg, env, tensorboard_log=tensorboard_dir(args.tensorboard, name))
