@@ -16,7 +16,7 @@ and as the median over rounds; on a shared machine the ratio of the same round i
 either rate. With ``--before-threads K`` every round also trains each config with K PyTorch
 threads (e.g. the machine's default, 2 on 2 cores), to compare the trainers' thread setting
 against it in the same run.
-Run: ``python benchmarks/train_throughput.py [--rounds 3] [--steps 8192] [--ppo-config
+Run: ``python benchmarks/train_throughput.py [--rounds 3] [--steps 16384] [--ppo-config
 train/configs/follower.toml] [--team-config train/configs/team/team.toml] [--before-threads K]``.
 """
 
@@ -132,7 +132,7 @@ def trained(module, cfg_path: str, steps: int, threads: int | None) -> float:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rounds", type=int, default=3)
-    p.add_argument("--steps", type=int, default=8192, help="agent-steps per measurement")
+    p.add_argument("--steps", type=int, default=16384, help="agent-steps per measurement")
     p.add_argument("--ppo-config", default=str(ROOT / "train/configs/follower.toml"))
     p.add_argument("--team-config", default=str(ROOT / "train/configs/team/team.toml"))
     p.add_argument(
