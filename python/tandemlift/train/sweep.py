@@ -21,8 +21,9 @@ evaluation of each trial and a summary table.
 * **Resources.** Each trial holds ``--cpus-per-trial`` CPUs (default 1); its native batch
   (``RAYON_NUM_THREADS``) and PyTorch use that many threads, so concurrent trials do not
   oversubscribe a node; the trainers themselves train with one PyTorch thread
-  (``tandemlift.train.ppo.TORCH_THREADS``, ``[mappo] torch_threads``). ``--ray`` (no address, the default) starts a private local Ray on all
-  cores; ``--ray ADDRESS`` uses the cluster there (docs/RAY.md).
+  (``tandemlift.train.ppo.TORCH_THREADS``, ``[mappo] torch_threads``). ``--ray`` (no
+  address, the default) starts a private local Ray on all cores; ``--ray ADDRESS`` uses the
+  cluster there (docs/RAY.md).
 * **One folder.** ``--out`` (default ``sweeps/<config name>``) is the Tune experiment: per
   trial ``trial_NNN_.../`` with Tune's ``params.json``, ``result.json``, ``progress.csv`` and
   ``checkpoint_000000/``, the trained policy folder(s) (``training.json``, ``policy.pth``,
