@@ -183,7 +183,7 @@ impl<A: Agents> Env<A> {
     /// Info numbers per row: the shared ones, each agent's baseline action, the stacks' own
     /// commands below `payload_force`, then the shaping terms that are on.
     pub fn info_dim(&self) -> usize {
-        SHARED_INFO_DIM + self.action_dim() + self.command_dim() + self.shaping().keys().len()
+        SHARED_INFO_DIM + self.action_dim() + self.command_dim() + self.shaping().count()
     }
 
     /// The shaping terms added to every learned agent's reward.
@@ -212,31 +212,45 @@ impl<A: Agents> Env<A> {
             .map(|k| k.to_string())
             .collect();
         for a in self.each_agent() {
-            for c in a.action_level.components() {
-                keys.push(if A::COUNT == 1 {
-                    format!("baseline_action_{c}")
-                } else {
-                    format!("baseline_action_{}_{c}", a.role.name())
-                });
-            }
-            for i in 0..self.message_size() {
-                keys.push(format!("baseline_action_{}_message_{i}", a.role.name()));
-            }
+            keys.extend(self.action_keys(a));
         }
         for a in self.each_agent() {
-            if a.action_level.flight().is_none() {
-                continue;
+            keys.extend(self.command_keys(a));
+        }
+        keys.extend(self.shaping().keys().map(String::from));
+        keys
+    }
+
+    /// Agent `a`'s `info` columns of its baseline's action (see [`Env::info_keys`]).
+    pub(super) fn action_keys(&self, a: &Agent) -> Vec<String> {
+        let own = a.action_level.components().iter().map(|c| {
+            if A::COUNT == 1 {
+                format!("baseline_action_{c}")
+            } else {
+                format!("baseline_action_{}_{c}", a.role.name())
             }
-            for c in a.action_level.components() {
-                keys.push(if A::COUNT == 1 {
+        });
+        let messages = (0..self.message_size())
+            .map(|i| format!("baseline_action_{}_message_{i}", a.role.name()));
+        own.chain(messages).collect()
+    }
+
+    /// Agent `a`'s `info` columns of its stack's own command (none at `payload_force`).
+    pub(super) fn command_keys(&self, a: &Agent) -> Vec<String> {
+        if a.action_level.flight().is_none() {
+            return Vec::new();
+        }
+        a.action_level
+            .components()
+            .iter()
+            .map(|c| {
+                if A::COUNT == 1 {
                     format!("baseline_command_{c}")
                 } else {
                     format!("baseline_command_{}_{c}", a.role.name())
-                });
-            }
-        }
-        keys.extend(self.shaping().keys().into_iter().map(String::from));
-        keys
+                }
+            })
+            .collect()
     }
 
     fn check_obs(&self, obs: &[f32]) -> Result<(), TaskError> {

@@ -90,20 +90,26 @@ impl Default for Shaping {
 impl Shaping {
     /// The `info` keys of the terms that are on, in the order [`RewardTerms::shaping_values`]
     /// writes them.
-    pub fn keys(&self) -> Vec<&'static str> {
-        let mut out = Vec::new();
-        if self.yaw_rate_weight != 0.0 {
-            out.push(SHAPING_KEYS[0]);
-        }
-        if self.eta2_weight != 0.0 {
-            out.push(SHAPING_KEYS[1]);
-        }
-        out
+    pub fn keys(&self) -> impl Iterator<Item = &'static str> {
+        SHAPING_KEYS
+            .into_iter()
+            .zip(self.on())
+            .filter_map(|(k, on)| on.then_some(k))
+    }
+
+    /// How many terms are on.
+    pub fn count(&self) -> usize {
+        self.on().into_iter().filter(|on| *on).count()
     }
 
     /// Whether any term is on.
     pub fn any(&self) -> bool {
-        self.yaw_rate_weight != 0.0 || self.eta2_weight != 0.0
+        self.count() > 0
+    }
+
+    /// Whether each term is on, in the order of [`SHAPING_KEYS`].
+    fn on(&self) -> [bool; 2] {
+        [self.yaw_rate_weight != 0.0, self.eta2_weight != 0.0]
     }
 }
 
@@ -196,15 +202,12 @@ impl RewardTerms {
 
     /// The shaping terms that are on in `shaping`, in the order of [`Shaping::keys`].
     pub fn shaping_values(&self, shaping: &Shaping, out: &mut [f64]) {
-        let mut at = 0;
-        for (on, v) in [
-            (shaping.yaw_rate_weight != 0.0, self.yaw_rate),
-            (shaping.eta2_weight != 0.0, self.eta2),
-        ] {
-            if on {
-                out[at] = v;
-                at += 1;
-            }
+        let on = [self.yaw_rate, self.eta2]
+            .into_iter()
+            .zip(shaping.on())
+            .filter_map(|(v, on)| on.then_some(v));
+        for (o, v) in out.iter_mut().zip(on) {
+            *o = v;
         }
     }
 
@@ -312,7 +315,7 @@ mod tests {
         let t = RewardTerms::of(&e, &on);
         assert!((t.yaw_rate - (-1.0f64).exp()).abs() < 1e-15);
         assert!((t.eta2 - 2.0 * (-1.0f64).exp()).abs() < 1e-15);
-        assert_eq!(on.keys(), SHAPING_KEYS.to_vec());
+        assert_eq!(on.keys().collect::<Vec<_>>(), SHAPING_KEYS.to_vec());
         let mut out = [0.0; 2];
         t.shaping_values(&on, &mut out);
         assert_eq!(out, [t.yaw_rate, t.eta2]);
@@ -320,7 +323,7 @@ mod tests {
             yaw_rate_weight: 0.0,
             ..on
         };
-        assert_eq!(eta2_only.keys(), vec!["reward_eta2"]);
+        assert_eq!(eta2_only.keys().collect::<Vec<_>>(), vec!["reward_eta2"]);
         assert_eq!(RewardTerms::of(&e, &eta2_only).yaw_rate, 0.0);
     }
 }

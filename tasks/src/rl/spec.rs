@@ -8,7 +8,7 @@
 
 use super::agent::{ActionLevel, ActionMode, Agent};
 use super::config::Keyword;
-use super::env::{Agents, Env, SHARED_INFO_DIM};
+use super::env::{Agents, Env};
 use super::observation::{layout, message_layout, Component, FLIGHT_LAYOUT};
 use super::reward::TERM_KEYS;
 use super::role::Role;
@@ -127,28 +127,16 @@ impl<A: Agents> Env<A> {
         let k = self.message_size();
         let info = self.info_keys();
         let config = self.core().config();
-        let shaping = config.reward.keys();
-        let learned: Vec<&Agent> = self.learned();
+        let shaping: Vec<&'static str> = config.reward.keys().collect();
         // The reward is shared by the team with `team_reward`, and by a single follower with it.
         let shared =
             |a: &Agent| config.agent.team_reward && (A::COUNT > 1 || a.role == Role::Follower);
-        let own_columns = |a: &Agent, prefix: &str| -> Vec<String> {
-            let name = a.role.name();
-            info.iter()
-                .skip(SHARED_INFO_DIM)
-                .filter(|key| match key.strip_prefix(prefix) {
-                    None => false,
-                    Some(rest) if A::COUNT == 1 => !rest.is_empty(),
-                    Some(rest) => rest.starts_with(&format!("{name}_")),
-                })
-                .cloned()
-                .collect()
-        };
-        let agents = learned
-            .iter()
+        let agents = self
+            .learned()
+            .into_iter()
             .map(|a| {
-                let mut columns = own_columns(a, "baseline_action_");
-                columns.extend(own_columns(a, "baseline_command_"));
+                let mut columns = self.action_keys(a);
+                columns.extend(self.command_keys(a));
                 AgentSpec {
                     name: a.role.name(),
                     role: a.role,
@@ -174,6 +162,7 @@ impl<A: Agents> Env<A> {
 mod tests {
     use super::*;
     use crate::rl::config::EnvConfig;
+    use crate::rl::env::SHARED_INFO_DIM;
     use crate::rl::team::{TeamConfig, TeamEnv};
     use crate::rl::TandemEnv;
 
