@@ -63,9 +63,10 @@ class Episode:
         metrics: dict[str, Any],
         trace: dict[str, Any] | None = None,
         world: dict[str, Any] | None = None,
+        scene: dict[str, Any] | None = None,
     ) -> Episode:
         """The record of a finished episode from the core's ``metrics`` (with a trace, the whole
-        metrics and the world are kept too)."""
+        metrics, the world and the scene are kept too)."""
         return cls(
             policy,
             scenario,
@@ -77,6 +78,7 @@ class Episode:
             {k: np.asarray(v) for k, v in (trace or {}).items()},
             dict(metrics) if trace else {},
             world if trace else None,
+            scene if trace else None,
         )
 
     @classmethod
@@ -163,11 +165,10 @@ def run_episodes(
                 keep = (keep_first_trace and i == 0) or seeds[i] in keep_seeds
                 trace = flight.trace(i) if keep else None
                 world = flight.world(i) if keep else None
+                scene = flight.scene(i) if keep else None
                 episodes[i] = Episode.from_metrics(
-                    lineup.name, scenario, seeds[i], gains, flight.metrics(i), trace, world
+                    lineup.name, scenario, seeds[i], gains, flight.metrics(i), trace, world, scene
                 )
-                if keep:
-                    episodes[i].scene = flight.scene(i)
     finally:
         flight.close()
     return episodes

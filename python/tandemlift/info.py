@@ -31,12 +31,8 @@ def parse_setting(text: str) -> tuple[str, Any]:
 
 def spec_of(role: str, settings: list[tuple[str, Any]]) -> dict[str, Any]:
     """The spec of ``role``'s environment with ``settings`` (checked by the core)."""
-    kwargs = dict(settings)
-    for key in ("leader_bounds",):
-        if isinstance(kwargs.get(key), list):
-            kwargs[key] = tuple(kwargs[key])
     try:
-        return _core.env_spec(role, **kwargs)
+        return _core.env_spec(role, **dict(settings))
     except TypeError as exc:  # an unknown keyword or a value of the wrong type
         raise _core.TandemLiftError(str(exc)) from None
 

@@ -374,6 +374,7 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
         self._batch: TeamVectorEnv | None = TeamVectorEnv(1, "disabled", **keywords)
         self.render_mode = render_mode
         self.possible_agents = list(self._batch.possible_agents)
+        self._shaping = self._batch.shaping_keys
         self.agents: list[str] = []
         self.observation_spaces = self._batch.observation_spaces
         self.action_spaces = self._batch.action_spaces
@@ -389,7 +390,7 @@ class TeamParallelEnv(FromArguments, NativeHandle, ParallelEnv):
 
     def _agent_infos(self, infos: dict[str, Any]) -> dict[str, dict[str, Any]]:
         shared: dict[str, Any] = {k: float(infos[k][0]) for k in _SCALARS}
-        for k in self._open("infos").shaping_keys:
+        for k in self._shaping:
             shared[k] = float(infos[k][0])
         shared[END_REASON] = int(infos[END_REASON][0])
         out = {
