@@ -135,13 +135,27 @@ impl BaselineRun {
 /// The dict of `BaselineRun.scene`: each vehicle's arm length [m], by role, from the plant the
 /// World built.
 pub(crate) fn scene_to_py<'py>(py: Python<'py>, lp: &ClosedLoop) -> PyResult<Bound<'py, PyDict>> {
-    let plant = lp.sim().plant().config();
+    plant_scene(py, lp.sim().plant().config())
+}
+
+/// The scene of the plant `plant` builds.
+fn plant_scene<'py>(
+    py: Python<'py>,
+    plant: &tandemlift_env::PlantConfig,
+) -> PyResult<Bound<'py, PyDict>> {
     let arms = PyDict::new(py);
     arms.set_item("leader", plant.leader.arm_length)?;
     arms.set_item("follower", plant.follower.arm_length)?;
     let d = PyDict::new(py);
     d.set_item("arm_length", arms)?;
     Ok(d)
+}
+
+/// The scene (as `BaselineRun.scene`) of the default vehicles, the RotorS hummingbird's: what a
+/// run folder without `scene.json` is drawn with.
+#[pyfunction]
+fn default_scene<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    plant_scene(py, &tandemlift_env::PlantConfig::default())
 }
 
 /// Names of the baseline's gain sets (`tuned`, the default, then `tuned_fixed` and `paper`).
@@ -446,6 +460,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(env_spec, m)?)?;
     m.add_function(wrap_pyfunction!(agent_layouts, m)?)?;
+    m.add_function(wrap_pyfunction!(default_scene, m)?)?;
     m.add_function(wrap_pyfunction!(action_levels, m)?)?;
     m.add_function(wrap_pyfunction!(end_reasons, m)?)?;
     m.add_function(wrap_pyfunction!(reward_terms, m)?)?;

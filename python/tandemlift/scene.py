@@ -5,15 +5,19 @@ page's key in its JSON, so the page's script holds no copy).
 
 Each vehicle's arm length is the World's: a live frame's ``render_state`` and a run folder's
 ``scene.json`` carry it (``BaselineRun.scene``, as :func:`arm_lengths` reads it); a run folder
-without ``scene.json`` is drawn with the default vehicle's (the hummingbird's,
+without ``scene.json`` is drawn with the default vehicles' (the core's, the hummingbird's of
 ``env/src/params.rs``). The rotor discs' radius and the colours are the drawing's own.
 """
 
 from __future__ import annotations
 
-#: The default vehicle's arm [m] (``arm_length`` in env/src/params.rs): what a run folder
-#: without ``scene.json`` is drawn with.
-ARM_LENGTH = 0.17
+from tandemlift import _core
+
+#: The default vehicles (the core's, ``_core.default_scene()``): what a run folder without
+#: ``scene.json`` is drawn with.
+DEFAULT_SCENE: dict = _core.default_scene()
+#: The default vehicle's arm [m].
+ARM_LENGTH: float = DEFAULT_SCENE["arm_length"]["leader"]
 #: Drawn rotor radius [m] (the hummingbird's 8-inch propellers).
 ROTOR_RADIUS = 0.1
 #: Each agent's colour, by role: its body, rotors, force arrow and tension curve.
@@ -27,9 +31,9 @@ def rgb(colour: str) -> tuple[int, int, int]:
 
 def arm_lengths(scene: dict | None) -> dict[str, float]:
     """Each role's arm length [m] from a scene (``BaselineRun.scene``, ``render_state()["scene"]``,
-    a checked ``scene.json``), the default vehicle's without one."""
-    arms = (scene or {}).get("arm_length", {})
-    return {role: float(arms.get(role, ARM_LENGTH)) for role in AGENT_COLOURS}
+    a checked ``scene.json``), the default vehicles' where it names none."""
+    arms = {**DEFAULT_SCENE["arm_length"], **(scene or {}).get("arm_length", {})}
+    return {role: float(arms[role]) for role in AGENT_COLOURS}
 
 
 def description() -> dict[str, object]:
