@@ -104,9 +104,10 @@ class _TeamBatch(Batch):
         self._act_at = _offsets(self.act_dims)
         keys = self.spec["info"]
         #: Below ``payload_force``: each such agent's columns of its stack's own command.
+        # An agent's info columns are its baseline action's (as long as its action), then its
+        # stack's own command's.
         self._command_cols = {
-            a["name"]: [keys.index(k) for k in a["info"] if k.startswith("baseline_command_")]
-            for a in agents
+            a["name"]: [keys.index(k) for k in a["info"][len(a["action"]) :]] for a in agents
         }
 
     def split(self, rows: np.ndarray) -> dict[str, np.ndarray]:
